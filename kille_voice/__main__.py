@@ -1,0 +1,5 @@
+import sys
+
+from kille_voice.cli import main
+
+sys.exit(main())

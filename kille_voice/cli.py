@@ -1,0 +1,82 @@
+"""The one entry point: ``kille-voice COMMAND ...``.
+
+Each package registers its own sub-commands (``register(groups)`` in its ``commands``
+module), so this file only wires them. Registration imports nothing heavy; handlers import
+what they need when they run, which keeps ``kille-voice --help`` fast.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import importlib.util
+import sys
+from dataclasses import dataclass
+
+from kille_voice import __version__
+from kille_voice.errors import KilleError
+
+COMMAND_MODULES = (
+    "kille_voice.perception.commands",   # learn, recognize, scene, bench recognition
+    "kille_voice.knowledge.commands",    # knowledge ...
+    "kille_voice.asr.commands",          # transcribe, models, bench asr
+    "kille_voice.dialogue.commands",     # chat
+    "kille_voice.eval.relation_commands",  # eval relations, eval agreement
+    "kille_voice.eval.commands",         # eval objects, eval report
+    "kille_voice.agent_commands",        # run, bench turn
+    "kille_voice.bench.commands",        # bench soak
+)
+
+
+@dataclass(frozen=True)
+class CommandGroups:
+    """Where a package adds its sub-commands: top level, or under ``bench`` / ``eval``."""
+
+    root: argparse._SubParsersAction
+    bench: argparse._SubParsersAction
+    eval: argparse._SubParsersAction
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="kille-voice",
+        description="Teach a computer objects and spatial relations by showing and talking.")
+    parser.add_argument("--version", action="version", version=f"kille-voice {__version__}")
+    root = parser.add_subparsers(dest="command", metavar="COMMAND")
+    bench = root.add_parser("bench", help="benchmarks (numbers, not tests)")
+    bench_sub = bench.add_subparsers(dest="bench_command", metavar="BENCHMARK")
+    evaluate = root.add_parser("eval", help="the thesis's evaluation protocols")
+    eval_sub = evaluate.add_subparsers(dest="eval_command", metavar="EVALUATION")
+    groups = CommandGroups(root=root, bench=bench_sub, eval=eval_sub)
+    for name in COMMAND_MODULES:
+        # A package still being written may not have its commands yet; a module that
+        # exists but fails to import is a real error and must not be hidden.
+        if importlib.util.find_spec(name) is None:
+            continue
+        importlib.import_module(name).register(groups)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    handler = getattr(args, "func", None)
+    if handler is None:
+        # "kille-voice", "kille-voice bench": show what can be run.
+        sub = {"bench": "bench", "eval": "eval"}.get(args.command or "")
+        if sub:
+            parser.parse_args([sub, "--help"])
+        parser.print_help()
+        return 2
+    try:
+        return int(handler(args) or 0)
+    except KilleError as exc:
+        print(f"kille-voice: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("kille-voice: interrupted.", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,254 @@
+"""The small typed values that travel between pipeline stages.
+
+One frozen dataclass per message, each with ``to_dict`` / ``from_dict`` so it can cross a
+process or a socket as JSON (the event stream, ``--json`` output) and come back unchanged.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from enum import Enum
+from typing import Any, Mapping
+
+import numpy as np
+
+
+class Stage(str, Enum):
+    """Pipeline stages, in the order a spoken turn passes through them."""
+
+    CAMERA = "camera"
+    AUDIO = "audio"
+    ASR = "asr"
+    NLU = "nlu"
+    DIALOGUE = "dialogue"
+    PERCEPTION = "perception"
+    KNOWLEDGE = "knowledge"
+    TTS = "tts"
+
+
+class DialogueAct(str, Enum):
+    """What a system turn does; every ``SystemTurn`` carries exactly one."""
+
+    GREET = "greet"
+    LEARNED = "learned"
+    RECOGNIZED = "recognized"
+    UNKNOWN = "unknown"
+    REINFORCED = "reinforced"
+    UNLEARNED = "unlearned"
+    FORGOT = "forgot"
+    RELABELED = "relabeled"
+    MERGED = "merged"
+    ASK_NAME = "ask_name"
+    ASK_RELATION = "ask_relation"
+    RELATION_LEARNED = "relation_learned"
+    RELATION_DESCRIBED = "relation_described"
+    ASK_MORE_SAMPLES = "ask_more_samples"
+    KNOWLEDGE = "knowledge"
+    CLARIFY = "clarify"
+    NOT_UNDERSTOOD = "not_understood"
+    ERROR = "error"
+
+
+# Intent names the parser produces and the policy understands.
+INTENTS = (
+    "learn",        # this is a <object>            slots: object
+    "recognize",    # what is this
+    "correct",      # that is correct / correct / yes
+    "deny",         # no (answer to a confirmation question)
+    "wrong",        # that is not what I said
+    "relabel",      # I said a <object>             slots: object
+    "forget",       # forget <object>               slots: object
+    "merge",        # when I said <a> I meant <b>   slots: source, target
+    "rename",       # call the <a> a <b>            slots: source, target
+    "relation",     # the <a> is <rel> the <b>      slots: target, relation, landmark
+    "where_these",  # where are these
+    "where_is",     # where is the <object>         slots: object
+    "knowledge",    # what do you know
+    "bye",          # goodbye
+)
+
+
+@dataclass(frozen=True)
+class Word:
+    """One recognised word and the engine's confidence in it (0..1)."""
+
+    text: str
+    confidence: float
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"text": self.text, "confidence": self.confidence}
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> "Word":
+        return cls(text=str(data["text"]), confidence=float(data["confidence"]))
+
+
+@dataclass(frozen=True)
+class Utterance:
+    """What the tutor said (or typed), as the recogniser heard it."""
+
+    text: str
+    words: tuple[Word, ...] = ()
+    confidence: float = 1.0
+    engine: str = "typed"          # "typed", "vosk", "sphinx"
+    in_grammar: bool = False       # the text is a sentence of the loaded grammar
+    seconds: float = 0.0           # audio duration; 0 for typed text
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "text": self.text,
+            "words": [w.to_dict() for w in self.words],
+            "confidence": self.confidence,
+            "engine": self.engine,
+            "in_grammar": self.in_grammar,
+            "seconds": self.seconds,
+        }
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> "Utterance":
+        return cls(
+            text=str(data["text"]),
+            words=tuple(Word.from_dict(w) for w in data.get("words", ())),
+            confidence=float(data.get("confidence", 1.0)),
+            engine=str(data.get("engine", "typed")),
+            in_grammar=bool(data.get("in_grammar", False)),
+            seconds=float(data.get("seconds", 0.0)),
+        )
+
+
+@dataclass(frozen=True)
+class Intent:
+    """What the tutor meant: one of ``INTENTS`` plus its slots."""
+
+    name: str
+    slots: Mapping[str, str] = field(default_factory=dict)
+    confidence: float = 1.0
+    text: str = ""
+
+    def __post_init__(self) -> None:
+        if self.name not in INTENTS:
+            raise ValueError(f"unknown intent {self.name!r}")
+        object.__setattr__(self, "slots", dict(self.slots))
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"name": self.name, "slots": dict(self.slots),
+                "confidence": self.confidence, "text": self.text}
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> "Intent":
+        return cls(name=str(data["name"]),
+                   slots={str(k): str(v) for k, v in dict(data.get("slots", {})).items()},
+                   confidence=float(data.get("confidence", 1.0)), text=str(data.get("text", "")))
+
+
+@dataclass(frozen=True)
+class ObjectScore:
+    """A name and how well the current view matches it."""
+
+    name: str
+    score: float
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"name": self.name, "score": self.score}
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> "ObjectScore":
+        return cls(name=str(data["name"]), score=float(data["score"]))
+
+
+@dataclass(frozen=True)
+class Recognition:
+    """The recogniser's answer for one region: ranked names, a verdict and a margin.
+
+    ``margin`` is the best score minus the second best (the thesis's correct-next seen from
+    the inside); ``verdict`` is "unknown" when the best score is below the calibrated threshold.
+    """
+
+    ranked: tuple[ObjectScore, ...]
+    verdict: str                      # "known" or "unknown"
+    margin: float = 0.0
+    matches: int = 0                  # matches (or inliers) behind the best score
+
+    @property
+    def name(self) -> str | None:
+        """The recognised name, or None when the verdict is unknown."""
+        if self.verdict != "known" or not self.ranked:
+            return None
+        return self.ranked[0].name
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"ranked": [s.to_dict() for s in self.ranked], "verdict": self.verdict,
+                "margin": self.margin, "matches": self.matches}
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> "Recognition":
+        return cls(ranked=tuple(ObjectScore.from_dict(s) for s in data["ranked"]),
+                   verdict=str(data["verdict"]), margin=float(data.get("margin", 0.0)),
+                   matches=int(data.get("matches", 0)))
+
+
+@dataclass(frozen=True)
+class SystemTurn:
+    """What the agent says back, and which dialogue act that is."""
+
+    act: DialogueAct
+    text: str
+    objects: tuple[ObjectScore, ...] = ()
+    relation: str | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"act": self.act.value, "text": self.text,
+                "objects": [o.to_dict() for o in self.objects], "relation": self.relation}
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> "SystemTurn":
+        return cls(act=DialogueAct(data["act"]), text=str(data["text"]),
+                   objects=tuple(ObjectScore.from_dict(o) for o in data.get("objects", ())),
+                   relation=data.get("relation"))
+
+
+@dataclass(frozen=True)
+class Event:
+    """One report from a stage: the stream the web view and other programs follow."""
+
+    stage: Stage
+    type: str                       # "start", "end", "error", or a stage-specific kind
+    payload: Mapping[str, Any] = field(default_factory=dict)
+    time: float = 0.0
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"stage": self.stage.value, "type": self.type,
+                "payload": dict(self.payload), "time": self.time}
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> "Event":
+        return cls(stage=Stage(data["stage"]), type=str(data["type"]),
+                   payload=dict(data.get("payload", {})), time=float(data.get("time", 0.0)))
+
+
+@dataclass(frozen=True, eq=False)
+class Features:
+    """Local image features of one view: what perception hands to knowledge.
+
+    ``points`` are pixel coordinates (N x 2), ``points_mm`` the matching camera coordinates
+    (N x 3, NaN where depth had no reading), ``descriptors`` SIFT vectors (N x 128).
+    """
+
+    points: np.ndarray
+    points_mm: np.ndarray
+    descriptors: np.ndarray
+
+    def __post_init__(self) -> None:
+        n = len(self.descriptors)
+        if self.points.shape != (n, 2) or self.points_mm.shape != (n, 3):
+            raise ValueError("points, points_mm and descriptors must describe the same keypoints")
+        if n and self.descriptors.ndim != 2:
+            raise ValueError("descriptors must be a 2-D array")
+
+    def __len__(self) -> int:
+        return len(self.descriptors)
+
+    @classmethod
+    def empty(cls, width: int = 128) -> "Features":
+        return cls(np.zeros((0, 2), np.float32), np.zeros((0, 3), np.float32),
+                   np.zeros((0, width), np.float32))
