@@ -1,0 +1,217 @@
+"""WAV files in and out, normalised to what the recognisers take: int16, 16 kHz, mono.
+
+The RIFF chunks are parsed here rather than with the stdlib ``wave`` module because
+``wave`` refuses 32-bit float files and reads header sizes on trust; a file handed in by a
+user (or a fuzzer) must either decode or raise ``AudioError`` with one sentence, and a
+header that claims gigabytes must never make us allocate them.
+"""
+
+from __future__ import annotations
+
+import struct
+from math import gcd
+from pathlib import Path
+
+import numpy as np
+
+from kille_voice.errors import AudioError
+
+TARGET_RATE = 16000
+MAX_SECONDS = 600.0                 # a spoken command is seconds long; refuse hour-long files
+MAX_CHANNELS = 8
+RATE_RANGE = (1000, 384000)
+
+_PCM, _FLOAT, _EXTENSIBLE = 0x0001, 0x0003, 0xFFFE
+# A streaming writer that cannot seek back leaves the data size as a placeholder.
+_UNKNOWN_SIZES = (0, 0xFFFFFFFF)
+
+
+def read_wav(path: str | Path, max_seconds: float = MAX_SECONDS) -> np.ndarray:
+    """Read a PCM or float WAV file as int16 samples at 16 kHz, mono."""
+    samples, rate = read_wav_native(path, max_seconds=max_seconds)
+    return to_pcm16k(samples, rate)
+
+
+def read_wav_native(path: str | Path, max_seconds: float = MAX_SECONDS) -> tuple[np.ndarray, int]:
+    """Read a WAV file as float32 samples in [-1, 1], shape (frames, channels), and its rate."""
+    p = Path(path)
+    try:
+        data = p.read_bytes()
+    except FileNotFoundError:
+        raise AudioError(f"{p} does not exist.") from None
+    except IsADirectoryError:
+        raise AudioError(f"{p} is a directory, not a WAV file.") from None
+    except OSError as exc:
+        raise AudioError(f"{p} cannot be read ({exc.strerror or exc}).") from None
+    return decode_wav(data, name=str(p), max_seconds=max_seconds)
+
+
+def decode_wav(data: bytes, name: str = "the audio", max_seconds: float = MAX_SECONDS
+               ) -> tuple[np.ndarray, int]:
+    """Decode the bytes of a WAV file; see ``read_wav_native``."""
+    if len(data) == 0:
+        raise AudioError(f"{name} is empty.")
+    if len(data) < 12 or data[:4] not in (b"RIFF", b"RIFX") or data[8:12] != b"WAVE":
+        raise AudioError(f"{name} is not a WAV file.")
+    if data[:4] == b"RIFX":
+        raise AudioError(f"{name} is a big-endian WAV file, which is not supported.")
+    fmt = None
+    payload = None
+    pos = 12
+    while pos + 8 <= len(data):
+        chunk_id = data[pos:pos + 4]
+        (size,) = struct.unpack_from("<I", data, pos + 4)
+        body = pos + 8
+        if chunk_id == b"fmt ":
+            if size < 16 or body + size > len(data):
+                raise AudioError(f"{name} has a truncated format header.")
+            fmt = _parse_format(data[body:body + size], name)
+        elif chunk_id == b"data":
+            available = len(data) - body
+            if size in _UNKNOWN_SIZES:
+                size = available
+            elif size > available:
+                raise AudioError(f"{name} is truncated: it declares {size} bytes of audio "
+                                 f"but holds {available}.")
+            payload = data[body:body + size]
+            break
+        pos = body + size + (size & 1)   # chunks are word-aligned
+    if fmt is None:
+        raise AudioError(f"{name} has no format header, so it is not a usable WAV file.")
+    if payload is None:
+        raise AudioError(f"{name} has no audio data.")
+    tag, channels, rate, bits = fmt
+    frame_bytes = channels * bits // 8
+    frames = len(payload) // frame_bytes
+    if frames == 0:
+        raise AudioError(f"{name} holds no audio samples.")
+    if frames / rate > max_seconds:
+        raise AudioError(f"{name} is {frames / rate:.0f} seconds long; the limit is "
+                         f"{max_seconds:.0f} seconds.")
+    samples = _decode_samples(payload[:frames * frame_bytes], tag, bits)
+    samples = samples.reshape(frames, channels)
+    if not np.all(np.isfinite(samples)):
+        raise AudioError(f"{name} contains invalid (NaN or infinite) float samples.")
+    return samples, rate
+
+
+def _parse_format(fmt: bytes, name: str) -> tuple[int, int, int, int]:
+    tag, channels, rate, _byte_rate, _align, bits = struct.unpack_from("<HHIIHH", fmt)
+    if tag == _EXTENSIBLE:
+        if len(fmt) < 40:
+            raise AudioError(f"{name} has a truncated extensible format header.")
+        (tag,) = struct.unpack_from("<H", fmt, 24)   # first two bytes of the sub-format GUID
+    if tag not in (_PCM, _FLOAT):
+        raise AudioError(f"{name} is compressed (format {tag:#06x}); only PCM and float WAV "
+                         "files are supported.")
+    if not 1 <= channels <= MAX_CHANNELS:
+        raise AudioError(f"{name} claims {channels} channels; 1 to {MAX_CHANNELS} are supported.")
+    if not RATE_RANGE[0] <= rate <= RATE_RANGE[1]:
+        raise AudioError(f"{name} claims a sample rate of {rate} Hz, which is not a real "
+                         "audio rate.")
+    allowed = (32,) if tag == _FLOAT else (8, 16, 24, 32)
+    if bits not in allowed:
+        kind = "float" if tag == _FLOAT else "integer"
+        raise AudioError(f"{name} uses {bits}-bit {kind} samples, which are not supported.")
+    return tag, channels, rate, bits
+
+
+def _decode_samples(raw: bytes, tag: int, bits: int) -> np.ndarray:
+    if tag == _FLOAT:
+        return np.frombuffer(raw, "<f4").astype(np.float32)
+    if bits == 8:                       # 8-bit WAV is unsigned, centred on 128
+        return (np.frombuffer(raw, np.uint8).astype(np.float32) - 128.0) / 128.0
+    if bits == 16:
+        return np.frombuffer(raw, "<i2").astype(np.float32) / 32768.0
+    if bits == 24:
+        b = np.frombuffer(raw, np.uint8).reshape(-1, 3).astype(np.int32)
+        value = b[:, 0] | (b[:, 1] << 8) | (b[:, 2] << 16)
+        value = np.where(value >= 1 << 23, value - (1 << 24), value)
+        return value.astype(np.float32) / float(1 << 23)
+    return (np.frombuffer(raw, "<i4").astype(np.float64) / float(1 << 31)).astype(np.float32)
+
+
+def to_pcm16k(samples: np.ndarray, rate: int) -> np.ndarray:
+    """Down-mix float samples (frames[, channels]) and resample them to int16 at 16 kHz."""
+    mono = samples.mean(axis=1) if samples.ndim == 2 else samples
+    mono = resample(mono.astype(np.float64), rate, TARGET_RATE)
+    return np.clip(np.round(mono * 32768.0), -32768, 32767).astype(np.int16)
+
+
+def resample(signal: np.ndarray, from_rate: int, to_rate: int) -> np.ndarray:
+    """Band-limited polyphase resampling (an anti-alias filter, not sample dropping)."""
+    if from_rate == to_rate or len(signal) == 0:
+        return signal
+    from scipy.signal import resample_poly   # scipy arrives with scikit-learn
+
+    g = gcd(int(from_rate), int(to_rate))
+    return resample_poly(signal, to_rate // g, from_rate // g)
+
+
+def write_wav(path: str | Path, samples: np.ndarray, rate: int = TARGET_RATE,
+              bits: int = 16, float_format: bool = False) -> Path:
+    """Write samples (int16, or float in [-1, 1]; shape (n,) or (n, channels)) as a WAV file.
+
+    ``bits`` 8/16/24/32 for integer PCM; ``float_format`` writes 32-bit IEEE float.
+    The file is written to a temporary name and renamed, so a reader never sees half a file.
+    """
+    p = Path(path)
+    x = np.asarray(samples)
+    x = x.astype(np.float64) / 32768.0 if x.dtype == np.int16 else x.astype(np.float64)
+    if x.ndim == 1:
+        x = x[:, None]
+    channels = x.shape[1]
+    x = np.clip(x, -1.0, 1.0)
+    if float_format:
+        raw, tag, bits = x.astype("<f4").tobytes(), _FLOAT, 32
+    elif bits == 8:
+        raw, tag = np.clip(np.round(x * 127.0 + 128.0), 0, 255).astype(np.uint8).tobytes(), _PCM
+    elif bits == 16:
+        raw, tag = np.clip(np.round(x * 32767.0), -32768, 32767).astype("<i2").tobytes(), _PCM
+    elif bits == 24:
+        v = np.clip(np.round(x * 8388607.0), -8388608, 8388607).astype(np.int32).ravel()
+        raw = np.stack([v & 0xFF, (v >> 8) & 0xFF, (v >> 16) & 0xFF], 1).astype(np.uint8).tobytes()
+        tag = _PCM
+    elif bits == 32:
+        raw = np.round(x * 2147483647.0).astype("<i4").tobytes()
+        tag = _PCM
+    else:
+        raise ValueError(f"bits must be 8, 16, 24 or 32, not {bits}")
+    align = channels * bits // 8
+    header = struct.pack("<4sI4s4sIHHIIHH4sI", b"RIFF", 36 + len(raw), b"WAVE", b"fmt ", 16,
+                         tag, channels, rate, rate * align, align, bits, b"data", len(raw))
+    tmp = p.with_name(p.name + ".part")
+    tmp.write_bytes(header + raw + (b"\0" if len(raw) & 1 else b""))
+    tmp.replace(p)
+    return p
+
+
+def rms_dbfs(pcm: np.ndarray) -> float:
+    """Loudness of int16 samples in dB relative to full scale (-inf dB never returned: -120)."""
+    if len(pcm) == 0:
+        return -120.0
+    rms = float(np.sqrt(np.mean((pcm.astype(np.float64) / 32768.0) ** 2)))
+    return max(-120.0, 20.0 * np.log10(rms)) if rms > 0 else -120.0
+
+
+def voiced_seconds(pcm: np.ndarray, threshold_dbfs: float = -40.0, frame_ms: int = 20,
+                   rate: int = TARGET_RATE) -> float:
+    """Seconds of frames louder than ``threshold_dbfs`` (a plain energy detector)."""
+    n = rate * frame_ms // 1000
+    frames = len(pcm) // n
+    if frames == 0:
+        return 0.0
+    x = pcm[:frames * n].astype(np.float64).reshape(frames, n) / 32768.0
+    energy = 10.0 * np.log10(np.mean(x ** 2, axis=1) + 1e-12)
+    return float(np.count_nonzero(energy > threshold_dbfs)) * frame_ms / 1000.0
+
+
+def is_silent(pcm: np.ndarray, threshold_dbfs: float = -40.0, min_voiced_s: float = 0.15) -> bool:
+    """True when there is nothing to recognise: empty, or under 0.15 s of loud enough frames.
+
+    The agent answers this with "I didn't hear anything" instead of running a recogniser.
+    """
+    return voiced_seconds(pcm, threshold_dbfs) < min_voiced_s
+
+
+NOTHING_HEARD = "I didn't hear anything."
