@@ -1,0 +1,462 @@
+"""Audio in from a microphone: capture, push-to-talk and voice-activity endpointing.
+
+The microphone is captured at the device's own rate (many cards refuse 16 kHz) and each
+finished utterance is resampled to 16 kHz mono int16 in one piece with ``wavio.to_pcm16k``,
+so a spoken sentence reaches the recogniser exactly as a WAV file would: the same
+resampler, and no seams at block boundaries.
+
+Everything that decides *when* speech starts and ends (``VoiceActivityEndpointer``,
+``PushToTalk``) is a plain state machine over samples and timestamps, fed by whichever
+``AudioInput`` is present: ``Microphone`` (sounddevice/PortAudio) or ``WavPlayback``, which
+stands in for the microphone in tests and demos with real recorded audio.
+"""
+
+from __future__ import annotations
+
+import queue
+import time
+from collections import deque
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Iterator, Protocol
+
+import numpy as np
+
+from kille_voice.audio.wavio import read_wav_native, to_pcm16k
+from kille_voice.errors import AudioError
+
+NO_MICROPHONE = "No microphone found, so type your sentences instead."
+
+
+class AudioInput(Protocol):
+    """A source of mono float32 blocks at ``rate`` Hz (a microphone or a stand-in)."""
+
+    rate: int
+
+    def read(self, timeout: float = 0.1) -> np.ndarray | None:
+        """The next block, or None when nothing arrived within ``timeout`` seconds."""
+
+
+# --------------------------------------------------------------------------- devices
+
+def find_input_device(device: int | str | None = None) -> dict:
+    """PortAudio's description of the input device to use; AudioError when there is none."""
+    import sounddevice as sd
+
+    try:
+        info = sd.query_devices(device, kind="input")
+    except (sd.PortAudioError, ValueError) as exc:
+        raise AudioError(_no_microphone(exc)) from None
+    if not info or int(info.get("max_input_channels", 0)) < 1:
+        raise AudioError(NO_MICROPHONE)
+    return dict(info)
+
+
+def _no_microphone(exc: Exception) -> str:
+    # PortAudio says "Error querying device -1" when there is no default input at all.
+    detail = str(exc).strip().rstrip(".")
+    return f"No microphone found ({detail}), so type your sentences instead."
+
+
+class Microphone:
+    """The default (or a chosen) input device, captured at its own rate in mono.
+
+    Opening happens in ``__enter__``, never in the constructor; a missing device raises
+    ``AudioError`` with one sentence the agent can say before falling back to typing.
+    """
+
+    def __init__(self, device: int | str | None = None, block_ms: int = 30,
+                 max_queued_s: float = 5.0):
+        if not 5 <= block_ms <= 500:
+            raise ValueError("block_ms must be between 5 and 500")
+        self.device = device
+        self.block_ms = block_ms
+        self.max_queued_s = max_queued_s
+        self.rate = 0
+        self.name = ""
+        self.overflows = 0
+        self._stream = None
+        self._blocks: queue.Queue[np.ndarray] = queue.Queue()
+
+    def __enter__(self) -> "Microphone":
+        import sounddevice as sd
+
+        info = find_input_device(self.device)
+        self.rate = int(info.get("default_samplerate") or 16000)
+        self.name = str(info.get("name", "microphone"))
+        blocksize = max(1, self.rate * self.block_ms // 1000)
+        self._blocks = queue.Queue(maxsize=max(1, int(self.max_queued_s * 1000 / self.block_ms)))
+        try:
+            self._stream = sd.InputStream(samplerate=self.rate, blocksize=blocksize,
+                                          device=self.device, channels=1, dtype="float32",
+                                          callback=self._callback)
+            self._stream.start()
+        except (sd.PortAudioError, ValueError) as exc:
+            self._close_stream()
+            raise AudioError(f"The microphone {self.name!r} cannot be opened "
+                             f"({str(exc).rstrip('.')}).") from None
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self._close_stream()
+
+    def _close_stream(self) -> None:
+        stream, self._stream = self._stream, None
+        if stream is not None:
+            try:
+                stream.stop()
+            finally:
+                stream.close()
+
+    def _callback(self, indata, frames, time_info, status) -> None:
+        # PortAudio's thread: copy and hand over, never block. When the consumer falls
+        # behind, the oldest audio goes first (the newest is what the tutor is saying now).
+        if status:
+            self.overflows += 1
+        block = indata[:, 0].copy()
+        try:
+            self._blocks.put_nowait(block)
+        except queue.Full:
+            try:
+                self._blocks.get_nowait()
+            except queue.Empty:
+                pass
+            self._blocks.put_nowait(block)
+
+    def read(self, timeout: float = 0.1) -> np.ndarray | None:
+        try:
+            return self._blocks.get(timeout=timeout)
+        except queue.Empty:
+            return None
+
+
+class WavPlayback:
+    """A WAV file (or samples) delivered in blocks the way a microphone delivers them.
+
+    ``realtime=True`` paces the blocks at the audio's own speed, for demos; tests run it
+    as fast as the consumer reads. After the audio, ``trailing_silence_s`` of digital
+    silence follows so an endpointer sees the speech end, then ``read`` returns None.
+    """
+
+    def __init__(self, source: str | Path | np.ndarray, rate: int | None = None,
+                 block_ms: int = 30, realtime: bool = False, trailing_silence_s: float = 1.0):
+        if isinstance(source, (str, Path)):
+            samples, native = read_wav_native(source)
+            self.samples = samples.mean(axis=1).astype(np.float32)
+            self.rate = native
+        else:
+            if rate is None:
+                raise ValueError("rate is required when samples are given")
+            x = np.asarray(source)
+            self.samples = (x.astype(np.float32) / 32768.0 if x.dtype == np.int16
+                            else x.astype(np.float32))
+            self.rate = int(rate)
+        pad = np.zeros(int(trailing_silence_s * self.rate), np.float32)
+        self.samples = np.concatenate([self.samples, pad])
+        self.block = max(1, self.rate * block_ms // 1000)
+        self.realtime = realtime
+        self._pos = 0
+        self._started = 0.0
+
+    @property
+    def finished(self) -> bool:
+        return self._pos >= len(self.samples)
+
+    def read(self, timeout: float = 0.1) -> np.ndarray | None:
+        if self.finished:
+            return None
+        if self.realtime:
+            if not self._started:
+                self._started = time.monotonic()
+            due = self._started + self._pos / self.rate
+            wait = due - time.monotonic()
+            if wait > timeout:
+                time.sleep(timeout)
+                return None
+            if wait > 0:
+                time.sleep(wait)
+        block = self.samples[self._pos:self._pos + self.block]
+        self._pos += self.block
+        return block
+
+
+# ------------------------------------------------------------------------ endpointing
+
+@dataclass(frozen=True)
+class EndpointerSettings:
+    """When a stretch of audio counts as one utterance.
+
+    The detector is energy against a noise floor, the quietest frame of the last
+    ``floor_window_s`` (minimum statistics): a frame is speech when it is ``margin_db``
+    louder than the floor and louder than ``min_dbfs``. Steady noise that switches on (a
+    fan, a hum) first looks loud, but the floor catches up within the window, and a stretch
+    whose voiced frames hardly vary in loudness (``min_variation_db``) is not speech:
+    syllables make speech rise and fall by 10 dB and more.
+    """
+
+    frame_ms: int = 30
+    margin_db: float = 12.0
+    min_dbfs: float = -50.0
+    start_ms: int = 90            # this much speech in a row opens an utterance
+    end_silence_ms: int = 600     # this much non-speech closes it
+    pre_roll_ms: int = 300        # kept from before the start: soft onsets ("f", "th")
+    min_speech_ms: int = 200      # shorter voiced stretches are clicks and coughs
+    max_utterance_s: float = 15.0
+    floor_window_s: float = 1.5
+    min_variation_db: float = 3.0
+
+    def __post_init__(self) -> None:
+        if not 0.2 <= self.floor_window_s <= 30:
+            raise ValueError("floor_window_s must be between 0.2 and 30 seconds")
+        if not 10 <= self.frame_ms <= 100:
+            raise ValueError("frame_ms must be between 10 and 100")
+        if self.margin_db <= 0:
+            raise ValueError("margin_db must be positive")
+        if not -120 < self.min_dbfs < 0:
+            raise ValueError("min_dbfs must be between -120 and 0")
+        for name in ("start_ms", "end_silence_ms", "pre_roll_ms", "min_speech_ms"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"{name} must not be negative")
+        if self.max_utterance_s <= 0:
+            raise ValueError("max_utterance_s must be positive")
+
+
+@dataclass(frozen=True, eq=False)
+class SpeechSegment:
+    """One endpointed utterance: native-rate samples and where it lies in the stream."""
+
+    samples: np.ndarray          # float32 mono at ``rate``
+    rate: int
+    start_s: float
+    end_s: float                 # end of speech (before the closing silence)
+
+    def pcm16k(self) -> np.ndarray:
+        """The utterance as the recognisers take it: int16, 16 kHz, mono."""
+        return to_pcm16k(self.samples, self.rate)
+
+
+class VoiceActivityEndpointer:
+    """Cuts a continuous stream into utterances; feed it blocks of any size.
+
+    ``feed`` returns the utterances that ended inside the block; ``flush`` ends the one in
+    progress (end of stream). Times are seconds since the first sample fed.
+    """
+
+    def __init__(self, rate: int, settings: EndpointerSettings = EndpointerSettings()):
+        if rate <= 0:
+            raise ValueError("rate must be positive")
+        self.rate = int(rate)
+        self.settings = settings
+        self.frame = max(1, self.rate * settings.frame_ms // 1000)
+        self._pending = np.zeros(0, np.float32)
+        self._frames_seen = 0
+        self._floor_db: float | None = None
+        self._recent: deque[float] = deque(
+            maxlen=max(2, int(settings.floor_window_s * 1000 / settings.frame_ms)))
+        self._voiced_energy: list[float] = []
+        self._history: deque[np.ndarray] = deque(
+            maxlen=max(1, settings.pre_roll_ms // settings.frame_ms))
+        self._speech: list[np.ndarray] = []
+        self._in_speech = False
+        self._run = 0            # consecutive speech frames (before start)
+        self._silence = 0        # consecutive non-speech frames (inside an utterance)
+        self._voiced = 0
+        self._start_frame = 0
+        self._last_voiced_frame = 0
+
+    @property
+    def in_speech(self) -> bool:
+        return self._in_speech
+
+    @property
+    def noise_floor_dbfs(self) -> float | None:
+        return self._floor_db
+
+    def feed(self, block: np.ndarray) -> list[SpeechSegment]:
+        x = np.asarray(block)
+        x = x.astype(np.float32) / 32768.0 if x.dtype == np.int16 else x.astype(np.float32)
+        if x.ndim == 2:
+            x = x.mean(axis=1)
+        data = np.concatenate([self._pending, x])
+        done: list[SpeechSegment] = []
+        n = len(data) // self.frame
+        for i in range(n):
+            segment = self._step(data[i * self.frame:(i + 1) * self.frame])
+            if segment is not None:
+                done.append(segment)
+        self._pending = data[n * self.frame:]
+        return done
+
+    def flush(self) -> list[SpeechSegment]:
+        segment = self._close() if self._in_speech else None
+        self._pending = np.zeros(0, np.float32)
+        return [segment] if segment is not None else []
+
+    def _step(self, frame: np.ndarray) -> SpeechSegment | None:
+        s = self.settings
+        index = self._frames_seen
+        self._frames_seen += 1
+        energy = float(10.0 * np.log10(np.mean(frame.astype(np.float64) ** 2) + 1e-12))
+        self._recent.append(energy)
+        self._floor_db = min(self._recent)
+        voiced = energy > max(self._floor_db + s.margin_db, s.min_dbfs)
+        start_frames = max(1, s.start_ms // s.frame_ms)
+        if not self._in_speech:
+            self._history.append(frame)
+            self._run = self._run + 1 if voiced else 0
+            if self._run >= start_frames:
+                self._in_speech = True
+                self._speech = list(self._history)
+                self._start_frame = index - len(self._history) + 1
+                self._voiced = self._run
+                self._voiced_energy = []
+                self._silence = 0
+                self._last_voiced_frame = index
+                self._history.clear()
+            return None
+        self._speech.append(frame)
+        if voiced:
+            self._voiced += 1
+            self._voiced_energy.append(energy)
+            self._silence = 0
+            self._last_voiced_frame = index
+        else:
+            self._silence += 1
+        too_long = len(self._speech) * s.frame_ms >= s.max_utterance_s * 1000
+        if self._silence * s.frame_ms >= s.end_silence_ms or too_long:
+            return self._close()
+        return None
+
+    def _close(self) -> SpeechSegment | None:
+        s = self.settings
+        frames, voiced = self._speech, self._voiced
+        start, last = self._start_frame, self._last_voiced_frame
+        self._speech, self._in_speech, self._run, self._silence, self._voiced = [], False, 0, 0, 0
+        steady = len(self._voiced_energy) > 2 and np.std(self._voiced_energy) < s.min_variation_db
+        if voiced * s.frame_ms < s.min_speech_ms or steady:
+            return None
+        # Keep a little of the closing silence: recognisers want to hear the word end.
+        keep = (last - start + 1) + max(1, 150 // s.frame_ms)
+        samples = np.concatenate(frames[:keep]).astype(np.float32)
+        seconds = self.frame / self.rate
+        return SpeechSegment(samples=samples, rate=self.rate, start_s=start * seconds,
+                             end_s=(last + 1) * seconds)
+
+
+def endpoint(samples: np.ndarray, rate: int, settings: EndpointerSettings = EndpointerSettings(),
+             block: int = 1024) -> list[SpeechSegment]:
+    """All utterances in a recording, fed in microphone-sized blocks."""
+    vad = VoiceActivityEndpointer(rate, settings)
+    found: list[SpeechSegment] = []
+    for i in range(0, len(samples), block):
+        found.extend(vad.feed(samples[i:i + block]))
+    return found + vad.flush()
+
+
+# ----------------------------------------------------------------------- push-to-talk
+
+@dataclass(frozen=True)
+class PushToTalkSettings:
+    """How key presses become talking.
+
+    A terminal reports no key releases, only presses and, while a key is held, the
+    keyboard's auto-repeat (first repeat after 250-660 ms, then every 30-100 ms). So: a
+    press followed by repeats is a hold, and talking ends when the repeats stop; a single
+    press with no repeat toggles talking on, and the next press toggles it off.
+    """
+
+    repeat_window_s: float = 0.75   # longer than the slowest common auto-repeat delay
+
+    def __post_init__(self) -> None:
+        if not 0.05 <= self.repeat_window_s <= 5.0:
+            raise ValueError("repeat_window_s must be between 0.05 and 5 seconds")
+
+
+class PushToTalk:
+    """Key presses and clock ticks in, "talking or not" out; ``ended`` marks each release."""
+
+    IDLE, PENDING, HELD, TOGGLED = "idle", "pending", "held", "toggled"
+
+    def __init__(self, settings: PushToTalkSettings = PushToTalkSettings()):
+        self.settings = settings
+        self.state = self.IDLE
+        self._last_press = -1e9
+        self._ended = 0
+
+    @property
+    def talking(self) -> bool:
+        return self.state != self.IDLE
+
+    def press(self, t: float) -> None:
+        gap = t - self._last_press
+        window = self.settings.repeat_window_s
+        self._last_press = t
+        if self.state == self.IDLE:
+            if gap > window:          # a repeat of the key that just stopped talking is ignored
+                self.state = self.PENDING
+        elif self.state == self.PENDING:
+            self.state = self.HELD if gap <= window else self.TOGGLED
+            if self.state == self.TOGGLED:   # a second, separate press: stop
+                self._stop()
+        elif self.state == self.TOGGLED:
+            self._stop()
+        # HELD: a repeat, keep talking
+
+    def tick(self, t: float) -> None:
+        quiet = t - self._last_press > self.settings.repeat_window_s
+        if self.state == self.PENDING and quiet:
+            self.state = self.TOGGLED
+        elif self.state == self.HELD and quiet:
+            self._stop()
+
+    def _stop(self) -> None:
+        self.state = self.IDLE
+        self._ended += 1
+
+    def take_ended(self) -> int:
+        """How many talk spells ended since the last call."""
+        ended, self._ended = self._ended, 0
+        return ended
+
+
+class PushToTalkRecorder:
+    """Collects audio while ``PushToTalk`` says talking; yields a segment on each release."""
+
+    def __init__(self, rate: int, ptt: PushToTalk | None = None):
+        self.rate = rate
+        self.ptt = ptt or PushToTalk()
+        self._blocks: list[np.ndarray] = []
+        self._elapsed = 0.0
+        self._start = 0.0
+
+    def feed(self, block: np.ndarray, t: float) -> list[SpeechSegment]:
+        self.ptt.tick(t)
+        out: list[SpeechSegment] = []
+        if self.ptt.take_ended() and self._blocks:
+            out.append(self._segment())
+        if self.ptt.talking:
+            if not self._blocks:
+                self._start = self._elapsed
+            self._blocks.append(np.asarray(block, np.float32))
+        self._elapsed += len(block) / self.rate
+        return out
+
+    def _segment(self) -> SpeechSegment:
+        samples = np.concatenate(self._blocks)
+        self._blocks = []
+        return SpeechSegment(samples=samples, rate=self.rate, start_s=self._start,
+                             end_s=self._start + len(samples) / self.rate)
+
+
+def utterances(source: AudioInput, settings: EndpointerSettings = EndpointerSettings(),
+               stop=lambda: False) -> Iterator[SpeechSegment]:
+    """Endpointed utterances from a live input until ``stop()`` or the input runs dry."""
+    vad = VoiceActivityEndpointer(source.rate, settings)
+    while not stop():
+        block = source.read(0.1)
+        if block is None:
+            if getattr(source, "finished", False):
+                break
+            continue
+        yield from vad.feed(block)
+    yield from vad.flush()

@@ -1,0 +1,199 @@
+"""Microphone capture, voice-activity endpointing and push-to-talk, on real audio.
+
+There is no microphone on the build machines: the "no input device" path runs for real
+through sounddevice/PortAudio, and the endpointer is tested on speech that espeak-ng
+synthesises, embedded in noise at known places.
+"""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+
+import numpy as np
+import pytest
+
+from kille_voice.audio import capture
+from kille_voice.audio.capture import (EndpointerSettings, Microphone, PushToTalk,
+                                       PushToTalkRecorder, PushToTalkSettings, WavPlayback,
+                                       endpoint, utterances)
+from kille_voice.audio.wavio import read_wav_native, resample
+from kille_voice.errors import AudioError
+
+RNG = np.random.default_rng(7)
+
+
+def _has_input_device() -> bool:
+    try:
+        capture.find_input_device()
+    except AudioError:
+        return False
+    return True
+
+
+@pytest.fixture(scope="module")
+def speech(tmp_path_factory):
+    """Two real spoken sentences (espeak-ng), trimmed to their voiced part, and their rate."""
+    if shutil.which("espeak-ng") is None:
+        pytest.fail("espeak-ng is a system dependency of kille-voice (see .ci/run)")
+    out = []
+    for i, text in enumerate(["this is a book", "what do you know"]):
+        path = tmp_path_factory.mktemp("speech") / f"s{i}.wav"
+        subprocess.run(["espeak-ng", "-w", str(path), text], check=True)
+        samples, rate = read_wav_native(path)
+        x = samples[:, 0]
+        loud = np.flatnonzero(np.abs(x) > 0.02)
+        out.append(x[loud[0]:loud[-1] + 1])
+    return out, rate
+
+
+def _noise(seconds: float, rate: int, dbfs: float) -> np.ndarray:
+    return (RNG.standard_normal(int(seconds * rate)) * 10 ** (dbfs / 20)).astype(np.float32)
+
+
+def _embed(parts, rate, noise_dbfs=-60.0):
+    """Noise, speech, noise, speech, noise; returns the stream and the true speech spans."""
+    stream, spans, t = [], [], 0.0
+    for gap, utterance in zip((1.0, 1.3), parts):
+        stream.append(_noise(gap, rate, noise_dbfs))
+        t += gap
+        stream.append(utterance + _noise(len(utterance) / rate, rate, noise_dbfs))
+        spans.append((t, t + len(utterance) / rate))
+        t += len(utterance) / rate
+    stream.append(_noise(1.2, rate, noise_dbfs))
+    return np.concatenate(stream).astype(np.float32), spans
+
+
+@pytest.mark.skipif(_has_input_device(), reason="this machine has a microphone")
+def test_no_input_device_is_one_clear_sentence_from_portaudio():
+    with pytest.raises(AudioError) as info:
+        with Microphone():
+            pass
+    message = str(info.value)
+    assert message.startswith("No microphone found")
+    assert message.endswith("type your sentences instead.")
+    assert "\n" not in message
+
+
+def test_microphone_settings_are_validated_before_any_device_is_touched():
+    with pytest.raises(ValueError):
+        Microphone(block_ms=1)
+
+
+def test_endpointer_finds_both_sentences_where_they_are(speech):
+    parts, rate = speech
+    stream, spans = _embed(parts, rate)
+    found = endpoint(stream, rate)
+    assert len(found) == 2
+    for segment, (start, end) in zip(found, spans):
+        assert abs(segment.start_s - start) < 0.35, (segment.start_s, start)
+        assert abs(segment.end_s - end) < 0.35, (segment.end_s, end)
+        pcm = segment.pcm16k()
+        assert pcm.dtype == np.int16
+        assert abs(len(pcm) / 16000 - len(segment.samples) / rate) < 0.01
+
+
+def test_endpointer_in_louder_steady_noise_still_finds_speech(speech):
+    parts, rate = speech
+    stream, spans = _embed([p * 1.0 for p in parts], rate, noise_dbfs=-45.0)
+    found = endpoint(stream, rate)
+    assert len(found) == 2
+    assert abs(found[0].start_s - spans[0][0]) < 0.4
+
+
+def test_noise_hum_and_clicks_are_not_utterances():
+    rate = 16000
+    t = np.arange(3 * rate) / rate
+    hum = (0.05 * np.sin(2 * np.pi * 50 * t)).astype(np.float32)     # a mains hum starting
+    quiet = _noise(1.0, rate, -65.0)
+    click = np.zeros(rate, np.float32)
+    click[8000:8400] = 0.8                                            # 25 ms click
+    stream = np.concatenate([quiet, hum, click + _noise(1.0, rate, -65), _noise(2.0, rate, -30)])
+    # The hum and the later noise step are steady: the floor adapts; the click is too short.
+    assert endpoint(stream, rate) == []
+
+
+def test_device_rate_audio_played_as_a_microphone_is_resampled_to_16k(speech):
+    parts, rate = speech
+    native = resample(parts[0].astype(np.float64), rate, 44100).astype(np.float32)
+    source = WavPlayback(np.concatenate([_noise(0.5, 44100, -60), native]), rate=44100,
+                         block_ms=20, trailing_silence_s=1.0)
+    found = list(utterances(source))
+    assert len(found) == 1
+    pcm = found[0].pcm16k()
+    assert pcm.dtype == np.int16
+    spoken = len(native) / 44100
+    assert spoken - 0.1 < len(pcm) / 16000 < spoken + 0.7
+
+
+def test_endpointer_cuts_a_monologue_at_the_maximum_length(speech):
+    parts, rate = speech
+    settings = EndpointerSettings(max_utterance_s=0.5)
+    found = endpoint(np.concatenate([_noise(0.5, rate, -60), parts[0], parts[1]]), rate, settings)
+    assert len(found) >= 2
+    assert all(len(s.samples) / rate <= 0.5 + 0.2 for s in found)
+
+
+def test_endpointer_settings_are_validated():
+    with pytest.raises(ValueError):
+        EndpointerSettings(frame_ms=5)
+    with pytest.raises(ValueError):
+        EndpointerSettings(margin_db=0)
+    with pytest.raises(ValueError):
+        PushToTalkSettings(repeat_window_s=0)
+
+
+def test_push_to_talk_tap_toggles_and_the_next_tap_stops():
+    ptt = PushToTalk()
+    ptt.press(0.0)
+    ptt.tick(0.5)
+    assert ptt.talking
+    ptt.tick(2.0)
+    assert ptt.state == PushToTalk.TOGGLED and ptt.talking
+    ptt.press(3.0)
+    assert not ptt.talking
+    assert ptt.take_ended() == 1 and ptt.take_ended() == 0
+
+
+def test_push_to_talk_hold_talks_while_the_key_repeats():
+    ptt = PushToTalk()
+    ptt.press(0.0)
+    for t in np.arange(0.5, 2.0, 0.05):       # auto-repeat after 500 ms, every 50 ms
+        ptt.press(float(t))
+        ptt.tick(float(t))
+    assert ptt.state == PushToTalk.HELD
+    ptt.tick(2.2)
+    assert ptt.talking                        # repeats may just be late
+    ptt.tick(2.8)
+    assert not ptt.talking and ptt.take_ended() == 1
+
+
+def test_push_to_talk_ignores_the_repeats_of_the_press_that_stopped_it():
+    ptt = PushToTalk()
+    ptt.press(0.0)
+    ptt.tick(1.0)
+    ptt.press(2.0)                            # stop ...
+    for t in (2.5, 2.55, 2.6):                # ... with a key held a little too long
+        ptt.press(t)
+    assert not ptt.talking
+    ptt.press(4.0)                            # a fresh press starts again
+    assert ptt.talking
+
+
+def test_push_to_talk_recorder_delivers_what_was_said_while_talking(speech):
+    parts, rate = speech
+    audio = np.concatenate([_noise(1.0, rate, -60), parts[0], _noise(1.0, rate, -60)])
+    recorder = PushToTalkRecorder(rate)
+    block = rate // 50
+    segments = []
+    for i in range(0, len(audio), block):
+        t = i / rate
+        if abs(t - 0.9) < 1e-9 or (0.9 <= t < 0.9 + 1 / 50):
+            recorder.ptt.press(t)             # tap just before speaking
+        if 1.0 + len(parts[0]) / rate + 0.1 <= t < 1.0 + len(parts[0]) / rate + 0.1 + 1 / 50:
+            recorder.ptt.press(t)             # tap again after
+        segments += recorder.feed(audio[i:i + block], t)
+    assert len(segments) == 1
+    seconds = len(segments[0].samples) / rate
+    assert abs(seconds - (len(parts[0]) / rate + 0.2)) < 0.1
+    assert abs(segments[0].start_s - 0.9) < 0.05
