@@ -1,0 +1,330 @@
+"""The tutor's grammar: one JSGF file plus the object and relation vocabulary.
+
+``Grammar`` is a value. Both speech engines take their search from it (``to_jsgf`` for
+PocketSphinx, ``phrases`` for Vosk) and the intent parser reads sentences with ``match``,
+so what can be heard and what is understood never drift apart. Teaching a new name gives
+a new value (``with_vocabulary``); nothing is changed in place.
+
+Tags in the file say what a sentence means: ``{intent=NAME}`` names one of
+``messages.INTENTS`` and ``{slot=NAME}`` marks the words of the unit before it as a slot.
+"""
+
+from __future__ import annotations
+
+import re
+import unicodedata
+from pathlib import Path
+from typing import Iterable, Iterator, Sequence
+
+from kille_voice import config
+from kille_voice.asr import jsgf
+from kille_voice.errors import GrammarError
+from kille_voice.messages import INTENTS, Intent
+
+GRAMMAR_FILE = "kille.jsgf"
+OBJECTS_FILE = "objects.txt"
+RELATIONS_FILE = "relations.tsv"
+VOCABULARY_RULES = ("object", "relation")
+# The relations of the thesis, used when relations.tsv is missing.
+THESIS_RELATIONS = ("to the left of", "to the right of", "in front of", "behind", "near",
+                    "close to")
+# Longer input than this cannot be a command; stop before matching work grows with it.
+MAX_WORDS = 64
+MAX_FILE_BYTES = 4_000_000
+
+# Typed and recognised text is reduced to the grammar's form: "What's this?" -> what is this.
+CONTRACTIONS = {
+    "what's": "what is", "that's": "that is", "it's": "it is", "this's": "this is",
+    "where's": "where is", "here's": "here is", "there's": "there is", "i'm": "i am",
+    "don't": "do not", "didn't": "did not", "doesn't": "does not", "isn't": "is not",
+    "aren't": "are not", "wasn't": "was not", "can't": "cannot", "i've": "i have",
+    "you've": "you have", "what're": "what are", "where're": "where are", "who's": "who is",
+    "let's": "let us", "good-bye": "good bye",
+}
+_APOSTROPHES = str.maketrans({"\u2019": "'", "\u2018": "'", "\u02bc": "'", "`": "'"})
+_NOT_WORD = re.compile(r"[^\w'\-]+")
+_NAME_WORD = re.compile(r"^[\w][\w'\-]*$")
+
+
+def normalize_words(text: str) -> list[str]:
+    """Lower-case words without punctuation, contractions spelled out."""
+    text = unicodedata.normalize("NFKC", str(text)).translate(_APOSTROPHES).casefold()
+    words: list[str] = []
+    for raw in _NOT_WORD.sub(" ", text).split():
+        word = raw.strip("'-_")
+        if not word:
+            continue
+        words.extend(CONTRACTIONS.get(word, word).split())
+    return words
+
+
+def normalize_name(name: str) -> str:
+    """An object or relation name as the grammar and the store spell it."""
+    return " ".join(normalize_words(name))
+
+
+def _valid_name(name: str) -> str | None:
+    clean = " ".join(unicodedata.normalize("NFKC", str(name)).casefold().split())
+    if not clean or len(clean) > 100 or not all(_NAME_WORD.match(w) for w in clean.split()):
+        return None
+    return clean
+
+
+class Grammar:
+    """A loaded grammar with its vocabulary; immutable."""
+
+    def __init__(self, source: jsgf.JsgfGrammar, objects: Sequence[str] = (),
+                 relations: Sequence[str] = ()):
+        self._source = source
+        self._objects = tuple(dict.fromkeys(objects))
+        self._relations = tuple(dict.fromkeys(relations))
+        self._rules: dict[str, jsgf.Expansion] = {
+            name: rule.expansion for name, rule in source.rules.items()}
+        for rule_name, names in zip(VOCABULARY_RULES, (self._objects, self._relations)):
+            self._rules[rule_name] = _choice(names)
+        self._top = _choice_of([jsgf.RuleRef(r.name) for r in source.public_rules])
+        self._max_words = min(MAX_WORDS, jsgf.longest(self._top, self._rules))
+
+    # --- building ---------------------------------------------------------------------
+
+    @classmethod
+    def load(cls, path: str | Path | None = None, objects_path: str | Path | None = None,
+             relations_path: str | Path | None = None) -> "Grammar":
+        """Read a JSGF file (default grammars/kille.jsgf) and its vocabulary files.
+
+        objects.txt and relations.tsv are looked for beside the grammar file, then in the
+        project's grammars/ directory; without relations.tsv the thesis relations are used.
+        """
+        grammar_path = Path(path) if path is not None else config.grammars_dir() / GRAMMAR_FILE
+        text = _read_text(grammar_path)
+        source = jsgf.parse_jsgf(text, str(grammar_path), provided=VOCABULARY_RULES)
+        _check_tags(source)
+        objects = list(_initial_words(source, "object"))
+        relations = list(_initial_words(source, "relation"))
+        obj_file = _beside(grammar_path, objects_path, OBJECTS_FILE)
+        if obj_file is not None:
+            objects += read_objects(obj_file)
+        rel_file = _beside(grammar_path, relations_path, RELATIONS_FILE)
+        if rel_file is not None:
+            relations += read_relations(rel_file)
+        elif not relations:
+            relations += THESIS_RELATIONS
+        return cls(source, objects, relations)
+
+    @classmethod
+    def from_string(cls, text: str, objects: Sequence[str] = (), relations: Sequence[str] = (),
+                    path: str = "<string>") -> "Grammar":
+        source = jsgf.parse_jsgf(text, path, provided=VOCABULARY_RULES)
+        _check_tags(source)
+        return cls(source, list(_initial_words(source, "object")) + [
+            _checked_name(o, "object") for o in objects],
+            list(_initial_words(source, "relation")) + [
+            _checked_name(r, "relation") for r in relations])
+
+    def with_vocabulary(self, objects: Iterable[str] = (),
+                        relations: Iterable[str] = ()) -> "Grammar":
+        """A new grammar whose <object> and <relation> also hold these names."""
+        new_objects = [_checked_name(o, "object") for o in objects]
+        new_relations = [_checked_name(r, "relation") for r in relations]
+        if (set(new_objects) <= set(self._objects)
+                and set(new_relations) <= set(self._relations)):
+            return self
+        return Grammar(self._source, self._objects + tuple(new_objects),
+                       self._relations + tuple(new_relations))
+
+    # --- reading ----------------------------------------------------------------------
+
+    @property
+    def name(self) -> str:
+        return self._source.name
+
+    @property
+    def path(self) -> str | None:
+        return self._source.path
+
+    @property
+    def objects(self) -> tuple[str, ...]:
+        return self._objects
+
+    @property
+    def relations(self) -> tuple[str, ...]:
+        return self._relations
+
+    def sentences(self) -> Iterator[str]:
+        """Every sentence of the grammar, once each (a repeat is expanded once)."""
+        seen: set[tuple[str, ...]] = set()
+        for words in jsgf.expand(self._top, self._rules):
+            if words and words not in seen:
+                seen.add(words)
+                yield " ".join(words)
+
+    def phrases(self) -> list[str]:
+        """Vosk's phrase-list form: every sentence as one string."""
+        return list(self.sentences())
+
+    def vocabulary(self) -> set[str]:
+        """Every word a sentence can contain (what a recogniser's dictionary needs)."""
+        return jsgf.words_of(self._top, self._rules)
+
+    def to_jsgf(self) -> str:
+        """Complete JSGF text with the vocabulary written in, for PocketSphinx."""
+        lines = ["#JSGF V1.0;", "",
+                 f"// Generated by kille-voice from {self.path or 'a grammar string'} with "
+                 f"{len(self._objects)} objects and {len(self._relations)} relations.",
+                 f"grammar {self.name};", ""]
+        public = self._source.public_rules
+        # PocketSphinx searches the first public rule only; several become one.
+        if len(public) > 1:
+            lines.append(f"public <kille_sentence> = {jsgf.render(self._top)};")
+        for name, rule in self._source.rules.items():
+            if name in VOCABULARY_RULES:
+                continue
+            prefix = "public " if rule.public and len(public) == 1 else ""
+            lines.append(f"{prefix}<{name}> = {jsgf.render(rule.expansion)};")
+        for name in VOCABULARY_RULES:
+            lines.append(f"<{name}> = {jsgf.render(self._rules[name])};")
+        return "\n".join(lines) + "\n"
+
+    def match(self, text: str) -> Intent | None:
+        """The intent and slots of an in-grammar sentence; None when it is not one."""
+        words = normalize_words(text)
+        if not words or len(words) > self._max_words:
+            return None
+        for end, captures in jsgf.parses(self._top, self._rules, words):
+            if end != len(words):
+                continue
+            intent, slots = None, {}
+            for tag, start, stop in captures:
+                key, _, value = tag.partition("=")
+                key, value = key.strip(), value.strip()
+                if key == "intent":
+                    intent = value
+                elif key == "slot":
+                    slots[value] = " ".join(words[start:stop])
+            if intent is not None:
+                return Intent(intent, slots, 1.0, " ".join(words))
+        return None
+
+    def __repr__(self) -> str:
+        return (f"Grammar({self.path!r}, objects={len(self._objects)}, "
+                f"relations={len(self._relations)})")
+
+
+# --- helpers ----------------------------------------------------------------------------
+
+def _choice(names: Sequence[str]) -> jsgf.Expansion:
+    options = []
+    for name in names:
+        words = name.split()
+        options.append(jsgf.Word(words[0]) if len(words) == 1 else
+                       jsgf.Sequence_(tuple(jsgf.Word(w) for w in words)))
+    return _choice_of(options)
+
+
+def _choice_of(options: list[jsgf.Expansion]) -> jsgf.Expansion:
+    if not options:
+        return jsgf.RuleRef("VOID")
+    return options[0] if len(options) == 1 else jsgf.Alternatives(tuple(options))
+
+
+def _checked_name(name: str, kind: str) -> str:
+    clean = _valid_name(name)
+    if clean is None:
+        raise GrammarError(f"{str(name)[:60]!r} cannot be an {kind} name of the grammar "
+                           "(use letters, digits, ' and -)" if kind == "object" else
+                           f"{str(name)[:60]!r} cannot be a relation name of the grammar "
+                           "(use letters, digits, ' and -)")
+    return clean
+
+
+def _initial_words(source: jsgf.JsgfGrammar, rule_name: str) -> Iterator[str]:
+    """Names written into the file's own <object>/<relation> rule, if it lists any."""
+    rule = source.rules.get(rule_name)
+    if rule is None:
+        return
+    for words in jsgf.expand(rule.expansion, {}):
+        if words:
+            yield " ".join(words)
+
+
+def _check_tags(source: jsgf.JsgfGrammar) -> None:
+    for rule in source.rules.values():
+        for node in jsgf.tagged_nodes(rule.expansion):
+            for tag in node.tags:
+                key, eq, value = tag.partition("=")
+                key, value = key.strip(), value.strip()
+                if key == "intent" and eq and value in INTENTS:
+                    continue
+                if key == "slot" and eq and re.fullmatch(r"[a-z_]+", value):
+                    continue
+                if key == "intent":
+                    raise GrammarError(f"{{{tag}}} names no known intent (known: "
+                                       f"{', '.join(INTENTS)})", source.path, node.line)
+                raise GrammarError(f"{{{tag}}} is not a tag kille-voice knows; write "
+                                   "{intent=NAME} or {slot=NAME}", source.path, node.line)
+    for rule_name in VOCABULARY_RULES:
+        rule = source.rules.get(rule_name)
+        if rule is not None:
+            if any(ref.name not in jsgf.SPECIAL_RULES for ref in jsgf.references(rule.expansion)):
+                raise GrammarError(f"<{rule_name}> may list names only (it is filled from "
+                                   "the vocabulary files)", source.path, rule.line)
+
+
+def _beside(grammar_path: Path, explicit: str | Path | None, filename: str) -> Path | None:
+    if explicit is not None:
+        return Path(explicit)
+    for candidate in (grammar_path.parent / filename, config.grammars_dir() / filename):
+        if candidate.is_file():
+            return candidate
+    return None
+
+
+def _read_text(path: Path) -> str:
+    try:
+        if path.stat().st_size > MAX_FILE_BYTES:
+            raise GrammarError("the file is too large to be a grammar", str(path))
+        return path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise GrammarError("no such file", str(path)) from None
+    except IsADirectoryError:
+        raise GrammarError("this is a directory, not a file", str(path)) from None
+    except UnicodeDecodeError:
+        raise GrammarError("the file is not UTF-8 text", str(path)) from None
+    except OSError as exc:
+        raise GrammarError(f"cannot be read ({exc.strerror or exc})", str(path)) from None
+
+
+def read_objects(path: str | Path) -> list[str]:
+    """Object names, one a line; blank lines and lines starting with # are skipped."""
+    path = Path(path)
+    names = []
+    for number, line in enumerate(_read_text(path).splitlines(), start=1):
+        line = line.strip()
+        if not line or line.startswith("#"):
+            continue
+        clean = _valid_name(line)
+        if clean is None:
+            raise GrammarError(f"{line[:60]!r} cannot be an object name (use letters, digits, "
+                               "' and -)", str(path), number)
+        names.append(clean)
+    return names
+
+
+def read_relations(path: str | Path) -> list[str]:
+    """Relation names from relations.tsv (``relation<TAB>counterpart``, header line first)."""
+    path = Path(path)
+    names = []
+    for number, line in enumerate(_read_text(path).splitlines(), start=1):
+        if not line.strip() or line.lstrip().startswith("#"):
+            continue
+        fields = [f.strip() for f in line.split("\t")]
+        if number == 1 and fields[:2] == ["relation", "counterpart"]:
+            continue
+        if len(fields) != 2:
+            raise GrammarError("expected 'relation<TAB>counterpart'", str(path), number)
+        for field in fields:
+            clean = _valid_name(field)
+            if clean is None:
+                raise GrammarError(f"{field[:60]!r} cannot be a relation name", str(path), number)
+            names.append(clean)
+    return names

@@ -1,0 +1,523 @@
+"""A small JSGF reader: grammar text in, rules of expansions out, errors with file and line.
+
+Only what a finite command grammar needs: words, quoted words, ``<rule>`` references,
+``( )`` groups, ``[ ]`` options, ``|`` alternatives (``/weight/`` accepted and ignored),
+``*`` / ``+`` repeats and ``{tag}`` tags. Imports and recursive rules are refused with a
+clear error, because both engines and the parser need every sentence to be enumerable.
+
+Three pure functions work on the parsed rules: ``expand`` (every sentence), ``parses``
+(every way a word sequence fits a rule, with the tags it passed through) and ``render``
+(JSGF text again, for PocketSphinx).
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, field
+from typing import Iterator, Mapping, Sequence, Union
+
+from kille_voice.errors import GrammarError
+
+SPECIAL_RULES = ("NULL", "VOID")     # JSGF's empty sentence and impossible sentence
+
+
+@dataclass(frozen=True)
+class Word:
+    text: str
+
+
+@dataclass(frozen=True)
+class RuleRef:
+    name: str
+    line: int = field(default=0, compare=False)
+
+
+@dataclass(frozen=True)
+class Sequence_:
+    items: tuple["Expansion", ...]
+
+
+@dataclass(frozen=True)
+class Alternatives:
+    options: tuple["Expansion", ...]
+
+
+@dataclass(frozen=True)
+class Optional_:
+    item: "Expansion"
+
+
+@dataclass(frozen=True)
+class Repeat:
+    item: "Expansion"
+    at_least: int          # 0 for ``*``, 1 for ``+``
+
+
+@dataclass(frozen=True)
+class Tagged:
+    item: "Expansion"
+    tags: tuple[str, ...]
+    line: int = field(default=0, compare=False)
+
+
+Expansion = Union[Word, RuleRef, Sequence_, Alternatives, Optional_, Repeat, Tagged]
+
+
+@dataclass(frozen=True)
+class Rule:
+    name: str
+    expansion: Expansion
+    public: bool = False
+    line: int = 0
+
+
+@dataclass(frozen=True)
+class JsgfGrammar:
+    """The rules of one grammar file, in file order."""
+
+    name: str
+    rules: Mapping[str, Rule]
+    path: str | None = None
+
+    @property
+    def public_rules(self) -> tuple[Rule, ...]:
+        return tuple(r for r in self.rules.values() if r.public)
+
+
+# --- reading -------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class _Tok:
+    kind: str      # word | quoted | ref | tag | weight | punct | header
+    text: str
+    line: int
+
+
+_PUNCT = set(";=|()[]*+")
+_WORD_STOP = set(";=|()[]*+<>{}\"/") | set(" \t\r\n\f\v")
+_RULE_NAME = re.compile(r"^[^\s<>;=|*+()\[\]{}\"/]+$")
+
+
+def _tokens(text: str, path: str | None) -> list[_Tok]:
+    out: list[_Tok] = []
+    i, line, n = 0, 1, len(text)
+    if text.startswith("\ufeff"):
+        i = 1
+    while i < n:
+        c = text[i]
+        if c == "\n":
+            line += 1
+            i += 1
+        elif c.isspace():
+            i += 1
+        elif text.startswith("//", i):
+            j = text.find("\n", i)
+            i = n if j < 0 else j
+        elif text.startswith("/*", i):
+            j = text.find("*/", i + 2)
+            if j < 0:
+                raise GrammarError("a /* comment is never closed with */", path, line)
+            line += text.count("\n", i, j)
+            i = j + 2
+        elif c == "#" and not out:
+            j = text.find(";", i)
+            if j < 0:
+                raise GrammarError("the #JSGF header does not end with ';'", path, line)
+            out.append(_Tok("header", text[i:j], line))
+            line += text.count("\n", i, j)
+            out.append(_Tok("punct", ";", line))
+            i = j + 1
+        elif c in "<{/\"":
+            close = {"<": ">", "{": "}", "/": "/", "\"": "\""}[c]
+            j, start_line = i + 1, line
+            buf = []
+            while j < n and text[j] != close:
+                if text[j] == "\\" and c in "{\"" and j + 1 < n:
+                    j += 1
+                if text[j] == "\n":
+                    if c in "</":
+                        break
+                    line += 1
+                buf.append(text[j])
+                j += 1
+            if j >= n or text[j] != close:
+                what = {"<": "a rule name <...", "{": "a tag {...", "/": "a weight /...",
+                        "\"": "a quoted word \"..."}[c]
+                raise GrammarError(f"{what} is never closed with {close}", path, start_line)
+            kind = {"<": "ref", "{": "tag", "/": "weight", "\"": "quoted"}[c]
+            out.append(_Tok(kind, "".join(buf), start_line))
+            i = j + 1
+        elif c in _PUNCT:
+            out.append(_Tok("punct", c, line))
+            i += 1
+        elif c in "<>{}":
+            raise GrammarError(f"unexpected '{c}'", path, line)
+        else:
+            j = i
+            while j < n and text[j] not in _WORD_STOP:
+                j += 1
+            out.append(_Tok("word", text[i:j], line))
+            i = j
+    return out
+
+
+class _Reader:
+    """Recursive descent over the tokens of one ``... ;`` statement."""
+
+    def __init__(self, toks: Sequence[_Tok], path: str | None, end_line: int):
+        self.toks, self.i, self.path, self.end_line = toks, 0, path, end_line
+
+    def peek(self) -> _Tok | None:
+        return self.toks[self.i] if self.i < len(self.toks) else None
+
+    def error(self, message: str) -> GrammarError:
+        tok = self.peek()
+        return GrammarError(message, self.path, tok.line if tok else self.end_line)
+
+    def is_punct(self, chars: str) -> bool:
+        tok = self.peek()
+        return tok is not None and tok.kind == "punct" and tok.text in chars
+
+    def alternatives(self) -> Expansion:
+        options = [self.weighted_sequence()]
+        while self.is_punct("|"):
+            self.i += 1
+            options.append(self.weighted_sequence())
+        return options[0] if len(options) == 1 else Alternatives(tuple(options))
+
+    def weighted_sequence(self) -> Expansion:
+        tok = self.peek()
+        if tok is not None and tok.kind == "weight":
+            try:
+                float(tok.text)
+            except ValueError:
+                raise self.error(f"weight /{tok.text}/ is not a number") from None
+            self.i += 1
+        items = []
+        while True:
+            unit = self.unit()
+            if unit is None:
+                break
+            items.append(unit)
+        if not items:
+            tok = self.peek()
+            found = "the end of the rule" if tok is None else repr(tok.text)
+            raise self.error(f"expected a word, <rule>, ( or [ but found {found}")
+        return items[0] if len(items) == 1 else Sequence_(tuple(items))
+
+    def unit(self) -> Expansion | None:
+        tok = self.peek()
+        if tok is None:
+            return None
+        if tok.kind == "word":
+            self.i += 1
+            item: Expansion = Word(tok.text.casefold())
+        elif tok.kind == "quoted":
+            self.i += 1
+            words = tok.text.casefold().split()
+            if not words:
+                raise GrammarError("an empty quoted word \"\"", self.path, tok.line)
+            item = Word(words[0]) if len(words) == 1 else Sequence_(tuple(Word(w) for w in words))
+        elif tok.kind == "ref":
+            name = tok.text.strip()
+            if not _RULE_NAME.match(name):
+                raise GrammarError(f"<{tok.text}> is not a valid rule name", self.path, tok.line)
+            self.i += 1
+            item = RuleRef(name, tok.line)
+        elif tok.kind == "punct" and tok.text in "([":
+            self.i += 1
+            inner = self.alternatives()
+            close = ")" if tok.text == "(" else "]"
+            if not self.is_punct(close):
+                raise self.error(f"the '{tok.text}' opened on line {tok.line} is not closed "
+                                 f"with '{close}'")
+            self.i += 1
+            item = inner if tok.text == "(" else Optional_(inner)
+        elif tok.kind == "tag":
+            raise self.error("a {tag} must follow a word, <rule> or group")
+        else:
+            return None
+        while True:
+            tok = self.peek()
+            if tok is not None and tok.kind == "punct" and tok.text in "*+":
+                self.i += 1
+                item = Repeat(item, 0 if tok.text == "*" else 1)
+            elif tok is not None and tok.kind == "tag":
+                tags = []
+                while (tok := self.peek()) is not None and tok.kind == "tag":
+                    tags.append(tok.text.strip())
+                    self.i += 1
+                item = Tagged(item, tuple(tags), tok.line if tok else self.end_line)
+            else:
+                return item
+
+
+def _statements(toks: list[_Tok]) -> Iterator[tuple[list[_Tok], int]]:
+    current: list[_Tok] = []
+    for tok in toks:
+        if tok.kind == "punct" and tok.text == ";":
+            yield current, tok.line
+            current = []
+        else:
+            current.append(tok)
+    if current:
+        raise GrammarError("the last statement does not end with ';'", None, current[0].line)
+
+
+def parse_jsgf(text: str, path: str | None = None,
+               provided: Sequence[str] = ()) -> JsgfGrammar:
+    """Read JSGF text. ``provided`` names rules the caller fills in (vocabulary), so a
+    reference to them is not an error even when the file does not define them."""
+    toks = _tokens(text, path)
+    name = None
+    rules: dict[str, Rule] = {}
+    try:
+        statements = list(_statements(toks))
+    except GrammarError as exc:
+        raise GrammarError(str(exc), path, exc.line) from None
+    for stmt, end_line in statements:
+        if not stmt:
+            raise GrammarError("an empty statement (a ';' on its own)", path, end_line)
+        head = stmt[0]
+        if head.kind == "header":
+            if not re.match(r"^#JSGF\s+V1\.0(\s+\S+){0,2}\s*$", head.text):
+                raise GrammarError("the header must read '#JSGF V1.0;'", path, head.line)
+            continue
+        if head.kind == "word" and head.text == "grammar":
+            if len(stmt) != 2 or stmt[1].kind != "word":
+                raise GrammarError("write the grammar name as 'grammar NAME;'", path, head.line)
+            name = stmt[1].text
+            continue
+        if head.kind == "word" and head.text == "import":
+            raise GrammarError("imports are not supported; put every rule in one file",
+                               path, head.line)
+        public = head.kind == "word" and head.text == "public"
+        rest = stmt[1:] if public else stmt
+        if (len(rest) < 2 or rest[0].kind != "ref" or rest[1].kind != "punct"
+                or rest[1].text != "="):
+            raise GrammarError("expected a rule: '<name> = words ;' (or 'public <name> = ...;')",
+                               path, head.line)
+        rule_name = rest[0].text.strip()
+        if not _RULE_NAME.match(rule_name) or rule_name in SPECIAL_RULES:
+            raise GrammarError(f"<{rule_name}> cannot be defined as a rule", path, rest[0].line)
+        if rule_name in rules:
+            raise GrammarError(f"rule <{rule_name}> is defined twice (first on line "
+                               f"{rules[rule_name].line})", path, rest[0].line)
+        reader = _Reader(rest[2:], path, end_line)
+        expansion = reader.alternatives()
+        if reader.peek() is not None:
+            tok = reader.peek()
+            raise GrammarError(f"unexpected {tok.text!r}; is a '|', ')' or ']' missing?",
+                               path, tok.line)
+        rules[rule_name] = Rule(rule_name, expansion, public, rest[0].line)
+    if not any(r.public for r in rules.values()):
+        raise GrammarError("the grammar has no public rule (write 'public <name> = ...;')",
+                           path, toks[-1].line if toks else 1)
+    grammar = JsgfGrammar(name or "grammar", rules, path)
+    check_references(grammar, provided)
+    return grammar
+
+
+def references(node: Expansion) -> Iterator[RuleRef]:
+    if isinstance(node, RuleRef):
+        yield node
+    elif isinstance(node, (Sequence_, Alternatives)):
+        for child in (node.items if isinstance(node, Sequence_) else node.options):
+            yield from references(child)
+    elif isinstance(node, (Optional_, Repeat, Tagged)):
+        yield from references(node.item)
+
+
+def tagged_nodes(node: Expansion) -> Iterator[Tagged]:
+    if isinstance(node, Tagged):
+        yield node
+    if isinstance(node, (Sequence_, Alternatives)):
+        for child in (node.items if isinstance(node, Sequence_) else node.options):
+            yield from tagged_nodes(child)
+    elif isinstance(node, (Optional_, Repeat, Tagged)):
+        yield from tagged_nodes(node.item)
+
+
+def check_references(grammar: JsgfGrammar, provided: Sequence[str] = ()) -> None:
+    """Every reference names a rule, and no rule reaches itself (grammars stay finite)."""
+    known = set(grammar.rules) | set(SPECIAL_RULES) | set(provided)
+    for rule in grammar.rules.values():
+        for ref in references(rule.expansion):
+            if ref.name not in known:
+                raise GrammarError(f"rule <{ref.name}> is used but never defined",
+                                   grammar.path, ref.line or rule.line)
+    state: dict[str, int] = {}        # 1 = being visited, 2 = done
+
+    def visit(name: str, trail: tuple[str, ...]) -> None:
+        rule = grammar.rules.get(name)
+        if rule is None or state.get(name) == 2:
+            return
+        if state.get(name) == 1:
+            loop = " -> ".join(f"<{n}>" for n in trail[trail.index(name):] + (name,))
+            first = grammar.rules[trail[trail.index(name)]]
+            raise GrammarError(f"rules refer to themselves ({loop}); the grammar must be finite",
+                               grammar.path, first.line)
+        state[name] = 1
+        for ref in references(rule.expansion):
+            visit(ref.name, trail + (name,))
+        state[name] = 2
+
+    for rule_name in grammar.rules:
+        visit(rule_name, ())
+
+
+# --- using ---------------------------------------------------------------------------
+
+RuleTable = Mapping[str, Expansion]
+
+
+def expand(node: Expansion, rules: RuleTable) -> Iterator[tuple[str, ...]]:
+    """Every word sequence of ``node``; a repeat contributes zero (``*``) or one copy."""
+    if isinstance(node, Word):
+        yield (node.text,)
+    elif isinstance(node, RuleRef):
+        if node.name == "NULL":
+            yield ()
+        elif node.name != "VOID":
+            yield from expand(rules[node.name], rules)
+    elif isinstance(node, Tagged):
+        yield from expand(node.item, rules)
+    elif isinstance(node, Optional_):
+        yield ()
+        yield from expand(node.item, rules)
+    elif isinstance(node, Repeat):
+        if node.at_least == 0:
+            yield ()
+        yield from expand(node.item, rules)
+    elif isinstance(node, Alternatives):
+        for option in node.options:
+            yield from expand(option, rules)
+    elif isinstance(node, Sequence_):
+        yield from _expand_sequence(node.items, rules)
+
+
+def _expand_sequence(items: Sequence[Expansion], rules: RuleTable) -> Iterator[tuple[str, ...]]:
+    if not items:
+        yield ()
+        return
+    heads = list(expand(items[0], rules))
+    if not heads:
+        return
+    for tail in _expand_sequence(items[1:], rules):
+        for head in heads:
+            yield head + tail
+
+
+def words_of(node: Expansion, rules: RuleTable) -> set[str]:
+    """Every word that can occur, without expanding the sentences."""
+    out: set[str] = set()
+    seen: set[str] = set()
+
+    def walk(n: Expansion) -> None:
+        if isinstance(n, Word):
+            out.add(n.text)
+        elif isinstance(n, RuleRef):
+            if n.name in rules and n.name not in seen:
+                seen.add(n.name)
+                walk(rules[n.name])
+        elif isinstance(n, (Sequence_, Alternatives)):
+            for child in (n.items if isinstance(n, Sequence_) else n.options):
+                walk(child)
+        else:
+            walk(n.item)
+
+    walk(node)
+    return out
+
+
+def longest(node: Expansion, rules: RuleTable) -> float:
+    """The most words a sentence of ``node`` can have (inf with repeats)."""
+    if isinstance(node, Word):
+        return 1
+    if isinstance(node, RuleRef):
+        return longest(rules[node.name], rules) if node.name in rules else 0
+    if isinstance(node, Sequence_):
+        return sum(longest(i, rules) for i in node.items)
+    if isinstance(node, Alternatives):
+        return max(longest(o, rules) for o in node.options)
+    if isinstance(node, Repeat):
+        return float("inf")
+    return longest(node.item, rules)
+
+
+# One tag passed on the way, with the span of words it covers: (tag, start, end).
+Capture = tuple[str, int, int]
+
+
+def parses(node: Expansion, rules: RuleTable, words: Sequence[str],
+           pos: int = 0) -> Iterator[tuple[int, tuple[Capture, ...]]]:
+    """Every (end position, captured tags) for which ``words[pos:end]`` fits ``node``."""
+    if isinstance(node, Word):
+        if pos < len(words) and words[pos] == node.text:
+            yield pos + 1, ()
+    elif isinstance(node, RuleRef):
+        if node.name == "NULL":
+            yield pos, ()
+        elif node.name != "VOID":
+            yield from parses(rules[node.name], rules, words, pos)
+    elif isinstance(node, Tagged):
+        for end, caps in parses(node.item, rules, words, pos):
+            yield end, caps + tuple((tag, pos, end) for tag in node.tags)
+    elif isinstance(node, Optional_):
+        yield pos, ()
+        yield from parses(node.item, rules, words, pos)
+    elif isinstance(node, Alternatives):
+        for option in node.options:
+            yield from parses(option, rules, words, pos)
+    elif isinstance(node, Sequence_):
+        yield from _parse_sequence(node.items, rules, words, pos)
+    elif isinstance(node, Repeat):
+        yield from _parse_repeat(node, rules, words, pos, 0)
+
+
+def _parse_sequence(items, rules, words, pos):
+    if not items:
+        yield pos, ()
+        return
+    for mid, caps in parses(items[0], rules, words, pos):
+        for end, more in _parse_sequence(items[1:], rules, words, mid):
+            yield end, caps + more
+
+
+def _parse_repeat(node: Repeat, rules, words, pos, count):
+    if count >= node.at_least:
+        yield pos, ()
+    for mid, caps in parses(node.item, rules, words, pos):
+        if mid == pos:        # an empty repetition would loop for ever
+            continue
+        for end, more in _parse_repeat(node, rules, words, mid, count + 1):
+            yield end, caps + more
+
+
+def render(node: Expansion, top: bool = True) -> str:
+    """JSGF text of an expansion (groups parenthesised only where needed)."""
+    if isinstance(node, Word):
+        return node.text if not (_WORD_STOP & set(node.text)) else '"' + node.text + '"'
+    if isinstance(node, RuleRef):
+        return f"<{node.name}>"
+    if isinstance(node, Tagged):
+        inner = render(node.item, top=False)
+        if isinstance(node.item, (Sequence_, Alternatives)):
+            inner = f"({inner})"
+        tags = " ".join("{" + t.replace("}", "\\}") + "}" for t in node.tags)
+        return f"{inner} {tags}"
+    if isinstance(node, Optional_):
+        return f"[{render(node.item)}]"
+    if isinstance(node, Repeat):
+        inner = render(node.item, top=False)
+        if isinstance(node.item, (Sequence_, Alternatives, Tagged)):
+            inner = f"({inner})"
+        return inner + ("*" if node.at_least == 0 else "+")
+    if isinstance(node, Sequence_):
+        parts = []
+        for item in node.items:
+            parts.append(render(item, top=False))
+        return " ".join(parts)
+    text = " | ".join(render(o) for o in node.options)
+    return text if top else f"({text})"
+
