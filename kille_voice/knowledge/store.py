@@ -11,6 +11,7 @@ Arrays are stored as raw little-endian float32 bytes with their shapes; nothing 
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import re
@@ -121,10 +122,12 @@ def blobs_to_features(n: int, width: int, points: bytes, points_mm: bytes,
 class KnowledgeStore:
     """One knowledge database, open for reading and writing; use it as a context manager."""
 
-    def __init__(self, path: str | Path):
+    def __init__(self, path: str | Path, create: bool = True):
         self.path = Path(path)
         self._lock = threading.RLock()
         self._check_file()
+        if not create and not self.path.exists():
+            raise StoreError(f"There is no knowledge database at {self.path} yet.")
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
@@ -436,10 +439,18 @@ class KnowledgeStore:
         return int(sample_id)
 
     def relation_samples(self) -> list[RelationSample]:
-        rows = self._read(
+        with self._lock:
+            try:
+                return self._relation_rows(self._db)
+            except sqlite3.Error as exc:
+                raise self._db_error(exc) from None
+
+    @staticmethod
+    def _relation_rows(db: sqlite3.Connection) -> list[RelationSample]:
+        rows = db.execute(
             "SELECT r.id, r.relation, t.name, l.name, r.dx, r.dy, r.dz FROM relation_samples r "
             "JOIN objects t ON t.id = r.target_id JOIN objects l ON l.id = r.landmark_id "
-            "ORDER BY r.id")
+            "ORDER BY r.id").fetchall()
         return [RelationSample(int(i), rel, t, l, (float(x), float(y), float(z)))
                 for i, rel, t, l, x, y, z in rows]
 
@@ -498,12 +509,74 @@ class KnowledgeStore:
         rows = self._read("PRAGMA integrity_check")
         return "; ".join(str(r[0]) for r in rows)
 
+    def add_many(self, samples: list[tuple[str, Features, dict, float]],
+                 relation_samples: list[tuple[str, str, str, tuple[float, float, float]]],
+                 empty_objects: tuple[str, ...] = (), kind: str = "imported",
+                 skip_duplicates: bool = True) -> dict[str, int]:
+        """Add many samples and relation samples in ONE transaction (all of them or none).
+
+        Input is expected to be validated already (bundle.py does that). A sample identical
+        to one already stored under the same name is skipped, so importing twice is harmless.
+        Returns counts of what was added and skipped.
+        """
+        prepared = [(normalize_name(name), features_to_blobs(f), to_json(dict(view), "view"),
+                     float(created)) for name, f, view, created in samples]
+        relations = [(normalize_name(r, "relation name"), normalize_name(t), normalize_name(l),
+                      tuple(float(v) for v in vec)) for r, t, l, vec in relation_samples]
+        if any(len(vec) != 3 or not all(map(math.isfinite, vec)) for *_, vec in relations):
+            raise StoreError("A relation sample's vector must be three finite numbers.")
+        added = skipped = added_rel = skipped_rel = 0
+        with self._transaction() as db:
+            for name in empty_objects:
+                self._ensure(db, normalize_name(name))
+            seen: dict[int, set[bytes]] = {}
+            for name, (n, width, pts, pts_mm, desc), view, created in prepared:
+                object_id = self._ensure(db, name)
+                if object_id not in seen:
+                    seen[object_id] = {_digest(*row) for row in db.execute(
+                        "SELECT points, points_mm, descriptors FROM samples WHERE object_id = ?",
+                        (object_id,))} if skip_duplicates else set()
+                digest = _digest(pts, pts_mm, desc)
+                if digest in seen[object_id]:
+                    skipped += 1
+                    continue
+                seen[object_id].add(digest)
+                db.execute("INSERT INTO samples (object_id, keypoints, width, points, points_mm, "
+                           "descriptors, view, created) VALUES (?, ?, ?, ?, ?, ?, ?, ?)",
+                           (object_id, n, width, pts, pts_mm, desc, view, created))
+                added += 1
+            existing = {(r.relation, r.target, r.landmark, r.vector)
+                        for r in self._relation_rows(db)} if skip_duplicates else set()
+            for relation, target, landmark, vector in relations:
+                key = (relation, target, landmark, vector)
+                if key in existing:
+                    skipped_rel += 1
+                    continue
+                existing.add(key)
+                db.execute("INSERT INTO relation_samples (relation, target_id, landmark_id, dx, "
+                           "dy, dz, created) VALUES (?, ?, ?, ?, ?, ?, ?)",
+                           (relation, self._require(db, target), self._require(db, landmark),
+                            *vector, time.time()))
+                added_rel += 1
+            result = {"samples": added, "skipped_samples": skipped,
+                      "relation_samples": added_rel, "skipped_relation_samples": skipped_rel}
+            self._history(db, kind, result)
+        return result
+
     def counts(self) -> dict[str, int]:
         """How much is stored: objects, samples, relation samples, history events."""
         result = {}
         for table in ("objects", "samples", "relation_samples", "history"):
             result[table] = int(self._read(f"SELECT COUNT(*) FROM {table}")[0][0])
         return result
+
+
+def _digest(*blobs: bytes) -> bytes:
+    h = hashlib.sha256()
+    for blob in blobs:
+        h.update(len(blob).to_bytes(8, "little"))
+        h.update(blob)
+    return h.digest()
 
 
 def _statements(script: str) -> list[str]:

@@ -1,0 +1,343 @@
+"""Export and import of knowledge as a portable file that is safe to take from a stranger.
+
+The file is a gzip-compressed JSON document (plain JSON is read too)::
+
+    {"format": "kille-voice-knowledge", "version": 1, "exported": <unix time>,
+     "objects": [{"name": "book", "samples": [{"keypoints": N, "width": 128,
+                  "points": <base64 float32 N x 2>, "points_mm": <base64 float32 N x 3>,
+                  "descriptors": <base64 float32 N x width>, "view": {...}, "created": t}]}],
+     "relation_samples": [{"relation": "left of", "target": "bottle", "landmark": "book",
+                           "vector": [dx, dy, dz]}]}
+
+Arrays are raw little-endian float32, so reading one can never run code (no pickle, no eval).
+An import reads at most ``ImportLimits`` of everything, checks the whole document against the
+layout above, and only then writes it in one transaction: a bad file changes nothing.
+"""
+
+from __future__ import annotations
+
+import base64
+import binascii
+import gzip
+import json
+import math
+import os
+import tempfile
+import time
+import zlib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from kille_voice.errors import StoreError
+from kille_voice.knowledge.store import (KnowledgeStore, MAX_NAME_LENGTH, features_to_blobs,
+                                         normalize_name)
+from kille_voice.messages import Features
+
+FORMAT_NAME = "kille-voice-knowledge"
+FORMAT_VERSION = 1
+GZIP_MAGIC = b"\x1f\x8b"
+
+
+@dataclass(frozen=True)
+class ImportLimits:
+    """The most an import will read; anything larger is refused before it is parsed."""
+
+    max_file_bytes: int = 512 * 1024 * 1024        # on disk (compressed)
+    max_json_bytes: int = 1024 * 1024 * 1024       # after decompression
+    max_objects: int = 10_000
+    max_samples: int = 100_000
+    max_keypoints: int = 20_000                    # per sample
+    max_width: int = 1024                          # descriptor length
+    max_relation_samples: int = 100_000
+    max_view_bytes: int = 16 * 1024                # one sample's view metadata as JSON
+    max_coordinate: float = 1e7                    # |mm| or |px|; a wall is not 10 km away
+
+    def __post_init__(self) -> None:
+        for name, value in vars(self).items():
+            if not value > 0:
+                raise ValueError(f"ImportLimits.{name} must be positive")
+
+
+def export_bundle(store: KnowledgeStore, path: str | Path) -> dict[str, int]:
+    """Write everything ``store`` knows to ``path``; returns what was written."""
+    path = Path(path)
+    by_name: dict[str, list[dict]] = {o.name: [] for o in store.objects()}
+    for sample in store.samples():
+        n, width, pts, pts_mm, desc = features_to_blobs(sample.features)
+        by_name.setdefault(sample.name, []).append({
+            "keypoints": n, "width": width, "points": _b64(pts), "points_mm": _b64(pts_mm),
+            "descriptors": _b64(desc), "view": sample.view, "created": sample.created})
+    relations = [{"relation": r.relation, "target": r.target, "landmark": r.landmark,
+                  "vector": list(r.vector)} for r in store.relation_samples()]
+    document = {"format": FORMAT_NAME, "version": FORMAT_VERSION, "exported": time.time(),
+                "objects": [{"name": name, "samples": samples}
+                            for name, samples in sorted(by_name.items())],
+                "relation_samples": relations}
+    data = gzip.compress(json.dumps(document, allow_nan=False).encode("utf-8"), mtime=0)
+    _write_atomically(path, data)
+    return {"objects": len(by_name), "samples": sum(len(s) for s in by_name.values()),
+            "relation_samples": len(relations), "bytes": len(data)}
+
+
+def import_bundle(store: KnowledgeStore, path: str | Path,
+                  limits: ImportLimits = ImportLimits()) -> dict[str, int]:
+    """Add the knowledge in ``path`` to ``store``, all of it or (on any problem) none of it."""
+    path = Path(path)
+    bundle = read_bundle(path, limits)
+    result = store.add_many(bundle.samples, bundle.relation_samples,
+                            empty_objects=bundle.names, kind="imported")
+    return {"objects": len(bundle.names), **result}
+
+
+@dataclass(frozen=True)
+class Bundle:
+    """A validated export: ready to write, nothing left to check."""
+
+    names: tuple[str, ...]
+    samples: list[tuple[str, Features, dict, float]]
+    relation_samples: list[tuple[str, str, str, tuple[float, float, float]]]
+
+
+def read_bundle(path: Path, limits: ImportLimits = ImportLimits()) -> Bundle:
+    """Read and validate an export file completely; raises StoreError naming the problem."""
+    raw = _read_limited(path, limits)
+    try:
+        document = json.loads(raw.decode("utf-8"), object_pairs_hook=_no_duplicate_keys,
+                              parse_constant=_no_constants)
+    except (UnicodeDecodeError, ValueError, RecursionError) as exc:
+        reason = exc.args[0] if isinstance(exc, _BundleProblem) else "it is not valid JSON"
+        raise StoreError(f"{path} is not a kille-voice export ({reason}).") from None
+    try:
+        return _validate(document, limits)
+    except _NewerFormat as newer:
+        raise StoreError(f"{path} was exported by a newer kille-voice (format version "
+                         f"{newer.args[0]}; this version reads up to {FORMAT_VERSION}); "
+                         "upgrade kille-voice to import it.") from None
+    except _BundleProblem as problem:
+        raise StoreError(f"{path} is not a valid kille-voice export: {problem.args[0]}.") from None
+    except StoreError as exc:
+        raise StoreError(f"{path} is not a valid kille-voice export: "
+                         f"{str(exc).rstrip('.')}.") from None
+
+
+class _BundleProblem(ValueError):
+    """One thing wrong with a document; becomes the end of the StoreError sentence."""
+
+
+class _NewerFormat(Exception):
+    """The document's version is above FORMAT_VERSION."""
+
+
+def _read_limited(path: Path, limits: ImportLimits) -> bytes:
+    try:
+        size = path.stat().st_size
+        if path.is_dir():
+            raise StoreError(f"{path} is a folder, not a kille-voice export.")
+        if size > limits.max_file_bytes:
+            raise StoreError(f"{path} is too large to import ({size} bytes; "
+                             f"the limit is {limits.max_file_bytes}).")
+        with open(path, "rb") as handle:
+            head = handle.read(2)
+            handle.seek(0)
+            if head != GZIP_MAGIC:
+                if size > limits.max_json_bytes:
+                    _too_big(path, limits)
+                return handle.read()
+            # Decompress in bounded steps: a small "zip bomb" must not fill memory.
+            with gzip.GzipFile(fileobj=handle) as unzip:
+                chunks, total = [], 0
+                while chunk := unzip.read(1 << 20):
+                    total += len(chunk)
+                    if total > limits.max_json_bytes:
+                        _too_big(path, limits)
+                    chunks.append(chunk)
+                return b"".join(chunks)
+    except FileNotFoundError:
+        raise StoreError(f"There is no export file {path}.") from None
+    except (OSError, EOFError, zlib.error) as exc:
+        # gzip raises BadGzipFile (an OSError) or EOFError for a truncated stream.
+        reason = "it is truncated" if isinstance(exc, EOFError) else "it cannot be read"
+        raise StoreError(f"{path} is not a kille-voice export ({reason}).") from None
+
+
+def _too_big(path: Path, limits: ImportLimits):
+    raise StoreError(f"{path} is too large to import (more than {limits.max_json_bytes} "
+                     "bytes of data).")
+
+
+def _no_duplicate_keys(pairs: list[tuple[str, Any]]) -> dict:
+    result = {}
+    for key, value in pairs:
+        if key in result:
+            raise _BundleProblem(f"the key {key!r} appears twice")
+        result[key] = value
+    return result
+
+
+def _no_constants(token: str) -> None:
+    raise _BundleProblem(f"it contains {token}, which is not a number")
+
+
+# -- validation ------------------------------------------------------------------------------
+
+def _validate(doc: Any, limits: ImportLimits) -> Bundle:
+    doc = _mapping(doc, "the document", required={"format", "version", "objects"},
+                   optional={"exported", "relation_samples"})
+    if doc["format"] != FORMAT_NAME:
+        raise _BundleProblem(f"its format is {str(doc['format'])[:40]!r}, not {FORMAT_NAME!r}")
+    version = _integer(doc["version"], "version", 1, 10**9)
+    if version > FORMAT_VERSION:
+        raise _NewerFormat(version)
+    objects = _list(doc["objects"], "objects", limits.max_objects)
+    names: list[str] = []
+    samples: list[tuple[str, Features, dict, float]] = []
+    for i, entry in enumerate(objects):
+        where = f"object {i + 1}"
+        entry = _mapping(entry, where, required={"name", "samples"})
+        name = _name(entry["name"], f"{where}'s name")
+        if name in names:
+            raise _BundleProblem(f"the object {name!r} appears twice")
+        names.append(name)
+        entry_samples = _list(entry["samples"], f"{where}'s samples", limits.max_samples)
+        if len(samples) + len(entry_samples) > limits.max_samples:
+            raise _BundleProblem(f"it holds more than {limits.max_samples} samples")
+        for j, sample in enumerate(entry_samples):
+            samples.append((name, *_sample(sample, f"sample {j + 1} of {name!r}", limits)))
+    relations = []
+    known = set(names)
+    for i, entry in enumerate(_list(doc.get("relation_samples", []), "relation_samples",
+                                    limits.max_relation_samples)):
+        where = f"relation sample {i + 1}"
+        entry = _mapping(entry, where, required={"relation", "target", "landmark", "vector"})
+        relation = _name(entry["relation"], f"{where}'s relation", "relation name")
+        target = _name(entry["target"], f"{where}'s target")
+        landmark = _name(entry["landmark"], f"{where}'s landmark")
+        for role, value in (("target", target), ("landmark", landmark)):
+            if value not in known:
+                raise _BundleProblem(f"{where}'s {role} {value!r} is not among its objects")
+        vector = _list(entry["vector"], f"{where}'s vector", 3)
+        if len(vector) != 3:
+            raise _BundleProblem(f"{where}'s vector must have three numbers")
+        relations.append((relation, target, landmark,
+                          tuple(_number(v, f"{where}'s vector", limits.max_coordinate)
+                                for v in vector)))
+    return Bundle(tuple(names), samples, relations)
+
+
+def _sample(entry: Any, where: str, limits: ImportLimits) -> tuple[Features, dict, float]:
+    entry = _mapping(entry, where, required={"keypoints", "width", "points", "points_mm",
+                                             "descriptors"}, optional={"view", "created"})
+    n = _integer(entry["keypoints"], f"{where}'s keypoints", 0, limits.max_keypoints)
+    width = _integer(entry["width"], f"{where}'s width", 0, limits.max_width)
+    points = _floats(entry["points"], (n, 2), f"{where}'s points")
+    points_mm = _floats(entry["points_mm"], (n, 3), f"{where}'s points_mm")
+    descriptors = _floats(entry["descriptors"], (n, width), f"{where}'s descriptors")
+    # Pixel positions and descriptors are always finite; points_mm is NaN where depth was 0.
+    for label, array, nan_ok in (("points", points, False), ("points_mm", points_mm, True),
+                                 ("descriptors", descriptors, False)):
+        values = array[~np.isnan(array)] if nan_ok else array
+        if not np.all(np.isfinite(values)) or (values.size and
+                                              np.abs(values).max() > limits.max_coordinate):
+            raise _BundleProblem(f"{where}'s {label} hold impossible values")
+    view = entry.get("view", {})
+    if not isinstance(view, dict):
+        raise _BundleProblem(f"{where}'s view must be an object")
+    if len(json.dumps(view)) > limits.max_view_bytes:
+        raise _BundleProblem(f"{where}'s view is larger than {limits.max_view_bytes} bytes")
+    created = _number(entry.get("created", time.time()), f"{where}'s time", 1e11)
+    return Features(points, points_mm, descriptors), view, created
+
+
+def _mapping(value: Any, where: str, required: set[str], optional: set[str] = frozenset()) -> dict:
+    if not isinstance(value, dict):
+        raise _BundleProblem(f"{where} must be a JSON object, not {_kind(value)}")
+    missing = sorted(required - value.keys())
+    if missing:
+        raise _BundleProblem(f"{where} lacks {', '.join(missing)}")
+    extra = sorted(value.keys() - required - optional)
+    if extra:
+        raise _BundleProblem(f"{where} has unexpected {', '.join(extra)[:80]}")
+    return value
+
+
+def _list(value: Any, where: str, most: int) -> list:
+    if not isinstance(value, list):
+        raise _BundleProblem(f"{where} must be a list, not {_kind(value)}")
+    if len(value) > most:
+        raise _BundleProblem(f"{where} has more than {most} entries")
+    return value
+
+
+def _integer(value: Any, where: str, least: int, most: int) -> int:
+    # bool is an int to Python, but true is not a count.
+    if not isinstance(value, int) or isinstance(value, bool):
+        raise _BundleProblem(f"{where} must be a whole number, not {_kind(value)}")
+    if not least <= value <= most:
+        raise _BundleProblem(f"{where} must be between {least} and {most}")
+    return value
+
+
+def _number(value: Any, where: str, most: float) -> float:
+    if not isinstance(value, (int, float)) or isinstance(value, bool):
+        raise _BundleProblem(f"{where} must be a number, not {_kind(value)}")
+    number = float(value)
+    if not math.isfinite(number) or abs(number) > most:
+        raise _BundleProblem(f"{where} holds an impossible number")
+    return number
+
+
+def _name(value: Any, where: str, what: str = "name") -> str:
+    if not isinstance(value, str):
+        raise _BundleProblem(f"{where} must be text, not {_kind(value)}")
+    if len(value) > 4 * MAX_NAME_LENGTH:
+        raise _BundleProblem(f"{where} is longer than {MAX_NAME_LENGTH} characters")
+    return normalize_name(value, what)
+
+
+def _floats(value: Any, shape: tuple[int, int], where: str) -> np.ndarray:
+    if not isinstance(value, str):
+        raise _BundleProblem(f"{where} must be base64 text, not {_kind(value)}")
+    expected = shape[0] * shape[1] * 4
+    # Check the length before decoding, so a huge string is refused without work.
+    if len(value) != 4 * ((expected + 2) // 3):
+        raise _BundleProblem(f"{where} do not hold {shape[0]} x {shape[1]} float32 values")
+    try:
+        data = base64.b64decode(value, validate=True)
+    except (binascii.Error, ValueError):
+        raise _BundleProblem(f"{where} are not valid base64") from None
+    if len(data) != expected:
+        raise _BundleProblem(f"{where} do not hold {shape[0]} x {shape[1]} float32 values")
+    return np.frombuffer(data, dtype="<f4").reshape(shape).astype(np.float32)
+
+
+def _kind(value: Any) -> str:
+    return {dict: "an object", list: "a list", str: "text", bool: "true/false",
+            type(None): "null", int: "a number", float: "a number"}.get(type(value), "something else")
+
+
+def _b64(blob: bytes) -> str:
+    return base64.b64encode(blob).decode("ascii")
+
+
+def _write_atomically(path: Path, data: bytes) -> None:
+    """Write to a temporary file beside ``path`` and rename: never a half-written export."""
+    if path.is_dir():
+        raise StoreError(f"{path} is a folder; give a file name for the export.")
+    folder = path.parent if str(path.parent) else Path(".")
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=folder)
+        try:
+            with os.fdopen(fd, "wb") as handle:
+                handle.write(data)
+                handle.flush()
+                os.fsync(handle.fileno())
+            os.replace(tmp, path)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
+    except OSError as exc:
+        raise StoreError(f"Cannot write the export {path} ({exc.strerror}).") from None
