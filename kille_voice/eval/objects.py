@@ -105,3 +105,263 @@ class ScoreMatrix:
                 cells.append(text)
             lines.append(f"| {name} | " + " | ".join(cells) + " |")
         return "\n".join(lines)
+
+
+# --- recognisers under test ---------------------------------------------------------------
+#
+# A recogniser is taught with a *presentation* (the frames of one teaching act: a single
+# frame in the baseline protocol, a few seconds of the object turning in the rotation one)
+# and scores one test view. Each wraps a matcher from kille_voice.perception.match and
+# refits it lazily, only when it is asked to score after being taught something new.
+
+
+@dataclass(frozen=True, eq=False)
+class Observation:
+    """One view of an object as the recognisers see it: the frame and the object's features."""
+
+    frame: object          # kille_voice.frames.Frame
+    features: object       # kille_voice.messages.Features of the object's region
+
+
+def _scores(recognition) -> dict[str, float]:
+    return {s.name: float(s.score) for s in recognition.ranked}
+
+
+class ThesisRecogniser:
+    """The thesis's Algorithm 1 (``ThesisMatcher``), taught one frame or every frame.
+
+    ``frames="one"`` learns the middle frame of a presentation (the object facing the
+    camera, as the thesis's tutors showed it); ``frames="all"`` learns every frame of it as a
+    separate sample, the obvious way to feed the thesis algorithm a turning object.
+    """
+
+    def __init__(self, frames: str = "one") -> None:
+        if frames not in ("one", "all"):
+            raise ValueError("frames must be 'one' or 'all'")
+        self.frames = frames
+        self.label = "thesis" if frames == "one" else "thesis-all-frames"
+        self._samples: list[tuple[str, object]] = []
+        self._matcher = None
+
+    def teach(self, name: str, presentation: Sequence[Observation]) -> None:
+        chosen = presentation if self.frames == "all" else [presentation[len(presentation) // 2]]
+        self._samples.extend((name, o.features) for o in chosen if len(o.features))
+        self._matcher = None
+
+    def samples(self) -> int:
+        return len(self._samples)
+
+    def scores(self, observation: Observation) -> dict[str, float]:
+        from kille_voice.perception.match import ThesisMatcher
+        if not self._samples:
+            return {}
+        if self._matcher is None:
+            self._matcher = ThesisMatcher().fit(self._samples)
+        return _scores(self._matcher.predict(observation.features))
+
+
+# --- protocols ----------------------------------------------------------------------------
+
+GOAL_ANGLES = (45, 90, 270, 315)     # the issue's rotation goal: these four views together
+ROTATION_GOAL = 0.85
+
+
+@dataclass(frozen=True, eq=False)
+class RecogniserResult:
+    """One recogniser's score matrices, one per condition (round, angle or variant)."""
+
+    label: str
+    matrices: Mapping[str, ScoreMatrix]
+    samples: int                        # samples it had stored at the end
+
+    def correct(self, conditions: Sequence[str]) -> tuple[int, int]:
+        hits = sum(self.matrices[c].correct_count() for c in conditions)
+        return hits, sum(len(self.matrices[c].shown) for c in conditions)
+
+    def accuracy(self, conditions: Sequence[str]) -> float:
+        hits, total = self.correct(conditions)
+        return hits / total if total else 0.0
+
+    def mean_correct_next(self, conditions: Sequence[str]) -> float:
+        values = [v for c in conditions for v in self.matrices[c].correct_next()]
+        return float(np.mean(values)) if values else 0.0
+
+    def per_object_correct_next(self, condition: str) -> dict[str, float]:
+        m = self.matrices[condition]
+        return dict(zip(m.shown, m.correct_next()))
+
+
+@dataclass(frozen=True, eq=False)
+class ProtocolResult:
+    """Everything one protocol run measured, for every recogniser side by side.
+
+    ``conditions`` are the columns of the thesis's figures (rounds, angles, variants);
+    ``scored`` the ones that count towards ``accuracy`` (category: the other objects only,
+    its ``baseline`` condition is the trained object itself, for comparison).
+    """
+
+    protocol: str
+    dataset: str
+    objects: tuple[str, ...]
+    conditions: tuple[str, ...]
+    scored: tuple[str, ...]
+    results: Mapping[str, RecogniserResult]     # by label; the first is the project's
+    primary: str
+    baseline: str
+
+    def condition_key(self, condition: str) -> str:
+        """JSON key of a condition: "45" for yaw045, the name itself otherwise."""
+        if condition.startswith("yaw"):
+            return str(int(condition[3:]))
+        return condition
+
+    def _per_object(self, name: str) -> dict:
+        def mean_cn(r: RecogniserResult) -> float:
+            return float(np.mean([r.per_object_correct_next(c)[name] for c in self.scored]))
+        return {
+            "correct_next": mean_cn(self.results[self.primary]),
+            "baseline_correct_next": mean_cn(self.results[self.baseline]),
+            "by_condition": {label: {self.condition_key(c): r.per_object_correct_next(c)[name]
+                                     for c in self.conditions}
+                             for label, r in self.results.items()},
+        }
+
+    def to_dict(self) -> dict:
+        primary, baseline = self.results[self.primary], self.results[self.baseline]
+        others = [r for label, r in self.results.items() if label not in (self.primary, self.baseline)]
+        hits, total = primary.correct(self.scored)
+        out: dict = {
+            "protocol": self.protocol, "dataset": self.dataset, "objects": list(self.objects),
+            "recogniser": self.primary, "baseline_recogniser": self.baseline,
+            "accuracy": primary.accuracy(self.scored),
+            "baseline_accuracy": baseline.accuracy(self.scored),
+            "correct": hits, "total": total,
+            "baseline_correct": baseline.correct(self.scored)[0],
+            "correct_next": primary.mean_correct_next(self.scored),
+            "baseline_correct_next": baseline.mean_correct_next(self.scored),
+        }
+        for r in others:
+            out[f"{r.label.replace('-', '_')}_accuracy"] = r.accuracy(self.scored)
+        per_key = {"baseline": "per_round", "rotation": "per_angle", "category": "per_variant"}
+        per: dict = {}
+        for c in self.conditions:
+            entry = {"accuracy": primary.accuracy([c]), "baseline_accuracy": baseline.accuracy([c]),
+                     "correct_next": primary.mean_correct_next([c]),
+                     "baseline_correct_next": baseline.mean_correct_next([c])}
+            for r in others:
+                entry[f"{r.label.replace('-', '_')}_accuracy"] = r.accuracy([c])
+            per[self.condition_key(c)] = entry
+        out[per_key[self.protocol]] = per
+        out["per_object"] = {name: self._per_object(name) for name in self.objects}
+        if self.protocol == "rotation":
+            goal = [c for c in self.conditions if int(self.condition_key(c)) in GOAL_ANGLES]
+            out["goal"] = {"angles": list(GOAL_ANGLES), "target": ROTATION_GOAL,
+                           "accuracy": primary.accuracy(goal),
+                           "baseline_accuracy": baseline.accuracy(goal),
+                           "met": primary.accuracy(goal) >= ROTATION_GOAL}
+            for r in others:
+                out["goal"][f"{r.label.replace('-', '_')}_accuracy"] = r.accuracy(goal)
+        if self.protocol == "baseline":
+            out["goal"] = {"target": total, "correct": hits, "met": hits == total}
+        out["recognisers"] = {
+            label: {"samples": r.samples, "accuracy": r.accuracy(self.scored),
+                    "matrices": {self.condition_key(c): r.matrices[c].to_dict()
+                                 for c in self.conditions}}
+            for label, r in self.results.items()}
+        return out
+
+
+def observe(frame, perceiver) -> Observation:
+    """The features of the largest object in ``frame`` (empty when nothing is in the band)."""
+    from kille_voice.messages import Features
+    view = perceiver.perceive(frame)
+    if not view.regions:
+        return Observation(frame, Features.empty())
+    largest = max(range(len(view.regions)), key=lambda i: view.regions[i].area)
+    return Observation(frame, view.features[largest])
+
+
+def default_recognisers(protocol: str) -> list:
+    from kille_voice.eval.project_recogniser import ProjectRecogniser
+    recognisers = [ProjectRecogniser(), ThesisRecogniser("one")]
+    if protocol == "rotation":
+        # the other protocols teach single frames, where "all frames" is the same as "one"
+        recognisers.append(ThesisRecogniser("all"))
+    return recognisers
+
+
+def run_protocol(dataset, protocol: str, recognisers: Sequence | None = None,
+                 perceiver=None, progress=None) -> ProtocolResult:
+    """Run one protocol on an ``ObjectDataset``; ``progress(n)`` is told of every n views done."""
+    from kille_voice.eval.dataset import check_protocol
+    from kille_voice.perception.pipeline import Perceiver
+    check_protocol(protocol)
+    dataset.check(protocol)
+    recognisers = list(recognisers) if recognisers is not None else default_recognisers(protocol)
+    perceiver = perceiver or Perceiver()
+    step = progress or (lambda n: None)
+    names = dataset.objects
+    matrices: dict[str, dict[str, ScoreMatrix]] = {r.label: {} for r in recognisers}
+
+    def look(name: str, view: str) -> Observation:
+        obs = observe(dataset.frame(name, view), perceiver)
+        step(1)
+        return obs
+
+    def test(condition: str, views: Mapping[str, str]) -> None:
+        rows: dict[str, list] = {r.label: [] for r in recognisers}
+        for name in names:
+            obs = Observation(None, look(name, views[name]).features)   # frame no longer needed
+            for r in recognisers:
+                rows[r.label].append((name, r.scores(obs)))
+        for r in recognisers:
+            matrices[r.label][condition] = ScoreMatrix.from_rows(rows[r.label], names)
+
+    def teach_rounds(test_each_round: bool) -> None:
+        for rnd in range(1, 5):
+            for name in names:
+                obs = look(name, f"round{rnd}")
+                for r in recognisers:
+                    r.teach(name, [obs])
+            if test_each_round:
+                test(f"round{rnd}", {n: f"test{rnd}" for n in names})
+
+    if protocol == "baseline":
+        teach_rounds(test_each_round=True)
+        conditions = scored = tuple(f"round{r}" for r in range(1, 5))
+    elif protocol == "category":
+        teach_rounds(test_each_round=False)
+        test("baseline", {n: "test4" for n in names})
+        count = min(len(dataset.series(n, "other")) for n in names)
+        variants = tuple(f"other{i}" for i in range(1, count + 1))
+        for v in variants:
+            test(v, {n: dataset.series(n, "other")[int(v[5:]) - 1] for n in names})
+        conditions, scored = ("baseline",) + variants, variants
+    else:
+        from kille_voice.eval.dataset import TEST_ANGLES
+        for name in names:
+            presentation = [look(name, v) for v in dataset.series(name, "turn")]
+            for r in recognisers:
+                r.teach(name, presentation)
+        conditions = scored = tuple(f"yaw{a:03d}" for a in TEST_ANGLES)
+        for c in conditions:
+            test(c, {n: c for n in names})
+    results = {r.label: RecogniserResult(r.label, matrices[r.label], r.samples())
+               for r in recognisers}
+    return ProtocolResult(protocol=protocol, dataset=str(dataset.root), objects=tuple(names),
+                          conditions=conditions, scored=scored, results=results,
+                          primary=recognisers[0].label,
+                          baseline=recognisers[1].label if len(recognisers) > 1 else recognisers[0].label)
+
+
+def protocol_views(dataset, protocol: str) -> int:
+    """How many views a protocol run reads (for a progress bar's total)."""
+    per_object = {"baseline": 8, "category": 5, "rotation": 8}[protocol]
+    total = 0
+    for name in dataset.objects:
+        total += per_object
+        if protocol == "rotation":
+            total += len(dataset.series(name, "turn"))
+        if protocol == "category":
+            total += min(len(dataset.series(n, "other")) for n in dataset.objects)
+    return total
