@@ -1,0 +1,277 @@
+"""The agent: camera -> perception, (audio -> asr ->) text -> nlu -> dialogue -> tts.
+
+``Agent`` wires the stages together and keeps the transcript; it decides nothing itself
+(that is ``DialoguePolicy``). It is used by ``kille-voice chat`` (typed and scripted
+sessions) and by the live agent (``kille-voice run``). The whole API:
+
+    with Agent.open(db="k.sqlite3", camera="synthetic") as agent:   # or Agent(store, ...)
+        agent.greet()                     -> list[SystemTurn]
+        agent.show(frames)                -> list[SystemTurn]   present a scene (Frame or frames)
+        agent.show_nothing()                                    empty the view
+        agent.look()                      -> list[SystemTurn]   read a frame from the camera
+        agent.handle_text("what is this") -> list[SystemTurn]   a typed turn
+        agent.handle_audio(pcm16k)        -> list[SystemTurn]   a spoken turn (int16, 16 kHz)
+        agent.handle_wav("turn.wav")      -> list[SystemTurn]
+        agent.history                     UserTurn / SystemTurn values, in order
+        agent.finished                    True after "goodbye"
+
+Every stage reports start/end/error events through the one ``events`` callback: camera and
+perception (segmenting a shown frame), asr, nlu, tts here; dialogue, recognition and
+knowledge changes in the policy.
+"""
+
+from __future__ import annotations
+
+from contextlib import ExitStack
+from dataclasses import dataclass
+from typing import Any, Callable, Sequence
+
+import numpy as np
+
+from kille_voice.dialogue.policy import DialoguePolicy
+from kille_voice.dialogue.settings import DialogueSettings
+from kille_voice.events import EventCallback, ignore, stage_events
+from kille_voice.messages import Intent, Stage, SystemTurn, Utterance, Word
+
+
+@dataclass(frozen=True)
+class UserTurn:
+    """What the tutor said and what the parser made of it (None: not understood)."""
+
+    utterance: Utterance
+    intent: Intent | None
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"speaker": "user", "text": self.utterance.text,
+                "intent": self.intent.name if self.intent else None,
+                "slots": dict(self.intent.slots) if self.intent else {},
+                "engine": self.utterance.engine, "confidence": self.utterance.confidence}
+
+
+def system_turn_dict(turn: SystemTurn) -> dict[str, Any]:
+    """A system turn as one line of ``chat --json``."""
+    return {"speaker": "system", **turn.to_dict()}
+
+
+def typed_utterance(text: str) -> Utterance:
+    """Typed text: every word certain."""
+    text = " ".join(str(text).split())
+    return Utterance(text=text, words=tuple(Word(w, 1.0) for w in text.split()),
+                     confidence=1.0, engine="typed")
+
+
+class Agent:
+    """One tutoring session over a knowledge store.
+
+    store: an open KnowledgeStore. camera: an open CameraSource for ``look()`` (optional;
+    scenes can also be given to ``show``). speaker: a tts Speaker, or None to stay silent.
+    engine: an open SpeechEngine, or ``engine_kind`` ("auto", "vosk", "sphinx") to open one
+    on the first spoken turn with the grammar grown by everything learned so far (and
+    reopen it when the vocabulary grows). Components passed in belong to the caller; what
+    the agent opens itself it closes in ``close()``.
+    """
+
+    def __init__(self, store, *, camera=None, speaker=None, engine=None,
+                 engine_kind: str | None = None, parser=None, perceiver=None,
+                 settings: DialogueSettings = DialogueSettings(),
+                 matcher: Callable[[], Any] | None = None,
+                 relation_model: Callable[[], Any] | None = None,
+                 events: EventCallback = ignore) -> None:
+        self.store = store
+        self.camera = camera
+        self.speaker = speaker
+        self.events = events
+        self.policy = DialoguePolicy(store, settings, matcher=matcher,
+                                     relation_model=relation_model, events=events)
+        self.history: list[UserTurn | SystemTurn] = []
+        self.view = None
+        self._engine = engine
+        self._engine_kind = engine_kind
+        self._engine_vocabulary: tuple | None = None
+        self._parser = parser
+        self._perceiver = perceiver
+        self._grammar = None
+        self._owned = ExitStack()
+
+    @classmethod
+    def open(cls, db=None, *, camera: str | None = None, speaker=None,
+             engine_kind: str | None = "auto", events: EventCallback = ignore,
+             settings: DialogueSettings = DialogueSettings(), **kwargs) -> "Agent":
+        """An agent that opens (and will close) its store and camera itself.
+
+        db: path (None: the default database); camera: a source spec such as "synthetic",
+        "kinect" or "recorded:PATH" (None: scenes only through ``show``).
+        """
+        from kille_voice.config import default_db_path
+        from kille_voice.knowledge.store import KnowledgeStore
+
+        owned = ExitStack()
+        try:
+            store = owned.enter_context(KnowledgeStore(default_db_path(db)))
+            source = None
+            if camera:
+                from kille_voice.sources import open_source
+
+                source = owned.enter_context(open_source(camera))
+            agent = cls(store, camera=source, speaker=speaker, engine_kind=engine_kind,
+                        events=events, settings=settings, **kwargs)
+        except BaseException:
+            owned.close()
+            raise
+        agent._owned.push(owned)
+        return agent
+
+    # ------------------------------------------------------------------ session
+
+    @property
+    def finished(self) -> bool:
+        return self.policy.finished
+
+    def greet(self) -> list[SystemTurn]:
+        return self._reply([self.policy.greet()])
+
+    def close(self) -> None:
+        self._owned.close()
+
+    def __enter__(self) -> "Agent":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    # ------------------------------------------------------------------ seeing
+
+    def show(self, frames) -> list[SystemTurn]:
+        """Present a scene (one Frame or a sequence; the last one is the current view).
+
+        Returns the agent's unsolicited turn, if the new scene prompts one ("One of the
+        objects is gnome, the other is box. Please tell me where these things are.").
+        """
+        frames = [frames] if not isinstance(frames, (list, tuple)) else list(frames)
+        if not frames:
+            self.show_nothing()
+            return []
+        with stage_events(self.events, Stage.CAMERA, frames=len(frames)):
+            pass
+        perceiver = self._get_perceiver()
+        with stage_events(self.events, Stage.PERCEPTION, op="segment") as end:
+            self.view = perceiver.perceive(frames[-1])
+            end["regions"] = len(self.view.regions)
+        noticed = self.policy.notice(self.view)
+        return self._reply([noticed] if noticed else [])
+
+    def show_nothing(self) -> None:
+        self.view = None
+
+    def look(self) -> list[SystemTurn]:
+        """Take the camera's next frame as the current view (no camera: nothing happens)."""
+        if self.camera is None:
+            return []
+        with stage_events(self.events, Stage.CAMERA, source=self.camera.name) as end:
+            frame = self.camera.read()
+            end["frame"] = frame is not None
+        if frame is None:
+            return []
+        return self.show(frame)
+
+    # ------------------------------------------------------------------ hearing
+
+    def handle_text(self, text: str) -> list[SystemTurn]:
+        """One typed tutor turn."""
+        return self.handle_utterance(typed_utterance(text))
+
+    def handle_wav(self, path) -> list[SystemTurn]:
+        """One spoken tutor turn from a WAV file (any common PCM form)."""
+        from kille_voice.audio.wavio import read_wav
+
+        with stage_events(self.events, Stage.AUDIO, file=str(path)) as end:
+            pcm = read_wav(path)
+            end["seconds"] = round(len(pcm) / 16000.0, 3)
+        return self.handle_audio(pcm)
+
+    def handle_audio(self, pcm16k: np.ndarray) -> list[SystemTurn]:
+        """One spoken tutor turn: 16 kHz mono int16 samples through the speech engine."""
+        engine = self._get_engine()
+        with stage_events(self.events, Stage.ASR, engine=engine.name) as end:
+            utterance = engine.transcribe(np.asarray(pcm16k, dtype=np.int16))
+            end.update(text=utterance.text, confidence=utterance.confidence)
+        return self.handle_utterance(utterance)
+
+    def handle_utterance(self, utterance: Utterance) -> list[SystemTurn]:
+        """The tutor's turn as heard: parse, respond, speak."""
+        intent = None
+        if utterance.text.strip():
+            with stage_events(self.events, Stage.NLU, text=utterance.text) as end:
+                intent = self._get_parser().parse(
+                    utterance.text, known_objects=self._known_objects(),
+                    known_relations=self._known_relations())
+                end.update(intent=intent.name if intent else None,
+                           slots=dict(intent.slots) if intent else {})
+        self.history.append(UserTurn(utterance, intent))
+        return self._reply([self.policy.respond(intent, utterance, self.view)])
+
+    # ------------------------------------------------------------------ parts
+
+    def _reply(self, turns: Sequence[SystemTurn]) -> list[SystemTurn]:
+        for turn in turns:
+            self.history.append(turn)
+            if self.speaker is not None:
+                with stage_events(self.events, Stage.TTS, text=turn.text):
+                    self.speaker.say(turn.text)
+        return list(turns)
+
+    def _known_objects(self) -> tuple[str, ...]:
+        return tuple(o.name for o in self.store.objects())
+
+    def _known_relations(self) -> tuple[str, ...]:
+        return tuple(name for name, _ in self.store.relations())
+
+    def grammar(self):
+        """The grammar grown by every name and relation learned so far."""
+        from kille_voice.asr.grammar import Grammar
+
+        if self._grammar is None:
+            self._grammar = Grammar.load()
+        return self._grammar.with_vocabulary(objects=self._known_objects(),
+                                             relations=self._known_relations())
+
+    def _get_parser(self):
+        if self._parser is None:
+            from kille_voice.asr.grammar import Grammar
+            from kille_voice.nlu.parse import IntentParser
+
+            if self._grammar is None:
+                self._grammar = Grammar.load()
+            self._parser = IntentParser(self._grammar)
+        return self._parser
+
+    def _get_perceiver(self):
+        if self._perceiver is None:
+            from kille_voice.perception.pipeline import Perceiver
+
+            self._perceiver = Perceiver()
+        return self._perceiver
+
+    def _get_engine(self):
+        if self._engine is not None and self._engine_vocabulary is None:
+            return self._engine                       # given by the caller: used as is
+        if self._engine_kind is None:
+            from kille_voice.errors import AudioError
+
+            raise AudioError("No speech engine is set up, so I can only take typed turns.")
+        vocabulary = (self._known_objects(), self._known_relations())
+        if self._engine is None or vocabulary != self._engine_vocabulary:
+            # The grammar grows with every learned name: reopen so new names are heard.
+            from kille_voice.asr.engine import open_engine
+
+            if self._engine is not None:
+                self._engine.close()
+            self._engine = open_engine(self._engine_kind, grammar=self.grammar())
+            self._engine_vocabulary = vocabulary
+            self._owned.callback(self._close_engine, self._engine)
+        return self._engine
+
+    def _close_engine(self, engine) -> None:
+        if engine is self._engine:
+            engine.close()
+            self._engine = None

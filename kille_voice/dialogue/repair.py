@@ -1,0 +1,60 @@
+"""Catching mishearings before they reach the store (issue 4 §2-3, thesis section 6.1).
+
+The thesis's Sphinx plugin gave every grammar result the same probability, so a misheard
+"boss" was stored as readily as a clear "box". Here the policy asks first when the name was
+heard with low confidence ("Did you say box?") or when a new name sounds like one it already
+knows ("Did you mean box?"). Later repairs (merge, rename) live in the policy itself.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+from kille_voice.dialogue.settings import DialogueSettings
+from kille_voice.messages import Utterance
+
+
+@dataclass(frozen=True)
+class NameCheck:
+    """Why a heard name needs confirming, and what to ask about.
+
+    kind "heard": the name itself was heard unclearly; ask "Did you say <name>?".
+    kind "similar": a new name sounds like the known ``suggestion``; ask "Did you mean it?".
+    """
+
+    kind: str
+    name: str
+    suggestion: str
+    confidence: float
+
+
+def name_confidence(utterance: Utterance, name: str) -> float:
+    """The engine's confidence in the words of ``name`` (their minimum).
+
+    Looks for the name's words as the last matching run in the utterance; falls back to the
+    utterance's overall confidence when the engine gave no word timings (typed text: 1.0).
+    """
+    wanted = name.lower().split()
+    words = [w for w in utterance.words if w.text]
+    texts = [w.text.lower() for w in words]
+    for start in range(len(texts) - len(wanted), -1, -1):
+        if texts[start:start + len(wanted)] == wanted:
+            return min(w.confidence for w in words[start:start + len(wanted)])
+    return float(utterance.confidence)
+
+
+def check_name(name: str, utterance: Utterance, known: Sequence[str],
+               settings: DialogueSettings) -> NameCheck | None:
+    """A reason to confirm ``name`` before storing it, or None when it can be stored."""
+    confidence = name_confidence(utterance, name)
+    if confidence < settings.confirm_below:
+        return NameCheck("heard", name, name, confidence)
+    if settings.warn_sounds_like and name not in known:
+        from kille_voice.nlu.phonetics import sounds_like
+
+        others = [k for k in known if k != name]
+        similar = sounds_like(name, others) if others else None
+        if similar:
+            return NameCheck("similar", name, similar, confidence)
+    return None

@@ -1,0 +1,104 @@
+"""What the agent says, as data: one template per situation.
+
+The policy decides *what* happens and picks a key; the wording lives here so it can be
+changed (or translated) without touching the logic. Templates use ``str.format`` fields;
+``phrase(key, **fields)`` fills them in. The thesis's own wording is kept where it had one
+(sections 3.3 and Appendix A).
+"""
+
+from __future__ import annotations
+
+from typing import Iterable
+
+REPLIES: dict[str, str] = {
+    # session
+    "greet": "Hello, I want to learn some objects!",
+    "bye": "Goodbye! I will remember what you taught me.",
+    # objects
+    "learned": "Ok, I learned {name}.",
+    "recognized": "The object is thought to be {a_name}.",
+    "unknown": "I don't know what this is.",
+    "reinforced": "Ok, I learned {name}.",
+    "unlearned": "Ok, sorry. I forgot about it.",
+    "forgot": "Ok, I forgot all {names}.",
+    "relabeled": "Ok, I learned {name}.",
+    "renamed": "Ok, from now on I call the {old} {a_name}.",
+    "merged": "Ok, everything I knew as {source} is now {target}.",
+    "ask_more": "Could you show me more of {name}?",
+    "ask_name_after_no": "Sorry. What is it then?",
+    "ask_name_again": "Sorry. What is it called?",
+    # confirmation before storing
+    "confirm_heard": "Did you say {name}?",
+    "confirm_similar": "Did you mean {known}?",
+    "kept_new_name": "Ok, I learned {name}, and I will keep it apart from {known}.",
+    # relations
+    "seen_two": "One of the objects is {first}, the other is {second}. "
+                "Please tell me where these things are.",
+    "seen_many": "I see {names}. Please tell me where these things are.",
+    "relation_learned": "Okay, this relation is called '{relation}'.",
+    "relation_described": "The {target} is {relation} the {landmark}.",
+    "relation_reinforced": "Ok, I learned that the {target} is {relation} the {landmark}.",
+    "ask_where": "Sorry. Please tell me where these things are.",
+    "no_relations_yet": "I don't know any relations yet. Please tell me where these things are.",
+    # what do you know
+    "knowledge": "I know {objects}.",
+    "knowledge_relations": "I know {objects}, and the relations {relations}.",
+    "knowledge_empty": "I don't know anything yet. Show me an object and tell me what it is.",
+    # honest answers to input that cannot be acted on (nothing is stored)
+    "not_understood": "Sorry, I didn't understand that. You can say for example "
+                      "'this is a book' or 'what is this'.",
+    "not_heard": "I didn't hear anything.",
+    "nothing_in_view": "I don't see anything. Please hold the object in front of me, "
+                       "between 70 and 100 cm away.",
+    "too_little_detail": "I can't see enough detail on it. Please hold it closer or turn it "
+                         "towards me.",
+    "only_one_object": "I only see one object. Please show me two.",
+    "unknown_in_pair": "One of the objects is {known}, but I don't know the other one. "
+                       "Please show it to me alone and tell me what it is.",
+    "all_unknown_pair": "I don't know these objects yet. Please show them to me one at a "
+                        "time and tell me what they are.",
+    "not_in_view": "I don't see {a_name} here. I see {names}.",
+    "ambiguous_pair": "I see two things I think are {name}, so I can't tell them apart.",
+    "nothing_to_confirm": "I haven't recognised anything yet, so there is nothing to confirm.",
+    "nothing_to_deny": "There is nothing to say no to. What would you like to show me?",
+    "nothing_to_unlearn": "I haven't learned anything yet, so there is nothing to forget.",
+    "nothing_to_relabel": "I haven't learned anything yet. Show me an object and tell me "
+                          "what it is.",
+    "unknown_name": "I don't know anything called {name}.",
+    "same_name": "{name} and {name} are the same name, so there is nothing to merge.",
+}
+
+
+def phrase(key: str, **fields: object) -> str:
+    """The sentence for ``key`` with its fields filled in."""
+    return REPLIES[key].format(**fields)
+
+
+def with_article(name: str) -> str:
+    """'a book', 'an apple' (by first letter; good enough for object names)."""
+    return ("an " if name[:1].lower() in "aeiou" else "a ") + name
+
+
+def plural(name: str) -> str:
+    """'gnomes', 'boxes', 'paint cans' (regular English plural of the last word)."""
+    if name.endswith(("s", "x", "z", "ch", "sh")):
+        return name + "es"
+    if name.endswith("y") and name[-2:-1] not in tuple("aeiou"):
+        return name[:-1] + "ies"
+    return name + "s"
+
+
+def listing(items: Iterable[str]) -> str:
+    """'a', 'a and b', 'a, b and c'."""
+    items = list(items)
+    if len(items) <= 1:
+        return "".join(items)
+    return ", ".join(items[:-1]) + " and " + items[-1]
+
+
+def views(n: int) -> str:
+    return f"{n} view" if n == 1 else f"{n} views"
+
+
+def samples(n: int) -> str:
+    return f"{n} sample" if n == 1 else f"{n} samples"

@@ -1,0 +1,166 @@
+"""What the policy sees: the regions of a view, each with its recognition.
+
+Recognisers are refitted lazily from the knowledge store whenever its revision moves, so a
+sample learned one turn is recognised the next (the thesis retrained its SVC on every sample
+for the same reason). Fitting is the perception and relations owners' business; this module
+only decides *when* to refit and which region the tutor means.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Callable, Sequence
+
+from kille_voice.messages import Features, Recognition
+
+
+@dataclass(frozen=True)
+class SeenObject:
+    """One region of the current view and what the recogniser makes of it."""
+
+    index: int
+    region: Any                      # perception.segment.Region
+    features: Features
+    recognition: Recognition | None  # None: too little detail to recognise
+
+    @property
+    def name(self) -> str | None:
+        return self.recognition.name if self.recognition is not None else None
+
+    @property
+    def score(self) -> float:
+        if self.recognition is None or not self.recognition.ranked:
+            return 0.0
+        return float(self.recognition.ranked[0].score)
+
+    centre: tuple[float, float, float] = (0.0, 0.0, 0.0)  # mm, for relation vectors
+
+
+def view_regions(view) -> list[tuple[Any, Features]]:
+    """(region, features) pairs of a SceneView; empty for None or an empty view."""
+    if view is None:
+        return []
+    return list(zip(view.regions, view.features))
+
+
+def central_index(view) -> int | None:
+    """The region the tutor is presenting: the one nearest the optical axis, then nearest.
+
+    With one object in the depth band this is simply that object; when a hand or a second
+    object intrudes, the thesis's "object in focus" is the one in the middle.
+    """
+    pairs = view_regions(view)
+    if not pairs:
+        return None
+
+    def off_axis(i: int) -> tuple[float, float]:
+        x, y, z = pairs[i][0].centroid_mm
+        lateral = math.hypot(float(x), float(y))
+        return (lateral if math.isfinite(lateral) else math.inf, float(z))
+
+    return min(range(len(pairs)), key=off_axis)
+
+
+def _centre(region, frame) -> tuple[float, float, float]:
+    """The region's centre from all its depth pixels (median), as relations.region_centre
+    computes it, rather than the thesis's 20 best keypoints, whose choice changes with every
+    match and made its relation samples noisy (thesis section 5.2.3)."""
+    from kille_voice.perception.relations import region_centre
+
+    return tuple(float(v) for v in region_centre(region, frame))  # type: ignore[return-value]
+
+
+def min_keypoints() -> int:
+    from kille_voice.perception.pipeline import MIN_KEYPOINTS
+
+    return int(MIN_KEYPOINTS)
+
+
+class StoreRecognizer:
+    """Recognises features against everything in a KnowledgeStore, refitting on change."""
+
+    def __init__(self, store, matcher_factory: Callable[[], Any] | None = None) -> None:
+        self._store = store
+        self._factory = matcher_factory
+        self._matcher = None
+        self._revision: int | None = None
+
+    def _fitted(self):
+        revision = self._store.revision
+        if revision != self._revision:
+            samples = [(s.name, s.features) for s in self._store.samples()]
+            if samples:
+                factory = self._factory
+                if factory is None:
+                    from kille_voice.perception.match import ObjectMatcher as factory
+                self._matcher = factory().fit(samples)
+            else:
+                self._matcher = None
+            self._revision = revision
+        return self._matcher
+
+    def predict(self, features: Features) -> Recognition:
+        matcher = self._fitted()
+        if matcher is None:
+            return Recognition(ranked=(), verdict="unknown")
+        return matcher.predict(features)
+
+    def see(self, view) -> list[SeenObject]:
+        """Every region of ``view`` with its recognition, left to right."""
+        seen = []
+        floor = min_keypoints()
+        for i, (region, features) in enumerate(view_regions(view)):
+            recognition = self.predict(features) if len(features) >= floor else None
+            seen.append(SeenObject(i, region, features, recognition,
+                                   _centre(region, getattr(view, "frame", None))))
+        return seen
+
+
+class StoreRelations:
+    """The relation model of a KnowledgeStore's relation samples, refitted on change.
+
+    Every taught sample also teaches its counterpart ("left of" <-> "right of"), as
+    perception.relations.samples_with_counterparts does (thesis section 6.1).
+    """
+
+    def __init__(self, store, model_factory: Callable[[], Any] | None = None) -> None:
+        self._store = store
+        self._factory = model_factory
+        self._model = None
+        self._landmarks: dict[str, int] = {}
+        self._revision: int | None = None
+
+    def _refit(self) -> None:
+        revision = self._store.revision
+        if revision == self._revision:
+            return
+        from kille_voice.perception.relations import samples_with_counterparts
+
+        self._model = None
+        samples = self._store.relation_samples()
+        self._landmarks = {}
+        for s in samples:
+            self._landmarks[s.landmark] = self._landmarks.get(s.landmark, 0) + 1
+        if samples:
+            X, y = samples_with_counterparts(samples)
+            factory = self._factory
+            if factory is None:
+                from kille_voice.perception.relations import RelationModel as factory
+            self._model = factory().fit(X, y)
+        self._revision = revision
+
+    @property
+    def known(self) -> bool:
+        self._refit()
+        return self._model is not None
+
+    def describe(self, objects: Sequence[tuple[str, tuple[float, float, float]]],
+                 focus: str | None = None) -> tuple[str, str, str]:
+        """(target, relation, landmark) for the named centres; call only when known."""
+        from kille_voice.perception.relations import describe
+
+        self._refit()
+        target, relation, landmark = describe(list(objects), self._model, focus=focus,
+                                              landmark_counts=self._landmarks)
+        return (str(target), str(relation), str(landmark))

@@ -1,0 +1,82 @@
+"""Chat scripts: a tutoring session as a plain-text file, one command a line.
+
+    # comments start with '#'
+    show PREFIX...      present a scene: frame prefixes or directories of frames
+    show nothing        empty the view
+    say TEXT            a typed turn
+    hear FILE.wav       a spoken turn through the speech engine
+
+Paths are taken relative to the current directory, with $VARIABLES and ~ expanded.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Iterable, Iterator
+
+from kille_voice.errors import KilleError
+
+COMMANDS = ("show", "say", "hear")
+
+
+@dataclass(frozen=True)
+class ScriptLine:
+    """One command of a script, with where it came from (for error messages)."""
+
+    command: str            # "show", "say" or "hear"
+    argument: str           # the rest of the line
+    source: str
+    line: int
+
+    @property
+    def where(self) -> str:
+        return f"{self.source}:{self.line}"
+
+    def paths(self) -> list[Path]:
+        """The paths of a show or hear line, variables expanded."""
+        return [Path(os.path.expanduser(os.path.expandvars(p))) for p in self.argument.split()]
+
+
+def parse_line(text: str, source: str = "<stdin>", line: int = 1,
+               default: str | None = None) -> ScriptLine | None:
+    """One line as a command; None for blank and comment lines.
+
+    ``default`` is the command for a line that starts with none of them (interactive
+    sessions take plain text as ``say``); without it such a line is an error.
+    """
+    stripped = text.strip()
+    if not stripped or stripped.startswith("#"):
+        return None
+    word, _, rest = stripped.partition(" ")
+    if word.lower() in COMMANDS:
+        command, argument = word.lower(), rest.strip()
+    elif default is not None:
+        command, argument = default, stripped
+    else:
+        raise KilleError(f"{source}:{line}: unknown command {word!r}; "
+                         "a line is 'show PREFIX...', 'say TEXT', 'hear FILE.wav' or a # comment.")
+    if not argument and command != "say":
+        raise KilleError(f"{source}:{line}: '{command}' needs "
+                         f"{'a frame prefix or nothing' if command == 'show' else 'a WAV file'}.")
+    return ScriptLine(command, argument, source, line)
+
+
+def parse_script(lines: Iterable[str], source: str) -> Iterator[ScriptLine]:
+    for number, text in enumerate(lines, start=1):
+        parsed = parse_line(text, source, number)
+        if parsed is not None:
+            yield parsed
+
+
+def read_script(path: str | Path) -> list[ScriptLine]:
+    """Every command of a script file; a bad line is an error naming file and line."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise KilleError(f"There is no chat script at {path}.") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise KilleError(f"Cannot read the chat script {path} ({exc}).") from None
+    return list(parse_script(text.splitlines(), str(path)))

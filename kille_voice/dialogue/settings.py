@@ -1,0 +1,41 @@
+"""How the dialogue policy behaves: one frozen, validated settings value."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class DialogueSettings:
+    """Knobs of ``DialoguePolicy``.
+
+    initiative_every: at most one unsolicited question (asking for more views, or where
+        the shown objects are) every this many turns; tutors bombarded with questions lose
+        interest (thesis section 1, Cakmak et al. 2010).
+    min_samples: an object with fewer stored views than this is "not known well enough"
+        and the agent asks for more views after recognising it.
+    small_margin: a recognition whose best score beats the runner-up by less than this
+        is unsure (the thesis's correct-next measure seen from the inside).
+    confirm_below: a name heard with a word confidence below this is confirmed
+        ("Did you say box?") before anything is stored.
+    warn_sounds_like: confirm a new name that sounds like a known one ("Did you mean box?").
+    ask_when_shown: when a new scene with two or more known objects appears, ask where
+        they are (Table 1), subject to the same initiative budget.
+    """
+
+    initiative_every: int = 3
+    min_samples: int = 2
+    small_margin: float = 0.05
+    confirm_below: float = 0.6
+    warn_sounds_like: bool = True
+    ask_when_shown: bool = True
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.initiative_every, int) or self.initiative_every < 1:
+            raise ValueError("initiative_every must be a whole number of turns, at least 1")
+        if not isinstance(self.min_samples, int) or self.min_samples < 1:
+            raise ValueError("min_samples must be a whole number, at least 1")
+        if not 0.0 <= self.small_margin <= 1.0:
+            raise ValueError("small_margin must lie between 0 and 1")
+        if not 0.0 <= self.confirm_below <= 1.0:
+            raise ValueError("confirm_below must lie between 0 and 1")
