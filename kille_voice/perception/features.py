@@ -1,0 +1,71 @@
+"""SIFT features of the masked colour image, with each keypoint's camera position in mm."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from kille_voice.frames import Frame
+from kille_voice.messages import Features
+
+
+@dataclass(frozen=True)
+class FeatureSettings:
+    """SIFT settings. ``max_keypoints`` bounds memory per stored sample (0 = no limit)."""
+
+    max_keypoints: int = 600
+    margin_px: int = 8          # context kept around the mask so edge descriptors are stable
+    # Below OpenCV's 0.04: a held-up object is small in a 640x480 frame, and the weaker
+    # keypoints on it still match reliably once RANSAC has removed the chance ones.
+    contrast_threshold: float = 0.03
+
+    def __post_init__(self) -> None:
+        if self.max_keypoints < 0 or self.margin_px < 0:
+            raise ValueError("max_keypoints and margin_px must not be negative")
+        if not 0 < self.contrast_threshold < 1:
+            raise ValueError("contrast_threshold must be between 0 and 1")
+
+
+def extract_features(frame: Frame, mask: np.ndarray | None = None,
+                     settings: FeatureSettings = FeatureSettings()) -> Features:
+    """SIFT (cv2.SIFT_create) on the colour image with everything outside ``mask`` blanked.
+
+    Blanking the background, as the thesis did, keeps wall texture out of the descriptors
+    of keypoints near the object's outline; SIFT runs on the mask's bounding box only.
+    """
+    gray = cv2.cvtColor(frame.rgb, cv2.COLOR_BGR2GRAY)
+    x0, y0 = 0, 0
+    if mask is not None:
+        if mask.shape != gray.shape:
+            raise ValueError("the mask must have the frame's size")
+        if not mask.any():
+            return Features.empty()
+        ys, xs = np.nonzero(mask)
+        m = settings.margin_px
+        y0, y1 = max(0, ys.min() - m), min(gray.shape[0], ys.max() + m + 1)
+        x0, x1 = max(0, xs.min() - m), min(gray.shape[1], xs.max() + m + 1)
+        crop_mask = mask[y0:y1, x0:x1].astype(np.uint8) * 255
+        gray = np.where(crop_mask > 0, gray[y0:y1, x0:x1], 0).astype(np.uint8)
+    else:
+        crop_mask = None
+    sift = cv2.SIFT_create(nfeatures=settings.max_keypoints,
+                           contrastThreshold=settings.contrast_threshold)
+    keypoints, descriptors = sift.detectAndCompute(gray, crop_mask)
+    if descriptors is None or not keypoints:
+        return Features.empty()
+    points = np.array([kp.pt for kp in keypoints], np.float32) + np.float32([x0, y0])
+    return Features(points=points, points_mm=points_mm(frame, points),
+                    descriptors=descriptors.astype(np.float32))
+
+
+def points_mm(frame: Frame, points: np.ndarray) -> np.ndarray:
+    """Camera coordinates (mm) of pixel positions; NaN where depth has no reading."""
+    h, w = frame.depth.shape
+    u = np.clip(np.round(points[:, 0]).astype(int), 0, w - 1)
+    v = np.clip(np.round(points[:, 1]).astype(int), 0, h - 1)
+    z = frame.depth[v, u].astype(np.float64)
+    xyz = frame.intrinsics.backproject(points[:, 0], points[:, 1], z)
+    xyz[z == 0] = np.nan
+    return xyz.astype(np.float32)

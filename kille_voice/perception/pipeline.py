@@ -1,0 +1,65 @@
+"""Frame -> regions -> features: what the dialogue sees of the scene."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from kille_voice.errors import PerceptionError
+from kille_voice.frames import Frame
+from kille_voice.messages import Features
+from kille_voice.perception.features import FeatureSettings, extract_features
+from kille_voice.perception.segment import DepthBand, Region, SegmentSettings, segment
+
+# Fewer keypoints than this cannot be told apart from chance matches (an affine RANSAC
+# fit needs a handful of inliers on top of the 3 it is built from).
+MIN_KEYPOINTS = 20
+
+
+@dataclass(frozen=True, eq=False)
+class SceneView:
+    """One frame, its object regions (left to right) and one Features per region."""
+
+    frame: Frame
+    regions: list[Region] = field(default_factory=list)
+    features: list[Features] = field(default_factory=list)
+
+    def focus(self) -> int | None:
+        """Index of the region of interest (the largest one, the thing held up), or None."""
+        if not self.regions:
+            return None
+        return max(range(len(self.regions)), key=lambda i: self.regions[i].area)
+
+    def focus_features(self, min_keypoints: int = MIN_KEYPOINTS) -> Features:
+        """Features of the region of interest; PerceptionError when there is too little."""
+        index = self.focus()
+        if index is None:
+            raise PerceptionError("I don't see anything in front of me.")
+        features = self.features[index]
+        if len(features) < min_keypoints:
+            raise PerceptionError(
+                f"I can't see enough detail on that object ({len(features)} keypoints, "
+                f"I need {min_keypoints}).")
+        return features
+
+
+class Perceiver:
+    """Segments a frame by depth and extracts SIFT features of every region."""
+
+    def __init__(self, band: DepthBand = DepthBand(), min_keypoints: int = MIN_KEYPOINTS,
+                 segment_settings: SegmentSettings = SegmentSettings(),
+                 feature_settings: FeatureSettings = FeatureSettings()):
+        if min_keypoints < 1:
+            raise ValueError("min_keypoints must be at least 1")
+        self.band = band
+        self.min_keypoints = min_keypoints
+        self.segment_settings = segment_settings
+        self.feature_settings = feature_settings
+
+    def perceive(self, frame: Frame) -> SceneView:
+        """The scene as regions and features; no objects in the band -> empty lists."""
+        try:
+            regions = segment(frame, self.band, self.segment_settings)
+        except PerceptionError:
+            return SceneView(frame=frame)
+        features = [extract_features(frame, r.mask, self.feature_settings) for r in regions]
+        return SceneView(frame=frame, regions=regions, features=features)
