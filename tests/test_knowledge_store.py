@@ -277,3 +277,21 @@ def test_arrays_are_stored_as_float32_blobs_not_pickles(tmp_path):
                                         ("SHOEBOX", "shoebox")])
 def test_normalize_name(raw, clean):
     assert normalize_name(raw) == clean
+
+
+def test_unlearn_by_id_removes_exactly_that_sample(store):
+    mine = store.learn("cup", make_features(seed=1))
+    store.learn("book", make_features(seed=2))   # somebody else learned after us
+    assert store.unlearn(mine) == "cup"
+    assert [o.name for o in store.objects()] == ["book"]
+    before = _snapshot(store)
+    with pytest.raises(StoreError, match="no sample"):
+        store.unlearn(mine)
+    assert _snapshot(store) == before
+
+
+def test_samples_since_an_id(store):
+    first = store.learn("cup", make_features(seed=1))
+    second = store.learn("cup", make_features(seed=2))
+    assert [s.id for s in store.samples(since=first)] == [second]
+    assert store.sample_ids() == [first, second]

@@ -120,10 +120,18 @@ def blobs_to_features(n: int, width: int, points: bytes, points_mm: bytes,
 
 
 class KnowledgeStore:
-    """One knowledge database, open for reading and writing; use it as a context manager."""
+    """One knowledge database, open for reading and writing; use it as a context manager.
 
-    def __init__(self, path: str | Path, create: bool = True):
+    ``create=False`` refuses a path where no database exists yet. ``timeout_s`` is how long a
+    change waits for another process's change to finish before giving up with StoreError.
+    """
+
+    def __init__(self, path: str | Path, create: bool = True,
+                 timeout_s: float = BUSY_TIMEOUT_MS / 1000):
+        if not timeout_s > 0:
+            raise ValueError("timeout_s must be positive")
         self.path = Path(path)
+        self._timeout_s = float(timeout_s)
         self._lock = threading.RLock()
         self._check_file()
         if not create and not self.path.exists():
@@ -134,7 +142,7 @@ class KnowledgeStore:
             raise StoreError(f"Cannot create the folder for {self.path} ({exc.strerror}).") from None
         try:
             # isolation_level=None: we issue BEGIN IMMEDIATE ourselves, one per change.
-            self._db = sqlite3.connect(str(self.path), timeout=BUSY_TIMEOUT_MS / 1000,
+            self._db = sqlite3.connect(str(self.path), timeout=self._timeout_s,
                                        isolation_level=None, check_same_thread=False)
         except sqlite3.Error as exc:
             raise StoreError(f"Cannot open the knowledge database {self.path} ({exc}).") from None
@@ -162,10 +170,18 @@ class KnowledgeStore:
 
     def _open(self) -> None:
         try:
-            self._db.execute(f"PRAGMA busy_timeout = {BUSY_TIMEOUT_MS}")
+            self._db.execute(f"PRAGMA busy_timeout = {int(self._timeout_s * 1000)}")
+            # One read transaction: version and tables from the same moment, even while
+            # another process is creating the schema.
+            self._db.execute("BEGIN")
             version = self._db.execute("PRAGMA user_version").fetchone()[0]
             tables = {row[0] for row in self._db.execute(
                 "SELECT name FROM sqlite_master WHERE type = 'table'")}
+            self._db.execute("COMMIT")
+        except sqlite3.OperationalError as exc:
+            if "locked" in str(exc) or "busy" in str(exc):
+                raise self._db_error(exc) from None
+            raise StoreError(f"{self.path} is not a kille-voice database ({exc}).") from None
         except sqlite3.DatabaseError as exc:
             raise StoreError(f"{self.path} is not a kille-voice database ({exc}).") from None
         self._check_version(version, tables)
@@ -332,18 +348,31 @@ class KnowledgeStore:
                               {"sample": sample_id, "old": old_name, "new": new_name})
         return old_name
 
-    def samples(self, name: str | None = None) -> list[StoredSample]:
-        """Stored samples (all, or of one known name), oldest first."""
+    def unlearn(self, sample_id: int) -> str:
+        """Remove one sample by id (what this session learned, even if others learned since)."""
+        with self._transaction() as db:
+            row = db.execute("SELECT s.object_id, o.name FROM samples s JOIN objects o "
+                             "ON o.id = s.object_id WHERE s.id = ?", (int(sample_id),)).fetchone()
+            if row is None:
+                raise StoreError(f"There is no sample {int(sample_id)}.")
+            object_id, name = row
+            db.execute("DELETE FROM samples WHERE id = ?", (int(sample_id),))
+            self._drop_if_empty(db, object_id)
+            self._history(db, "unlearned", {"name": name, "sample": int(sample_id)})
+        return name
+
+    def samples(self, name: str | None = None, since: int = 0) -> list[StoredSample]:
+        """Stored samples (all, or of one known name), oldest first; ``since``: ids above it."""
         sql = ("SELECT s.id, o.name, s.keypoints, s.width, s.points, s.points_mm, "
                "s.descriptors, s.view, s.created FROM samples s JOIN objects o "
-               "ON o.id = s.object_id")
-        params: tuple = ()
+               "ON o.id = s.object_id WHERE s.id > ?")
+        params: tuple = (int(since),)
         if name is not None:
             name = normalize_name(name)
             if not self._read("SELECT 1 FROM objects WHERE name = ?", (name,)):
                 raise StoreError(f"I don't know anything called {name!r}.")
-            sql += " WHERE o.name = ?"
-            params = (name,)
+            sql += " AND o.name = ?"
+            params += (name,)
         result = []
         for sid, oname, n, width, pts, pts_mm, desc, view, created in self._read(
                 sql + " ORDER BY s.id", params):
@@ -354,6 +383,10 @@ class KnowledgeStore:
                 raise StoreError(f"Sample {sid} in {self.path} is damaged.") from None
             result.append(StoredSample(int(sid), oname, features, view_dict, float(created)))
         return result
+
+    def sample_ids(self) -> list[int]:
+        """Ids of every stored sample, oldest first (cheap: no arrays are read)."""
+        return [int(r[0]) for r in self._read("SELECT id FROM samples ORDER BY id")]
 
     # -- objects ---------------------------------------------------------------------------
 
