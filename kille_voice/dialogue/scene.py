@@ -62,13 +62,12 @@ def central_index(view) -> int | None:
     return min(range(len(pairs)), key=off_axis)
 
 
-def _centre(region, frame) -> tuple[float, float, float]:
-    """The region's centre from all its depth pixels (median), as relations.region_centre
-    computes it, rather than the thesis's 20 best keypoints, whose choice changes with every
-    match and made its relation samples noisy (thesis section 5.2.3)."""
-    from kille_voice.perception.relations import region_centre
-
-    return tuple(float(v) for v in region_centre(region, frame))  # type: ignore[return-value]
+def _centre(region) -> tuple[float, float, float]:
+    """The region's centre from its depth pixels (perception's ``centroid_mm``) rather than
+    the thesis's 20 best-matched keypoints, whose choice changes with every match and made
+    its relation samples noisy (thesis section 5.2.3)."""
+    x, y, z = region.centroid_mm
+    return (float(x), float(y), float(z))
 
 
 def min_keypoints() -> int:
@@ -113,7 +112,7 @@ class StoreRecognizer:
         for i, (region, features) in enumerate(view_regions(view)):
             recognition = self.predict(features) if len(features) >= floor else None
             seen.append(SeenObject(i, region, features, recognition,
-                                   _centre(region, getattr(view, "frame", None))))
+                                   _centre(region)))
         return seen
 
 
