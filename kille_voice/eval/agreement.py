@@ -4,7 +4,11 @@ Input: the layout of the thesis's Table 24 (tests/data/table24_judgements.tsv), 
 with the columns position, volunteer1, v1_agrees_with_system, volunteer2,
 v2_agrees_with_system, system (volunteer1, volunteer2 and system are required). A system
 answer "left (reversed)" is the thesis's note that the system said "left" about the objects
-in reversed roles; it counts as "left".
+in reversed roles. By default it counts as "left", what the system said (this reproduces
+the standard kappa near 0.05 for volunteers against the system); ``reversed_as="counterpart"``
+counts it as the counterpart ("right"), which gives the column totals of the printed Table 9.
+The printed Tables 9 and 10 match neither reading cell for cell (their left and right rows
+differ from Table 24's raw judgements), so both readings are reported from the raw data.
 
 Output: the confusion matrices of Tables 6 and 7 (volunteer 2 in rows, volunteer 1 in
 columns - the thesis's text says the opposite, but its printed totals are those of this
@@ -32,6 +36,10 @@ REQUIRED_COLUMNS = ("volunteer1", "volunteer2", "system")
 THESIS_ORDER = ("behind", "front", "left", "right", "close", "near")
 MERGED = {"close": "close/near", "near": "close/near"}
 _REVERSED = "(reversed)"
+REVERSED_READINGS = ("literal", "counterpart")
+# The counterparts of the thesis's short judgement names (cf. grammars/relations.tsv).
+SHORT_COUNTERPARTS = {"left": "right", "right": "left", "front": "behind", "behind": "front",
+                      "close": "close", "near": "near"}
 
 
 def _label(text: str) -> str:
@@ -148,8 +156,13 @@ def agreement_table(rows: Sequence[str], cols: Sequence[str], title: str,
     }
 
 
-def evaluate_judgements(columns: dict[str, list[Any]]) -> dict[str, Any]:
-    v1, v2, system = columns["volunteer1"], columns["volunteer2"], columns["system"]
+def evaluate_judgements(columns: dict[str, list[Any]],
+                        reversed_as: str = "literal") -> dict[str, Any]:
+    if reversed_as not in REVERSED_READINGS:
+        raise ValueError(f"reversed_as must be one of {', '.join(REVERSED_READINGS)}")
+    v1, v2 = columns["volunteer1"], columns["volunteer2"]
+    system = [SHORT_COUNTERPARTS.get(answer, answer) if flag and reversed_as == "counterpart"
+              else answer for answer, flag in zip(columns["system"], columns["system_reversed"])]
     humans, answers = v1 + v2, system + system
 
     def m(labels: Sequence[str]) -> list[str]:
@@ -175,6 +188,7 @@ def evaluate_judgements(columns: dict[str, list[Any]]) -> dict[str, Any]:
             "volunteers_vs_system_merged": _kappas(tables["table10"]),
         },
         "system_reversed_answers": sum(columns["system_reversed"]),
+        "reversed_as": reversed_as,
     }
     # Table 8: the volunteers also said whether they found the system's answer acceptable.
     if "v1_agrees_with_system" in columns and "v2_agrees_with_system" in columns:
@@ -197,8 +211,8 @@ def _acceptance(volunteer: Sequence[str], system: Sequence[str],
             "guesses": len(agrees)}
 
 
-def evaluate_file(path: str | Path) -> dict[str, Any]:
-    result = evaluate_judgements(read_judgements(path))
+def evaluate_file(path: str | Path, reversed_as: str = "literal") -> dict[str, Any]:
+    result = evaluate_judgements(read_judgements(path), reversed_as)
     result["data"] = str(path)
     return result
 

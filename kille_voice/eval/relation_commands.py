@@ -32,6 +32,9 @@ def register(groups: Any) -> None:
     agreement.add_argument("--data", metavar="FILE.tsv", required=True,
                            help="judgements: position, volunteer1, v1_agrees_with_system, "
                                 "volunteer2, v2_agrees_with_system, system")
+    agreement.add_argument("--reversed", choices=("literal", "counterpart"), default="literal",
+                           help="count a system answer marked '(reversed)' as what it said "
+                                "(literal, default) or as its counterpart")
     agreement.add_argument("--json", action="store_true", help="print JSON")
     agreement.set_defaults(func=run_agreement)
 
@@ -59,6 +62,6 @@ def run_relations(args: Any) -> int:
 def run_agreement(args: Any) -> int:
     from kille_voice.eval.agreement import evaluate_file, format_report
 
-    result = evaluate_file(args.data)
+    result = evaluate_file(args.data, reversed_as=args.reversed)
     print(json.dumps(result, indent=2) if args.json else format_report(result))
     return 0

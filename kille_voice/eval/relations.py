@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import csv
 import math
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
@@ -166,4 +167,231 @@ def format_report(result: dict[str, Any]) -> str:
              "",
              "Confusion matrix, thesis baseline:",
              format_matrix(result["labels"], result["baseline_confusion_matrix"])]
+    return "\n".join(lines)
+
+
+# --------------------------------------------------------------------------- --synthetic
+#
+# Thesis Figure 13 rebuilt with the renderer: a landmark (the thesis's car) and a target (a
+# cup: the thesis's standing book would hide the low car completely from in front) on a
+# table 20 cm below the camera's axis, the target at 8 directions 45 degrees apart and two
+# distances. The tutor's labels follow the conventions of the thesis's tutor as measured in
+# Table 25 (tutor opposite the camera): +x (the camera's right, the tutor's left) is "to the
+# left of", -x "to the right of", -z (towards the camera) "in front of", +z "behind".
+# How the simulated tutor labels a placement (derived from the geometry only):
+# * close ring (180 mm between centres, objects 4-9 cm apart): "near" in every direction -
+#   proximity is what stands out, and the direction is still known to ``applicable``;
+# * far ring (340 mm), on an axis: that axis's word (unambiguous);
+# * far ring, diagonal: ambiguous; like a real tutor the label alternates between the two
+#   neighbouring words from round to round, and either counts as right in testing.
+# Each round re-renders every placement with new sensor noise and jitter (position, angle,
+# yaw), segments it, assigns each region to the object whose true centre is nearest (the
+# identity is the recogniser's job, evaluated by ``eval objects``), and takes each object's
+# centre from the depth pixels of its regions. Teaching uses ``rounds`` rounds, testing
+# ``test_rounds`` fresh ones.
+
+AXIS_WORDS = {0: "to the left of", 90: "behind", 180: "to the right of", 270: "in front of"}
+NEAR_WORD = "near"
+
+
+@dataclass(frozen=True)
+class SyntheticSettings:
+    rounds: int = 3
+    test_rounds: int = 3
+    seed: int = 0
+    landmark: str = "car"
+    target: str = "cup"
+    close_mm: float = 180.0
+    far_mm: float = 340.0
+    landmark_z_mm: float = 900.0
+    table_y_mm: float = 200.0
+    jitter_mm: float = 12.0
+    jitter_deg: float = 6.0
+
+    def __post_init__(self) -> None:
+        if not 1 <= self.rounds <= 20:
+            raise ValueError("rounds must be between 1 and 20")
+        if not 1 <= self.test_rounds <= 20:
+            raise ValueError("test_rounds must be between 1 and 20")
+        if not 0 < self.close_mm < self.far_mm <= 400:
+            raise ValueError("the distances need 0 < close_mm < far_mm <= 400")
+        if self.jitter_mm < 0 or self.jitter_deg < 0:
+            raise ValueError("jitter must not be negative")
+
+
+@dataclass(frozen=True)
+class Placement:
+    number: int          # 1..16
+    angle_deg: int       # 0 = +x, 90 = +z (away from the camera)
+    distance: str        # "close" | "far"
+
+    def labels(self) -> tuple[str, ...]:
+        """The relation words a tutor would use; one word = unambiguous."""
+        if self.distance == "close":
+            return (NEAR_WORD,)
+        if self.angle_deg in AXIS_WORDS:
+            return (AXIS_WORDS[self.angle_deg],)
+        before, after = self.angle_deg - 45, (self.angle_deg + 45) % 360
+        return (AXIS_WORDS[before], AXIS_WORDS[after])
+
+    def taught_label(self, round_index: int) -> str:
+        words = self.labels()
+        return words[round_index % len(words)]
+
+    @property
+    def unambiguous(self) -> bool:
+        return len(self.labels()) == 1
+
+
+PLACEMENTS = tuple(Placement(1 + i + 8 * j, 45 * i, distance)
+                   for j, distance in enumerate(("close", "far")) for i in range(8))
+
+
+def _render_placement(placement: Placement, settings: SyntheticSettings, rng: Any,
+                      seed: int) -> tuple[float, float, float] | None:
+    """Rendered, segmented target - landmark vector (mm), or None if an object was not seen."""
+    from kille_voice.errors import PerceptionError
+    from kille_voice.perception.relations import centre_of_regions, relation_vector
+    from kille_voice.perception.segment import DepthBand, segment
+    from kille_voice.sources.synthetic import SceneObject, make_catalog_object
+
+    def on_table(name: str, x: float, z: float) -> SceneObject:
+        height = make_catalog_object(name).size_mm[1]
+        return SceneObject(name, (x, settings.table_y_mm - height / 2, z),
+                           yaw_deg=float(rng.uniform(-20, 20)))
+
+    lx = float(rng.uniform(-1, 1) * settings.jitter_mm)
+    lz = settings.landmark_z_mm + float(rng.uniform(-1, 1) * settings.jitter_mm)
+    radius = settings.close_mm if placement.distance == "close" else settings.far_mm
+    radius += float(rng.uniform(-1, 1) * settings.jitter_mm)
+    angle = math.radians(placement.angle_deg + float(rng.uniform(-1, 1) * settings.jitter_deg))
+    objects = [on_table(settings.landmark, lx, lz),
+               on_table(settings.target, lx + radius * math.cos(angle),
+                        lz + radius * math.sin(angle))]
+    frame = _render(objects, seed)
+    far = settings.landmark_z_mm + settings.far_mm + 150
+    try:
+        regions = segment(frame, DepthBand(near_mm=450.0, far_mm=far))
+    except PerceptionError:
+        return None
+    masks: dict[int, list[np.ndarray]] = {0: [], 1: []}
+    for region in regions:
+        distances = [np.linalg.norm(np.asarray(region.centroid_mm) - np.asarray(o.position_mm))
+                     for o in objects]
+        masks[int(np.argmin(distances))].append(region.mask)
+    if not masks[0] or not masks[1]:
+        return None
+    try:
+        landmark = centre_of_regions(frame, masks[0])
+        target = centre_of_regions(frame, masks[1])
+    except PerceptionError:
+        return None
+    return relation_vector(target, landmark)
+
+
+def _render(objects: Sequence[Any], seed: int) -> Any:
+    from kille_voice.sources.synthetic import render_scene
+
+    return render_scene(objects, seed=seed, noise=True)
+
+
+def synthetic_rounds(settings: SyntheticSettings, first_round: int, count: int
+                     ) -> list[tuple[int, Placement, tuple[float, float, float] | None]]:
+    """(round index, placement, vector or None) for ``count`` rounds of all 16 placements,
+    each round in its own random order (as in the thesis)."""
+    out = []
+    for round_index in range(first_round, first_round + count):
+        rng = np.random.default_rng([settings.seed, round_index])
+        order = rng.permutation(len(PLACEMENTS))
+        for i in order:
+            placement = PLACEMENTS[int(i)]
+            seed = settings.seed * 1000 + round_index * 100 + placement.number
+            out.append((round_index, placement,
+                        _render_placement(placement, settings, rng, seed)))
+    return out
+
+
+def evaluate_synthetic(settings: SyntheticSettings = SyntheticSettings()) -> dict[str, Any]:
+    from kille_voice.perception.relations import (ThesisRelationModel, load_counterparts,
+                                                  model_from_samples)
+
+    table = load_counterparts()
+    taught = synthetic_rounds(settings, 0, settings.rounds)
+    tested = synthetic_rounds(settings, settings.rounds, settings.test_rounds)
+    samples = [(p.taught_label(r), v) for r, p, v in taught if v is not None]
+    if not samples:
+        raise DataFileError("no rendered placement showed both objects.")
+    model = model_from_samples(samples, table)
+    X_raw = np.asarray([v for _, v in samples])
+    baseline = ThesisRelationModel().fit(X_raw, [label for label, _ in samples])
+
+    seen = [(p, np.asarray(v)) for _, p, v in tested if v is not None]
+    X = np.asarray([v for _, v in seen]).reshape(-1, 3)
+    ours = [str(v) for v in model.predict(X)] if len(X) else []
+    theirs = [str(v) for v in baseline.predict(X)] if len(X) else []
+    reversed_ours = [str(v) for v in model.predict(-X)] if len(X) else []
+
+    def score(predicted: Sequence[str], unambiguous: bool) -> float:
+        hits = [pred in p.labels() for (p, _), pred in zip(seen, predicted)
+                if p.unambiguous == unambiguous]
+        return float(np.mean(hits)) if hits else 0.0
+
+    def reversed_score() -> float:
+        hits = [pred in {table.get(word, word) for word in p.labels()}
+                for (p, _), pred in zip(seen, reversed_ours) if p.unambiguous]
+        return float(np.mean(hits)) if hits else 0.0
+
+    # Non-exclusive relations: a close placement on an axis is "near" and also "to the
+    # left of" etc.; how often does ``applicable`` name both?
+    both = [NEAR_WORD in model.applicable(v, 0.5) and AXIS_WORDS[p.angle_deg]
+            in model.applicable(v, 0.5)
+            for p, v in seen if p.distance == "close" and p.angle_deg in AXIS_WORDS]
+    truth = [p.labels()[0] for p, _ in seen if p.unambiguous]
+    said = [pred for (p, _), pred in zip(seen, ours) if p.unambiguous]
+    labels = sorted(set(truth) | set(said))
+    return {
+        "settings": {k: getattr(settings, k) for k in settings.__dataclass_fields__},
+        "placements": len(PLACEMENTS),
+        "taught_samples": len(samples),
+        "tested_placements": len(seen),
+        "not_seen": (len(taught) - len(samples)) + (len(tested) - len(seen)),
+        "unambiguous_tested": sum(p.unambiguous for p, _ in seen),
+        "heldout_accuracy": score(ours, True),
+        "baseline_heldout_accuracy": score(theirs, True),
+        "ambiguous_heldout_accuracy": score(ours, False),
+        "baseline_ambiguous_heldout_accuracy": score(theirs, False),
+        "reversed_roles_accuracy": reversed_score(),
+        "near_and_direction_rate": float(np.mean(both)) if both else 0.0,
+        "labels": labels,
+        "confusion_matrix": confusion(truth, said, labels),
+        "errors": [{"placement": p.number, "angle_deg": p.angle_deg, "distance": p.distance,
+                    "expected": list(p.labels()), "said": pred,
+                    "vector_mm": [round(float(c), 1) for c in v]}
+                   for (p, v), pred in zip(seen, ours) if pred not in p.labels()],
+    }
+
+
+def format_synthetic(result: dict[str, Any]) -> str:
+    s = result["settings"]
+    lines = [f"Rendered placements: {result['placements']} around the {s['landmark']} "
+             f"(target {s['target']}, {s['close_mm']:g} and {s['far_mm']:g} mm), "
+             f"taught {s['rounds']} rounds ({result['taught_samples']} samples), tested on "
+             f"{s['test_rounds']} fresh rounds ({result['tested_placements']} placements, "
+             f"{result['not_seen']} not seen)",
+             "",
+             "Held-out accuracy                kille-voice   thesis baseline",
+             f"  unambiguous placements         {result['heldout_accuracy']:11.3f}"
+             f"   {result['baseline_heldout_accuracy']:.3f}",
+             f"  diagonal (either word right)   {result['ambiguous_heldout_accuracy']:11.3f}"
+             f"   {result['baseline_ambiguous_heldout_accuracy']:.3f}",
+             f"  roles reversed (counterpart)   {result['reversed_roles_accuracy']:11.3f}",
+             f"  close and on an axis: 'near' and the direction both applicable "
+             f"{result['near_and_direction_rate']:.3f}",
+             "",
+             "Confusion matrix on unambiguous placements (rows taught, columns said):",
+             format_matrix(result["labels"], result["confusion_matrix"])]
+    for error in result["errors"]:
+        lines.append(f"  placement {error['placement']} ({error['angle_deg']} deg, "
+                     f"{error['distance']}): expected {' or '.join(error['expected'])}, "
+                     f"said {error['said']}, vector {error['vector_mm']}")
     return "\n".join(lines)

@@ -393,37 +393,36 @@ def model_from_samples(samples: Iterable[Any], counterparts: Mapping[str, str] |
 
 # --------------------------------------------------------------------------- centres
 
-def back_project(frame: Any, mask: np.ndarray) -> np.ndarray:
-    """(n, 3) camera coordinates in mm of the mask's pixels that have a depth reading."""
-    depth = np.asarray(frame.depth)
-    mask = np.asarray(mask, dtype=bool) & (depth > 0)
-    rows, cols = np.nonzero(mask)
-    z = depth[rows, cols].astype(float)
-    k = frame.intrinsics
-    x = (cols - k.cx) * z / k.fx
-    y = (rows - k.cy) * z / k.fy
-    return np.column_stack([x, y, z])
+def region_centre(region: Any) -> np.ndarray:
+    """The centre used for relation samples: the segmented region's ``centroid_mm``.
 
-
-def region_centre(region: Any, frame: Any | None = None) -> np.ndarray:
-    """The centre used for relation samples: from the segmented region and its depth.
-
-    With the frame: the per-axis median of every depth pixel of the region, back-projected.
-    That uses the whole visible surface (thousands of points) instead of 20 keypoints whose
-    choice changes with every match (the thesis's noise source, section 5.2.3), and the
-    median ignores the flying pixels a Kinect leaves on silhouette edges and a stray hand.
-    Without the frame: the perception stage's ``Region.centroid_mm`` (same pixels, mean).
-    Both see only the front surface, so a centre sits half a depth in front of the true
-    one; for target - landmark vectors this mostly cancels.
+    Perception computes it as the per-axis median of every depth pixel of the region,
+    back-projected to camera mm. That uses the object's whole visible surface (thousands of
+    points) instead of the 20 best-matched keypoints of the thesis, whose choice changes with
+    every match and which cluster on textured patches (the noise the thesis saw, section
+    5.2.3), and the median ignores the flying pixels a Kinect leaves on silhouette edges.
+    Both estimates see only the front surface, so a centre sits about half the object's
+    depth in front of the true one; for target - landmark vectors this mostly cancels.
+    ``centre_of_regions`` does the same for an object split into several regions.
     """
-    if frame is not None:
-        points = back_project(frame, region.mask)
-        if len(points):
-            return np.median(points, axis=0)
     centre = np.asarray(region.centroid_mm, dtype=float).reshape(3)
-    if not np.all(np.isfinite(centre)):
+    if not np.all(np.isfinite(centre)) or centre[2] <= 0:
         raise PerceptionError("I can't tell how far away that object is.")
     return centre
+
+
+def centre_of_regions(frame: Any, masks: Sequence[np.ndarray]) -> np.ndarray:
+    """Median camera position (mm) of the depth pixels of several masks of one object
+    (an object partly hidden by a nearer one is cut in two by segmentation)."""
+    mask = np.zeros(np.asarray(frame.depth).shape, bool)
+    for m in masks:
+        mask |= np.asarray(m, dtype=bool)
+    mask &= np.asarray(frame.depth) > 0
+    if not mask.any():
+        raise PerceptionError("I can't tell how far away that object is.")
+    vs, us = np.nonzero(mask)
+    points = frame.intrinsics.backproject(us, vs, frame.depth[vs, us])
+    return np.median(np.asarray(points, dtype=float), axis=0)
 
 
 def thesis_keypoint_centre(points_mm: np.ndarray, match_distances: np.ndarray,
