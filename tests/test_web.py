@@ -1,0 +1,165 @@
+"""The live view's server: loopback only, Host/Origin checks, the event stream, POST /say."""
+
+from __future__ import annotations
+
+import http.client
+import json
+import socket
+
+import pytest
+
+from kille_voice.messages import Event, Stage, SystemTurn, DialogueAct
+from kille_voice.web.hub import LiveHub
+from kille_voice.web.server import LiveViewServer, is_local_host, is_local_origin
+
+
+@pytest.fixture
+def view():
+    hub = LiveHub()
+    with LiveViewServer(hub, heartbeat_s=0.2) as server:
+        yield server
+
+
+def _request(view, method="GET", path="/", headers=None, body=None):
+    conn = http.client.HTTPConnection("127.0.0.1", view.port, timeout=5)
+    conn.putrequest(method, path, skip_host=True)
+    if headers is None:
+        headers = {"Host": f"127.0.0.1:{view.port}"}
+    for key, value in headers.items():
+        conn.putheader(key, value)
+    if body is not None:
+        conn.putheader("Content-Length", str(len(body)))
+    conn.endheaders(body)
+    response = conn.getresponse()
+    data = response.read()
+    conn.close()
+    return response.status, dict(response.getheaders()), data
+
+
+def test_binds_to_loopback_only(view):
+    assert view._httpd.server_address[0] == "127.0.0.1"
+    with pytest.raises(ValueError):
+        LiveViewServer(LiveHub(), host="0.0.0.0")
+    # Not reachable on another address of this machine.
+    others = {info[4][0] for info in socket.getaddrinfo(socket.gethostname(), None, socket.AF_INET)}
+    for address in others - {"127.0.0.1"}:
+        if address.startswith("127."):
+            continue
+        with pytest.raises(OSError):
+            socket.create_connection((address, view.port), timeout=1).close()
+
+
+def test_page_and_assets_are_served_with_a_strict_policy(view):
+    status, headers, body = _request(view)
+    assert status == 200 and b"kille-voice" in body
+    assert "default-src 'self'" in headers["Content-Security-Policy"]
+    assert headers["X-Frame-Options"] == "DENY"
+    for path, kind in (("/app.js", "javascript"), ("/app.css", "css"), ("/state", "json")):
+        status, headers, _ = _request(view, path=path)
+        assert status == 200 and kind in headers["Content-Type"]
+
+
+@pytest.mark.parametrize("host", ["evil.example", "evil.example:{port}", "127.0.0.1",
+                                  "192.168.1.5:{port}", "localhost.evil.example:{port}",
+                                  "127.0.0.1:1"])
+def test_a_request_with_a_foreign_host_is_refused(view, host):
+    status, _, body = _request(view, headers={"Host": host.format(port=view.port)})
+    assert status == 403 and b"local" in body
+
+
+def test_a_request_without_host_is_refused(view):
+    status, _, _ = _request(view, headers={})
+    assert status == 403
+
+
+@pytest.mark.parametrize("origin", ["http://evil.example", "null", "https://127.0.0.1:{port}",
+                                    "http://127.0.0.1:1", "http://localhost:{port}/x"])
+def test_a_request_from_a_foreign_origin_is_refused(view, origin):
+    headers = {"Host": f"127.0.0.1:{view.port}", "Origin": origin.format(port=view.port),
+               "Content-Type": "application/json"}
+    for method, path, body in (("GET", "/state", None), ("POST", "/say", b'{"text": "forget book"}'),
+                               ("GET", "/events", None)):
+        status, _, _ = _request(view, method, path, headers, body)
+        assert status == 403
+    assert view.hub.inbox.empty()
+
+
+def test_local_names_and_origins_are_accepted(view):
+    port = view.port
+    for host in (f"localhost:{port}", f"127.0.0.1:{port}", f"[::1]:{port}", f"LOCALHOST:{port}"):
+        assert _request(view, headers={"Host": host})[0] == 200
+    assert is_local_origin(f"http://localhost:{port}", port)
+    assert not is_local_host(None, port)
+
+
+def test_post_say_drives_the_agent_and_bad_bodies_are_refused(view):
+    port = view.port
+    base = {"Host": f"127.0.0.1:{port}", "Origin": f"http://127.0.0.1:{port}"}
+    ok = _request(view, "POST", "/say", {**base, "Content-Type": "application/json"},
+                  json.dumps({"text": "  what   is this "}).encode())
+    assert ok[0] == 202
+    assert view.hub.inbox.get_nowait() == "what is this"
+    cases = [({"Content-Type": "text/plain"}, b'{"text": "x"}', 415),
+             ({"Content-Type": "application/json"}, b"not json", 400),
+             ({"Content-Type": "application/json"}, b'{"words": "x"}', 400),
+             ({"Content-Type": "application/json"}, b'{"text": 7}', 400),
+             ({"Content-Type": "application/json"}, b'["text"]', 400),
+             ({"Content-Type": "application/json"}, b'{"text": "' + b"a" * 5000 + b'"}', 413),
+             ({"Content-Type": "application/json"}, b'{"text": "' + b"a" * 600 + b'"}', 400)]
+    for extra, body, expected in cases:
+        status, _, _ = _request(view, "POST", "/say", {**base, **extra}, body)
+        assert status == expected, (body[:30], status)
+    assert view.hub.inbox.empty()
+
+
+def _read_events(view, count, headers=None, path="/events"):
+    conn = http.client.HTTPConnection("127.0.0.1", view.port, timeout=5)
+    conn.request("GET", path, headers={"Host": f"127.0.0.1:{view.port}", **(headers or {})})
+    response = conn.getresponse()
+    assert response.status == 200
+    assert response.getheader("Content-Type").startswith("text/event-stream")
+    events = []
+    while len(events) < count:
+        line = response.fp.readline().decode()
+        if line.startswith("data: "):
+            events.append(json.loads(line[6:]))
+    conn.close()
+    return events
+
+
+def test_the_stream_carries_each_event_as_json_and_resumes(view):
+    hub = view.hub
+    turn = SystemTurn(DialogueAct.LEARNED, "Okay, I learned book.")
+    hub.publish(Event(Stage.ASR, "utterance", {"text": "this is a book", "engine": "sphinx"}))
+    hub.publish(Event(Stage.DIALOGUE, "reply", turn.to_dict()))
+    first = _read_events(view, 2)
+    assert [e["type"] for e in first] == ["utterance", "reply"]
+    assert SystemTurn.from_dict(first[1]["payload"]) == turn
+    assert Event.from_dict(first[0]).payload["text"] == "this is a book"
+    hub.notice("The camera is lost; I keep trying.")
+    resumed = _read_events(view, 1, {"Last-Event-ID": str(first[1]["id"])})
+    assert resumed[0]["type"] == "notice" and resumed[0]["id"] == first[1]["id"] + 1
+    after = _read_events(view, 1, path=f"/events?after={first[0]['id']}")
+    assert after[0]["type"] == "reply"
+    snapshot = json.loads(_request(view, path="/state")[2])
+    assert [e["who"] for e in snapshot["transcript"]] == ["tutor", "kille", "notice"]
+    assert snapshot["last_id"] == resumed[0]["id"]
+
+
+def test_frame_route_serves_the_latest_jpeg(view):
+    assert _request(view, path="/frame.jpg")[0] == 404
+    view.hub.set_frame(b"\xff\xd8fake-jpeg")
+    status, headers, body = _request(view, path="/frame.jpg?seq=1")
+    assert status == 200 and headers["Content-Type"] == "image/jpeg" and body.startswith(b"\xff\xd8")
+
+
+def test_closing_the_server_ends_open_streams():
+    hub = LiveHub()
+    server = LiveViewServer(hub, heartbeat_s=0.1).__enter__()
+    conn = http.client.HTTPConnection("127.0.0.1", server.port, timeout=5)
+    conn.request("GET", "/events", headers={"Host": f"127.0.0.1:{server.port}"})
+    response = conn.getresponse()
+    server.close()
+    assert hub.closed
+    response.read()          # returns (stream closed) instead of hanging until the timeout
+    conn.close()
