@@ -115,7 +115,10 @@ class DialoguePolicy:
         """
         if not self.settings.ask_when_shown:
             return None
-        seen = self._see(view) if view_regions(view) else []
+        if len(view_regions(view)) < 2:
+            self._noticed = None
+            return None
+        seen = self._see(view)
         names = tuple(sorted(s.name for s in seen if s.name))
         if len(seen) < 2 or len(names) != len(seen) or len(set(names)) < 2:
             self._noticed = None
