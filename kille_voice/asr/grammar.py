@@ -63,7 +63,8 @@ def normalize_name(name: str) -> str:
     return " ".join(normalize_words(name))
 
 
-def _valid_name(name: str) -> str | None:
+def clean_name(name: str) -> str | None:
+    """The name in normal form, or None when it cannot be a word sequence of the grammar."""
     clean = " ".join(unicodedata.normalize("NFKC", str(name)).casefold().split())
     if not clean or len(clean) > 100 or not all(_NAME_WORD.match(w) for w in clean.split()):
         return None
@@ -228,7 +229,7 @@ def _choice_of(options: list[jsgf.Expansion]) -> jsgf.Expansion:
 
 
 def _checked_name(name: str, kind: str) -> str:
-    clean = _valid_name(name)
+    clean = clean_name(name)
     if clean is None:
         raise GrammarError(f"{str(name)[:60]!r} cannot be an {kind} name of the grammar "
                            "(use letters, digits, ' and -)" if kind == "object" else
@@ -302,7 +303,7 @@ def read_objects(path: str | Path) -> list[str]:
         line = line.strip()
         if not line or line.startswith("#"):
             continue
-        clean = _valid_name(line)
+        clean = clean_name(line)
         if clean is None:
             raise GrammarError(f"{line[:60]!r} cannot be an object name (use letters, digits, "
                                "' and -)", str(path), number)
@@ -323,7 +324,7 @@ def read_relations(path: str | Path) -> list[str]:
         if len(fields) != 2:
             raise GrammarError("expected 'relation<TAB>counterpart'", str(path), number)
         for field in fields:
-            clean = _valid_name(field)
+            clean = clean_name(field)
             if clean is None:
                 raise GrammarError(f"{field[:60]!r} cannot be a relation name", str(path), number)
             names.append(clean)

@@ -1,0 +1,138 @@
+"""Object names out of noun phrases: "a red coffee mug" -> coffee mug.
+
+The thesis took the noun phrase of the tutor's sentence as the object name and dropped
+adjectives and subordinate clauses (MaltParser). Here spaCy's parse does that: the head
+noun plus its compounds, without determiners, adjectives, prepositional phrases and
+relative clauses. Without spaCy, word lists do a rougher job of the same.
+
+A name the agent already knows wins when the phrase ends with it, because the small spaCy
+model misreads some names ("paint can": "can" becomes a modal verb).
+"""
+
+from __future__ import annotations
+
+from typing import Any, Sequence
+
+from kille_voice.asr.grammar import clean_name
+
+DETERMINERS = frozenset(
+    "a an the this that these those my your our his her their its some any all every each "
+    "another one two three several many few no".split())
+# Words that point at the object instead of naming it: "this is it", "forget that".
+PRONOUNS = frozenset(
+    "it this that these those they them one thing things object objects something "
+    "anything everything what which here there".split())
+# Where a noun phrase stops: a relative clause, a prepositional phrase, a comparison.
+PHRASE_ENDS = frozenset(
+    "that which who whom whose where when i you we he she they with without from of on in at "
+    "for by near behind under over above below beside next like than to and or but not "
+    "please now again too here there".split())
+ADJECTIVES = frozenset(
+    "red green blue yellow black white orange purple pink brown grey gray golden silver "
+    "dark light bright big small little large tiny huge giant old new young nice pretty "
+    "favourite favorite lovely beautiful ugly dirty clean empty full tall short long round "
+    "square soft hard heavy shiny cute funny strange weird".split())
+
+
+def known_suffix(words: Sequence[str], known: Sequence[str]) -> str | None:
+    """The longest known name the word sequence ends with."""
+    best = None
+    text = " ".join(words)
+    for name in known:
+        if (text == name or text.endswith(" " + name)) and (best is None or len(name) > len(best)):
+            best = name
+    return best
+
+
+def rules_name(words: Sequence[str], known: Sequence[str] = ()) -> str | None:
+    """Object name from a phrase by word lists alone."""
+    kept: list[str] = []
+    for i, word in enumerate(words):
+        if word in PHRASE_ENDS and i > 0 and kept:
+            break
+        kept.append(word)
+    had_determiner = bool(kept) and kept[0] in DETERMINERS
+    while kept and kept[0] in DETERMINERS:
+        kept.pop(0)
+    # Describing words go; a last word after "a"/"the" is the noun even if it could be an
+    # adjective ("an orange"), but "this is red" names nothing.
+    while kept and len(kept) > 1 and _describes(kept[0]):
+        kept.pop(0)
+    if not kept or (not had_determiner and len(kept) == 1 and _describes(kept[0])):
+        return None
+    if len(kept) > 3 or kept[-1] in PRONOUNS or any(w in PHRASE_ENDS for w in kept):
+        return known_suffix(kept, known)
+    singular = _singular(kept, known)
+    return clean_name(" ".join(singular if singular is not None else kept))
+
+
+def _describes(word: str) -> bool:
+    return word in ADJECTIVES or word in ("very", "really", "quite") or word.endswith(
+        ("ful", "ous", "ive", "ish", "less", "able", "ible", "ly"))
+
+
+def _singular(words: Sequence[str], known: Sequence[str]) -> list[str] | None:
+    """"gnomes" -> gnome, "boxes" -> box, when the singular is a known name."""
+    last = words[-1]
+    for cut in ("es", "s"):
+        if last.endswith(cut) and len(last) > len(cut) + 1:
+            candidate = list(words[:-1]) + [last[:-len(cut)]]
+            if " ".join(candidate) in known:
+                return candidate
+    return None
+
+
+def spacy_name(doc: Any, start_char: int, end_char: int,
+               known: Sequence[str] = ()) -> str | None:
+    """Object name from the characters [start_char, end_char) of a parsed spaCy Doc."""
+    span = doc.char_span(start_char, end_char, alignment_mode="expand")
+    if span is None or len(span) == 0:
+        return None
+    tokens = list(span)
+    cut = len(tokens)
+    for i, tok in enumerate(tokens):
+        # A relative clause or prepositional phrase ends the name: "the cup that I bought".
+        if tok.dep_ in ("relcl", "acl") or tok.tag_ in ("WDT", "WP", "WP$"):
+            cut = min(cut, max(0, tok.left_edge.i - span.start))
+        if tok.dep_ == "prep" and i > 0:
+            cut = min(cut, i)
+        if tok.lower_ in PHRASE_ENDS and i > 0 and tok.pos_ in ("ADP", "SCONJ", "PRON", "CCONJ",
+                                                               "PART", "ADV"):
+            cut = min(cut, i)
+    tokens = [t for t in tokens[:cut] if not t.is_punct]
+    words = [t.lower_ for t in tokens]
+    had_determiner = bool(words) and words[0] in DETERMINERS
+    while words and words[0] in DETERMINERS:
+        words.pop(0)
+        tokens.pop(0)
+    if not tokens:
+        return None
+    nouns = [t for t in tokens if t.pos_ in ("NOUN", "PROPN")]
+    name = None
+    if nouns:
+        head = nouns[-1]
+        first = head.i
+        # The head's compounds ("coffee" in "coffee mug"), but not its adjectives.
+        for tok in reversed(tokens[:tokens.index(head)]):
+            if tok.dep_ in ("compound", "nmod") or (tok.pos_ in ("NOUN", "PROPN")
+                                                   and tok.i == first - 1):
+                first = tok.i
+            else:
+                break
+        parts = [t.lower_ for t in tokens if first <= t.i < head.i] + [head.lower_]
+        name = " ".join(parts)
+        if head.tag_ in ("NNS", "NNPS"):
+            singular = " ".join(parts[:-1] + [head.lemma_.lower()])
+            if singular in known:
+                name = singular
+    known_name = known_suffix(words, known)
+    if name is None and known_name is None and not had_determiner and all(
+            t.pos_ in ("ADJ", "ADV", "VERB", "AUX") for t in tokens):
+        return None
+    if known_name is not None and (name is None or len(known_name.split()) >= len(name.split())):
+        name = known_name
+    if name is None:
+        return rules_name(words, known)
+    if name.split()[-1] in PRONOUNS:
+        return None
+    return clean_name(name)
