@@ -114,12 +114,18 @@ def test_grammar_grows_with_a_new_object_and_relation(grammar):
     assert grown.with_vocabulary(objects=["boss"]) is grown
 
 
-def test_a_bad_vocabulary_name_is_refused(grammar):
-    for bad in ["", "   ", "book; public <x> = y", "<object>", "a|b"]:
+def test_a_bad_vocabulary_name_is_left_out_or_refused_when_strict(grammar):
+    bad_names = ["", "   ", "book; public <x> = y", "<object>", "a|b"]
+    assert grammar.unusable_names(bad_names + ["box"]) == bad_names
+    grown = grammar.with_vocabulary(objects=bad_names + ["lamp"], relations=["{intent=bye}"])
+    assert grown.objects == grammar.objects + ("lamp",)
+    assert grown.relations == grammar.relations
+    assert "<x>" not in grown.to_jsgf()
+    for bad in bad_names:
         with pytest.raises(GrammarError):
-            grammar.with_vocabulary(objects=[bad])
+            grammar.with_vocabulary(objects=[bad], strict=True)
     with pytest.raises(GrammarError):
-        grammar.with_vocabulary(relations=["{intent=bye}"])
+        grammar.with_vocabulary(relations=["{intent=bye}"], strict=True)
 
 
 def test_pocketsphinx_loads_the_generated_jsgf(grammar):

@@ -122,16 +122,30 @@ class Grammar:
             list(_initial_words(source, "relation")) + [
             _checked_name(r, "relation") for r in relations])
 
-    def with_vocabulary(self, objects: Iterable[str] = (),
-                        relations: Iterable[str] = ()) -> "Grammar":
-        """A new grammar whose <object> and <relation> also hold these names."""
-        new_objects = [_checked_name(o, "object") for o in objects]
-        new_relations = [_checked_name(r, "relation") for r in relations]
+    def with_vocabulary(self, objects: Iterable[str] = (), relations: Iterable[str] = (),
+                        strict: bool = False) -> "Grammar":
+        """A new grammar whose <object> and <relation> also hold these names.
+
+        A name that cannot be a word sequence of the grammar ("<b>", "a|b") is left out,
+        so one odd name in the knowledge store cannot stop the recogniser; with
+        ``strict`` it raises GrammarError instead (see ``unusable_names``).
+        """
+        if strict:
+            new_objects = [_checked_name(o, "object") for o in objects]
+            new_relations = [_checked_name(r, "relation") for r in relations]
+        else:
+            new_objects = [c for c in map(clean_name, objects) if c is not None]
+            new_relations = [c for c in map(clean_name, relations) if c is not None]
         if (set(new_objects) <= set(self._objects)
                 and set(new_relations) <= set(self._relations)):
             return self
         return Grammar(self._source, self._objects + tuple(new_objects),
                        self._relations + tuple(new_relations))
+
+    @staticmethod
+    def unusable_names(names: Iterable[str]) -> list[str]:
+        """The names that cannot become words of a grammar (the agent can say so)."""
+        return [n for n in names if clean_name(n) is None]
 
     # --- reading ----------------------------------------------------------------------
 

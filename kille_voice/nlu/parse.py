@@ -29,7 +29,7 @@ MAX_FREE_WORDS = 40
 
 LEADING_FILLERS = ("okay", "ok", "well", "so", "um", "uh", "erm", "hmm", "hey", "oh", "please",
                    "now", "and", "alright", "kille", "hey kille")
-TRAILING_FILLERS = ("please", "now", "then", "thanks", "thank you", "okay", "ok", "kille")
+TRAILING_FILLERS = ("please", "now", "then", "thanks", "thank you", "okay", "ok")
 
 CORRECT = {"yes", "yeah", "yep", "yup", "sure", "correct", "right", "exactly", "indeed",
            "that is right", "that is correct", "it is right", "it is correct", "yes it is",
