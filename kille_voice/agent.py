@@ -7,6 +7,7 @@ sessions) and by the live agent (``kille-voice run``). The whole API:
     with Agent.open(db="k.sqlite3", camera="synthetic") as agent:   # or Agent(store, ...)
         agent.greet()                     -> list[SystemTurn]
         agent.show(frames)                -> list[SystemTurn]   present a scene (Frame or frames)
+        agent.set_view(scene_view)        -> list[SystemTurn]   a scene perceived elsewhere
         agent.show_nothing()                                    empty the view
         agent.look()                      -> list[SystemTurn]   read a frame from the camera
         agent.handle_text("what is this") -> list[SystemTurn]   a typed turn
@@ -18,10 +19,16 @@ sessions) and by the live agent (``kille-voice run``). The whole API:
 Every stage reports start/end/error events through the one ``events`` callback: camera and
 perception (segmenting a shown frame), asr, nlu, tts here; dialogue, recognition and
 knowledge changes in the policy.
+
+The methods may be called from several threads (a camera thread calling ``set_view`` or
+``look`` while the dialogue thread handles turns): one lock keeps turns and views whole.
+Perceiving is the slow part of a frame; a live loop can run ``Perceiver.perceive`` on its
+own thread and hand the result to ``set_view`` so listening never waits for it.
 """
 
 from __future__ import annotations
 
+import threading
 from contextlib import ExitStack
 from dataclasses import dataclass
 from typing import Any, Callable, Sequence
@@ -92,6 +99,7 @@ class Agent:
         self._perceiver = perceiver
         self._grammar = None
         self._owned = ExitStack()
+        self._lock = threading.RLock()
 
     @classmethod
     def open(cls, db=None, *, camera: str | None = None, speaker=None,
@@ -128,10 +136,12 @@ class Agent:
         return self.policy.finished
 
     def greet(self) -> list[SystemTurn]:
-        return self._reply([self.policy.greet()])
+        with self._lock:
+            return self._reply([self.policy.greet()])
 
     def close(self) -> None:
-        self._owned.close()
+        with self._lock:
+            self._owned.close()
 
     def __enter__(self) -> "Agent":
         return self
@@ -155,13 +165,21 @@ class Agent:
             pass
         perceiver = self._get_perceiver()
         with stage_events(self.events, Stage.PERCEPTION, op="segment") as end:
-            self.view = perceiver.perceive(frames[-1])
-            end["regions"] = len(self.view.regions)
-        noticed = self.policy.notice(self.view)
-        return self._reply([noticed] if noticed else [])
+            view = perceiver.perceive(frames[-1])
+            end["regions"] = len(view.regions)
+        return self.set_view(view)
+
+    def set_view(self, view) -> list[SystemTurn]:
+        """Make an already perceived SceneView the current view (None: nothing in view)."""
+        with self._lock:
+            self.view = view
+            if view is None:
+                return []
+            noticed = self.policy.notice(view)
+            return self._reply([noticed] if noticed else [])
 
     def show_nothing(self) -> None:
-        self.view = None
+        self.set_view(None)
 
     def look(self) -> list[SystemTurn]:
         """Take the camera's next frame as the current view (no camera: nothing happens)."""
@@ -199,6 +217,10 @@ class Agent:
 
     def handle_utterance(self, utterance: Utterance) -> list[SystemTurn]:
         """The tutor's turn as heard: parse, respond, speak."""
+        with self._lock:
+            return self._handle_utterance(utterance)
+
+    def _handle_utterance(self, utterance: Utterance) -> list[SystemTurn]:
         intent = None
         if utterance.text.strip():
             with stage_events(self.events, Stage.NLU, text=utterance.text) as end:

@@ -1,0 +1,101 @@
+"""The Agent end to end on typed turns: the stages it wires and the events they report."""
+
+from __future__ import annotations
+
+import pytest
+
+from kille_voice.agent import Agent, UserTurn
+from kille_voice.events import EventRecorder
+from kille_voice.knowledge.store import KnowledgeStore
+from kille_voice.messages import DialogueAct as Act, Event, SystemTurn
+from kille_voice.tts.speaker import SilentSpeaker
+from test_dialogue_scenes import scene_frame
+
+
+@pytest.fixture
+def agent(tmp_path):
+    events = EventRecorder()
+    speaker = SilentSpeaker()
+    with KnowledgeStore(tmp_path / "k.sqlite3") as store:
+        with Agent(store, speaker=speaker, events=events) as a:
+            yield a, events, speaker
+
+
+def test_a_scripted_session_reports_the_expected_event_stream(agent):
+    a, events, speaker = agent
+    a.greet()
+    a.show(scene_frame("book"))
+    a.handle_text("this is a book")
+    a.handle_text("what is this")
+    dialogue = lambda *inner: [("dialogue", "start"), *inner, ("dialogue", "end")]
+    tts = [("tts", "start"), ("tts", "end")]
+    assert events.kinds() == [
+        *dialogue(), *tts,
+        ("camera", "start"), ("camera", "end"), ("perception", "start"), ("perception", "end"),
+        ("nlu", "start"), ("nlu", "end"),
+        *dialogue(("knowledge", "start"), ("knowledge", "end")), *tts,
+        ("nlu", "start"), ("nlu", "end"),
+        *dialogue(("perception", "start"), ("perception", "end")), *tts,
+    ]
+    ends = {}
+    for e in events.events:
+        if e.type == "end":
+            ends.setdefault(e.stage.value, []).append(dict(e.payload))
+    assert ends["perception"][0] == {"regions": 1}                 # segmenting the shown frame
+    assert ends["nlu"][0] == {"intent": "learn", "slots": {"object": "book"}}
+    assert ends["knowledge"] == [{"sample": a.store.samples()[0].id}]
+    assert [d["act"] for d in ends["dialogue"]] == ["greet", "learned", "ask_more_samples"]
+    assert ends["perception"][1] == {"names": ["book"]}            # recognising it
+    # Every event survives the JSON round trip the live stream uses.
+    assert [Event.from_dict(e.to_dict()) for e in events.events] == events.events
+    assert speaker.spoken == ["Hello, I want to learn some objects!", "Ok, I learned book.",
+                              "The object is thought to be a book. Could you show me more of book?"]
+
+
+def test_history_keeps_user_and_system_turns_in_order(agent):
+    a, _, _ = agent
+    a.greet()
+    a.show(scene_frame("book"))
+    a.handle_text("this is a book")
+    a.show_nothing()
+    replies = a.handle_text("what is this")
+    assert [type(t) for t in a.history] == [SystemTurn, UserTurn, SystemTurn, UserTurn, SystemTurn]
+    assert replies == [a.history[-1]] and replies[0].act is Act.ERROR
+    user = a.history[1].to_dict()
+    assert user == {"speaker": "user", "text": "this is a book", "intent": "learn",
+                    "slots": {"object": "book"}, "engine": "typed", "confidence": 1.0}
+
+
+def test_showing_two_known_objects_prompts_a_question(agent):
+    a, _, _ = agent
+    for scene, name in (("bottle", "bottle"), ("book", "book")):
+        a.show(scene_frame(scene))
+        a.handle_text(f"this is a {name}")
+    [question] = a.show(scene_frame("bottle_book"))
+    assert question.act is Act.ASK_RELATION
+    assert a.show(scene_frame("bottle_book")) == []          # the same scene: asked already
+    assert a.handle_text("the bottle is to the left of the book")[0].act is Act.RELATION_LEARNED
+
+
+def test_goodbye_finishes_and_spoken_turns_need_an_engine(agent):
+    from kille_voice.errors import AudioError
+    import numpy as np
+
+    a, _, _ = agent
+    assert not a.finished
+    a.handle_text("goodbye")
+    assert a.finished
+    bare = Agent(a.store)
+    with pytest.raises(AudioError, match="only take typed turns"):
+        bare.handle_audio(np.zeros(1600, np.int16))
+
+
+def test_agent_open_owns_its_store_and_camera(tmp_path):
+    with Agent.open(tmp_path / "own.sqlite3", camera="synthetic") as a:
+        [greeting] = a.greet()
+        assert greeting.act is Act.GREET
+        a.look()
+        assert a.view is not None and len(a.view.regions) >= 1
+        assert a.handle_text("this is a book")[0].act is Act.LEARNED
+    with KnowledgeStore(tmp_path / "own.sqlite3") as store:
+        assert [o.name for o in store.objects()] == ["book"]
