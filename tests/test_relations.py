@@ -1,0 +1,257 @@
+"""RelationModel, counterparts, describe, and eval relations on the thesis's Table 25."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from kille_voice.cli import main
+from kille_voice.errors import DataFileError, GrammarError, PerceptionError
+from kille_voice.eval.relations import evaluate_samples, leave_one_out, read_relation_samples
+from kille_voice.perception.relations import (
+    RelationModel, RelationSettings, ThesisRelationModel, UntrainedRelationsError, describe,
+    load_counterparts, model_from_samples, relation_groups, samples_with_counterparts,
+    thesis_keypoint_centre)
+
+DATA = Path(__file__).parent / "data"
+TABLE25 = DATA / "table25_relation_samples.tsv"
+
+LEFT, RIGHT, FRONT, BEHIND = "to the left of", "to the right of", "in front of", "behind"
+
+
+@pytest.fixture(scope="module")
+def table25():
+    return read_relation_samples(TABLE25)
+
+
+def ring_samples(radius=300.0, near_radius=120.0):
+    """Clean samples in the thesis's conventions: +x left, -x right, -z front, +z behind."""
+    samples = []
+    for r, jitter in ((radius, 0), (radius * 1.2, 10)):
+        samples += [(LEFT, (r, 0, jitter)), (RIGHT, (-r, 0, -jitter)),
+                    (BEHIND, (jitter, 0, r)), (FRONT, (-jitter, 0, -r))]
+    for angle in range(0, 360, 45):
+        a = np.radians(angle)
+        samples.append(("near", (near_radius * np.cos(a), 0, near_radius * np.sin(a))))
+    return samples
+
+
+def test_counterpart_table_is_the_thesis_data():
+    table = load_counterparts()
+    assert table[LEFT] == RIGHT and table[RIGHT] == LEFT
+    assert table[FRONT] == BEHIND and table[BEHIND] == FRONT
+    assert table["near"] == "near" and table["close to"] == "close to"
+    assert len(table) == 6
+
+
+@pytest.mark.parametrize("text, message", [
+    ("relation\tcounterpart\nabove\tbelow\n", "symmetric"),
+    ("relation\tother\nabove\tbelow\n", "header"),
+    ("relation\tcounterpart\nabove below\n", "tab"),
+    ("", "empty"),
+])
+def test_bad_counterpart_table_names_file(tmp_path, text, message):
+    path = tmp_path / "relations.tsv"
+    path.write_text(text)
+    with pytest.raises(GrammarError) as info:
+        load_counterparts(path)
+    assert str(path) in str(info.value) and message in str(info.value)
+
+
+def test_samples_with_counterparts_adds_reversed_vectors():
+    X, y = samples_with_counterparts([(LEFT, (100, 5, 10)), ("near", (20, 0, 30)),
+                                      ("above", (0, -200, 0))])
+    assert list(y) == [LEFT, RIGHT, "near", "near", "above"]   # above: not in the table
+    np.testing.assert_allclose(X[1], [-100, -5, -10])
+    np.testing.assert_allclose(X[3], [-20, 0, -30])
+
+
+def test_groups_follow_the_counterpart_table_and_data():
+    X = np.array([[300, 0, 0], [0, 0, 100], [-100, 0, 0], [0, 0, -100], [200, 0, 5]])
+    y = np.array(["beside", "around", "around", "around", "beside"])
+    groups = relation_groups([LEFT, "near", "around", "beside"], X, y)
+    assert groups == {LEFT: "directional", "near": "topological",
+                      "around": "topological", "beside": "directional"}
+
+
+def test_loo_on_table25_beats_the_thesis_baseline(table25):
+    result = evaluate_samples(table25)
+    assert result["loo_accuracy"] > result["baseline_loo_accuracy"]
+    # The baseline reproduces the thesis setup (LinearSVC on raw x, y, z).
+    truth = [r for r, _ in table25]
+    baseline = leave_one_out(table25, ThesisRelationModel, None)
+    assert np.mean([a == b for a, b in zip(truth, baseline)]) == result["baseline_loo_accuracy"]
+    assert result["merged_loo_accuracy"] >= result["loo_accuracy"]
+    assert sum(map(sum, result["confusion_matrix"])) == 48
+
+
+def test_one_sample_of_one_relation_predicts_it():
+    model = RelationModel().fit([[120.0, 3.0, 10.0]], [LEFT])
+    assert list(model.classes_) == [LEFT]
+    assert model.predict([[-500, 0, 300]])[0] == LEFT
+    np.testing.assert_allclose(model.predict_proba([[1, 2, 3]]), [[1.0]])
+    assert model.applicable((1, 2, 3)) == [LEFT]
+
+
+def test_first_sample_with_counterpart_answers_both_ways():
+    model = model_from_samples([(LEFT, (150.0, 0.0, 10.0))])
+    assert set(model.classes_) == {LEFT, RIGHT}
+    assert model.predict([[140, 0, 0], [-140, 0, 0]]).tolist() == [LEFT, RIGHT]
+
+
+def test_probabilities_cover_every_taught_relation():
+    model = model_from_samples(ring_samples())
+    proba = model.predict_proba([[310, 0, 0], [0, 0, -280], [40, 0, 60]])
+    assert proba.shape == (3, len(model.classes_))
+    np.testing.assert_allclose(proba.sum(axis=1), 1.0)
+    assert model.predict([[310, 0, 0], [0, 0, -280], [40, 0, 60]]).tolist() == \
+        [LEFT, FRONT, "near"]
+    assert next(iter(model.confidences((310, 0, 0)))) == LEFT
+
+
+def test_reversed_roles_give_the_counterpart():
+    # Taught only one way round; asked about the objects in reversed roles.
+    taught = [(LEFT, (300, 0, 10)), (LEFT, (350, 5, -20)), (BEHIND, (10, 0, 300)),
+              (BEHIND, (-20, 0, 330)), ("near", (60, 0, 40)), ("near", (-50, 0, 70))]
+    model = model_from_samples(taught)
+    assert model.predict([[-320, 0, 0]])[0] == RIGHT
+    assert model.predict([[0, 0, -310]])[0] == FRONT
+    assert model.predict([[-55, 0, -50]])[0] == "near"
+
+
+def test_relations_are_not_mutually_exclusive():
+    model = model_from_samples(ring_samples())
+    close_left = (125.0, 0.0, 0.0)
+    assert model.predict([close_left])[0] == "near"
+    found = model.applicable(close_left, threshold=0.5)
+    assert found[0] == "near" and LEFT in found
+    assert RIGHT not in found
+    far_left = (330.0, 0.0, 0.0)
+    assert model.applicable(far_left, threshold=0.5) == [LEFT]
+    diagonal = (280.0, 0.0, 280.0)
+    assert {LEFT, BEHIND} <= set(model.applicable(diagonal, threshold=0.3))
+
+
+def test_height_can_be_ignored():
+    taught = ring_samples()
+    model = model_from_samples(taught, settings=RelationSettings(use_height=False))
+    assert model.predict([[300, 400, 0]])[0] == LEFT
+    with pytest.raises(ValueError):
+        RelationSettings(C=0)
+
+
+def test_any_relation_names_the_tutor_taught():
+    model = RelationModel().fit([[0, -200, 0], [10, -250, 5], [0, 200, 0], [5, 240, -5]],
+                                ["Above", "above", "below", "below"])
+    assert model.predict([[0, -220, 0]])[0] == "above"
+    assert model.predict([[0, 220, 0]])[0] == "below"
+
+
+def test_untrained_and_bad_input():
+    with pytest.raises(UntrainedRelationsError):
+        RelationModel().predict([[1, 2, 3]])
+    with pytest.raises(UntrainedRelationsError):
+        model_from_samples([])
+    with pytest.raises(ValueError):
+        RelationModel().fit([[1, 2]], [LEFT])
+    with pytest.raises(ValueError):
+        RelationModel().fit([[1, 2, np.nan]], [LEFT])
+
+
+def test_thesis_model_contract():
+    X, y = samples_with_counterparts(ring_samples())
+    model = ThesisRelationModel().fit(X, y)
+    proba = model.predict_proba([[300, 0, 0]])
+    np.testing.assert_allclose(proba.sum(), 1.0)
+    assert model.predict([[300, 0, 0]])[0] == LEFT
+    assert ThesisRelationModel().fit([[1, 2, 3]], ["near"]).predict([[9, 9, 9]])[0] == "near"
+
+
+def test_thesis_keypoint_centre_uses_the_twenty_best():
+    rng = np.random.default_rng(0)
+    good = rng.normal([100, 0, 800], 5, size=(20, 3))
+    bad = rng.normal([400, 0, 900], 5, size=(30, 3))
+    points = np.vstack([good, bad, [[0, 0, 0]]])
+    distances = np.concatenate([np.full(20, 0.1), np.full(30, 0.9), [0.0]])  # z=0: no depth
+    np.testing.assert_allclose(thesis_keypoint_centre(points, distances), good.mean(axis=0))
+    with pytest.raises(PerceptionError):
+        thesis_keypoint_centre(np.zeros((3, 3)), np.zeros(3))
+
+
+# ----------------------------------------------------------------------------- describe
+
+@pytest.fixture(scope="module")
+def ring_model():
+    return model_from_samples(ring_samples())
+
+
+def test_describe_two_objects_picks_the_central_landmark(ring_model):
+    # The box is in the middle of the view, the cup 30 cm to its +x side.
+    objects = [("cup", (300.0, 50.0, 850.0)), ("box", (0.0, 40.0, 850.0))]
+    assert describe(objects, ring_model) == ("cup", LEFT, "box")
+
+
+def test_describe_prefers_the_tutors_usual_landmark(ring_model):
+    objects = [("cup", (300.0, 50.0, 850.0)), ("box", (0.0, 40.0, 850.0))]
+    assert describe(objects, ring_model, landmark_counts={"cup": 3}) == ("box", RIGHT, "cup")
+
+
+def test_describe_focus_uses_the_nearest_other_object(ring_model):
+    # From the book: the car is 27 cm away (behind it), the cup 30 cm, the apple 60 cm.
+    objects = [("book", (0.0, 0.0, 850.0)), ("cup", (-300.0, 0.0, 860.0)),
+               ("car", (10.0, 0.0, 1120.0)), ("apple", (600.0, 0.0, 850.0))]
+    assert describe(objects, ring_model, focus="book") == ("book", FRONT, "car")
+    assert describe(objects, ring_model, focus="Apple") == ("apple", LEFT, "book")
+
+
+def test_describe_bad_scenes(ring_model):
+    with pytest.raises(PerceptionError, match="only see one"):
+        describe([("cup", (0.0, 0.0, 800.0))], ring_model)
+    with pytest.raises(PerceptionError, match="don't see the shoe"):
+        describe([("cup", (0.0, 0.0, 800.0)), ("box", (200.0, 0.0, 800.0))], ring_model,
+                 focus="shoe")
+
+
+# ----------------------------------------------------------------------- eval relations
+
+def test_eval_relations_json(capsys):
+    assert main(["eval", "relations", "--data", str(TABLE25), "--json"]) == 0
+    result = json.loads(capsys.readouterr().out)
+    for key in ("loo_accuracy", "baseline_loo_accuracy", "merged_loo_accuracy",
+                "confusion_matrix", "labels"):
+        assert key in result
+    assert result["baseline_loo_accuracy"] == pytest.approx(0.625)
+    assert result["loo_accuracy"] > result["baseline_loo_accuracy"]
+
+
+def test_eval_relations_text(capsys):
+    assert main(["eval", "relations", "--data", str(TABLE25)]) == 0
+    out = capsys.readouterr().out
+    assert "thesis baseline" in out and "near and close to merged" in out
+
+
+@pytest.mark.parametrize("text, message", [
+    ("", "empty"),
+    ("relation\tx\ty\n" "near\t1\t2\n", "lacks the column(s) z"),
+    ("relation\tx\ty\tz\n" "near\t1\tabc\t3\n", ":2: x, y and z must be numbers"),
+    ("relation\tx\ty\tz\n" "near\t1\t2\n", ":2: expected 4"),
+    ("relation\tx\ty\tz\n", "no samples"),
+])
+def test_malformed_sample_files(tmp_path, capsys, text, message):
+    path = tmp_path / "samples.tsv"
+    path.write_text(text)
+    with pytest.raises(DataFileError) as info:
+        read_relation_samples(path)
+    assert message in str(info.value) and str(path) in str(info.value)
+    assert main(["eval", "relations", "--data", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("kille-voice: ") and "Traceback" not in err
+    assert err.count("\n") == 1
+
+
+def test_missing_sample_file(tmp_path):
+    with pytest.raises(DataFileError, match="no such sample file"):
+        read_relation_samples(tmp_path / "nothing.tsv")
