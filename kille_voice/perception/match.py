@@ -126,12 +126,16 @@ class MatcherSettings:
     follows the knowledge actually stored.
     """
 
-    ratio: float = 0.75
+    # Looser than the thesis's 0.75 because the second neighbour here is the nearest of a
+    # *different* object (a stricter test than a second match inside the same sample) and
+    # RANSAC removes what slips through; 0.85 recognised more turned views at no cost in
+    # false "known" answers on rendered scenes.
+    ratio: float = 0.85
     neighbours: int = 8
     trees: int = 4
     checks: int = 48
     ransac_px: float = 6.0
-    min_inliers: int = 8
+    min_inliers: int = 5         # small objects (an apple) carry only 20-40 keypoints
     unknown_below: float = 0.04
     calibration_samples: int = 24
     calibration_margin: float = 1.5
