@@ -207,6 +207,7 @@ BROKEN = [
     ("import <other.*>;\npublic <s> = hi {intent=bye};\n", 3, "imports"),
     ("public <s> = hi <t> {intent=bye};\n<t> = again <s>;\n", 3, "themselves"),
     ("public <s> = hi {intent=bye};\n<s> = again;\n", 4, "twice"),
+    ("public <s> = hello | bye {intent=bye};\n", 3, "no {intent=NAME} tag"),
     ("public <s> = hi {intent=bye};\n/* unclosed\n", 4, "never closed"),
     ("public <s> = hi <bad name> {intent=bye};\n", 3, "valid rule name"),
 ]

@@ -277,12 +277,40 @@ def _check_tags(source: jsgf.JsgfGrammar) -> None:
                                        f"{', '.join(INTENTS)})", source.path, node.line)
                 raise GrammarError(f"{{{tag}}} is not a tag kille-voice knows; write "
                                    "{intent=NAME} or {slot=NAME}", source.path, node.line)
+    for rule in source.public_rules:
+        if not _always_tagged(rule.expansion, source, {}):
+            raise GrammarError(f"some sentences of <{rule.name}> carry no {{intent=NAME}} tag, "
+                               "so they would mean nothing", source.path, rule.line)
     for rule_name in VOCABULARY_RULES:
         rule = source.rules.get(rule_name)
         if rule is not None:
             if any(ref.name not in jsgf.SPECIAL_RULES for ref in jsgf.references(rule.expansion)):
                 raise GrammarError(f"<{rule_name}> may list names only (it is filled from "
                                    "the vocabulary files)", source.path, rule.line)
+
+
+def _always_tagged(node: jsgf.Expansion, source: jsgf.JsgfGrammar,
+                   memo: dict[str, bool]) -> bool:
+    """Does every way through ``node`` pass an {intent=...} tag?"""
+    if isinstance(node, jsgf.Tagged):
+        return (any(t.partition("=")[0].strip() == "intent" for t in node.tags)
+                or _always_tagged(node.item, source, memo))
+    if isinstance(node, jsgf.RuleRef):
+        rule = source.rules.get(node.name)
+        if node.name == "VOID":
+            return True                  # no way through at all
+        if rule is None or node.name in VOCABULARY_RULES:
+            return False
+        if node.name not in memo:
+            memo[node.name] = _always_tagged(rule.expansion, source, memo)
+        return memo[node.name]
+    if isinstance(node, jsgf.Sequence_):
+        return any(_always_tagged(i, source, memo) for i in node.items)
+    if isinstance(node, jsgf.Alternatives):
+        return all(_always_tagged(o, source, memo) for o in node.options)
+    if isinstance(node, jsgf.Repeat):
+        return node.at_least > 0 and _always_tagged(node.item, source, memo)
+    return False
 
 
 def _beside(grammar_path: Path, explicit: str | Path | None, filename: str) -> Path | None:

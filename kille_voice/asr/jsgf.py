@@ -12,6 +12,7 @@ Three pure functions work on the parsed rules: ``expand`` (every sentence), ``pa
 
 from __future__ import annotations
 
+import itertools
 import re
 from dataclasses import dataclass, field
 from typing import Iterator, Mapping, Sequence, Union
@@ -19,6 +20,10 @@ from typing import Iterator, Mapping, Sequence, Union
 from kille_voice.errors import GrammarError
 
 SPECIAL_RULES = ("NULL", "VOID")     # JSGF's empty sentence and impossible sentence
+# Limits that keep every walk over the rules well inside Python's stack.
+MAX_NESTING = 40          # ( [ groups inside each other
+MAX_POSTFIX = 8           # * + {tag} after one unit
+MAX_DEPTH = 100           # rules referring to rules, groups included
 
 
 @dataclass(frozen=True)
@@ -166,6 +171,7 @@ class _Reader:
 
     def __init__(self, toks: Sequence[_Tok], path: str | None, end_line: int):
         self.toks, self.i, self.path, self.end_line = toks, 0, path, end_line
+        self.nesting = 0
 
     def peek(self) -> _Tok | None:
         return self.toks[self.i] if self.i < len(self.toks) else None
@@ -225,8 +231,12 @@ class _Reader:
             self.i += 1
             item = RuleRef(name, tok.line)
         elif tok.kind == "punct" and tok.text in "([":
+            self.nesting += 1
+            if self.nesting > MAX_NESTING:
+                raise self.error(f"groups are nested more than {MAX_NESTING} deep")
             self.i += 1
             inner = self.alternatives()
+            self.nesting -= 1
             close = ")" if tok.text == "(" else "]"
             if not self.is_punct(close):
                 raise self.error(f"the '{tok.text}' opened on line {tok.line} is not closed "
@@ -237,11 +247,21 @@ class _Reader:
             raise self.error("a {tag} must follow a word, <rule> or group")
         else:
             return None
+        postfix = 0
         while True:
             tok = self.peek()
+            if tok is not None and (tok.kind == "tag" or (tok.kind == "punct"
+                                                          and tok.text in "*+")):
+                postfix += 1
+                if postfix > MAX_POSTFIX:
+                    raise self.error(f"more than {MAX_POSTFIX} '*', '+' or tags after one word")
             if tok is not None and tok.kind == "punct" and tok.text in "*+":
                 self.i += 1
-                item = Repeat(item, 0 if tok.text == "*" else 1)
+                at_least = 0 if tok.text == "*" else 1
+                if isinstance(item, Repeat):          # a** is a*, (a+)* is a*
+                    item = Repeat(item.item, min(item.at_least, at_least))
+                else:
+                    item = Repeat(item, at_least)
             elif tok is not None and tok.kind == "tag":
                 tags = []
                 while (tok := self.peek()) is not None and tok.kind == "tag":
@@ -314,8 +334,31 @@ def parse_jsgf(text: str, path: str | None = None,
         raise GrammarError("the grammar has no public rule (write 'public <name> = ...;')",
                            path, toks[-1].line if toks else 1)
     grammar = JsgfGrammar(name or "grammar", rules, path)
-    check_references(grammar, provided)
+    try:
+        check_references(grammar, provided)
+        deepest = max(depth(RuleRef(r.name), grammar.rules, {}) for r in grammar.public_rules)
+    except RecursionError:
+        deepest = MAX_DEPTH + 1
+    if deepest > MAX_DEPTH:
+        raise GrammarError(f"rules and groups are nested more than {MAX_DEPTH} deep",
+                           path, grammar.public_rules[0].line)
     return grammar
+
+
+def depth(node: Expansion, rules: Mapping[str, Rule], memo: dict[str, int]) -> int:
+    """How deep walks over ``node`` go (rule references followed)."""
+    if isinstance(node, Word):
+        return 1
+    if isinstance(node, RuleRef):
+        if node.name not in rules:
+            return 1
+        if node.name not in memo:
+            memo[node.name] = 1 + depth(rules[node.name].expansion, rules, memo)
+        return memo[node.name]
+    if isinstance(node, (Sequence_, Alternatives)):
+        children = node.items if isinstance(node, Sequence_) else node.options
+        return 1 + max(depth(c, rules, memo) for c in children)
+    return 1 + depth(node.item, rules, memo)
 
 
 def references(node: Expansion) -> Iterator[RuleRef]:
@@ -397,15 +440,14 @@ def expand(node: Expansion, rules: RuleTable) -> Iterator[tuple[str, ...]]:
 
 
 def _expand_sequence(items: Sequence[Expansion], rules: RuleTable) -> Iterator[tuple[str, ...]]:
-    if not items:
-        yield ()
-        return
-    heads = list(expand(items[0], rules))
-    if not heads:
-        return
-    for tail in _expand_sequence(items[1:], rules):
-        for head in heads:
-            yield head + tail
+    parts = []
+    for item in items:
+        options = list(expand(item, rules))
+        if not options:
+            return
+        parts.append(options)
+    for combination in itertools.product(*parts):
+        yield tuple(word for part in combination for word in part)
 
 
 def words_of(node: Expansion, rules: RuleTable) -> set[str]:
@@ -476,12 +518,25 @@ def parses(node: Expansion, rules: RuleTable, words: Sequence[str],
 
 
 def _parse_sequence(items, rules, words, pos):
+    """Depth-first over the items with an explicit stack (long sequences stay flat)."""
     if not items:
         yield pos, ()
         return
-    for mid, caps in parses(items[0], rules, words, pos):
-        for end, more in _parse_sequence(items[1:], rules, words, mid):
-            yield end, caps + more
+    iterators = [parses(items[0], rules, words, pos)]
+    before = [()]                # captures gathered before item k
+    while iterators:
+        try:
+            end, caps = next(iterators[-1])
+        except StopIteration:
+            iterators.pop()
+            before.pop()
+            continue
+        gathered = before[-1] + caps
+        if len(iterators) == len(items):
+            yield end, gathered
+        else:
+            iterators.append(parses(items[len(iterators)], rules, words, end))
+            before.append(gathered)
 
 
 def _parse_repeat(node: Repeat, rules, words, pos, count):
