@@ -313,7 +313,8 @@ def synthetic_rounds(settings: SyntheticSettings, first_round: int, count: int
 
 def evaluate_synthetic(settings: SyntheticSettings = SyntheticSettings()) -> dict[str, Any]:
     from kille_voice.perception.relations import (ThesisRelationModel, load_counterparts,
-                                                  model_from_samples)
+                                                  model_from_samples,
+                                                  samples_with_counterparts)
 
     table = load_counterparts()
     taught = synthetic_rounds(settings, 0, settings.rounds)
@@ -324,11 +325,13 @@ def evaluate_synthetic(settings: SyntheticSettings = SyntheticSettings()) -> dic
     model = model_from_samples(samples, table)
     X_raw = np.asarray([v for _, v in samples])
     baseline = ThesisRelationModel().fit(X_raw, [label for label, _ in samples])
+    baseline_cp = ThesisRelationModel().fit(*samples_with_counterparts(samples, table))
 
     seen = [(p, np.asarray(v)) for _, p, v in tested if v is not None]
     X = np.asarray([v for _, v in seen]).reshape(-1, 3)
     ours = [str(v) for v in model.predict(X)] if len(X) else []
     theirs = [str(v) for v in baseline.predict(X)] if len(X) else []
+    theirs_cp = [str(v) for v in baseline_cp.predict(X)] if len(X) else []
     reversed_ours = [str(v) for v in model.predict(-X)] if len(X) else []
 
     def score(predicted: Sequence[str], unambiguous: bool) -> float:
@@ -360,6 +363,8 @@ def evaluate_synthetic(settings: SyntheticSettings = SyntheticSettings()) -> dic
         "baseline_heldout_accuracy": score(theirs, True),
         "ambiguous_heldout_accuracy": score(ours, False),
         "baseline_ambiguous_heldout_accuracy": score(theirs, False),
+        "baseline_with_counterparts_heldout_accuracy": score(theirs_cp, True),
+        "baseline_with_counterparts_ambiguous_heldout_accuracy": score(theirs_cp, False),
         "reversed_roles_accuracy": reversed_score(),
         "near_and_direction_rate": float(np.mean(both)) if both else 0.0,
         "labels": labels,
@@ -384,6 +389,9 @@ def format_synthetic(result: dict[str, Any]) -> str:
              f"   {result['baseline_heldout_accuracy']:.3f}",
              f"  diagonal (either word right)   {result['ambiguous_heldout_accuracy']:11.3f}"
              f"   {result['baseline_ambiguous_heldout_accuracy']:.3f}",
+             f"  (baseline taught counterparts too: "
+             f"{result['baseline_with_counterparts_heldout_accuracy']:.3f} unambiguous, "
+             f"{result['baseline_with_counterparts_ambiguous_heldout_accuracy']:.3f} diagonal)",
              f"  roles reversed (counterpart)   {result['reversed_roles_accuracy']:11.3f}",
              f"  close and on an axis: 'near' and the direction both applicable "
              f"{result['near_and_direction_rate']:.3f}",
