@@ -36,6 +36,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from kille_voice.dialogue.policy import DialoguePolicy
+from kille_voice.dialogue.scene import Presentation
 from kille_voice.dialogue.settings import DialogueSettings
 from kille_voice.events import EventCallback, ignore, stage_events
 from kille_voice.messages import Intent, Stage, SystemTurn, Utterance, Word
@@ -73,8 +74,8 @@ class Agent:
     store: an open KnowledgeStore. camera: an open CameraSource for ``look()`` (optional;
     scenes can also be given to ``show``). speaker: a tts Speaker, or None to stay silent.
     engine: an open SpeechEngine, or ``engine_kind`` ("auto", "vosk", "sphinx") to open one
-    on the first spoken turn with the grammar grown by everything learned so far (and
-    reopen it when the vocabulary grows). Components passed in belong to the caller; what
+    on the first spoken turn. Either way the engine's grammar is grown (``set_grammar``)
+    whenever a new name or relation has been learned. Components passed in belong to the caller; what
     the agent opens itself it closes in ``close()``.
     """
 
@@ -92,9 +93,10 @@ class Agent:
                                      relation_model=relation_model, events=events)
         self.history: list[UserTurn | SystemTurn] = []
         self.view = None
+        self.presentation = Presentation()
         self._engine = engine
         self._engine_kind = engine_kind
-        self._engine_vocabulary: tuple | None = None
+        self._engine_vocabulary: tuple | None = None if engine is None else ()
         self._parser = parser
         self._perceiver = perceiver
         self._grammar = None
@@ -154,6 +156,9 @@ class Agent:
     def show(self, frames) -> list[SystemTurn]:
         """Present a scene (one Frame or a sequence; the last one is the current view).
 
+        Frames of one object being turned form a presentation: naming it then stores a few
+        diverse views, not just the last frame.
+
         Returns the agent's unsolicited turn, if the new scene prompts one ("One of the
         objects is gnome, the other is box. Please tell me where these things are.").
         """
@@ -164,15 +169,19 @@ class Agent:
         with stage_events(self.events, Stage.CAMERA, frames=len(frames)):
             pass
         perceiver = self._get_perceiver()
-        with stage_events(self.events, Stage.PERCEPTION, op="segment") as end:
-            view = perceiver.perceive(frames[-1])
-            end["regions"] = len(view.regions)
-        return self.set_view(view)
+        turns: list[SystemTurn] = []
+        for frame in frames:
+            with stage_events(self.events, Stage.PERCEPTION, op="segment") as end:
+                view = perceiver.perceive(frame)
+                end["regions"] = len(view.regions)
+            turns = self.set_view(view) or turns
+        return turns
 
     def set_view(self, view) -> list[SystemTurn]:
         """Make an already perceived SceneView the current view (None: nothing in view)."""
         with self._lock:
             self.view = view
+            self.presentation.add(view)
             if view is None:
                 return []
             noticed = self.policy.notice(view)
@@ -230,7 +239,8 @@ class Agent:
                 end.update(intent=intent.name if intent else None,
                            slots=dict(intent.slots) if intent else {})
         self.history.append(UserTurn(utterance, intent))
-        return self._reply([self.policy.respond(intent, utterance, self.view)])
+        return self._reply([self.policy.respond(intent, utterance, self.view,
+                                                presentation=self.presentation.views)])
 
     # ------------------------------------------------------------------ parts
 
@@ -275,25 +285,22 @@ class Agent:
         return self._perceiver
 
     def _get_engine(self):
-        if self._engine is not None and self._engine_vocabulary is None:
-            return self._engine                       # given by the caller: used as is
-        if self._engine_kind is None:
-            from kille_voice.errors import AudioError
+        if self._engine is None:
+            if self._engine_kind is None:
+                from kille_voice.errors import AudioError
 
-            raise AudioError("No speech engine is set up, so I can only take typed turns.")
-        vocabulary = (self._known_objects(), self._known_relations())
-        if self._engine is None or vocabulary != self._engine_vocabulary:
-            # The grammar grows with every learned name: reopen so new names are heard.
+                raise AudioError("No speech engine is set up, so I can only take typed turns.")
             from kille_voice.asr.engine import open_engine
 
-            if self._engine is not None:
-                self._engine.close()
             self._engine = open_engine(self._engine_kind, grammar=self.grammar())
-            self._engine_vocabulary = vocabulary
-            self._owned.callback(self._close_engine, self._engine)
+            self._engine_vocabulary = self._vocabulary()
+            self._owned.callback(self._engine.close)
+        elif self._vocabulary() != self._engine_vocabulary:
+            # The grammar grows with every learned name, so a new name can be heard next turn.
+            with stage_events(self.events, Stage.ASR, op="set_grammar") as end:
+                end["unusable"] = list(self._engine.set_grammar(self.grammar()))
+            self._engine_vocabulary = self._vocabulary()
         return self._engine
 
-    def _close_engine(self, engine) -> None:
-        if engine is self._engine:
-            engine.close()
-            self._engine = None
+    def _vocabulary(self) -> tuple:
+        return (self._known_objects(), self._known_relations())

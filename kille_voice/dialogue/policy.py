@@ -21,7 +21,8 @@ from kille_voice.dialogue import replies
 from kille_voice.dialogue.repair import NameCheck, check_name
 from kille_voice.dialogue.replies import listing, phrase, plural, with_article
 from kille_voice.dialogue.scene import (SeenObject, StoreRecognizer, StoreRelations,
-                                        central_index, min_keypoints, view_regions)
+                                        central_features, central_index, min_keypoints,
+                                        view_regions)
 from kille_voice.dialogue.settings import DialogueSettings
 from kille_voice.errors import KilleError
 from kille_voice.events import EventCallback, ignore, stage_events
@@ -39,7 +40,18 @@ class _Pending:
     """A name waiting for the tutor's yes or no, with the view it was said about."""
 
     check: NameCheck
-    features: Features
+    features: tuple[Features, ...]
+    view_meta: dict
+
+
+@dataclass(frozen=True)
+class _Learned:
+    """What the last learning act of this session stored: "that is not what I said" and
+    "I said a book" undo or move exactly these samples (several for one presentation)."""
+
+    name: str
+    ids: tuple[int, ...]
+    features: tuple[Features, ...]
     view_meta: dict
 
 
@@ -84,6 +96,8 @@ class DialoguePolicy:
         self._recognized: SeenObject | None = None
         self._described: _Described | None = None
         self._noticed: tuple[str, ...] | None = None
+        self._learned: _Learned | None = None
+        self._presentation: list = []
         self.finished = False
 
     # ------------------------------------------------------------------ entry points
@@ -94,9 +108,16 @@ class DialoguePolicy:
             end.update(act=turn.act.value, text=turn.text)
         return turn
 
-    def respond(self, intent: Intent | None, utterance: Utterance, view=None) -> SystemTurn:
-        """The system's reply to one tutor turn, seen together with the current view."""
+    def respond(self, intent: Intent | None, utterance: Utterance, view=None,
+                presentation: Sequence = ()) -> SystemTurn:
+        """The system's reply to one tutor turn, seen together with the current view.
+
+        ``presentation``: the recent SceneViews of the object being presented, oldest first
+        (see dialogue.scene.Presentation); learning keeps a few diverse ones of them and
+        recognition averages the last ``settings.recognition_frames``. Empty: ``view`` only.
+        """
         self._turns += 1
+        self._presentation = list(presentation)
         with stage_events(self._events, Stage.DIALOGUE,
                           intent=intent.name if intent else None, text=utterance.text) as end:
             try:
@@ -171,7 +192,7 @@ class DialoguePolicy:
             return _error("nothing_in_view")
         if len(seen) >= 2:
             return self._recognize_scene(seen)
-        only = seen[0]
+        only = self._over_presentation(seen[0])
         if only.recognition is None:
             return _error("too_little_detail")
         ranked = only.recognition.ranked[:3]
@@ -199,7 +220,8 @@ class DialoguePolicy:
         seen, self._recognized = self._recognized, None
         meta = {"bbox": list(map(int, seen.region.bbox)), "centroid_mm": list(seen.centre),
                 "how": "reinforced"}
-        return self._learn(seen.name, seen.features, meta, DialogueAct.REINFORCED, "reinforced")
+        return self._learn(seen.name, (seen.features,), meta, DialogueAct.REINFORCED,
+                           "reinforced")
 
     def _on_deny(self, intent: Intent, utterance: Utterance, view) -> SystemTurn:
         if self._recognized is not None:
@@ -211,9 +233,19 @@ class DialoguePolicy:
         return _error("nothing_to_deny")
 
     def _on_wrong(self, intent: Intent, utterance: Utterance, view) -> SystemTurn:
-        with stage_events(self._events, Stage.KNOWLEDGE, op="unlearn_last") as end:
-            name = self.store.unlearn_last()
-            end["name"] = name
+        learned, self._learned = self._learned, None
+        if learned is not None:
+            # Exactly what this session stored last, even if another process learned since.
+            with stage_events(self._events, Stage.KNOWLEDGE, op="unlearn",
+                              samples=list(learned.ids)) as end:
+                for sample_id in learned.ids:
+                    self.store.unlearn(sample_id)
+                end["name"] = name = learned.name
+        else:
+            # A new session: the last sample in the store (the thesis's behaviour).
+            with stage_events(self._events, Stage.KNOWLEDGE, op="unlearn_last") as end:
+                name = self.store.unlearn_last()
+                end["name"] = name
         if name is None:
             return _error("nothing_to_unlearn")
         self._recognized = None
@@ -223,6 +255,17 @@ class DialoguePolicy:
         name = _name(intent.slots.get("object"))
         if not name:
             return _turn(DialogueAct.NOT_UNDERSTOOD, phrase("not_understood"))
+        learned, self._learned = self._learned, None
+        if learned is not None and len(learned.ids) > 1:
+            # Several views of one presentation: store them under the new name first, then
+            # drop the old ones, so an interruption can leave a duplicate but never a loss.
+            turn = self._learn(name, learned.features, learned.view_meta,
+                               DialogueAct.RELABELED, "relabeled")
+            with stage_events(self._events, Stage.KNOWLEDGE, op="unlearn",
+                              samples=list(learned.ids)):
+                for sample_id in learned.ids:
+                    self.store.unlearn(sample_id)
+            return turn
         with stage_events(self._events, Stage.KNOWLEDGE, op="relabel_last", name=name) as end:
             old = self.store.relabel_last(name)
             end["old"] = old
@@ -416,23 +459,51 @@ class DialoguePolicy:
 
     # ------------------------------------------------------------------ helpers
 
-    def _presented(self, view) -> tuple[Features, dict] | SystemTurn:
-        """The features of the object being presented, or the reason there are none."""
+    def _presented(self, view) -> tuple[tuple[Features, ...], dict] | SystemTurn:
+        """Features of the object being presented (a few diverse views when the view is
+        part of a longer presentation), or the reason there are none."""
         index = central_index(view)
         if index is None:
             return _error("nothing_in_view")
         region, features = view.regions[index], view.features[index]
-        if len(features) < min_keypoints():
+        floor = min_keypoints()
+        if len(features) < floor:
             return _error("too_little_detail")
         meta = {"bbox": [int(v) for v in region.bbox],
                 "centroid_mm": [float(v) for v in region.centroid_mm],
                 "regions": len(view.regions)}
-        return features, meta
+        views = self._presentation if view in self._presentation else []
+        if len(views) > 1:
+            from kille_voice.perception.views import ViewSettings, select_views
 
-    def _learn(self, name: str, features: Features, meta: dict, act: DialogueAct,
+            chosen = select_views(central_features(views, floor),
+                                  ViewSettings(max_views=self.settings.views_per_presentation))
+            if chosen:
+                meta["presentation"] = {"frames": len(views), "kept": len(chosen)}
+                return tuple(chosen), meta
+        return (features,), meta
+
+    def _over_presentation(self, seen: SeenObject) -> SeenObject:
+        """One object in view: recognise it over the presentation's last frames (the thesis
+        evaluated over 10 frames), which steadies the scores against noise."""
+        frames = central_features(self._presentation[-self.settings.recognition_frames:],
+                                  min_keypoints())
+        if len(frames) < 2 or seen.recognition is None:
+            return seen
+        with stage_events(self._events, Stage.PERCEPTION, op="recognize_frames",
+                          frames=len(frames)) as end:
+            recognition = self._recognizer.predict_frames(frames)
+            end["name"] = recognition.name
+        return SeenObject(seen.index, seen.region, seen.features, recognition, seen.centre)
+
+    def _learn(self, name: str, features: Sequence[Features], meta: dict, act: DialogueAct,
                key: str) -> SystemTurn:
         with stage_events(self._events, Stage.KNOWLEDGE, op="learn", name=name) as end:
-            end["sample"] = self.store.learn(name, features, view=meta)
+            ids = tuple(self.store.learn(name, f, view=meta) for f in features)
+            end["sample"] = ids[-1]
+            if len(ids) > 1:
+                end["samples"] = list(ids)
+        self._learned = _Learned(name, ids, tuple(features), meta)
         self._recognized = None
         self._described = None
         return _turn(act, phrase(key, name=name), [ObjectScore(name, 1.0)])
@@ -467,6 +538,8 @@ class DialoguePolicy:
         self._last_initiative = self._turns
 
     def _forget_state(self, name: str) -> None:
+        if self._learned is not None and self._learned.name == name:
+            self._learned = None
         if self._recognized is not None and self._recognized.name == name:
             self._recognized = None
         if self._described is not None and name in (self._described.target,

@@ -105,6 +105,13 @@ class StoreRecognizer:
             return Recognition(ranked=(), verdict="unknown")
         return matcher.predict(features)
 
+    def predict_frames(self, frames: Sequence[Features]) -> Recognition:
+        """One recognition from several frames of the same object (mean score per name)."""
+        matcher = self._fitted()
+        if matcher is None:
+            return Recognition(ranked=(), verdict="unknown")
+        return matcher.predict_frames(list(frames))
+
     def see(self, view) -> list[SeenObject]:
         """Every region of ``view`` with its recognition, left to right."""
         seen = []
@@ -163,3 +170,51 @@ class StoreRelations:
         target, relation, landmark = describe(list(objects), self._model, focus=focus,
                                               landmark_counts=self._landmarks)
         return (str(target), str(relation), str(landmark))
+
+
+class Presentation:
+    """The recent views of one object being presented (turned, moved) in front of the camera.
+
+    A view continues the presentation when its central region still looks like the last
+    one (SIFT similarity above ``continues_above``: consecutive frames of one object share
+    many features, another object shares almost none); an empty view or a different object
+    starts over. Learning stores a few diverse views of it (perception.views.select_views),
+    so one presentation covers more than one side; recognition averages its last frames.
+    """
+
+    def __init__(self, max_views: int = 30, continues_above: float = 0.05) -> None:
+        if max_views < 1:
+            raise ValueError("max_views must be at least 1")
+        self.max_views = max_views
+        self.continues_above = continues_above
+        self.views: list = []
+
+    def add(self, view) -> None:
+        index = central_index(view)
+        if index is None:
+            self.views = []
+            return
+        if self.views and not self._continues(self.views[-1], view, index):
+            self.views = []
+        self.views = (self.views + [view])[-self.max_views:]
+
+    def clear(self) -> None:
+        self.views = []
+
+    def _continues(self, last, view, index: int) -> bool:
+        from kille_voice.perception.views import similarity
+
+        if len(last.regions) != len(view.regions):
+            return False
+        last_index = central_index(last)
+        return similarity(last.features[last_index], view.features[index]) >= self.continues_above
+
+
+def central_features(views: Sequence, floor: int) -> list[Features]:
+    """Features of the central region of every view with enough detail, in order."""
+    out = []
+    for view in views:
+        index = central_index(view)
+        if index is not None and len(view.features[index]) >= floor:
+            out.append(view.features[index])
+    return out

@@ -19,6 +19,10 @@ class DialogueSettings:
     confirm_below: a name heard with a word confidence below this is confirmed
         ("Did you say box?") before anything is stored.
     warn_sounds_like: confirm a new name that sounds like a known one ("Did you mean box?").
+    views_per_presentation: at most this many diverse views are stored when the tutor
+        names an object presented over several frames.
+    recognition_frames: a single object is recognised over this many of the latest frames
+        of its presentation (the thesis's evaluation mode used 10).
     ask_when_shown: when a new scene with two or more known objects appears, ask where
         they are (Table 1), subject to the same initiative budget.
     """
@@ -29,12 +33,18 @@ class DialogueSettings:
     confirm_below: float = 0.6
     warn_sounds_like: bool = True
     ask_when_shown: bool = True
+    views_per_presentation: int = 4
+    recognition_frames: int = 5
 
     def __post_init__(self) -> None:
         if not isinstance(self.initiative_every, int) or self.initiative_every < 1:
             raise ValueError("initiative_every must be a whole number of turns, at least 1")
         if not isinstance(self.min_samples, int) or self.min_samples < 1:
             raise ValueError("min_samples must be a whole number, at least 1")
+        if not isinstance(self.views_per_presentation, int) or self.views_per_presentation < 1:
+            raise ValueError("views_per_presentation must be a whole number, at least 1")
+        if not isinstance(self.recognition_frames, int) or self.recognition_frames < 1:
+            raise ValueError("recognition_frames must be a whole number, at least 1")
         if not 0.0 <= self.small_margin <= 1.0:
             raise ValueError("small_margin must lie between 0 and 1")
         if not 0.0 <= self.confirm_below <= 1.0:
