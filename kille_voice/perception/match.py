@@ -139,6 +139,7 @@ class MatcherSettings:
     unknown_below: float = 0.04
     calibration_samples: int = 24
     calibration_margin: float = 1.5
+    unknown_ceiling: float = 0.12
 
     def __post_init__(self) -> None:
         if not 0 < self.ratio < 1:
@@ -149,8 +150,8 @@ class MatcherSettings:
             raise ValueError("ransac_px must be positive")
         if self.min_inliers < 3:
             raise ValueError("min_inliers must be at least 3 (an affine fit needs 3 points)")
-        if not 0 <= self.unknown_below < 1:
-            raise ValueError("unknown_below must be in [0, 1)")
+        if not 0 <= self.unknown_below <= self.unknown_ceiling < 1:
+            raise ValueError("need 0 <= unknown_below <= unknown_ceiling < 1")
         if self.calibration_samples < 0 or self.calibration_margin < 1:
             raise ValueError("calibration_samples must be >= 0 and calibration_margin >= 1")
 
@@ -201,7 +202,10 @@ class ObjectMatcher(_FrameAveraging):
         impostor = [self._scores(samples[int(i)][1], exclude=samples[int(i)][0])
                     for i in np.unique(picks.astype(int))]
         best = [max(scores.values(), default=0.0) for scores, _ in impostor]
-        return float(max(s.unknown_below, np.quantile(best, 0.95) * s.calibration_margin))
+        # Capped: one object taught under two names (a misheard word not yet merged) makes
+        # its impostor score as high as a true match and must not silence every answer.
+        raised = np.quantile(best, 0.9) * s.calibration_margin
+        return float(max(s.unknown_below, min(s.unknown_ceiling, raised)))
 
     def _threshold(self) -> tuple[float, int]:
         return self.threshold_, self.settings.min_inliers

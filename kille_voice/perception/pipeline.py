@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 from kille_voice.errors import PerceptionError
@@ -24,10 +25,20 @@ class SceneView:
     features: list[Features] = field(default_factory=list)
 
     def focus(self) -> int | None:
-        """Index of the region of interest (the largest one, the thing held up), or None."""
+        """Index of the region of interest, or None when nothing is in view.
+
+        The thesis's "object in focus": the region nearest the optical axis (the tutor holds
+        the object up in front of the camera), the nearer one on a tie. The dialogue picks
+        the same one, so the command line and the agent learn the same object.
+        """
         if not self.regions:
             return None
-        return max(range(len(self.regions)), key=lambda i: self.regions[i].area)
+
+        def off_axis(i: int) -> tuple[float, float]:
+            x, y, z = self.regions[i].centroid_mm
+            return (math.hypot(x, y), z)
+
+        return min(range(len(self.regions)), key=off_axis)
 
     def focus_features(self, min_keypoints: int = MIN_KEYPOINTS) -> Features:
         """Features of the region of interest; PerceptionError when there is too little."""
