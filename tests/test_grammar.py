@@ -252,3 +252,23 @@ def test_normalisation():
     assert normalize_words("What's THIS?!") == ["what", "is", "this"]
     assert normalize_words("that\u2019s  a\tbook.") == ["that", "is", "a", "book"]
     assert normalize_words("") == []
+
+
+def test_compact_phrases_keep_every_word_pair_and_grow_linearly(grammar):
+    def pairs(phrases):
+        out = set()
+        for phrase in phrases:
+            words = ["<s>"] + phrase.split() + ["</s>"]
+            out |= set(zip(words, words[1:]))
+        return out
+
+    small = grammar.with_vocabulary(objects=[f"thing{i}" for i in range(10)])
+    large = grammar.with_vocabulary(objects=[f"thing{i}" for i in range(40)] + ["coffee mug"])
+    for g in (small, large):
+        full, compact = g.phrases(), g.phrases(compact=True)
+        assert set(compact) <= set(full)
+        assert pairs(compact) == pairs(full)
+        assert all(g.match(p) is not None for p in compact)
+    growth_full = len(large.phrases()) / len(small.phrases())
+    growth_compact = len(large.phrases(compact=True)) / len(small.phrases(compact=True))
+    assert growth_compact < 2.5 < growth_full

@@ -173,9 +173,36 @@ class Grammar:
                 seen.add(words)
                 yield " ".join(words)
 
-    def phrases(self) -> list[str]:
-        """Vosk's phrase-list form: every sentence as one string."""
-        return list(self.sentences())
+    def phrases(self, compact: bool = False) -> list[str]:
+        """Vosk's phrase-list form: every sentence as one string.
+
+        Sentences with two <object> slots grow with the square of the vocabulary. With
+        ``compact`` each sentence pattern appears once per vocabulary entry and slot (the
+        other slots keep their first entry): every word pair of the full list is still in
+        it, which is what Vosk's language model is built from, but the list grows linearly.
+        """
+        if not compact:
+            return list(self.sentences())
+        marks = {name: f"\x00{name}" for name in VOCABULARY_RULES}
+        rules = dict(self._rules)
+        for name, mark in marks.items():
+            rules[name] = jsgf.Word(mark) if self._vocabulary_of(name) else jsgf.RuleRef("VOID")
+        out: dict[str, None] = {}
+        for template in jsgf.expand(self._top, rules):
+            slots = [i for i, w in enumerate(template) if w.startswith("\x00")]
+            choices = [self._vocabulary_of(template[i][1:]) for i in slots]
+            first = [c[0] for c in choices]
+            variants = [first] + [first[:k] + [value] + first[k + 1:]
+                                  for k, values in enumerate(choices) for value in values[1:]]
+            for values in variants:
+                words = list(template)
+                for i, value in zip(slots, values):
+                    words[i] = value
+                out.setdefault(" ".join(words), None)
+        return list(out)
+
+    def _vocabulary_of(self, rule_name: str) -> tuple[str, ...]:
+        return self._objects if rule_name == "object" else self._relations
 
     def vocabulary(self) -> set[str]:
         """Every word a sentence can contain (what a recogniser's dictionary needs)."""
