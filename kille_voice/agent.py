@@ -13,6 +13,7 @@ sessions) and by the live agent (``kille-voice run``). The whole API:
         agent.handle_text("what is this") -> list[SystemTurn]   a typed turn
         agent.handle_audio(pcm16k)        -> list[SystemTurn]   a spoken turn (int16, 16 kHz)
         agent.handle_wav("turn.wav")      -> list[SystemTurn]
+        agent.open_engine()               -> SpeechEngine (opened on first use otherwise)
         agent.history                     UserTurn / SystemTurn values, in order
         agent.finished                    True after "goodbye"
 
@@ -218,7 +219,7 @@ class Agent:
 
     def handle_audio(self, pcm16k: np.ndarray) -> list[SystemTurn]:
         """One spoken tutor turn: 16 kHz mono int16 samples through the speech engine."""
-        engine = self._get_engine()
+        engine = self.open_engine()
         with stage_events(self.events, Stage.ASR, engine=engine.name) as end:
             utterance = engine.transcribe(np.asarray(pcm16k, dtype=np.int16))
             end.update(text=utterance.text, confidence=utterance.confidence)
@@ -283,6 +284,12 @@ class Agent:
 
             self._perceiver = Perceiver()
         return self._perceiver
+
+    def open_engine(self):
+        """The speech engine, opened now if it was not yet (to say at start which engine and
+        grammar are in use: ``agent.open_engine().describe()``), its grammar up to date."""
+        with self._lock:
+            return self._get_engine()
 
     def _get_engine(self):
         if self._engine is None:

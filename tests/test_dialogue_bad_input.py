@@ -112,3 +112,18 @@ def test_a_region_with_too_little_detail_is_not_learned(tmp_path):
                               typed_utterance("this is a card"), view)
         assert turn.act is Act.ERROR and "enough detail" in turn.text
         assert store.objects() == []
+
+
+def test_a_store_that_fails_gives_its_own_sentence_not_a_traceback(tmp_path, views):
+    from kille_voice.events import EventRecorder
+
+    events = EventRecorder()
+    store = KnowledgeStore(tmp_path / "k.sqlite3")
+    policy = DialoguePolicy(store, events=events)
+    store.close()
+    turn = policy.respond(Intent("learn", {"object": "book"}), typed_utterance("this is a book"),
+                          views["book"])
+    assert turn.act is Act.ERROR and "is closed" in turn.text
+    assert events.kinds()[-1] == ("dialogue", "end")
+    with KnowledgeStore(tmp_path / "k.sqlite3") as reopened:
+        assert reopened.objects() == []
