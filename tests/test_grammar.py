@@ -272,3 +272,12 @@ def test_compact_phrases_keep_every_word_pair_and_grow_linearly(grammar):
     growth_full = len(large.phrases()) / len(small.phrases())
     growth_compact = len(large.phrases(compact=True)) / len(small.phrases(compact=True))
     assert growth_compact < 2.5 < growth_full
+
+
+def test_grammar_words_are_spelled_as_input_is_normalised():
+    g = Grammar.from_string("grammar g; public <s> = What's THIS \U0001f600 {intent=recognize}"
+                            " | that's right! {intent=correct};")
+    assert list(g.sentences()) == ["what is this", "that is right"]
+    assert g.match("what's this").name == "recognize"
+    assert g.match("That is right").name == "correct"
+    assert "what is this" in g.to_jsgf()

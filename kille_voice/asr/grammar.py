@@ -11,6 +11,7 @@ Tags in the file say what a sentence means: ``{intent=NAME}`` names one of
 
 from __future__ import annotations
 
+import dataclasses
 import re
 import unicodedata
 from pathlib import Path
@@ -79,8 +80,10 @@ class Grammar:
         self._source = source
         self._objects = tuple(dict.fromkeys(objects))
         self._relations = tuple(dict.fromkeys(relations))
+        # Grammar words are spelled the way input is normalised ("what's" -> what is), so
+        # every sentence the engines can return is one that ``match`` reads.
         self._rules: dict[str, jsgf.Expansion] = {
-            name: rule.expansion for name, rule in source.rules.items()}
+            name: _normalised(rule.expansion) for name, rule in source.rules.items()}
         for rule_name, names in zip(VOCABULARY_RULES, (self._objects, self._relations)):
             self._rules[rule_name] = _choice(names)
         self._top = _choice_of([jsgf.RuleRef(r.name) for r in source.public_rules])
@@ -222,7 +225,7 @@ class Grammar:
             if name in VOCABULARY_RULES:
                 continue
             prefix = "public " if rule.public and len(public) == 1 else ""
-            lines.append(f"{prefix}<{name}> = {jsgf.render(rule.expansion)};")
+            lines.append(f"{prefix}<{name}> = {jsgf.render(self._rules[name])};")
         for name in VOCABULARY_RULES:
             lines.append(f"<{name}> = {jsgf.render(self._rules[name])};")
         return "\n".join(lines) + "\n"
@@ -253,6 +256,22 @@ class Grammar:
 
 
 # --- helpers ----------------------------------------------------------------------------
+
+def _normalised(node: jsgf.Expansion) -> jsgf.Expansion:
+    if isinstance(node, jsgf.Word):
+        words = normalize_words(node.text)
+        if len(words) == 1:
+            return node if words[0] == node.text else jsgf.Word(words[0])
+        return (jsgf.Sequence_(tuple(jsgf.Word(w) for w in words)) if words
+                else jsgf.RuleRef("NULL"))
+    if isinstance(node, jsgf.Sequence_):
+        return jsgf.Sequence_(tuple(_normalised(i) for i in node.items))
+    if isinstance(node, jsgf.Alternatives):
+        return jsgf.Alternatives(tuple(_normalised(o) for o in node.options))
+    if isinstance(node, (jsgf.Optional_, jsgf.Repeat, jsgf.Tagged)):
+        return dataclasses.replace(node, item=_normalised(node.item))
+    return node
+
 
 def _choice(names: Sequence[str]) -> jsgf.Expansion:
     options = []
