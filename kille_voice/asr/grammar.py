@@ -69,7 +69,8 @@ def clean_name(name: str) -> str | None:
     clean = " ".join(unicodedata.normalize("NFKC", str(name)).casefold().split())
     if not clean or len(clean) > 100 or not all(_NAME_WORD.match(w) for w in clean.split()):
         return None
-    return clean
+    # A name must read back unchanged from typed or recognised text.
+    return clean if normalize_words(clean) == clean.split() else None
 
 
 class Grammar:
