@@ -70,9 +70,10 @@ class ScoreMatrix:
         return [correct_next(self.row(i), name) for i, name in enumerate(self.shown)]
 
     def recognised(self) -> list[str]:
-        """The best-scoring name of every row (the thesis's bold-face cell)."""
-        return [self.scored[int(np.argmax(self.values[i]))] if len(self.scored) else ""
-                for i in range(len(self.shown))]
+        """The best-scoring name of every row (the thesis's bold-face cell); "" when
+        nothing scored above zero."""
+        return [self.scored[int(np.argmax(row))] if len(row) and row.max() > 0 else ""
+                for row in self.values]
 
     def correct_count(self) -> int:
         """Rows whose correct name strictly beats every other name (correct–next > 0)."""
@@ -275,14 +276,11 @@ def observe(frame, perceiver) -> Observation:
     """The features of the largest object in ``frame`` (empty when nothing is in the band)."""
     from kille_voice.messages import Features
     view = perceiver.perceive(frame)
-    if not view.regions:
-        return Observation(frame, Features.empty())
-    largest = max(range(len(view.regions)), key=lambda i: view.regions[i].area)
-    return Observation(frame, view.features[largest])
+    index = view.focus()
+    return Observation(frame, Features.empty() if index is None else view.features[index])
 
 
 def default_recognisers(protocol: str) -> list:
-    from kille_voice.eval.project_recogniser import ProjectRecogniser
     recognisers = [ProjectRecogniser(), ThesisRecogniser("one")]
     if protocol == "rotation":
         # the other protocols teach single frames, where "all frames" is the same as "one"
@@ -295,8 +293,10 @@ def run_protocol(dataset, protocol: str, recognisers: Sequence | None = None,
     """Run one protocol on an ``ObjectDataset``; ``progress(n)`` is told of every n views done."""
     from kille_voice.eval.dataset import check_protocol
     from kille_voice.perception.pipeline import Perceiver
+    import cv2
     check_protocol(protocol)
     dataset.check(protocol)
+    cv2.setRNGSeed(0)    # FLANN's randomised kd-trees: the same run gives the same numbers
     recognisers = list(recognisers) if recognisers is not None else default_recognisers(protocol)
     perceiver = perceiver or Perceiver()
     step = progress or (lambda n: None)
@@ -365,3 +365,39 @@ def protocol_views(dataset, protocol: str) -> int:
         if protocol == "category":
             total += min(len(dataset.series(n, "other")) for n in dataset.objects)
     return total
+
+
+class ProjectRecogniser:
+    """kille-voice's recogniser: views captured automatically from a presentation
+    (``kille_voice.perception.views``) and stored as samples of an ``ObjectMatcher``."""
+
+    label = "kille-voice"
+
+    def __init__(self, matcher_settings=None, select_views=None) -> None:
+        self.matcher_settings = matcher_settings
+        self._select = select_views
+        self._samples: list[tuple[str, object]] = []
+        self._matcher = None
+
+    def _views(self, presentation: Sequence[Observation]) -> list:
+        if len(presentation) == 1:
+            return [presentation[0].features]
+        if self._select is not None:
+            return list(self._select(presentation))
+        from kille_voice.perception.views import select_views
+        return list(select_views(presentation))
+
+    def teach(self, name: str, presentation: Sequence[Observation]) -> None:
+        self._samples.extend((name, f) for f in self._views(presentation) if len(f))
+        self._matcher = None
+
+    def samples(self) -> int:
+        return len(self._samples)
+
+    def scores(self, observation: Observation) -> dict[str, float]:
+        from kille_voice.perception.match import MatcherSettings, ObjectMatcher
+        if not self._samples:
+            return {}
+        if self._matcher is None:
+            self._matcher = ObjectMatcher(self.matcher_settings or MatcherSettings()).fit(self._samples)
+        return _scores(self._matcher.predict(observation.features))
