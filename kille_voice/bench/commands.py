@@ -1,0 +1,109 @@
+"""``kille-voice bench soak``: crash safety and a long scripted session, as numbers."""
+
+from __future__ import annotations
+
+import json
+import sys
+
+
+def register(groups) -> None:
+    p = groups.bench.add_parser(
+        "soak", help="kill a learning process N times, then run N scripted turns")
+    p.add_argument("--kills", type=_count, default=50, metavar="N",
+                   help="SIGKILLs of a learning child process (default 50; 0 skips)")
+    p.add_argument("--turns", type=_count, default=10_000, metavar="N",
+                   help="scripted dialogue turns against one database (default 10000; 0 skips)")
+    p.add_argument("--block", type=_count, default=1_000, metavar="N",
+                   help="report latency percentiles and memory every N turns (default 1000)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the kill moments")
+    p.add_argument("--dir", metavar="FOLDER",
+                   help="keep the benchmark databases here (default: a temporary folder; "
+                        "the soak never touches your own knowledge database)")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.set_defaults(func=_soak)
+
+
+def _count(text: str) -> int:
+    import argparse
+
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError("must be 0 or more")
+    return value
+
+
+def _soak(args) -> int:
+    import tempfile
+    from pathlib import Path
+
+    from kille_voice.errors import KilleError
+
+    if args.block < 1:
+        raise KilleError("--block must be at least 1.")
+    with tempfile.TemporaryDirectory(prefix="kille-soak-") as tmp:
+        folder = Path(args.dir) if args.dir else Path(tmp)
+        folder.mkdir(parents=True, exist_ok=True)
+        report: dict = {}
+        if args.kills:
+            report["crash"] = _crash(folder / "crash.sqlite3", args)
+        if args.turns:
+            report["soak"] = _turns(folder / "soak.sqlite3", args)
+    if args.json:
+        print(json.dumps(report, indent=2))
+    else:
+        _print(report)
+    crash_ok = "crash" not in report or (
+        report["crash"]["integrity"] == "ok" and report["crash"]["lost_samples"] == 0
+        and report["crash"]["damaged_samples"] == 0)
+    soak_ok = "soak" not in report or report["soak"]["integrity"] == "ok"
+    return 0 if crash_ok and soak_ok else 1
+
+
+def _crash(path, args) -> dict:
+    from kille_voice.bench.crash import kill_loop
+
+    for suffix in ("", "-wal", "-shm"):
+        path.with_name(path.name + suffix).unlink(missing_ok=True)
+
+    def progress(report) -> None:
+        if not args.json and report.kills % 10 == 0:
+            print(f"  {report.kills} kills, {report.returned_samples} samples returned, "
+                  f"{report.lost_samples} lost", file=sys.stderr)
+
+    return kill_loop(path, kills=args.kills, seed=args.seed, progress=progress).to_dict()
+
+
+def _turns(path, args) -> dict:
+    from kille_voice.bench.soak import SoakSettings, soak
+
+    for suffix in ("", "-wal", "-shm"):
+        path.with_name(path.name + suffix).unlink(missing_ok=True)
+
+    def progress(block) -> None:
+        if not args.json:
+            print(f"  {block['turns']} turns: p50 {block['p50_ms']} ms, p99 {block['p99_ms']} ms,"
+                  f" {block['rss_mb']} MB resident", file=sys.stderr)
+
+    return soak(path, SoakSettings(turns=args.turns, block=args.block), progress)
+
+
+def _print(report: dict) -> None:
+    crash = report.get("crash")
+    if crash:
+        print(f"Crash safety: {crash['kills']} SIGKILLs while learning; integrity "
+              f"{crash['integrity']}; {crash['returned_samples']} samples returned, "
+              f"{crash['lost_samples']} lost, {crash['damaged_samples']} half-written.")
+        for problem in crash["problems"]:
+            print(f"  problem: {problem}")
+    soak = report.get("soak")
+    if soak:
+        print(f"Soak: {soak['turns']} turns via {soak['driver']}; resident memory "
+              f"{soak['rss_start_mb']} MB at start, {soak['rss_end_mb']} MB at end; "
+              f"integrity {soak['integrity']}.")
+        print("  turns   p50 ms   p99 ms   cpu p50 ms   cpu p99 ms   resident MB")
+        for block in soak["blocks"]:
+            print(f"  {block['turns']:>5}   {block['p50_ms']:>6}   {block['p99_ms']:>6}   "
+                  f"{block['cpu_p50_ms']:>10}   {block['cpu_p99_ms']:>10}   {block['rss_mb']:>11}")
