@@ -76,8 +76,8 @@ class Agent:
     scenes can also be given to ``show``). speaker: a tts Speaker, or None to stay silent.
     engine: an open SpeechEngine, or ``engine_kind`` ("auto", "vosk", "sphinx") to open one
     on the first spoken turn. Either way the engine's grammar is grown (``set_grammar``)
-    whenever a new name or relation has been learned. Components passed in belong to the caller; what
-    the agent opens itself it closes in ``close()``.
+    whenever a new name or relation has been learned. Components passed in belong to the
+    caller; what the agent opens itself it closes in ``close()``.
     """
 
     def __init__(self, store, *, camera=None, speaker=None, engine=None,
@@ -95,6 +95,7 @@ class Agent:
         self.history: list[UserTurn | SystemTurn] = []
         self.view = None
         self.presentation = Presentation()
+        self._frames_since_notice = 0
         self._engine = engine
         self._engine_kind = engine_kind
         self._engine_vocabulary: tuple | None = None if engine is None else ()
@@ -170,21 +171,39 @@ class Agent:
         with stage_events(self.events, Stage.CAMERA, frames=len(frames)):
             pass
         perceiver = self._get_perceiver()
-        turns: list[SystemTurn] = []
-        for frame in frames:
+        for i, frame in enumerate(frames):
             with stage_events(self.events, Stage.PERCEPTION, op="segment") as end:
                 view = perceiver.perceive(frame)
                 end["regions"] = len(view.regions)
-            turns = self.set_view(view) or turns
+            last = i == len(frames) - 1
+            turns = self._set_view(view, notice="always" if last else "never")
         return turns
 
     def set_view(self, view) -> list[SystemTurn]:
-        """Make an already perceived SceneView the current view (None: nothing in view)."""
+        """Make an already perceived SceneView the current view (None: nothing in view).
+
+        Meant for a camera loop calling it every frame: whether the scene prompts a
+        question is checked when the number of objects changes, and then every
+        ``NOTICE_EVERY_FRAMES`` frames, because it means recognising every region.
+        """
+        return self._set_view(view, notice="cadence")
+
+    NOTICE_EVERY_FRAMES = 15
+
+    def _set_view(self, view, notice: str) -> list[SystemTurn]:
         with self._lock:
+            regions = len(view.regions) if view is not None else 0
+            changed = regions != (len(self.view.regions) if self.view is not None else 0)
             self.view = view
             self.presentation.add(view)
-            if view is None:
+            self._frames_since_notice += 1
+            if regions < 2:
+                self.policy.notice(view)         # cheap: lets the next pair be asked about
                 return []
+            if notice == "never" or (notice == "cadence" and not changed
+                                     and self._frames_since_notice < self.NOTICE_EVERY_FRAMES):
+                return []
+            self._frames_since_notice = 0
             noticed = self.policy.notice(view)
             return self._reply([noticed] if noticed else [])
 
@@ -200,7 +219,7 @@ class Agent:
             end["frame"] = frame is not None
         if frame is None:
             return []
-        return self.show(frame)
+        return self.show(frame)   # one frame per call (chat --camera): always a new scene
 
     # ------------------------------------------------------------------ hearing
 

@@ -99,3 +99,19 @@ def test_agent_open_owns_its_store_and_camera(tmp_path):
         assert a.handle_text("this is a book")[0].act is Act.LEARNED
     with KnowledgeStore(tmp_path / "own.sqlite3") as store:
         assert [o.name for o in store.objects()] == ["book"]
+
+
+def test_a_camera_loop_asks_once_and_does_not_recognise_every_frame(agent):
+    from kille_voice.perception.pipeline import Perceiver
+
+    a, events, _ = agent
+    for scene, name in (("bottle", "bottle"), ("book", "book")):
+        a.show(scene_frame(scene))
+        a.handle_text(f"this is a {name}")
+    pair = Perceiver().perceive(scene_frame("bottle_book"))
+    before = len(events.events)
+    asked = [turn for _ in range(30) for turn in a.set_view(pair)]
+    assert [t.act for t in asked] == [Act.ASK_RELATION]
+    recognitions = [e for e in events.events[before:]
+                    if e.stage.value == "perception" and e.type == "start"]
+    assert 1 <= len(recognitions) <= 30 // Agent.NOTICE_EVERY_FRAMES + 1
