@@ -131,3 +131,12 @@ def test_interactive_chat_reads_typed_lines_from_stdin(stage, tmp_path):
         "U: goodbye", "S: Goodbye! I will remember what you taught me."]
     # A bad line in an interactive session is reported and the session goes on.
     assert "kille-voice: <stdin>:4: " in done.stderr
+
+
+def test_hearing_a_missing_wav_stops_the_script_at_its_line(stage, capsys, monkeypatch, tmp_path):
+    script = tmp_path / "ears.txt"
+    script.write_text("# spoken turns\nhear no-such-file.wav\n")
+    monkeypatch.chdir(stage)
+    assert main(["chat", "--db", str(tmp_path / "k.sqlite3"), "--script", str(script)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"kille-voice: {script}:2: ") and "no-such-file.wav" in err
