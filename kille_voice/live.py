@@ -543,7 +543,8 @@ class LiveSession:
                     speaker=getattr(speaker, "name", "printed"),
                     listening=(f"microphone ({'push-to-talk: hold or tap space' if mode == 'ptt' else 'voice activity'})"
                                if audio is not None else "typing only"),
-                    engine=self.settings.engine if audio is not None else "none")
+                    engine=getattr(engine, "name", self.settings.engine) if audio is not None
+                    else "none")
         if audio is not None:
             from kille_voice.audio.capture import PushToTalk
 

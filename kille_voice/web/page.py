@@ -137,7 +137,8 @@ function showKnowledge(objects, samples) {
   const list = $("objects");
   list.replaceChildren();
   for (const obj of objects || []) list.appendChild(el("li", obj.name + " (" + obj.samples + ")"));
-  $("count").textContent = "(" + (objects || []).length + " objects)";
+  const n = (objects || []).length;
+  $("count").textContent = "(" + n + (n === 1 ? " object)" : " objects)");
   plot(samples || []);
 }
 
