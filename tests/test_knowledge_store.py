@@ -295,3 +295,40 @@ def test_samples_since_an_id(store):
     second = store.learn("cup", make_features(seed=2))
     assert [s.id for s in store.samples(since=first)] == [second]
     assert store.sample_ids() == [first, second]
+
+
+def test_an_older_database_is_migrated_keeping_its_knowledge(tmp_path, monkeypatch):
+    import kille_voice.knowledge.store as store_module
+
+    path = tmp_path / "k.sqlite3"
+    feats = make_features(4, seed=3)
+    with KnowledgeStore(path) as s:
+        s.learn("cup", feats)
+    # A future schema 2 that adds a column: opening the version-1 file upgrades it in place.
+    v2 = store_module.MIGRATIONS + ("ALTER TABLE objects ADD COLUMN colour TEXT;",)
+    monkeypatch.setattr(store_module, "MIGRATIONS", v2)
+    monkeypatch.setattr(store_module, "SCHEMA_VERSION", len(v2))
+    with KnowledgeStore(path) as s:
+        assert same_features(s.samples("cup")[0].features, feats)
+    db = sqlite3.connect(path)
+    assert db.execute("PRAGMA user_version").fetchone()[0] == 2
+    assert "colour" in [r[1] for r in db.execute("PRAGMA table_info(objects)")]
+    db.close()
+
+
+def test_a_failing_migration_changes_nothing(tmp_path, monkeypatch):
+    import kille_voice.knowledge.store as store_module
+
+    path = tmp_path / "k.sqlite3"
+    with KnowledgeStore(path) as s:
+        s.learn("cup", make_features())
+    broken = store_module.MIGRATIONS + ("ALTER TABLE objects ADD COLUMN colour TEXT;"
+                                        "ALTER TABLE no_such_table ADD COLUMN x TEXT;",)
+    monkeypatch.setattr(store_module, "MIGRATIONS", broken)
+    monkeypatch.setattr(store_module, "SCHEMA_VERSION", len(broken))
+    with pytest.raises(StoreError):
+        KnowledgeStore(path)
+    db = sqlite3.connect(path)
+    assert db.execute("PRAGMA user_version").fetchone()[0] == 1
+    assert "colour" not in [r[1] for r in db.execute("PRAGMA table_info(objects)")]
+    db.close()
