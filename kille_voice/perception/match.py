@@ -135,7 +135,11 @@ class MatcherSettings:
     trees: int = 4
     checks: int = 48
     ransac_px: float = 6.0
-    min_inliers: int = 5         # small objects (an apple) carry only 20-40 keypoints
+    # Small objects (an apple) carry only 20-40 keypoints, so few inliers must do; the share
+    # keeps chance fits among many candidates out. Both chosen on rendered turned views
+    # (kille-voice eval objects --protocol rotation) with 30 never-taught objects at 0 known.
+    min_inliers: int = 6
+    min_inlier_share: float = 0.25
     unknown_below: float = 0.04
     calibration_samples: int = 24
     calibration_margin: float = 1.5
@@ -148,8 +152,10 @@ class MatcherSettings:
             raise ValueError("neighbours must be >= 2, trees and checks >= 1")
         if self.ransac_px <= 0:
             raise ValueError("ransac_px must be positive")
-        if self.min_inliers < 3:
-            raise ValueError("min_inliers must be at least 3 (an affine fit needs 3 points)")
+        if self.min_inliers < 4:
+            raise ValueError("min_inliers must be at least 4 (an affine fit alone needs 3 points)")
+        if not 0 <= self.min_inlier_share <= 1:
+            raise ValueError("min_inlier_share must be in [0, 1]")
         if not 0 <= self.unknown_below <= self.unknown_ceiling < 1:
             raise ValueError("need 0 <= unknown_below <= unknown_ceiling < 1")
         if self.calibration_samples < 0 or self.calibration_margin < 1:
@@ -249,6 +255,10 @@ class ObjectMatcher(_FrameAveraging):
             model_pts = self.points_[sample_id][row[pick] - self.offsets_[sample_id]]
             seen_pts = np.asarray(features.points, np.float32)[q_idx[pick]]
             inliers = self._inliers(model_pts, seen_pts)
+            # Three points always fit an affine map, so a few "inliers" among many
+            # candidates are chance; a real view explains a good share of its matches.
+            if inliers < s.min_inliers or inliers < s.min_inlier_share * pick.sum():
+                continue
             name = self.names_[self.sample_name_[sample_id]]
             score = harmonic_score(inliers, int(self.sample_size_[sample_id]), len(features))
             if score > scores.get(name, 0.0):
