@@ -81,6 +81,11 @@ TYPED = [
     ("rename the boss to box", "rename", {"source": "boss", "target": "box"}),
     ("See you later!", "bye", {}),
     ("where are these things?", "where_these", {}),
+    ("No, that is a box", "relabel", {"object": "box"}),
+    ("whats this", "recognize", {}),
+    ("Is this a book?", "recognize", {}),
+    ("Call the boss box", "rename", {"source": "boss", "target": "box"}),
+    ("Nope, wrong", "deny", {}),
 ]
 
 
@@ -92,7 +97,8 @@ def test_typed_variations(parser, text, intent, slots):
 
 @pytest.mark.parametrize("text", ["blah blah", "what is the weather like", "hello", "forget it",
                                   "this is red", "this is on top of the box", "", "...",
-                                  "the it is near the box"])
+                                  "the it is near the box", "call the lamp box",
+                                  "the apple and the banana are near each other"])
 def test_text_that_means_nothing_is_none(parser, text):
     assert parser.parse(text) is None
 
@@ -104,6 +110,11 @@ def test_spacy_drops_adjectives_the_word_lists_do_not_know(spacy_parser, rules_p
     assert rules_parser.parse(text).slots != {"object": "teapot"}
     assert spacy_parser.parse("this is a plastic water bottle that I found").slots == {
         "object": "water bottle"}
+
+
+def test_fillers_around_a_grammar_sentence_keep_it_a_grammar_sentence(parser):
+    for text in ["Okay, this is a book, please.", "its a book", "hey kille what is this"]:
+        assert parser.parse(text).confidence == 1.0, text
 
 
 def test_known_objects_and_relations_extend_the_grammar(parser):

@@ -39,7 +39,8 @@ CORRECT = {"yes", "yeah", "yep", "yup", "sure", "correct", "right", "exactly", "
 DENY = {"no", "nope", "nah", "no it is not", "not really", "that is not right",
         "that is not correct", "it is not", "incorrect", "that is incorrect", "wrong",
         "that is wrong", "no that is wrong", "no that is not right", "no it is wrong",
-        "no that is not correct", "no way", "not at all"}
+        "no that is not correct", "no way", "not at all", "no wrong", "nope wrong",
+        "wrong answer", "no that is not it", "no not really", "no no"}
 WRONG = {"that is not what i said", "i did not say that", "that is not what i meant",
          "you misheard me", "you misheard", "i never said that", "that was not what i said",
          "no that is not what i said", "that is not what i said at all",
@@ -61,6 +62,7 @@ PATTERNS: tuple[tuple[str, str, tuple[str, ...]], ...] = (
                   r"(?: thing| object| one| here| now)?(?: called)?", ()),
     ("recognize", r"(?:do|can|could) you (?:know|tell me|see|guess|recognize|recognise|say) "
                   r"what (?:this|that|it)(?: thing| object| one)? is", ()),
+    ("recognize", r"is (?:this|that|it) (?:a|an|the|my) .+", ()),
     ("recognize", r"(?:tell me|guess) what (?:this|that|it)(?: thing| object)? is", ()),
     ("recognize", r"(?:what am i (?:holding|showing(?: you)?)|what do you see|what can you see"
                   r"|do you know (?:this|that|it)(?: one| object| thing)?"
@@ -70,10 +72,12 @@ PATTERNS: tuple[tuple[str, str, tuple[str, ...]], ...] = (
                   r"|what (?:have|did) you (?:learned|learnt|learn)(?: so far| today)?"
                   r"|what (?:objects|things|relations) (?:do|did) you know"
                   r"|tell me (?:what|everything) you know|what can you recogni[sz]e"
-                  r"|list (?:what you know|everything|your objects)|what is in your memory", ()),
+                  r"|list (?:what you know|everything|your objects)|what is in your memory"
+                  r"|what do you know about(?: .+)?", ()),
     ("where_these", rf"where are {THESE}(?: placed| standing| now)?"
                     rf"|how are {THESE} placed|describe (?:the scene|these|this scene)"
                     r"|what is where|where are these things standing", ()),
+    ("relabel", r"no,? (?:this|that|it) is (?:a|an|the) (?P<object>.+)", ("object",)),
     ("deny", rf"(?:no )?(?:this|that|it) is not {_DET}? ?.+", ()),
     ("merge", r"(?:when|where|whenever|if) i said (?P<source>.+?),? i (?:meant|wanted to say|"
               r"was saying|mean) (?P<target>.+)", ("source", "target")),
@@ -87,6 +91,9 @@ PATTERNS: tuple[tuple[str, str, tuple[str, ...]], ...] = (
      ("source", "target")),
     ("rename", rf"(?P<source>(?:the|my) .+?) (?:is|should be) called (?:{_DET} )?(?P<target>.+)",
      ("source", "target")),
+    # "call the boss box": without an article the first name must be one already known.
+    ("rename", r"call (?:the |my )?(?P<known_source>.+?) (?P<target>.+)",
+     ("known_source", "target")),
     ("relabel", r"(?:no,? )?i (?:said|meant|say|mean|was saying) (?P<object>.+?)(?: not .+)?",
      ("object",)),
     ("relabel", r"(?:no,? )?it (?:was|is) (?:a|an) (?P<object>.+?) not (?:a|an) .+", ("object",)),
@@ -104,6 +111,7 @@ PATTERNS: tuple[tuple[str, str, tuple[str, ...]], ...] = (
      ("object",)),
     ("learn", r"it is called (?P<object>.+)", ("object",)),
 )
+SLOT_OF_GROUP = {"object2": "object", "known_source": "source"}
 FIXED_SENTENCES = {**{s: "correct" for s in CORRECT}, **{s: "deny" for s in DENY},
                    **{s: "wrong" for s in WRONG}, **{s: "bye" for s in BYE}}
 _COMPILED = tuple((intent, re.compile(rf"^(?:{pattern})$"), groups)
@@ -141,12 +149,17 @@ class IntentParser:
         objects = _clean_names(known_objects)
         relations = _clean_names(known_relations)
         grammar = self._grammar_with(objects, relations)
+        if words[0] == "its":            # "its a book": the apostrophe left out
+            words = ["it", "is"] + words[1:]
         intent = grammar.match(" ".join(words))
         if intent is not None:
             return intent
-        words = _strip_fillers(words)
-        if not words:
-            return None
+        stripped = _strip_fillers(words)
+        if stripped != words:            # "okay, this is a book please"
+            words = stripped
+            intent = grammar.match(" ".join(words))
+            if intent is not None:
+                return intent
         return self._free_text(" ".join(words), grammar.objects, grammar.relations)
 
     # --- free text --------------------------------------------------------------------
@@ -190,9 +203,9 @@ class IntentParser:
                 if found.group(group) is None:
                     continue
                 value = name_at(found.start(group), found.end(group))
-                if value is None:
+                if value is None or (group.startswith("known_") and value not in objects):
                     break
-                slots["object" if group == "object2" else group] = value
+                slots[SLOT_OF_GROUP.get(group, group)] = value
             else:
                 if groups and not slots:
                     continue
