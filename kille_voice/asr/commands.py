@@ -1,0 +1,143 @@
+"""Speech commands: ``transcribe``, ``models list|download|verify``, ``bench asr``."""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from pathlib import Path
+
+from kille_voice.errors import KilleError, ModelError
+
+
+def register(groups) -> None:
+    p = groups.root.add_parser("transcribe", help="recognise WAV files (one line per file)")
+    p.add_argument("wavs", nargs="+", metavar="WAV")
+    p.add_argument("--engine", choices=("auto", "vosk", "sphinx"), default="auto")
+    p.add_argument("--grammar", metavar="FILE", help="JSGF grammar (default grammars/kille.jsgf)")
+    p.add_argument("--free", action="store_true",
+                   help="free vocabulary: no grammar, any English words")
+    p.add_argument("--vosk-model", metavar="DIR", help="an unpacked Vosk model")
+    p.add_argument("--json", action="store_true", help="one JSON object per file")
+    p.set_defaults(func=transcribe_command)
+
+    m = groups.root.add_parser("models", help="speech models: list, download, verify")
+    msub = m.add_subparsers(dest="models_command", metavar="ACTION", required=True)
+    ml = msub.add_parser("list", help="installed speech models")
+    ml.set_defaults(func=models_list_command)
+    md = msub.add_parser("download", help="download a Vosk model into models/")
+    from kille_voice.asr.models import DEFAULT_MODEL
+
+    md.add_argument("name", nargs="?", default=DEFAULT_MODEL)
+    md.add_argument("--dest", metavar="DIR", help="where to unpack (default models/)")
+    md.set_defaults(func=models_download_command)
+    mv = msub.add_parser("verify", help="check a Vosk model directory's layout")
+    mv.add_argument("path", nargs="?", metavar="DIR",
+                    help="model directory (default: the model open_engine would use)")
+    mv.set_defaults(func=models_verify_command)
+
+    b = groups.bench.add_parser("asr", help="recognition and rejection over audio_fixtures/")
+    b.add_argument("--json", action="store_true")
+    b.add_argument("--fixtures", metavar="DIR", help="fixture directory with manifest.json")
+    b.add_argument("--engines", default="sphinx,sphinx-plain,vosk",
+                   help="comma-separated: sphinx, sphinx-plain, vosk")
+    b.add_argument("--vosk-model", metavar="DIR")
+    b.set_defaults(func=bench_asr_command)
+
+
+def _load_grammar(args):
+    if args.free:
+        return None
+    from kille_voice.asr.grammar import Grammar
+
+    return Grammar.load(args.grammar) if args.grammar else Grammar.load()
+
+
+def transcribe_command(args) -> int:
+    from kille_voice.asr.engine import SILENCE, open_engine
+    from kille_voice.audio.wavio import NOTHING_HEARD, read_wav
+
+    grammar = _load_grammar(args)
+    failures = 0
+    with open_engine(args.engine, grammar, vosk_model=args.vosk_model) as engine:
+        print(f"kille-voice: {engine.describe()}", file=sys.stderr)
+        for name in args.wavs:
+            record = {"file": name, "text": "", "confidence": 0.0, "engine": engine.name,
+                      "seconds": 0.0}
+            problem = None
+            try:
+                pcm = read_wav(name)
+                t0 = time.perf_counter()
+                utterance = engine.transcribe(pcm)
+                record.update(text=utterance.text, confidence=round(utterance.confidence, 4),
+                              seconds=round(utterance.seconds, 3),
+                              decode_seconds=round(time.perf_counter() - t0, 3))
+                if not utterance.text:
+                    problem = (NOTHING_HEARD if engine.last_rejection == SILENCE else
+                               "nothing the grammar understands was heard.")
+                    record["rejected"] = engine.last_rejection
+            except KilleError as exc:
+                failures += 1
+                problem = str(exc)
+                record["error"] = problem
+            if args.json:
+                print(json.dumps(record, ensure_ascii=False), flush=True)
+            else:
+                print(record["text"], flush=True)
+            if problem and not args.json:
+                print(f"kille-voice: {name}: {problem}", file=sys.stderr)
+    return 2 if failures else 0
+
+
+def models_list_command(args) -> int:
+    from kille_voice.asr.engine import find_vosk_model
+    from kille_voice.asr.models import installed_models
+
+    try:
+        chosen = find_vosk_model()
+    except KilleError:
+        chosen = None
+    found = installed_models()
+    for where, path in found:
+        mark = "  (used by --engine auto)" if chosen is not None and path == chosen else ""
+        print(f"{where:13s} {path}{mark}")
+    if chosen is None:
+        print("No English Vosk model is installed, so --engine auto uses PocketSphinx; "
+              "`kille-voice models download` fetches one.")
+    return 0
+
+
+def models_download_command(args) -> int:
+    from kille_voice.asr.models import download_model, verify_model
+
+    path = download_model(args.name, dest=args.dest)
+    for line in verify_model(path).lines():
+        print(line)
+    return 0
+
+
+def models_verify_command(args) -> int:
+    from kille_voice.asr.engine import find_vosk_model
+    from kille_voice.asr.models import verify_model
+
+    path = Path(args.path) if args.path else find_vosk_model()
+    if path is None:
+        raise ModelError("No Vosk model is installed to verify; give its directory, e.g. "
+                         "`kille-voice models verify models/vosk-model-small-en-us-0.15`.")
+    report = verify_model(path)
+    for line in report.lines():
+        print(line)
+    if not report.ok:
+        print("Get a complete model with `kille-voice models download`.", file=sys.stderr)
+        return 1
+    return 0
+
+
+def bench_asr_command(args) -> int:
+    from kille_voice.bench.asr import format_report, run_asr_bench
+
+    engines = tuple(e.strip() for e in args.engines.split(",") if e.strip())
+    report = run_asr_bench(engines, Path(args.fixtures) if args.fixtures else None,
+                           vosk_model=args.vosk_model)
+    print(json.dumps(report, indent=1) if args.json else format_report(report))
+    return 0

@@ -1,0 +1,249 @@
+"""PocketSphinx 5 with the grammar's JSGF: the embedded default recogniser.
+
+A JSGF search forces every sound onto some path of the grammar, so the result is only
+accepted when it passes three gates, each cheap:
+
+1. energy: under 0.15 s of frames above -40 dBFS is silence ("I didn't hear anything");
+2. completeness: PocketSphinx returns the best *partial* path when no sentence fits
+   ("where is the"), so the text must be a whole sentence (``Grammar.match``);
+3. a phone-loop comparison: the same audio is decoded with an all-phone loop (any phone
+   after any phone). Speech of the grammar scores nearly as well on the grammar path as on
+   the free phone loop; noise, music and other sentences score much worse on the grammar
+   path. The per-frame difference, squashed to 0..1, is the utterance confidence, and a
+   threshold calibrated on audio_fixtures/ (``SphinxSettings.min_confidence``) rejects.
+
+File audio is padded with a little quiet at both ends because PocketSphinx drops the last
+word when the audio stops inside it (fixtures and endpointed microphone audio both do).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from kille_voice.asr.engine import (LOW_CONFIDENCE, NOT_IN_GRAMMAR, NOTHING_RECOGNISED,
+                                    EngineBase)
+from kille_voice.audio.wavio import TARGET_RATE
+from kille_voice.errors import GrammarError, ModelError
+from kille_voice.messages import Utterance, Word
+
+GRAMMAR_SEARCH = "kille_grammar"
+PHONE_SEARCH = "kille_phones"
+FREE_SEARCH = "kille_free"
+_FRAMES_PER_SECOND = 100
+_LN_BASE = math.log(1.0001)       # PocketSphinx scores are logs in base 1.0001
+
+
+@dataclass(frozen=True)
+class SphinxSettings:
+    pad_seconds: float = 0.3       # quiet added before and after the audio
+    pad_dbfs: float = -66.0        # its level: a faint floor, never digital zero
+    topn: int = 8                  # Gaussians per senone; 8 beats the default 4 on varied voices
+    phone_loop: bool = True        # gate 3; off = accept every complete sentence
+    # confidence = logistic((grammar - phone loop score per frame - centre) / scale)
+    confidence_centre: float = -4.0
+    confidence_scale: float = 2.0
+    min_confidence: float = 0.5    # calibrated on audio_fixtures (bench asr reports it)
+    espeak_variants: bool = True   # add espeak-ng pronunciations of grammar words as variants
+
+    def __post_init__(self) -> None:
+        if not 0.0 <= self.pad_seconds <= 2.0:
+            raise ValueError("pad_seconds must be between 0 and 2")
+        if self.topn < 1:
+            raise ValueError("topn must be at least 1")
+        if self.confidence_scale <= 0:
+            raise ValueError("confidence_scale must be positive")
+        if not 0.0 <= self.min_confidence <= 1.0:
+            raise ValueError("min_confidence must be between 0 and 1")
+
+
+class SphinxEngine(EngineBase):
+    """Grammar-constrained (or free-vocabulary) PocketSphinx recogniser."""
+
+    name = "sphinx"
+
+    def __init__(self, grammar=None, settings: SphinxSettings = SphinxSettings()):
+        super().__init__(grammar=None)
+        self.settings = settings
+        self.last_scores: dict[str, float] = {}
+        try:
+            import pocketsphinx
+        except ImportError:
+            raise ModelError("pocketsphinx is not installed; pip install pocketsphinx.") from None
+        self._ps = pocketsphinx
+        try:
+            self._decoder = pocketsphinx.Decoder(samprate=TARGET_RATE, loglevel="FATAL",
+                                                 topn=settings.topn, bestpath=True, lm=None)
+        except (RuntimeError, ValueError) as exc:
+            raise ModelError(f"PocketSphinx could not load its US-English model ({exc}); "
+                             "reinstall pocketsphinx.") from None
+        self._has_free = False
+        self._has_phones = False
+        self._variants_added: set[str] = set()
+        self.set_grammar(grammar)
+        rng = np.random.default_rng(0)
+        self._pad = (rng.standard_normal(int(settings.pad_seconds * TARGET_RATE))
+                     * 32768 * 10 ** (settings.pad_dbfs / 20)).astype(np.int16)
+
+    def describe_engine(self) -> str:
+        return "PocketSphinx (US-English model bundled with pocketsphinx)"
+
+    # --- grammar -------------------------------------------------------------------------
+
+    def set_grammar(self, grammar) -> list[str]:
+        if grammar is None:
+            self.grammar = None
+            self.unusable_words = []
+            if not self._has_free:
+                self._decoder.add_lm_file(FREE_SEARCH,
+                                          self._ps.get_model_path("en-us/en-us.lm.bin"))
+                self._has_free = True
+            self._decoder.activate_search(FREE_SEARCH)
+            return []
+        unusable = self._add_pronunciations(sorted(grammar.vocabulary()))
+        try:
+            self._decoder.add_jsgf_string(GRAMMAR_SEARCH, grammar.to_jsgf())
+        except (ValueError, RuntimeError) as exc:
+            raise GrammarError(f"PocketSphinx cannot use this grammar ({exc})",
+                               getattr(grammar, "path", None)) from None
+        self._decoder.activate_search(GRAMMAR_SEARCH)
+        if self.settings.phone_loop and not self._has_phones:
+            self._decoder.add_allphone_file(
+                PHONE_SEARCH, self._ps.get_model_path("en-us/en-us-phone.lm.bin"))
+            self._decoder.activate_search(GRAMMAR_SEARCH)
+            self._has_phones = True
+        self.grammar = grammar
+        self.unusable_words = unusable
+        return unusable
+
+    def _add_pronunciations(self, words: list[str]) -> list[str]:
+        """Give every grammar word a pronunciation; return the words that got none."""
+        from kille_voice.nlu import phonetics
+
+        unusable = []
+        additions: list[tuple[str, str]] = []
+        for word in words:
+            known = self._decoder.lookup_word(word)
+            if known is None:
+                phones = [p for p in phonetics.pronunciation(word) if p in phonetics.ARPABET]
+                if phones:
+                    additions.append((word, " ".join(phones)))
+                else:
+                    unusable.append(word)
+            elif self.settings.espeak_variants and word not in self._variants_added:
+                # A further pronunciation, as espeak-ng says the word: it helps voices the
+                # dictionary's entries miss (and the synthetic fixtures).
+                self._variants_added.add(word)
+                variant = " ".join(p for p in phonetics.espeak_phones(word)
+                                   if p in phonetics.ARPABET)
+                slot = self._free_variant_slot(word, variant)
+                if variant and slot is not None:
+                    additions.append((slot, variant))
+        for i, (word, phones) in enumerate(additions):
+            # one rebuild of the search's dictionary, on the last word
+            self._decoder.add_word(word, phones, update=i == len(additions) - 1)
+        return unusable
+
+    def _free_variant_slot(self, word: str, phones: str) -> str | None:
+        """The next free ``word(N)`` name, or None when ``phones`` is already an entry."""
+        for n in range(1, 10):
+            name = word if n == 1 else f"{word}({n})"
+            known = self._decoder.lookup_word(name)
+            if known is None:
+                return name
+            if known == phones:
+                return None
+        return None
+
+    # --- decoding ------------------------------------------------------------------------
+
+    def _run(self, search: str, pcm: np.ndarray, full_utt: bool = True):
+        self._decoder.activate_search(search)
+        self._decoder.start_utt()
+        self._decoder.process_raw(pcm.tobytes(), full_utt=full_utt)
+        self._decoder.end_utt()
+        return self._decoder.hyp()
+
+    def _decode(self, pcm: np.ndarray) -> Utterance:
+        padded = np.concatenate([self._pad, pcm, self._pad])
+        seconds = len(pcm) / TARGET_RATE
+        if self.grammar is None:
+            hyp = self._run(FREE_SEARCH, padded)
+            return self._result(hyp, seconds, confidence=hyp.prob if hyp else 0.0)
+        hyp = self._run(GRAMMAR_SEARCH, padded)
+        return self._judge(hyp, padded, seconds)
+
+    def _judge(self, hyp, padded: np.ndarray, seconds: float) -> Utterance:
+        text = hyp.hypstr.strip() if hyp is not None else ""
+        words = self._words()
+        self.last_scores = {}
+        if not text:
+            self.last_rejection = NOTHING_RECOGNISED
+            return Utterance("", engine=self.name, confidence=0.0, seconds=seconds)
+        if self.match(text) is None:
+            self.last_rejection = NOT_IN_GRAMMAR
+            return Utterance("", words=words, engine=self.name, confidence=0.0, seconds=seconds)
+        confidence = 1.0
+        if self.settings.phone_loop:
+            frames = max(1.0, len(padded) / TARGET_RATE * _FRAMES_PER_SECOND)
+            grammar_score = _log_score(hyp.best_score)
+            phone_hyp = self._run(PHONE_SEARCH, padded)
+            phone_score = _log_score(phone_hyp.best_score) if phone_hyp else grammar_score
+            per_frame = (grammar_score - phone_score) / frames
+            s = self.settings
+            confidence = 1.0 / (1.0 + math.exp(-(per_frame - s.confidence_centre)
+                                               / s.confidence_scale))
+            self.last_scores = {"grammar": grammar_score, "phones": phone_score,
+                                "per_frame": per_frame, "posterior": float(hyp.prob)}
+            self._decoder.activate_search(GRAMMAR_SEARCH)
+        if confidence < self.settings.min_confidence:
+            self.last_rejection = LOW_CONFIDENCE
+            return Utterance("", words=words, engine=self.name, confidence=confidence,
+                             seconds=seconds)
+        self.last_rejection = None
+        return Utterance(text, words=words, engine=self.name, confidence=confidence,
+                         in_grammar=True, seconds=seconds)
+
+    def _words(self) -> tuple[Word, ...]:
+        out = []
+        for seg in self._decoder.seg() or ():
+            word = seg.word
+            if word.startswith("<") or word.startswith("[") or word in ("(NULL)",):
+                continue
+            out.append(Word(word.split("(")[0], float(min(1.0, max(0.0, seg.prob)))))
+        return tuple(out)
+
+    def _result(self, hyp, seconds: float, confidence: float) -> Utterance:
+        text = hyp.hypstr.strip() if hyp is not None else ""
+        self.last_rejection = None if text else NOTHING_RECOGNISED
+        intent = self.match(text)
+        return Utterance(text, words=self._words(), engine=self.name,
+                         confidence=float(confidence) if text else 0.0,
+                         in_grammar=intent is not None, seconds=seconds)
+
+    # --- streaming -----------------------------------------------------------------------
+
+    def _stream_start(self) -> None:
+        self._decoder.activate_search(GRAMMAR_SEARCH if self.grammar is not None
+                                      else FREE_SEARCH)
+        self._decoder.start_utt()
+        self._decoder.process_raw(self._pad.tobytes())
+
+    def _stream_feed(self, pcm: np.ndarray) -> str:
+        self._decoder.process_raw(pcm.tobytes())
+        hyp = self._decoder.hyp()
+        return hyp.hypstr if hyp is not None else ""
+
+    def _stream_finish(self, pcm: np.ndarray) -> Utterance:
+        self._decoder.process_raw(self._pad.tobytes())
+        self._decoder.end_utt()
+        # The live pass gave the partial results; the final answer comes from one pass over
+        # the whole utterance (batch normalisation), the same as ``transcribe``.
+        return self.transcribe(pcm)
+
+
+def _log_score(value: float) -> float:
+    """Back from PocketSphinx's exp'd score to its log (base 1.0001) value."""
+    return math.log(value) / _LN_BASE if value > 0 else -1e12
