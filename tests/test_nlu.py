@@ -86,6 +86,8 @@ TYPED = [
     ("Is this a book?", "recognize", {}),
     ("Call the boss box", "rename", {"source": "boss", "target": "box"}),
     ("Nope, wrong", "deny", {}),
+    ("forget it", "wrong", {}),
+    ("undo that, please", "wrong", {}),
 ]
 
 
@@ -95,7 +97,7 @@ def test_typed_variations(parser, text, intent, slots):
     assert slots_of(result) == (intent, slots)
 
 
-@pytest.mark.parametrize("text", ["blah blah", "what is the weather like", "hello", "forget it",
+@pytest.mark.parametrize("text", ["blah blah", "what is the weather like", "hello",
                                   "this is red", "this is on top of the box", "", "...",
                                   "the it is near the box", "call the lamp box",
                                   "the apple and the banana are near each other"])

@@ -44,7 +44,11 @@ DENY = {"no", "nope", "nah", "no it is not", "not really", "that is not right",
 WRONG = {"that is not what i said", "i did not say that", "that is not what i meant",
          "you misheard me", "you misheard", "i never said that", "that was not what i said",
          "no that is not what i said", "that is not what i said at all",
-         "you heard me wrong", "you misunderstood me", "you misunderstood"}
+         "you heard me wrong", "you misunderstood me", "you misunderstood",
+         "it is not what i said", "this is not what i said", "not what i said",
+         # Undo the last thing learned, as "that is not what I said" does.
+         "forget it", "forget that", "forget the last one", "undo", "undo that",
+         "scratch that"}
 BYE = {"goodbye", "good bye", "bye", "bye bye", "see you", "see you later", "farewell",
        "that is all", "that is all for today", "quit", "exit", "thank you goodbye",
        "thanks goodbye", "thank you bye", "good night"}
