@@ -10,7 +10,7 @@ import pytest
 
 from kille_voice.cli import main
 from kille_voice.errors import DataFileError, GrammarError, PerceptionError
-from kille_voice.eval.relations import evaluate_samples, leave_one_out, read_relation_samples
+from kille_voice.eval.relations import leave_one_out, read_relation_samples
 from kille_voice.perception.relations import (
     RelationModel, RelationSettings, ThesisRelationModel, UntrainedRelationsError, describe,
     load_counterparts, model_from_samples, relation_groups, samples_with_counterparts,
@@ -77,15 +77,33 @@ def test_groups_follow_the_counterpart_table_and_data():
                       "around": "topological", "beside": "directional"}
 
 
-def test_loo_on_table25_beats_the_thesis_baseline(table25):
-    result = evaluate_samples(table25)
+def test_loo_on_table25_beats_the_thesis_baseline(table25, capsys):
+    # One run of the command: both models scored by leave-one-out in the same run.
+    assert main(["eval", "relations", "--data", str(TABLE25), "--json"]) == 0
+    result = json.loads(capsys.readouterr().out)
+    for key in ("loo_accuracy", "baseline_loo_accuracy", "merged_loo_accuracy",
+                "confusion_matrix", "labels"):
+        assert key in result
     assert result["loo_accuracy"] > result["baseline_loo_accuracy"]
-    # The baseline reproduces the thesis setup (LinearSVC on raw x, y, z).
-    truth = [r for r, _ in table25]
-    baseline = leave_one_out(table25, ThesisRelationModel, None)
-    assert np.mean([a == b for a, b in zip(truth, baseline)]) == result["baseline_loo_accuracy"]
+    # The baseline is the thesis setup (LinearSVC on raw x, y, z): 0.625 here.
+    assert result["baseline_loo_accuracy"] == pytest.approx(0.625)
     assert result["merged_loo_accuracy"] >= result["loo_accuracy"]
     assert sum(map(sum, result["confusion_matrix"])) == 48
+
+
+def test_leave_one_out_holds_the_sample_out(table25):
+    # A model that remembers its training set exactly would score 1.0 on re-substitution;
+    # leave-one-out must never see the held-out vector.
+    class Memory:
+        def fit(self, X, y):
+            self.seen = {tuple(np.round(x, 6)): label for x, label in zip(X, y)}
+            return self
+
+        def predict(self, X):
+            return ["?" if tuple(np.round(x, 6)) not in self.seen else self.seen[tuple(np.round(x, 6))]
+                    for x in X]
+
+    assert set(leave_one_out(table25[:10], Memory, None)) == {"?"}
 
 
 def test_one_sample_of_one_relation_predicts_it():
@@ -217,19 +235,13 @@ def test_describe_bad_scenes(ring_model):
 
 # ----------------------------------------------------------------------- eval relations
 
-def test_eval_relations_json(capsys):
-    assert main(["eval", "relations", "--data", str(TABLE25), "--json"]) == 0
-    result = json.loads(capsys.readouterr().out)
-    for key in ("loo_accuracy", "baseline_loo_accuracy", "merged_loo_accuracy",
-                "confusion_matrix", "labels"):
-        assert key in result
-    assert result["baseline_loo_accuracy"] == pytest.approx(0.625)
-    assert result["loo_accuracy"] > result["baseline_loo_accuracy"]
-
-
-def test_eval_relations_text(capsys):
-    assert main(["eval", "relations", "--data", str(TABLE25)]) == 0
+def test_eval_relations_text(tmp_path, capsys):
+    lines = TABLE25.read_text().splitlines()
+    small = tmp_path / "small.tsv"
+    small.write_text("\n".join(lines[:1] + lines[1:49:4]) + "\n")   # 12 samples
+    assert main(["eval", "relations", "--data", str(small)]) == 0
     out = capsys.readouterr().out
+    assert "Relation samples: 12" in out
     assert "thesis baseline" in out and "near and close to merged" in out
 
 

@@ -247,35 +247,74 @@ PLACEMENTS = tuple(Placement(1 + i + 8 * j, 45 * i, distance)
                    for j, distance in enumerate(("close", "far")) for i in range(8))
 
 
-def _render_placement(placement: Placement, settings: SyntheticSettings, rng: Any,
-                      seed: int) -> tuple[float, float, float] | None:
-    """Rendered, segmented target - landmark vector (mm), or None if an object was not seen."""
-    from kille_voice.errors import PerceptionError
-    from kille_voice.perception.relations import centre_of_regions, relation_vector
-    from kille_voice.perception.segment import DepthBand, segment
+@dataclass(frozen=True)
+class RenderedPlacement:
+    """One rendered placement: target - landmark from the region centres (what kille-voice
+    uses), from the thesis's 20 best-matched keypoints (None if too few matched), and the
+    true offset of the objects' centres."""
+
+    round_index: int
+    placement: Placement
+    vector: tuple[float, float, float]
+    thesis_vector: tuple[float, float, float] | None
+    true_vector: tuple[float, float, float]
+
+
+def _on_table(name: str, x: float, z: float, settings: SyntheticSettings,
+              yaw_deg: float = 0.0) -> Any:
     from kille_voice.sources.synthetic import SceneObject, make_catalog_object
 
-    def on_table(name: str, x: float, z: float) -> SceneObject:
-        height = make_catalog_object(name).size_mm[1]
-        return SceneObject(name, (x, settings.table_y_mm - height / 2, z),
-                           yaw_deg=float(rng.uniform(-20, 20)))
+    height = make_catalog_object(name).size_mm[1]
+    return SceneObject(name, (x, settings.table_y_mm - height / 2, z), yaw_deg=yaw_deg)
+
+
+def _segment(frame: Any, settings: SyntheticSettings) -> list[Any]:
+    from kille_voice.errors import PerceptionError
+    from kille_voice.perception.segment import DepthBand, segment
+
+    far = settings.landmark_z_mm + settings.far_mm + 150
+    try:
+        return segment(frame, DepthBand(near_mm=450.0, far_mm=far))
+    except PerceptionError:
+        return []
+
+
+def learned_descriptors(settings: SyntheticSettings) -> dict[str, np.ndarray]:
+    """SIFT descriptors of each object shown alone (the learned model the thesis's
+    keypoint centre matches against)."""
+    from kille_voice.perception.features import extract_features
+
+    models = {}
+    for name in (settings.landmark, settings.target):
+        frame = _render([_on_table(name, 0.0, settings.landmark_z_mm, settings)],
+                        seed=settings.seed + 7919)
+        regions = _segment(frame, settings)
+        mask = max(regions, key=lambda r: r.area).mask if regions else None
+        models[name] = extract_features(frame, mask).descriptors if mask is not None \
+            else np.zeros((0, 128), np.float32)
+    return models
+
+
+def _render_placement(round_index: int, placement: Placement, settings: SyntheticSettings,
+                      rng: Any, seed: int, models: dict[str, np.ndarray]
+                      ) -> RenderedPlacement | None:
+    """Render, segment and measure one placement; None if an object was not seen."""
+    from kille_voice.errors import PerceptionError
+    from kille_voice.perception.features import extract_features
+    from kille_voice.perception.relations import (centre_of_regions, relation_vector,
+                                                  thesis_centre)
 
     lx = float(rng.uniform(-1, 1) * settings.jitter_mm)
     lz = settings.landmark_z_mm + float(rng.uniform(-1, 1) * settings.jitter_mm)
     radius = settings.close_mm if placement.distance == "close" else settings.far_mm
     radius += float(rng.uniform(-1, 1) * settings.jitter_mm)
     angle = math.radians(placement.angle_deg + float(rng.uniform(-1, 1) * settings.jitter_deg))
-    objects = [on_table(settings.landmark, lx, lz),
-               on_table(settings.target, lx + radius * math.cos(angle),
-                        lz + radius * math.sin(angle))]
+    objects = [_on_table(settings.landmark, lx, lz, settings, float(rng.uniform(-20, 20))),
+               _on_table(settings.target, lx + radius * math.cos(angle),
+                         lz + radius * math.sin(angle), settings, float(rng.uniform(-20, 20)))]
     frame = _render(objects, seed)
-    far = settings.landmark_z_mm + settings.far_mm + 150
-    try:
-        regions = segment(frame, DepthBand(near_mm=450.0, far_mm=far))
-    except PerceptionError:
-        return None
     masks: dict[int, list[np.ndarray]] = {0: [], 1: []}
-    for region in regions:
+    for region in _segment(frame, settings):
         distances = [np.linalg.norm(np.asarray(region.centroid_mm) - np.asarray(o.position_mm))
                      for o in objects]
         masks[int(np.argmin(distances))].append(region.mask)
@@ -286,7 +325,18 @@ def _render_placement(placement: Placement, settings: SyntheticSettings, rng: An
         target = centre_of_regions(frame, masks[1])
     except PerceptionError:
         return None
-    return relation_vector(target, landmark)
+    thesis_vector = None
+    try:
+        centres = []
+        for index, obj in enumerate(objects):
+            features = extract_features(frame, np.logical_or.reduce(masks[index]))
+            centres.append(thesis_centre(features, models[obj.name]))
+        thesis_vector = relation_vector(centres[1], centres[0])
+    except PerceptionError:
+        pass
+    return RenderedPlacement(round_index, placement, relation_vector(target, landmark),
+                             thesis_vector,
+                             relation_vector(objects[1].position_mm, objects[0].position_mm))
 
 
 def _render(objects: Sequence[Any], seed: int) -> Any:
@@ -295,20 +345,25 @@ def _render(objects: Sequence[Any], seed: int) -> Any:
     return render_scene(objects, seed=seed, noise=True)
 
 
-def synthetic_rounds(settings: SyntheticSettings, first_round: int, count: int
-                     ) -> list[tuple[int, Placement, tuple[float, float, float] | None]]:
-    """(round index, placement, vector or None) for ``count`` rounds of all 16 placements,
-    each round in its own random order (as in the thesis)."""
-    out = []
+def synthetic_rounds(settings: SyntheticSettings, first_round: int, count: int,
+                     models: dict[str, np.ndarray] | None = None
+                     ) -> tuple[list[RenderedPlacement], int]:
+    """``count`` rounds of all 16 placements, each round in its own random order (as in
+    the thesis), and how many placements were not seen."""
+    models = learned_descriptors(settings) if models is None else models
+    out, missed = [], 0
     for round_index in range(first_round, first_round + count):
         rng = np.random.default_rng([settings.seed, round_index])
         order = rng.permutation(len(PLACEMENTS))
         for i in order:
             placement = PLACEMENTS[int(i)]
             seed = settings.seed * 1000 + round_index * 100 + placement.number
-            out.append((round_index, placement,
-                        _render_placement(placement, settings, rng, seed)))
-    return out
+            rendered = _render_placement(round_index, placement, settings, rng, seed, models)
+            if rendered is None:
+                missed += 1
+            else:
+                out.append(rendered)
+    return out, missed
 
 
 def evaluate_synthetic(settings: SyntheticSettings = SyntheticSettings()) -> dict[str, Any]:
@@ -317,9 +372,11 @@ def evaluate_synthetic(settings: SyntheticSettings = SyntheticSettings()) -> dic
                                                   samples_with_counterparts)
 
     table = load_counterparts()
-    taught = synthetic_rounds(settings, 0, settings.rounds)
-    tested = synthetic_rounds(settings, settings.rounds, settings.test_rounds)
-    samples = [(p.taught_label(r), v) for r, p, v in taught if v is not None]
+    models = learned_descriptors(settings)
+    taught, missed_taught = synthetic_rounds(settings, 0, settings.rounds, models)
+    tested, missed_tested = synthetic_rounds(settings, settings.rounds, settings.test_rounds,
+                                             models)
+    samples = [(r.placement.taught_label(r.round_index), r.vector) for r in taught]
     if not samples:
         raise DataFileError("no rendered placement showed both objects.")
     model = model_from_samples(samples, table)
@@ -327,12 +384,33 @@ def evaluate_synthetic(settings: SyntheticSettings = SyntheticSettings()) -> dic
     baseline = ThesisRelationModel().fit(X_raw, [label for label, _ in samples])
     baseline_cp = ThesisRelationModel().fit(*samples_with_counterparts(samples, table))
 
-    seen = [(p, np.asarray(v)) for _, p, v in tested if v is not None]
+    seen = [(r.placement, np.asarray(r.vector)) for r in tested]
     X = np.asarray([v for _, v in seen]).reshape(-1, 3)
     ours = [str(v) for v in model.predict(X)] if len(X) else []
     theirs = [str(v) for v in baseline.predict(X)] if len(X) else []
     theirs_cp = [str(v) for v in baseline_cp.predict(X)] if len(X) else []
     reversed_ours = [str(v) for v in model.predict(-X)] if len(X) else []
+
+    # The thesis's centre estimate: how far each estimate's vector is from the true offset,
+    # and the whole thesis pipeline (keypoint centres + LinearSVC) on the same placements.
+    def error(rows: Sequence[RenderedPlacement], thesis: bool) -> float:
+        errs = [np.linalg.norm(np.subtract(r.thesis_vector if thesis else r.vector,
+                                           r.true_vector))
+                for r in rows if r.thesis_vector is not None]
+        return float(np.mean(errs)) if errs else float("nan")
+
+    thesis_taught = [(r.placement.taught_label(r.round_index), r.thesis_vector)
+                     for r in taught if r.thesis_vector is not None]
+    thesis_tested = [r for r in tested if r.thesis_vector is not None]
+    thesis_pipeline = None
+    if thesis_taught and thesis_tested:
+        pipeline = ThesisRelationModel().fit(np.asarray([v for _, v in thesis_taught]),
+                                             [label for label, _ in thesis_taught])
+        said = pipeline.predict(np.asarray([r.thesis_vector for r in thesis_tested]))
+        hits = [str(p) in r.placement.labels() for r, p in zip(thesis_tested, said)
+                if r.placement.unambiguous]
+        thesis_pipeline = float(np.mean(hits)) if hits else None
+    all_rows = taught + tested
 
     def score(predicted: Sequence[str], unambiguous: bool) -> float:
         hits = [pred in p.labels() for (p, _), pred in zip(seen, predicted)
@@ -357,7 +435,7 @@ def evaluate_synthetic(settings: SyntheticSettings = SyntheticSettings()) -> dic
         "placements": len(PLACEMENTS),
         "taught_samples": len(samples),
         "tested_placements": len(seen),
-        "not_seen": (len(taught) - len(samples)) + (len(tested) - len(seen)),
+        "not_seen": missed_taught + missed_tested,
         "unambiguous_tested": sum(p.unambiguous for p, _ in seen),
         "heldout_accuracy": score(ours, True),
         "baseline_heldout_accuracy": score(theirs, True),
@@ -366,6 +444,9 @@ def evaluate_synthetic(settings: SyntheticSettings = SyntheticSettings()) -> dic
         "baseline_with_counterparts_heldout_accuracy": score(theirs_cp, True),
         "baseline_with_counterparts_ambiguous_heldout_accuracy": score(theirs_cp, False),
         "reversed_roles_accuracy": reversed_score(),
+        "centre_error_mm": {"region": error(all_rows, False),
+                            "thesis_keypoints": error(all_rows, True)},
+        "thesis_pipeline_heldout_accuracy": thesis_pipeline,
         "near_and_direction_rate": float(np.mean(both)) if both else 0.0,
         "labels": labels,
         "confusion_matrix": confusion(truth, said, labels),
@@ -395,6 +476,13 @@ def format_synthetic(result: dict[str, Any]) -> str:
              f"  roles reversed (counterpart)   {result['reversed_roles_accuracy']:11.3f}",
              f"  close and on an axis: 'near' and the direction both applicable "
              f"{result['near_and_direction_rate']:.3f}",
+             "  thesis pipeline (20-keypoint centres + LinearSVC), unambiguous: "
+             + ("n/a" if result["thesis_pipeline_heldout_accuracy"] is None
+                else f"{result['thesis_pipeline_heldout_accuracy']:.3f}"),
+             "",
+             "Mean error of target - landmark against the true offset of the centres: "
+             f"region centres {result['centre_error_mm']['region']:.1f} mm, "
+             f"thesis 20-keypoint centres {result['centre_error_mm']['thesis_keypoints']:.1f} mm",
              "",
              "Confusion matrix on unambiguous placements (rows taught, columns said):",
              format_matrix(result["labels"], result["confusion_matrix"])]

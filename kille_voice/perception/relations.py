@@ -196,7 +196,9 @@ def _logistic(F: np.ndarray, y: np.ndarray, C: float):
     labels = np.unique(y)
     if len(labels) == 1:
         return _Constant(str(labels[0]))
-    model = make_pipeline(StandardScaler(), LogisticRegression(C=C, max_iter=2000))
+    # newton-cholesky: the same optimum as lbfgs, ten times faster on a few features.
+    model = make_pipeline(StandardScaler(),
+                          LogisticRegression(C=C, solver="newton-cholesky", max_iter=200))
     return model.fit(F, y)
 
 
@@ -430,19 +432,42 @@ def thesis_keypoint_centre(points_mm: np.ndarray, match_distances: np.ndarray,
     """The thesis's centre (Algorithm 2): mean 3-D position of the k best-matched keypoints.
 
     ``match_distances`` are the SIFT descriptor distances of each keypoint to its match in
-    the object model (smaller is better); keypoints without depth (z == 0) are skipped.
+    the object model (smaller is better); keypoints without depth (NaN, or z == 0) are
+    skipped, as are unmatched ones (infinite distance).
     Kept for comparison with ``region_centre``.
     """
     points = np.asarray(points_mm, dtype=float).reshape(-1, 3)
     distances = np.asarray(match_distances, dtype=float).reshape(-1)
     if len(points) != len(distances):
         raise ValueError("points_mm and match_distances must have the same length")
-    valid = points[:, 2] > 0
+    valid = np.isfinite(points).all(axis=1) & np.isfinite(distances)
+    valid[valid] = points[valid, 2] > 0
     if not valid.any():
         raise PerceptionError("I can't tell how far away that object is.")
     points, distances = points[valid], distances[valid]
     best = np.argsort(distances, kind="stable")[:k]
     return points[best].mean(axis=0)
+
+
+def nearest_descriptor_distances(descriptors: np.ndarray, model_descriptors: np.ndarray
+                                 ) -> np.ndarray:
+    """For each perceived SIFT descriptor, the distance to its nearest model descriptor."""
+    a = np.asarray(descriptors, dtype=np.float64)
+    b = np.asarray(model_descriptors, dtype=np.float64)
+    if len(a) == 0 or len(b) == 0:
+        return np.full(len(a), np.inf)
+    squared = (a * a).sum(1)[:, None] + (b * b).sum(1)[None, :] - 2.0 * a @ b.T
+    return np.sqrt(np.maximum(squared.min(axis=1), 0.0))
+
+
+def thesis_centre(features: Any, model_descriptors: np.ndarray,
+                  k: int = THESIS_KEYPOINTS) -> np.ndarray:
+    """The thesis's centre of a perceived object (``Features``) matched against the
+    descriptors of its learned model: the mean position of the k best-matched keypoints."""
+    distances = nearest_descriptor_distances(features.descriptors, model_descriptors)
+    if not np.isfinite(distances).any():
+        raise PerceptionError("I can't see enough detail to find that object's centre.")
+    return thesis_keypoint_centre(features.points_mm, distances, k)
 
 
 def relation_vector(target_centre: Sequence[float], landmark_centre: Sequence[float]
