@@ -66,8 +66,11 @@ class LiveHub:
     def _remember(self, event: Event, data: dict) -> None:
         payload = data["payload"]
         if event.type == "utterance":
+            engine = payload.get("engine", "")
+            if engine == "typed" and payload.get("source") not in (None, "typed"):
+                engine = f"typed ({payload['source']})"        # the web page, the demo
             self.transcript.append({"who": "tutor", "text": payload.get("text", ""),
-                                    "engine": payload.get("engine", ""),
+                                    "engine": engine,
                                     "confidence": payload.get("confidence"),
                                     "time": data["time"]})
         elif event.type == "reply":

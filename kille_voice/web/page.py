@@ -103,7 +103,7 @@ function addLine(entry) {
   li.appendChild(el("span", entry.text, "text"));
   const meta = [];
   if (entry.engine) meta.push(entry.engine);
-  if (typeof entry.confidence === "number" && entry.engine && entry.engine !== "typed")
+  if (typeof entry.confidence === "number" && entry.engine && !entry.engine.startsWith("typed"))
     meta.push("conf " + entry.confidence.toFixed(2));
   if (entry.act) meta.push(entry.act);
   if (meta.length) li.appendChild(el("span", meta.join(", "), "meta"));
@@ -212,8 +212,11 @@ function showFrame(seq) {
 let status = {};
 function handle(event) {
   const p = event.payload || {};
-  if (event.type === "utterance") addLine({who: "tutor", text: p.text, engine: p.engine,
-                                           confidence: p.confidence});
+  if (event.type === "utterance") {
+    const engine = p.engine === "typed" && p.source && p.source !== "typed"
+      ? "typed (" + p.source + ")" : p.engine;
+    addLine({who: "tutor", text: p.text, engine: engine, confidence: p.confidence});
+  }
   else if (event.type === "reply") addLine({who: "kille", text: p.text, act: p.act});
   else if (event.type === "notice") addLine({who: "notice", text: p.text});
   else if (event.type === "recognition") showLabels(p.regions);
