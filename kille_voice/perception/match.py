@@ -140,7 +140,9 @@ class MatcherSettings:
     # (kille-voice eval objects --protocol rotation) with 30 never-taught objects at 0 known.
     min_inliers: int = 6
     min_inlier_share: float = 0.25
-    unknown_below: float = 0.04
+    # With one object known there are no impostors to calibrate on; never-taught objects
+    # then scored up to 0.046 on rendered scenes, true (even turned) views rarely below 0.07.
+    unknown_below: float = 0.06
     calibration_samples: int = 24
     calibration_margin: float = 1.5
     unknown_ceiling: float = 0.12
@@ -234,9 +236,17 @@ class ObjectMatcher(_FrameAveraging):
             order = np.argsort(dist, axis=1, kind="stable")
             rows, dist, names = (np.take_along_axis(a, order, 1) for a in (rows, dist, names))
         first = names[:, 0]
+        every = np.arange(len(query))
         other = names != first[:, None]
-        has_other = other.any(axis=1)
-        second = np.where(has_other, dist[np.arange(len(query)), other.argmax(axis=1)], dist[:, -1])
+        # The second distance of the ratio test: the nearest descriptor of another object;
+        # failing that (one object known, or all k neighbours on it), the second nearest
+        # of the same sample (Lowe's own test, as in Algorithm 1); failing that, the k-th.
+        samples_k = self.row_sample_[rows]
+        same_sample = samples_k == samples_k[:, :1]
+        same_sample[:, 0] = False
+        second = np.where(other.any(axis=1), dist[every, other.argmax(axis=1)],
+                          np.where(same_sample.any(axis=1), dist[every, same_sample.argmax(axis=1)],
+                                   dist[:, -1]))
         accepted = np.isfinite(dist[:, 0]) & (dist[:, 0] < s.ratio * second)
         # Every neighbour of the same object within the ratio is a candidate for its sample.
         candidate = accepted[:, None] & (names == first[:, None]) & (dist < s.ratio * second[:, None])

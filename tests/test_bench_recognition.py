@@ -1,0 +1,39 @@
+"""``bench recognition`` runs both matchers on the same rendered knowledge (numbers, no timing asserts)."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from kille_voice.bench.recognition import BenchSettings, format_report, object_names, run_recognition_bench
+from kille_voice.cli import main
+
+
+def test_small_run_reports_both_matchers_side_by_side():
+    report = run_recognition_bench(BenchSettings(objects=(2, 4), samples=2, frames=2))
+    assert [r["objects"] for r in report["runs"]] == [2, 4]
+    for run in report["runs"]:
+        assert run["samples"] == 2 * run["objects"]
+        assert run["thesis_ms"] > 0 and run["project_ms"] > 0 and run["ratio"] > 0
+        assert run["bytes_per_sample"] > 128 * 4 * 10     # at least ten SIFT descriptors
+        assert 0 <= run["project_correct"] <= 2 and 0 <= run["thesis_correct"] <= 2
+        assert run["project_frame_ms"] >= run["perception_ms"]
+    assert "thesis ms" in format_report(report)
+
+
+def test_cli_json_and_bad_arguments(capsys):
+    assert main(["bench", "recognition", "--objects", "2", "--samples", "1", "--frames", "1",
+                 "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["runs"][0]["objects"] == 2 and report["samples_per_object"] == 1
+    assert main(["bench", "recognition", "--objects", "ten"]) == 2
+    assert "--objects takes counts" in capsys.readouterr().err
+    assert main(["bench", "recognition", "--objects", "3", "--samples", "0"]) == 2
+
+
+def test_names_and_settings():
+    names = object_names(20)
+    assert len(set(names)) == 20 and names[0] == "apple"
+    with pytest.raises(ValueError):
+        BenchSettings(objects=())
