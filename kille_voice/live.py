@@ -215,7 +215,7 @@ def read_lines(stream: TextIO, inputs: queue.Queue, stop: threading.Event) -> No
     while not stop.is_set():
         try:
             line = stream.readline()
-        except (OSError, ValueError):
+        except (OSError, ValueError, AttributeError):   # closed, or no stdin at all (None)
             line = ""
         if not line:
             inputs.put(Heard("eof"))

@@ -124,7 +124,7 @@ def run_turn_bench(settings: TurnBenchSettings = TurnBenchSettings()) -> dict:
                     if i < settings.warmup:
                         continue
                     timings.append(elapsed)
-                    texts.append(recorder.events and _asr_text(recorder))
+                    texts.append(_asr_text(recorder))
                     replies.append(turns[-1].text if turns else "")
                     agent.set_view(scene)
                 asr_ms = _stage_ms(recorder, "asr")
@@ -146,6 +146,8 @@ def run_turn_bench(settings: TurnBenchSettings = TurnBenchSettings()) -> dict:
         "vad_end_silence_ms": EndpointerSettings().end_silence_ms,
         "learn_seconds": round(learn_s, 1),
         "goal_ms": 300,
+        **({"warning": "the recogniser heard nothing in the WAV, so recognition and the "
+                       "dialogue were not exercised"} if not any(texts) else {}),
     }
 
 
