@@ -240,7 +240,7 @@ class RelationModel:
 
     ``fit(X, y)`` with X (n, 3) target - landmark vectors in mm and y relation names (any
     names the tutor taught); ``classes_`` are the names, sorted. Refit after every new sample:
-    it is a few milliseconds for hundreds of samples.
+    well under a second for a hundred samples (three small logistic regressions).
     """
 
     def __init__(self, settings: RelationSettings = RelationSettings(),
