@@ -112,6 +112,7 @@ def test_spacy_drops_adjectives_the_word_lists_do_not_know(spacy_parser, rules_p
     assert rules_parser.parse(text).slots != {"object": "teapot"}
     assert spacy_parser.parse("this is a plastic water bottle that I found").slots == {
         "object": "water bottle"}
+    assert spacy_parser.parse("this is my red t-shirt").slots == {"object": "t-shirt"}
 
 
 def test_fillers_around_a_grammar_sentence_keep_it_a_grammar_sentence(parser):

@@ -112,15 +112,19 @@ def spacy_name(doc: Any, start_char: int, end_char: int,
     if nouns:
         head = nouns[-1]
         first = head.i
-        # The head's compounds ("coffee" in "coffee mug"), but not its adjectives.
-        for tok in reversed(tokens[:tokens.index(head)]):
-            if tok.dep_ in ("compound", "nmod") or (tok.pos_ in ("NOUN", "PROPN")
-                                                   and tok.i == first - 1):
-                first = tok.i
+        # The head's compounds ("coffee" in "coffee mug", "t-" in "t-shirt"), not its
+        # adjectives; the name is read from the text so hyphens and "'s" stay as typed.
+        while first - 1 >= tokens[0].i:
+            tok = doc[first - 1]
+            hyphen = (tok.text == "-" and not tok.whitespace_ and first - 2 >= 0
+                      and not doc[first - 2].whitespace_)
+            if (tok.dep_ in ("compound", "nmod") or tok.pos_ in ("NOUN", "PROPN") or hyphen
+                    or (doc[first].text == "-" and not tok.whitespace_)):
+                first -= 1
             else:
                 break
-        parts = [t.lower_ for t in tokens if first <= t.i < head.i] + [head.lower_]
-        name = " ".join(parts)
+        name = doc.text[doc[first].idx:head.idx + len(head.text)]
+        parts = name.split()
         if head.tag_ in ("NNS", "NNPS"):
             singular = " ".join(parts[:-1] + [head.lemma_.lower()])
             if singular in known:
