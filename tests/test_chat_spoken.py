@@ -1,0 +1,55 @@
+"""A spoken chat session: audio_fixtures/ WAVs through the real PocketSphinx engine.
+
+The script (tests/scripts/spoken_session.txt) is the thesis's kind of session with every
+tutor turn spoken: the agent must hear the intent the fixture manifest says was spoken,
+and answer with the expected dialogue act.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from pathlib import Path
+
+import pytest
+
+from kille_voice.cli import main
+from test_chat_scripts import SCRIPTS, check
+from test_dialogue_scenes import write_scenes
+
+FIXTURES = Path(__file__).resolve().parent.parent / "audio_fixtures"
+SCRIPT = "spoken_session.txt"
+
+
+def manifest() -> dict[str, dict]:
+    return {entry["file"]: entry for entry in json.loads((FIXTURES / "manifest.json").read_text())}
+
+
+def heard_files() -> list[str]:
+    return re.findall(r"^hear \$FIXTURES/(\S+)$", (SCRIPTS / SCRIPT).read_text(), re.M)
+
+
+def test_the_script_only_uses_fixtures_of_the_manifest():
+    entries = manifest()
+    files = heard_files()
+    assert len(files) >= 10
+    for name in files:
+        assert name in entries and (FIXTURES / name).is_file(), name
+
+
+def test_a_spoken_session_is_heard_understood_and_answered(tmp_path, capsys, monkeypatch):
+    write_scenes(tmp_path, ["book", "book2", "bottle", "bottle_book", "box"])
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("FIXTURES", str(FIXTURES))
+    assert main(["chat", "--db", str(tmp_path / "k.sqlite3"), "--engine", "sphinx",
+                 "--script", str(SCRIPTS / SCRIPT), "--json"]) == 0
+    turns = [json.loads(line) for line in capsys.readouterr().out.splitlines()]
+    check(turns, SCRIPT)
+    users = [t for t in turns if t["speaker"] == "user"]
+    entries = manifest()
+    spoken = [entries[name] for name in heard_files()]
+    assert len(users) == len(spoken)
+    for user, said in zip(users, spoken):
+        assert user["engine"] == "sphinx"
+        assert (user["intent"], user["slots"]) == (said["intent"], said["slots"]), user["text"]
+        assert 0.0 < user["confidence"] <= 1.0
