@@ -281,3 +281,16 @@ def test_grammar_words_are_spelled_as_input_is_normalised():
     assert g.match("what's this").name == "recognize"
     assert g.match("That is right").name == "correct"
     assert "what is this" in g.to_jsgf()
+
+
+def test_several_public_rules_become_one_search_for_pocketsphinx():
+    import pocketsphinx
+
+    g = Grammar.from_string("grammar two; public <a> = hello there {intent=bye};\n"
+                            "public <b> = what is (this | that) {intent=recognize};")
+    text = g.to_jsgf()
+    assert text.count("public ") == 1
+    assert sorted(Grammar.from_string(text).sentences()) == sorted(g.sentences())
+    decoder = pocketsphinx.Decoder(lm=None, logfn="/dev/null")
+    decoder.add_jsgf_string("two", text)
+    assert g.match("what is that").name == "recognize" and g.match("hello there").name == "bye"
