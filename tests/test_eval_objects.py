@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from kille_voice.cli import main
+from kille_voice.eval.commands import format_objects
 from kille_voice.eval.dataset import ObjectDataset, SyntheticSettings, write_synthetic_dataset
 from kille_voice.eval.objects import (ProjectRecogniser, ScoreMatrix, ThesisRecogniser,
                                       correct_next, run_protocol)
@@ -86,21 +87,34 @@ def test_rotation_teaches_one_presentation_and_tests_eight_angles(dataset_dir):
     assert goal["accuracy"] == hits / 12
 
 
-def test_cli_json_for_baseline_and_rotation(dataset_dir, capsys):
-    assert main(["eval", "objects", "--dataset", str(dataset_dir), "--protocol", "rotation",
+def test_cli_json_keys(dataset_dir, capsys):
+    assert main(["eval", "objects", "--dataset", str(dataset_dir), "--protocol", "baseline",
                  "--json"]) == 0
     data = json.loads(capsys.readouterr().out)
-    assert data["protocol"] == "rotation" and data["objects"] == list(OBJECTS)
-    assert {"accuracy", "baseline_accuracy", "per_angle", "goal", "recognisers"} <= set(data)
-    assert set(data["recognisers"]) == {"kille-voice", "thesis", "thesis-all-frames"}
-    assert 0 <= data["per_angle"]["90"]["accuracy"] <= 1
-    matrix = data["recognisers"]["kille-voice"]["matrices"]["45"]
+    assert data["protocol"] == "baseline" and data["objects"] == list(OBJECTS)
+    assert {"accuracy", "baseline_accuracy", "per_round", "per_object", "goal",
+            "recognisers"} <= set(data)
+    assert set(data["recognisers"]) == {"kille-voice", "thesis"}
+    assert list(data["per_round"]) == ["round1", "round2", "round3", "round4"]
+    matrix = data["recognisers"]["kille-voice"]["matrices"]["round3"]
     assert matrix["shown"] == list(OBJECTS) and len(matrix["values"]) == 3
 
 
-def test_cli_text_shows_matrices_correct_next_and_accuracy(dataset_dir, capsys):
-    assert main(["eval", "objects", "--dataset", str(dataset_dir), "--protocol", "category"]) == 0
-    out = capsys.readouterr().out
+@pytest.fixture(scope="module")
+def category(dataset_dir):
+    return run_protocol(ObjectDataset.open(dataset_dir), "category")
+
+
+def test_category_accuracy_counts_the_other_objects_only(category):
+    assert category.conditions == ("baseline", "other1") and category.scored == ("other1",)
+    data = category.to_dict()
+    assert data["total"] == 3
+    assert data["per_variant"]["baseline"]["accuracy"] == 1.0
+    assert data["accuracy"] == category.results["kille-voice"].matrices["other1"].accuracy()
+
+
+def test_text_shows_matrices_correct_next_and_accuracy(category):
+    out = format_objects(category.to_dict())
     assert "Score matrix, kille-voice" in out and "Score matrix, thesis" in out
     assert "Correct-next per object, kille-voice" in out
     assert "baseline" in out and "other1" in out
@@ -109,14 +123,6 @@ def test_cli_text_shows_matrices_correct_next_and_accuracy(dataset_dir, capsys):
     row = next(line for line in out.splitlines() if line.startswith("paint can ")
                and "[" in line)
     assert len(row.split()) == 2 + len(OBJECTS)
-
-
-def test_category_accuracy_counts_the_other_objects_only(dataset_dir):
-    result = run_protocol(ObjectDataset.open(dataset_dir), "category")
-    assert result.conditions == ("baseline", "other1") and result.scored == ("other1",)
-    data = result.to_dict()
-    assert data["total"] == 3
-    assert data["per_variant"]["baseline"]["accuracy"] == 1.0
 
 
 def test_cli_bad_input_is_one_sentence_naming_the_file(dataset_dir, tmp_path, capsys):

@@ -1,0 +1,153 @@
+"""eval report: every table as Markdown and CSV, every figure as a real PNG."""
+
+import csv
+import json
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from kille_voice.cli import main
+from kille_voice.errors import KilleError
+from kille_voice.eval.dataset import SyntheticSettings, write_synthetic_dataset
+from kille_voice.eval.report import ReportSettings, write_report
+
+OBJECTS = ("book", "shoebox")
+DATA = Path(__file__).parent / "data"
+
+
+@pytest.fixture(scope="module")
+def dataset_dir(tmp_path_factory):
+    root = tmp_path_factory.mktemp("report-data")
+    write_synthetic_dataset(root, SyntheticSettings(objects=OBJECTS, turn_frames=3, others=1,
+                                                    protocols=("baseline", "rotation")))
+    return root
+
+
+@pytest.fixture(scope="module")
+def asr_json(tmp_path_factory):
+    path = tmp_path_factory.mktemp("asr") / "asr.json"
+    path.write_text(json.dumps({"engines": [
+        {"engine": "sphinx", "sentence_accuracy": 0.9, "word_error_rate": 0.04},
+        {"engine": "vosk", "sentence_accuracy": 0.5, "word_error_rate": 0.3}]}))
+    return path
+
+
+@pytest.fixture(scope="module")
+def relation_samples(tmp_path_factory):
+    """Three samples of each relation from the thesis's Table 25 (leave-one-out on all 48
+    takes seconds; the report's plumbing is the same)."""
+    lines = (DATA / "table25_relation_samples.tsv").read_text().splitlines()
+    kept, seen = [lines[0]], {}
+    for line in lines[1:]:
+        relation = line.split("\t")[0]
+        if seen.get(relation, 0) < 3:
+            seen[relation] = seen.get(relation, 0) + 1
+            kept.append(line)
+    path = tmp_path_factory.mktemp("relations") / "samples.tsv"
+    path.write_text("\n".join(kept) + "\n")
+    return path
+
+
+@pytest.fixture(scope="module")
+def report(dataset_dir, asr_json, relation_samples, tmp_path_factory):
+    out = tmp_path_factory.mktemp("report") / "out"
+    index = write_report(out, ReportSettings(dataset=str(dataset_dir),
+                                             protocols=("baseline", "rotation"),
+                                             relations_synthetic=False,
+                                             relations_data=str(relation_samples),
+                                             asr_json=str(asr_json)), progress=False)
+    return out, index
+
+
+def png_has_content(path):
+    image = cv2.imread(str(path))
+    assert image is not None, f"{path} is not a readable PNG"
+    assert image.shape[0] > 200 and image.shape[1] > 300
+    # not a blank canvas: a plot has ink of several colours
+    assert image.std() > 10
+    colours = np.unique(image[::3, ::3].reshape(-1, 3), axis=0)
+    assert len(colours) > 20
+
+
+def test_report_index_links_every_section(report):
+    out, index = report
+    assert index == out / "report.md"
+    text = index.read_text()
+    for heading in ("## Object recognition: baseline protocol",
+                    "## Object recognition: rotation protocol",
+                    "## The thesis's own baseline, recomputed", "## Spatial relations",
+                    "## Relation agreement", "## Speech recognition"):
+        assert heading in text
+    for link in ("baseline_correct_next.png", "rotation_correct_next.png",
+                 "rotation_accuracy.png", "thesis_correct_next.png", "relations_all.png",
+                 "asr_accuracy.png", "objects_rotation.md"):
+        assert f"({link})" in text
+        assert (out / link).is_file()
+
+
+def test_figures_are_real_plots(report):
+    out, _ = report
+    figures = sorted(out.glob("*.png"))
+    assert {p.name for p in figures} >= {"baseline_correct_next.png", "rotation_correct_next.png",
+                                         "rotation_accuracy.png", "thesis_correct_next.png",
+                                         "relations_all.png", "relations_left_right.png",
+                                         "asr_accuracy.png"}
+    for p in figures:
+        png_has_content(p)
+
+
+def test_csv_tables_agree_with_the_json(report):
+    out, _ = report
+    data = json.loads((out / "objects_rotation.json").read_text())
+    with (out / "objects_rotation_summary.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    assert [r["angle (deg)"] for r in rows] == list(data["per_angle"])
+    for r in rows:
+        assert float(r["accuracy kille-voice"]) == pytest.approx(
+            data["per_angle"][r["angle (deg)"]]["accuracy"])
+    with (out / "objects_baseline_correct_next.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == 2 * 4 * len(OBJECTS)          # recognisers x rounds x objects
+    baseline = json.loads((out / "objects_baseline.json").read_text())
+    for r in rows:
+        assert float(r["correct_next"]) == pytest.approx(
+            baseline["per_object"][r["object"]]["by_condition"][r["recogniser"]][r["condition"]])
+    with (out / "agreement.csv").open() as f:
+        kappas = {r["pair"]: r for r in csv.DictReader(f)}
+    # the thesis's two volunteers: its formula gives 0.529, the standard kappa 0.431
+    assert float(kappas["volunteers"]["kappa_thesis"]) == pytest.approx(0.529, abs=0.001)
+    assert float(kappas["volunteers"]["kappa_standard"]) == pytest.approx(0.431, abs=0.001)
+    with (out / "asr.csv").open() as f:
+        asr = {r["run"]: r for r in csv.DictReader(f)}
+    assert set(asr) == {"engines sphinx", "engines vosk"}
+    assert float(asr["engines vosk"]["sentence_accuracy"]) == 0.5
+    loo = json.loads((out / "relations_loo.json").read_text())
+    assert loo["n_samples"] == 18
+
+
+def test_markdown_tables_carry_the_score_matrices(report):
+    out, _ = report
+    text = (out / "objects_baseline.md").read_text()
+    assert "### Score matrix: kille-voice, round round1" in text
+    assert "| shown \\ scored | book | shoebox |" in text
+    assert "<u>" in text
+
+
+def test_a_failing_report_leaves_the_directory_alone(dataset_dir, tmp_path, capsys):
+    out = tmp_path / "out"
+    with pytest.raises(KilleError, match="category"):
+        # the dataset has no other* views, so the category protocol cannot run
+        write_report(out, ReportSettings(dataset=str(dataset_dir), protocols=("category",),
+                                         relations=False, asr=False), progress=False)
+    assert not out.exists()
+    assert main(["eval", "report", str(out), "--dataset", str(dataset_dir),
+                 "--protocols", "baseline,spin", "--no-asr"]) == 2
+    assert "unknown protocol 'spin'" in capsys.readouterr().err
+    assert not out.exists()
+    with pytest.raises(KilleError, match="ASR results"):
+        write_report(out, ReportSettings(dataset=str(dataset_dir), protocols=("baseline",),
+                                         relations=False, asr_json=str(tmp_path / "none.json")),
+                     progress=False)
+    assert not out.exists()
