@@ -19,6 +19,8 @@ word when the audio stops inside it (fixtures and endpointed microphone audio bo
 from __future__ import annotations
 
 import math
+import shutil
+import subprocess
 from dataclasses import dataclass
 
 import numpy as np
@@ -124,20 +126,26 @@ class SphinxEngine(EngineBase):
 
         unusable = []
         additions: list[tuple[str, str]] = []
+        known = {w: self._decoder.lookup_word(w) for w in words}
+        # Missing words need a pronunciation; known ones get espeak-ng's as a variant.
+        wanted = [w for w in words if known[w] is None or (
+            self.settings.espeak_variants and w not in self._variants_added)]
+        spoken = espeak_pronunciations(wanted)
         for word in words:
-            known = self._decoder.lookup_word(word)
-            if known is None:
-                phones = [p for p in phonetics.pronunciation(word) if p in phonetics.ARPABET]
+            if known[word] is None:
+                # The decoder's dictionary is cmudict, so a word it lacks is not in
+                # cmudict either: generate it (espeak-ng, else letter rules).
+                phones = spoken.get(word) or " ".join(
+                    p for p in phonetics.letter_to_sound(word) if p in phonetics.ARPABET)
                 if phones:
-                    additions.append((word, " ".join(phones)))
+                    additions.append((word, phones))
                 else:
                     unusable.append(word)
             elif self.settings.espeak_variants and word not in self._variants_added:
                 # A further pronunciation, as espeak-ng says the word: it helps voices the
                 # dictionary's entries miss (and the synthetic fixtures).
                 self._variants_added.add(word)
-                variant = " ".join(p for p in phonetics.espeak_phones(word)
-                                   if p in phonetics.ARPABET)
+                variant = spoken.get(word, "")
                 slot = self._free_variant_slot(word, variant)
                 if variant and slot is not None:
                     additions.append((slot, variant))
@@ -242,6 +250,34 @@ class SphinxEngine(EngineBase):
         # The live pass gave the partial results; the final answer comes from one pass over
         # the whole utterance (batch normalisation), the same as ``transcribe``.
         return self.transcribe(pcm)
+
+
+def espeak_pronunciations(words: list[str]) -> dict[str, str]:
+    """ARPAbet pronunciations from one espeak-ng run over all ``words`` (one per line)."""
+    from kille_voice.nlu import phonetics
+
+    words = [w for w in words if w and "\n" not in w]
+    if not words:
+        return {}
+    program = shutil.which("espeak-ng") or shutil.which("espeak")
+    if program is None:
+        return {}
+    try:
+        # Words go in on stdin so none can be read as an option.
+        done = subprocess.run([program, "-q", "--ipa", "-v", "en-us", "--stdin"],
+                              input="".join(f"{w}.\n" for w in words), capture_output=True, text=True,
+                              timeout=30)
+    except (OSError, subprocess.SubprocessError):
+        return {}
+    lines = [line for line in done.stdout.splitlines() if line.strip()]
+    if done.returncode != 0 or len(lines) != len(words):
+        return {}
+    out = {}
+    for word, ipa in zip(words, lines):
+        phones = [p for p in phonetics.ipa_to_arpabet(ipa) if p in phonetics.ARPABET]
+        if phones:
+            out[word] = " ".join(phones)
+    return out
 
 
 def _log_score(value: float) -> float:

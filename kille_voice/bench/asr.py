@@ -3,7 +3,8 @@
 For each engine: sentence accuracy (the words exactly), intent-and-slot accuracy (what the
 agent would do), both also for noisy and clean takes; false acceptance of non-speech and of
 off-grammar sentences (any non-empty text counts as accepted: the agent would act on it);
-real-time factor (decoding seconds per second of audio, on this machine, under its load).
+real-time factor (decoding seconds per second of audio: ``rtf`` by the wall clock, under
+whatever else the machine is doing; ``rtf_cpu`` by this process's CPU time).
 "sphinx-plain" is PocketSphinx with the JSGF and nothing else (no padding, no phone-loop
 gate, default settings): the baseline the project's engine is measured against.
 """
@@ -78,13 +79,14 @@ def bench_engine(engine, grammar, rows: list[dict], directory: Path) -> dict:
                                   "intent_varied")}
     accepted = {"non_speech": [0, 0], "off_grammar": [0, 0]}
     rejected_in_grammar = 0
-    decode_s = audio_s = 0.0
+    decode_s = audio_s = cpu_s = 0.0
     errors = []
     for row in rows:
         pcm = read_wav(directory / row["file"])
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         utterance = engine.transcribe(pcm)
         decode_s += time.perf_counter() - t0
+        cpu_s += time.process_time() - c0
         audio_s += len(pcm) / 16000
         text = utterance.text
         kind = row["kind"]
@@ -126,6 +128,7 @@ def bench_engine(engine, grammar, rows: list[dict], directory: Path) -> dict:
         "off_grammar_files": accepted["off_grammar"][1],
         "off_grammar_accept_rate": _ratio(*accepted["off_grammar"]),
         "rtf": round(decode_s / audio_s, 4) if audio_s else None,
+        "rtf_cpu": round(cpu_s / audio_s, 4) if audio_s else None,
         "audio_seconds": round(audio_s, 1),
         "errors": errors,
     }
@@ -172,7 +175,7 @@ def format_report(report: dict) -> str:
     names = list(report["engines"])
     keys = ("sentence_accuracy", "intent_slot_accuracy", "intent_slot_accuracy_noisy",
             "intent_slot_accuracy_clean", "intent_slot_accuracy_varied", "in_grammar_rejected",
-            "non_speech_accepted", "off_grammar_accepted", "off_grammar_accept_rate", "rtf")
+            "non_speech_accepted", "off_grammar_accepted", "off_grammar_accept_rate", "rtf", "rtf_cpu")
     lines = [f"ASR benchmark over {report['files']} fixtures in {report['fixtures']} "
              f"({', '.join(f'{v} {k}' for k, v in report['kinds'].items())})", ""]
     lines.append(f"{'':30s}" + "".join(f"{n:>16s}" for n in names))
