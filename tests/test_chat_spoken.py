@@ -11,8 +11,6 @@ import json
 import re
 from pathlib import Path
 
-import pytest
-
 from kille_voice.cli import main
 from test_chat_scripts import SCRIPTS, check
 from test_dialogue_scenes import write_scenes

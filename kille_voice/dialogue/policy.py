@@ -18,21 +18,18 @@ from dataclasses import dataclass
 from typing import Any, Callable, Sequence
 
 from kille_voice.dialogue import replies
+from kille_voice.dialogue.acts import error, normal_name, not_understood, system_turn
 from kille_voice.dialogue.repair import NameCheck, check_name
 from kille_voice.dialogue.replies import listing, phrase, plural, with_article
 from kille_voice.dialogue.scene import (SeenObject, StoreRecognizer, StoreRelations,
                                         central_features, central_index, min_keypoints,
                                         view_regions)
 from kille_voice.dialogue.settings import DialogueSettings
+from kille_voice.dialogue.spatial import Described, SpatialRequests
 from kille_voice.errors import KilleError
 from kille_voice.events import EventCallback, ignore, stage_events
 from kille_voice.messages import (DialogueAct, Features, Intent, ObjectScore, Stage,
                                   SystemTurn, Utterance)
-
-
-def _name(value: str | None) -> str:
-    """Names as the store keeps them: lower case, single spaces."""
-    return " ".join(str(value or "").lower().split())
 
 
 @dataclass(frozen=True)
@@ -55,24 +52,7 @@ class _Learned:
     view_meta: dict
 
 
-@dataclass(frozen=True)
-class _Described:
-    target: str
-    relation: str
-    landmark: str
-    vector: tuple[float, float, float]
-
-
-def _turn(act: DialogueAct, text: str, objects: Sequence[ObjectScore] = (),
-          relation: str | None = None) -> SystemTurn:
-    return SystemTurn(act=act, text=text, objects=tuple(objects), relation=relation)
-
-
-def _error(key: str, **fields: Any) -> SystemTurn:
-    return _turn(DialogueAct.ERROR, phrase(key, **fields))
-
-
-class DialoguePolicy:
+class DialoguePolicy(SpatialRequests):
     """Decides the system's turn; the only component that changes the store in a dialogue.
 
     store: a KnowledgeStore. matcher: a factory for the object recogniser (default
@@ -94,7 +74,7 @@ class DialoguePolicy:
         self._last_initiative = -settings.initiative_every
         self._pending: _Pending | None = None
         self._recognized: SeenObject | None = None
-        self._described: _Described | None = None
+        self._described: Described | None = None
         self._noticed: tuple[str, ...] | None = None
         self._learned: _Learned | None = None
         self._presentation: list = []
@@ -103,7 +83,7 @@ class DialoguePolicy:
     # ------------------------------------------------------------------ entry points
 
     def greet(self) -> SystemTurn:
-        turn = _turn(DialogueAct.GREET, phrase("greet"))
+        turn = system_turn(DialogueAct.GREET, phrase("greet"))
         with stage_events(self._events, Stage.DIALOGUE, intent=None, trigger="start") as end:
             end.update(act=turn.act.value, text=turn.text)
         return turn
@@ -125,7 +105,7 @@ class DialoguePolicy:
             except KilleError as exc:
                 # The store refused (locked, full...) or the scene cannot be used: the
                 # error's own sentence is the honest answer; nothing was half-done.
-                turn = _turn(DialogueAct.ERROR, str(exc))
+                turn = system_turn(DialogueAct.ERROR, str(exc))
             end.update(act=turn.act.value, text=turn.text)
         return turn
 
@@ -163,16 +143,16 @@ class DialoguePolicy:
                 return turn
         if intent is None:
             key = "not_understood" if utterance.text.strip() else "not_heard"
-            return _turn(DialogueAct.NOT_UNDERSTOOD, phrase(key))
+            return system_turn(DialogueAct.NOT_UNDERSTOOD, phrase(key))
         handler = getattr(self, f"_on_{intent.name}")
         return handler(intent, utterance, view)
 
     # ------------------------------------------------------------------ objects
 
     def _on_learn(self, intent: Intent, utterance: Utterance, view) -> SystemTurn:
-        name = _name(intent.slots.get("object"))
+        name = normal_name(intent.slots.get("object"))
         if not name:
-            return _turn(DialogueAct.NOT_UNDERSTOOD, phrase("not_understood"))
+            return not_understood()
         presented = self._presented(view)
         if isinstance(presented, SystemTurn):
             return presented
@@ -181,7 +161,7 @@ class DialoguePolicy:
         if check is not None:
             self._pending = _Pending(check, features, meta)
             key = "confirm_heard" if check.kind == "heard" else "confirm_similar"
-            return _turn(DialogueAct.CLARIFY,
+            return system_turn(DialogueAct.CLARIFY,
                          phrase(key, name=check.suggestion, known=check.suggestion),
                          [ObjectScore(check.suggestion, check.confidence)])
         return self._learn(name, features, meta, DialogueAct.LEARNED, "learned")
@@ -189,34 +169,34 @@ class DialoguePolicy:
     def _on_recognize(self, intent: Intent, utterance: Utterance, view) -> SystemTurn:
         seen = self._see(view)
         if not seen:
-            return _error("nothing_in_view")
+            return error("nothing_in_view")
         if len(seen) >= 2:
             return self._recognize_scene(seen)
         only = self._over_presentation(seen[0])
         if only.recognition is None:
-            return _error("too_little_detail")
+            return error("too_little_detail")
         ranked = only.recognition.ranked[:3]
         if only.name is None:
             self._recognized = None
-            return _turn(DialogueAct.UNKNOWN, phrase("unknown"), ranked)
+            return system_turn(DialogueAct.UNKNOWN, phrase("unknown"), ranked)
         self._recognized = only
         text = phrase("recognized", a_name=with_article(only.name))
         if self._unsure(only) and self._may_take_initiative():
             self._took_initiative()
-            return _turn(DialogueAct.ASK_MORE_SAMPLES,
+            return system_turn(DialogueAct.ASK_MORE_SAMPLES,
                          f"{text} {phrase('ask_more', name=only.name)}", ranked)
-        return _turn(DialogueAct.RECOGNIZED, text, ranked)
+        return system_turn(DialogueAct.RECOGNIZED, text, ranked)
 
     def _on_correct(self, intent: Intent, utterance: Utterance, view) -> SystemTurn:
         if self._described is not None:
             d, self._described = self._described, None
             self._add_relation(d.relation, d.target, d.landmark, d.vector)
-            return _turn(DialogueAct.REINFORCED,
+            return system_turn(DialogueAct.REINFORCED,
                          phrase("relation_reinforced", target=d.target, relation=d.relation,
                                 landmark=d.landmark),
                          [ObjectScore(d.target, 1.0), ObjectScore(d.landmark, 1.0)], d.relation)
         if self._recognized is None:
-            return _error("nothing_to_confirm")
+            return error("nothing_to_confirm")
         seen, self._recognized = self._recognized, None
         meta = {"bbox": list(map(int, seen.region.bbox)), "centroid_mm": list(seen.centre),
                 "how": "reinforced"}
@@ -226,11 +206,11 @@ class DialoguePolicy:
     def _on_deny(self, intent: Intent, utterance: Utterance, view) -> SystemTurn:
         if self._recognized is not None:
             self._recognized = None
-            return _turn(DialogueAct.ASK_NAME, phrase("ask_name_after_no"))
+            return system_turn(DialogueAct.ASK_NAME, phrase("ask_name_after_no"))
         if self._described is not None:
             self._described = None
-            return _turn(DialogueAct.ASK_RELATION, phrase("ask_where"))
-        return _error("nothing_to_deny")
+            return system_turn(DialogueAct.ASK_RELATION, phrase("ask_where"))
+        return error("nothing_to_deny")
 
     def _on_wrong(self, intent: Intent, utterance: Utterance, view) -> SystemTurn:
         learned, self._learned = self._learned, None
@@ -247,14 +227,14 @@ class DialoguePolicy:
                 name = self.store.unlearn_last()
                 end["name"] = name
         if name is None:
-            return _error("nothing_to_unlearn")
+            return error("nothing_to_unlearn")
         self._recognized = None
-        return _turn(DialogueAct.UNLEARNED, phrase("unlearned"), [ObjectScore(name, 0.0)])
+        return system_turn(DialogueAct.UNLEARNED, phrase("unlearned"), [ObjectScore(name, 0.0)])
 
     def _on_relabel(self, intent: Intent, utterance: Utterance, view) -> SystemTurn:
-        name = _name(intent.slots.get("object"))
+        name = normal_name(intent.slots.get("object"))
         if not name:
-            return _turn(DialogueAct.NOT_UNDERSTOOD, phrase("not_understood"))
+            return not_understood()
         learned, self._learned = self._learned, None
         if learned is not None and len(learned.ids) > 1:
             # Several views of one presentation: store them under the new name first, then
@@ -270,19 +250,19 @@ class DialoguePolicy:
             old = self.store.relabel_last(name)
             end["old"] = old
         if old is None:
-            return _error("nothing_to_relabel")
+            return error("nothing_to_relabel")
         self._recognized = None
-        return _turn(DialogueAct.RELABELED, phrase("relabeled", name=name),
+        return system_turn(DialogueAct.RELABELED, phrase("relabeled", name=name),
                      [ObjectScore(name, 1.0)])
 
     def _on_forget(self, intent: Intent, utterance: Utterance, view) -> SystemTurn:
-        name = _name(intent.slots.get("object"))
+        name = normal_name(intent.slots.get("object"))
         if name not in self._known():
-            return _error("unknown_name", name=name or "that")
+            return error("unknown_name", name=name or "that")
         with stage_events(self._events, Stage.KNOWLEDGE, op="forget", name=name) as end:
             end["removed"] = self.store.forget(name)
         self._forget_state(name)
-        return _turn(DialogueAct.FORGOT, phrase("forgot", names=plural(name)),
+        return system_turn(DialogueAct.FORGOT, phrase("forgot", names=plural(name)),
                      [ObjectScore(name, 0.0)])
 
     def _on_merge(self, intent: Intent, utterance: Utterance, view) -> SystemTurn:
@@ -293,15 +273,15 @@ class DialoguePolicy:
 
     def _move(self, intent: Intent, asked: str) -> SystemTurn:
         """Merge or rename: both carry every sample and relation sample of source along."""
-        source = _name(intent.slots.get("source"))
-        target = _name(intent.slots.get("target"))
+        source = normal_name(intent.slots.get("source"))
+        target = normal_name(intent.slots.get("target"))
         if not source or not target:
-            return _turn(DialogueAct.NOT_UNDERSTOOD, phrase("not_understood"))
+            return not_understood()
         if source == target:
-            return _error("same_name", name=source)
+            return error("same_name", name=source)
         known = self._known()
         if source not in known:
-            return _error("unknown_name", name=source)
+            return error("unknown_name", name=source)
         # Into a known name is a merge whatever the tutor called it; into a new one, a rename.
         op = "merge" if target in known else "rename"
         with stage_events(self._events, Stage.KNOWLEDGE, op=op, source=source, target=target):
@@ -309,125 +289,27 @@ class DialoguePolicy:
         self._forget_state(source)
         objects = [ObjectScore(target, 1.0)]
         if asked == "merge" or op == "merge":
-            return _turn(DialogueAct.MERGED, phrase("merged", source=source, target=target),
+            return system_turn(DialogueAct.MERGED, phrase("merged", source=source, target=target),
                          objects)
-        return _turn(DialogueAct.RELABELED,
+        return system_turn(DialogueAct.RELABELED,
                      phrase("renamed", old=source, a_name=with_article(target)), objects)
 
     def _on_knowledge(self, intent: Intent, utterance: Utterance, view) -> SystemTurn:
         objects = self.store.objects()
         if not objects:
-            return _turn(DialogueAct.KNOWLEDGE, phrase("knowledge_empty"))
+            return system_turn(DialogueAct.KNOWLEDGE, phrase("knowledge_empty"))
         described = listing(f"{o.name} ({replies.views(o.samples)})" for o in objects)
         relations = self.store.relations()
         scores = [ObjectScore(o.name, float(o.samples)) for o in objects]
         if not relations:
-            return _turn(DialogueAct.KNOWLEDGE, phrase("knowledge", objects=described), scores)
+            return system_turn(DialogueAct.KNOWLEDGE, phrase("knowledge", objects=described), scores)
         rel_text = listing(f"'{r}' ({replies.samples(n)})" for r, n in relations)
-        return _turn(DialogueAct.KNOWLEDGE,
+        return system_turn(DialogueAct.KNOWLEDGE,
                      phrase("knowledge_relations", objects=described, relations=rel_text), scores)
 
     def _on_bye(self, intent: Intent, utterance: Utterance, view) -> SystemTurn:
         self.finished = True
-        return _turn(DialogueAct.GREET, phrase("bye"))
-
-    # ------------------------------------------------------------------ relations
-
-    def _on_relation(self, intent: Intent, utterance: Utterance, view) -> SystemTurn:
-        target = _name(intent.slots.get("target"))
-        landmark = _name(intent.slots.get("landmark"))
-        relation = _name(intent.slots.get("relation"))
-        if not (target and landmark and relation):
-            return _turn(DialogueAct.NOT_UNDERSTOOD, phrase("not_understood"))
-        seen = self._see(view)
-        problem = self._pair_problem(seen)
-        if problem is not None:
-            return problem
-        names = [s.name for s in seen]
-        for wanted in (target, landmark):
-            if wanted not in names:
-                return _error("not_in_view", a_name=with_article(wanted),
-                              names=listing(with_article(n) for n in names))
-            if names.count(wanted) > 1:
-                return _error("ambiguous_pair", name=with_article(wanted))
-        if target == landmark:
-            return _error("ambiguous_pair", name=with_article(target))
-        t = seen[names.index(target)]
-        lm = seen[names.index(landmark)]
-        vector = tuple(a - b for a, b in zip(t.centre, lm.centre))
-        self._add_relation(relation, target, landmark, vector)
-        self._described = None
-        return _turn(DialogueAct.RELATION_LEARNED, phrase("relation_learned", relation=relation),
-                     [ObjectScore(target, t.score), ObjectScore(landmark, lm.score)], relation)
-
-    def _on_where_these(self, intent: Intent, utterance: Utterance, view) -> SystemTurn:
-        seen = self._see(view)
-        problem = self._pair_problem(seen)
-        if problem is not None:
-            return problem
-        return self._describe(seen, focus=None)
-
-    def _on_where_is(self, intent: Intent, utterance: Utterance, view) -> SystemTurn:
-        focus = _name(intent.slots.get("object"))
-        seen = self._see(view)
-        if not seen:
-            return _error("nothing_in_view")
-        names = [s.name for s in seen if s.name]
-        if focus not in names:
-            shown = listing(with_article(n) for n in names) or "nothing I know"
-            return _error("not_in_view", a_name=with_article(focus), names=shown)
-        problem = self._pair_problem(seen)
-        if problem is not None:
-            return problem
-        return self._describe(seen, focus=focus)
-
-    def _recognize_scene(self, seen: list[SeenObject]) -> SystemTurn:
-        """'What is this?' with several objects: name them and where they are (Appendix A)."""
-        problem = self._pair_problem(seen)
-        if problem is not None:
-            return problem
-        if not self._relations.known:
-            return self._ask_relation(seen)
-        return self._describe(seen, focus=None)
-
-    def _pair_problem(self, seen: list[SeenObject]) -> SystemTurn | None:
-        """Why these regions cannot be related (too few, some unknown), or None."""
-        if not seen:
-            return _error("nothing_in_view")
-        if len(seen) < 2:
-            return _error("only_one_object")
-        known = [s.name for s in seen if s.name]
-        if len(known) == len(seen):
-            return None
-        scores = [ObjectScore(s.name, s.score) for s in seen if s.name]
-        if not known:
-            return _turn(DialogueAct.UNKNOWN, phrase("all_unknown_pair"))
-        return _turn(DialogueAct.ASK_NAME,
-                     phrase("unknown_in_pair", known=listing(known)), scores)
-
-    def _ask_relation(self, seen: list[SeenObject]) -> SystemTurn:
-        names = [s.name for s in seen]
-        if len(names) == 2:
-            text = phrase("seen_two", first=names[0], second=names[1])
-        else:
-            text = phrase("seen_many", names=listing(with_article(n) for n in names))
-        return _turn(DialogueAct.ASK_RELATION, text, [ObjectScore(s.name, s.score) for s in seen])
-
-    def _describe(self, seen: list[SeenObject], focus: str | None) -> SystemTurn:
-        if not self._relations.known:
-            return _turn(DialogueAct.ASK_RELATION, phrase("no_relations_yet"),
-                         [ObjectScore(s.name, s.score) for s in seen])
-        centroids = [(s.name, s.centre) for s in seen]
-        target, relation, landmark = self._relations.describe(centroids, focus=focus)
-        by_name = {s.name: s for s in seen}
-        t, lm = by_name[target], by_name[landmark]
-        self._described = _Described(target, relation, landmark,
-                                     tuple(a - b for a, b in zip(t.centre, lm.centre)))
-        self._recognized = None
-        return _turn(DialogueAct.RELATION_DESCRIBED,
-                     phrase("relation_described", target=target, relation=relation,
-                            landmark=landmark),
-                     [ObjectScore(target, t.score), ObjectScore(landmark, lm.score)], relation)
+        return system_turn(DialogueAct.GREET, phrase("bye"))
 
     # ------------------------------------------------------------------ confirmation
 
@@ -444,13 +326,13 @@ class DialoguePolicy:
                 # A genuinely different object whose name happens to sound alike.
                 turn = self._learn(check.name, pending.features, pending.view_meta,
                                    DialogueAct.LEARNED, "learned")
-                return _turn(turn.act, phrase("kept_new_name", name=check.name,
+                return system_turn(turn.act, phrase("kept_new_name", name=check.name,
                                               known=check.suggestion), turn.objects)
-            return _turn(DialogueAct.ASK_NAME, phrase("ask_name_again"))
+            return system_turn(DialogueAct.ASK_NAME, phrase("ask_name_again"))
         if name == "wrong":
-            return _turn(DialogueAct.ASK_NAME, phrase("ask_name_again"))
+            return system_turn(DialogueAct.ASK_NAME, phrase("ask_name_again"))
         if name in ("relabel", "learn"):
-            said = _name(intent.slots.get("object"))
+            said = normal_name(intent.slots.get("object"))
             if said and (name == "relabel" or said in (check.name, check.suggestion)):
                 # "I said a box" / repeating the name answers the question.
                 return self._learn(said, pending.features, pending.view_meta,
@@ -464,11 +346,11 @@ class DialoguePolicy:
         part of a longer presentation), or the reason there are none."""
         index = central_index(view)
         if index is None:
-            return _error("nothing_in_view")
+            return error("nothing_in_view")
         region, features = view.regions[index], view.features[index]
         floor = min_keypoints()
         if len(features) < floor:
-            return _error("too_little_detail")
+            return error("too_little_detail")
         meta = {"bbox": [int(v) for v in region.bbox],
                 "centroid_mm": [float(v) for v in region.centroid_mm],
                 "regions": len(view.regions)}
@@ -506,13 +388,7 @@ class DialoguePolicy:
         self._learned = _Learned(name, ids, tuple(features), meta)
         self._recognized = None
         self._described = None
-        return _turn(act, phrase(key, name=name), [ObjectScore(name, 1.0)])
-
-    def _add_relation(self, relation: str, target: str, landmark: str, vector) -> None:
-        with stage_events(self._events, Stage.KNOWLEDGE, op="add_relation_sample",
-                          relation=relation, target=target, landmark=landmark) as end:
-            end["sample"] = self.store.add_relation_sample(
-                relation, target, landmark, tuple(float(v) for v in vector))
+        return system_turn(act, phrase(key, name=name), [ObjectScore(name, 1.0)])
 
     def _see(self, view) -> list[SeenObject]:
         with stage_events(self._events, Stage.PERCEPTION, op="recognize",

@@ -1,0 +1,27 @@
+"""Small helpers the policy's parts share: building system turns, normalising names."""
+
+from __future__ import annotations
+
+from typing import Any, Sequence
+
+from kille_voice.dialogue.replies import phrase
+from kille_voice.messages import DialogueAct, ObjectScore, SystemTurn
+
+
+def normal_name(value: str | None) -> str:
+    """Names as the store keeps them: lower case, single spaces."""
+    return " ".join(str(value or "").lower().split())
+
+
+def system_turn(act: DialogueAct, text: str, objects: Sequence[ObjectScore] = (),
+         relation: str | None = None) -> SystemTurn:
+    return SystemTurn(act=act, text=text, objects=tuple(objects), relation=relation)
+
+
+def error(key: str, **fields: Any) -> SystemTurn:
+    """An honest answer to a request that cannot be carried out (nothing was stored)."""
+    return system_turn(DialogueAct.ERROR, phrase(key, **fields))
+
+
+def not_understood() -> SystemTurn:
+    return system_turn(DialogueAct.NOT_UNDERSTOOD, phrase("not_understood"))

@@ -1,0 +1,134 @@
+"""Spatial relation requests of the dialogue (thesis section 4.2, issue 5).
+
+"The bottle is to the left of the book" teaches a relation sample (target - landmark, in
+mm, from the two recognised regions' centres); "where are these?", "where is the book?" and
+"what is this?" with several objects in view describe the scene with the relation model.
+A mixin of ``DialoguePolicy``: it uses the policy's store, recogniser, relation model and
+events, and keeps ``_described`` (what "correct" after a description reinforces).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from kille_voice.dialogue.acts import error, normal_name, not_understood, system_turn
+from kille_voice.dialogue.replies import listing, phrase, with_article
+from kille_voice.dialogue.scene import SeenObject
+from kille_voice.events import stage_events
+from kille_voice.messages import DialogueAct, Intent, ObjectScore, Stage, SystemTurn, Utterance
+
+
+@dataclass(frozen=True)
+class Described:
+    """The last relation the agent described: "correct" stores it as a sample."""
+
+    target: str
+    relation: str
+    landmark: str
+    vector: tuple[float, float, float]
+
+
+class SpatialRequests:
+    """Learning and describing relations between the objects in view."""
+
+    def _on_relation(self, intent: Intent, utterance: Utterance, view) -> SystemTurn:
+        target = normal_name(intent.slots.get("target"))
+        landmark = normal_name(intent.slots.get("landmark"))
+        relation = normal_name(intent.slots.get("relation"))
+        if not (target and landmark and relation):
+            return not_understood()
+        seen = self._see(view)
+        problem = self._pair_problem(seen)
+        if problem is not None:
+            return problem
+        names = [s.name for s in seen]
+        for wanted in (target, landmark):
+            if wanted not in names:
+                return error("not_in_view", a_name=with_article(wanted),
+                              names=listing(with_article(n) for n in names))
+            if names.count(wanted) > 1:
+                return error("ambiguous_pair", name=with_article(wanted))
+        if target == landmark:
+            return error("ambiguous_pair", name=with_article(target))
+        t = seen[names.index(target)]
+        lm = seen[names.index(landmark)]
+        vector = tuple(a - b for a, b in zip(t.centre, lm.centre))
+        self._add_relation(relation, target, landmark, vector)
+        self._described = None
+        return system_turn(DialogueAct.RELATION_LEARNED, phrase("relation_learned", relation=relation),
+                     [ObjectScore(target, t.score), ObjectScore(landmark, lm.score)], relation)
+
+    def _on_where_these(self, intent: Intent, utterance: Utterance, view) -> SystemTurn:
+        seen = self._see(view)
+        problem = self._pair_problem(seen)
+        if problem is not None:
+            return problem
+        return self._describe(seen, focus=None)
+
+    def _on_where_is(self, intent: Intent, utterance: Utterance, view) -> SystemTurn:
+        focus = normal_name(intent.slots.get("object"))
+        seen = self._see(view)
+        if not seen:
+            return error("nothing_in_view")
+        names = [s.name for s in seen if s.name]
+        if focus not in names:
+            shown = listing(with_article(n) for n in names) or "nothing I know"
+            return error("not_in_view", a_name=with_article(focus), names=shown)
+        problem = self._pair_problem(seen)
+        if problem is not None:
+            return problem
+        return self._describe(seen, focus=focus)
+
+    def _recognize_scene(self, seen: list[SeenObject]) -> SystemTurn:
+        """'What is this?' with several objects: name them and where they are (Appendix A)."""
+        problem = self._pair_problem(seen)
+        if problem is not None:
+            return problem
+        if not self._relations.known:
+            return self._ask_relation(seen)
+        return self._describe(seen, focus=None)
+
+    def _pair_problem(self, seen: list[SeenObject]) -> SystemTurn | None:
+        """Why these regions cannot be related (too few, some unknown), or None."""
+        if not seen:
+            return error("nothing_in_view")
+        if len(seen) < 2:
+            return error("only_one_object")
+        known = [s.name for s in seen if s.name]
+        if len(known) == len(seen):
+            return None
+        scores = [ObjectScore(s.name, s.score) for s in seen if s.name]
+        if not known:
+            return system_turn(DialogueAct.UNKNOWN, phrase("all_unknown_pair"))
+        return system_turn(DialogueAct.ASK_NAME,
+                     phrase("unknown_in_pair", known=listing(known)), scores)
+
+    def _ask_relation(self, seen: list[SeenObject]) -> SystemTurn:
+        names = [s.name for s in seen]
+        if len(names) == 2:
+            text = phrase("seen_two", first=names[0], second=names[1])
+        else:
+            text = phrase("seen_many", names=listing(with_article(n) for n in names))
+        return system_turn(DialogueAct.ASK_RELATION, text, [ObjectScore(s.name, s.score) for s in seen])
+
+    def _describe(self, seen: list[SeenObject], focus: str | None) -> SystemTurn:
+        if not self._relations.known:
+            return system_turn(DialogueAct.ASK_RELATION, phrase("no_relations_yet"),
+                         [ObjectScore(s.name, s.score) for s in seen])
+        centroids = [(s.name, s.centre) for s in seen]
+        target, relation, landmark = self._relations.describe(centroids, focus=focus)
+        by_name = {s.name: s for s in seen}
+        t, lm = by_name[target], by_name[landmark]
+        self._described = Described(target, relation, landmark,
+                                     tuple(a - b for a, b in zip(t.centre, lm.centre)))
+        self._recognized = None
+        return system_turn(DialogueAct.RELATION_DESCRIBED,
+                     phrase("relation_described", target=target, relation=relation,
+                            landmark=landmark),
+                     [ObjectScore(target, t.score), ObjectScore(landmark, lm.score)], relation)
+
+    def _add_relation(self, relation: str, target: str, landmark: str, vector) -> None:
+        with stage_events(self._events, Stage.KNOWLEDGE, op="add_relation_sample",
+                          relation=relation, target=target, landmark=landmark) as end:
+            end["sample"] = self.store.add_relation_sample(
+                relation, target, landmark, tuple(float(v) for v in vector))
