@@ -35,6 +35,7 @@ from pathlib import Path
 from typing import Any, Callable, TextIO
 
 from kille_voice.errors import AudioError, KilleError
+from kille_voice.events import stage_events
 from kille_voice.messages import Event, Stage, SystemTurn, Utterance
 
 CAMERA_FALLBACKS = ("kinect", "webcam", "synthetic")
@@ -113,6 +114,9 @@ class CameraWorker:
         self.recognizer = StoreRecognizer(agent.store)
         self._open_source = open_source
         self._stop = threading.Event()
+        # Set while the dialogue handles a turn: on 2 cores, SIFT on the next frame would
+        # take CPU from the recogniser exactly when the tutor is waiting for the answer.
+        self.turn_in_progress = threading.Event()
         self._thread: threading.Thread | None = None
         self.frames = 0
         self.lost = False
@@ -168,6 +172,8 @@ class CameraWorker:
                 self._stop.wait(0.05)
                 continue
             quiet_since = time.monotonic()
+            while self.turn_in_progress.is_set() and not self._stop.is_set():
+                self._stop.wait(0.02)
             self.process(frame)
             self._stop.wait(max(0.0, self.period - (time.monotonic() - started)))
 
@@ -226,14 +232,23 @@ def read_lines(stream: TextIO, inputs: queue.Queue, stop: threading.Event) -> No
 
 
 def listen(audio_input, inputs: queue.Queue, stop: threading.Event, mode: str = "vad",
-           ptt=None, muted: Callable[[], bool] = lambda: False) -> None:
-    """Microphone blocks -> utterances (voice activity, or push-to-talk) onto the queue."""
+           ptt=None, muted: Callable[[], bool] = lambda: False,
+           notice: Callable[[str], None] = lambda text: None) -> None:
+    """Microphone blocks -> utterances (voice activity, or push-to-talk) onto the queue.
+
+    A device that fails mid-session ends listening with a notice; typing goes on.
+    """
     from kille_voice.audio.capture import PushToTalkRecorder, VoiceActivityEndpointer
 
     vad = VoiceActivityEndpointer(audio_input.rate)
     recorder = PushToTalkRecorder(audio_input.rate, ptt) if mode == "ptt" else None
     while not stop.is_set():
-        block = audio_input.read(0.1)
+        try:
+            block = audio_input.read(0.1)
+        except Exception as exc:          # PortAudio's own errors, an unplugged headset
+            notice(f"The microphone stopped working ({str(exc).rstrip('.') or type(exc).__name__}); "
+                   "type your sentences instead.")
+            return
         if block is None:
             if getattr(audio_input, "finished", False):
                 break
@@ -383,10 +398,25 @@ class LiveSession:
             if latency_ms is not None:
                 payload["latency_ms"] = round(latency_ms, 1)
             self.hub.publish(Event(Stage.DIALOGUE, "reply", payload, time.time()))
+            self.speak(turn.text)
             if self._loudspeaker:
                 # While the reply plays, the microphone would hear it: ~14 characters a second.
                 self._mute_until = time.monotonic() + len(turn.text) / 14.0
         self.publish_knowledge()
+
+    def speak(self, text: str) -> None:
+        """Speak a reply (already printed); a speaker that fails is dropped with a notice."""
+        speaker = self._open_speaker()
+        if speaker is None:
+            return
+        try:
+            with stage_events(self.hub, Stage.TTS, text=text, speaker=speaker.name):
+                speaker.say(text)
+        except KilleError as exc:
+            self._speaker_opened = None
+            self._loudspeaker = False
+            self.notice(f"I cannot speak any more ({str(exc).rstrip('.')}); my replies are "
+                        "printed only.")
 
     def publish_knowledge(self, force: bool = False) -> None:
         store = self.agent.store
@@ -531,7 +561,7 @@ class LiveSession:
         if engine is None:
             audio = None
         self.agent = self._stack.enter_context(
-            Agent(store, speaker=speaker, engine=engine, engine_kind=None, events=self.hub))
+            Agent(store, engine=engine, engine_kind=None, events=self.hub))
         camera_spec = self._choose_camera()
         self.camera = CameraWorker(camera_spec, self.agent, self.hub, self.notice, self.reply,
                                    fps=self.settings.camera_fps, retry_s=self.settings.retry_s,
@@ -550,7 +580,7 @@ class LiveSession:
 
             ptt = PushToTalk()
             self._thread(listen, audio, self.inputs, self.stop, mode, ptt,
-                         lambda: time.monotonic() < self._mute_until)
+                         lambda: time.monotonic() < self._mute_until, self.notice)
             if interactive and mode == "ptt":
                 keys = self._stack.enter_context(TerminalKeys(self.stdin, self.inputs, ptt, self.out))
                 self._thread(keys.run, self.stop)
@@ -603,6 +633,8 @@ class LiveSession:
     def handle(self, item: Heard) -> list[SystemTurn]:
         """One tutor turn: publish what was heard, let the agent answer, publish the reply."""
         started = item.end_of_speech or time.monotonic()
+        if self.camera is not None:
+            self.camera.turn_in_progress.set()
         try:
             if item.kind == "audio":
                 turns = self.agent.handle_audio(item.pcm16k)
@@ -611,6 +643,9 @@ class LiveSession:
         except KilleError as exc:
             self.notice(str(exc))
             return []
+        finally:
+            if self.camera is not None:
+                self.camera.turn_in_progress.clear()
         utterance = _last_utterance(self.agent)
         if utterance is not None:
             payload = utterance.to_dict()
@@ -642,7 +677,7 @@ class LiveSession:
         greeted = self.agent is not None
         with tempfile.TemporaryDirectory(prefix="kille-demo-") as scratch, \
                 KnowledgeStore(Path(scratch) / "demo.sqlite3") as store, \
-                Agent(store, speaker=self._open_speaker(), engine_kind=None,
+                Agent(store, engine_kind=None,
                       events=self.hub) as agent:
             self.agent = agent
             self.status(camera="synthetic (demo)", database="scratch (demo)",

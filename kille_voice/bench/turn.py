@@ -116,6 +116,7 @@ def run_turn_bench(settings: TurnBenchSettings = TurnBenchSettings()) -> dict:
                     [SceneObject("book", (30.0, 0.0, 860.0), yaw_deg=10.0)], seed=999))
                 agent.set_view(scene)
                 timings, texts, replies = [], [], []
+                stages: dict[str, list[float]] = {}
                 for i in range(settings.warmup + settings.turns):
                     recorder.events.clear()
                     t0 = time.perf_counter()
@@ -125,9 +126,10 @@ def run_turn_bench(settings: TurnBenchSettings = TurnBenchSettings()) -> dict:
                         continue
                     timings.append(elapsed)
                     texts.append(_asr_text(recorder))
+                    for stage, ms in _stage_durations(recorder).items():
+                        stages.setdefault(stage, []).append(ms)
                     replies.append(turns[-1].text if turns else "")
                     agent.set_view(scene)
-                asr_ms = _stage_ms(recorder, "asr")
                 engine_name = getattr(engine, "name", settings.engine)
     from kille_voice.audio.capture import EndpointerSettings
 
@@ -142,7 +144,8 @@ def run_turn_bench(settings: TurnBenchSettings = TurnBenchSettings()) -> dict:
         "median_ms": round(statistics.median(timings), 1),
         "p95_ms": round(_percentile(timings, 95), 1),
         "max_ms": round(max(timings), 1),
-        "last_asr_ms": round(asr_ms, 1) if asr_ms is not None else None,
+        # Median time inside each stage (start to end event); the rest is glue.
+        "stages_median_ms": {k: round(statistics.median(v), 1) for k, v in stages.items()},
         "vad_end_silence_ms": EndpointerSettings().end_silence_ms,
         "learn_seconds": round(learn_s, 1),
         "goal_ms": 300,
@@ -158,14 +161,23 @@ def _asr_text(recorder) -> str:
     return ""
 
 
-def _stage_ms(recorder, stage: str) -> float | None:
-    start = end = None
+def _stage_durations(recorder) -> dict[str, float]:
+    """Milliseconds from each stage's start to its end (or error), summed per stage.
+
+    A stage's start carries its ``op`` (perception:recognize, asr:set_grammar); its end is
+    matched to the latest open start of the same stage, as the stages nest.
+    """
+    open_starts: dict[str, list[tuple[float, str]]] = {}
+    spent: dict[str, float] = {}
     for event in recorder.events:
-        if event.stage.value == stage and event.type == "start" and "engine" in event.payload:
-            start = event.time
-        if event.stage.value == stage and event.type == "end" and "text" in event.payload:
-            end = event.time
-    return (end - start) * 1000.0 if start is not None and end is not None else None
+        stage = event.stage.value
+        if event.type == "start":
+            op = event.payload.get("op")
+            open_starts.setdefault(stage, []).append((event.time, f"{stage}:{op}" if op else stage))
+        elif event.type in ("end", "error") and open_starts.get(stage):
+            started, name = open_starts[stage].pop()
+            spent[name] = spent.get(name, 0.0) + (event.time - started) * 1000.0
+    return spent
 
 
 def format_report(report: dict) -> str:
@@ -175,6 +187,8 @@ def format_report(report: dict) -> str:
         f"  heard: {report['heard']!r}  reply: {report['reply']!r}",
         f"  end of speech -> reply text: median {report['median_ms']} ms, "
         f"p95 {report['p95_ms']} ms, max {report['max_ms']} ms (goal < {report['goal_ms']} ms)",
+        "  inside the stages (median ms): " + ", ".join(
+            f"{k} {v}" for k, v in sorted(report["stages_median_ms"].items())),
         f"  voice-activity endpointing waits {report['vad_end_silence_ms']} ms of silence "
         "before the turn is handed over; push-to-talk does not",
     ]
