@@ -259,6 +259,8 @@ def test_closed_store_says_so(tmp_path):
     s.close()
     with pytest.raises(StoreError, match="closed"):
         s.objects()
+    with pytest.raises(StoreError, match="closed"):
+        s.learn("cup", make_features())
 
 
 def test_arrays_are_stored_as_float32_blobs_not_pickles(tmp_path):

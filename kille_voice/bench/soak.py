@@ -130,9 +130,11 @@ def soak(path: Path, settings: SoakSettings = SoakSettings(),
     with KnowledgeStore(path) as store:
         agent = Agent(store, parser=parser, engine_kind=None, speaker=None)
         agent.greet()
-        # Load the parser's language model before the first reading, so that "start" is
-        # the agent ready to talk, not half-way through importing spaCy.
+        # Load the parser's language model and the recognisers' libraries before the first
+        # reading, so that "start" is the agent ready to talk, not half-way through imports.
         parser.parse("what is this", known_objects=(), known_relations=())
+        import kille_voice.perception.match  # noqa: F401  (OpenCV, FLANN)
+        import kille_voice.perception.relations  # noqa: F401  (scikit-learn)
         rss_start = resident_mb()
         r = 0
         while turns < settings.turns:

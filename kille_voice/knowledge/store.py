@@ -237,7 +237,7 @@ class KnowledgeStore:
         with self._lock:
             try:
                 self._db.execute("BEGIN IMMEDIATE")
-            except sqlite3.OperationalError as exc:
+            except sqlite3.Error as exc:
                 raise self._db_error(exc) from None
             try:
                 yield self._db
@@ -246,7 +246,10 @@ class KnowledgeStore:
                 self._db.execute("COMMIT")
             except BaseException as exc:
                 if self._db.in_transaction:
-                    self._db.execute("ROLLBACK")
+                    try:
+                        self._db.execute("ROLLBACK")
+                    except sqlite3.Error:
+                        pass  # the connection is gone; SQLite rolls back on reopen anyway
                 if isinstance(exc, sqlite3.Error):
                     raise self._db_error(exc) from None
                 raise
