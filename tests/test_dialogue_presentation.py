@@ -73,3 +73,22 @@ def test_a_single_frame_still_stores_one_view(agent, turning):
     agent.show(book[3])
     agent.handle_text("this is a book")
     assert len(agent.store.samples("book")) == 1
+
+
+def test_recognition_averages_the_last_frames_of_the_presentation(tmp_path, turning):
+    from kille_voice.events import EventRecorder
+
+    book, box = turning
+    events = EventRecorder()
+    with KnowledgeStore(tmp_path / "k.sqlite3") as store, Agent(store, events=events) as agent:
+        agent.show(box)
+        agent.handle_text("this is a box")
+        agent.show(book[3])
+        agent.handle_text("this is a book")
+        agent.show(book[2:5])
+        events.events.clear()
+        [turn] = agent.handle_text("what is this")
+        assert turn.objects[0].name == "book" and turn.act in (Act.RECOGNIZED,
+                                                                Act.ASK_MORE_SAMPLES)
+        [start] = [e for e in events.events if e.stage.value == "perception" and e.type == "start"]
+        assert start.payload == {"op": "recognize", "regions": 1, "frames": 3}

@@ -167,12 +167,12 @@ class DialoguePolicy(SpatialRequests):
         return self._learn(name, features, meta, DialogueAct.LEARNED, "learned")
 
     def _on_recognize(self, intent: Intent, utterance: Utterance, view) -> SystemTurn:
-        seen = self._see(view)
-        if not seen:
+        regions = view_regions(view)
+        if not regions:
             return error("nothing_in_view")
-        if len(seen) >= 2:
-            return self._recognize_scene(seen)
-        only = self._over_presentation(seen[0])
+        if len(regions) >= 2:
+            return self._recognize_scene(self._see(view))
+        only = self._see_presented(view)
         if only.recognition is None:
             return error("too_little_detail")
         ranked = only.recognition.ranked[:3]
@@ -365,18 +365,21 @@ class DialoguePolicy(SpatialRequests):
                 return tuple(chosen), meta
         return (features,), meta
 
-    def _over_presentation(self, seen: SeenObject) -> SeenObject:
-        """One object in view: recognise it over the presentation's last frames (the thesis
-        evaluated over 10 frames), which steadies the scores against noise."""
-        frames = central_features(self._presentation[-self.settings.recognition_frames:],
-                                  min_keypoints())
-        if len(frames) < 2 or seen.recognition is None:
-            return seen
-        with stage_events(self._events, Stage.PERCEPTION, op="recognize_frames",
-                          frames=len(frames)) as end:
+    def _see_presented(self, view) -> SeenObject:
+        """The one object in view, recognised over the presentation's last frames when it
+        has several (the thesis evaluated over 10 frames): it steadies the scores against
+        noise, at the price of one match per frame."""
+        views = self._presentation if view in self._presentation else []
+        frames = central_features(views[-self.settings.recognition_frames:], min_keypoints())
+        if len(frames) < 2:
+            return self._see(view)[0]
+        region, features = view.regions[0], view.features[0]
+        with stage_events(self._events, Stage.PERCEPTION, op="recognize",
+                          regions=1, frames=len(frames)) as end:
             recognition = self._recognizer.predict_frames(frames)
-            end["name"] = recognition.name
-        return SeenObject(seen.index, seen.region, seen.features, recognition, seen.centre)
+            end["names"] = [recognition.name]
+        x, y, z = region.centroid_mm
+        return SeenObject(0, region, features, recognition, (float(x), float(y), float(z)))
 
     def _learn(self, name: str, features: Sequence[Features], meta: dict, act: DialogueAct,
                key: str) -> SystemTurn:

@@ -194,6 +194,8 @@ class Presentation:
         if index is None:
             self.views = []
             return
+        if self.views and view is self.views[-1]:
+            return                            # the same view handed over again
         if self.views and not self._continues(self.views[-1], view, index):
             self.views = []
         self.views = (self.views + [view])[-self.max_views:]

@@ -34,7 +34,7 @@ class DialogueSettings:
     warn_sounds_like: bool = True
     ask_when_shown: bool = True
     views_per_presentation: int = 4
-    recognition_frames: int = 5
+    recognition_frames: int = 3
 
     def __post_init__(self) -> None:
         if not isinstance(self.initiative_every, int) or self.initiative_every < 1:
