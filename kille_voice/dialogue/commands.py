@@ -45,7 +45,7 @@ class _Transcript:
                 if self.as_json:
                     self._line(json.dumps(turn.to_dict()))
                 elif self.echo_user:
-                    self._line(f"U: {turn.utterance.text}")
+                    self._line(f"U: {turn.utterance.text or '(nothing heard)'}")
             else:
                 self._line(json.dumps(system_turn_dict(turn)) if self.as_json
                            else f"S: {turn.text}")
