@@ -189,6 +189,8 @@ class CameraWorker:
 
     def _lose(self, reason: str) -> None:
         self.error = reason
+        if self._stop.is_set():
+            return                  # shutting down: not a lost camera
         if not self.lost:
             self.lost = True
             self.agent.show_nothing()
@@ -566,6 +568,8 @@ class LiveSession:
         self.camera = CameraWorker(camera_spec, self.agent, self.hub, self.notice, self.reply,
                                    fps=self.settings.camera_fps, retry_s=self.settings.retry_s,
                                    open_source=self.open_source).start()
+        # Stopped before the store and agent close (the stack unwinds last-in first-out).
+        self._stack.callback(self.camera.stop)
         mode = self.settings.listen
         if mode == "auto":
             mode = "ptt" if interactive else "vad"
@@ -593,6 +597,11 @@ class LiveSession:
         return self._dialogue(interactive)
 
     def _dialogue(self, interactive: bool) -> int:
+        # Typed lines may already be waiting (a pipe); let them meet the first picture.
+        wait_for_camera = time.monotonic() + 10.0
+        while (self.camera is not None and not self.camera.frames and not self.camera.lost
+               and not self.camera.ended and time.monotonic() < wait_for_camera):
+            time.sleep(0.05)
         heard_anything = False
         idle_since = time.monotonic()
         while not self.stop.is_set():
@@ -675,6 +684,8 @@ class LiveSession:
         from kille_voice.knowledge.store import KnowledgeStore
 
         greeted = self.agent is not None
+        if self.camera is not None:
+            self.camera.stop()              # the demo shows its own rendered scenes
         with tempfile.TemporaryDirectory(prefix="kille-demo-") as scratch, \
                 KnowledgeStore(Path(scratch) / "demo.sqlite3") as store, \
                 Agent(store, engine_kind=None,
