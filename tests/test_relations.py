@@ -267,3 +267,32 @@ def test_malformed_sample_files(tmp_path, capsys, text, message):
 def test_missing_sample_file(tmp_path):
     with pytest.raises(DataFileError, match="no such sample file"):
         read_relation_samples(tmp_path / "nothing.tsv")
+
+
+def test_describe_many_objects_without_focus(ring_model):
+    # The box is the most central, so it is the landmark; the cup is nearest to it.
+    objects = [("apple", (-500.0, 0.0, 850.0)), ("cup", (20.0, 0.0, 1150.0)),
+               ("box", (5.0, 0.0, 850.0)), ("shoe", (450.0, 0.0, 850.0))]
+    assert describe(objects, ring_model) == ("cup", BEHIND, "box")
+
+
+def test_model_rebuilt_from_a_real_store_across_sessions(tmp_path):
+    from kille_voice.knowledge.store import KnowledgeStore
+    from kille_voice.messages import Features
+
+    rng = np.random.default_rng(0)
+    features = Features(points=rng.random((5, 2), dtype=np.float32) * 100,
+                        points_mm=rng.random((5, 3), dtype=np.float32) * 100 + 800,
+                        descriptors=rng.random((5, 128), dtype=np.float32))
+    path = tmp_path / "knowledge.sqlite3"
+    with KnowledgeStore(path) as store:
+        store.learn("bottle", features)
+        store.learn("book", features)
+        store.add_relation_sample(LEFT, "bottle", "book", (250.0, -10.0, 15.0))
+        store.add_relation_sample(BEHIND, "bottle", "book", (-5.0, -30.0, 260.0))
+    with KnowledgeStore(path) as store:     # a new session: the model is rebuilt
+        model = model_from_samples(store.relation_samples())
+    assert set(model.classes_) == {LEFT, RIGHT, BEHIND, FRONT}
+    # The book relative to the bottle: the counterparts answer for reversed roles.
+    assert model.predict([[-240.0, 5.0, -10.0]])[0] == RIGHT
+    assert model.predict([[0.0, 20.0, -250.0]])[0] == FRONT
