@@ -109,3 +109,13 @@ def test_settings_are_validated():
         SyntheticSettings(protocols=("spin",))
     with pytest.raises(ValueError):
         SyntheticSettings(turn_frames=0)
+
+
+def test_a_view_looks_the_same_whichever_protocols_are_rendered():
+    alone = {(o, v): scene for o, v, scene, _ in synthetic_views(
+        SyntheticSettings(objects=SMALL.objects, protocols=("rotation",), turn_frames=3))}
+    together = {(o, v): scene for o, v, scene, _ in synthetic_views(SMALL)}
+    assert alone[("cup", "yaw045")] == together[("cup", "yaw045")]
+    other_seed = {(o, v): scene for o, v, scene, _ in synthetic_views(
+        SyntheticSettings(objects=SMALL.objects, seed=1))}
+    assert other_seed[("cup", "yaw045")] != together[("cup", "yaw045")]

@@ -21,6 +21,7 @@ this layout with the project's renderer.
 
 from __future__ import annotations
 
+import hashlib
 import re
 import struct
 from dataclasses import dataclass
@@ -201,25 +202,32 @@ def _home_position(name: str) -> tuple[float, float, float]:
     return (0.0, 0.0, max(850.0, 720.0 + reach))
 
 
+def view_seed(seed: int, name: str, view: str) -> int:
+    """A seed per (dataset seed, object, view): a view looks the same whichever protocols
+    are rendered with it, so ``eval objects --synthetic`` and ``eval report`` agree."""
+    digest = hashlib.sha256(f"{seed}\x1f{name}\x1f{view}".encode()).digest()
+    return int.from_bytes(digest[:4], "little")
+
+
 def synthetic_views(settings: SyntheticSettings) -> list[tuple[str, str, list, float]]:
     """(object, view, scene objects, timestamp) for every view the settings ask for."""
     from kille_voice.sources.synthetic import SceneObject, make_catalog_object
-    rng = np.random.default_rng(settings.seed)
     out: list[tuple[str, str, list, float]] = []
 
-    def placed(name: str, yaw: float, jitter: bool = True, **kw) -> SceneObject:
+    def placed(name: str, yaw: float, jitter: bool = True, view: str = "") -> SceneObject:
         x, y, z = _home_position(name)
         if jitter:
+            rng = np.random.default_rng(view_seed(settings.seed, name, view))
             dx, dy, dz = rng.uniform(-1, 1, 3) * settings.jitter_mm
             yaw += rng.uniform(-1, 1) * settings.jitter_deg
             x, y, z = x + dx, y + dy * 0.5, z + dz
-        return SceneObject(name, (x, y, z), yaw_deg=yaw, **kw)
+        return SceneObject(name, (x, y, z), yaw_deg=yaw)
 
     for name in settings.objects:
         if "baseline" in settings.protocols or "category" in settings.protocols:
             for r in range(1, ROUNDS + 1):
-                out.append((name, f"round{r}", [placed(name, 0.0)], 0.0))
-                out.append((name, f"test{r}", [placed(name, 0.0)], 0.0))
+                out.append((name, f"round{r}", [placed(name, 0.0, view=f"round{r}")], 0.0))
+                out.append((name, f"test{r}", [placed(name, 0.0, view=f"test{r}")], 0.0))
         if "rotation" in settings.protocols:
             n = settings.turn_frames
             for i in range(n):
@@ -232,7 +240,8 @@ def synthetic_views(settings: SyntheticSettings) -> list[tuple[str, str, list, f
                                          obj.position_mm[2]), yaw_deg=yaw)
                 out.append((name, f"turn{i:02d}", [obj], i * settings.frame_interval_s))
             for a in TEST_ANGLES:
-                out.append((name, f"yaw{a:03d}", [placed(name, float(a))], 0.0))
+                out.append((name, f"yaw{a:03d}", [placed(name, float(a), view=f"yaw{a:03d}")],
+                            0.0))
         if "category" in settings.protocols:
             entry = make_catalog_object(name)
             for k in range(1, settings.others + 1):
@@ -242,7 +251,7 @@ def synthetic_views(settings: SyntheticSettings) -> list[tuple[str, str, list, f
                 scale = (0.85, 1.15, 1.0, 0.75, 1.3)[(k - 1) % 5]
                 size = tuple(s * scale for s in entry.size_mm)
                 variant = name if k == 1 else f"{name} {k}"
-                where = placed(name, 0.0)
+                where = placed(name, 0.0, view=f"other{k}")
                 out.append((name, f"other{k}", [SceneObject(
                     variant, where.position_mm, where.yaw_deg, shape=entry.shape,
                     size_mm=size)], 0.0))
@@ -256,8 +265,8 @@ def write_synthetic_dataset(root: str | Path, settings: SyntheticSettings = Synt
     from kille_voice.sources.synthetic import render_scene
     root = Path(root)
     views = synthetic_views(settings)
-    for index, (name, view, scene, stamp) in enumerate(views):
-        frame = render_scene(scene, seed=settings.seed * 100003 + index, noise=settings.noise,
+    for name, view, scene, stamp in views:
+        frame = render_scene(scene, seed=view_seed(settings.seed, name, view), noise=settings.noise,
                              width=settings.width, height=settings.height)
         if stamp:
             frame = Frame(frame.rgb, frame.depth, frame.intrinsics, timestamp=stamp)
