@@ -334,3 +334,15 @@ def test_a_failing_migration_changes_nothing(tmp_path, monkeypatch):
     assert db.execute("PRAGMA user_version").fetchone()[0] == 1
     assert "colour" not in [r[1] for r in db.execute("PRAGMA table_info(objects)")]
     db.close()
+
+
+def test_learn_many_is_one_change(store):
+    before = store.revision
+    ids = store.learn_many("cup", [make_features(seed=1), make_features(seed=2)],
+                           [{"view": 1}, {"view": 2}])
+    assert store.revision == before + 1
+    assert [s.id for s in store.samples("cup")] == ids
+    assert [s.view for s in store.samples("cup")] == [{"view": 1}, {"view": 2}]
+    with pytest.raises(StoreError, match="Features"):
+        store.learn_many("cup", [make_features(), "bad"])
+    assert len(store.samples("cup")) == 2 and store.revision == before + 1

@@ -319,6 +319,27 @@ class KnowledgeStore:
             self._history(db, "learned", {"name": name, "sample": sample_id, "keypoints": n})
         return int(sample_id)
 
+    def learn_many(self, name: str, features: list[Features],
+                   views: list[dict] | None = None) -> list[int]:
+        """Store several views of ``name`` (one presentation) in ONE transaction."""
+        name = normalize_name(name)
+        views = list(views) if views is not None else [{} for _ in features]
+        if len(views) != len(features):
+            raise StoreError("Each view of a presentation needs its own view metadata.")
+        rows = [(features_to_blobs(f), to_json(dict(v or {}), "view"))
+                for f, v in zip(features, views)]
+        ids = []
+        with self._transaction() as db:
+            object_id = self._ensure(db, name)
+            for (n, width, points, points_mm, descriptors), view_json in rows:
+                ids.append(int(db.execute(
+                    "INSERT INTO samples (object_id, keypoints, width, points, points_mm, "
+                    "descriptors, view, created) VALUES (?, ?, ?, ?, ?, ?, ?, ?)",
+                    (object_id, n, width, points, points_mm, descriptors, view_json,
+                     time.time())).lastrowid))
+                self._history(db, "learned", {"name": name, "sample": ids[-1], "keypoints": n})
+        return ids
+
     def _last_sample(self, db: sqlite3.Connection) -> tuple[int, int, str] | None:
         return db.execute("SELECT s.id, s.object_id, o.name FROM samples s JOIN objects o "
                           "ON o.id = s.object_id ORDER BY s.id DESC LIMIT 1").fetchone()
