@@ -281,3 +281,35 @@ def test_run_settings_and_bad_camera_spec_are_one_sentence(tmp_path):
     assert done.returncode == 2
     assert done.stderr.startswith("kille-voice: unknown camera 'hologram'")
     assert len(done.stderr.strip().splitlines()) == 1
+
+
+def test_ctrl_c_shuts_down_cleanly_with_the_store_consistent(tmp_path):
+    import signal
+
+    db = tmp_path / "k.sqlite3"
+    proc = subprocess.Popen([sys.executable, "-m", "kille_voice", "run", "--db", str(db),
+                             "--port", "0", "--camera", "synthetic", "--demo", "never"],
+                            stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+    try:
+        proc.stdin.write("this is a book\n")
+        proc.stdin.flush()
+        lines = []
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline:
+            line = proc.stdout.readline()
+            lines.append(line)
+            if "learned book" in line or not line:
+                break
+        assert any("learned book" in line for line in lines), lines
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130
+    assert "Goodbye (interrupted)" in out
+    assert "Traceback" not in err
+    with KnowledgeStore(db) as store:
+        assert [o.name for o in store.objects()] == ["book"]
+        assert store.integrity_check() == "ok"
