@@ -89,6 +89,9 @@ def test_loo_on_table25_beats_the_thesis_baseline(table25, capsys):
     assert result["baseline_loo_accuracy"] == pytest.approx(0.625)
     assert result["merged_loo_accuracy"] >= result["loo_accuracy"]
     assert sum(map(sum, result["confusion_matrix"])) == 48
+    # Early on (one taught sample per relation) the gap is widest.
+    one = result["few_sample_accuracy"]["1"]
+    assert one["kille_voice"] > one["baseline"]
 
 
 def test_leave_one_out_holds_the_sample_out(table25):

@@ -106,6 +106,47 @@ def confusion(truth: Sequence[str], predicted: Sequence[str],
     return matrix
 
 
+FEW_SAMPLE_SIZES = (1, 2, 3)
+FEW_SAMPLE_DRAWS = 20
+
+
+def few_sample_accuracy(samples: RelationSamples, table: dict[str, str],
+                        sizes: Sequence[int] = FEW_SAMPLE_SIZES,
+                        draws: int = FEW_SAMPLE_DRAWS) -> dict[str, dict[str, float]]:
+    """Accuracy after k taught samples of every relation (the rest tested), averaged over
+    seeded random draws: how well each model does early on, when a tutor has shown only a
+    few placements. Keys: k as a string."""
+    from kille_voice.perception.relations import (RelationModel, ThesisRelationModel,
+                                                  samples_with_counterparts)
+
+    relations = sorted({relation for relation, _ in samples})
+    out: dict[str, dict[str, float]] = {}
+    for k in sizes:
+        scores: dict[str, list[float]] = {"kille_voice": [], "baseline": [],
+                                          "baseline_with_counterparts": []}
+        for draw in range(draws):
+            rng = np.random.default_rng([k, draw])
+            train, test = [], []
+            for relation in relations:
+                index = [i for i, (r, _) in enumerate(samples) if r == relation]
+                rng.shuffle(index)
+                train += [samples[i] for i in index[:k]]
+                test += [samples[i] for i in index[k:]]
+            if not test:
+                continue
+            X_test = np.asarray([v for _, v in test])
+            truth = [r for r, _ in test]
+            for name, model, counterparts in (
+                    ("kille_voice", RelationModel(counterparts=table), table),
+                    ("baseline", ThesisRelationModel(), {}),
+                    ("baseline_with_counterparts", ThesisRelationModel(), table)):
+                model.fit(*samples_with_counterparts(train, counterparts))
+                scores[name].append(accuracy(truth, [str(v) for v in model.predict(X_test)]))
+        if scores["kille_voice"]:
+            out[str(k)] = {name: float(np.mean(v)) for name, v in scores.items()}
+    return out
+
+
 def evaluate_samples(samples: RelationSamples) -> dict[str, Any]:
     from kille_voice.perception.relations import (RelationModel, ThesisRelationModel,
                                                   load_counterparts)
@@ -128,6 +169,7 @@ def evaluate_samples(samples: RelationSamples) -> dict[str, Any]:
         "baseline_merged_loo_accuracy": accuracy(merged(truth), merged(baseline)),
         "loo_accuracy_without_counterparts": accuracy(truth, ours_raw),
         "baseline_loo_accuracy_with_counterparts": accuracy(truth, baseline_cp),
+        "few_sample_accuracy": few_sample_accuracy(samples, table),
         "labels": labels,
         "confusion_matrix": confusion(truth, ours, labels),
         "baseline_confusion_matrix": confusion(truth, baseline, labels),
@@ -162,6 +204,13 @@ def format_report(result: dict[str, Any]) -> str:
              f"  (ours without counterparts {result['loo_accuracy_without_counterparts']:.3f};"
              f" baseline with counterparts {result['baseline_loo_accuracy_with_counterparts']:.3f})",
              "",
+             f"After k samples of every relation (the rest tested, mean of "
+             f"{FEW_SAMPLE_DRAWS} random draws):",
+             "  k   kille-voice   thesis baseline   baseline with counterparts"]
+    for k, row in result["few_sample_accuracy"].items():
+        lines.append(f"  {k:<3} {row['kille_voice']:11.3f}   {row['baseline']:15.3f}"
+                     f"   {row['baseline_with_counterparts']:.3f}")
+    lines += ["",
              "Confusion matrix, kille-voice (rows taught, columns predicted):",
              format_matrix(result["labels"], result["confusion_matrix"]),
              "",
