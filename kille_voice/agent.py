@@ -241,15 +241,20 @@ class Agent:
         engine = self.open_engine()
         with stage_events(self.events, Stage.ASR, engine=engine.name) as end:
             utterance = engine.transcribe(np.asarray(pcm16k, dtype=np.int16))
-            end.update(text=utterance.text, confidence=utterance.confidence)
-        return self.handle_utterance(utterance)
+            rejection = getattr(engine, "last_rejection", None) if not utterance.text else None
+            end.update(text=utterance.text, confidence=utterance.confidence, rejection=rejection)
+        return self.handle_utterance(utterance, rejection=rejection)
 
-    def handle_utterance(self, utterance: Utterance) -> list[SystemTurn]:
-        """The tutor's turn as heard: parse, respond, speak."""
+    def handle_utterance(self, utterance: Utterance,
+                         rejection: str | None = None) -> list[SystemTurn]:
+        """The tutor's turn as heard: parse, respond, speak.
+
+        ``rejection``: why the engine gave no text ("silence", "not_in_grammar", ...).
+        """
         with self._lock:
-            return self._handle_utterance(utterance)
+            return self._handle_utterance(utterance, rejection)
 
-    def _handle_utterance(self, utterance: Utterance) -> list[SystemTurn]:
+    def _handle_utterance(self, utterance: Utterance, rejection: str | None) -> list[SystemTurn]:
         intent = None
         if utterance.text.strip():
             with stage_events(self.events, Stage.NLU, text=utterance.text) as end:
@@ -260,7 +265,8 @@ class Agent:
                            slots=dict(intent.slots) if intent else {})
         self.history.append(UserTurn(utterance, intent))
         return self._reply([self.policy.respond(intent, utterance, self.view,
-                                                presentation=self.presentation.views)])
+                                                presentation=self.presentation.views,
+                                                rejection=rejection)])
 
     # ------------------------------------------------------------------ parts
 

@@ -51,3 +51,21 @@ def test_a_spoken_session_is_heard_understood_and_answered(tmp_path, capsys, mon
         assert user["engine"] == "sphinx"
         assert (user["intent"], user["slots"]) == (said["intent"], said["slots"]), user["text"]
         assert 0.0 < user["confidence"] <= 1.0
+
+
+def test_noise_and_silence_are_not_heard_and_change_nothing(tmp_path, capsys, monkeypatch):
+    from kille_voice.knowledge.store import KnowledgeStore
+
+    write_scenes(tmp_path, ["book"])
+    script = tmp_path / "noise.txt"
+    script.write_text(f"show scenes/book\nhear {FIXTURES}/in-02b-this_is_a_book.wav\n"
+                      f"hear {FIXTURES}/noise-silence.wav\nhear {FIXTURES}/noise-cough-1.wav\n")
+    monkeypatch.chdir(tmp_path)
+    db = tmp_path / "k.sqlite3"
+    assert main(["chat", "--db", str(db), "--engine", "sphinx", "--script", str(script)]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[1:] == ["U: this is a book", "S: Ok, I learned book.",
+                         "U: (nothing heard)", "S: I didn't hear anything.",
+                         "U: (nothing heard)", "S: Sorry, I didn't catch that. Could you say it again?"]
+    with KnowledgeStore(db) as store:
+        assert [(o.name, o.samples) for o in store.objects()] == [("book", 1)]

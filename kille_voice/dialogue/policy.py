@@ -78,6 +78,7 @@ class DialoguePolicy(SpatialRequests):
         self._noticed: tuple[str, ...] | None = None
         self._learned: _Learned | None = None
         self._presentation: list = []
+        self._rejection: str | None = None
         self.finished = False
 
     # ------------------------------------------------------------------ entry points
@@ -89,15 +90,18 @@ class DialoguePolicy(SpatialRequests):
         return turn
 
     def respond(self, intent: Intent | None, utterance: Utterance, view=None,
-                presentation: Sequence = ()) -> SystemTurn:
+                presentation: Sequence = (), rejection: str | None = None) -> SystemTurn:
         """The system's reply to one tutor turn, seen together with the current view.
 
         ``presentation``: the recent SceneViews of the object being presented, oldest first
         (see dialogue.scene.Presentation); learning keeps a few diverse ones of them and
         recognition averages the last ``settings.recognition_frames``. Empty: ``view`` only.
+        ``rejection``: why the speech engine returned no text (its ``last_rejection``):
+        silence is "I didn't hear anything", other sounds are "I didn't catch that".
         """
         self._turns += 1
         self._presentation = list(presentation)
+        self._rejection = rejection
         with stage_events(self._events, Stage.DIALOGUE,
                           intent=intent.name if intent else None, text=utterance.text) as end:
             try:
@@ -142,7 +146,12 @@ class DialoguePolicy(SpatialRequests):
             if turn is not None:
                 return turn
         if intent is None:
-            key = "not_understood" if utterance.text.strip() else "not_heard"
+            if utterance.text.strip():
+                key = "not_understood"
+            elif self._rejection in (None, "silence"):
+                key = "not_heard"
+            else:
+                key = "not_caught"
             return system_turn(DialogueAct.NOT_UNDERSTOOD, phrase(key))
         handler = getattr(self, f"_on_{intent.name}")
         return handler(intent, utterance, view)

@@ -48,6 +48,7 @@ REPLIES: dict[str, str] = {
     "not_understood": "Sorry, I didn't understand that. You can say for example "
                       "'this is a book' or 'what is this'.",
     "not_heard": "I didn't hear anything.",
+    "not_caught": "Sorry, I didn't catch that. Could you say it again?",
     "nothing_in_view": "I don't see anything. Please hold the object in front of me, "
                        "between 70 and 100 cm away.",
     "too_little_detail": "I can't see enough detail on it. Please hold it closer or turn it "
