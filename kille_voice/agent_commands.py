@@ -49,10 +49,15 @@ def _run(args: argparse.Namespace) -> int:
 
     from kille_voice.live import LiveSession, RunSettings
 
-    settings = RunSettings(camera=args.camera, engine=args.engine,
-                           db=Path(args.db) if args.db else None, speech=not args.no_speech,
-                           listen=args.listen, web=not args.no_web, port=args.port,
-                           demo=args.demo)
+    from kille_voice.errors import KilleError
+
+    try:
+        settings = RunSettings(camera=args.camera, engine=args.engine,
+                               db=Path(args.db) if args.db else None, speech=not args.no_speech,
+                               listen=args.listen, web=not args.no_web, port=args.port,
+                               demo=args.demo)
+    except ValueError as exc:
+        raise KilleError(f"{exc}.") from None
     if args.camera:
         from kille_voice.sources import open_source
 
@@ -65,8 +70,13 @@ def _bench_turn(args: argparse.Namespace) -> int:
 
     from kille_voice.bench.turn import TurnBenchSettings, format_report, run_turn_bench
 
-    settings = TurnBenchSettings(objects=args.objects, turns=args.turns, engine=args.engine,
-                                 wav=args.wav)
+    from kille_voice.errors import KilleError
+
+    try:
+        settings = TurnBenchSettings(objects=args.objects, turns=args.turns, engine=args.engine,
+                                     wav=args.wav)
+    except ValueError as exc:
+        raise KilleError(f"{exc}.") from None
     report = run_turn_bench(settings)
     print(json.dumps(report, indent=2) if args.json else format_report(report))
     return 0

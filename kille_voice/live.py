@@ -495,12 +495,22 @@ class LiveSession:
             return None
 
     def _choose_camera(self) -> str:
-        if self.settings.camera:
-            return self.settings.camera
+        """The camera to use, told to the tutor when it is not the one asked for.
+
+        A device (kinect, webcam) that is missing falls back along kinect -> webcam ->
+        synthetic; a recording that cannot be opened is the user's mistake and an error.
+        """
         from kille_voice.sources import open_source
 
+        asked = self.settings.camera
+        if asked and asked.split(":")[0].lower() not in ("kinect", "webcam"):
+            opener = self.open_source or open_source
+            with opener(asked):
+                pass                       # FrameError/KilleError: one sentence, exit 2
+            return asked
+        chain = ([asked] if asked else []) + [c for c in CAMERA_FALLBACKS if c != asked]
         reasons = []
-        for spec in CAMERA_FALLBACKS:
+        for spec in chain:
             try:
                 with open_source(spec) as source:
                     if spec == "synthetic" or source.read() is not None:
@@ -508,7 +518,7 @@ class LiveSession:
                     reasons.append(f"{spec} sent no frame")
             except KilleError as exc:
                 reasons.append(str(exc).rstrip("."))
-        if spec != "kinect":
+        if spec != (asked or "kinect"):
             why = "; ".join(reasons)
             self.notice(f"{why[:1].upper()}{why[1:]}: using the {spec} camera instead.")
         return spec
@@ -551,11 +561,13 @@ class LiveSession:
         from kille_voice.agent import Agent
         from kille_voice.config import default_db_path
 
+        if self.settings.demo == "always":
+            self._start_web()
+            return self.run_demo()
+        camera_spec = self._choose_camera()     # a bad recording fails here, before anything
         self._start_web()
         self._stack.callback(self._shutdown)
         interactive = _is_tty(self.stdin)
-        if self.settings.demo == "always":
-            return self.run_demo()
         store = self._open_store(default_db_path(str(self.settings.db) if self.settings.db else None))
         speaker = self._open_speaker()
         audio = self._open_audio()
@@ -564,7 +576,6 @@ class LiveSession:
             audio = None
         self.agent = self._stack.enter_context(
             Agent(store, engine=engine, engine_kind=None, events=self.hub))
-        camera_spec = self._choose_camera()
         self.camera = CameraWorker(camera_spec, self.agent, self.hub, self.notice, self.reply,
                                    fps=self.settings.camera_fps, retry_s=self.settings.retry_s,
                                    open_source=self.open_source).start()

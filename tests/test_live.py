@@ -313,3 +313,15 @@ def test_ctrl_c_shuts_down_cleanly_with_the_store_consistent(tmp_path):
     with KnowledgeStore(db) as store:
         assert [o.name for o in store.objects()] == ["book"]
         assert store.integrity_check() == "ok"
+
+
+@pytest.mark.parametrize("camera", ["recorded:{tmp}/no-such-frames", "rosbag:{tmp}/no.bag"])
+def test_a_recording_that_cannot_be_opened_is_one_sentence_before_anything_starts(tmp_path, camera):
+    done = subprocess.run([sys.executable, "-m", "kille_voice", "run", "--port", "0",
+                           "--camera", camera.format(tmp=tmp_path),
+                           "--db", str(tmp_path / "x.sqlite3")],
+                          stdin=subprocess.DEVNULL, capture_output=True, text=True, timeout=60)
+    assert done.returncode == 2
+    assert done.stderr.startswith("kille-voice: ") and len(done.stderr.strip().splitlines()) == 1
+    assert "Live view" not in done.stdout
+    assert not (tmp_path / "x.sqlite3").exists()          # nothing was created
