@@ -41,7 +41,11 @@ def test_binds_to_loopback_only(view):
     with pytest.raises(ValueError):
         LiveViewServer(LiveHub(), host="0.0.0.0")
     # Not reachable on another address of this machine.
-    others = {info[4][0] for info in socket.getaddrinfo(socket.gethostname(), None, socket.AF_INET)}
+    try:
+        others = {info[4][0] for info in
+                  socket.getaddrinfo(socket.gethostname(), None, socket.AF_INET)}
+    except socket.gaierror:          # a host without a resolvable name has only loopback
+        others = set()
     for address in others - {"127.0.0.1"}:
         if address.startswith("127."):
             continue
