@@ -162,10 +162,22 @@ def test_push_to_talk_hold_talks_while_the_key_repeats():
         ptt.press(float(t))
         ptt.tick(float(t))
     assert ptt.state == PushToTalk.HELD
-    ptt.tick(2.2)
-    assert ptt.talking                        # repeats may just be late
-    ptt.tick(2.8)
+    last = 1.95
+    ptt.tick(last + 0.15)
+    assert ptt.talking                        # a few repeats may just be late
+    assert ptt.release_after_s() == pytest.approx(0.25)   # five 50 ms repeats
+    ptt.tick(last + 0.3)
     assert not ptt.talking and ptt.take_ended() == 1
+
+
+def test_push_to_talk_hold_before_the_rate_is_known_waits_the_whole_window():
+    ptt = PushToTalk()
+    ptt.press(0.0)
+    ptt.press(0.5)                            # the first repeat: only the delay is known
+    ptt.tick(1.0)
+    assert ptt.talking and ptt.release_after_s() == PushToTalkSettings().repeat_window_s
+    ptt.tick(1.3)
+    assert not ptt.talking
 
 
 def test_push_to_talk_ignores_the_repeats_of_the_press_that_stopped_it():

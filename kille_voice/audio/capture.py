@@ -382,6 +382,7 @@ class PushToTalk:
         self.state = self.IDLE
         self._last_press = -1e9
         self._ended = 0
+        self._repeat_gaps: deque[float] = deque(maxlen=8)   # the keyboard's auto-repeat
 
     @property
     def talking(self) -> bool:
@@ -398,15 +399,29 @@ class PushToTalk:
             self.state = self.HELD if gap <= window else self.TOGGLED
             if self.state == self.TOGGLED:   # a second, separate press: stop
                 self._stop()
+            self._repeat_gaps.clear()        # that gap was the repeat delay, not the rate
         elif self.state == self.TOGGLED:
             self._stop()
-        # HELD: a repeat, keep talking
+        elif self.state == self.HELD:        # a repeat: learn the rate, keep talking
+            if gap > 0.005:                  # keys read in one burst share a timestamp
+                self._repeat_gaps.append(gap)
+
+    def release_after_s(self) -> float:
+        """How long without a repeat means the held key was let go.
+
+        Once the repeat rate is known (every 30-100 ms), five missed repeats are enough,
+        which hands the utterance over in ~0.2 s instead of the full repeat window.
+        """
+        window = self.settings.repeat_window_s
+        if len(self._repeat_gaps) < 2:
+            return window
+        return max(0.2, min(window, 5 * float(np.median(self._repeat_gaps))))
 
     def tick(self, t: float) -> None:
-        quiet = t - self._last_press > self.settings.repeat_window_s
-        if self.state == self.PENDING and quiet:
+        quiet_for = t - self._last_press
+        if self.state == self.PENDING and quiet_for > self.settings.repeat_window_s:
             self.state = self.TOGGLED
-        elif self.state == self.HELD and quiet:
+        elif self.state == self.HELD and quiet_for > self.release_after_s():
             self._stop()
 
     def _stop(self) -> None:
