@@ -235,15 +235,18 @@ def read_lines(stream: TextIO, inputs: queue.Queue, stop: threading.Event) -> No
 
 def listen(audio_input, inputs: queue.Queue, stop: threading.Event, mode: str = "vad",
            ptt=None, muted: Callable[[], bool] = lambda: False,
-           notice: Callable[[str], None] = lambda text: None) -> None:
+           notice: Callable[[str], None] = lambda text: None,
+           on_listening: Callable[[bool], None] = lambda active: None) -> None:
     """Microphone blocks -> utterances (voice activity, or push-to-talk) onto the queue.
 
     A device that fails mid-session ends listening with a notice; typing goes on.
+    ``on_listening`` hears when an utterance starts and ends (the page shows it).
     """
     from kille_voice.audio.capture import PushToTalkRecorder, VoiceActivityEndpointer
 
     vad = VoiceActivityEndpointer(audio_input.rate)
     recorder = PushToTalkRecorder(audio_input.rate, ptt) if mode == "ptt" else None
+    hearing = False
     while not stop.is_set():
         try:
             block = audio_input.read(0.1)
@@ -258,6 +261,10 @@ def listen(audio_input, inputs: queue.Queue, stop: threading.Event, mode: str = 
         if muted():
             continue             # our own voice from the speakers is not the tutor
         segments = recorder.feed(block, time.monotonic()) if recorder else vad.feed(block)
+        active = recorder.ptt.talking if recorder else vad.in_speech
+        if active != hearing:
+            hearing = active
+            on_listening(active)
         for segment in segments:
             inputs.put(Heard("audio", pcm16k=segment.pcm16k(), source="microphone",
                              end_of_speech=time.monotonic()))
@@ -595,7 +602,9 @@ class LiveSession:
 
             ptt = PushToTalk()
             self._thread(listen, audio, self.inputs, self.stop, mode, ptt,
-                         lambda: time.monotonic() < self._mute_until, self.notice)
+                         lambda: time.monotonic() < self._mute_until, self.notice,
+                         lambda active: self.hub.publish(
+                             Event(Stage.AUDIO, "listening", {"active": active}, time.time())))
             if interactive and mode == "ptt":
                 keys = self._stack.enter_context(TerminalKeys(self.stdin, self.inputs, ptt, self.out))
                 self._thread(keys.run, self.stop)

@@ -162,7 +162,9 @@ def test_live_agent_end_to_end_with_wav_microphone_and_browser(tmp_path, recorde
     # Every heard utterance, recognition and reply went onto the one stream as JSON.
     events = [json.loads(text) for _, text in hub.events_since(0)]
     kinds = {e["type"] for e in events}
-    assert {"utterance", "recognition", "reply", "knowledge", "frame"} <= kinds
+    assert {"utterance", "recognition", "reply", "knowledge", "frame", "listening"} <= kinds
+    listening = [e["payload"]["active"] for e in events if e["type"] == "listening"]
+    assert listening[:2] == [True, False]
     heard = [e["payload"] for e in events if e["type"] == "utterance"]
     assert [h["source"] for h in heard] == ["typed", "microphone", "web", "typed"]
     assert heard[1]["engine"] in ("sphinx", "vosk") and heard[1]["seconds"] > 0.5

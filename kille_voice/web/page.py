@@ -18,6 +18,7 @@ PAGE_HTML = """<!doctype html>
 <header>
   <h1>kille-voice</h1>
   <span id="status">connecting…</span>
+  <span id="hearing"></span>
   <span id="link" class="off">stream: waiting</span>
 </header>
 <main>
@@ -55,6 +56,7 @@ header { display: flex; gap: 1.5em; align-items: baseline; padding: .6em 1em;
          background: #27384a; color: #fff; }
 header h1 { font-size: 1.3em; margin: 0; }
 #link.on { color: #9fe59f; } #link.off { color: #f5b3a3; }
+#hearing { color: #ffd479; font-weight: bold; }
 main { display: grid; grid-template-columns: minmax(320px, 660px) 1fr 340px; gap: 1em;
        padding: 1em; }
 section { background: #fff; border-radius: 6px; padding: .6em 1em;
@@ -222,6 +224,7 @@ function handle(event) {
   else if (event.type === "recognition") showLabels(p.regions);
   else if (event.type === "knowledge") showKnowledge(p.objects, p.relation_samples);
   else if (event.type === "frame") showFrame(p.seq);
+  else if (event.type === "listening") $("hearing").textContent = p.active ? "● hearing you" : "";
   else if (event.type === "status") { Object.assign(status, p); showStatus(status); }
 }
 
