@@ -189,6 +189,7 @@ function plot(samples) {
     c.appendChild(title);
     svg.appendChild(c);
   }
+  if (!samples.length) label(-62, 40, "no relation taught yet");
   const origin = document.createElementNS(SVG, "rect");
   origin.setAttribute("x", "-4"); origin.setAttribute("y", "-4");
   origin.setAttribute("width", "8"); origin.setAttribute("height", "8");
