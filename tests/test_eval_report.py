@@ -28,9 +28,12 @@ def dataset_dir(tmp_path_factory):
 @pytest.fixture(scope="module")
 def asr_json(tmp_path_factory):
     path = tmp_path_factory.mktemp("asr") / "asr.json"
-    path.write_text(json.dumps({"engines": [
-        {"engine": "sphinx", "sentence_accuracy": 0.9, "word_error_rate": 0.04},
-        {"engine": "vosk", "sentence_accuracy": 0.5, "word_error_rate": 0.3}]}))
+    # the layout `bench asr --json` prints
+    path.write_text(json.dumps({"fixtures": "audio_fixtures", "files": 3, "engines": {
+        "sphinx": {"engine": "sphinx", "sentence_accuracy": 0.9, "intent_slot_accuracy": 0.95,
+                   "intent_slot_accuracy_noisy": 0.8, "rtf": 0.1},
+        "vosk": {"engine": "vosk", "sentence_accuracy": 0.5, "intent_slot_accuracy": None},
+        "sphinx-plain": {"skipped": "not installed"}}}))
     return path
 
 
@@ -85,6 +88,7 @@ def test_report_index_links_every_section(report):
                  "asr_accuracy.png", "objects_rotation.md"):
         assert f"({link})" in text
         assert (out / link).is_file()
+    assert "sphinx-plain: skipped (not installed)" in text
 
 
 def test_figures_are_real_plots(report):
@@ -120,9 +124,11 @@ def test_csv_tables_agree_with_the_json(report):
     assert float(kappas["volunteers"]["kappa_thesis"]) == pytest.approx(0.529, abs=0.001)
     assert float(kappas["volunteers"]["kappa_standard"]) == pytest.approx(0.431, abs=0.001)
     with (out / "asr.csv").open() as f:
-        asr = {r["run"]: r for r in csv.DictReader(f)}
-    assert set(asr) == {"engines sphinx", "engines vosk"}
-    assert float(asr["engines vosk"]["sentence_accuracy"]) == 0.5
+        asr = {r["engine"]: r for r in csv.DictReader(f)}
+    assert set(asr) == {"sphinx", "vosk"}
+    assert float(asr["vosk"]["sentence_accuracy"]) == 0.5
+    assert float(asr["sphinx"]["intent_slot_accuracy_noisy"]) == 0.8
+    assert asr["vosk"]["intent_slot_accuracy"] == ""
     loo = json.loads((out / "relations_loo.json").read_text())
     assert loo["n_samples"] == 18
 

@@ -109,18 +109,23 @@ def plot_accuracy_by_condition(conditions: Sequence[str], series: Mapping[str, S
     return _save(fig, path)
 
 
-def plot_accuracy_bars(labels: Sequence[str], values: Sequence[float], path: str | Path,
-                       title: str, ylabel: str = "accuracy (%)") -> Path:
-    """One bar per label (e.g. ASR engines), values 0..1."""
+def plot_grouped_accuracy(groups: Sequence[str], series: Mapping[str, Sequence[float]],
+                          path: str | Path, title: str) -> Path:
+    """Grouped bars: one group per label (e.g. ASR engine), one bar per measure (0..1)."""
     plt = _pyplot()
-    fig, ax = plt.subplots(figsize=(max(4, 1.3 * len(labels)), 3.6))
-    bars = ax.bar(np.arange(len(labels)), np.asarray(values, float) * 100, color="tab:blue")
-    for bar, v in zip(bars, values):
-        ax.text(bar.get_x() + bar.get_width() / 2, bar.get_height() + 1, f"{v:.0%}",
-                ha="center", fontsize=8)
-    ax.set_xticks(np.arange(len(labels)), list(labels), rotation=15)
-    ax.set_ylim(0, 110)
-    ax.set_ylabel(ylabel)
+    fig, ax = plt.subplots(figsize=(max(5, 1.8 * len(groups) + 3), 3.8))
+    x = np.arange(len(groups))
+    width = 0.8 / max(1, len(series))
+    for j, (label, values) in enumerate(series.items()):
+        pos = x + (j - (len(series) - 1) / 2) * width
+        bars = ax.bar(pos, np.asarray(values, float) * 100, width, label=label)
+        for bar, v in zip(bars, values):
+            ax.text(bar.get_x() + bar.get_width() / 2, bar.get_height() + 1, f"{v:.0%}",
+                    ha="center", fontsize=7)
+    ax.set_xticks(x, list(groups))
+    ax.set_ylim(0, 112)
+    ax.set_ylabel("accuracy (%)")
     ax.set_title(title)
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.0, 1.0))
     fig.tight_layout()
     return _save(fig, path)

@@ -317,55 +317,41 @@ def run_asr_benchmark(settings: ReportSettings) -> dict | None:
         return {"error": "bench asr --json printed something that is not JSON"}
 
 
-def _asr_rows(result: Any) -> list[tuple[str, dict]]:
-    """(label, metrics) pairs from ``bench asr --json``, whatever its nesting."""
-    rows: list[tuple[str, dict]] = []
-
-    def walk(node: Any, label: str) -> None:
-        if isinstance(node, dict):
-            metrics = {k: v for k, v in node.items()
-                       if isinstance(v, (int, float)) and not isinstance(v, bool)}
-            if any("accuracy" in k or "wer" in k.lower() for k in metrics):
-                rows.append((label or "all", metrics))
-            for k, v in node.items():
-                if isinstance(v, (dict, list)):
-                    walk(v, f"{label} {k}".strip())
-        elif isinstance(node, list):
-            for i, item in enumerate(node):
-                name = ""
-                if isinstance(item, dict):
-                    name = str(item.get("engine") or item.get("name") or item.get("label") or i)
-                walk(item, f"{label} {name}".strip())
-    walk(result, "")
-    return rows
+ASR_COLUMNS = ("sentence_accuracy", "intent_slot_accuracy", "intent_slot_accuracy_clean",
+               "intent_slot_accuracy_noisy", "intent_slot_accuracy_varied",
+               "in_grammar_rejected", "non_speech_accepted", "off_grammar_accept_rate", "rtf")
+ASR_PLOTTED = ("sentence_accuracy", "intent_slot_accuracy", "intent_slot_accuracy_noisy",
+               "intent_slot_accuracy_varied")
 
 
 def asr_section(settings: ReportSettings, out: Path) -> str:
+    """The ``bench asr`` table: one row per engine (its JSON: {"engines": {name: {...}}})."""
     from kille_voice.eval import plots
     if not settings.asr:
         return ""
     result = run_asr_benchmark(settings)
-    if result is None or (isinstance(result, dict) and "error" in result and len(result) == 1):
+    if result is None or "error" in result:
         reason = result["error"] if result else "not available"
         return f"## Speech recognition\n\n(`bench asr` gave no results: {reason}.)\n"
+    engines = result.get("engines") if isinstance(result, dict) else None
+    if not isinstance(engines, dict) or not all(isinstance(v, dict) for v in engines.values()):
+        return "## Speech recognition\n\n(`bench asr --json` output has no engines table.)\n"
     (out / "asr.json").write_text(json.dumps(result, indent=2) + "\n", encoding="utf-8")
-    rows = _asr_rows(result)
-    if not rows:
-        return "## Speech recognition\n\n(`bench asr --json` held no accuracy figures.)\n"
-    keys = sorted({k for _, m in rows for k in m})
-    write_csv(out / "asr.csv", ["run"] + keys, [[label] + [m.get(k, "") for k in keys]
-                                                for label, m in rows])
-    md = ["## Speech recognition (`bench asr`)", "",
-          md_table(["run"] + keys, [[label] + [m.get(k, "") for k in keys] for label, m in rows]),
-          ""]
-    acc_key = next((k for k in keys if k.endswith("accuracy")), None)
-    if acc_key:
-        plotted = [(label, m[acc_key]) for label, m in rows
-                   if acc_key in m and 0 <= m[acc_key] <= 1]
-        if plotted:
-            plots.plot_accuracy_bars([l for l, _ in plotted], [v for _, v in plotted],
-                                     out / "asr_accuracy.png", f"ASR {acc_key.replace('_', ' ')}")
-            md += ["![asr_accuracy](asr_accuracy.png)", ""]
+    ran = {name: e for name, e in engines.items() if "skipped" not in e}
+    rows = [[name] + [e.get(k, "") if e.get(k) is not None else "" for k in ASR_COLUMNS]
+            for name, e in ran.items()]
+    write_csv(out / "asr.csv", ["engine"] + list(ASR_COLUMNS), rows)
+    md = ["## Speech recognition (`bench asr`)", ""]
+    if "files" in result:
+        md += [f"{result['files']} audio fixtures in `{result.get('fixtures', '')}`.", ""]
+    md += [md_table(["engine"] + list(ASR_COLUMNS), rows), ""]
+    md += [f"- {name}: skipped ({e['skipped']})" for name, e in engines.items() if "skipped" in e]
+    series = {key.replace("_accuracy", "").replace("_", " ") or key:
+              [float(ran[n].get(key) or 0.0) for n in ran] for key in ASR_PLOTTED}
+    if ran:
+        plots.plot_grouped_accuracy(list(ran), series, out / "asr_accuracy.png",
+                                    "Speech recognition accuracy per engine (bench asr)")
+        md += ["", "![asr_accuracy](asr_accuracy.png)", ""]
     return "\n".join(md)
 
 
