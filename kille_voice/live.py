@@ -382,6 +382,7 @@ class LiveSession:
         self._speaker_opened: Any = False
         self._said: set[str] = set()
         self._print_lock = threading.Lock()
+        self._audio = None
 
     # -- output ---------------------------------------------------------------------------
 
@@ -581,6 +582,7 @@ class LiveSession:
         engine = self._open_engine(store) if audio is not None else None
         if engine is None:
             audio = None
+        self._audio = audio
         self.agent = self._stack.enter_context(
             Agent(store, engine=engine, engine_kind=None, events=self.hub))
         self.camera = CameraWorker(camera_spec, self.agent, self.hub, self.notice, self.reply,
@@ -624,21 +626,24 @@ class LiveSession:
             time.sleep(0.05)
         heard_anything = False
         idle_since = time.monotonic()
+        typing_ended = False
         while not self.stop.is_set():
             item = self._next_input()
             if item is None:
+                if typing_ended and not self._listening():
+                    return 0           # the microphone stand-in ran dry and typing ended
                 if (self.settings.demo == "auto" and interactive and not heard_anything
                         and time.monotonic() - idle_since > self.settings.idle_demo_s):
                     self.notice("Nobody has said anything for a while, so here is a short demo.")
                     return self.run_demo()
                 continue
             if item.kind == "eof":
-                if not heard_anything and self.settings.demo == "auto" and self.audio_input is None:
+                if not heard_anything and self.settings.demo == "auto" and self._audio is None:
                     self.notice("Nobody is typing here, so here is a short demo on rendered "
                                 "scenes (with a scratch database; yours is untouched).")
                     return self.run_demo()
-                if self.audio_input is not None and any(t.is_alive() for t in self._threads
-                                                        if t.name == "kille-listen"):
+                if self._listening():
+                    typing_ended = True
                     continue           # typing ended, but the microphone still talks
                 return 0
             heard_anything = True
@@ -648,6 +653,10 @@ class LiveSession:
             if self.agent.finished:
                 return 0
         return 0
+
+    def _listening(self) -> bool:
+        return self._audio is not None and any(
+            t.is_alive() for t in self._threads if t.name == "kille-listen")
 
     def _next_input(self) -> Heard | None:
         try:

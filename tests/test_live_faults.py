@@ -61,3 +61,19 @@ def test_a_speaker_that_fails_drops_to_printed_replies_and_the_dialogue_goes_on(
     assert speaker.calls == 1                                   # tried once, then printed
     assert text.count("I cannot speak any more (The audio device disappeared)") == 1
     assert "kille: I know book" in text or "kille: I know" in text
+
+
+def test_with_a_microphone_an_empty_stdin_is_no_demo_and_speech_is_still_heard(tmp_path):
+    from kille_voice.audio.capture import WavPlayback
+    from kille_voice.tts.wav_sink import render_speech
+
+    wav = render_speech("what do you know", tmp_path / "q.wav", words_per_minute=150)
+    out = io.StringIO()
+    session = LiveSession(RunSettings(camera="synthetic", db=tmp_path / "k.sqlite3", web=False,
+                                      demo="auto", speech=False, listen="vad"),
+                          audio_input=WavPlayback(wav), stdin=io.StringIO(""), out=out)
+    assert session.run() == 0                  # ends when typing and the audio are both done
+    text = out.getvalue()
+    assert "short demo" not in text
+    assert "you (microphone): what do you know" in text
+    assert "kille: I don't know anything yet" in text
