@@ -35,20 +35,23 @@ def extract_features(frame: Frame, mask: np.ndarray | None = None,
     Blanking the background, as the thesis did, keeps wall texture out of the descriptors
     of keypoints near the object's outline; SIFT runs on the mask's bounding box only.
     """
-    gray = cv2.cvtColor(frame.rgb, cv2.COLOR_BGR2GRAY)
+    gray = frame.rgb
     x0, y0 = 0, 0
     if mask is not None:
-        if mask.shape != gray.shape:
+        mask = np.ascontiguousarray(mask, dtype=bool)
+        if mask.shape != gray.shape[:2]:
             raise ValueError("the mask must have the frame's size")
         if not mask.any():
             return Features.empty()
-        ys, xs = np.nonzero(mask)
+        bx, by, bw, bh = cv2.boundingRect(mask.view(np.uint8))
         m = settings.margin_px
-        y0, y1 = max(0, ys.min() - m), min(gray.shape[0], ys.max() + m + 1)
-        x0, x1 = max(0, xs.min() - m), min(gray.shape[1], xs.max() + m + 1)
+        y0, y1 = max(0, by - m), min(gray.shape[0], by + bh + m)
+        x0, x1 = max(0, bx - m), min(gray.shape[1], bx + bw + m)
         crop_mask = mask[y0:y1, x0:x1].astype(np.uint8) * 255
-        gray = np.where(crop_mask > 0, gray[y0:y1, x0:x1], 0).astype(np.uint8)
+        gray = cv2.cvtColor(gray[y0:y1, x0:x1], cv2.COLOR_BGR2GRAY)
+        gray[crop_mask == 0] = 0
     else:
+        gray = cv2.cvtColor(gray, cv2.COLOR_BGR2GRAY)
         crop_mask = None
     sift = cv2.SIFT_create(nfeatures=settings.max_keypoints,
                            contrastThreshold=settings.contrast_threshold)

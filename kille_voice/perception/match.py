@@ -133,7 +133,7 @@ class MatcherSettings:
     ratio: float = 0.85
     neighbours: int = 8
     trees: int = 4
-    checks: int = 48
+    checks: int = 32
     ransac_px: float = 6.0
     # Small objects (an apple) carry only 20-40 keypoints, so few inliers must do; the share
     # keeps chance fits among many candidates out. Both chosen on rendered turned views

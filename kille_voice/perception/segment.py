@@ -90,19 +90,21 @@ def segment(frame: Frame, band: DepthBand = DepthBand(),
             f"I don't see anything between {band.near_mm / 10:g} and {band.far_mm / 10:g} cm.")
     # Work inside the band's bounding box (plus the kernels' reach): far cheaper than the
     # whole frame when objects fill only part of it.
-    ys, xs = np.nonzero(raw)
+    bx, by, bw, bh = cv2.boundingRect(raw.view(np.uint8))
     pad = settings.close_px + 2
-    y0, y1 = max(0, ys.min() - pad), min(raw.shape[0], ys.max() + pad + 1)
-    x0, x1 = max(0, xs.min() - pad), min(raw.shape[1], xs.max() + pad + 1)
+    y0, y1 = max(0, by - pad), min(raw.shape[0], by + bh + pad)
+    x0, x1 = max(0, bx - pad), min(raw.shape[1], bx + bw + pad)
     crop = Frame(rgb=frame.rgb[y0:y1, x0:x1], depth=frame.depth[y0:y1, x0:x1],
-                 intrinsics=frame.intrinsics) if frame.depth[y0:y1, x0:x1].any() else frame
+                 intrinsics=frame.intrinsics)
+    raw_crop = raw[y0:y1, x0:x1]
     regions = []
-    for region in _segment_crop(crop, raw[y0:y1, x0:x1], settings):
+    for region in _segment_crop(crop, raw_crop, settings):
         full = np.zeros(raw.shape, bool)
         full[y0:y1, x0:x1] = region.mask
         x, y, w, h = region.bbox
-        regions.append(Region(mask=full, bbox=(x + int(x0), y + int(y0), w, h),
-                              centroid_mm=_centroid(frame, full, raw), area=region.area))
+        centroid = _centroid(crop, region.mask, raw_crop, offset=(x0, y0))
+        regions.append(Region(mask=full, bbox=(x + x0, y + y0, w, h),
+                              centroid_mm=centroid, area=region.area))
     return sorted(regions, key=lambda r: r.bbox[0] + r.bbox[2] / 2)
 
 
@@ -138,18 +140,18 @@ def _segment_crop(frame: Frame, raw: np.ndarray, settings: SegmentSettings) -> l
 
 
 def _region(frame: Frame, mask: np.ndarray, valid: np.ndarray) -> Region:
-    ys, xs = np.nonzero(mask)
-    x0, y0 = int(xs.min()), int(ys.min())
-    bbox = (x0, y0, int(xs.max()) - x0 + 1, int(ys.max()) - y0 + 1)
-    return Region(mask=mask, bbox=bbox, centroid_mm=(0.0, 0.0, 0.0), area=int(mask.sum()))
+    bbox = tuple(int(v) for v in cv2.boundingRect(mask.view(np.uint8)))
+    return Region(mask=mask, bbox=bbox, centroid_mm=(0.0, 0.0, 0.0),
+                  area=int(np.count_nonzero(mask)))
 
 
-def _centroid(frame: Frame, mask: np.ndarray, valid: np.ndarray) -> tuple[float, float, float]:
+def _centroid(frame: Frame, mask: np.ndarray, valid: np.ndarray,
+              offset: tuple[int, int] = (0, 0)) -> tuple[float, float, float]:
     reading = mask & valid
     if not reading.any():
         reading = mask
     vs, us = np.nonzero(reading)
-    points = frame.intrinsics.backproject(us, vs, frame.depth[vs, us])
+    points = frame.intrinsics.backproject(us + offset[0], vs + offset[1], frame.depth[vs, us])
     # The median, not the mean: pixels on the silhouette mix object and background depth
     # and the noise grows with distance, so a few wild points would drag a mean away.
     return tuple(float(c) for c in np.median(points, axis=0))
