@@ -140,3 +140,24 @@ def test_hearing_a_missing_wav_stops_the_script_at_its_line(stage, capsys, monke
     assert main(["chat", "--db", str(tmp_path / "k.sqlite3"), "--script", str(script)]) == 2
     err = capsys.readouterr().err
     assert err.startswith(f"kille-voice: {script}:2: ") and "no-such-file.wav" in err
+
+
+def test_show_a_directory_of_frames_is_one_presentation(tmp_path, capsys, monkeypatch):
+    from kille_voice.frames import write_frame
+    from kille_voice.sources.synthetic import SceneObject, render_scene
+
+    turning = tmp_path / "scenes" / "turning-book"
+    turning.mkdir(parents=True)
+    for i, yaw in enumerate((-60, -30, 0, 30, 60)):
+        write_frame(render_scene([SceneObject("book", yaw_deg=yaw)], seed=i), turning / f"{i:02d}")
+    script = tmp_path / "turn.txt"
+    script.write_text("show scenes/turning-book\nsay this is a book\nsay what do you know\n")
+    monkeypatch.chdir(tmp_path)
+    assert main(["chat", "--db", str(tmp_path / "k.sqlite3"), "--script", str(script),
+                 "--json"]) == 0
+    turns = [json.loads(line) for line in capsys.readouterr().out.splitlines()]
+    assert turns[2]["act"] == "learned"
+    knowledge = turns[-1]
+    assert knowledge["act"] == "knowledge"
+    [(name, views)] = [(o["name"], o["score"]) for o in knowledge["objects"]]
+    assert name == "book" and 2 <= views <= 4
