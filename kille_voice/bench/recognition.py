@@ -10,6 +10,7 @@ Samples are rendered once for the largest N and shared by the smaller runs.
 
 from __future__ import annotations
 
+import os
 import statistics
 import time
 from dataclasses import dataclass
@@ -138,7 +139,10 @@ def run_recognition_bench(settings: BenchSettings = BenchSettings(), progress=No
             "frames": settings.frames,
         })
     return {"samples_per_object": settings.samples, "frames": settings.frames,
-            "frame_size": [640, 480], "runs": runs, "goal": GOAL}
+            "frame_size": [640, 480], "cpus": os.cpu_count(),
+            # Timings on a shared machine mean little without the load they ran under.
+            "load_average_1min": round(os.getloadavg()[0], 2) if hasattr(os, "getloadavg") else None,
+            "runs": runs, "goal": GOAL}
 
 
 def format_report(report: dict) -> str:
@@ -153,6 +157,8 @@ def format_report(report: dict) -> str:
                      f"{r['fit_ms']:>8.0f} {r['bytes_per_sample'] + r['index_bytes_per_sample']:>9} "
                      f"{r['thesis_correct']:>5}/{r['project_correct']:<5}")
     goal = report["goal"]
+    if report.get("load_average_1min") is not None:
+        lines.append(f"Load average {report['load_average_1min']} on {report['cpus']} CPUs.")
     lines.append(f"Goal: under {goal['project_frame_ms_below']:g} ms per frame at "
                  f"{goal['objects']} objects x {goal['samples']} samples.")
     return "\n".join(lines)
