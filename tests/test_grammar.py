@@ -246,6 +246,8 @@ def test_missing_and_unreadable_files_are_grammar_errors(tmp_path):
         Grammar.load(tmp_path / "bin.jsgf")
     with pytest.raises(GrammarError, match="directory"):
         Grammar.load(tmp_path)
+    with pytest.raises(GrammarError, match="file name"):
+        Grammar.load("bad\x00name.jsgf")
 
 
 def test_normalisation():

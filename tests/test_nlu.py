@@ -158,6 +158,15 @@ def test_a_loaded_pipeline_can_be_shared(spacy_parser, grammar):
     assert shared.parse("this is a fancy hat").slots == {"object": "hat"}
 
 
+def test_spacy_loads_only_when_free_text_needs_it(grammar):
+    parser = IntentParser(grammar, nlp="auto")
+    assert parser._nlp is None                       # not at construction
+    assert parser.parse("This is a book.").name == "learn"
+    assert parser._nlp is None                       # grammar sentences never need it
+    assert parser.parse("this is a fancy hat").slots == {"object": "hat"}
+    assert parser._nlp is not None
+
+
 def test_parser_loads_the_default_grammar_itself():
     parser = IntentParser(nlp="rules")
     assert parser.parse("where is the book").slots == {"object": "book"}

@@ -385,6 +385,8 @@ def _read_text(path: Path) -> str:
         raise GrammarError("the file is not UTF-8 text", str(path)) from None
     except OSError as exc:
         raise GrammarError(f"cannot be read ({exc.strerror or exc})", str(path)) from None
+    except ValueError:                   # e.g. a NUL byte in the path
+        raise GrammarError("this is not a usable file name", repr(str(path))) from None
 
 
 def read_objects(path: str | Path) -> list[str]:
