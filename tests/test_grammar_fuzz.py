@@ -85,6 +85,8 @@ def test_growing_with_any_names_never_breaks_the_grammar(objects, relations, pro
 
 
 GRAMMAR = Grammar.load()
+with open(GRAMMAR.path, encoding="utf-8") as handle:
+    DEFAULT_TEXT = handle.read()
 
 
 def test_very_long_input_is_not_a_sentence():
@@ -111,3 +113,20 @@ def test_deep_or_huge_grammars_are_refused_or_work(tmp_path, text):
     sentence = next(grammar.sentences())
     assert grammar.match(sentence) is None or grammar.match(sentence).name == "bye"
     Grammar.from_string(grammar.to_jsgf())
+
+
+@FUZZ
+@given(objects=st.text(max_size=200), relations=st.text(max_size=200))
+def test_any_vocabulary_files_load_or_raise_grammar_error(tmp_path_factory, objects, relations):
+    folder = tmp_path_factory.mktemp("v")
+    (folder / "kille.jsgf").write_text(DEFAULT_TEXT, encoding="utf-8")
+    (folder / "objects.txt").write_text(objects, encoding="utf-8")
+    (folder / "relations.tsv").write_text(relations, encoding="utf-8")
+    try:
+        grammar = Grammar.load(folder / "kille.jsgf")
+    except GrammarError as exc:
+        assert exc.path in (str(folder / "objects.txt"), str(folder / "relations.tsv"))
+        assert exc.line is not None
+        return
+    for name in grammar.objects:
+        assert grammar.match(f"where is the {name}").slots == {"object": name}
