@@ -82,6 +82,7 @@ def test_noise_and_silence_are_not_heard_and_change_nothing(tmp_path, capsys, mo
     lines = capsys.readouterr().out.splitlines()
     assert lines[1:] == ["U: this is a book", "S: Ok, I learned book.",
                          "U: (nothing heard)", "S: I didn't hear anything.",
-                         "U: (nothing heard)", "S: Sorry, I didn't catch that. Could you say it again?"]
+                         "U: (nothing heard)",
+                         "S: Sorry, I didn't catch that. Could you say it again?"]
     with KnowledgeStore(db) as store:
         assert [(o.name, o.samples) for o in store.objects()] == [("book", 1)]

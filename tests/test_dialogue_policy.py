@@ -210,7 +210,8 @@ def test_what_do_you_know_lists_objects_counts_and_relations(store, views):
         say(policy, views, scene, "learn", object=name)
     store.add_relation_sample("near", "book", "box", (100.0, 0.0, 0.0))
     turn = say(policy, views, None, "knowledge")
-    assert turn.text == "I know book (2 views) and box (1 view), and the relations 'near' (1 sample)."
+    assert turn.text == ("I know book (2 views) and box (1 view), "
+                         "and the relations 'near' (1 sample).")
     assert [(o.name, o.score) for o in turn.objects] == [("book", 2.0), ("box", 1.0)]
 
 

@@ -171,8 +171,8 @@ class DialoguePolicy(SpatialRequests):
             self._pending = _Pending(check, features, meta)
             key = "confirm_heard" if check.kind == "heard" else "confirm_similar"
             return system_turn(DialogueAct.CLARIFY,
-                         phrase(key, name=check.suggestion, known=check.suggestion),
-                         [ObjectScore(check.suggestion, check.confidence)])
+                               phrase(key, name=check.suggestion, known=check.suggestion),
+                               [ObjectScore(check.suggestion, check.confidence)])
         return self._learn(name, features, meta, DialogueAct.LEARNED, "learned")
 
     def _on_recognize(self, intent: Intent, utterance: Utterance, view) -> SystemTurn:
@@ -193,7 +193,7 @@ class DialoguePolicy(SpatialRequests):
         if self._unsure(only) and self._may_take_initiative():
             self._took_initiative()
             return system_turn(DialogueAct.ASK_MORE_SAMPLES,
-                         f"{text} {phrase('ask_more', name=only.name)}", ranked)
+                               f"{text} {phrase('ask_more', name=only.name)}", ranked)
         return system_turn(DialogueAct.RECOGNIZED, text, ranked)
 
     def _on_correct(self, intent: Intent, utterance: Utterance, view) -> SystemTurn:
@@ -201,9 +201,10 @@ class DialoguePolicy(SpatialRequests):
             d, self._described = self._described, None
             self._add_relation(d.relation, d.target, d.landmark, d.vector)
             return system_turn(DialogueAct.REINFORCED,
-                         phrase("relation_reinforced", target=d.target, relation=d.relation,
-                                landmark=d.landmark),
-                         [ObjectScore(d.target, 1.0), ObjectScore(d.landmark, 1.0)], d.relation)
+                               phrase("relation_reinforced", target=d.target, relation=d.relation,
+                               landmark=d.landmark),
+                               [ObjectScore(d.target, 1.0), ObjectScore(d.landmark, 1.0)],
+                               d.relation)
         if self._recognized is None:
             return error("nothing_to_confirm")
         seen, self._recognized = self._recognized, None
@@ -262,7 +263,7 @@ class DialoguePolicy(SpatialRequests):
             return error("nothing_to_relabel")
         self._recognized = None
         return system_turn(DialogueAct.RELABELED, phrase("relabeled", name=name),
-                     [ObjectScore(name, 1.0)])
+                           [ObjectScore(name, 1.0)])
 
     def _on_forget(self, intent: Intent, utterance: Utterance, view) -> SystemTurn:
         name = normal_name(intent.slots.get("object"))
@@ -272,7 +273,7 @@ class DialoguePolicy(SpatialRequests):
             end["removed"] = self.store.forget(name)
         self._forget_state(name)
         return system_turn(DialogueAct.FORGOT, phrase("forgot", names=plural(name)),
-                     [ObjectScore(name, 0.0)])
+                           [ObjectScore(name, 0.0)])
 
     def _on_merge(self, intent: Intent, utterance: Utterance, view) -> SystemTurn:
         return self._move(intent, "merge")
@@ -299,9 +300,9 @@ class DialoguePolicy(SpatialRequests):
         objects = [ObjectScore(target, 1.0)]
         if asked == "merge" or op == "merge":
             return system_turn(DialogueAct.MERGED, phrase("merged", source=source, target=target),
-                         objects)
+                               objects)
         return system_turn(DialogueAct.RELABELED,
-                     phrase("renamed", old=source, a_name=with_article(target)), objects)
+                           phrase("renamed", old=source, a_name=with_article(target)), objects)
 
     def _on_knowledge(self, intent: Intent, utterance: Utterance, view) -> SystemTurn:
         objects = self.store.objects()
@@ -311,10 +312,12 @@ class DialoguePolicy(SpatialRequests):
         relations = self.store.relations()
         scores = [ObjectScore(o.name, float(o.samples)) for o in objects]
         if not relations:
-            return system_turn(DialogueAct.KNOWLEDGE, phrase("knowledge", objects=described), scores)
+            return system_turn(DialogueAct.KNOWLEDGE, phrase("knowledge", objects=described),
+                               scores)
         rel_text = listing(f"'{r}' ({replies.samples(n)})" for r, n in relations)
         return system_turn(DialogueAct.KNOWLEDGE,
-                     phrase("knowledge_relations", objects=described, relations=rel_text), scores)
+                           phrase("knowledge_relations", objects=described, relations=rel_text),
+                           scores)
 
     def _on_bye(self, intent: Intent, utterance: Utterance, view) -> SystemTurn:
         self.finished = True
@@ -336,7 +339,7 @@ class DialoguePolicy(SpatialRequests):
                 turn = self._learn(check.name, pending.features, pending.view_meta,
                                    DialogueAct.LEARNED, "learned")
                 return system_turn(turn.act, phrase("kept_new_name", name=check.name,
-                                              known=check.suggestion), turn.objects)
+                                   known=check.suggestion), turn.objects)
             return system_turn(DialogueAct.ASK_NAME, phrase("ask_name_again"))
         if name == "wrong":
             return system_turn(DialogueAct.ASK_NAME, phrase("ask_name_again"))

@@ -45,7 +45,7 @@ class SpatialRequests:
         for wanted in (target, landmark):
             if wanted not in names:
                 return error("not_in_view", a_name=with_article(wanted),
-                              names=listing(with_article(n) for n in names))
+                             names=listing(with_article(n) for n in names))
             if names.count(wanted) > 1:
                 return error("ambiguous_pair", name=with_article(wanted))
         if target == landmark:
@@ -55,8 +55,10 @@ class SpatialRequests:
         vector = tuple(a - b for a, b in zip(t.centre, lm.centre))
         self._add_relation(relation, target, landmark, vector)
         self._described = None
-        return system_turn(DialogueAct.RELATION_LEARNED, phrase("relation_learned", relation=relation),
-                     [ObjectScore(target, t.score), ObjectScore(landmark, lm.score)], relation)
+        return system_turn(DialogueAct.RELATION_LEARNED,
+                           phrase("relation_learned", relation=relation),
+                           [ObjectScore(target, t.score), ObjectScore(landmark, lm.score)],
+                           relation)
 
     def _on_where_these(self, intent: Intent, utterance: Utterance, view) -> SystemTurn:
         seen = self._see(view)
@@ -101,7 +103,7 @@ class SpatialRequests:
         if not known:
             return system_turn(DialogueAct.UNKNOWN, phrase("all_unknown_pair"))
         return system_turn(DialogueAct.ASK_NAME,
-                     phrase("unknown_in_pair", known=listing(known)), scores)
+                           phrase("unknown_in_pair", known=listing(known)), scores)
 
     def _ask_relation(self, seen: list[SeenObject]) -> SystemTurn:
         names = [s.name for s in seen]
@@ -109,12 +111,13 @@ class SpatialRequests:
             text = phrase("seen_two", first=names[0], second=names[1])
         else:
             text = phrase("seen_many", names=listing(with_article(n) for n in names))
-        return system_turn(DialogueAct.ASK_RELATION, text, [ObjectScore(s.name, s.score) for s in seen])
+        return system_turn(DialogueAct.ASK_RELATION, text,
+                           [ObjectScore(s.name, s.score) for s in seen])
 
     def _describe(self, seen: list[SeenObject], focus: str | None) -> SystemTurn:
         if not self._relations.known:
             return system_turn(DialogueAct.ASK_RELATION, phrase("no_relations_yet"),
-                         [ObjectScore(s.name, s.score) for s in seen])
+                               [ObjectScore(s.name, s.score) for s in seen])
         centroids = [(s.name, s.centre) for s in seen]
         target, relation, landmark = self._relations.describe(centroids, focus=focus)
         by_name = {s.name: s for s in seen}
@@ -123,9 +126,10 @@ class SpatialRequests:
                                      tuple(a - b for a, b in zip(t.centre, lm.centre)))
         self._recognized = None
         return system_turn(DialogueAct.RELATION_DESCRIBED,
-                     phrase("relation_described", target=target, relation=relation,
-                            landmark=landmark),
-                     [ObjectScore(target, t.score), ObjectScore(landmark, lm.score)], relation)
+                           phrase("relation_described", target=target, relation=relation,
+                           landmark=landmark),
+                           [ObjectScore(target, t.score), ObjectScore(landmark, lm.score)],
+                           relation)
 
     def _add_relation(self, relation: str, target: str, landmark: str, vector) -> None:
         with stage_events(self._events, Stage.KNOWLEDGE, op="add_relation_sample",
