@@ -253,3 +253,18 @@ def test_settings_are_validated():
         DialogueSettings(confirm_below=1.5)
     with pytest.raises(ValueError):
         DialogueSettings(min_samples=0)
+
+
+def test_repairs_undo_this_sessions_sample_not_one_another_process_stored_since(tmp_path,
+                                                                                views):
+    db = tmp_path / "shared.sqlite3"
+    with KnowledgeStore(db) as mine, KnowledgeStore(db) as theirs:
+        policy = DialoguePolicy(mine)
+        other = DialoguePolicy(theirs)
+        say(policy, views, "book", "learn", object="gnome")
+        say(other, views, "box", "learn", object="box")          # another session, later
+        turn = say(policy, views, None, "relabel", object="book")
+        assert turn.act is Act.RELABELED
+        assert sorted((o.name, o.samples) for o in mine.objects()) == [("book", 1), ("box", 1)]
+        assert say(policy, views, None, "wrong").act is Act.UNLEARNED
+        assert [(o.name, o.samples) for o in theirs.objects()] == [("box", 1)]

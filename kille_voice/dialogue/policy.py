@@ -246,9 +246,10 @@ class DialoguePolicy(SpatialRequests):
         if not name:
             return not_understood()
         learned, self._learned = self._learned, None
-        if learned is not None and len(learned.ids) > 1:
-            # Several views of one presentation: store them under the new name first, then
-            # drop the old ones, so an interruption can leave a duplicate but never a loss.
+        if learned is not None:
+            # Exactly the views this session stored last (several for a presentation; never
+            # a sample another process learned since): store them under the new name first,
+            # then drop the old ones, so an interruption can leave a duplicate, never a loss.
             turn = self._learn(name, learned.features, learned.view_meta,
                                DialogueAct.RELABELED, "relabeled")
             with stage_events(self._events, Stage.KNOWLEDGE, op="unlearn",
