@@ -86,3 +86,22 @@ def test_noise_and_silence_are_not_heard_and_change_nothing(tmp_path, capsys, mo
                          "S: Sorry, I didn't catch that. Could you say it again?"]
     with KnowledgeStore(db) as store:
         assert [(o.name, o.samples) for o in store.objects()] == [("book", 1)]
+
+
+def test_a_spoken_turn_reports_audio_asr_nlu_and_dialogue_events(tmp_path):
+    from kille_voice.agent import Agent
+    from kille_voice.events import EventRecorder
+    from kille_voice.knowledge.store import KnowledgeStore
+
+    events = EventRecorder()
+    wav = FIXTURES / resolve("in-34b-what_do_you_know.wav", manifest())
+    with KnowledgeStore(tmp_path / "k.sqlite3") as store, \
+            Agent(store, engine_kind="sphinx", events=events) as agent:
+        [turn] = agent.handle_wav(wav)
+        assert agent.open_engine().name == "sphinx"
+    assert turn.text.startswith("I don't know anything yet")
+    assert events.kinds() == [("audio", "start"), ("audio", "end"), ("asr", "start"),
+                              ("asr", "end"), ("nlu", "start"), ("nlu", "end"),
+                              ("dialogue", "start"), ("dialogue", "end")]
+    asr_end = events.events[3].payload
+    assert asr_end["text"] == "what do you know" and asr_end["rejection"] is None
