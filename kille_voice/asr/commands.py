@@ -30,6 +30,7 @@ def register(groups) -> None:
 
     md.add_argument("name", nargs="?", default=DEFAULT_MODEL)
     md.add_argument("--dest", metavar="DIR", help="where to unpack (default models/)")
+    md.add_argument("--site", default=None, help="model site (default the official Vosk site)")
     md.set_defaults(func=models_download_command)
     mv = msub.add_parser("verify", help="check a Vosk model directory's layout")
     mv.add_argument("path", nargs="?", metavar="DIR",
@@ -110,7 +111,9 @@ def models_list_command(args) -> int:
 def models_download_command(args) -> int:
     from kille_voice.asr.models import download_model, verify_model
 
-    path = download_model(args.name, dest=args.dest)
+    from kille_voice.asr.models import MODEL_SITE
+
+    path = download_model(args.name, dest=args.dest, site=args.site or MODEL_SITE)
     for line in verify_model(path).lines():
         print(line)
     return 0
