@@ -27,6 +27,8 @@ def taught(tmp_path, views):
         for name in ("book", "box"):
             policy.respond(Intent("learn", {"object": name}), typed_utterance(f"this is a {name}"),
                            views[name])
+        # A turn that stores nothing, so a "no" now has nothing to take back.
+        policy.respond(Intent("knowledge"), typed_utterance("what do you know"), None)
         yield policy, store
 
 

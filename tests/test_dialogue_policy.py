@@ -268,3 +268,13 @@ def test_repairs_undo_this_sessions_sample_not_one_another_process_stored_since(
         assert sorted((o.name, o.samples) for o in mine.objects()) == [("book", 1), ("box", 1)]
         assert say(policy, views, None, "wrong").act is Act.UNLEARNED
         assert [(o.name, o.samples) for o in theirs.objects()] == [("box", 1)]
+
+
+def test_no_right_after_learning_takes_the_sample_back(store, views):
+    policy = DialoguePolicy(store)
+    say(policy, views, "box", "learn", object="boss")
+    turn = say(policy, views, "box", "deny")
+    assert (turn.act, turn.text) == (Act.UNLEARNED,
+                                     "Ok, sorry. I forgot about it. What is it called?")
+    assert store.objects() == []
+    assert say(policy, views, "box", "deny").act is Act.ERROR     # nothing left to deny

@@ -52,6 +52,10 @@ class _Learned:
     view_meta: dict
 
 
+# Turns after which "no" means "what you just stored is wrong".
+_STORING_ACTS = (DialogueAct.LEARNED, DialogueAct.REINFORCED, DialogueAct.RELABELED)
+
+
 class DialoguePolicy(SpatialRequests):
     """Decides the system's turn; the only component that changes the store in a dialogue.
 
@@ -79,6 +83,7 @@ class DialoguePolicy(SpatialRequests):
         self._learned: _Learned | None = None
         self._presentation: list = []
         self._rejection: str | None = None
+        self._last_act: DialogueAct | None = None
         self.finished = False
 
     # ------------------------------------------------------------------ entry points
@@ -111,6 +116,7 @@ class DialoguePolicy(SpatialRequests):
                 # error's own sentence is the honest answer; nothing was half-done.
                 turn = system_turn(DialogueAct.ERROR, str(exc))
             end.update(act=turn.act.value, text=turn.text)
+        self._last_act = turn.act
         return turn
 
     def notice(self, view) -> SystemTurn | None:
@@ -214,6 +220,12 @@ class DialoguePolicy(SpatialRequests):
                            "reinforced")
 
     def _on_deny(self, intent: Intent, utterance: Utterance, view) -> SystemTurn:
+        if self._last_act in _STORING_ACTS and self._learned is not None:
+            # "Ok, I learned boss." - "No.": take it back, as "that is not what I said".
+            turn = self._on_wrong(intent, utterance, view)
+            if turn.act is DialogueAct.UNLEARNED:
+                return system_turn(turn.act, phrase("unlearned_ask"), turn.objects)
+            return turn
         if self._recognized is not None:
             self._recognized = None
             return system_turn(DialogueAct.ASK_NAME, phrase("ask_name_after_no"))

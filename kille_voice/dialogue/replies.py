@@ -20,6 +20,7 @@ REPLIES: dict[str, str] = {
     "unknown": "I don't know what this is.",
     "reinforced": "Ok, I learned {name}.",
     "unlearned": "Ok, sorry. I forgot about it.",
+    "unlearned_ask": "Ok, sorry. I forgot about it. What is it called?",
     "forgot": "Ok, I forgot all {names}.",
     "relabeled": "Ok, I learned {name}.",
     "renamed": "Ok, from now on I call the {old} {a_name}.",
