@@ -176,6 +176,9 @@ def objects_section(data: dict, out: Path) -> str:
                                       + r[1 + len(acc_keys):] for r in summary_rows]), ""]
     for fig in figures:
         md += [f"![{fig.stem}]({fig.name})", ""]
+    md += ["Correct–next exactly 0 (no bar, a flat line) means nothing matched at all: "
+           "kille-voice then says it does not know, where the thesis's algorithm always "
+           "names its best match.", ""]
     for label in labels:
         md += [f"### Correct–next per object: {label}", "",
                md_table(["object"] + conditions + ["mean"],
