@@ -59,6 +59,7 @@ header h1 { font-size: 1.3em; margin: 0; }
 #hearing { color: #ffd479; font-weight: bold; }
 main { display: grid; grid-template-columns: minmax(320px, 660px) 1fr 340px; gap: 1em;
        padding: 1em; }
+@media (max-width: 1100px) { main { grid-template-columns: 1fr; } }
 section { background: #fff; border-radius: 6px; padding: .6em 1em;
           box-shadow: 0 1px 3px rgba(0,0,0,.15); min-width: 0; }
 h2 { font-size: 1em; margin: .3em 0 .5em; color: #27384a; }
