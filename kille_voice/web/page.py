@@ -79,7 +79,7 @@ h2 { font-size: 1em; margin: .3em 0 .5em; color: #27384a; }
 #say { display: flex; gap: .5em; margin-top: .8em; }
 #say input { flex: 1; padding: .4em; }
 #objects { columns: 2; padding-left: 1.2em; }
-#plot { width: 100%; background: #fafafa; border: 1px solid #ddd; }
+#plot { width: 100%; max-width: 420px; background: #fafafa; border: 1px solid #ddd; }
 #legend { list-style: none; padding: 0; display: flex; flex-wrap: wrap; gap: .8em; }
 .swatch { display: inline-block; width: .8em; height: .8em; border-radius: 50%;
           margin-right: .3em; }
