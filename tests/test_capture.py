@@ -209,3 +209,44 @@ def test_push_to_talk_recorder_delivers_what_was_said_while_talking(speech):
     seconds = len(segments[0].samples) / rate
     assert abs(seconds - (len(parts[0]) / rate + 0.2)) < 0.1
     assert abs(segments[0].start_s - 0.9) < 0.05
+
+
+FIXTURES = capture.__file__.rsplit("/kille_voice/", 1)[0] + "/audio_fixtures"
+
+
+def _manifest():
+    import json
+    from pathlib import Path
+
+    return json.loads((Path(FIXTURES) / "manifest.json").read_text())
+
+
+def test_every_spoken_fixture_is_one_utterance_and_steady_noise_is_none():
+    # audio_fixtures/: several voices, rates, formats (8-bit, 22 kHz, stereo...) and noise
+    # down to 12 dB SNR, played block by block at each file's own rate like a microphone.
+    counts = {}
+    for row in _manifest():
+        found = list(utterances(WavPlayback(f"{FIXTURES}/{row['file']}", block_ms=20)))
+        counts[row["file"]] = len(found)
+        if row["kind"] in ("in_grammar", "off_grammar"):
+            assert len(found) == 1, (row["file"], row["snr_db"], len(found))
+    for steady in ("noise-noise-white.wav", "noise-noise-pink.wav", "noise-hum-50hz.wav",
+                   "noise-silence.wav"):
+        assert counts[steady] == 0, steady
+
+
+def test_an_endpointed_fixture_is_heard_as_the_whole_file_is():
+    from kille_voice.asr.engine import open_engine
+    from kille_voice.asr.grammar import Grammar
+    from kille_voice.audio.wavio import read_wav
+
+    rows = [r for r in _manifest() if r["kind"] == "in_grammar" and r["snr_db"] is None][:3]
+    heard = []
+    with open_engine("sphinx", grammar=Grammar.load()) as engine:
+        for row in rows:
+            path = f"{FIXTURES}/{row['file']}"
+            (segment,) = utterances(WavPlayback(path, block_ms=20))
+            whole = engine.transcribe(read_wav(path)).text
+            assert engine.transcribe(segment.pcm16k()).text == whole, row["file"]
+            heard.append(whole)
+    assert any(heard), "the recogniser heard none of the clean fixtures"

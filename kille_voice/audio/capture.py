@@ -190,12 +190,12 @@ class EndpointerSettings:
     ``floor_window_s`` (minimum statistics): a frame is speech when it is ``margin_db``
     louder than the floor and louder than ``min_dbfs``. Steady noise that switches on (a
     fan, a hum) first looks loud, but the floor catches up within the window, and a stretch
-    whose voiced frames hardly vary in loudness (``min_variation_db``) is not speech:
-    syllables make speech rise and fall by 10 dB and more.
+    whose loudness hardly varies (``min_variation_db`` between its 10th and 90th percentile
+    frame) is not speech: syllables make speech rise and fall by 10 dB and more.
     """
 
     frame_ms: int = 30
-    margin_db: float = 12.0
+    margin_db: float = 9.0
     min_dbfs: float = -50.0
     start_ms: int = 90            # this much speech in a row opens an utterance
     end_silence_ms: int = 600     # this much non-speech closes it
@@ -203,7 +203,7 @@ class EndpointerSettings:
     min_speech_ms: int = 200      # shorter voiced stretches are clicks and coughs
     max_utterance_s: float = 15.0
     floor_window_s: float = 1.5
-    min_variation_db: float = 3.0
+    min_variation_db: float = 6.0
 
     def __post_init__(self) -> None:
         if not 0.2 <= self.floor_window_s <= 30:
@@ -253,7 +253,8 @@ class VoiceActivityEndpointer:
         self._floor_db: float | None = None
         self._recent: deque[float] = deque(
             maxlen=max(2, int(settings.floor_window_s * 1000 / settings.frame_ms)))
-        self._voiced_energy: list[float] = []
+        self._energies: list[float] = []     # every frame of the utterance, from its onset
+        self._run_energy: deque[float] = deque(maxlen=max(1, settings.start_ms // settings.frame_ms))
         self._history: deque[np.ndarray] = deque(
             maxlen=max(1, settings.pre_roll_ms // settings.frame_ms))
         self._speech: list[np.ndarray] = []
@@ -304,20 +305,26 @@ class VoiceActivityEndpointer:
         if not self._in_speech:
             self._history.append(frame)
             self._run = self._run + 1 if voiced else 0
+            if voiced:
+                self._run_energy.append(energy)
+            else:
+                self._run_energy.clear()
             if self._run >= start_frames:
                 self._in_speech = True
                 self._speech = list(self._history)
                 self._start_frame = index - len(self._history) + 1
                 self._voiced = self._run
-                self._voiced_energy = []
+                self._energies = list(self._run_energy)
+                self._last_voiced_energy = len(self._energies)
                 self._silence = 0
                 self._last_voiced_frame = index
                 self._history.clear()
             return None
         self._speech.append(frame)
+        self._energies.append(energy)
         if voiced:
             self._voiced += 1
-            self._voiced_energy.append(energy)
+            self._last_voiced_energy = len(self._energies)
             self._silence = 0
             self._last_voiced_frame = index
         else:
@@ -332,7 +339,9 @@ class VoiceActivityEndpointer:
         frames, voiced = self._speech, self._voiced
         start, last = self._start_frame, self._last_voiced_frame
         self._speech, self._in_speech, self._run, self._silence, self._voiced = [], False, 0, 0, 0
-        steady = len(self._voiced_energy) > 2 and np.std(self._voiced_energy) < s.min_variation_db
+        spoken = self._energies[:self._last_voiced_energy]
+        steady = len(spoken) > 2 and float(
+            np.percentile(spoken, 90) - np.percentile(spoken, 10)) < s.min_variation_db
         if voiced * s.frame_ms < s.min_speech_ms or steady:
             return None
         # Keep a little of the closing silence: recognisers want to hear the word end.
