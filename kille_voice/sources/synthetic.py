@@ -133,7 +133,7 @@ def _colour(rng: np.random.Generator, base_hue: float) -> tuple[int, int, int]:
     return tuple(int(c) for c in cv2.cvtColor(hsv, cv2.COLOR_HSV2BGR)[0, 0])
 
 
-@lru_cache(maxsize=2048)
+@lru_cache(maxsize=256)
 def texture(key: str, width: int, height: int, density: float = 1.0) -> np.ndarray:
     """A rich, distinctive texture seeded by ``key``: shapes, strokes and lettering.
 
@@ -230,7 +230,7 @@ def _atlas(keys_sizes: list[tuple[str, int, int]]):
     return atlas, offsets
 
 
-@lru_cache(maxsize=512)
+@lru_cache(maxsize=128)
 def _object_atlas(name: str, shape: str, size_mm: tuple[float, float, float]):
     w, h, d = size_mm
     px = TEXTURE_PX_PER_MM
