@@ -87,6 +87,7 @@ def write_ros2(path, frames, **kw):
 
 
 def _read_all(path, **kw):
+    kw.setdefault("realtime", False)
     with RosbagSource(path, **kw) as source:
         frames = []
         while (frame := source.read()) is not None:
@@ -156,3 +157,16 @@ def test_bag_without_depth_names_its_topics(tmp_path, scenes):
         RosbagSource(path).__enter__()
     with pytest.raises(FrameError, match="no topic /kinect/depth"):
         RosbagSource(path, depth_topic="/kinect/depth").__enter__()
+
+
+def test_played_in_real_time_a_slow_reader_gets_the_frame_of_the_moment(tmp_path, scenes):
+    import time
+
+    bag = write_ros1(tmp_path / "rt.bag", scenes, depth_metres=False)   # frames 0.1 s apart
+    with RosbagSource(bag) as source:                                   # realtime by default
+        first = source.read()
+        time.sleep(0.35)                       # a live loop that looks less often
+        second = source.read()
+        assert source.read() is None
+    assert np.array_equal(first.rgb, scenes[0].rgb)
+    assert np.array_equal(second.rgb, scenes[2].rgb)                    # frame 1 was skipped

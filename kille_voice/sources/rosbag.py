@@ -36,11 +36,17 @@ _COLOUR_CODES = {
 
 
 class RosbagSource:
-    """A camera source over a recorded bag; ``read`` returns None after the last frame."""
+    """A camera source over a recorded bag; ``read`` returns None after the last frame.
+
+    ``realtime`` (the default, as for a camera) plays the bag at its recorded speed: a reader
+    that asks more slowly than the recording runs (the live agent looks a few times a
+    second) gets the frame of the moment, frames already past are skipped. Without it every
+    frame is returned in turn, as fast as asked (tests, batch learning).
+    """
 
     def __init__(self, path: str | Path, color_topic: str | None = None,
                  depth_topic: str | None = None, max_skew_s: float = 0.05,
-                 realtime: bool = False):
+                 realtime: bool = True):
         if max_skew_s <= 0:
             raise ValueError("max_skew_s must be positive")
         self.path = Path(path)
@@ -149,19 +155,22 @@ class RosbagSource:
         if self._pairs is None:
             raise FrameError(f"The bag {self.path} is not open.")
         frame = next(self._pairs, None)
-        if frame is not None and self.realtime:
-            self._pace(frame.timestamp)
-        return frame
-
-    def _pace(self, stamp: float) -> None:
-        """Sleep so frames come out at the speed they were recorded."""
+        if frame is None or not self.realtime:
+            return frame
         now = time.monotonic()
         if self._clock is None:
-            self._clock = (now, stamp)
-            return
-        due = self._clock[0] + (stamp - self._clock[1])
+            self._clock = (now, frame.timestamp)
+            return frame
+        due = self._clock[0] + (frame.timestamp - self._clock[1])
+        while due < now - 0.05:                      # already past: take a later one
+            later = next(self._pairs, None)
+            if later is None:
+                return frame                         # the last frame of the bag
+            frame = later
+            due = self._clock[0] + (frame.timestamp - self._clock[1])
         if due > now:
             time.sleep(min(due - now, 1.0))
+        return frame
 
 
 def _image_array(msg, topic: str, channels: int, dtype) -> np.ndarray:
