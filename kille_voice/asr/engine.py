@@ -15,7 +15,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 
 from kille_voice import config
-from kille_voice.audio.wavio import TARGET_RATE, is_silent
+from kille_voice.audio.wavio import TARGET_RATE, is_silent, periodic_seconds
 from kille_voice.errors import AudioError, ModelError
 from kille_voice.messages import Utterance
 
@@ -26,6 +26,8 @@ SILENCE = "silence"                  # nothing loud enough: "I didn't hear anyth
 NOT_IN_GRAMMAR = "not_in_grammar"    # heard words, but not a sentence of the grammar
 LOW_CONFIDENCE = "low_confidence"    # a sentence, but the engine was too unsure of it
 NOTHING_RECOGNISED = "nothing"       # the engine returned no words
+NO_SPEECH = "no_speech"              # loud, but no voiced (pitched) frames: noise, a cough
+MIN_VOICED_SECONDS = 0.1             # the shortest fixture word has 0.16 s of voicing
 
 
 @runtime_checkable
@@ -71,6 +73,7 @@ class EngineBase:
         self.grammar = grammar
         self.last_rejection: str | None = None
         self.unusable_words: list[str] = []   # grammar words this engine cannot hear
+        self.voicing_gate = True                 # reject unvoiced sound before decoding
         self._buffer: list[np.ndarray] = []
         self._streaming = False
 
@@ -130,10 +133,21 @@ class EngineBase:
 
     def transcribe(self, pcm16k: np.ndarray) -> Utterance:
         pcm = as_pcm16(pcm16k)
+        gated = self.gate(pcm)
+        return gated if gated is not None else self._decode(pcm)
+
+    def gate(self, pcm: np.ndarray) -> Utterance | None:
+        """The rejection of audio with nothing to recognise, before any decoding: silence,
+        and (with a grammar) sound without voicing, which a grammar would force onto a
+        command. None when the audio should be decoded."""
         seconds = len(pcm) / TARGET_RATE
         if is_silent(pcm):
             return self.silent_utterance(seconds)
-        return self._decode(pcm)
+        if (self.voicing_gate and self.grammar is not None
+                and periodic_seconds(pcm) < MIN_VOICED_SECONDS):
+            self.last_rejection = NO_SPEECH
+            return Utterance(text="", confidence=0.0, engine=self.name, seconds=seconds)
+        return None
 
     def set_grammar(self, grammar) -> list[str]:
         """Switch to a new grammar (e.g. one grown by a taught name); returns unusable words."""

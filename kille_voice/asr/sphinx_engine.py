@@ -49,6 +49,7 @@ class SphinxSettings:
     confidence_scale: float = 2.0
     min_confidence: float = 0.5    # calibrated on audio_fixtures (bench asr reports it)
     espeak_variants: bool = True   # add espeak-ng pronunciations of grammar words as variants
+    voicing_gate: bool = True      # reject sound without voiced frames before decoding
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.pad_seconds <= 2.0:
@@ -69,6 +70,7 @@ class SphinxEngine(EngineBase):
     def __init__(self, grammar=None, settings: SphinxSettings = SphinxSettings()):
         super().__init__(grammar=None)
         self.settings = settings
+        self.voicing_gate = settings.voicing_gate
         self.last_scores: dict[str, float] = {}
         try:
             import pocketsphinx

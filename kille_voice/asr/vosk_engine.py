@@ -180,13 +180,10 @@ class VoskEngine(EngineBase):
         return " ".join(x for x in (done, partial) if x)
 
     def _stream_finish(self, pcm: np.ndarray) -> Utterance:
-        from kille_voice.audio.wavio import is_silent
-
         results = self._segments + [json.loads(self._recognizer.FinalResult())]
         self._segments = []
-        if is_silent(pcm):
-            return self.silent_utterance(len(pcm) / TARGET_RATE)
-        return self._judge(results, len(pcm) / TARGET_RATE)
+        gated = self.gate(pcm)
+        return gated if gated is not None else self._judge(results, len(pcm) / TARGET_RATE)
 
     def close(self) -> None:
         # Vosk frees its C objects in __del__; dropping the references lets that happen now.

@@ -215,3 +215,30 @@ def is_silent(pcm: np.ndarray, threshold_dbfs: float = -40.0, min_voiced_s: floa
 
 
 NOTHING_HEARD = "I didn't hear anything."
+
+
+def periodic_seconds(pcm: np.ndarray, rate: int = TARGET_RATE, min_dbfs: float = -45.0,
+                     threshold: float = 0.6) -> float:
+    """Seconds of loud frames with a pitch-like periodicity (70-400 Hz): voiced speech.
+
+    Noise, clicks, hum and coughs have loud frames but hardly any voiced ones, and speech
+    always has some; a recogniser forced onto a grammar would otherwise turn them into a
+    command. (Whispering has no voicing either, and is rejected too.)
+    """
+    frame, hop = 512, 256
+    x = pcm.astype(np.float64) / 32768.0
+    if len(x) < frame:
+        return 0.0
+    n = 1 + (len(x) - frame) // hop
+    window = np.hanning(frame)
+    frames = x[np.arange(frame)[None, :] + hop * np.arange(n)[:, None]]
+    frames = (frames - frames.mean(axis=1, keepdims=True)) * window
+    loud = 10.0 * np.log10(np.mean(frames ** 2, axis=1) + 1e-12) > min_dbfs
+    lo, hi = rate // 400, rate // 70
+    power = np.abs(np.fft.rfft(frames, 2 * frame)) ** 2
+    ac = np.fft.irfft(power)[:, :hi]
+    # divide out the window's own autocorrelation, which decays with the lag
+    window_ac = np.correlate(window, window, "full")[frame - 1:frame - 1 + hi]
+    ac = ac[:, lo:hi] / np.maximum(ac[:, :1], 1e-12) / (window_ac[lo:hi] / window_ac[0])
+    voiced = loud & (ac.max(axis=1) > threshold)
+    return float(np.count_nonzero(voiced)) * hop / rate

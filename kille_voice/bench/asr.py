@@ -52,7 +52,7 @@ def open_bench_engine(kind: str, grammar, vosk_model=None):
         return SphinxEngine(grammar), None
     if kind == "sphinx-plain":
         plain = replace(SphinxSettings(), pad_seconds=0.0, topn=4, phone_loop=False,
-                        espeak_variants=False)
+                        espeak_variants=False, voicing_gate=False)
         return SphinxEngine(grammar, plain), None
     if kind == "vosk":
         try:
@@ -79,6 +79,7 @@ def bench_engine(engine, grammar, rows: list[dict], directory: Path) -> dict:
                                   "intent_varied")}
     accepted = {"non_speech": [0, 0], "off_grammar": [0, 0]}
     rejected_in_grammar = 0
+    by_voice: dict[str, list[int]] = {}
     decode_s = audio_s = cpu_s = 0.0
     errors = []
     for row in rows:
@@ -110,6 +111,9 @@ def bench_engine(engine, grammar, rows: list[dict], directory: Path) -> dict:
             if applies:
                 counts[key][0] += same_words if key == "sentence" else same_intent
                 counts[key][1] += 1
+        tally = by_voice.setdefault(str(row.get("voice")), [0, 0])
+        tally[0] += same_intent
+        tally[1] += 1
         if not same_intent:
             errors.append({"file": row["file"], "expected": row["text"], "heard": text})
     result = {
@@ -121,6 +125,7 @@ def bench_engine(engine, grammar, rows: list[dict], directory: Path) -> dict:
         "intent_slot_accuracy_noisy": _ratio(*counts["intent_noisy"]),
         "intent_slot_accuracy_clean": _ratio(*counts["intent_clean"]),
         "intent_slot_accuracy_varied": _ratio(*counts["intent_varied"]),
+        "intent_slot_accuracy_by_voice": {v: _ratio(*c) for v, c in sorted(by_voice.items())},
         "in_grammar_rejected": rejected_in_grammar,
         "non_speech_accepted": accepted["non_speech"][0],
         "non_speech_files": accepted["non_speech"][1],
@@ -136,7 +141,8 @@ def bench_engine(engine, grammar, rows: list[dict], directory: Path) -> dict:
     if settings is not None and hasattr(settings, "min_confidence"):
         result["reject_threshold"] = {k: v for k, v in vars(settings).items()
                                       if k in ("min_confidence", "confidence_centre",
-                                               "confidence_scale", "phone_loop")}
+                                               "confidence_scale", "phone_loop",
+                                               "voicing_gate")}
     result["goals_met"] = {
         "intent_slot_accuracy_noisy": (result["intent_slot_accuracy_noisy"] or 0)
         >= GOALS["intent_slot_accuracy_noisy"],

@@ -1,0 +1,151 @@
+"""Real PocketSphinx on real audio: grammar sentences recognised, noise and off-grammar speech
+rejected, streaming, free vocabulary, and a taught word the dictionary lacks."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from kille_voice.asr.engine import (LOW_CONFIDENCE, NO_SPEECH, NOT_IN_GRAMMAR,
+                                    NOTHING_RECOGNISED, SILENCE, open_engine)
+from kille_voice.asr.grammar import Grammar
+from kille_voice.asr.sphinx_engine import SphinxEngine, SphinxSettings
+from kille_voice.audio.wavio import read_wav
+from kille_voice.errors import AudioError
+from kille_voice.tts.wav_sink import render_speech
+
+FIXTURES = Path(__file__).resolve().parent.parent / "audio_fixtures"
+MANIFEST = {r["file"]: r for r in json.loads((FIXTURES / "manifest.json").read_text())}
+
+
+def take(text: str, which: int = 0) -> str:
+    """The file name of a fixture by its sentence (names are truncated, texts are not)."""
+    return [n for n, r in MANIFEST.items() if r["text"] == text][which]
+
+
+# A sample across intents, voices, noise and formats (kept small: the suite must be quick).
+RECOGNISED = [take("what is this"), take("this is a book", 1),
+              take("when i said shoe i meant shoebox", 1),
+              take("the bottle is to the left of the book"), take("what do you know", 1),
+              take("i did not say that"), take("forget everything about the gnome")]
+NON_SPEECH = ["noise-noise-white.wav", "noise-noise-pink.wav", "noise-cough-1.wav",
+              "noise-clicks.wav", "noise-hum-50hz.wav", "noise-tone-beeps.wav",
+              "noise-music-melody.wav", "noise-music-chord.wav"]
+
+
+@pytest.fixture(scope="module")
+def grammar():
+    return Grammar.load()
+
+
+@pytest.fixture(scope="module")
+def engine(grammar):
+    with SphinxEngine(grammar) as e:
+        yield e
+
+
+def test_describes_engine_and_grammar(engine):
+    text = engine.describe()
+    assert "PocketSphinx" in text and "kille.jsgf" in text and "13 objects" in text
+
+
+@pytest.mark.parametrize("name", RECOGNISED)
+def test_grammar_sentences_give_the_right_intent_and_slots(engine, grammar, name):
+    row = MANIFEST[name]
+    utterance = engine.transcribe(read_wav(FIXTURES / name))
+    intent = grammar.match(utterance.text)
+    assert intent is not None, (name, utterance.text, engine.last_rejection)
+    assert (intent.name, dict(intent.slots)) == (row["intent"], row["slots"])
+    assert utterance.in_grammar and utterance.engine == "sphinx"
+    assert 0.5 <= utterance.confidence <= 1.0
+    assert [w.text for w in utterance.words] == utterance.text.split()
+
+
+@pytest.mark.parametrize("name", NON_SPEECH)
+def test_non_speech_is_rejected(engine, name):
+    utterance = engine.transcribe(read_wav(FIXTURES / name))
+    assert utterance.text == "" and not utterance.in_grammar
+    assert engine.last_rejection in (NO_SPEECH, NOTHING_RECOGNISED, NOT_IN_GRAMMAR,
+                                     LOW_CONFIDENCE)
+
+
+def test_unvoiced_noise_is_stopped_before_decoding(engine):
+    engine.transcribe(read_wav(FIXTURES / "noise-noise-white.wav"))
+    assert engine.last_rejection == NO_SPEECH
+
+
+def test_results_do_not_depend_on_what_was_heard_before(grammar):
+    pcm = read_wav(FIXTURES / take("the shoe is behind the car"))
+    with SphinxEngine(grammar) as e:
+        first = e.transcribe(pcm)
+        for name in NON_SPEECH[:3] + [take("where are these", 1)]:
+            e.transcribe(read_wav(FIXTURES / name))
+        again = e.transcribe(pcm)
+    assert again.text == first.text == "the shoe is behind the car"
+
+
+def test_silence_is_nothing_heard(engine):
+    utterance = engine.transcribe(read_wav(FIXTURES / "noise-silence.wav"))
+    assert utterance.text == "" and engine.last_rejection == SILENCE
+    assert engine.transcribe(np.zeros(0, np.int16)).text == ""
+
+
+def test_off_grammar_speech_is_mostly_rejected(engine):
+    off = [n for n, r in MANIFEST.items() if r["kind"] == "off_grammar"]
+    accepted = [n for n in off if engine.transcribe(read_wav(FIXTURES / n)).text]
+    assert len(accepted) <= 2, accepted
+
+
+def test_without_the_phone_loop_gate_off_grammar_speech_gets_through(grammar):
+    # The gate is what rejects these: the same decoder without it forces them onto commands.
+    off = [n for n, r in MANIFEST.items() if r["kind"] == "off_grammar"]
+    with SphinxEngine(grammar, SphinxSettings(phone_loop=False)) as plain:
+        accepted = [n for n in off if plain.transcribe(read_wav(FIXTURES / n)).text]
+    assert len(accepted) >= 3
+
+
+def test_streaming_gives_partials_and_the_same_final_result(engine):
+    pcm = read_wav(FIXTURES / take("the bottle is to the left of the book"))
+    engine.start()
+    partials = [engine.feed(pcm[i:i + 1600]) for i in range(0, len(pcm), 1600)]
+    final = engine.finish()
+    assert final.text == engine.transcribe(pcm).text == "the bottle is to the left of the book"
+    assert any(p for p in partials) and partials[-1].split()[:2] == ["the", "bottle"]
+
+
+def test_streaming_misuse_and_bad_audio(engine):
+    with pytest.raises(AudioError, match="before start"):
+        engine.feed(np.zeros(160, np.int16))
+    with pytest.raises(AudioError, match="int16"):
+        engine.transcribe(np.zeros(160, np.float32))
+
+
+def test_a_taught_word_missing_from_the_dictionary_becomes_speakable(grammar, tmp_path):
+    with SphinxEngine(grammar) as e:
+        assert e._decoder.lookup_word("blicket") is None
+        wav = render_speech("where is the blicket", tmp_path / "b.wav", words_per_minute=150)
+        pcm = read_wav(wav)
+        assert "blicket" not in e.transcribe(pcm).text
+        assert e.set_grammar(grammar.with_vocabulary(objects=["blicket"])) == []
+        assert e._decoder.lookup_word("blicket") is not None
+        heard = e.transcribe(pcm)
+    assert heard.text == "where is the blicket", (heard, e.last_rejection)
+    assert e.grammar.match(heard.text).slots == {"object": "blicket"}
+
+
+def test_free_vocabulary_mode_hears_sentences_outside_the_grammar(tmp_path):
+    with open_engine("sphinx", grammar=None) as e:
+        assert e.grammar_name == "free" and "free vocabulary" in e.describe()
+        wav = render_speech("please open the door", tmp_path / "d.wav", words_per_minute=140)
+        utterance = e.transcribe(read_wav(wav))
+    assert "door" in utterance.text.split() and not utterance.in_grammar
+
+
+def test_settings_are_validated():
+    with pytest.raises(ValueError):
+        SphinxSettings(min_confidence=2.0)
+    with pytest.raises(ValueError):
+        SphinxSettings(topn=0)
