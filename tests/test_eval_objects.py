@@ -42,6 +42,13 @@ def test_baseline_learns_cumulatively_and_recognises_every_object(baseline):
     assert data["goal"] == {"target": 12, "correct": 12, "met": True}
     # on textured objects shown as they were taught the thesis algorithm also gets them
     assert data["baseline_accuracy"] == 1.0
+    # the verdicts: kille-voice names them (above its calibrated threshold); the thesis's
+    # algorithm always names its best match, so its verdicts are its accuracy
+    assert data["answered_accuracy"] == 1.0
+    assert data["baseline_answered_accuracy"] == data["baseline_accuracy"]
+    answers = baseline.results["kille-voice"].answers
+    assert set(answers) == set(baseline.conditions)
+    assert all(a == OBJECTS for a in answers.values())
 
 
 def test_correct_next_in_the_output_is_the_measure_of_the_matrix_rows(baseline):

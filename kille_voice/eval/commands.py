@@ -6,7 +6,6 @@ import json
 import sys
 import tempfile
 from contextlib import contextmanager
-from pathlib import Path
 from typing import Any, Iterator
 
 PROTOCOL_CHOICES = ("baseline", "rotation", "category")
@@ -177,7 +176,7 @@ def format_objects(data: dict) -> str:
                        + f"{mean:9.3f}")
         out.append("")
     extra = [k for k in next(iter(per.values())) if k.endswith("_accuracy")
-             and k not in ("baseline_accuracy",)]
+             and k not in ("baseline_accuracy", "answered_accuracy")]
     header = (f"{CONDITION_TITLE[protocol]:<10}" + f"{data['recogniser']:>14}"
               + f"{data['baseline_recogniser']:>14}"
               + "".join(f"{k[:-9].replace('_', '-'):>20}" for k in extra)
@@ -194,8 +193,11 @@ def format_objects(data: dict) -> str:
                f"({data['accuracy']:.1%}); {data['baseline_recogniser']} "
                f"{data['baseline_correct']}/{data['total']} ({data['baseline_accuracy']:.1%})"
                + "".join(f"; {k[:-9].replace('_', '-')} {data[k]:.1%}"
-                         for k in data if k.endswith("_accuracy")
+                         for k in data if k.endswith("_accuracy") and "answered" not in k
                          and k not in ("accuracy", "baseline_accuracy")))
+    out.append(f"Verdict right (the name it would say; below its threshold it says it does not "
+               f"know): {data['recogniser']} {data['answered_accuracy']:.1%}, "
+               f"{data['baseline_recogniser']} {data['baseline_answered_accuracy']:.1%}")
     goal = data.get("goal")
     if goal and protocol == "rotation":
         angles = ", ".join(f"{a}" for a in goal["angles"])
@@ -205,7 +207,8 @@ def format_objects(data: dict) -> str:
                    f"{data['baseline_recogniser']} {goal['baseline_accuracy']:.1%}"
                    + "".join(f", {k[:-9].replace('_', '-')} {goal[k]:.1%}"
                              for k in goal if k.endswith("_accuracy")
-                             and k not in ("accuracy", "baseline_accuracy")))
+                             and k not in ("accuracy", "baseline_accuracy", "answered_accuracy"))
+                   + f"; {data['recogniser']} verdict right {goal['answered_accuracy']:.1%}")
     elif goal:
         out.append(f"Goal: {goal['target']} of {goal['target']} correct: {goal['correct']} "
                    f"({'met' if goal['met'] else 'not met'})")

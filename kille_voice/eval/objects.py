@@ -9,7 +9,7 @@ recognition was right. The same two functions compute the thesis's own published
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Mapping, Sequence
 
 import numpy as np
@@ -152,13 +152,14 @@ class ThesisRecogniser:
     def samples(self) -> int:
         return len(self._samples)
 
-    def scores(self, observation: Observation) -> dict[str, float]:
+    def recognise(self, observation: Observation):
+        from kille_voice.messages import Recognition
         from kille_voice.perception.match import ThesisMatcher
         if not self._samples:
-            return {}
+            return Recognition(ranked=(), verdict="unknown")
         if self._matcher is None:
             self._matcher = ThesisMatcher().fit(self._samples)
-        return _scores(self._matcher.predict(observation.features))
+        return self._matcher.predict(observation.features)
 
 
 # --- protocols ----------------------------------------------------------------------------
@@ -174,6 +175,15 @@ class RecogniserResult:
     label: str
     matrices: Mapping[str, ScoreMatrix]
     samples: int                        # samples it had stored at the end
+    # per condition, the recogniser's verdict for each shown object: a name, or None for
+    # "unknown" (ObjectMatcher's calibrated threshold; the thesis's algorithm always answers)
+    answers: Mapping[str, tuple] = field(default_factory=dict)
+
+    def answered_correctly(self, conditions: Sequence[str]) -> float:
+        """Share of views where the recogniser's verdict named the right object."""
+        pairs = [(a, s) for c in conditions
+                 for a, s in zip(self.answers.get(c, ()), self.matrices[c].shown)]
+        return sum(a == s for a, s in pairs) / len(pairs) if pairs else 0.0
 
     def correct(self, conditions: Sequence[str]) -> tuple[int, int]:
         hits = sum(self.matrices[c].correct_count() for c in conditions)
@@ -240,6 +250,9 @@ class ProtocolResult:
             "baseline_correct": baseline.correct(self.scored)[0],
             "correct_next": primary.mean_correct_next(self.scored),
             "baseline_correct_next": baseline.mean_correct_next(self.scored),
+            # the verdict (a name or "I don't know") was the right name
+            "answered_accuracy": primary.answered_correctly(self.scored),
+            "baseline_answered_accuracy": baseline.answered_correctly(self.scored),
         }
         for r in others:
             out[f"{r.label.replace('-', '_')}_accuracy"] = r.accuracy(self.scored)
@@ -248,7 +261,8 @@ class ProtocolResult:
         for c in self.conditions:
             entry = {"accuracy": primary.accuracy([c]), "baseline_accuracy": baseline.accuracy([c]),
                      "correct_next": primary.mean_correct_next([c]),
-                     "baseline_correct_next": baseline.mean_correct_next([c])}
+                     "baseline_correct_next": baseline.mean_correct_next([c]),
+                     "answered_accuracy": primary.answered_correctly([c])}
             for r in others:
                 entry[f"{r.label.replace('-', '_')}_accuracy"] = r.accuracy([c])
             per[self.condition_key(c)] = entry
@@ -259,6 +273,7 @@ class ProtocolResult:
             out["goal"] = {"angles": list(GOAL_ANGLES), "target": ROTATION_GOAL,
                            "accuracy": primary.accuracy(goal),
                            "baseline_accuracy": baseline.accuracy(goal),
+                           "answered_accuracy": primary.answered_correctly(goal),
                            "met": primary.accuracy(goal) >= ROTATION_GOAL}
             for r in others:
                 out["goal"][f"{r.label.replace('-', '_')}_accuracy"] = r.accuracy(goal)
@@ -302,6 +317,7 @@ def run_protocol(dataset, protocol: str, recognisers: Sequence | None = None,
     step = progress or (lambda n: None)
     names = dataset.objects
     matrices: dict[str, dict[str, ScoreMatrix]] = {r.label: {} for r in recognisers}
+    answers: dict[str, dict[str, list]] = {r.label: {} for r in recognisers}
 
     def look(name: str, view: str) -> Observation:
         obs = observe(dataset.frame(name, view), perceiver)
@@ -313,7 +329,10 @@ def run_protocol(dataset, protocol: str, recognisers: Sequence | None = None,
         for name in names:
             obs = Observation(None, look(name, views[name]).features)   # frame no longer needed
             for r in recognisers:
-                rows[r.label].append((name, r.scores(obs)))
+                recognition = r.recognise(obs)
+                rows[r.label].append((name, _scores(recognition)))
+                # what the agent would say: the name, or "I don't know" below its threshold
+                answers[r.label].setdefault(condition, []).append(recognition.name)
         for r in recognisers:
             matrices[r.label][condition] = ScoreMatrix.from_rows(rows[r.label], names)
 
@@ -346,7 +365,8 @@ def run_protocol(dataset, protocol: str, recognisers: Sequence | None = None,
         conditions = scored = tuple(f"yaw{a:03d}" for a in TEST_ANGLES)
         for c in conditions:
             test(c, {n: c for n in names})
-    results = {r.label: RecogniserResult(r.label, matrices[r.label], r.samples())
+    results = {r.label: RecogniserResult(r.label, matrices[r.label], r.samples(),
+                                         {c: tuple(a) for c, a in answers[r.label].items()})
                for r in recognisers}
     return ProtocolResult(protocol=protocol, dataset=str(dataset.root), objects=tuple(names),
                           conditions=conditions, scored=scored, results=results,
@@ -394,10 +414,11 @@ class ProjectRecogniser:
     def samples(self) -> int:
         return len(self._samples)
 
-    def scores(self, observation: Observation) -> dict[str, float]:
+    def recognise(self, observation: Observation):
+        from kille_voice.messages import Recognition
         from kille_voice.perception.match import MatcherSettings, ObjectMatcher
         if not self._samples:
-            return {}
+            return Recognition(ranked=(), verdict="unknown")
         if self._matcher is None:
             self._matcher = ObjectMatcher(self.matcher_settings or MatcherSettings()).fit(self._samples)
-        return _scores(self._matcher.predict(observation.features))
+        return self._matcher.predict(observation.features)

@@ -106,13 +106,15 @@ def objects_section(data: dict, out: Path) -> str:
     (out / f"{stem}.json").write_text(json.dumps(data, indent=2) + "\n", encoding="utf-8")
 
     acc_keys = ["accuracy", "baseline_accuracy"] + [k for k in per[conditions[0]]
-                                                    if k.endswith("_accuracy")
-                                                    and k not in ("accuracy", "baseline_accuracy")]
+                                                    if k.endswith("_accuracy") and k not in
+                                                    ("accuracy", "baseline_accuracy",
+                                                     "answered_accuracy")]
     acc_names = [data["recogniser"], data["baseline_recogniser"]] + [
         k[:-len("_accuracy")].replace("_", "-") for k in acc_keys[2:]]
-    summary_rows = [[c] + [per[c][k] for k in acc_keys]
+    summary_rows = [[c] + [per[c][k] for k in acc_keys] + [per[c]["answered_accuracy"]]
                     + [per[c]["correct_next"], per[c]["baseline_correct_next"]] for c in conditions]
     summary_headers = ([CONDITION[protocol]] + [f"accuracy {n}" for n in acc_names]
+                       + [f"verdict right {data['recogniser']}"]
                        + [f"correct-next {data['recogniser']}",
                           f"correct-next {data['baseline_recogniser']}"])
     write_csv(out / f"{stem}_summary.csv", summary_headers, summary_rows)
@@ -154,6 +156,7 @@ def objects_section(data: dict, out: Path) -> str:
              f"({_pct(data['accuracy'])})**, {data['baseline_recogniser']}: "
              f"{data['baseline_correct']}/{data['total']} ({_pct(data['baseline_accuracy'])})")
     total += "".join(f", {n}: {_pct(data[k])}" for n, k in zip(acc_names[2:], acc_keys[2:]))
+    total += f"; {data['recogniser']}'s verdict right: {_pct(data['answered_accuracy'])}"
     md = [f"## Object recognition: {protocol} protocol", "",
           f"Dataset: `{data['dataset']}`, {len(objects)} objects. Accuracy: {total}.", ""]
     goal = data.get("goal")
@@ -163,7 +166,7 @@ def objects_section(data: dict, out: Path) -> str:
                f"{_pct(goal['accuracy'])} ({'met' if goal['met'] else 'not met'}); "
                f"{data['baseline_recogniser']} {_pct(goal['baseline_accuracy'])}"
                + "".join(f"; {n} {_pct(goal[k])}" for n, k in zip(acc_names[2:], acc_keys[2:]))
-               + ".", ""]
+               + f"; {data['recogniser']}'s verdict right {_pct(goal['answered_accuracy'])}.", ""]
     elif protocol == "baseline":
         md += [f"Goal: {goal['target']} of {goal['target']} correct: {goal['correct']} "
                f"({'met' if goal['met'] else 'not met'}). The thesis reached 35 of 40 on its "
@@ -172,8 +175,11 @@ def objects_section(data: dict, out: Path) -> str:
         md += ["Accuracy counts the other objects of each category only; the `baseline` row "
                "is the trained object itself, for comparison (as in thesis Figure 12).", ""]
     md += [f"### Accuracy and mean correct–next per {CONDITION[protocol]}", "",
-           md_table(summary_headers, [[r[0]] + [_pct(v) for v in r[1:1 + len(acc_keys)]]
-                                      + r[1 + len(acc_keys):] for r in summary_rows]), ""]
+           md_table(summary_headers, [[r[0]] + [_pct(v) for v in r[1:2 + len(acc_keys)]]
+                                      + r[2 + len(acc_keys):] for r in summary_rows]), "",
+           f"Accuracy: the right object scored highest (the thesis's measure). Verdict right: "
+           f"what {data['recogniser']} would say was the right name (below its calibrated "
+           "threshold it says it does not know instead).", ""]
     for fig in figures:
         md += [f"![{fig.stem}]({fig.name})", ""]
     md += ["Correct–next exactly 0 (no bar, a flat line) means nothing matched at all: "
