@@ -25,7 +25,7 @@ def register(groups: Any) -> None:
     source.add_argument("--synthetic", action="store_true",
                         help="render the thesis's ten objects and evaluate on them")
     # Validated in the handler (not argparse choices) so a bad name gets our one sentence.
-    objects.add_argument("--protocol", default="baseline", metavar="NAME",
+    objects.add_argument("--protocol", default="baseline", metavar="baseline|rotation|category",
                          help="baseline (default), rotation or category")
     objects.add_argument("--seed", type=int, default=0, help="seed of the synthetic dataset")
     objects.add_argument("--keep", metavar="DIR",
