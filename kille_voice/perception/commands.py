@@ -110,7 +110,7 @@ def _learn(args) -> int:
     from kille_voice.knowledge.store import KnowledgeStore, normalize_name
     from kille_voice.perception.views import ViewSettings, select_view_indices
 
-    name = normalize_name(args.name, "object name")
+    name = normalize_name(args.name)
     if args.max_views < 1:
         raise KilleError("--max-views must be at least 1.")
     perceiver = _perceiver(args)
