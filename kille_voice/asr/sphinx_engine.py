@@ -1,23 +1,28 @@
 """PocketSphinx 5 with the grammar's JSGF: the embedded default recogniser.
 
 A JSGF search forces every sound onto some path of the grammar, so the result is only
-accepted when it passes three gates, each cheap:
+accepted when it passes four gates, each cheap:
 
 1. energy: under 0.15 s of frames above -40 dBFS is silence ("I didn't hear anything");
-2. completeness: PocketSphinx returns the best *partial* path when no sentence fits
-   ("where is the"), so the text must be a whole sentence (``Grammar.match``);
-3. a phone-loop comparison: the same audio is decoded with an all-phone loop (any phone
+2. voicing: under 0.1 s of pitched frames is noise, a cough, clicks or hum (engine.py);
+3. completeness: PocketSphinx returns the best *partial* path when no sentence fits
+   ("where is the"), so the text must be a whole sentence (``Grammar.match``); when it is
+   not, the lattice's 10 best paths are searched for a whole sentence first;
+4. a phone-loop comparison: the same audio is decoded with an all-phone loop (any phone
    after any phone). Speech of the grammar scores nearly as well on the grammar path as on
-   the free phone loop; noise, music and other sentences score much worse on the grammar
-   path. The per-frame difference, squashed to 0..1, is the utterance confidence, and a
-   threshold calibrated on audio_fixtures/ (``SphinxSettings.min_confidence``) rejects.
+   the free phone loop; other sentences and music score much worse on the grammar path.
+   The per-frame difference, squashed to 0..1, is the utterance confidence; the centre
+   (-3.5 per frame) was calibrated on audio_fixtures/ so that at most 1 in 10 off-grammar
+   sentences passes, and ``min_confidence`` 0.5 rejects below it.
 
 File audio is padded with a little quiet at both ends because PocketSphinx drops the last
-word when the audio stops inside it (fixtures and endpointed microphone audio both do).
+word when the audio stops inside it; a take that then yields no sentence is decoded once
+more without the padding, which a few takes need.
 """
 
 from __future__ import annotations
 
+import itertools
 import math
 import shutil
 import subprocess
@@ -42,20 +47,24 @@ _LN_BASE = math.log(1.0001)       # PocketSphinx scores are logs in base 1.0001
 class SphinxSettings:
     pad_seconds: float = 0.3       # quiet added before and after the audio
     pad_dbfs: float = -66.0        # its level: a faint floor, never digital zero
-    topn: int = 8                  # Gaussians per senone; 8 beats the default 4 on varied voices
+    topn: int = 8                  # Gaussians per senone; 8 beat the default 4 on the fixtures
     phone_loop: bool = True        # gate 3; off = accept every complete sentence
     # confidence = logistic((grammar - phone loop score per frame - centre) / scale)
-    confidence_centre: float = -4.0
+    confidence_centre: float = -3.5
     confidence_scale: float = 2.0
     min_confidence: float = 0.5    # calibrated on audio_fixtures (bench asr reports it)
     espeak_variants: bool = True   # add espeak-ng pronunciations of grammar words as variants
     voicing_gate: bool = True      # reject sound without voiced frames before decoding
+    nbest: int = 10                # alternatives searched when the best path is no sentence
+    retry_unpadded: bool = True    # decode again without padding when no sentence came out
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.pad_seconds <= 2.0:
             raise ValueError("pad_seconds must be between 0 and 2")
         if self.topn < 1:
             raise ValueError("topn must be at least 1")
+        if not 0 <= self.nbest <= 100:
+            raise ValueError("nbest must be between 0 and 100")
         if self.confidence_scale <= 0:
             raise ValueError("confidence_scale must be positive")
         if not 0.0 <= self.min_confidence <= 1.0:
@@ -183,7 +192,17 @@ class SphinxEngine(EngineBase):
             hyp = self._run(FREE_SEARCH, padded)
             return self._result(hyp, seconds, confidence=hyp.prob if hyp else 0.0)
         hyp = self._run(GRAMMAR_SEARCH, padded)
-        return self._judge(hyp, padded, seconds)
+        result = self._judge(hyp, padded, seconds)
+        if (self.settings.retry_unpadded and len(self._pad)
+                and self.last_rejection in (NOTHING_RECOGNISED, NOT_IN_GRAMMAR)):
+            # The padding that saves the last word of most takes costs a few others
+            # their path to the sentence's end; those get a second pass without it.
+            first = self.last_rejection
+            retry = self._judge(self._run(GRAMMAR_SEARCH, pcm), pcm, seconds)
+            if retry.text:
+                return retry
+            self.last_rejection = first
+        return result
 
     def _judge(self, hyp, padded: np.ndarray, seconds: float) -> Utterance:
         text = hyp.hypstr.strip() if hyp is not None else ""
@@ -193,8 +212,15 @@ class SphinxEngine(EngineBase):
             self.last_rejection = NOTHING_RECOGNISED
             return Utterance("", engine=self.name, confidence=0.0, seconds=seconds)
         if self.match(text) is None:
-            self.last_rejection = NOT_IN_GRAMMAR
-            return Utterance("", words=words, engine=self.name, confidence=0.0, seconds=seconds)
+            # The best path ended inside a sentence; the lattice's next best paths often
+            # hold the whole sentence (the gate below still judges it).
+            hyp = self._complete_alternative()
+            if hyp is None:
+                self.last_rejection = NOT_IN_GRAMMAR
+                return Utterance("", words=words, engine=self.name, confidence=0.0,
+                                 seconds=seconds)
+            text = hyp.hypstr.strip()
+            words = tuple(Word(w, 0.5) for w in text.split())   # no segmentation for it
         confidence = 1.0
         if self.settings.phone_loop:
             frames = max(1.0, len(padded) / TARGET_RATE * _FRAMES_PER_SECOND)
@@ -215,6 +241,14 @@ class SphinxEngine(EngineBase):
         self.last_rejection = None
         return Utterance(text, words=words, engine=self.name, confidence=confidence,
                          in_grammar=True, seconds=seconds)
+
+    def _complete_alternative(self):
+        """The first of the N best hypotheses that is a whole grammar sentence, or None."""
+        nbest = self._decoder.nbest()
+        for hyp in itertools.islice(nbest or (), self.settings.nbest):
+            if hyp is not None and self.match(hyp.hypstr) is not None:
+                return hyp
+        return None
 
     def _words(self) -> tuple[Word, ...]:
         out = []
