@@ -20,10 +20,15 @@ class FeatureSettings:
     # Below OpenCV's 0.04: a held-up object is small in a 640x480 frame, and the weaker
     # keypoints on it still match reliably once RANSAC has removed the chance ones.
     contrast_threshold: float = 0.03
+    # Regions narrower than this (in either direction) are enlarged 2x before SIFT: a
+    # banana or an apple at 85 cm is 30-50 px across, where SIFT's coarse scales see mostly
+    # the outline; enlarged, it finds the surface's detail (turned views of the thesis's
+    # small objects went from mostly unknown to mostly recognised on rendered scenes).
+    small_region_px: int = 96
 
     def __post_init__(self) -> None:
-        if self.max_keypoints < 0 or self.margin_px < 0:
-            raise ValueError("max_keypoints and margin_px must not be negative")
+        if self.max_keypoints < 0 or self.margin_px < 0 or self.small_region_px < 0:
+            raise ValueError("max_keypoints, margin_px and small_region_px must not be negative")
         if not 0 < self.contrast_threshold < 1:
             raise ValueError("contrast_threshold must be between 0 and 1")
 
@@ -55,10 +60,16 @@ def extract_features(frame: Frame, mask: np.ndarray | None = None,
         crop_mask = None
     sift = cv2.SIFT_create(nfeatures=settings.max_keypoints,
                            contrastThreshold=settings.contrast_threshold)
+    scale = 1.0
+    if crop_mask is not None and min(gray.shape) < settings.small_region_px:
+        scale = 2.0
+        gray = cv2.resize(gray, None, fx=scale, fy=scale, interpolation=cv2.INTER_LINEAR)
+        crop_mask = cv2.resize(crop_mask, None, fx=scale, fy=scale, interpolation=cv2.INTER_NEAREST)
     keypoints, descriptors = sift.detectAndCompute(gray, crop_mask)
     if descriptors is None or not keypoints:
         return Features.empty()
-    points = np.array([kp.pt for kp in keypoints], np.float32) + np.float32([x0, y0])
+    points = np.array([kp.pt for kp in keypoints], np.float32) / np.float32(scale) \
+        + np.float32([x0, y0])
     return Features(points=points, points_mm=points_mm(frame, points),
                     descriptors=descriptors.astype(np.float32))
 
