@@ -168,3 +168,18 @@ def test_score_matrix_mean_and_markdown():
     assert "**<u>0.300</u>**" in text and "| y | 0.200 | **<u>0.300</u>** |" in text
     with pytest.raises(ValueError):
         ScoreMatrix.mean([a, ScoreMatrix(("y", "x"), ("x", "y"), np.zeros((2, 2)))])
+
+
+@pytest.mark.slow
+def test_cli_synthetic_renders_the_thesis_objects_and_keeps_them(tmp_path, capsys):
+    keep = tmp_path / "kept"
+    assert main(["eval", "objects", "--synthetic", "--protocol", "baseline", "--keep", str(keep),
+                 "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["dataset"] == str(keep)
+    assert data["objects"] == ["apple", "banana", "bear", "book", "cap", "car", "cup",
+                               "paint can", "shoe", "shoebox"]
+    assert data["total"] == 40 and 0 <= data["correct"] <= 40
+    # only the views the protocol needs were rendered, in the documented layout
+    views = sorted(p.name for p in (keep / "paint_can").glob("*.rgb.png"))
+    assert views == [f"{k}{r}.rgb.png" for k in ("round", "test") for r in range(1, 5)]
