@@ -27,15 +27,17 @@ def test_transcribe_prints_one_line_per_file_in_order(capsys, tmp_path):
     bad = tmp_path / "notes.wav"
     bad.write_text("not audio at all")
     files = [FIXTURES / "in-34b-what_do_you_know.wav", bad, FIXTURES / "noise-silence.wav",
-             FIXTURES / "in-00a-what_is_this.wav", tmp_path / "missing.wav"]
+             FIXTURES / "in-00a-what_is_this.wav", tmp_path / "missing.wav",
+             FIXTURES / "noise-cough-1.wav"]
     code = main(["transcribe", "--engine", "sphinx", *map(str, files)])
     out, err = capsys.readouterr()
     assert code == 2                                  # some files could not be read
-    assert out.splitlines() == ["what do you know", "", "", "what is this", ""]
+    assert out.splitlines() == ["what do you know", "", "", "what is this", "", ""]
     assert "PocketSphinx" in err and "kille.jsgf" in err
     assert f"{bad}: {bad} is not a WAV file." in err
     assert "I didn't hear anything." in err
     assert f"{tmp_path / 'missing.wav'} does not exist." in err
+    assert "noise-cough-1.wav: that sounds like noise, not speech." in err
     assert "Traceback" not in err
 
 

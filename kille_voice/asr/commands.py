@@ -55,7 +55,7 @@ def _load_grammar(args):
 
 
 def transcribe_command(args) -> int:
-    from kille_voice.asr.engine import SILENCE, open_engine
+    from kille_voice.asr.engine import NO_SPEECH, SILENCE, open_engine
     from kille_voice.audio.wavio import NOTHING_HEARD, read_wav
 
     grammar = _load_grammar(args)
@@ -74,8 +74,9 @@ def transcribe_command(args) -> int:
                               seconds=round(utterance.seconds, 3),
                               decode_seconds=round(time.perf_counter() - t0, 3))
                 if not utterance.text:
-                    problem = (NOTHING_HEARD if engine.last_rejection == SILENCE else
-                               "nothing the grammar understands was heard.")
+                    problem = {SILENCE: NOTHING_HEARD,
+                               NO_SPEECH: "that sounds like noise, not speech."}.get(
+                        engine.last_rejection, "what was said is not a sentence of the grammar.")
                     record["rejected"] = engine.last_rejection
             except KilleError as exc:
                 failures += 1
