@@ -49,7 +49,8 @@ def register(groups) -> None:
     p.add_argument("--seed", type=int, default=0, help="noise seed (default 0)")
     p.add_argument("--no-noise", action="store_true", help="no sensor noise or shadow holes")
     p.add_argument("--turn", metavar="FROM:TO:N",
-                   help="a presentation: N frames turning every object from FROM to TO degrees")
+                   help="a presentation: N frames turning every object from FROM to TO "
+                        "degrees, e.g. --turn=-60:60:13 (write = when FROM is negative)")
     p.add_argument("--width", type=int, default=640)
     p.add_argument("--height", type=int, default=480)
     p.set_defaults(func=_render)
