@@ -630,7 +630,9 @@ class LiveSession:
         while not self.stop.is_set():
             item = self._next_input()
             if item is None:
-                if typing_ended and not self._listening():
+                # Liveness first, then emptiness: a listener that ends puts its last
+                # utterance on the queue before it dies.
+                if typing_ended and not self._listening() and self.inputs.empty():
                     return 0           # the microphone stand-in ran dry and typing ended
                 if (self.settings.demo == "auto" and interactive and not heard_anything
                         and time.monotonic() - idle_since > self.settings.idle_demo_s):
@@ -642,9 +644,11 @@ class LiveSession:
                     self.notice("Nobody is typing here, so here is a short demo on rendered "
                                 "scenes (with a scratch database; yours is untouched).")
                     return self.run_demo()
-                if self._listening():
+                if self._audio is not None:
+                    # Typing ended, but the microphone may still talk, or may have ended
+                    # already with its last utterance still queued behind this item.
                     typing_ended = True
-                    continue           # typing ended, but the microphone still talks
+                    continue
                 return 0
             heard_anything = True
             if item.kind == "text" and item.text.lower() in QUIT_WORDS:
