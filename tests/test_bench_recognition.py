@@ -19,6 +19,7 @@ def test_small_run_reports_both_matchers_side_by_side():
         assert run["bytes_per_sample"] > 128 * 4 * 10     # at least ten SIFT descriptors
         assert 0 <= run["project_correct"] <= 2 and 0 <= run["thesis_correct"] <= 2
         assert run["project_frame_ms"] >= run["perception_ms"]
+        assert set(run["cpu_ms"]) == {"perception", "thesis", "project"}
     assert "thesis ms" in format_report(report)
 
 

@@ -73,9 +73,12 @@ def _learn_samples(names, samples, seed, perceiver):
     return learned
 
 
-def _time_ms(fn, *args):
-    start = time.perf_counter()
+def _time_ms(fn, *args, cpu: list | None = None):
+    start, start_cpu = time.perf_counter(), time.process_time()
     result = fn(*args)
+    if cpu is not None:
+        # CPU time as well: on a shared machine wall time mostly measures the neighbours.
+        cpu.append((time.process_time() - start_cpu) * 1000)
     return (time.perf_counter() - start) * 1000, result
 
 
@@ -101,20 +104,21 @@ def run_recognition_bench(settings: BenchSettings = BenchSettings(), progress=No
         index_bytes = max(0, _rss_bytes() - rss0)
         thesis = ThesisMatcher().fit(samples)
         perceive_ms, thesis_ms, project_ms = [], [], []
+        cpu = {"perception": [], "thesis": [], "project": []}
         correct = {"thesis": 0, "project": 0}
         for f in range(settings.frames):
             name = names[int(rng.integers(0, count))]
             scene = [SceneObject(name, (float(rng.uniform(-120, 120)), float(rng.uniform(-60, 60)),
                                         float(rng.uniform(780, 900))), float(rng.uniform(-30, 30)))]
             frame = render_scene(scene, seed=settings.seed + 100000 + f)
-            ms, view = _time_ms(perceiver.perceive, frame)
+            ms, view = _time_ms(perceiver.perceive, frame, cpu=cpu["perception"])
             perceive_ms.append(ms)
             index = view.focus()
             features = view.features[index]
-            ms, result = _time_ms(project.predict, features)
+            ms, result = _time_ms(project.predict, features, cpu=cpu["project"])
             project_ms.append(ms)
             correct["project"] += result.name == name
-            ms, result = _time_ms(thesis.predict, features)
+            ms, result = _time_ms(thesis.predict, features, cpu=cpu["thesis"])
             thesis_ms.append(ms)
             correct["thesis"] += result.ranked[0].name == name if result.ranked else 0
             say(f"{count} objects: frame {f + 1}/{settings.frames}")
@@ -131,6 +135,7 @@ def run_recognition_bench(settings: BenchSettings = BenchSettings(), progress=No
             "ratio": round(med(thesis_ms) / max(med(project_ms), 1e-6), 1),
             "thesis_frame_ms": round(med(perceive_ms) + med(thesis_ms), 2),
             "project_frame_ms": round(med(perceive_ms) + med(project_ms), 2),
+            "cpu_ms": {k: round(med(v), 2) for k, v in cpu.items()},
             "fit_ms": round(fit_ms, 1),
             "bytes_per_sample": int(descriptor_bytes / max(1, len(samples))),
             "index_bytes_per_sample": int(index_bytes / max(1, len(samples))),
