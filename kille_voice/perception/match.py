@@ -196,8 +196,8 @@ class ObjectMatcher(_FrameAveraging):
             self.row_sample_ = np.repeat(np.arange(len(samples)), self.sample_size_)
             self.row_name_ = self.sample_name_[self.row_sample_]
             self.index_ = cv2.flann_Index(descriptors, {"algorithm": FLANN_KDTREE, "trees": s.trees})
+            # cv2.flann_Index keeps its own copy of the descriptors, so ours can go.
             self.descriptor_bytes_ = descriptors.nbytes
-            self.descriptors_ = descriptors   # the index keeps a pointer; keep the array alive
         self.threshold_ = self._calibrate(samples)
         return self
 
