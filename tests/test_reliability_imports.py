@@ -132,7 +132,10 @@ def test_valid_export_with_one_field_type_confused(target, valid_document, data)
         assert store.integrity_check() == "ok"
         allowed = {"view", "created", "exported", "relation", "name", "vector",
                    "target", "landmark"}
-        assert set(str(k) for k in path) & allowed, path
+        # An empty list where a list belongs is no confusion: an object kept only for its
+        # relation samples has no samples, and an export may carry no relation samples.
+        emptied_list = new == [] and path[-1] in {"samples", "relation_samples"}
+        assert emptied_list or set(str(k) for k in path) & allowed, path
 
 
 @FUZZ
