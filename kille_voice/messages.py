@@ -47,6 +47,9 @@ class DialogueAct(str, Enum):
     CLARIFY = "clarify"
     NOT_UNDERSTOOD = "not_understood"
     ERROR = "error"
+    # Beyond the list: a rename is not a relearn, and a farewell is not a greeting.
+    RENAMED = "renamed"
+    GOODBYE = "goodbye"
 
 
 # Intent names the parser produces and the policy understands.

@@ -195,7 +195,7 @@ def test_rename_and_merge_into_a_known_name(store, views):
     policy = DialoguePolicy(store)
     say(policy, views, "box", "learn", object="boss")
     turn = say(policy, views, None, "rename", source="boss", target="crate")
-    assert (turn.act, turn.text) == (Act.RELABELED, "Ok, from now on I call the boss a crate.")
+    assert (turn.act, turn.text) == (Act.RENAMED, "Ok, from now on I call the boss a crate.")
     say(policy, views, "book", "learn", object="book")
     turn = say(policy, views, None, "rename", source="crate", target="book")
     assert turn.act is Act.MERGED
@@ -218,7 +218,7 @@ def test_what_do_you_know_lists_objects_counts_and_relations(store, views):
 def test_goodbye_ends_the_session(store, views):
     policy = DialoguePolicy(store)
     assert not policy.finished
-    assert say(policy, views, None, "bye").act is Act.GREET
+    assert say(policy, views, None, "bye").act is Act.GOODBYE
     assert policy.finished
 
 

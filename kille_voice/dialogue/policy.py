@@ -314,7 +314,7 @@ class DialoguePolicy(SpatialRequests):
         if asked == "merge" or op == "merge":
             return system_turn(DialogueAct.MERGED, phrase("merged", source=source, target=target),
                                objects)
-        return system_turn(DialogueAct.RELABELED,
+        return system_turn(DialogueAct.RENAMED,
                            phrase("renamed", old=source, a_name=with_article(target)), objects)
 
     def _on_knowledge(self, intent: Intent, utterance: Utterance, view) -> SystemTurn:
@@ -334,7 +334,7 @@ class DialoguePolicy(SpatialRequests):
 
     def _on_bye(self, intent: Intent, utterance: Utterance, view) -> SystemTurn:
         self.finished = True
-        return system_turn(DialogueAct.GREET, phrase("bye"))
+        return system_turn(DialogueAct.GOODBYE, phrase("bye"))
 
     # ------------------------------------------------------------------ confirmation
 
