@@ -23,12 +23,12 @@ orientation), 9 and 10 (both volunteers' 64 judgements in rows, the system in co
 
 from __future__ import annotations
 
-import csv
 from collections import Counter
 from pathlib import Path
 from typing import Any, Sequence
 
 from kille_voice.errors import DataFileError
+from kille_voice.eval.tsv import read_tsv
 
 KNOWN_COLUMNS = ("position", "volunteer1", "v1_agrees_with_system", "volunteer2",
                  "v2_agrees_with_system", "system")
@@ -52,18 +52,7 @@ def _label(text: str) -> str:
 def read_judgements(path: str | Path) -> dict[str, list[Any]]:
     """Column name -> values; DataFileError naming the file for anything unusable."""
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise DataFileError(f"{path}: no such judgements file.") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise DataFileError(f"{path}: cannot read the judgements file "
-                            f"({exc.__class__.__name__}).") from None
-    lines = [line for line in text.splitlines() if line.strip()]
-    if not lines:
-        raise DataFileError(f"{path}: the judgements file is empty.")
-    rows = list(csv.reader(lines, delimiter="\t"))
-    header = [h.strip().lower() for h in rows[0]]
+    header, rows = read_tsv(path, "judgements")
     unknown = [h for h in header if h not in KNOWN_COLUMNS]
     if unknown:
         raise DataFileError(f"{path}: unknown column(s) {', '.join(unknown)}; expected "
@@ -72,7 +61,7 @@ def read_judgements(path: str | Path) -> dict[str, list[Any]]:
     if missing:
         raise DataFileError(f"{path}: the column(s) {', '.join(missing)} are missing.")
     columns: dict[str, list[Any]] = {h: [] for h in header}
-    for number, row in enumerate(rows[1:], start=2):
+    for number, row in enumerate(rows, start=2):
         if len(row) != len(header):
             raise DataFileError(f"{path}:{number}: expected {len(header)} tab-separated "
                                 f"fields, found {len(row)}.")
@@ -91,7 +80,7 @@ def read_judgements(path: str | Path) -> dict[str, list[Any]]:
     if not columns["system"]:
         raise DataFileError(f"{path}: the judgements file has a header but no judgements.")
     columns["system_reversed"] = [0] * len(columns["system"])
-    for i, row in enumerate(rows[1:]):
+    for i, row in enumerate(rows):
         raw = row[header.index("system")].lower()
         columns["system_reversed"][i] = int(raw.strip().endswith(_REVERSED))
     return columns

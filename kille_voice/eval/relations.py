@@ -13,7 +13,6 @@ score with counterparts added is reported too, so the two improvements can be to
 
 from __future__ import annotations
 
-import csv
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -22,6 +21,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from kille_voice.errors import DataFileError
+from kille_voice.eval.tsv import read_tsv
 
 REQUIRED_COLUMNS = ("relation", "x", "y", "z")
 # Thesis 5.2.3: the tutor had no clear concept of a difference between these two.
@@ -33,25 +33,14 @@ RelationSamples = list[tuple[str, tuple[float, float, float]]]
 def read_relation_samples(path: str | Path) -> RelationSamples:
     """(relation, (x, y, z)) per line; DataFileError (one sentence naming the file) if bad."""
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise DataFileError(f"{path}: no such sample file.") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise DataFileError(f"{path}: cannot read the sample file "
-                            f"({exc.__class__.__name__}).") from None
-    lines = [line for line in text.splitlines() if line.strip()]
-    if not lines:
-        raise DataFileError(f"{path}: the sample file is empty.")
-    reader = csv.reader(lines, delimiter="\t")
-    header = [h.strip().lower() for h in next(reader)]
+    header, rows = read_tsv(path, "sample")
     missing = [c for c in REQUIRED_COLUMNS if c not in header]
     if missing:
         raise DataFileError(f"{path}: the header lacks the column(s) {', '.join(missing)} "
                             "(expected relation, x, y, z separated by tabs).")
     where = {c: header.index(c) for c in REQUIRED_COLUMNS}
     samples: RelationSamples = []
-    for number, row in enumerate(reader, start=2):
+    for number, row in enumerate(rows, start=2):
         if len(row) < len(header):
             raise DataFileError(f"{path}:{number}: expected {len(header)} tab-separated "
                                 f"fields, found {len(row)}.")
