@@ -99,12 +99,23 @@ def test_off_grammar_speech_is_mostly_rejected(engine):
     assert len(accepted) <= 2, accepted
 
 
-def test_without_the_phone_loop_gate_off_grammar_speech_gets_through(grammar):
+def test_without_the_score_gate_off_grammar_speech_gets_through(grammar):
     # The gate is what rejects these: the same decoder without it forces them onto commands.
     off = [n for n, r in MANIFEST.items() if r["kind"] == "off_grammar"]
-    with SphinxEngine(grammar, SphinxSettings(phone_loop=False)) as plain:
+    with SphinxEngine(grammar, SphinxSettings(score_gate=False)) as plain:
         accepted = [n for n in off if plain.transcribe(read_wav(FIXTURES / n)).text]
     assert len(accepted) >= 3
+
+
+def test_off_grammar_speech_scores_below_the_gate_and_grammar_speech_above(engine):
+    # The confidence is the path score per frame against the calibrated centre: a sentence
+    # of the grammar fits its path, a forced one does not.
+    engine.transcribe(read_wav(FIXTURES / "off-08-i_forgot_my_keys_at_the_office.wav"))
+    forced = engine.last_scores["per_frame"]
+    engine.transcribe(read_wav(FIXTURES / take("what is this")))
+    fitting = engine.last_scores["per_frame"]
+    centre = engine.settings.confidence_centre
+    assert forced < centre < fitting, (forced, centre, fitting)
 
 
 def test_streaming_gives_partials_and_the_same_final_result(engine):

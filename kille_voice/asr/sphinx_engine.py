@@ -8,12 +8,16 @@ accepted when it passes four gates, each cheap:
 3. completeness: PocketSphinx returns the best *partial* path when no sentence fits
    ("where is the"), so the text must be a whole sentence (``Grammar.match``); when it is
    not, the lattice's 10 best paths are searched for a whole sentence first;
-4. a phone-loop comparison: the same audio is decoded with an all-phone loop (any phone
-   after any phone). Speech of the grammar scores nearly as well on the grammar path as on
-   the free phone loop; other sentences and music score much worse on the grammar path.
-   The per-frame difference, squashed to 0..1, is the utterance confidence; the centre
-   (-3.5 per frame) was calibrated on audio_fixtures/ so that at most 1 in 10 off-grammar
-   sentences passes, and ``min_confidence`` 0.5 rejects below it.
+4. the grammar path's acoustic score per frame (log-likelihood of the best path, padding
+   included). Speech of the grammar fits its path well; another sentence forced onto the
+   grammar, or music, fits badly. Squashed to 0..1 it is the utterance confidence; the centre
+   (-31.5 per frame, as ``Hypothesis.best_score`` reports it) was calibrated on
+   audio_fixtures/ (``kille-voice bench asr`` reports it, and a cross-validated figure that
+   fits it on one half of the sentences and tests it on the other) so that at most 1 in 10
+   off-grammar sentences passes. ``min_confidence`` 0.5 rejects below the centre.
+   An earlier gate compared this score with an all-phone loop's; on the fixtures the loop
+   separated worse (it kept 65 instead of 72 of the correct sentences at the same
+   off-grammar rate) and cost half the decoding time, so it is gone.
 
 File audio is padded with a little quiet at both ends because PocketSphinx drops the last
 word when the audio stops inside it; a take that then yields no sentence is decoded once
@@ -37,7 +41,6 @@ from kille_voice.errors import GrammarError, ModelError
 from kille_voice.messages import Utterance, Word
 
 GRAMMAR_SEARCH = "kille_grammar"
-PHONE_SEARCH = "kille_phones"
 FREE_SEARCH = "kille_free"
 _FRAMES_PER_SECOND = 100
 _LN_BASE = math.log(1.0001)       # PocketSphinx scores are logs in base 1.0001
@@ -48,9 +51,9 @@ class SphinxSettings:
     pad_seconds: float = 0.3       # quiet added before and after the audio
     pad_dbfs: float = -66.0        # its level: a faint floor, never digital zero
     topn: int = 8                  # Gaussians per senone; 8 beat the default 4 on the fixtures
-    phone_loop: bool = True        # gate 3; off = accept every complete sentence
-    # confidence = logistic((grammar - phone loop score per frame - centre) / scale)
-    confidence_centre: float = -3.5
+    score_gate: bool = True        # gate 4; off = accept every complete sentence
+    # confidence = logistic((grammar path score per frame - centre) / scale)
+    confidence_centre: float = -31.5
     confidence_scale: float = 2.0
     min_confidence: float = 0.5    # calibrated on audio_fixtures (bench asr reports it)
     espeak_variants: bool = True   # add espeak-ng pronunciations of grammar words as variants
@@ -93,7 +96,6 @@ class SphinxEngine(EngineBase):
             raise ModelError(f"PocketSphinx could not load its US-English model ({exc}); "
                              "reinstall pocketsphinx.") from None
         self._has_free = False
-        self._has_phones = False
         self._variants_added: set[str] = set()
         self.set_grammar(grammar)
         rng = np.random.default_rng(0)
@@ -122,11 +124,6 @@ class SphinxEngine(EngineBase):
             raise GrammarError(f"PocketSphinx cannot use this grammar ({exc})",
                                getattr(grammar, "path", None)) from None
         self._decoder.activate_search(GRAMMAR_SEARCH)
-        if self.settings.phone_loop and not self._has_phones:
-            self._decoder.add_allphone_file(
-                PHONE_SEARCH, self._ps.get_model_path("en-us/en-us-phone.lm.bin"))
-            self._decoder.activate_search(GRAMMAR_SEARCH)
-            self._has_phones = True
         self.grammar = grammar
         self.unusable_words = unusable
         return unusable
@@ -222,18 +219,13 @@ class SphinxEngine(EngineBase):
             text = hyp.hypstr.strip()
             words = tuple(Word(w, 0.5) for w in text.split())   # no segmentation for it
         confidence = 1.0
-        if self.settings.phone_loop:
-            frames = max(1.0, len(padded) / TARGET_RATE * _FRAMES_PER_SECOND)
-            grammar_score = _log_score(hyp.best_score)
-            phone_hyp = self._run(PHONE_SEARCH, padded)
-            phone_score = _log_score(phone_hyp.best_score) if phone_hyp else grammar_score
-            per_frame = (grammar_score - phone_score) / frames
+        frames = max(1.0, len(padded) / TARGET_RATE * _FRAMES_PER_SECOND)
+        per_frame = _log_score(hyp.best_score) / frames
+        self.last_scores = {"per_frame": per_frame, "posterior": float(hyp.prob)}
+        if self.settings.score_gate:
             s = self.settings
             confidence = 1.0 / (1.0 + math.exp(-(per_frame - s.confidence_centre)
                                                / s.confidence_scale))
-            self.last_scores = {"grammar": grammar_score, "phones": phone_score,
-                                "per_frame": per_frame, "posterior": float(hyp.prob)}
-            self._decoder.activate_search(GRAMMAR_SEARCH)
         if confidence < self.settings.min_confidence:
             self.last_rejection = LOW_CONFIDENCE
             return Utterance("", words=words, engine=self.name, confidence=confidence,

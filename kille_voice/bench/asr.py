@@ -51,7 +51,7 @@ def open_bench_engine(kind: str, grammar, vosk_model=None):
     if kind == "sphinx":
         return SphinxEngine(grammar), None
     if kind == "sphinx-plain":
-        plain = replace(SphinxSettings(), pad_seconds=0.0, topn=4, phone_loop=False, nbest=0,
+        plain = replace(SphinxSettings(), pad_seconds=0.0, topn=4, score_gate=False, nbest=0,
                         retry_unpadded=False,
                         espeak_variants=False, voicing_gate=False)
         return SphinxEngine(grammar, plain), None
@@ -142,7 +142,7 @@ def bench_engine(engine, grammar, rows: list[dict], directory: Path) -> dict:
     if settings is not None and hasattr(settings, "min_confidence"):
         result["reject_threshold"] = {k: v for k, v in vars(settings).items()
                                       if k in ("min_confidence", "confidence_centre",
-                                               "confidence_scale", "phone_loop",
+                                               "confidence_scale", "score_gate",
                                                "voicing_gate")}
     result["goals_met"] = {
         "intent_slot_accuracy_noisy": (result["intent_slot_accuracy_noisy"] or 0)
