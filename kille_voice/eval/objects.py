@@ -128,7 +128,33 @@ def _scores(recognition) -> dict[str, float]:
     return {s.name: float(s.score) for s in recognition.ranked}
 
 
-class ThesisRecogniser:
+class _TaughtRecogniser:
+    """Samples taught so far and a matcher fitted on them when first needed."""
+
+    def __init__(self) -> None:
+        self._samples: list[tuple[str, object]] = []
+        self._matcher = None
+
+    def _new_matcher(self):
+        raise NotImplementedError
+
+    def _store(self, name: str, features) -> None:
+        self._samples.extend((name, f) for f in features if len(f))
+        self._matcher = None
+
+    def samples(self) -> int:
+        return len(self._samples)
+
+    def recognise(self, observation: Observation):
+        from kille_voice.messages import Recognition
+        if not self._samples:
+            return Recognition(ranked=(), verdict="unknown")
+        if self._matcher is None:
+            self._matcher = self._new_matcher().fit(self._samples)
+        return self._matcher.predict(observation.features)
+
+
+class ThesisRecogniser(_TaughtRecogniser):
     """The thesis's Algorithm 1 (``ThesisMatcher``), taught one frame or every frame.
 
     ``frames="one"`` learns the middle frame of a presentation (the object facing the
@@ -139,27 +165,17 @@ class ThesisRecogniser:
     def __init__(self, frames: str = "one") -> None:
         if frames not in ("one", "all"):
             raise ValueError("frames must be 'one' or 'all'")
+        super().__init__()
         self.frames = frames
         self.label = "thesis" if frames == "one" else "thesis-all-frames"
-        self._samples: list[tuple[str, object]] = []
-        self._matcher = None
+
+    def _new_matcher(self):
+        from kille_voice.perception.match import ThesisMatcher
+        return ThesisMatcher()
 
     def teach(self, name: str, presentation: Sequence[Observation]) -> None:
         chosen = presentation if self.frames == "all" else [presentation[len(presentation) // 2]]
-        self._samples.extend((name, o.features) for o in chosen if len(o.features))
-        self._matcher = None
-
-    def samples(self) -> int:
-        return len(self._samples)
-
-    def recognise(self, observation: Observation):
-        from kille_voice.messages import Recognition
-        from kille_voice.perception.match import ThesisMatcher
-        if not self._samples:
-            return Recognition(ranked=(), verdict="unknown")
-        if self._matcher is None:
-            self._matcher = ThesisMatcher().fit(self._samples)
-        return self._matcher.predict(observation.features)
+        self._store(name, [o.features for o in chosen])
 
 
 # --- protocols ----------------------------------------------------------------------------
@@ -387,17 +403,16 @@ def protocol_views(dataset, protocol: str) -> int:
     return total
 
 
-class ProjectRecogniser:
+class ProjectRecogniser(_TaughtRecogniser):
     """kille-voice's recogniser: views captured automatically from a presentation
     (``kille_voice.perception.views``) and stored as samples of an ``ObjectMatcher``."""
 
     label = "kille-voice"
 
     def __init__(self, matcher_settings=None, select_views=None) -> None:
+        super().__init__()
         self.matcher_settings = matcher_settings
         self._select = select_views
-        self._samples: list[tuple[str, object]] = []
-        self._matcher = None
 
     def _views(self, presentation: Sequence[Observation]) -> list:
         if len(presentation) == 1:
@@ -407,18 +422,9 @@ class ProjectRecogniser:
         from kille_voice.perception.views import select_views
         return list(select_views(presentation))
 
-    def teach(self, name: str, presentation: Sequence[Observation]) -> None:
-        self._samples.extend((name, f) for f in self._views(presentation) if len(f))
-        self._matcher = None
-
-    def samples(self) -> int:
-        return len(self._samples)
-
-    def recognise(self, observation: Observation):
-        from kille_voice.messages import Recognition
+    def _new_matcher(self):
         from kille_voice.perception.match import MatcherSettings, ObjectMatcher
-        if not self._samples:
-            return Recognition(ranked=(), verdict="unknown")
-        if self._matcher is None:
-            self._matcher = ObjectMatcher(self.matcher_settings or MatcherSettings()).fit(self._samples)
-        return self._matcher.predict(observation.features)
+        return ObjectMatcher(self.matcher_settings or MatcherSettings())
+
+    def teach(self, name: str, presentation: Sequence[Observation]) -> None:
+        self._store(name, self._views(presentation))
