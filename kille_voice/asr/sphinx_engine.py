@@ -84,6 +84,9 @@ class SphinxEngine(EngineBase):
         self.settings = settings
         self.voicing_gate = settings.voicing_gate
         self.last_scores: dict[str, float] = {}
+        # The whole sentence the confidence gate last judged, accepted or not ("" when the
+        # decoder gave none): what calibrating the gate needs.
+        self.last_candidate = ""
         try:
             import pocketsphinx
         except ImportError:
@@ -205,6 +208,7 @@ class SphinxEngine(EngineBase):
         text = hyp.hypstr.strip() if hyp is not None else ""
         words = self._words()
         self.last_scores = {}
+        self.last_candidate = ""
         if not text:
             self.last_rejection = NOTHING_RECOGNISED
             return Utterance("", engine=self.name, confidence=0.0, seconds=seconds)
@@ -222,6 +226,7 @@ class SphinxEngine(EngineBase):
         frames = max(1.0, len(padded) / TARGET_RATE * _FRAMES_PER_SECOND)
         per_frame = _log_score(hyp.best_score) / frames
         self.last_scores = {"per_frame": per_frame, "posterior": float(hyp.prob)}
+        self.last_candidate = text
         if self.settings.score_gate:
             s = self.settings
             confidence = 1.0 / (1.0 + math.exp(-(per_frame - s.confidence_centre)

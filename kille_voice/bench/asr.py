@@ -5,6 +5,11 @@ agent would do), both also for noisy and clean takes; false acceptance of non-sp
 off-grammar sentences (any non-empty text counts as accepted: the agent would act on it);
 real-time factor (decoding seconds per second of audio: ``rtf`` by the wall clock, under
 whatever else the machine is doing; ``rtf_cpu`` by this process's CPU time).
+The sphinx engine's reject gate (its path score per frame against a centre) is also
+re-calibrated here, honestly: ``calibrate_gate`` picks the centre that keeps the most correct
+sentences with at most 1 in 10 off-grammar sentences through; it is fitted on one half of the
+sentences (even or odd sentence number) and scored on the other half, both ways round, beside
+the centre fitted on all fixtures and the one the engine ships with.
 "sphinx-plain" is PocketSphinx with the JSGF and nothing else (no padding, no phone-loop
 gate, default settings): the baseline the project's engine is measured against.
 """
@@ -83,6 +88,7 @@ def bench_engine(engine, grammar, rows: list[dict], directory: Path) -> dict:
     by_voice: dict[str, list[int]] = {}
     decode_s = audio_s = cpu_s = 0.0
     errors = []
+    gate_samples: list[dict] = []
     for row in rows:
         pcm = read_wav(directory / row["file"])
         t0, c0 = time.perf_counter(), time.process_time()
@@ -92,6 +98,16 @@ def bench_engine(engine, grammar, rows: list[dict], directory: Path) -> dict:
         audio_s += len(pcm) / 16000
         text = utterance.text
         kind = row["kind"]
+        score = getattr(engine, "last_scores", {}).get("per_frame")
+        candidate = getattr(engine, "last_candidate", "")
+        if score is not None and candidate:
+            gate_samples.append({"file": row["file"], "kind": kind, "score": score,
+                                 "fold": _fold(row["file"]),
+                                 "correct": kind == "in_grammar" and _same_intent(
+                                     grammar, candidate, row)})
+        elif kind in ("in_grammar", "off_grammar"):
+            gate_samples.append({"file": row["file"], "kind": kind, "score": None,
+                                 "fold": _fold(row["file"]), "correct": False})
         if kind in ("non_speech", "silence"):
             accepted["non_speech"][0] += bool(text)
             accepted["non_speech"][1] += 1
@@ -100,10 +116,8 @@ def bench_engine(engine, grammar, rows: list[dict], directory: Path) -> dict:
             accepted["off_grammar"][0] += bool(text)
             accepted["off_grammar"][1] += 1
             continue
-        intent = grammar.match(text) if text else None
         same_words = normalize_words(text) == normalize_words(row["text"])
-        same_intent = (intent is not None and intent.name == row["intent"]
-                       and dict(intent.slots) == dict(row["slots"]))
+        same_intent = _same_intent(grammar, text, row)
         rejected_in_grammar += not text
         noisy = row.get("snr_db") is not None
         varied = row.get("voice") != "en-us" or row.get("wpm") != 175
@@ -139,6 +153,8 @@ def bench_engine(engine, grammar, rows: list[dict], directory: Path) -> dict:
         "errors": errors,
     }
     settings = getattr(engine, "settings", None)
+    if getattr(settings, "score_gate", False) and gate_samples:
+        result["gate_calibration"] = gate_report(gate_samples, settings.confidence_centre)
     if settings is not None and hasattr(settings, "min_confidence"):
         result["reject_threshold"] = {k: v for k, v in vars(settings).items()
                                       if k in ("min_confidence", "confidence_centre",
@@ -155,6 +171,84 @@ def bench_engine(engine, grammar, rows: list[dict], directory: Path) -> dict:
         "rtf": (result["rtf"] or 0) < GOALS["rtf"],
     }
     return result
+
+
+def _same_intent(grammar, text: str, row: dict) -> bool:
+    intent = grammar.match(text) if text else None
+    return (intent is not None and intent.name == row["intent"]
+            and dict(intent.slots) == dict(row["slots"]))
+
+
+def _fold(file_name: str) -> int:
+    """0 or 1 by the sentence number in a fixture name ("in-07a-...", "off-08-..."), so
+    both takes of a sentence fall in the same half."""
+    parts = file_name.split("-")
+    digits = "".join(c for c in (parts[1] if len(parts) > 1 else "") if c.isdigit())
+    return int(digits) % 2 if digits else 0
+
+
+def gate_outcome(samples: list[dict], threshold: float) -> dict:
+    """What a gate at ``threshold`` (accept a sentence scoring at least this) does."""
+    ins = [s for s in samples if s["kind"] == "in_grammar"]
+    off = [s for s in samples if s["kind"] == "off_grammar"]
+    passes = [s for s in off if s["score"] is not None and s["score"] >= threshold]
+    kept = sum(s["correct"] and s["score"] >= threshold for s in ins)
+    return {"threshold": round(threshold, 3), "intent_slot_accuracy": _ratio(kept, len(ins)),
+            "correct_kept": kept, "in_grammar_files": len(ins),
+            "off_grammar_accepted": len(passes), "off_grammar_files": len(off)}
+
+
+def calibrate_gate(samples: list[dict], max_off_grammar_rate: float = 0.10) -> float:
+    """The score threshold that keeps the most correct sentences while at most
+    ``max_off_grammar_rate`` of the off-grammar ones pass (rounded down: 1 of 12, 0 of 6);
+    of equally good thresholds, the middle one (the widest margin on both sides)."""
+    scored = sorted({s["score"] for s in samples if s["score"] is not None})
+    if not scored:
+        return 0.0
+    n_off = sum(s["kind"] == "off_grammar" for s in samples)
+    allowed = int(max_off_grammar_rate * n_off + 1e-9)
+    cuts = [scored[0] - 1.0] + [(a + b) / 2 for a, b in zip(scored, scored[1:])] + [
+        scored[-1] + 1.0]
+    best: list[float] = []
+    best_kept = -1
+    for cut in cuts:
+        outcome = gate_outcome(samples, cut)
+        if outcome["off_grammar_accepted"] > allowed:
+            continue
+        if outcome["correct_kept"] > best_kept:
+            best, best_kept = [cut], outcome["correct_kept"]
+        elif outcome["correct_kept"] == best_kept and best and cut == _next_cut(cuts, best[-1]):
+            best.append(cut)
+    if not best:
+        return cuts[-1]
+    return best[len(best) // 2]
+
+
+def _next_cut(cuts: list[float], cut: float) -> float | None:
+    i = cuts.index(cut)
+    return cuts[i + 1] if i + 1 < len(cuts) else None
+
+
+def gate_report(samples: list[dict], shipped_centre: float) -> dict:
+    """The shipped centre, the centre fitted on all fixtures, and two-fold cross-validation
+    (fit on one half of the sentences, score the other)."""
+    folds = []
+    for held_out in (0, 1):
+        fit = [s for s in samples if s["fold"] != held_out]
+        test = [s for s in samples if s["fold"] == held_out]
+        threshold = calibrate_gate(fit)
+        folds.append({"fitted_on": f"sentences numbered {'odd' if held_out == 0 else 'even'}",
+                      "fit": gate_outcome(fit, threshold), "test": gate_outcome(test, threshold)})
+    tested = [f["test"] for f in folds]
+    kept = sum(t["correct_kept"] for t in tested)
+    n_in = sum(t["in_grammar_files"] for t in tested)
+    return {"shipped": gate_outcome(samples, shipped_centre),
+            "fitted_on_all": gate_outcome(samples, calibrate_gate(samples)),
+            "cross_validated": {
+                "intent_slot_accuracy": _ratio(kept, n_in),
+                "off_grammar_accepted": sum(t["off_grammar_accepted"] for t in tested),
+                "off_grammar_files": sum(t["off_grammar_files"] for t in tested),
+                "folds": folds}}
 
 
 def run_asr_bench(engines=DEFAULT_ENGINES, directory: Path | None = None, grammar=None,
