@@ -160,3 +160,24 @@ def test_settings_are_validated():
         SphinxSettings(min_confidence=2.0)
     with pytest.raises(ValueError):
         SphinxSettings(topn=0)
+    with pytest.raises(ValueError):
+        SphinxSettings(language_weight=0)
+
+
+def _sample(kind, score, correct=False, fold=0):
+    return {"file": "x", "kind": kind, "score": score, "correct": correct, "fold": fold}
+
+
+def test_gate_calibration_keeps_the_most_correct_sentences_within_the_off_grammar_rate():
+    from kille_voice.bench.asr import calibrate_gate, gate_outcome
+
+    samples = ([_sample("in_grammar", s, True) for s in (-20, -22, -25, -30)]
+               + [_sample("in_grammar", -21, False)]
+               + [_sample("off_grammar", s) for s in (-28, -33, -35, -40, -41, -42, -43, -44,
+                                                      -45, -46)])
+    threshold = calibrate_gate(samples)          # 1 of 10 may pass: -28 does, -33 must not
+    assert -33 < threshold <= -30
+    outcome = gate_outcome(samples, threshold)
+    assert outcome["correct_kept"] == 4 and outcome["off_grammar_accepted"] == 1
+    strict = calibrate_gate(samples[:5] + samples[5:10])   # 5 off-grammar: none may pass
+    assert -28 < strict <= -25 and gate_outcome(samples[:10], strict)["off_grammar_accepted"] == 0

@@ -51,6 +51,9 @@ class SphinxSettings:
     pad_seconds: float = 0.3       # quiet added before and after the audio
     pad_dbfs: float = -66.0        # its level: a faint floor, never digital zero
     topn: int = 8                  # Gaussians per senone; 8 beat the default 4 on the fixtures
+    # weight of the grammar's word-transition scores against the acoustics; the model's
+    # 6.5 is tuned for a statistical language model, 5 kept 3 more fixture sentences right
+    language_weight: float = 5.0
     score_gate: bool = True        # gate 4; off = accept every complete sentence
     # confidence = logistic((grammar path score per frame - centre) / scale)
     confidence_centre: float = -31.5
@@ -66,6 +69,8 @@ class SphinxSettings:
             raise ValueError("pad_seconds must be between 0 and 2")
         if self.topn < 1:
             raise ValueError("topn must be at least 1")
+        if not 0.0 < self.language_weight <= 30.0:
+            raise ValueError("language_weight must be above 0 and at most 30")
         if not 0 <= self.nbest <= 100:
             raise ValueError("nbest must be between 0 and 100")
         if self.confidence_scale <= 0:
@@ -94,7 +99,8 @@ class SphinxEngine(EngineBase):
         self._ps = pocketsphinx
         try:
             self._decoder = pocketsphinx.Decoder(samprate=TARGET_RATE, loglevel="FATAL",
-                                                 topn=settings.topn, bestpath=True, lm=None)
+                                                 topn=settings.topn, lw=settings.language_weight,
+                                                 bestpath=True, lm=None)
         except (RuntimeError, ValueError) as exc:
             raise ModelError(f"PocketSphinx could not load its US-English model ({exc}); "
                              "reinstall pocketsphinx.") from None

@@ -56,7 +56,8 @@ def open_bench_engine(kind: str, grammar, vosk_model=None):
     if kind == "sphinx":
         return SphinxEngine(grammar), None
     if kind == "sphinx-plain":
-        plain = replace(SphinxSettings(), pad_seconds=0.0, topn=4, score_gate=False, nbest=0,
+        plain = replace(SphinxSettings(), pad_seconds=0.0, topn=4, language_weight=6.5,
+                        score_gate=False, nbest=0,
                         retry_unpadded=False,
                         espeak_variants=False, voicing_gate=False)
         return SphinxEngine(grammar, plain), None
