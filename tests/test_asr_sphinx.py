@@ -96,7 +96,7 @@ def test_silence_is_nothing_heard(engine):
 def test_off_grammar_speech_is_mostly_rejected(engine):
     off = [n for n, r in MANIFEST.items() if r["kind"] == "off_grammar"]
     accepted = [n for n in off if engine.transcribe(read_wav(FIXTURES / n)).text]
-    assert len(accepted) <= 2, accepted
+    assert len(accepted) <= 1, accepted     # the goal: at most 1 in 10
 
 
 def test_without_the_score_gate_off_grammar_speech_gets_through(grammar):
@@ -107,11 +107,17 @@ def test_without_the_score_gate_off_grammar_speech_gets_through(grammar):
     assert len(accepted) >= 3
 
 
+def grammar_match(engine, text):
+    return engine.grammar.match(text) is not None
+
+
 def test_off_grammar_speech_scores_below_the_gate_and_grammar_speech_above(engine):
     # The confidence is the path score per frame against the calibrated centre: a sentence
     # of the grammar fits its path, a forced one does not.
-    engine.transcribe(read_wav(FIXTURES / "off-08-i_forgot_my_keys_at_the_office.wav"))
+    heard = engine.transcribe(read_wav(FIXTURES / "off-08-i_forgot_my_keys_at_the_office.wav"))
     forced = engine.last_scores["per_frame"]
+    assert heard.text == "" and engine.last_rejection in (LOW_CONFIDENCE, NOT_IN_GRAMMAR)
+    assert grammar_match(engine, engine.last_candidate)      # the sentence it was forced onto
     engine.transcribe(read_wav(FIXTURES / take("what is this")))
     fitting = engine.last_scores["per_frame"]
     centre = engine.settings.confidence_centre

@@ -19,6 +19,13 @@ accepted when it passes four gates, each cheap:
    separated worse (it kept 65 instead of 72 of the correct sentences at the same
    off-grammar rate) and cost half the decoding time, so it is gone.
 
+Tried on the fixtures and dropped (``kille-voice bench asr`` before and after): other
+feature settings (no noise removal, live CMN, other filter-bank edges, dither), frequency
+warping ensembles (3 warps voting: +3 of 88 for 3 times the time; the best of 5 warps
+would only reach 73), British-English espeak variants (they fix "apple" and break "box"
+and "cup", net -4), re-decoding the object word's span against the object names alone
+(much worse without its context), N-best voting on intent and slots (+1), wider beams.
+
 File audio is padded with a little quiet at both ends because PocketSphinx drops the last
 word when the audio stops inside it; a take that then yields no sentence is decoded once
 more without the padding, which a few takes need.
