@@ -10,7 +10,7 @@ re-calibrated here, honestly: ``calibrate_gate`` picks the centre that keeps the
 sentences with at most 1 in 10 off-grammar sentences through; it is fitted on one half of the
 sentences (even or odd sentence number) and scored on the other half, both ways round, beside
 the centre fitted on all fixtures and the one the engine ships with.
-"sphinx-plain" is PocketSphinx with the JSGF and nothing else (no padding, no phone-loop
+"sphinx-plain" is PocketSphinx with the JSGF and nothing else (no padding, no score
 gate, default settings): the baseline the project's engine is measured against.
 """
 
@@ -293,5 +293,13 @@ def format_report(report: dict) -> str:
             lines.append(f"{n}: {e['skipped']}")
         elif "reject_threshold" in e:
             lines.append(f"{n}: reject threshold {e['reject_threshold']}")
+        gate = e.get("gate_calibration")
+        if gate:
+            cv = gate["cross_validated"]
+            lines.append(f"{n}: gate centre {gate['shipped']['threshold']} (fitted on all "
+                         f"fixtures: {gate['fitted_on_all']['threshold']}); fitted on half the "
+                         f"sentences and scored on the other half: intent-and-slot accuracy "
+                         f"{cv['intent_slot_accuracy']}, off-grammar accepted "
+                         f"{cv['off_grammar_accepted']}/{cv['off_grammar_files']}")
     lines.append(f"goals: {report['goals']}")
     return "\n".join(lines)
