@@ -409,7 +409,8 @@ class DialoguePolicy(SpatialRequests):
     def _learn(self, name: str, features: Sequence[Features], meta: dict, act: DialogueAct,
                key: str) -> SystemTurn:
         with stage_events(self._events, Stage.KNOWLEDGE, op="learn", name=name) as end:
-            ids = tuple(self.store.learn(name, f, view=meta) for f in features)
+            # One presentation is one transaction: a crash keeps all of its views or none.
+            ids = tuple(self.store.learn_many(name, list(features), [meta] * len(features)))
             end["sample"] = ids[-1]
             if len(ids) > 1:
                 end["samples"] = list(ids)

@@ -306,18 +306,7 @@ class KnowledgeStore:
 
     def learn(self, name: str, features: Features, view: dict | None = None) -> int:
         """Store one view of ``name``; returns the new sample's id once it is on disk."""
-        name = normalize_name(name)
-        n, width, points, points_mm, descriptors = features_to_blobs(features)
-        view_json = to_json(dict(view or {}), "view")
-        with self._transaction() as db:
-            object_id = self._ensure(db, name)
-            sample_id = db.execute(
-                "INSERT INTO samples (object_id, keypoints, width, points, points_mm, "
-                "descriptors, view, created) VALUES (?, ?, ?, ?, ?, ?, ?, ?)",
-                (object_id, n, width, points, points_mm, descriptors, view_json, time.time()),
-            ).lastrowid
-            self._history(db, "learned", {"name": name, "sample": sample_id, "keypoints": n})
-        return int(sample_id)
+        return self.learn_many(name, [features], [view or {}])[0]
 
     def learn_many(self, name: str, features: list[Features],
                    views: list[dict] | None = None) -> list[int]:
