@@ -40,6 +40,7 @@ import numpy as np
 
 from kille_voice import config
 from kille_voice.errors import GrammarError, KilleError, PerceptionError
+from kille_voice.names import plain_name as normalise_relation
 
 DIRECTIONAL = "directional"
 TOPOLOGICAL = "topological"
@@ -49,10 +50,6 @@ _EPS_MM = 1e-6
 
 class UntrainedRelationsError(KilleError):
     """A relation was asked for before any relation was taught."""
-
-
-def normalise_relation(name: str) -> str:
-    return " ".join(str(name).lower().split())
 
 
 # --------------------------------------------------------------------------- counterparts
