@@ -170,3 +170,10 @@ def test_spacy_loads_only_when_free_text_needs_it(grammar):
 def test_parser_loads_the_default_grammar_itself():
     parser = IntentParser(nlp="rules")
     assert parser.parse("where is the book").slots == {"object": "book"}
+
+
+@pytest.mark.parametrize("text", ["forget unicorn", "where is unicorn"])
+def test_a_bare_unknown_name_is_still_referred_to_with_spacy(text):
+    parser = IntentParser(Grammar.load(), nlp="auto")
+    intent = parser.parse(text)
+    assert intent is not None and intent.slots == {"object": "unicorn"}

@@ -115,6 +115,7 @@ PATTERNS: tuple[tuple[str, str, tuple[str, ...]], ...] = (
      ("object",)),
     ("learn", r"it is called (?P<object>.+)", ("object",)),
 )
+REFERRING_INTENTS = frozenset({"forget", "where_is"})
 SLOT_OF_GROUP = {"object2": "object", "known_source": "source"}
 FIXED_SENTENCES = {**{s: "correct" for s in CORRECT}, **{s: "deny" for s in DENY},
                    **{s: "wrong" for s in WRONG}, **{s: "bye" for s in BYE}}
@@ -207,6 +208,11 @@ class IntentParser:
                 if found.group(group) is None:
                     continue
                 value = name_at(found.start(group), found.end(group))
+                if value is None and intent in REFERRING_INTENTS:
+                    # These name something already taught, whatever spaCy makes of a bare
+                    # word ("forget unicorn" tags it as an adjective): take the words as said.
+                    value = names.rules_name(text[found.start(group):found.end(group)].split(),
+                                             objects)
                 if value is None or (group.startswith("known_") and value not in objects):
                     break
                 slots[SLOT_OF_GROUP.get(group, group)] = value
