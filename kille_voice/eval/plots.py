@@ -13,18 +13,19 @@ from typing import Mapping, Sequence
 import numpy as np
 
 
-def _pyplot():
+def pyplot():
     import matplotlib
     matplotlib.use("Agg")          # files only; the machines running this have no display
     import matplotlib.pyplot as plt
     return plt
 
 
-def _save(fig, path: str | Path) -> Path:
+def save_png(fig, path: str | Path, tight: bool = True) -> Path:
+    """Write ``fig`` as a PNG at ``path`` (folders made as needed) and release it."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110, bbox_inches="tight")
-    _pyplot().close(fig)
+    fig.savefig(path, format="png", dpi=110, bbox_inches="tight" if tight else None)
+    pyplot().close(fig)
     return path
 
 
@@ -36,7 +37,7 @@ def plot_correct_next_bars(objects: Sequence[str], conditions: Sequence[str],
     ``panels[label]`` is an (objects x conditions) array of correct–next values; bars above
     zero are correct recognitions (thesis Figures 10 and 12).
     """
-    plt = _pyplot()
+    plt = pyplot()
     labels = list(panels)
     fig, axes = plt.subplots(len(labels), 1, figsize=(11, 3.6 * len(labels)), sharey=True,
                              squeeze=False)
@@ -55,7 +56,7 @@ def plot_correct_next_bars(objects: Sequence[str], conditions: Sequence[str],
         ax.grid(axis="y", alpha=0.3)
     axes[0, 0].legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.0, 1.0))
     fig.tight_layout()
-    return _save(fig, path)
+    return save_png(fig, path)
 
 
 def plot_rotation_curves(objects: Sequence[str], angles: Sequence[int],
@@ -65,7 +66,7 @@ def plot_rotation_curves(objects: Sequence[str], angles: Sequence[int],
 
     ``panels[label]`` is an (objects x angles) array.
     """
-    plt = _pyplot()
+    plt = pyplot()
     labels = list(panels)
     fig, axes = plt.subplots(1, len(labels), figsize=(5.2 * len(labels), 4.2), sharey=True,
                              squeeze=False)
@@ -83,14 +84,14 @@ def plot_rotation_curves(objects: Sequence[str], angles: Sequence[int],
     axes[0, -1].legend(fontsize=7, loc="center left", bbox_to_anchor=(1.0, 0.5))
     fig.suptitle(title)
     fig.tight_layout()
-    return _save(fig, path)
+    return save_png(fig, path)
 
 
 def plot_accuracy_by_condition(conditions: Sequence[str], series: Mapping[str, Sequence[float]],
                                path: str | Path, title: str, xlabel: str,
                                goal: float | None = None) -> Path:
     """Accuracy (0..1) per condition, one line per recogniser; an optional goal line."""
-    plt = _pyplot()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(7, 4))
     x = np.arange(len(conditions))
     for label, values in series.items():
@@ -106,13 +107,13 @@ def plot_accuracy_by_condition(conditions: Sequence[str], series: Mapping[str, S
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
-    return _save(fig, path)
+    return save_png(fig, path)
 
 
 def plot_grouped_accuracy(groups: Sequence[str], series: Mapping[str, Sequence[float]],
                           path: str | Path, title: str) -> Path:
     """Grouped bars: one group per label (e.g. ASR engine), one bar per measure (0..1)."""
-    plt = _pyplot()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(max(5, 1.8 * len(groups) + 3), 3.8))
     x = np.arange(len(groups))
     width = 0.8 / max(1, len(series))
@@ -128,4 +129,4 @@ def plot_grouped_accuracy(groups: Sequence[str], series: Mapping[str, Sequence[f
     ax.set_title(title)
     ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.0, 1.0))
     fig.tight_layout()
-    return _save(fig, path)
+    return save_png(fig, path)

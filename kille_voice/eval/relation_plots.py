@@ -16,19 +16,12 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from kille_voice.eval.plots import pyplot, save_png
+
 # The thesis's figure subsets (Figures 15, 17, 18).
 LATERAL = ("to the left of", "to the right of")
 DEPTH = ("in front of", "behind", "behind of")
 PROXIMITY = ("near", "close to")
-
-
-def _pyplot():
-    import matplotlib
-
-    matplotlib.use("Agg")   # no display here; writing files only
-    import matplotlib.pyplot as plt
-
-    return plt
 
 
 def _checked(X: Any, y: Sequence[str]) -> tuple[np.ndarray, np.ndarray]:
@@ -45,7 +38,7 @@ def plot_relation_samples(X: Any, y: Sequence[str], path: str | Path,
     """Write a PNG 3-D scatter of the samples (optionally only ``relations``); returns path."""
     X, y = _checked(X, y)
     names = sorted(set(y)) if relations is None else [r for r in relations if r in set(y)]
-    plt = _pyplot()
+    plt = pyplot()
     fig = plt.figure(figsize=(7.5, 6.0), dpi=110)
     ax = fig.add_subplot(projection="3d")
     colours = plt.get_cmap("tab10")
@@ -64,11 +57,7 @@ def plot_relation_samples(X: Any, y: Sequence[str], path: str | Path,
     ax.set_title(title or "Relation samples: target - landmark")
     ax.legend(loc="upper left", fontsize=8)
     fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, format="png")
-    plt.close(fig)
-    return path
+    return save_png(fig, path, tight=False)
 
 
 def plot_relation_means(X: Any, y: Sequence[str], path: str | Path,
@@ -77,7 +66,7 @@ def plot_relation_means(X: Any, y: Sequence[str], path: str | Path,
     X, y = _checked(X, y)
     names = sorted(set(y))
     means = np.asarray([X[y == name].mean(axis=0) for name in names]).reshape(-1, 3)
-    plt = _pyplot()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(8.0, 4.5), dpi=110)
     width = 0.27
     positions = np.arange(len(names))
@@ -90,11 +79,7 @@ def plot_relation_means(X: Any, y: Sequence[str], path: str | Path,
     ax.set_title(title or "Average x, y and z per relation")
     ax.legend()
     fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, format="png")
-    plt.close(fig)
-    return path
+    return save_png(fig, path, tight=False)
 
 
 def write_thesis_relation_figures(X: Any, y: Sequence[str], directory: str | Path
