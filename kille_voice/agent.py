@@ -207,6 +207,14 @@ class Agent:
             noticed = self.policy.notice(view)
             return self._reply([noticed] if noticed else [])
 
+    def recognize(self, view) -> list:
+        """The policy's recognition of every region of ``view`` (labels for the live view).
+
+        One recogniser serves the dialogue and the camera, so a taught view is fitted once.
+        """
+        with self._lock:
+            return self.policy.recognize(view)
+
     def show_nothing(self) -> None:
         self.set_view(None)
 

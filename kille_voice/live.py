@@ -97,7 +97,6 @@ class CameraWorker:
     def __init__(self, spec: str, agent, hub, notice: Callable[[str], None],
                  on_turns: Callable[[list[SystemTurn]], None], fps: float = 3.0,
                  retry_s: float = 2.0, lost_after_s: float = 3.0, open_source=None):
-        from kille_voice.dialogue.scene import StoreRecognizer
         from kille_voice.perception.pipeline import Perceiver
 
         self.spec = spec
@@ -110,8 +109,6 @@ class CameraWorker:
         self.lost_after_s = lost_after_s
         self.live_device = spec.split(":")[0] in ("kinect", "webcam")
         self.perceiver = Perceiver()
-        # Its own recogniser: labels for the page without touching the policy's state.
-        self.recognizer = StoreRecognizer(agent.store)
         self._open_source = open_source
         self._stop = threading.Event()
         # Set while the dialogue handles a turn: on 2 cores, SIFT on the next frame would
@@ -180,7 +177,7 @@ class CameraWorker:
     def process(self, frame) -> None:
         """Perceive one frame, recognise its regions, give it to the agent and the page."""
         view = self.perceiver.perceive(frame)
-        seen = self.recognizer.see(view) if view.regions else []
+        seen = self.agent.recognize(view)
         publish_view(self.hub, view, [s.recognition for s in seen])
         self.frames += 1
         turns = self.agent.set_view(view)
@@ -727,9 +724,8 @@ class LiveSession:
             self.status(camera="synthetic (demo)", database="scratch (demo)",
                         listening="demo script", engine="none")
             from kille_voice.perception.pipeline import Perceiver
-            from kille_voice.dialogue.scene import StoreRecognizer
 
-            perceiver, recognizer = Perceiver(), StoreRecognizer(store)
+            perceiver = Perceiver()
             self.publish_knowledge(force=True)
             if not greeted:
                 self.reply(agent.greet())
@@ -738,7 +734,7 @@ class LiveSession:
                     break
                 if scene is not None:
                     view = perceiver.perceive(_render(scene, seed=step))
-                    publish_view(self.hub, view, [s.recognition for s in recognizer.see(view)])
+                    publish_view(self.hub, view, [s.recognition for s in agent.recognize(view)])
                     turns = agent.set_view(view)
                     if turns:
                         self.reply(turns)

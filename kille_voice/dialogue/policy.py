@@ -419,6 +419,11 @@ class DialoguePolicy(SpatialRequests):
         self._described = None
         return system_turn(act, phrase(key, name=name), [ObjectScore(name, 1.0)])
 
+    def recognize(self, view) -> list[SeenObject]:
+        """Every region of ``view`` with its recognition, reporting no events: for labelling
+        camera frames, which come several times a second and are not dialogue turns."""
+        return self._recognizer.see(view) if view_regions(view) else []
+
     def _see(self, view) -> list[SeenObject]:
         with stage_events(self._events, Stage.PERCEPTION, op="recognize",
                           regions=len(view_regions(view))) as end:
