@@ -14,9 +14,10 @@ import os
 import statistics
 import time
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
+
+from kille_voice.bench.memory import resident_bytes
 
 OBJECT_COUNTS = (10, 100, 500)
 GOAL = {"objects": 100, "samples": 4, "project_frame_ms_below": 50.0}
@@ -44,18 +45,6 @@ def object_names(count: int) -> list[str]:
     names = list(CATALOG)[:count]
     names += [f"object {i:04d}" for i in range(count - len(names))]
     return names
-
-
-def _rss_bytes() -> int:
-    # Resident memory from /proc (Linux); FLANN's index lives outside Python's allocator,
-    # so tracemalloc would not see it.
-    try:
-        for line in Path("/proc/self/status").read_text().splitlines():
-            if line.startswith("VmRSS:"):
-                return int(line.split()[1]) * 1024
-    except OSError:
-        pass
-    return 0
 
 
 def _learn_samples(names, samples, seed, perceiver):
@@ -99,9 +88,9 @@ def run_recognition_bench(settings: BenchSettings = BenchSettings(), progress=No
         known = set(names[:count])
         samples = [(n, f) for n, f in all_samples if n in known]
         say(f"{count} objects: fitting")
-        rss0 = _rss_bytes()
+        rss0 = resident_bytes()
         fit_ms, project = _time_ms(ObjectMatcher().fit, samples)
-        index_bytes = max(0, _rss_bytes() - rss0)
+        index_bytes = max(0, resident_bytes() - rss0)
         thesis = ThesisMatcher().fit(samples)
         perceive_ms, thesis_ms, project_ms = [], [], []
         cpu = {"perception": [], "thesis": [], "project": []}

@@ -10,7 +10,6 @@ database stays bounded and any growth in memory or latency is a leak, not more k
 
 from __future__ import annotations
 
-import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -18,47 +17,17 @@ from typing import Callable
 
 import numpy as np
 
+from kille_voice.bench.memory import resident_bytes
+
 # Objects whose names do not sound alike, so the agent learns without asking "did you say?".
 NAMES = ("apple", "banana", "bear", "car", "gnome", "shoe")
 YAWS = (0.0, 25.0, 12.0, -20.0)
 
 
 def resident_mb() -> float:
-    """This process's resident memory now (not the peak), from /proc."""
-    try:
-        with open("/proc/self/statm") as handle:
-            pages = int(handle.read().split()[1])
-        return pages * os.sysconf("SC_PAGE_SIZE") / 2**20
-    except (OSError, ValueError, IndexError):
-        import resource
-
-        return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    return resident_bytes() / 2**20
 
 
-class GrammarParser:
-    """The grammar's own tagged parse, for when the NLU package is not installed."""
-
-    def __init__(self, grammar) -> None:
-        self._grammar = grammar
-        self._grown: dict[tuple, object] = {}
-
-    def parse(self, text: str, known_objects=(), known_relations=()):
-        key = (tuple(known_objects), tuple(known_relations))
-        if key not in self._grown:
-            self._grown = {key: self._grammar.with_vocabulary(objects=key[0], relations=key[1])}
-        return self._grown[key].match(text)
-
-
-def make_parser():
-    """The project's intent parser when it exists; else the grammar's tagged parse."""
-    from kille_voice.asr.grammar import Grammar
-
-    grammar = Grammar.load()
-    try:
-        from kille_voice.nlu.parse import IntentParser
-    except ImportError:
-        return GrammarParser(grammar), "grammar"
-    return IntentParser(grammar), "nlu"
 
 
 class Scenes:
@@ -118,10 +87,12 @@ def soak(path: Path, settings: SoakSettings = SoakSettings(),
          progress: Callable[[dict], None] | None = None) -> dict:
     """Run ``settings.turns`` scripted turns against the database at ``path``."""
     from kille_voice.agent import Agent
+    from kille_voice.asr.grammar import Grammar
     from kille_voice.knowledge.store import KnowledgeStore
+    from kille_voice.nlu.parse import IntentParser
 
     scenes = Scenes()
-    parser, parser_kind = make_parser()
+    parser = IntentParser(Grammar.load())
     acts: dict[str, int] = {}
     blocks = []
     latencies: list[float] = []
@@ -165,7 +136,7 @@ def soak(path: Path, settings: SoakSettings = SoakSettings(),
         counts = store.counts()
     p50 = [b["p50_ms"] for b in blocks]
     return {
-        "turns": turns, "driver": f"Agent.handle_text + DialoguePolicy ({parser_kind} parser)",
+        "turns": turns, "driver": "Agent.handle_text + DialoguePolicy (nlu parser)",
         "rss_start_mb": round(rss_start, 1), "rss_end_mb": round(rss_end, 1),
         "rss_growth_mb": round(rss_end - rss_start, 1),
         "rss_growth_after_first_block_mb": round(rss_end - blocks[0]["rss_mb"], 1),
