@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import importlib.util
 import os
 import sys
 from dataclasses import dataclass
@@ -50,10 +49,6 @@ def build_parser() -> argparse.ArgumentParser:
     eval_sub = evaluate.add_subparsers(dest="eval_command", metavar="EVALUATION")
     groups = CommandGroups(root=root, bench=bench_sub, eval=eval_sub)
     for name in COMMAND_MODULES:
-        # A package still being written may not have its commands yet; a module that
-        # exists but fails to import is a real error and must not be hidden.
-        if importlib.util.find_spec(name) is None:
-            continue
         importlib.import_module(name).register(groups)
     return parser
 
