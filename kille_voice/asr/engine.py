@@ -214,10 +214,37 @@ def find_vosk_model(explicit: str | Path | None = None, lang: str = "en") -> Pat
     return None
 
 
+BUNDLED = "bundled"     # --acoustic-model value: the model that ships with pocketsphinx
+
+
+def find_acoustic_model(explicit: str | Path | None = None) -> Path | None:
+    """PocketSphinx's acoustic model: --acoustic-model, KILLE_SPHINX_MODEL, else the adapted
+    model `kille-voice models adapt` leaves in models/sphinx-adapted; None: the bundled one.
+
+    An explicit path must exist (``SphinxEngine`` then checks its files); "bundled" asks for
+    the model that ships with pocketsphinx even when an adapted one is installed.
+    """
+    from kille_voice.asr.adapt import default_model_dir, read_adaptation
+
+    for given, origin in ((explicit, "--acoustic-model"),
+                          (os.environ.get("KILLE_SPHINX_MODEL"), "KILLE_SPHINX_MODEL")):
+        if given:
+            if str(given) == BUNDLED:
+                return None
+            path = Path(given)
+            if not path.is_dir():
+                raise ModelError(f"The acoustic model {path} (from {origin}) does not exist; "
+                                 "make one with `kille-voice models adapt` or fix the path.")
+            return path
+    adapted = default_model_dir()
+    return adapted if read_adaptation(adapted) is not None else None
+
+
 def open_engine(kind: str = "auto", grammar=None, vosk_model: str | Path | None = None,
-                **settings) -> EngineBase:
+                acoustic_model: str | Path | None = None, **settings) -> EngineBase:
     """A ready engine: "vosk", "sphinx", or "auto" (Vosk if an English model is installed,
-    else the PocketSphinx US-English model that ships with pocketsphinx)."""
+    else PocketSphinx: with the tutor's adapted model when there is one, else the
+    US-English model that ships with pocketsphinx)."""
     if kind not in ENGINES:
         raise ModelError(f"Unknown speech engine {kind!r}; use one of {', '.join(ENGINES)}.")
     if kind == "auto":
@@ -232,6 +259,9 @@ def open_engine(kind: str = "auto", grammar=None, vosk_model: str | Path | None 
             raise ModelError("No English Vosk model is installed; run `kille-voice models "
                              "download`, or pass --vosk-model DIR, or use --engine sphinx.")
         return VoskEngine(model, grammar=grammar, **settings)
-    from kille_voice.asr.sphinx_engine import SphinxEngine
+    from kille_voice.asr.sphinx_engine import SphinxEngine, SphinxSettings
 
+    model = find_acoustic_model(acoustic_model)
+    if model is not None and "settings" not in settings:
+        settings["settings"] = SphinxSettings(acoustic_model=str(model))
     return SphinxEngine(grammar=grammar, **settings)

@@ -14,7 +14,9 @@ accepted when it passes four gates, each cheap:
    (-31.5 per frame, as ``Hypothesis.best_score`` reports it) was calibrated on
    audio_fixtures/ (``kille-voice bench asr`` reports it, and a cross-validated figure that
    fits it on one half of the sentences and tests it on the other) so that at most 1 in 10
-   off-grammar sentences passes. ``min_confidence`` 0.5 rejects below the centre.
+   off-grammar sentences passes. ``min_confidence`` 0.5 rejects below the centre. A model
+   adapted to the tutor (adapt.py) scores the tutor's commands higher, and carries its own
+   centre in its ``adaptation.json``.
    An earlier gate compared this score with an all-phone loop's; on the fixtures the loop
    separated worse (it kept 65 instead of 72 of the correct sentences at the same
    off-grammar rate) and cost half the decoding time, so it is gone.
@@ -25,6 +27,7 @@ warping ensembles (3 warps voting: +3 of 88 for 3 times the time; the best of 5 
 would only reach 73), British-English espeak variants (they fix "apple" and break "box"
 and "cup", net -4), re-decoding the object word's span against the object names alone
 (much worse without its context), N-best voting on intent and slots (+1), wider beams.
+What did work is speaker adaptation of the acoustic model itself (adapt.py).
 
 File audio is padded with a little quiet at both ends because PocketSphinx drops the last
 word when the audio stops inside it; a take that then yields no sentence is decoded once
@@ -38,6 +41,7 @@ import math
 import shutil
 import subprocess
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -51,6 +55,8 @@ GRAMMAR_SEARCH = "kille_grammar"
 FREE_SEARCH = "kille_free"
 _FRAMES_PER_SECOND = 100
 _LN_BASE = math.log(1.0001)       # PocketSphinx scores are logs in base 1.0001
+BASE_CONFIDENCE_CENTRE = -31.5
+_MODEL_FILES = ("mdef", "means", "variances", "feat.params", "transition_matrices")
 
 
 @dataclass(frozen=True)
@@ -62,14 +68,17 @@ class SphinxSettings:
     # 6.5 is tuned for a statistical language model, 5 kept 3 more fixture sentences right
     language_weight: float = 5.0
     score_gate: bool = True        # gate 4; off = accept every complete sentence
-    # confidence = logistic((grammar path score per frame - centre) / scale)
-    confidence_centre: float = -31.5
+    # confidence = logistic((grammar path score per frame - centre) / scale); None: the
+    # centre calibrated for the model in use (BASE_CONFIDENCE_CENTRE, or an adapted model's)
+    confidence_centre: float | None = None
     confidence_scale: float = 2.0
     min_confidence: float = 0.5    # calibrated on audio_fixtures (bench asr reports it)
     espeak_variants: bool = True   # add espeak-ng pronunciations of grammar words as variants
     voicing_gate: bool = True      # reject sound without voiced frames before decoding
     nbest: int = 10                # alternatives searched when the best path is no sentence
     retry_unpadded: bool = True    # decode again without padding when no sentence came out
+    # a model directory from `kille-voice models adapt`; None: the bundled US-English model
+    acoustic_model: str | None = None
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.pad_seconds <= 2.0:
@@ -104,13 +113,29 @@ class SphinxEngine(EngineBase):
         except ImportError:
             raise ModelError("pocketsphinx is not installed; pip install pocketsphinx.") from None
         self._ps = pocketsphinx
+        model = {}
+        self.adaptation = None
+        self.confidence_centre = settings.confidence_centre
+        if settings.acoustic_model is not None:
+            model["hmm"] = str(_checked_model_dir(settings.acoustic_model))
+            from kille_voice.asr.adapt import read_adaptation
+
+            self.adaptation = read_adaptation(settings.acoustic_model)
+            if self.confidence_centre is None and self.adaptation is not None:
+                self.confidence_centre = float(self.adaptation.get(
+                    "confidence_centre", BASE_CONFIDENCE_CENTRE))
+        if self.confidence_centre is None:
+            self.confidence_centre = BASE_CONFIDENCE_CENTRE
         try:
             self._decoder = pocketsphinx.Decoder(samprate=TARGET_RATE, loglevel="FATAL",
                                                  topn=settings.topn, lw=settings.language_weight,
-                                                 bestpath=True, lm=None)
+                                                 bestpath=True, lm=None, **model)
         except (RuntimeError, ValueError) as exc:
-            raise ModelError(f"PocketSphinx could not load its US-English model ({exc}); "
-                             "reinstall pocketsphinx.") from None
+            where = settings.acoustic_model or "its US-English model"
+            raise ModelError(f"PocketSphinx could not load {where} ({exc}); "
+                             + ("adapt again with `kille-voice models adapt`."
+                                if settings.acoustic_model else "reinstall pocketsphinx.")
+                             ) from None
         self._has_free = False
         self._variants_added: set[str] = set()
         self.set_grammar(grammar)
@@ -119,7 +144,12 @@ class SphinxEngine(EngineBase):
                      * 32768 * 10 ** (settings.pad_dbfs / 20)).astype(np.int16)
 
     def describe_engine(self) -> str:
-        return "PocketSphinx (US-English model bundled with pocketsphinx)"
+        if self.settings.acoustic_model is None:
+            return "PocketSphinx (US-English model bundled with pocketsphinx)"
+        a = self.adaptation or {}
+        who = f" to {a['speaker']}" if a.get("speaker") else ""
+        return (f"PocketSphinx (US-English model adapted{who} from {a.get('takes', '?')} "
+                f"sentences, {self.settings.acoustic_model})")
 
     # --- grammar -------------------------------------------------------------------------
 
@@ -242,7 +272,7 @@ class SphinxEngine(EngineBase):
         self.last_candidate = text
         if self.settings.score_gate:
             s = self.settings
-            confidence = 1.0 / (1.0 + math.exp(-(per_frame - s.confidence_centre)
+            confidence = 1.0 / (1.0 + math.exp(-(per_frame - self.confidence_centre)
                                                / s.confidence_scale))
         if confidence < self.settings.min_confidence:
             self.last_rejection = LOW_CONFIDENCE
@@ -324,6 +354,20 @@ def espeak_pronunciations(words: list[str]) -> dict[str, str]:
         if phones:
             out[word] = " ".join(phones)
     return out
+
+
+def _checked_model_dir(path: str) -> str:
+    p = Path(path)
+    if not p.is_dir():
+        raise ModelError(f"The acoustic model {p} does not exist; make one with "
+                         "`kille-voice models adapt` or fix the path.")
+    missing = [name for name in _MODEL_FILES if not (p / name).is_file()]
+    if not ((p / "sendump").is_file() or (p / "mixture_weights").is_file()):
+        missing.append("sendump")
+    if missing:
+        raise ModelError(f"{p} is not a PocketSphinx acoustic model: {', '.join(missing)} "
+                         "missing; adapt again with `kille-voice models adapt`.")
+    return str(p)
 
 
 def _log_score(value: float) -> float:
