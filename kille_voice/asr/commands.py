@@ -1,4 +1,5 @@
-"""Speech commands: ``transcribe``, ``models list|download|verify``, ``bench asr``."""
+"""Speech commands: ``transcribe``, ``models list|download|verify|prompts|adapt``,
+``bench asr``."""
 
 from __future__ import annotations
 
@@ -18,6 +19,9 @@ def register(groups) -> None:
     p.add_argument("--free", action="store_true",
                    help="free vocabulary: no grammar, any English words")
     p.add_argument("--vosk-model", metavar="DIR", help="an unpacked Vosk model")
+    p.add_argument("--acoustic-model", metavar="DIR",
+                   help="PocketSphinx model from `models adapt` (default models/sphinx-adapted "
+                        "when present; 'bundled' for pocketsphinx's own)")
     p.add_argument("--json", action="store_true", help="one JSON object per file")
     p.set_defaults(func=transcribe_command)
 
@@ -36,12 +40,27 @@ def register(groups) -> None:
     mv.add_argument("path", nargs="?", metavar="DIR",
                     help="model directory (default: the model open_engine would use)")
     mv.set_defaults(func=models_verify_command)
+    mp = msub.add_parser("prompts", help="the sentences to read for `models adapt` "
+                                         "(a prompts.tsv to record them elsewhere)")
+    mp.set_defaults(func=models_prompts_command)
+    ma = msub.add_parser("adapt", help="adapt PocketSphinx to your voice from sentences you read")
+    source = ma.add_mutually_exclusive_group(required=True)
+    source.add_argument("--audio", metavar="DIR",
+                        help="recordings listed in DIR/prompts.tsv (file, tab, sentence)")
+    source.add_argument("--record", action="store_true",
+                        help="read the sentences of `models prompts` into the microphone")
+    ma.add_argument("--out", metavar="DIR",
+                    help="the adapted model (default models/sphinx-adapted, which the agent "
+                         "then uses by itself)")
+    ma.add_argument("--speaker", default="", help="whose voice it is, for the record")
+    ma.add_argument("--device", default=None, help="input device for --record")
+    ma.set_defaults(func=models_adapt_command)
 
     b = groups.bench.add_parser("asr", help="recognition and rejection over audio_fixtures/")
     b.add_argument("--json", action="store_true")
     b.add_argument("--fixtures", metavar="DIR", help="fixture directory with manifest.json")
-    b.add_argument("--engines", default="sphinx,sphinx-plain,vosk",
-                   help="comma-separated: sphinx, sphinx-plain, vosk")
+    b.add_argument("--engines", default="sphinx,sphinx-adapted,sphinx-plain,vosk",
+                   help="comma-separated: sphinx, sphinx-adapted, sphinx-plain, vosk")
     b.add_argument("--vosk-model", metavar="DIR")
     b.set_defaults(func=bench_asr_command)
 
@@ -60,7 +79,8 @@ def transcribe_command(args) -> int:
 
     grammar = _load_grammar(args)
     failures = 0
-    with open_engine(args.engine, grammar, vosk_model=args.vosk_model) as engine:
+    with open_engine(args.engine, grammar, vosk_model=args.vosk_model,
+                     acoustic_model=args.acoustic_model) as engine:
         print(f"kille-voice: {engine.describe()}", file=sys.stderr)
         for name in args.wavs:
             record = {"file": name, "text": "", "confidence": 0.0, "engine": engine.name,
@@ -135,6 +155,54 @@ def models_verify_command(args) -> int:
         print("Get a complete model with `kille-voice models download`.", file=sys.stderr)
         return 1
     return 0
+
+
+def models_prompts_command(args) -> int:
+    from kille_voice.asr.adapt import load_prompts
+
+    print("file\ttext")
+    for i, prompt in enumerate(load_prompts()):
+        print(f"{i:02d}.wav\t{prompt}")
+    return 0
+
+
+def models_adapt_command(args) -> int:
+    from kille_voice.asr.adapt import SpeakerAdapter, default_model_dir, find_tools, read_enrollment
+
+    find_tools()            # before anyone reads thirty sentences for nothing
+    out = Path(args.out) if args.out else default_model_dir()
+    if args.record:
+        takes = _record(args, out)
+    else:
+        takes = read_enrollment(args.audio)
+    started = time.monotonic()
+    model = SpeakerAdapter().fit(takes, out, speaker=args.speaker)
+    print(f"Adapted PocketSphinx to {args.speaker or 'this voice'} from {len(takes)} sentences "
+          f"in {time.monotonic() - started:.0f} s: {model}")
+    if args.out is None:
+        print("The agent uses it from now on; --acoustic-model bundled (or "
+              "KILLE_SPHINX_MODEL=bundled) goes back to the bundled model.")
+    else:
+        print(f"Use it with --acoustic-model {model} or KILLE_SPHINX_MODEL={model}.")
+    return 0
+
+
+def _record(args, out: Path):
+    from kille_voice.asr.adapt import load_prompts
+    from kille_voice.asr.enroll import record_enrollment
+    from kille_voice.audio.capture import Microphone, find_input_device
+    from kille_voice.errors import AudioError
+
+    try:
+        find_input_device(args.device)
+    except AudioError:
+        raise AudioError("Recording needs a microphone and none was found; record the "
+                         "sentences of `kille-voice models prompts` elsewhere and pass "
+                         "--audio DIR.") from None
+    takes_dir = out.with_name(out.name + "-recordings")
+    with Microphone(args.device) as mic:
+        print("Read each sentence when it appears, then pause; press Ctrl-C to stop.")
+        return record_enrollment(load_prompts(), mic, mic.rate, takes_dir)
 
 
 def bench_asr_command(args) -> int:
