@@ -154,6 +154,29 @@ def expected(text: str, grammar) -> dict:
             "slots": dict(intent.slots) if intent else {}}
 
 
+def enrollment(root: Path) -> None:
+    """Each voice reading grammars/enrollment.txt once, clean, at the rates in rotation:
+    what `kille-voice models adapt` and the benchmark's "sphinx-adapted" row learn from.
+    None of these sentences is a command, so no test take is heard during adaptation."""
+    from kille_voice.asr.adapt import PROMPTS_FILE, load_prompts
+
+    rng = np.random.default_rng(20261215)   # its own seed: the test takes stay as they were
+    prompts = load_prompts()
+    for voice in VOICES:
+        d = root / voice
+        d.mkdir(parents=True, exist_ok=True)
+        for old in d.glob("*.wav"):
+            old.unlink()
+        lines = ["file\ttext"]
+        for i, text in enumerate(prompts):
+            x = normalise(with_noise(speak(text, voice, RATES[i % len(RATES)]), None, rng,
+                                     "white"))
+            name = f"{i:02d}.wav"
+            save(d / name, x, (16000, 16, 1))
+            lines.append(f"{name}\t{text}")
+        (d / PROMPTS_FILE).write_text("\n".join(lines) + "\n")
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=HERE)
@@ -199,6 +222,7 @@ def main(argv: list[str] | None = None) -> int:
         rows.append({"file": name, "kind": "silence" if label == "silence" else "non_speech",
                      "text": "", "intent": None, "slots": {}, "voice": None, "wpm": None,
                      "snr_db": None, "noise": label, **meta})
+    enrollment(out / "enrollment")
     (out / "manifest.json").write_text(json.dumps(rows, indent=1) + "\n")
     with open(out / "manifest.tsv", "w") as f:
         f.write("file\tkind\ttext\tintent\tslots\tvoice\twpm\tsnr_db\trate\tbits\tchannels\n")
@@ -207,7 +231,7 @@ def main(argv: list[str] | None = None) -> int:
             f.write("\t".join(str(x) if x is not None else "" for x in (
                 r["file"], r["kind"], r["text"], r["intent"], slots, r["voice"], r["wpm"],
                 r["snr_db"], r["rate"], r["bits"], r["channels"])) + "\n")
-    size = sum(p.stat().st_size for p in out.glob("*.wav"))
+    size = sum(p.stat().st_size for p in out.rglob("*.wav"))
     print(f"wrote {len(rows)} fixtures ({size / 1e6:.1f} MB) to {out}")
     return 0
 
