@@ -12,6 +12,8 @@ sentences (even or odd sentence number) and scored on the other half, both ways 
 the centre fitted on all fixtures and the one the engine ships with.
 "sphinx-plain" is PocketSphinx with the JSGF and nothing else (no padding, no score
 gate, default settings): the baseline the project's engine is measured against.
+"sphinx-adapted" is the project's engine after speaker adaptation (asr_adapted.py): each
+voice's takes decoded with a model adapted on that voice's enrollment recordings.
 """
 
 from __future__ import annotations
@@ -25,7 +27,7 @@ from kille_voice.errors import DataFileError, KilleError
 
 GOALS = {"intent_slot_accuracy_noisy": 0.95, "intent_slot_accuracy_varied": 0.95,
          "non_speech_accepted": 0, "off_grammar_accept_rate": 0.10, "rtf": 0.10}
-DEFAULT_ENGINES = ("sphinx", "sphinx-plain", "vosk")
+DEFAULT_ENGINES = ("sphinx", "sphinx-adapted", "sphinx-plain", "vosk")
 
 
 def fixtures_dir() -> Path:
@@ -78,7 +80,9 @@ def _ratio(num: int, den: int) -> float | None:
     return round(num / den, 4) if den else None
 
 
-def bench_engine(engine, grammar, rows: list[dict], directory: Path) -> dict:
+def bench_engine(engine, grammar, rows: list[dict], directory: Path, engine_for=None) -> dict:
+    """Score ``engine`` over ``rows``; ``engine_for(row)``, when given, picks the engine of
+    each row instead (the adapted models, one per voice; ``engine`` then describes them)."""
     from kille_voice.asr.grammar import normalize_words
     from kille_voice.audio.wavio import read_wav
 
@@ -92,15 +96,16 @@ def bench_engine(engine, grammar, rows: list[dict], directory: Path) -> dict:
     gate_samples: list[dict] = []
     for row in rows:
         pcm = read_wav(directory / row["file"])
+        used = engine_for(row) if engine_for is not None else engine
         t0, c0 = time.perf_counter(), time.process_time()
-        utterance = engine.transcribe(pcm)
+        utterance = used.transcribe(pcm)
         decode_s += time.perf_counter() - t0
         cpu_s += time.process_time() - c0
         audio_s += len(pcm) / 16000
         text = utterance.text
         kind = row["kind"]
-        score = getattr(engine, "last_scores", {}).get("per_frame")
-        candidate = getattr(engine, "last_candidate", "")
+        score = getattr(used, "last_scores", {}).get("per_frame")
+        candidate = getattr(used, "last_candidate", "")
         if score is not None and candidate:
             gate_samples.append({"file": row["file"], "kind": kind, "score": score,
                                  "fold": _fold(row["file"]),
@@ -155,12 +160,13 @@ def bench_engine(engine, grammar, rows: list[dict], directory: Path) -> dict:
     }
     settings = getattr(engine, "settings", None)
     if getattr(settings, "score_gate", False) and gate_samples:
-        result["gate_calibration"] = gate_report(gate_samples, settings.confidence_centre)
+        result["gate_calibration"] = gate_report(gate_samples, engine.confidence_centre)
     if settings is not None and hasattr(settings, "min_confidence"):
         result["reject_threshold"] = {k: v for k, v in vars(settings).items()
-                                      if k in ("min_confidence", "confidence_centre",
-                                               "confidence_scale", "score_gate",
-                                               "voicing_gate")}
+                                      if k in ("min_confidence", "confidence_scale",
+                                               "score_gate", "voicing_gate")}
+        result["reject_threshold"]["confidence_centre"] = getattr(engine, "confidence_centre",
+                                                                  None)
     result["goals_met"] = {
         "intent_slot_accuracy_noisy": (result["intent_slot_accuracy_noisy"] or 0)
         >= GOALS["intent_slot_accuracy_noisy"],
@@ -264,6 +270,11 @@ def run_asr_bench(engines=DEFAULT_ENGINES, directory: Path | None = None, gramma
                         for k in ("in_grammar", "off_grammar", "non_speech", "silence")},
               "goals": GOALS, "engines": {}}
     for kind in engines:
+        if kind == "sphinx-adapted":
+            from kille_voice.bench.asr_adapted import bench_adapted
+
+            report["engines"][kind] = bench_adapted(grammar, rows, directory)
+            continue
         engine, why_not = open_bench_engine(kind, grammar, vosk_model)
         if engine is None:
             report["engines"][kind] = {"skipped": why_not}
