@@ -120,7 +120,7 @@ def test_off_grammar_speech_scores_below_the_gate_and_grammar_speech_above(engin
     assert grammar_match(engine, engine.last_candidate)      # the sentence it was forced onto
     engine.transcribe(read_wav(FIXTURES / take("what is this")))
     fitting = engine.last_scores["per_frame"]
-    centre = engine.settings.confidence_centre
+    centre = engine.confidence_centre
     assert forced < centre < fitting, (forced, centre, fitting)
 
 
