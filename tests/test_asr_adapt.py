@@ -74,6 +74,7 @@ def test_the_model_directory_and_its_record(adapted):
     assert record["speaker"] == "F3" and record["takes"] == 30
     assert record["utterances_used"] == 30 * 3          # each take clean and at two noises
     assert record["confidence_centre"] == adapt.ADAPTED_CONFIDENCE_CENTRE
+    assert record["word_beam"] == adapt.ADAPTED_WORD_BEAM
     for name in ("mdef", "sendump", "feat.params", "noisedict", "transition_matrices"):
         assert (adapted / name).read_bytes() == (base / name).read_bytes()
     assert (adapted / "means").read_bytes() != (base / "means").read_bytes()
@@ -196,6 +197,8 @@ def test_settings_are_validated():
         AdaptationSettings(augment_snr_db=(100.0,))
     with pytest.raises(ValueError):
         AdaptationSettings(min_takes=0)
+    with pytest.raises(ValueError):
+        SphinxSettings(word_beam=2.0)
 
 
 def test_the_enrollment_sentences_are_no_commands_and_cover_the_objects(grammar):

@@ -40,6 +40,12 @@ DEFAULT_NAME = "sphinx-adapted"
 # far more than that of other speech forced onto the grammar (-30.4 and below, but one
 # near-sentence), so the centre moves up; ``bench asr`` reports it cross-validated.
 ADAPTED_CONFIDENCE_CENTRE = -26.0
+# The decoder's word beam for an adapted model. Such a model fits music's steady tones
+# about as well as any word, so under PocketSphinx's default (7e-29) the lattice of a
+# chord grows until decoding takes 0.3-0.9 of real time; 1e-24 keeps every fixture's
+# result and brings the benchmark's real-time factor to ~0.07. (The bundled model keeps
+# the default: a narrower beam there lets three more off-grammar sentences through.)
+ADAPTED_WORD_BEAM = 1e-24
 # Files of the base model copied unchanged into the adapted one.
 _COPIED = ("mdef", "feat.params", "noisedict", "sendump", "transition_matrices")
 _TOOLS = {"sphinx_fe": "sphinxbase-utils", "bw": "sphinxtrain", "map_adapt": "sphinxtrain",
@@ -55,6 +61,7 @@ class AdaptationSettings:
     min_voiced_seconds: float = 0.3
     seed: int = 0                  # the added noise is reproducible
     confidence_centre: float = ADAPTED_CONFIDENCE_CENTRE
+    word_beam: float = ADAPTED_WORD_BEAM
 
     def __post_init__(self) -> None:
         if any(not -10.0 <= snr <= 60.0 for snr in self.augment_snr_db):
@@ -63,6 +70,8 @@ class AdaptationSettings:
             raise ValueError("min_takes must be at least 1")
         if self.min_voiced_seconds < 0:
             raise ValueError("min_voiced_seconds cannot be negative")
+        if not 0.0 < self.word_beam < 1.0:
+            raise ValueError("word_beam must be between 0 and 1")
 
 
 @dataclass(frozen=True)
@@ -183,6 +192,7 @@ class SpeakerAdapter:
                     "speech_seconds": round(sum(len(a) for a in audio) / TARGET_RATE, 1),
                     "augment_snr_db": list(s.augment_snr_db), "method": "MAP (sphinxtrain)",
                     "base_model": str(base), "confidence_centre": s.confidence_centre,
+                    "word_beam": s.word_beam,
                     "created": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
                     "seconds": round(time.monotonic() - started, 1)}
                 (staging / MANIFEST).write_text(json.dumps(manifest, indent=1) + "\n")

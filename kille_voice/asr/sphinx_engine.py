@@ -79,6 +79,7 @@ class SphinxSettings:
     retry_unpadded: bool = True    # decode again without padding when no sentence came out
     # a model directory from `kille-voice models adapt`; None: the bundled US-English model
     acoustic_model: str | None = None
+    word_beam: float | None = None  # None: PocketSphinx's default, or an adapted model's own
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.pad_seconds <= 2.0:
@@ -93,6 +94,8 @@ class SphinxSettings:
             raise ValueError("confidence_scale must be positive")
         if not 0.0 <= self.min_confidence <= 1.0:
             raise ValueError("min_confidence must be between 0 and 1")
+        if self.word_beam is not None and not 0.0 < self.word_beam < 1.0:
+            raise ValueError("word_beam must be between 0 and 1")
 
 
 class SphinxEngine(EngineBase):
@@ -113,19 +116,11 @@ class SphinxEngine(EngineBase):
         except ImportError:
             raise ModelError("pocketsphinx is not installed; pip install pocketsphinx.") from None
         self._ps = pocketsphinx
-        model = {}
-        self.adaptation = None
-        self.confidence_centre = settings.confidence_centre
-        if settings.acoustic_model is not None:
-            model["hmm"] = str(_checked_model_dir(settings.acoustic_model))
-            from kille_voice.asr.adapt import read_adaptation
-
-            self.adaptation = read_adaptation(settings.acoustic_model)
-            if self.confidence_centre is None and self.adaptation is not None:
-                self.confidence_centre = float(self.adaptation.get(
-                    "confidence_centre", BASE_CONFIDENCE_CENTRE))
-        if self.confidence_centre is None:
-            self.confidence_centre = BASE_CONFIDENCE_CENTRE
+        self.adaptation, model = _model_options(settings)
+        centre = settings.confidence_centre
+        if centre is None:
+            centre = _number((self.adaptation or {}).get("confidence_centre"))
+        self.confidence_centre = BASE_CONFIDENCE_CENTRE if centre is None else centre
         try:
             self._decoder = pocketsphinx.Decoder(samprate=TARGET_RATE, loglevel="FATAL",
                                                  topn=settings.topn, lw=settings.language_weight,
@@ -354,6 +349,26 @@ def espeak_pronunciations(words: list[str]) -> dict[str, str]:
         if phones:
             out[word] = " ".join(phones)
     return out
+
+
+def _model_options(settings: SphinxSettings) -> tuple[dict | None, dict]:
+    """An adapted model's ``adaptation.json`` (None for the bundled model) and the decoder
+    options for it: its directory, and the word beam it was tuned with unless one is set."""
+    options: dict = {}
+    record = None
+    if settings.acoustic_model is not None:
+        from kille_voice.asr.adapt import read_adaptation
+
+        options["hmm"] = _checked_model_dir(settings.acoustic_model)
+        record = read_adaptation(settings.acoustic_model)
+    beam = settings.word_beam or _number((record or {}).get("word_beam"))
+    if beam is not None and 0.0 < beam < 1.0:
+        options["wbeam"] = beam
+    return record, options
+
+
+def _number(value) -> float | None:
+    return float(value) if isinstance(value, (int, float)) and not isinstance(value, bool) else None
 
 
 def _checked_model_dir(path: str) -> str:
