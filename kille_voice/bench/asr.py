@@ -304,6 +304,12 @@ def format_report(report: dict) -> str:
             lines.append(f"{n}: {e['skipped']}")
         elif "reject_threshold" in e:
             lines.append(f"{n}: reject threshold {e['reject_threshold']}")
+        adapted = e.get("adaptation")
+        if adapted:
+            seconds = list(adapted["seconds_per_voice"].values())
+            lines.append(f"{n}: {adapted['voices']} voices, each adapted on its own "
+                         f"{max(adapted['takes_per_voice'].values())} enrollment takes in "
+                         f"{min(seconds)}-{max(seconds)} s")
         gate = e.get("gate_calibration")
         if gate:
             cv = gate["cross_validated"]
