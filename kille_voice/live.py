@@ -486,6 +486,9 @@ class LiveSession:
         describe = getattr(engine, "describe", None)
         if describe is not None:
             self.notice(describe())
+        if engine.name == "sphinx" and getattr(engine, "adaptation", None) is None:
+            self.notice("If I often mishear you, `kille-voice models adapt --record` fits "
+                        "the recogniser to your voice (30 sentences, read once).")
         return engine
 
     def _open_audio(self):

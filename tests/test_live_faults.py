@@ -63,8 +63,11 @@ def test_a_speaker_that_fails_drops_to_printed_replies_and_the_dialogue_goes_on(
     assert "kille: I know book" in text or "kille: I know" in text
 
 
-def test_with_a_microphone_an_empty_stdin_is_no_demo_and_speech_is_still_heard(tmp_path):
+def test_with_a_microphone_an_empty_stdin_is_no_demo_and_speech_is_still_heard(tmp_path,
+                                                                             monkeypatch):
     from kille_voice.audio.capture import WavPlayback
+
+    monkeypatch.setenv("KILLE_MODELS", str(tmp_path / "models"))   # no adapted model here
     from kille_voice.tts.wav_sink import render_speech
 
     wav = render_speech("what do you know", tmp_path / "q.wav", words_per_minute=150)
@@ -77,3 +80,5 @@ def test_with_a_microphone_an_empty_stdin_is_no_demo_and_speech_is_still_heard(t
     assert "short demo" not in text
     assert "you (microphone): what do you know" in text
     assert "kille: I don't know anything yet" in text
+    assert "Listening with PocketSphinx (US-English model bundled" in text
+    assert "`kille-voice models adapt --record` fits the recogniser to your voice" in text
