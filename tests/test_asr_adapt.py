@@ -258,14 +258,19 @@ def test_recording_the_sentences_from_a_microphone_stand_in(tmp_path):
     assert read_enrollment(tmp_path / "takes") == recorded    # prompts.tsv lists them
 
 
-def test_recording_that_hears_nothing_leaves_no_listing(tmp_path):
+def test_a_recording_broken_off_leaves_nothing(tmp_path):
     from kille_voice.asr.enroll import record_enrollment
     from kille_voice.audio.capture import WavPlayback
 
-    quiet = WavPlayback(np.zeros(16000 * 3, np.int16), rate=16000)
-    with pytest.raises(AudioError, match="I heard nothing for sentence 1"):
-        record_enrollment(["a cup"], quiet, 16000, tmp_path / "takes", show=lambda _: None)
-    assert not (tmp_path / "takes" / "prompts.tsv").exists()
+    one = read_wav(read_enrollment(ENROLLMENT)[0].wav)
+    short = WavPlayback(np.concatenate([one, np.zeros(16000 * 3, np.int16)]), rate=16000)
+    with pytest.raises(AudioError, match="I heard nothing for sentence 2"):
+        record_enrollment(["show me the apple and the banana", "a cup"], short, 16000,
+                          tmp_path / "takes", show=lambda _: None)
+    assert list(tmp_path.iterdir()) == []           # not even the first take is left
+    (tmp_path / "mine").mkdir()
+    with pytest.raises(AudioError, match="holds no recordings of kille-voice"):
+        record_enrollment(["a cup"], short, 16000, tmp_path / "mine", show=lambda _: None)
 
 
 def test_models_prompts_and_adapt_commands(capsys, tmp_path, monkeypatch):

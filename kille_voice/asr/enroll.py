@@ -7,6 +7,9 @@ kept as that sentence's take. Any ``AudioInput`` works: the microphone for a per
 
 from __future__ import annotations
 
+import os
+import shutil
+import tempfile
 import time
 from pathlib import Path
 from typing import Callable
@@ -24,23 +27,32 @@ def record_enrollment(prompts: list[str], source, rate: int, out_dir: str | Path
                       settings: EndpointerSettings = EndpointerSettings()
                       ) -> list[EnrollmentTake]:
     """Record one take of each prompt from ``source`` into ``out_dir`` (NN.wav plus
-    prompts.tsv, written last so a half-finished session leaves no listing)."""
+    prompts.tsv). The takes gather in a scratch folder beside it that replaces ``out_dir``
+    only when every sentence is recorded: a session broken off leaves nothing behind."""
     out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    endpointer = VoiceActivityEndpointer(rate, settings)
-    takes = []
-    for i, prompt in enumerate(prompts):
-        show(f"[{i + 1}/{len(prompts)}] Please read: {prompt}")
-        segment = _next_utterance(source, endpointer)
-        if segment is None:
-            raise AudioError(f"I heard nothing for sentence {i + 1} ({prompt!r}); "
-                             "the recording stopped there.")
-        wav = out_dir / f"{i:02d}.wav"
-        write_wav(wav, segment.pcm16k().astype("float64") / 32768, TARGET_RATE, bits=16)
-        takes.append(EnrollmentTake(wav, prompt))
-    lines = ["file\ttext"] + [f"{t.wav.name}\t{t.text}" for t in takes]
-    (out_dir / PROMPTS_FILE).write_text("\n".join(lines) + "\n", encoding="utf-8")
-    return takes
+    if out_dir.exists() and not (out_dir / PROMPTS_FILE).is_file():
+        raise AudioError(f"{out_dir} exists and holds no recordings of kille-voice; "
+                         "choose another folder.")
+    out_dir.parent.mkdir(parents=True, exist_ok=True)
+    scratch = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", dir=out_dir.parent))
+    try:
+        endpointer = VoiceActivityEndpointer(rate, settings)
+        for i, prompt in enumerate(prompts):
+            show(f"[{i + 1}/{len(prompts)}] Please read: {prompt}")
+            segment = _next_utterance(source, endpointer)
+            if segment is None:
+                raise AudioError(f"I heard nothing for sentence {i + 1} ({prompt!r}); "
+                                 "the recording stopped there.")
+            write_wav(scratch / f"{i:02d}.wav", segment.pcm16k().astype("float64") / 32768,
+                      TARGET_RATE, bits=16)
+        lines = ["file\ttext"] + [f"{i:02d}.wav\t{p}" for i, p in enumerate(prompts)]
+        (scratch / PROMPTS_FILE).write_text("\n".join(lines) + "\n", encoding="utf-8")
+        if out_dir.exists():
+            shutil.rmtree(out_dir)
+        os.replace(scratch, out_dir)
+    finally:
+        shutil.rmtree(scratch, ignore_errors=True)
+    return [EnrollmentTake(out_dir / f"{i:02d}.wav", p) for i, p in enumerate(prompts)]
 
 
 def _next_utterance(source, endpointer: VoiceActivityEndpointer):
