@@ -95,6 +95,16 @@ def test_silence_and_noise_fillers_keep_the_base_gaussians(adapted, tmp_path):
         assert np.array_equal(old[cb], new[cb]) == (cb in silent), cb
 
 
+def test_restoring_codebooks_keeps_the_files_checksum_valid(tmp_path):
+    import pocketsphinx
+
+    means = Path(pocketsphinx.get_model_path("en-us/en-us/means"))
+    copy = tmp_path / "means"
+    copy.write_bytes(means.read_bytes()[:-4] + b"\0\0\0\0")     # a wrong checksum
+    adapt.restore_codebooks(means, copy, [0])
+    assert copy.read_bytes() == means.read_bytes()      # recomputed as sphinxbase stores it
+
+
 def _codebooks(path: Path) -> np.ndarray:
     data = path.read_bytes()
     start = data.index(b"endhdr\n") + 7
@@ -140,6 +150,11 @@ def test_enrollment_listing_errors_name_the_file_and_line(tmp_path):
         read_enrollment(tmp_path)
     with pytest.raises(ModelError, match="not a directory"):
         read_enrollment(tmp_path / "nowhere")
+    (tmp_path / "prompts.tsv").write_bytes(b"\xff\xfe\x00binary")
+    with pytest.raises(ModelError, match="is not UTF-8 text"):
+        read_enrollment(tmp_path)
+    with pytest.raises(ModelError, match="not UTF-8 text"):
+        adapt.load_prompts(tmp_path / "prompts.tsv")
 
 
 def _copy_takes(tmp_path: Path, n: int = 12) -> list[EnrollmentTake]:

@@ -86,8 +86,9 @@ def load_prompts(path: str | Path | None = None) -> list[str]:
     path = Path(path) if path is not None else config.grammars_dir() / "enrollment.txt"
     try:
         lines = path.read_text(encoding="utf-8").splitlines()
-    except OSError as exc:
-        raise ModelError(f"{path} cannot be read ({exc.strerror or exc}).") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        why = getattr(exc, "strerror", None) or "it is not UTF-8 text"
+        raise ModelError(f"{path} cannot be read ({why}).") from None
     prompts = [_words(line.split("#", 1)[0]) for line in lines]
     return [p for p in prompts if p]
 
@@ -107,6 +108,8 @@ def read_enrollment(directory: str | Path) -> list[EnrollmentTake]:
     except OSError:
         raise ModelError(f"{listing} is missing: it lists each WAV file and the sentence "
                          "read in it, tab-separated.") from None
+    except UnicodeDecodeError:
+        raise ModelError(f"{listing} is not UTF-8 text.") from None
     takes = []
     for number, line in enumerate(lines, 1):
         if not line.strip() or line.startswith("#") or line.startswith("file\t"):
@@ -287,11 +290,12 @@ def restore_codebooks(base: Path, adapted: Path, codebooks: list[int]) -> None:
     for cb in codebooks:
         lo = data + cb * per_codebook
         new[lo:lo + per_codebook] = old[lo:lo + per_codebook]
-    words = np.frombuffer(bytes(new[start + 4:-4]), "<u4")
-    total = 0
-    for w in words.tolist():       # sphinxbase's checksum: rotate left 20, add
-        total = (((total << 20) | (total >> 12)) + w) & 0xFFFFFFFF
-    new[-4:] = struct.pack("<I", total)
+    if b"chksum0" in new[:start]:
+        words = np.frombuffer(bytes(new[start + 4:-4]), "<u4")
+        total = 0
+        for w in words.tolist():       # sphinxbase's checksum: rotate left 20, add
+            total = (((total << 20) | (total >> 12)) + w) & 0xFFFFFFFF
+        new[-4:] = struct.pack("<I", total)
     adapted.write_bytes(bytes(new))
 
 
