@@ -158,7 +158,7 @@ def enrollment(root: Path) -> None:
     """Each voice reading grammars/enrollment.txt once, clean, at the rates in rotation:
     what `kille-voice models adapt` and the benchmark's "sphinx-adapted" row learn from.
     None of these sentences is a command, so no test take is heard during adaptation."""
-    from kille_voice.asr.adapt import PROMPTS_FILE, load_prompts
+    from kille_voice.asr.adapt import PROMPTS_FILE, load_prompts, prompt_listing, take_file_name
 
     rng = np.random.default_rng(20261215)   # its own seed: the test takes stay as they were
     prompts = load_prompts()
@@ -167,14 +167,11 @@ def enrollment(root: Path) -> None:
         d.mkdir(parents=True, exist_ok=True)
         for old in d.glob("*.wav"):
             old.unlink()
-        lines = ["file\ttext"]
         for i, text in enumerate(prompts):
             x = normalise(with_noise(speak(text, voice, RATES[i % len(RATES)]), None, rng,
                                      "white"))
-            name = f"{i:02d}.wav"
-            save(d / name, x, (16000, 16, 1))
-            lines.append(f"{name}\t{text}")
-        (d / PROMPTS_FILE).write_text("\n".join(lines) + "\n")
+            save(d / take_file_name(i), x, (16000, 16, 1))
+        (d / PROMPTS_FILE).write_text(prompt_listing(prompts))
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from kille_voice import config
-from kille_voice.audio.wavio import TARGET_RATE, read_wav, voiced_seconds, write_wav
+from kille_voice.audio.wavio import TARGET_RATE, is_silent, read_wav, write_wav
 from kille_voice.errors import AudioError, ModelError
 
 MANIFEST = "adaptation.json"
@@ -95,6 +95,18 @@ def load_prompts(path: str | Path | None = None) -> list[str]:
 
 def _words(text: str) -> str:
     return " ".join(re.findall(r"[a-z']+", text.lower()))
+
+
+def take_file_name(index: int) -> str:
+    """The WAV file of the ``index``-th prompt in a listing made by ``prompt_listing``."""
+    return f"{index:02d}.wav"
+
+
+def prompt_listing(prompts: list[str]) -> str:
+    """The ``prompts.tsv`` text for one take of each prompt, in order: what
+    ``read_enrollment`` reads (``file<TAB>sentence`` a line, under a header)."""
+    rows = [f"{take_file_name(i)}\t{p}\n" for i, p in enumerate(prompts)]
+    return "file\ttext\n" + "".join(rows)
 
 
 def read_enrollment(directory: str | Path) -> list[EnrollmentTake]:
@@ -209,7 +221,7 @@ class SpeakerAdapter:
         pcm = read_wav(take.wav)
         if not take.text:
             raise ModelError(f"{take.wav.name} has no sentence to go with it.")
-        if voiced_seconds(pcm) < self.settings.min_voiced_seconds:
+        if is_silent(pcm, min_voiced_s=self.settings.min_voiced_seconds):
             raise AudioError(f"{take.wav.name} holds no speech; record that sentence again.")
         return pcm
 

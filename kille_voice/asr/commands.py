@@ -158,11 +158,9 @@ def models_verify_command(args) -> int:
 
 
 def models_prompts_command(args) -> int:
-    from kille_voice.asr.adapt import load_prompts
+    from kille_voice.asr.adapt import load_prompts, prompt_listing
 
-    print("file\ttext")
-    for i, prompt in enumerate(load_prompts()):
-        print(f"{i:02d}.wav\t{prompt}")
+    print(prompt_listing(load_prompts()), end="")
     return 0
 
 

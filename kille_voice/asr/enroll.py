@@ -14,7 +14,8 @@ import time
 from pathlib import Path
 from typing import Callable
 
-from kille_voice.asr.adapt import PROMPTS_FILE, EnrollmentTake
+from kille_voice.asr.adapt import (PROMPTS_FILE, EnrollmentTake, prompt_listing,
+                                   take_file_name)
 from kille_voice.audio.capture import EndpointerSettings, VoiceActivityEndpointer
 from kille_voice.audio.wavio import TARGET_RATE, write_wav
 from kille_voice.errors import AudioError
@@ -43,16 +44,15 @@ def record_enrollment(prompts: list[str], source, rate: int, out_dir: str | Path
             if segment is None:
                 raise AudioError(f"I heard nothing for sentence {i + 1} ({prompt!r}); "
                                  "the recording stopped there.")
-            write_wav(scratch / f"{i:02d}.wav", segment.pcm16k().astype("float64") / 32768,
+            write_wav(scratch / take_file_name(i), segment.pcm16k().astype("float64") / 32768,
                       TARGET_RATE, bits=16)
-        lines = ["file\ttext"] + [f"{i:02d}.wav\t{p}" for i, p in enumerate(prompts)]
-        (scratch / PROMPTS_FILE).write_text("\n".join(lines) + "\n", encoding="utf-8")
+        (scratch / PROMPTS_FILE).write_text(prompt_listing(prompts), encoding="utf-8")
         if out_dir.exists():
             shutil.rmtree(out_dir)
         os.replace(scratch, out_dir)
     finally:
         shutil.rmtree(scratch, ignore_errors=True)
-    return [EnrollmentTake(out_dir / f"{i:02d}.wav", p) for i, p in enumerate(prompts)]
+    return [EnrollmentTake(out_dir / take_file_name(i), p) for i, p in enumerate(prompts)]
 
 
 def _next_utterance(source, endpointer: VoiceActivityEndpointer):
