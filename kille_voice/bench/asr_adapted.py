@@ -42,12 +42,12 @@ def bench_adapted(grammar, rows: list[dict], directory: Path) -> dict:
             expanded += [{**row, "adapted_to": v} for v in sorted(spoken)]
     engines: dict[str, SphinxEngine] = {}
     adapt_seconds = {}
+    takes = {voice: read_enrollment(voices[voice]) for voice in sorted(spoken)}
     with tempfile.TemporaryDirectory(prefix="kille-bench-adapt-") as tmp:
         try:
             for voice in sorted(spoken):
                 t0 = time.perf_counter()
-                model = SpeakerAdapter().fit(read_enrollment(voices[voice]),
-                                             Path(tmp) / voice, speaker=voice)
+                model = SpeakerAdapter().fit(takes[voice], Path(tmp) / voice, speaker=voice)
                 adapt_seconds[voice] = round(time.perf_counter() - t0, 1)
                 engines[voice] = SphinxEngine(grammar, SphinxSettings(acoustic_model=str(model)))
             first = engines[sorted(engines)[0]]
@@ -60,6 +60,5 @@ def bench_adapted(grammar, rows: list[dict], directory: Path) -> dict:
     result["description"] = ("PocketSphinx with the US-English model adapted to each voice "
                              "(MAP, from its reading of grammars/enrollment.txt)")
     result["adaptation"] = {"voices": len(engines), "seconds_per_voice": adapt_seconds,
-                            "takes_per_voice": {v: len(read_enrollment(voices[v]))
-                                                for v in sorted(spoken)}}
+                            "takes_per_voice": {v: len(t) for v, t in takes.items()}}
     return result
