@@ -116,11 +116,7 @@ class SphinxEngine(EngineBase):
         except ImportError:
             raise ModelError("pocketsphinx is not installed; pip install pocketsphinx.") from None
         self._ps = pocketsphinx
-        self.adaptation, model = _model_options(settings)
-        centre = settings.confidence_centre
-        if centre is None:
-            centre = _number((self.adaptation or {}).get("confidence_centre"))
-        self.confidence_centre = BASE_CONFIDENCE_CENTRE if centre is None else centre
+        self.adaptation, model, self.confidence_centre = _model_options(settings)
         try:
             self._decoder = pocketsphinx.Decoder(samprate=TARGET_RATE, loglevel="FATAL",
                                                  topn=settings.topn, lw=settings.language_weight,
@@ -351,9 +347,10 @@ def espeak_pronunciations(words: list[str]) -> dict[str, str]:
     return out
 
 
-def _model_options(settings: SphinxSettings) -> tuple[dict | None, dict]:
-    """An adapted model's ``adaptation.json`` (None for the bundled model) and the decoder
-    options for it: its directory, and the word beam it was tuned with unless one is set."""
+def _model_options(settings: SphinxSettings) -> tuple[dict | None, dict, float]:
+    """An adapted model's ``adaptation.json`` (None for the bundled model), the decoder
+    options for it (its directory, the word beam it was tuned with) and the gate's centre.
+    A value set in ``settings`` wins over the model's own."""
     options: dict = {}
     record = None
     if settings.acoustic_model is not None:
@@ -361,10 +358,14 @@ def _model_options(settings: SphinxSettings) -> tuple[dict | None, dict]:
 
         options["hmm"] = _checked_model_dir(settings.acoustic_model)
         record = read_adaptation(settings.acoustic_model)
-    beam = settings.word_beam or _number((record or {}).get("word_beam"))
+    own = record or {}
+    beam = settings.word_beam or _number(own.get("word_beam"))
     if beam is not None and 0.0 < beam < 1.0:
         options["wbeam"] = beam
-    return record, options
+    centre = settings.confidence_centre
+    if centre is None:
+        centre = _number(own.get("confidence_centre"))
+    return record, options, BASE_CONFIDENCE_CENTRE if centre is None else centre
 
 
 def _number(value) -> float | None:
