@@ -96,6 +96,19 @@ class Utterance:
     engine: str = "typed"          # "typed", "vosk", "sphinx"
     in_grammar: bool = False       # the text is a sentence of the loaded grammar
     seconds: float = 0.0           # audio duration; 0 for typed text
+    # Slots whose spoken name is none the grammar holds, mapped to the recogniser's best
+    # free-vocabulary guess at the new name ("" when it has none). The dialogue confirms
+    # such a name before anything is stored; it never takes the in-grammar stand-in.
+    new_names: Mapping[str, str] = field(default_factory=dict)
+    # The decode sits in the middle confidence band: right often enough to keep, not often
+    # enough to act on, so the dialogue asks "Did you say ...?" first.
+    unsure: bool = False
+    # The recogniser's own hypothesis before display clean-up (articles fitted to the next
+    # word); "" when it is the same as ``text``.
+    raw_text: str = ""
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "new_names", dict(self.new_names))
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -105,6 +118,9 @@ class Utterance:
             "engine": self.engine,
             "in_grammar": self.in_grammar,
             "seconds": self.seconds,
+            "new_names": dict(self.new_names),
+            "unsure": self.unsure,
+            "raw_text": self.raw_text,
         }
 
     @classmethod
@@ -116,6 +132,9 @@ class Utterance:
             engine=str(data.get("engine", "typed")),
             in_grammar=bool(data.get("in_grammar", False)),
             seconds=float(data.get("seconds", 0.0)),
+            new_names={str(k): str(v) for k, v in dict(data.get("new_names", {})).items()},
+            unsure=bool(data.get("unsure", False)),
+            raw_text=str(data.get("raw_text", "")),
         )
 
 
@@ -171,6 +190,10 @@ class Recognition:
     verdict: str                      # "known" or "unknown"
     margin: float = 0.0
     matches: int = 0                  # matches (or inliers) behind the best score
+    # A coarse kind ("cup", from size, shape and colour) for a view no instance matches:
+    # the dialogue hedges with it ("I don't know this one; it looks like a cup"). An
+    # instance match always wins over it, so it is None whenever the verdict is known.
+    looks_like: str | None = None
 
     @property
     def name(self) -> str | None:
@@ -181,13 +204,15 @@ class Recognition:
 
     def to_dict(self) -> dict[str, Any]:
         return {"ranked": [s.to_dict() for s in self.ranked], "verdict": self.verdict,
-                "margin": self.margin, "matches": self.matches}
+                "margin": self.margin, "matches": self.matches, "looks_like": self.looks_like}
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> "Recognition":
         return cls(ranked=tuple(ObjectScore.from_dict(s) for s in data["ranked"]),
                    verdict=str(data["verdict"]), margin=float(data.get("margin", 0.0)),
-                   matches=int(data.get("matches", 0)))
+                   matches=int(data.get("matches", 0)),
+                   looks_like=(None if data.get("looks_like") is None
+                               else str(data["looks_like"])))
 
 
 @dataclass(frozen=True)
