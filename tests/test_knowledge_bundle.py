@@ -11,7 +11,7 @@ import pytest
 
 from kille_voice.errors import StoreError
 from kille_voice.knowledge.bundle import (FORMAT_VERSION, ImportLimits, export_bundle,
-                                          import_bundle)
+                                          import_bundle, read_bundle)
 from kille_voice.knowledge.store import KnowledgeStore
 from kille_voice.messages import Features
 
@@ -125,7 +125,35 @@ def _mutations():
             np.full((sample(d)["keypoints"], 128), np.inf, "<f4").tobytes()).decode()),
          "impossible"),
         ("missing objects", lambda d: d.pop("objects"), "lacks objects"),
+        # Issue 16: a 64-wide bundle passed and then broke recognition for good.
+        ("64-wide descriptors", lambda d: _narrow(sample(d), 64), "64 wide.*128 wide"),
+        ("descriptor out of SIFT range", lambda d: sample(d).update(descriptors=base64.b64encode(
+            np.full((sample(d)["keypoints"], 128), -3.0, "<f4").tobytes()).decode()),
+         "outside SIFT's range"),
+        ("no keypoints", lambda d: sample(d).update(keypoints=0, points="", points_mm="",
+                                                    descriptors=""), "between 1 and"),
+        ("huge integer created", lambda d: sample(d).update(created=int("9" * 400)),
+         "time holds an impossible number"),
+        ("huge integer vector", lambda d: d["relation_samples"][0].update(
+            vector=[int("9" * 400), 0, 0]), "vector holds an impossible number"),
+        ("vector beyond the camera's reach", lambda d: d["relation_samples"][0].update(
+            vector=[25_000.0, 0, 0]), "between -20000 and 20000"),
+        ("exported is text", lambda d: d.update(exported="x" * 10_000), "export time must be"),
+        ("huge integer exported", lambda d: d.update(exported=int("9" * 400)), "export time"),
+        ("bell in a name", lambda d: d["objects"][0].update(name="bo\x07ok"),
+         "control characters"),
+        ("bidi override in a name", lambda d: d["objects"][0].update(name="b\u202eook"),
+         "direction-changing"),
+        ("zero-width in a relation", lambda d: d["relation_samples"][0].update(
+            relation="left\u200bof"), "invisible"),
+        ("format is a list", lambda d: d.update(format=["x"] * 100), "format is 'a list'"),
     ]
+
+
+def _narrow(sample: dict, width: int) -> None:
+    n = sample["keypoints"]
+    sample.update(width=width, descriptors=base64.b64encode(
+        np.full((n, width), 10.0, "<f4").tobytes()).decode())
 
 
 @pytest.mark.parametrize("label, mutate, message", _mutations(), ids=[m[0] for m in _mutations()])
@@ -221,7 +249,10 @@ def test_export_replaces_the_file_atomically(tmp_path, exported):
     path, original = exported
     with KnowledgeStore(tmp_path / "a.sqlite3") as store:
         store.learn("cup", make_features(3, 4))
-        export_bundle(store, path)
+        with pytest.raises(StoreError, match="already exists; give --force"):
+            export_bundle(store, path)
+        assert set(read_bundle(path).names) == {n for n, _ in original[0]}  # file kept
+        export_bundle(store, path, overwrite=True)
     assert [p.name for p in tmp_path.iterdir() if p.name.endswith(".tmp")] == []
     with KnowledgeStore(tmp_path / "c.sqlite3") as store:
         import_bundle(store, path)

@@ -103,7 +103,7 @@ def test_edit_of_a_missing_database_creates_nothing(capsys, tmp_path):
 
 
 def test_export_import_round_trip(capsys, db, tmp_path):
-    export = tmp_path / "out" / "k.kvk"
+    export = tmp_path / "k.kvk"
     assert main(["knowledge", "export", str(export), "--db", str(db), "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["samples"] == 5
     other = tmp_path / "other.sqlite3"
@@ -135,3 +135,59 @@ def test_kille_db_environment_variable(tmp_path, db, monkeypatch, capsys):
     monkeypatch.setenv("KILLE_DB", str(db))
     assert main(["knowledge", "list", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["db"] == str(db)
+
+
+def test_export_keeps_an_existing_file_without_force(capsys, db, tmp_path):
+    export = tmp_path / "k.kvk"
+    export.write_bytes(b"somebody's file")
+    assert main(["knowledge", "export", str(export), "--db", str(db)]) == 2
+    err = capsys.readouterr().err
+    assert "already exists; give --force to replace it" in err and err.count("\n") == 1
+    assert export.read_bytes() == b"somebody's file"
+    assert main(["knowledge", "export", str(export), "--db", str(db), "--force"]) == 0
+    assert export.read_bytes()[:2] == b"\x1f\x8b"
+    assert not [p for p in tmp_path.iterdir() if p.name.endswith(".tmp")]
+
+
+def test_export_does_not_create_missing_folders(capsys, db, tmp_path):
+    export = tmp_path / "no" / "such" / "k.kvk"
+    assert main(["knowledge", "export", str(export), "--db", str(db)]) == 2
+    err = capsys.readouterr().err
+    assert "There is no folder" in err and err.count("\n") == 1
+    assert not (tmp_path / "no").exists()
+
+
+def test_importing_an_empty_bundle_writes_no_history_row(capsys, db, tmp_path):
+    empty = tmp_path / "empty.kvk"
+    empty.write_text(json.dumps({"format": "kille-voice-knowledge", "version": 1,
+                                 "objects": []}))
+    with KnowledgeStore(db) as store:
+        before = store.counts()
+    assert main(["knowledge", "import", str(empty), "--db", str(db)]) == 0
+    with KnowledgeStore(db) as store:
+        assert store.counts() == before
+    fresh = tmp_path / "fresh.sqlite3"
+    assert main(["knowledge", "import", str(empty), "--db", str(fresh)]) == 0
+    assert not fresh.exists()
+
+
+@pytest.mark.parametrize("argv", [["forget", "bo\x07ok"], ["rename", "cup", "c\u202eup"],
+                                  ["merge", "cup", "bo\u200bok"], ["rename", "cup", "\x1b[31m"]])
+def test_names_with_controls_or_invisible_characters_are_refused(capsys, db, argv):
+    with KnowledgeStore(db) as store:
+        before = store.counts()
+    assert main(["knowledge", *argv, "--db", str(db)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "\x1b" not in err and "\u202e" not in err
+    with KnowledgeStore(db) as store:
+        assert store.counts() == before
+
+
+def test_list_escapes_names_an_older_version_stored_raw(capsys, db):
+    import sqlite3
+    with sqlite3.connect(db) as raw:      # written behind the store's back, as an old version could
+        raw.execute("UPDATE objects SET name = ? WHERE name = 'boss'", ("bo\x1b[31mss\u202e",))
+    assert main(["knowledge", "list", "--db", str(db)]) == 0
+    out = capsys.readouterr().out
+    assert "\x1b" not in out and "\u202e" not in out
+    assert "bo\\x1b[31mss\\u202e: 1 sample" in out

@@ -11,13 +11,22 @@ The file is a gzip-compressed JSON document (plain JSON is read too)::
 
 Arrays are raw little-endian float32, so reading one can never run code (no pickle, no eval).
 An import reads at most ``ImportLimits`` of everything, checks the whole document against the
-layout above, and only then writes it in one transaction: a bad file changes nothing.
+layout above and against what the matcher needs (SIFT's 128-wide descriptors, finite values
+in SIFT's range, pixel and millimetre positions a Kinect can produce, relation vectors within
+the camera's reach), and only then writes it in one transaction: a bad file changes nothing.
+
+Memory: the inflated size is counted while inflating and the text is parsed once, so an
+import needs about twice ``max_json_bytes`` at most (measured: the largest accepted file,
+256 MiB of JSON, peaks at ~2.2x its size). Tried and dropped: a 1 GiB limit, which let a 1 MB
+gzip bundle inflate to 6 GB of RSS; a streaming JSON parser, which needs a package (ijson)
+the project does not have and is slower for the bundles people actually export (a few MB).
 """
 
 from __future__ import annotations
 
 import base64
 import binascii
+import errno
 import gzip
 import json
 import math
@@ -32,21 +41,27 @@ from typing import Any
 import numpy as np
 
 from kille_voice.errors import StoreError
-from kille_voice.knowledge.store import (KnowledgeStore, MAX_NAME_LENGTH, features_to_blobs,
-                                         normalize_name)
+from kille_voice.knowledge.store import KnowledgeStore, features_to_blobs, normalize_name
 from kille_voice.messages import Features
+from kille_voice.names import MAX_NAME_LENGTH, terminal_text
 
 FORMAT_NAME = "kille-voice-knowledge"
 FORMAT_VERSION = 1
 GZIP_MAGIC = b"\x1f\x8b"
+# What the matcher can use: SIFT descriptors are 128 floats, which OpenCV writes as
+# min(512 * v, 255) of a unit vector, so every value lies in [0, 255].
+SIFT_WIDTH = 128
+SIFT_VALUE_RANGE = (0.0, 255.0)
 
 
 @dataclass(frozen=True)
 class ImportLimits:
     """The most an import will read; anything larger is refused before it is parsed."""
 
-    max_file_bytes: int = 512 * 1024 * 1024        # on disk (compressed)
-    max_json_bytes: int = 1024 * 1024 * 1024       # after decompression
+    max_file_bytes: int = 256 * 1024 * 1024        # on disk (compressed)
+    # After decompression. 256 MiB holds ~400 views of 1000 keypoints; the peak RSS of an
+    # import is about 2.2x this (see the module docstring).
+    max_json_bytes: int = 256 * 1024 * 1024
     max_objects: int = 10_000
     max_samples: int = 100_000
     max_keypoints: int = 20_000                    # per sample
@@ -54,6 +69,10 @@ class ImportLimits:
     max_relation_samples: int = 100_000
     max_view_bytes: int = 16 * 1024                # one sample's view metadata as JSON
     max_coordinate: float = 1e7                    # |mm| or |px|; a wall is not 10 km away
+    # |dx|, |dy|, |dz| of a relation sample in mm: a Kinect sees 0.5-4.5 m, so two objects
+    # in one view are never 20 m apart.
+    max_relation_mm: float = 20_000.0
+    max_time: float = 1e11                         # a Unix time; year 5138
 
     def __post_init__(self) -> None:
         for name, value in vars(self).items():
@@ -61,10 +80,16 @@ class ImportLimits:
                 raise ValueError(f"ImportLimits.{name} must be positive")
 
 
-def export_bundle(store: KnowledgeStore, path: str | Path) -> dict[str, int]:
-    """Write everything ``store`` knows to ``path``; returns what was written."""
+def export_bundle(store: KnowledgeStore, path: str | Path,
+                  overwrite: bool = False) -> dict[str, int]:
+    """Write everything ``store`` knows to ``path``; returns what was written.
+
+    An existing ``path`` is replaced only with ``overwrite``, and a missing folder is never
+    created: a typo in the path must not scatter folders or clobber a file.
+    """
     path = Path(path)
-    by_name: dict[str, list[dict]] = {o.name: [] for o in store.objects()}
+    _check_destination(path, overwrite)
+    by_name: dict[str, list[dict]] = {o.name: [] for o in store.objects(include_empty=True)}
     for sample in store.samples():
         n, width, pts, pts_mm, desc = features_to_blobs(sample.features)
         by_name.setdefault(sample.name, []).append({
@@ -77,7 +102,7 @@ def export_bundle(store: KnowledgeStore, path: str | Path) -> dict[str, int]:
                             for name, samples in sorted(by_name.items())],
                 "relation_samples": relations}
     data = gzip.compress(json.dumps(document, allow_nan=False).encode("utf-8"), mtime=0)
-    _write_atomically(path, data)
+    _write_atomically(path, data, overwrite)
     return {"objects": len(by_name), "samples": sum(len(s) for s in by_name.values()),
             "relation_samples": len(relations), "bytes": len(data)}
 
@@ -87,9 +112,16 @@ def import_bundle(store: KnowledgeStore, path: str | Path,
     """Add the knowledge in ``path`` to ``store``, all of it or (on any problem) none of it."""
     path = Path(path)
     bundle = read_bundle(path, limits)
-    result = store.add_many(bundle.samples, bundle.relation_samples,
-                            empty_objects=bundle.names, kind="imported")
-    return {"objects": len(bundle.names), **result}
+    return {"objects": len(bundle.names), **add_bundle(store, bundle)}
+
+
+def add_bundle(store: KnowledgeStore | None, bundle: "Bundle") -> dict[str, int]:
+    """Write a validated bundle; an empty one changes nothing (not even the history)."""
+    if bundle.is_empty:
+        return {"samples": 0, "skipped_samples": 0, "relation_samples": 0,
+                "skipped_relation_samples": 0}
+    return store.add_many(bundle.samples, bundle.relation_samples,
+                          empty_objects=bundle.names, kind="imported")
 
 
 @dataclass(frozen=True)
@@ -100,13 +132,20 @@ class Bundle:
     samples: list[tuple[str, Features, dict, float]]
     relation_samples: list[tuple[str, str, str, tuple[float, float, float]]]
 
+    @property
+    def is_empty(self) -> bool:
+        return not (self.names or self.samples or self.relation_samples)
+
 
 def read_bundle(path: Path, limits: ImportLimits = ImportLimits()) -> Bundle:
     """Read and validate an export file completely; raises StoreError naming the problem."""
     raw = _read_limited(path, limits)
     try:
-        document = json.loads(raw.decode("utf-8"), object_pairs_hook=_no_duplicate_keys,
+        text = raw.decode("utf-8")
+        del raw                      # the bytes and the text need not both stay in memory
+        document = json.loads(text, object_pairs_hook=_no_duplicate_keys,
                               parse_constant=_no_constants)
+        del text
     except (UnicodeDecodeError, ValueError, RecursionError) as exc:
         reason = exc.args[0] if isinstance(exc, _BundleProblem) else "it is not valid JSON"
         raise StoreError(f"{path} is not a kille-voice export ({reason}).") from None
@@ -131,7 +170,7 @@ class _NewerFormat(Exception):
     """The document's version is above FORMAT_VERSION."""
 
 
-def _read_limited(path: Path, limits: ImportLimits) -> bytes:
+def _read_limited(path: Path, limits: ImportLimits) -> bytes | bytearray:
     try:
         size = path.stat().st_size
         if path.is_dir():
@@ -147,14 +186,15 @@ def _read_limited(path: Path, limits: ImportLimits) -> bytes:
                     _too_big(path, limits)
                 return handle.read()
             # Decompress in bounded steps: a small "zip bomb" must not fill memory.
+            # Decompress in bounded steps into one buffer: a small "zip bomb" is refused
+            # once it has inflated past the limit, never after.
             with gzip.GzipFile(fileobj=handle) as unzip:
-                chunks, total = [], 0
+                data = bytearray()
                 while chunk := unzip.read(1 << 20):
-                    total += len(chunk)
-                    if total > limits.max_json_bytes:
+                    if len(data) + len(chunk) > limits.max_json_bytes:
                         _too_big(path, limits)
-                    chunks.append(chunk)
-                return b"".join(chunks)
+                    data += chunk
+                return data
     except FileNotFoundError:
         raise StoreError(f"There is no export file {path}.") from None
     except (OSError, EOFError, zlib.error) as exc:
@@ -187,10 +227,13 @@ def _validate(doc: Any, limits: ImportLimits) -> Bundle:
     doc = _mapping(doc, "the document", required={"format", "version", "objects"},
                    optional={"exported", "relation_samples"})
     if doc["format"] != FORMAT_NAME:
-        raise _BundleProblem(f"its format is {str(doc['format'])[:40]!r}, not {FORMAT_NAME!r}")
+        shown = doc["format"] if isinstance(doc["format"], str) else _kind(doc["format"])
+        raise _BundleProblem(f"its format is {terminal_text(shown[:40])!r}, not {FORMAT_NAME!r}")
     version = _integer(doc["version"], "version", 1, 10**9)
     if version > FORMAT_VERSION:
         raise _NewerFormat(version)
+    if "exported" in doc:
+        _number(doc["exported"], "its export time", 0.0, limits.max_time)
     objects = _list(doc["objects"], "objects", limits.max_objects)
     names: list[str] = []
     samples: list[tuple[str, Features, dict, float]] = []
@@ -222,16 +265,20 @@ def _validate(doc: Any, limits: ImportLimits) -> Bundle:
         if len(vector) != 3:
             raise _BundleProblem(f"{where}'s vector must have three numbers")
         relations.append((relation, target, landmark,
-                          tuple(_number(v, f"{where}'s vector", limits.max_coordinate)
-                                for v in vector)))
+                          tuple(_number(v, f"{where}'s vector", -limits.max_relation_mm,
+                                        limits.max_relation_mm) for v in vector)))
     return Bundle(tuple(names), samples, relations)
 
 
 def _sample(entry: Any, where: str, limits: ImportLimits) -> tuple[Features, dict, float]:
     entry = _mapping(entry, where, required={"keypoints", "width", "points", "points_mm",
                                              "descriptors"}, optional={"view", "created"})
-    n = _integer(entry["keypoints"], f"{where}'s keypoints", 0, limits.max_keypoints)
+    # Counts first: they fix the arrays' sizes, which are checked before any is decoded.
+    n = _integer(entry["keypoints"], f"{where}'s keypoints", 1, limits.max_keypoints)
     width = _integer(entry["width"], f"{where}'s width", 0, limits.max_width)
+    if width != SIFT_WIDTH:
+        raise _BundleProblem(f"{where}'s descriptors are {width} wide; the matcher compares "
+                             f"SIFT descriptors, which are {SIFT_WIDTH} wide")
     points = _floats(entry["points"], (n, 2), f"{where}'s points")
     points_mm = _floats(entry["points_mm"], (n, 3), f"{where}'s points_mm")
     descriptors = _floats(entry["descriptors"], (n, width), f"{where}'s descriptors")
@@ -242,12 +289,21 @@ def _sample(entry: Any, where: str, limits: ImportLimits) -> tuple[Features, dic
         if not np.all(np.isfinite(values)) or (values.size and
                                               np.abs(values).max() > limits.max_coordinate):
             raise _BundleProblem(f"{where}'s {label} hold impossible values")
+    low, high = SIFT_VALUE_RANGE
+    if descriptors.min() < low or descriptors.max() > high:
+        raise _BundleProblem(f"{where}'s descriptors lie outside SIFT's range "
+                             f"{low:g} to {high:g}")
     view = entry.get("view", {})
     if not isinstance(view, dict):
         raise _BundleProblem(f"{where}'s view must be an object")
-    if len(json.dumps(view)) > limits.max_view_bytes:
+    try:
+        view_size = len(json.dumps(view))
+    except (ValueError, RecursionError):
+        raise _BundleProblem(f"{where}'s view cannot be stored") from None
+    if view_size > limits.max_view_bytes:
         raise _BundleProblem(f"{where}'s view is larger than {limits.max_view_bytes} bytes")
-    created = _number(entry.get("created", time.time()), f"{where}'s time", 1e11)
+    created = _number(entry.get("created", time.time()), f"{where}'s time", 0.0,
+                      limits.max_time)
     return Features(points, points_mm, descriptors), view, created
 
 
@@ -280,13 +336,15 @@ def _integer(value: Any, where: str, least: int, most: int) -> int:
     return value
 
 
-def _number(value: Any, where: str, most: float) -> float:
+def _number(value: Any, where: str, least: float, most: float) -> float:
     if not isinstance(value, (int, float)) or isinstance(value, bool):
         raise _BundleProblem(f"{where} must be a number, not {_kind(value)}")
-    number = float(value)
-    if not math.isfinite(number) or abs(number) > most:
-        raise _BundleProblem(f"{where} holds an impossible number")
-    return number
+    # Compare before converting: float() of a 400-digit integer raises OverflowError.
+    if not (math.isfinite(value) if isinstance(value, float) else True) \
+            or not least <= value <= most:
+        raise _BundleProblem(f"{where} holds an impossible number (it must lie between "
+                             f"{least:g} and {most:g})")
+    return float(value)
 
 
 def _name(value: Any, where: str, what: str = "name") -> str:
@@ -294,7 +352,10 @@ def _name(value: Any, where: str, what: str = "name") -> str:
         raise _BundleProblem(f"{where} must be text, not {_kind(value)}")
     if len(value) > 4 * MAX_NAME_LENGTH:
         raise _BundleProblem(f"{where} is longer than {MAX_NAME_LENGTH} characters")
-    return normalize_name(value, what)
+    try:
+        return normalize_name(value, what)
+    except StoreError as exc:
+        raise _BundleProblem(f"{where}: {str(exc).rstrip('.')}") from None
 
 
 def _floats(value: Any, shape: tuple[int, int], where: str) -> np.ndarray:
@@ -322,22 +383,51 @@ def _b64(blob: bytes) -> str:
     return base64.b64encode(blob).decode("ascii")
 
 
-def _write_atomically(path: Path, data: bytes) -> None:
-    """Write to a temporary file beside ``path`` and rename: never a half-written export."""
-    if path.is_dir():
-        raise StoreError(f"{path} is a folder; give a file name for the export.")
+def _check_destination(path: Path, overwrite: bool) -> None:
+    """Refuse before any work: a folder, a missing folder, or an existing file to keep."""
+    try:
+        if path.is_dir():
+            raise StoreError(f"{terminal_text(path)} is a folder; give a file name for the export.")
+        folder = path.parent if str(path.parent) else Path(".")
+        if not folder.is_dir():
+            raise StoreError(f"There is no folder {terminal_text(folder)} to write the export "
+                             "into; create it first.")
+        if path.exists() and not overwrite:
+            raise StoreError(f"{terminal_text(path)} already exists; give --force to replace it.")
+    except OSError as exc:
+        raise StoreError(f"Cannot write the export {terminal_text(path)[:200]} "
+                         f"({exc.strerror}).") from None
+
+
+def _write_atomically(path: Path, data: bytes, overwrite: bool = False) -> None:
+    """Write to a temporary file beside ``path`` and rename: never a half-written export.
+
+    Without ``overwrite`` the file is linked into place, which fails if ``path`` appeared
+    meanwhile, so even a race never replaces somebody's file.
+    """
+    _check_destination(path, overwrite)
     folder = path.parent if str(path.parent) else Path(".")
     try:
-        folder.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=folder)
         try:
             with os.fdopen(fd, "wb") as handle:
                 handle.write(data)
                 handle.flush()
                 os.fsync(handle.fileno())
-            os.replace(tmp, path)
-        except BaseException:
+            if overwrite:
+                os.replace(tmp, path)
+            else:
+                try:
+                    os.link(tmp, path)
+                except OSError as exc:
+                    if exc.errno not in (errno.EPERM, errno.ENOTSUP, errno.EOPNOTSUPP):
+                        raise
+                    # A file system without hard links (FAT, some mounts): checked above.
+                    os.replace(tmp, path)
+        finally:
             Path(tmp).unlink(missing_ok=True)
-            raise
+    except FileExistsError:
+        raise StoreError(f"{terminal_text(path)} already exists; give --force to replace it.") from None
     except OSError as exc:
-        raise StoreError(f"Cannot write the export {path} ({exc.strerror}).") from None
+        raise StoreError(f"Cannot write the export {terminal_text(path)[:200]} "
+                         f"({exc.strerror}).") from None

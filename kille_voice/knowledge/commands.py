@@ -29,6 +29,7 @@ def register(groups) -> None:
     p.add_argument("target", metavar="TARGET")
     p = add("export", "write everything known to a portable file", _export)
     p.add_argument("file", metavar="FILE")
+    p.add_argument("--force", action="store_true", help="replace FILE if it exists")
     p.add_argument("--json", action="store_true", help="print JSON")
     p = add("import", "add the knowledge in an exported file (all of it or none)", _import)
     p.add_argument("file", metavar="FILE")
@@ -54,68 +55,86 @@ def _list(args) -> int:
             objects = [{"name": o.name, "samples": o.samples} for o in store.objects()]
             relations = [{"relation": r, "samples": n} for r, n in store.relations()]
     if args.json:
+        # json.dumps escapes every control character (ensure_ascii), so this is safe to print.
         print(json.dumps({"db": str(path), "objects": objects, "relations": relations},
                          indent=2))
         return 0
+    # A database written by an older version (or by hand) may hold names with controls:
+    # they are shown escaped, never sent to the terminal raw.
     if not objects:
-        print(f"I don't know any objects yet ({path}).")
+        print(f"I don't know any objects yet ({_shown(path)}).")
     else:
         print(f"Objects ({len(objects)}):")
         for o in objects:
-            print(f"  {o['name']}: {_count(o['samples'], 'sample')}")
+            print(f"  {_shown(o['name'])}: {_count(o['samples'], 'sample')}")
     if relations:
         print(f"Relations ({len(relations)}):")
         for r in relations:
-            print(f"  {r['relation']}: {_count(r['samples'], 'sample')}")
+            print(f"  {_shown(r['relation'])}: {_count(r['samples'], 'sample')}")
     return 0
 
 
+def _names(*values: str) -> list[str]:
+    """Every NAME argument through the one normaliser, before the database is opened."""
+    from kille_voice.knowledge.store import normalize_name
+    return [normalize_name(v) for v in values]
+
+
 def _forget(args) -> int:
-    name = " ".join(args.name)
+    (name,) = _names(" ".join(args.name))
     with _open(args) as store:
         removed = store.forget(name)
-    print(f"Forgot {name.strip().lower()} ({_count(removed, 'sample')}).")
+    print(f"Forgot {name} ({_count(removed, 'sample')}).")
     return 0
 
 
 def _rename(args) -> int:
+    old, new = _names(args.old, args.new)
     with _open(args) as store:
-        store.rename(args.old, args.new)
-    print(f"Renamed {args.old} to {args.new}.")
+        store.rename(old, new)
+    print(f"Renamed {old} to {new}.")
     return 0
 
 
 def _merge(args) -> int:
+    source, target = _names(args.source, args.target)
     with _open(args) as store:
-        store.merge(args.source, args.target)
-    print(f"Merged {args.source} into {args.target}.")
+        store.merge(source, target)
+    print(f"Merged {source} into {target}.")
     return 0
 
 
 def _export(args) -> int:
-    from kille_voice.knowledge.bundle import export_bundle
+    from pathlib import Path
 
+    from kille_voice.knowledge.bundle import _check_destination, export_bundle
+
+    # Refused before the database is opened: a missing folder or a file that exists.
+    _check_destination(Path(args.file), args.force)
     with _open(args) as store:
-        result = export_bundle(store, args.file)
+        result = export_bundle(store, args.file, overwrite=args.force)
     if args.json:
         print(json.dumps({"file": args.file, **result}, indent=2))
     else:
         print(f"Exported {_count(result['objects'], 'object')}, "
               f"{_count(result['samples'], 'sample')} and "
-              f"{_count(result['relation_samples'], 'relation sample')} to {args.file}.")
+              f"{_count(result['relation_samples'], 'relation sample')} to {_shown(args.file)}.")
     return 0
 
 
 def _import(args) -> int:
-    from kille_voice.knowledge.bundle import read_bundle
-
     from pathlib import Path
 
-    # Validate the file completely before the database is even opened (or created).
+    from kille_voice.knowledge.bundle import add_bundle, read_bundle
+
+    # Validate the file completely before the database is even opened (or created); an
+    # empty bundle does not open it at all (no new file, no history row).
     bundle = read_bundle(Path(args.file))
-    with _open(args, create=True) as store:
-        result = store.add_many(bundle.samples, bundle.relation_samples,
-                                empty_objects=bundle.names, kind="imported")
+    if bundle.is_empty:
+        result = add_bundle(None, bundle)
+    else:
+        with _open(args, create=True) as store:
+            result = add_bundle(store, bundle)
     result = {"objects": len(bundle.names), **result}
     if args.json:
         print(json.dumps({"file": args.file, **result}, indent=2))
@@ -124,9 +143,15 @@ def _import(args) -> int:
         note = f" (skipped {skipped} already known)" if skipped else ""
         print(f"Imported {_count(result['samples'], 'sample')} of "
               f"{_count(result['objects'], 'object')} and "
-              f"{_count(result['relation_samples'], 'relation sample')} from {args.file}{note}.")
+              f"{_count(result['relation_samples'], 'relation sample')} from "
+              f"{_shown(args.file)}{note}.")
     return 0
 
 
 def _count(n: int, noun: str) -> str:
     return f"{n} {noun}" if n == 1 else f"{n} {noun}s"
+
+
+def _shown(value) -> str:
+    from kille_voice.names import terminal_text
+    return terminal_text(value)

@@ -14,7 +14,6 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import re
 import sqlite3
 import threading
 import time
@@ -28,9 +27,9 @@ import numpy as np
 from kille_voice.errors import StoreError
 from kille_voice.knowledge.schema import APPLICATION_TABLE, MIGRATIONS, SCHEMA_VERSION
 from kille_voice.messages import Features
+from kille_voice.names import MAX_NAME_LENGTH, NameProblem, clean_name
 
 SQLITE_MAGIC = b"SQLite format 3\x00"
-MAX_NAME_LENGTH = 80
 BUSY_TIMEOUT_MS = 15_000
 _FLOAT32 = np.dtype("<f4")
 
@@ -60,17 +59,11 @@ class RelationSample:
 
 
 def normalize_name(name: Any, what: str = "name") -> str:
-    """Lower-case, single spaces, no surrounding blanks; empty or absurd names are refused."""
-    if not isinstance(name, str):
-        raise StoreError(f"A {what} must be text, not {type(name).__name__}.")
-    clean = re.sub(r"\s+", " ", name).strip().lower()
-    if not clean:
-        raise StoreError(f"A {what} cannot be empty.")
-    if len(clean) > MAX_NAME_LENGTH:
-        raise StoreError(f"A {what} can have at most {MAX_NAME_LENGTH} characters.")
-    if any(ord(ch) < 32 for ch in clean):
-        raise StoreError(f"A {what} cannot contain control characters.")
-    return clean
+    """The one name normaliser (kille_voice.names.clean_name) with the store's error type."""
+    try:
+        return clean_name(name, what)
+    except NameProblem as problem:
+        raise StoreError(str(problem)) from None
 
 
 def _json_default(value: Any) -> Any:
@@ -403,9 +396,18 @@ class KnowledgeStore:
 
     # -- objects ---------------------------------------------------------------------------
 
-    def objects(self) -> list[ObjectSummary]:
+    def objects(self, include_empty: bool = False) -> list[ObjectSummary]:
+        """The names that have views, with their view counts, sorted by name.
+
+        A name whose last view was unlearned or relabelled away but which still takes part
+        in relation samples keeps its row (the relation samples need it), yet it is no
+        longer something the agent knows: it is left out of this listing, and so out of
+        ``knowledge list``, "what do you know", the live view and the grammar (issue 12).
+        ``include_empty``: list such names too (a bundle export keeps them).
+        """
+        having = "" if include_empty else " HAVING COUNT(s.id) > 0"
         rows = self._read("SELECT o.name, COUNT(s.id) FROM objects o LEFT JOIN samples s "
-                          "ON s.object_id = o.id GROUP BY o.id ORDER BY o.name")
+                          "ON s.object_id = o.id GROUP BY o.id" + having + " ORDER BY o.name")
         return [ObjectSummary(name, int(count)) for name, count in rows]
 
     def __contains__(self, name: object) -> bool:
