@@ -5,29 +5,61 @@ from __future__ import annotations
 import argparse
 
 
+RUN_EPILOG = """\
+The rendered camera (--camera synthetic, or auto without a Kinect or webcam) is driven
+with camera commands: lines that start with a colon change the scene and are never said
+to the agent. Type them in the terminal, or use the live page's camera buttons.
+  :put NAME [left|right]   put a catalogue object in view   (:put cup, :put book left)
+  :take NAME               take it away                      (:take cup)
+  :move NAME left|right|nearer|farther [N]   N steps of 60 mm (:move cup left)
+  :turn NAME DEGREES       turn it, e.g. to present it by hand (:turn book 30)
+  :clear                   empty the view
+  :list                    what is in view, and the catalogue
+  :help                    this list
+Asked for by name, a camera, engine, port or speaker is what you get, or one sentence and
+exit status 2; auto (the default) falls back and says so.
+"""
+
+
+def _port(value: str) -> int | None:
+    if value.strip().lower() == "auto":
+        return None
+    try:
+        return int(value)
+    except ValueError:
+        raise argparse.ArgumentTypeError("the port must be a number or auto") from None
+
+
 def register(groups) -> None:
     run = groups.root.add_parser(
         "run", help="the live agent: camera, microphone (or typing), spoken replies, live view",
         description="Start the camera, the recogniser and the speech output and talk to the "
                     "agent: push-to-talk (hold or tap space) or voice activity, and typing at "
                     "any moment. Without microphone, Kinect or speakers it says so and falls "
-                    "back; with nobody typing it runs a short demo and exits.")
+                    "back. When standard input is not a terminal and ends before anything "
+                    "is said, it runs a short demo (scratch database) and exits.",
+        epilog=RUN_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     run.add_argument("--camera", metavar="SOURCE",
-                     help="kinect | webcam | recorded:PATH | synthetic | rosbag:FILE "
-                          "(default: the best one found)")
+                     help="auto | kinect | webcam | recorded:PATH | synthetic | rosbag:FILE "
+                          "(default auto: kinect, else webcam, else the rendered scene)")
     run.add_argument("--engine", choices=("auto", "vosk", "sphinx"), default="auto",
                      help="speech recogniser (default: Vosk if an English model is installed, "
                           "else PocketSphinx)")
     run.add_argument("--db", metavar="PATH", help="knowledge database")
-    run.add_argument("--no-speech", action="store_true", help="print replies, do not speak them")
+    run.add_argument("--speak", metavar="auto|speakers|print|wav:DIR", default="auto",
+                     help="where replies go: auto (speakers if there are any, else printed), "
+                          "speakers (or exit 2), print, wav:DIR (one WAV file per reply)")
+    run.add_argument("--no-speech", action="store_true", help="same as --speak print")
     run.add_argument("--listen", choices=("auto", "vad", "ptt"), default="auto",
                      help="ptt: push-to-talk with the space key; vad: voice activity "
                           "(default: ptt on a terminal, else vad)")
-    run.add_argument("--port", type=int, default=8765,
-                     help="live view port on 127.0.0.1 (0: any free port; default 8765)")
+    run.add_argument("--port", type=_port, default=None, metavar="N|auto",
+                     help="live view port on 127.0.0.1: N exactly (exit 2 if taken), 0 any "
+                          "free port, auto (default) 8765 or else any free port, said")
     run.add_argument("--no-web", action="store_true", help="do not start the live view")
     run.add_argument("--demo", choices=("auto", "always", "never"), default="auto",
-                     help="the scripted demo: when nobody types (auto), now (always), or never")
+                     help="the scripted demo on a scratch database: when standard input is "
+                          "not a terminal and ends unused (auto), now (always), or never")
     run.set_defaults(func=_run)
 
     turn = groups.bench.add_parser(
@@ -54,11 +86,12 @@ def _run(args: argparse.Namespace) -> int:
     try:
         settings = RunSettings(camera=args.camera, engine=args.engine,
                                db=Path(args.db) if args.db else None, speech=not args.no_speech,
+                               speak=args.speak,
                                listen=args.listen, web=not args.no_web, port=args.port,
                                demo=args.demo)
     except ValueError as exc:
         raise KilleError(f"{exc}.") from None
-    if args.camera:
+    if args.camera and args.camera.strip().lower() != "auto":
         from kille_voice.sources import open_source
 
         open_source(args.camera)          # a bad spec is one sentence now, not in a thread

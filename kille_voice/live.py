@@ -15,10 +15,27 @@ Threads, and why each exists:
 Every heard utterance, recognition and reply goes to one ``LiveHub`` as a JSON event; the
 web page and any other local program read the same stream.
 
-A machine without microphone, Kinect or speakers gets one notice for each and a fallback:
-typing, the best camera found, printed replies. When nobody is there to type (standard input
-is not a terminal and ends, or nothing arrives for a while), a short scripted demo runs on
-rendered scenes with a scratch database, so the command finishes by itself.
+What is asked for explicitly (``--camera kinect``, ``--engine vosk``, ``--port 8765``,
+``--speak speakers``) is either what the session gets or one sentence and exit status 2,
+before anything is created. ``auto`` (the default for each) falls back instead, and says so
+in plain words: typing without a microphone, the rendered camera without a Kinect or webcam,
+printed replies without speakers, another free port when 8765 is taken.
+
+The rendered camera (``synthetic``) is driven with camera commands, kept apart from what is
+said to the agent by a leading colon (``:put cup``, ``:move cup left``, ``:turn book 30``,
+``:take cup``, ``:clear``, ``:list``, ``:help``): typed in the terminal, or sent by the live
+page's buttons through the same ``POST /say`` the page's text box uses.
+
+A short scripted demo runs on rendered scenes with a scratch database when standard input is
+not a terminal and ends before anything was said (a pipe, a service, a test), or with
+``--demo always``. A terminal never times out into it: somebody may just be thinking.
+Tried and dropped: a demo after a minute without typing on a terminal, which ended real
+sessions of people reading the page.
+
+Idle CPU: with the rendered camera, the camera thread renders and perceives only while the
+scene changes (and ``SETTLE_FRAMES`` more, to fill the recognition window), then sleeps on
+the scene's condition variable; an idle ``run`` measured 21% of a core before, see
+``tests/test_live_idle.py`` for the mechanism and the report for the figure after.
 """
 
 from __future__ import annotations
@@ -34,29 +51,37 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, TextIO
 
-from kille_voice.errors import AudioError, KilleError
+from kille_voice.errors import AudioError, KilleError, ModelError
 from kille_voice.events import stage_events
-from kille_voice.messages import Event, Stage, SystemTurn, Utterance
+from kille_voice.messages import DialogueAct, Event, Stage, SystemTurn, Utterance
 
 CAMERA_FALLBACKS = ("kinect", "webcam", "synthetic")
 LISTEN_MODES = ("auto", "vad", "ptt")
 DEMO_MODES = ("auto", "always", "never")
 QUIT_WORDS = {"quit", "exit", "/quit"}
+SPEAK_MODES = ("auto", "speakers", "print", "wav:DIR")
+DEFAULT_PORT = 8765
+CAMERA_PREFIX = ":"
+# Frames an unchanged rendered scene is still processed for: the dialogue recognises one
+# object over its last DialogueSettings.recognition_frames (3) frames, so the page's label
+# and the spoken answer both rest on a full window before the camera thread sleeps.
+SETTLE_FRAMES = 3
 
 
 @dataclass(frozen=True)
 class RunSettings:
     """What ``kille-voice run`` was asked to do."""
 
-    camera: str | None = None        # None: the best source found (kinect, webcam, synthetic)
+    camera: str | None = None        # None or "auto": the best found (kinect, webcam, synthetic)
     engine: str = "auto"
     db: Path | None = None
-    speech: bool = True              # False: replies are printed, never spoken
+    speech: bool = True              # False: replies are printed, never spoken (= speak="print")
+    speak: str = "auto"              # "auto", "speakers", "print", "wav:DIR"
     listen: str = "auto"             # "vad", "ptt" (push-to-talk), "auto": ptt on a terminal
     web: bool = True
-    port: int = 8765                 # live view port; 0 = any free port
-    demo: str = "auto"               # "auto": when nobody types; "always"; "never"
-    idle_demo_s: float = 60.0        # "auto" on a terminal: nothing typed for this long
+    port: int | None = None          # None: 8765, or any free port if taken (said); 0: any
+                                     # free port; N: exactly N or exit status 2
+    demo: str = "auto"               # "auto": stdin not a terminal and ends; "always"; "never"
     camera_fps: float = 3.0
     retry_s: float = 2.0             # wait between camera reconnection attempts
 
@@ -65,12 +90,19 @@ class RunSettings:
             raise ValueError(f"listen must be one of {LISTEN_MODES}")
         if self.demo not in DEMO_MODES:
             raise ValueError(f"demo must be one of {DEMO_MODES}")
-        if not 0 <= self.port <= 65535:
+        if self.port is not None and not 0 <= self.port <= 65535:
             raise ValueError("port must be between 0 and 65535")
         if not 0.1 <= self.camera_fps <= 60:
             raise ValueError("camera_fps must be between 0.1 and 60")
-        if self.idle_demo_s <= 0 or self.retry_s <= 0:
-            raise ValueError("idle_demo_s and retry_s must be positive")
+        if self.retry_s <= 0:
+            raise ValueError("retry_s must be positive")
+        if self.speak not in ("auto", "speakers", "print") and not (
+                self.speak.startswith("wav:") and self.speak[4:].strip()):
+            raise ValueError("speak must be auto, speakers, print or wav:DIR")
+
+    @property
+    def speaker_spec(self) -> str:
+        return "print" if not self.speech else self.speak
 
 
 @dataclass(frozen=True)
@@ -119,6 +151,10 @@ class CameraWorker:
         self.lost = False
         self.ended = False
         self.error: str | None = None
+        self.sleeping = False            # True while waiting for a rendered scene to change
+        self._scene = None
+        self._settled = threading.Condition()
+        self.settled_version: int | None = None   # scene version whose window is full
 
     def start(self) -> "CameraWorker":
         self._thread = threading.Thread(target=self._run, name="kille-camera", daemon=True)
@@ -127,8 +163,18 @@ class CameraWorker:
 
     def stop(self) -> None:
         self._stop.set()
+        if self._scene is not None:
+            self._scene.wake()
         if self._thread is not None:
             self._thread.join(timeout=10)
+
+    def wait_settled(self, version: int, timeout: float = 15.0) -> bool:
+        """Block until the rendered scene's ``version`` has filled the recognition window
+        (a camera command's change is seen before the next sentence is answered)."""
+        with self._settled:
+            return self._settled.wait_for(
+                lambda: self.settled_version is not None and self.settled_version >= version
+                or self._stop.is_set() or self.lost or self.ended, timeout)
 
     def _open(self):
         if self._open_source is not None:
@@ -155,7 +201,23 @@ class CameraWorker:
 
     def _frames_from(self, source) -> None:
         quiet_since = time.monotonic()
+        # A rendered scene says when it changes; a device or recording may change any time.
+        scene = self._scene = getattr(source, "scene", None)
+        version, unchanged = None, 0
         while not self._stop.is_set():
+            if scene is not None:
+                if scene.version == version:
+                    unchanged += 1
+                else:
+                    version, unchanged = scene.version, 0
+                if unchanged >= SETTLE_FRAMES:
+                    with self._settled:
+                        self.settled_version = version
+                        self._settled.notify_all()
+                    self.sleeping = True
+                    scene.wait_for_change(version, timeout=5.0)   # woken by a change or stop
+                    self.sleeping = False
+                    continue
             started = time.monotonic()
             frame = source.read()
             if frame is None:
@@ -175,12 +237,17 @@ class CameraWorker:
             self._stop.wait(max(0.0, self.period - (time.monotonic() - started)))
 
     def process(self, frame) -> None:
-        """Perceive one frame, recognise its regions, give it to the agent and the page."""
+        """Perceive one frame, give it to the agent, and label it for the page.
+
+        The label is the recognition the agent's "what is this" would give for this very
+        view (``smoothed_recognitions``), so the page and the spoken answer agree. Tried and
+        dropped: labelling each frame on its own, which flickered between names while the
+        spoken answer (averaged over the last frames) said "I don't know".
+        """
         view = self.perceiver.perceive(frame)
-        seen = self.agent.recognize(view)
-        publish_view(self.hub, view, [s.recognition for s in seen])
-        self.frames += 1
         turns = self.agent.set_view(view)
+        publish_view(self.hub, view, smoothed_recognitions(self.agent, view))
+        self.frames += 1
         if turns:
             self.on_turns(turns)
 
@@ -193,6 +260,30 @@ class CameraWorker:
             self.agent.show_nothing()
             self.notice(f"I lost the camera ({reason.rstrip('.')}); I keep listening and "
                         "try to reconnect.")
+
+
+def smoothed_recognitions(agent, view) -> list:
+    """What the agent would answer "what is this" with, per region of ``view``.
+
+    One object in view, part of the agent's current presentation: the mean over the last
+    ``recognition_frames`` frames, exactly as ``DialoguePolicy._see_presented`` does; two or
+    more: each region from this frame, as ``_recognize_scene`` does. The agent's own
+    ``recognize_presented`` is used when it has one (the dialogue owner's API).
+    """
+    own = getattr(agent, "recognize_presented", None)
+    if own is not None:
+        return own(view)
+    from kille_voice.dialogue.scene import central_features, min_keypoints
+
+    if view is not None and len(view.regions) == 1:
+        views = list(agent.presentation.views)
+        if views and views[-1] is view:
+            frames = central_features(views[-agent.policy.settings.recognition_frames:],
+                                      min_keypoints())
+            if len(frames) >= 2:
+                with agent._lock:         # the recogniser refits from the store: one thread
+                    return [agent.policy._recognizer.predict_frames(frames)]
+    return [s.recognition for s in agent.recognize(view)]
 
 
 def publish_view(hub, view, recognitions) -> None:
@@ -380,6 +471,11 @@ class LiveSession:
         self._said: set[str] = set()
         self._print_lock = threading.Lock()
         self._audio = None
+        # The rendered camera's scene: shared by every (re)opened synthetic source and the
+        # camera commands; None while the camera is a device or a recording.
+        self.scene = None
+        self.camera_spec: str | None = None
+        self._store_counts: dict = {}
 
     # -- output ---------------------------------------------------------------------------
 
@@ -443,11 +539,21 @@ class LiveSession:
     def _open_store(self, path: Path):
         from kille_voice.knowledge.store import KnowledgeStore
 
+        if not path.exists():
+            # Registered before the store opens, so it runs after the store has closed.
+            self._stack.callback(_remove_if_empty, path, self._store_counts)
         store = self._stack.enter_context(KnowledgeStore(path))
+        self._stack.callback(self._count_store, store)
         if not _take_run_lock(path, self._stack):
             self.notice(f"Another kille-voice is already running on {path}; we share it "
                         "safely, and what either learns the other knows at its next turn.")
         return store
+
+    def _count_store(self, store) -> None:
+        try:
+            self._store_counts.update(store.counts())
+        except KilleError:
+            self._store_counts.update({"unknown": 1})     # keep a store we cannot read
 
     def _open_speaker(self):
         if self._speaker_opened is False:
@@ -456,15 +562,26 @@ class LiveSession:
         return self._speaker_opened
 
     def _new_speaker(self):
+        """The speaker asked for: ``auto`` falls back to printing (said), the others are
+        what was asked or one sentence (exit status 2)."""
         if self.speaker is not None:
             return self._stack.enter_context(self.speaker)
-        if not self.settings.speech:
-            return None
+        spec = self.settings.speaker_spec
+        if spec == "print":
+            return None                    # every reply is printed anyway
         from kille_voice.tts import open_speaker
 
         try:
+            if spec.startswith("wav:"):
+                sink = self._stack.enter_context(open_speaker(spec))
+                self.notice(f"My replies are written as WAV files into {sink.directory}.")
+                return sink
             return self._stack.enter_context(open_speaker("pyttsx3"))
         except AudioError as exc:
+            if spec != "auto":
+                what = "--speak speakers" if spec == "speakers" else f"--speak {spec}"
+                raise KilleError(f"{str(exc).rstrip('.')}, so {what} cannot be used "
+                                 "(--speak print or auto print the replies).") from None
             self.notice(f"{str(exc).rstrip('.')}, so my replies are printed only.")
             return None
 
@@ -481,6 +598,8 @@ class LiveSession:
                 relations=tuple(name for name, _ in store.relations()))
             engine = self._stack.enter_context(open_engine(self.settings.engine, grammar=grammar))
         except KilleError as exc:
+            if self.settings.engine != "auto":
+                raise                       # asked for by name: that engine or exit 2
             self.notice(f"{str(exc).rstrip('.')}; type your sentences instead.")
             return None
         describe = getattr(engine, "describe", None)
@@ -496,55 +615,96 @@ class LiveSession:
             return self.audio_input
         from kille_voice.audio.capture import Microphone
 
+        from kille_voice.audio.capture import NO_MICROPHONE
+
         try:
             return self._stack.enter_context(Microphone())
         except AudioError as exc:
-            self.notice(str(exc))
+            # PortAudio's own words ("Error querying device -1") mean nothing to a tutor.
+            text = str(exc)
+            self.notice(NO_MICROPHONE if text.startswith("No microphone found") else text)
             return None
 
-    def _choose_camera(self) -> str:
-        """The camera to use, told to the tutor when it is not the one asked for.
+    def _check_engine(self) -> None:
+        """An engine asked for by name must be installed, microphone or not (exit 2)."""
+        if self.engine is not None or self.settings.engine != "vosk":
+            return
+        from kille_voice.asr.engine import find_vosk_model
 
-        A device (kinect, webcam) that is missing falls back along kinect -> webcam ->
-        synthetic; a recording that cannot be opened is the user's mistake and an error.
+        if find_vosk_model(None) is None:
+            raise ModelError("--engine vosk was asked for, but no English Vosk model is "
+                             "installed (`kille-voice models download` installs one; "
+                             "--engine auto uses PocketSphinx instead).")
+
+    def _choose_camera(self) -> str:
+        """The camera to use.
+
+        Asked for by name (kinect, webcam, a recording): that one, or one sentence (exit
+        status 2). ``auto`` (or nothing): kinect -> webcam -> the rendered scene, and when
+        it is not the Kinect the tutor hears why and how to drive the rendered one.
         """
         from kille_voice.sources import open_source
 
+        opener = self.open_source or open_source
         asked = self.settings.camera
-        if asked and asked.split(":")[0].lower() not in ("kinect", "webcam"):
-            opener = self.open_source or open_source
-            with opener(asked):
-                pass                       # FrameError/KilleError: one sentence, exit 2
+        if asked and asked.strip().lower() != "auto":
+            kind = asked.split(":")[0].lower()
+            with opener(asked) as source:  # FrameError/KilleError: one sentence, exit 2
+                if kind in ("kinect", "webcam") and source.read() is None:
+                    raise KilleError(f"the {kind} opened but sent no picture, so "
+                                     f"--camera {asked} cannot be used (--camera auto falls "
+                                     "back to the next camera).")
             return asked
-        chain = ([asked] if asked else []) + [c for c in CAMERA_FALLBACKS if c != asked]
         reasons = []
-        for spec in chain:
+        for spec in CAMERA_FALLBACKS:
+            if spec == "synthetic":
+                break
             try:
-                with open_source(spec) as source:
-                    if spec == "synthetic" or source.read() is not None:
-                        break
-                    reasons.append(f"{spec} sent no frame")
+                with opener(spec) as source:
+                    if source.read() is not None:
+                        return spec
+                    reasons.append(f"the {spec} sent no picture")
             except KilleError as exc:
                 reasons.append(str(exc).rstrip("."))
-        if spec != (asked or "kinect"):
-            why = "; ".join(reasons)
-            self.notice(f"{why[:1].upper()}{why[1:]}: using the {spec} camera instead.")
-        return spec
+        why = "; ".join(reasons)
+        self.notice(f"{why[:1].upper()}{why[1:]}. So the camera shows a rendered scene, "
+                    "which you can change: type :help.")
+        return "synthetic"
+
+    def _camera_opener(self, spec: str):
+        """Sources for the camera thread; the rendered one always shares ``self.scene``."""
+        if spec.split(":")[0].lower() == "synthetic" and self.open_source is None:
+            from kille_voice.sources.synthetic import SceneControl, SceneObject, SyntheticSource
+
+            if self.scene is None:
+                self.scene = SceneControl([SceneObject("book")])
+            return lambda _spec: SyntheticSource(scene=self.scene)
+        return self.open_source
 
     def _start_web(self) -> None:
+        """The live view: on the port asked for or exit 2; ``auto`` moves on, and says so."""
         if not self.settings.web:
             return
         from kille_voice.web.server import LiveViewServer
 
-        for port in dict.fromkeys((self.settings.port, 0)):
+        asked = self.settings.port
+        try:
+            view = self._stack.enter_context(
+                LiveViewServer(self.hub, port=DEFAULT_PORT if asked is None else asked))
+        except OSError as exc:
+            if asked is not None:
+                raise KilleError(f"port {asked} on 127.0.0.1 is taken ({exc.strerror or exc}), "
+                                 "perhaps by another kille-voice run; choose another with "
+                                 "--port N, or --port auto for any free one.") from None
             try:
-                view = self._stack.enter_context(LiveViewServer(self.hub, port=port))
+                view = self._stack.enter_context(LiveViewServer(self.hub, port=0))
             except OSError:
-                continue
-            self.web_url = view.url
-            self.say_line(f"[Live view: {view.url}]")
-            return
-        self.notice("The live view could not start (no free port on 127.0.0.1).")
+                self.notice("The live view could not start (no free port on 127.0.0.1).")
+                return
+            self.notice(f"Port {DEFAULT_PORT} is taken, so the live view is on port "
+                        f"{view.port} instead.")
+        self.web_url = view.url
+        self.say_line(f"[Live view: {view.url}]")
 
     def _thread(self, target, *args) -> None:
         thread = threading.Thread(target=target, args=args, daemon=True,
@@ -572,7 +732,10 @@ class LiveSession:
         if self.settings.demo == "always":
             self._start_web()
             return self.run_demo()
-        camera_spec = self._choose_camera()     # a bad recording fails here, before anything
+        # Everything asked for by name is checked before anything is created, so a wrong
+        # flag is one sentence and leaves no database, lock or server behind.
+        camera_spec = self.camera_spec = self._choose_camera()
+        self._check_engine()
         self._start_web()
         self._stack.callback(self._shutdown)
         interactive = _is_tty(self.stdin)
@@ -587,13 +750,16 @@ class LiveSession:
             Agent(store, engine=engine, engine_kind=None, events=self.hub))
         self.camera = CameraWorker(camera_spec, self.agent, self.hub, self.notice, self.reply,
                                    fps=self.settings.camera_fps, retry_s=self.settings.retry_s,
-                                   open_source=self.open_source).start()
+                                   open_source=self._camera_opener(camera_spec)).start()
         # Stopped before the store and agent close (the stack unwinds last-in first-out).
         self._stack.callback(self.camera.stop)
+        self.publish_scene()
         mode = self.settings.listen
         if mode == "auto":
             mode = "ptt" if interactive else "vad"
-        self.status(camera=camera_spec, database=str(store.path),
+        self.status(camera=camera_spec + (" (rendered; type :help to change it)"
+                                          if self.scene is not None else ""),
+                    database=str(store.path),
                     speaker=getattr(speaker, "name", "printed"),
                     listening=(f"microphone ({'push-to-talk: hold or tap space' if mode == 'ptt' else 'voice activity'})"
                                if audio is not None else "typing only"),
@@ -616,6 +782,9 @@ class LiveSession:
             self._thread(read_lines, self.stdin, self.inputs, self.stop)
         self.publish_knowledge(force=True)
         self.reply(self.agent.greet())
+        if self.scene is not None:
+            self.say_line("[The camera is a rendered scene: :put cup, :move cup left, "
+                          ":turn book 30, :take cup, :clear, :list; :help says more.]")
         return self._dialogue(interactive)
 
     def _dialogue(self, interactive: bool) -> int:
@@ -625,7 +794,6 @@ class LiveSession:
                and not self.camera.ended and time.monotonic() < wait_for_camera):
             time.sleep(0.05)
         heard_anything = False
-        idle_since = time.monotonic()
         typing_ended = False
         while not self.stop.is_set():
             item = self._next_input()
@@ -634,13 +802,10 @@ class LiveSession:
                 # utterance on the queue before it dies.
                 if typing_ended and not self._listening() and self.inputs.empty():
                     return 0           # the microphone stand-in ran dry and typing ended
-                if (self.settings.demo == "auto" and interactive and not heard_anything
-                        and time.monotonic() - idle_since > self.settings.idle_demo_s):
-                    self.notice("Nobody has said anything for a while, so here is a short demo.")
-                    return self.run_demo()
-                continue
+                continue               # a terminal waits as long as the tutor thinks
             if item.kind == "eof":
-                if not heard_anything and self.settings.demo == "auto" and self._audio is None:
+                if (not heard_anything and self.settings.demo == "auto" and self._audio is None
+                        and not interactive):
                     self.notice("Nobody is typing here, so here is a short demo on rendered "
                                 "scenes (with a scratch database; yours is untouched).")
                     return self.run_demo()
@@ -650,6 +815,9 @@ class LiveSession:
                     typing_ended = True
                     continue
                 return 0
+            if item.kind == "text" and item.text.startswith(CAMERA_PREFIX):
+                self.camera_command(item.text, source=item.source)
+                continue
             heard_anything = True
             if item.kind == "text" and item.text.lower() in QUIT_WORDS:
                 return 0
@@ -657,6 +825,45 @@ class LiveSession:
             if self.agent.finished:
                 return 0
         return 0
+
+    # -- the rendered camera, driven by hand ----------------------------------------------
+
+    def camera_command(self, text: str, source: str = "typed") -> str:
+        """``:put cup`` and friends: change the rendered scene, never said to the agent.
+
+        Returns the sentence printed (and put on the stream); a bad command is one sentence
+        and leaves the scene as it was.
+        """
+        if self.scene is None:
+            answer = (f"The camera is {self.camera_spec or 'not started'}, not the rendered "
+                      "scene, so camera commands do nothing; run with --camera synthetic "
+                      "(or without a Kinect and webcam) to drive it.")
+            ok = False
+        else:
+            try:
+                answer, ok = self.scene.apply(text), True
+            except KilleError as exc:
+                answer, ok = str(exc)[:1].upper() + str(exc)[1:], False
+        self.say_line("\n".join(f"[camera: {line}]" if i == 0 else f"[  {line.strip()}]"
+                                for i, line in enumerate(answer.splitlines())))
+        self.hub.publish(Event(Stage.CAMERA, "camera", {"command": text, "text": answer,
+                                                         "ok": ok, "source": source},
+                               time.time()))
+        if ok:
+            self.publish_scene()
+            if self.camera is not None:
+                # What is said next is about the new scene, not the one before it.
+                self.camera.wait_settled(self.scene.version)
+        return answer
+
+    def publish_scene(self) -> None:
+        """What the page's camera buttons offer: the catalogue and the objects in view."""
+        from kille_voice.sources.synthetic import CATALOG
+
+        payload = {"drivable": self.scene is not None,
+                   "catalogue": list(CATALOG) if self.scene is not None else [],
+                   "objects": [o.to_dict() for o in self.scene.objects] if self.scene else []}
+        self.hub.publish(Event(Stage.CAMERA, "scene", payload, time.time()))
 
     def _listening(self) -> bool:
         return self._audio is not None and any(
@@ -737,13 +944,17 @@ class LiveSession:
                     break
                 if scene is not None:
                     view = perceiver.perceive(_render(scene, seed=step))
-                    publish_view(self.hub, view, [s.recognition for s in agent.recognize(view)])
                     turns = agent.set_view(view)
+                    publish_view(self.hub, view, smoothed_recognitions(agent, view))
                     if turns:
                         self.reply(turns)
                 self.handle(Heard("text", text=text, source="demo"))
                 if agent.finished:
                     break
+            else:
+                # Not the agent's "bye" ("I will remember what you taught me"): the demo's
+                # database is a scratch one, deleted now.
+                self.reply([SystemTurn(DialogueAct.GOODBYE, DEMO_GOODBYE)])
         return 0
 
 
@@ -757,8 +968,9 @@ DEMO_SCRIPT: tuple[tuple[tuple | None, str], ...] = (
     ((("cup", (-150.0, 30.0, 800.0), 10.0), ("book", (170.0, 0.0, 880.0), -8.0)),
      "where are these"),
     (None, "what do you know"),
-    (None, "goodbye"),
 )
+DEMO_GOODBYE = ("That was the demo. It used a scratch database, now deleted, so I keep nothing "
+                "of it: run kille-voice run in a terminal to teach me for real. Goodbye!")
 
 
 def _render(scene, seed: int = 0) -> Any:
@@ -785,19 +997,56 @@ def _is_tty(stream) -> bool:
 
 
 def _take_run_lock(db: Path, stack: ExitStack) -> bool:
-    """An advisory lock beside the database: False when another ``run`` holds it."""
+    """An advisory lock beside the database: False when another ``run`` holds it.
+
+    The lock file is removed again by whoever holds the lock when it leaves, so a clean exit
+    leaves nothing beside the database. A second run that opened the file just before it
+    was removed would lock a deleted file; so after locking, the path must still name the
+    file that was locked, or the lock is taken again on the new one.
+    """
     try:
         import fcntl
     except ImportError:               # not POSIX: nothing to detect with, sharing is still safe
         return True
     path = db.with_name(db.name + ".run.lock")
-    try:
-        handle = open(path, "a+")
-    except OSError:
-        return True
-    stack.callback(handle.close)
-    try:
-        fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except OSError:
-        return False
+    for _ in range(5):
+        try:
+            handle = open(path, "a+")
+        except OSError:
+            return True
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            stack.callback(handle.close)
+            return False
+        try:
+            same = os.stat(path).st_ino == os.fstat(handle.fileno()).st_ino
+        except FileNotFoundError:
+            same = False
+        if same:
+            stack.callback(_release_run_lock, path, handle)
+            return True
+        handle.close()                # removed under us by a run that was leaving: again
     return True
+
+
+def _release_run_lock(path: Path, handle) -> None:
+    try:
+        path.unlink()                 # while still holding the lock (see _take_run_lock)
+    except OSError:
+        pass
+    handle.close()
+
+
+def _remove_if_empty(path: Path, counts: dict) -> None:
+    """Remove a database this session created and left empty (nothing taught, nothing
+    happened): the user's folder is as it was. Counted before the store closed."""
+    if not counts or any(counts.values()):
+        return
+    for suffix in ("", "-wal", "-shm", "-journal"):
+        try:
+            path.with_name(path.name + suffix).unlink()
+        except FileNotFoundError:
+            pass
+        except OSError:
+            return

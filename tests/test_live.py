@@ -251,8 +251,11 @@ def test_nobody_typing_runs_the_demo_and_exits_zero(tmp_path):
     assert "cup is to the left of the book" in out.lower()
     assert "I know book" in out and "Goodbye" in out
     assert out.count("No microphone found") == 1
-    with KnowledgeStore(db) as store:           # the demo used a scratch database
-        assert store.objects() == []
+    assert "Error querying device" not in out          # PortAudio's words are not the tutor's
+    # The demo's goodbye does not promise to remember: its database was a scratch one.
+    assert "I will remember" not in out and "scratch database, now deleted" in out
+    # Nothing left behind: neither the (empty) database the run opened, nor its lock.
+    assert sorted(p.name for p in tmp_path.iterdir()) == []
 
 
 def test_second_instance_on_one_database_is_told_and_shares_safely(tmp_path):

@@ -16,6 +16,7 @@ from __future__ import annotations
 import hashlib
 import math
 import string
+import threading
 from dataclasses import dataclass, field
 from functools import lru_cache
 from typing import Sequence
@@ -396,16 +397,233 @@ def render_scene(objects: Sequence[SceneObject], seed: int = 0, noise: bool = Tr
                  depth=np.round(depth).astype(np.uint16), intrinsics=intr)
 
 
+# ---------------------------------------------------------------- a scene you can drive
+
+# Where a new object goes when no side is given: the middle first, then outwards, so two or
+# three objects stand apart (the segmenter needs a gap) and inside the default 700-1000 mm
+# band. 180 mm apart clears the widest catalogue object but the shoebox (320 mm).
+SLOTS_X_MM = (0.0, -180.0, 180.0, -360.0, 360.0)
+TABLE_Y_MM = 115.0          # objects stand on one table: bottom at y = 115 mm (camera y down)
+STEP_X_MM = 60.0            # one "move left/right"
+STEP_Z_MM = 60.0            # one "move nearer/farther"
+LIMIT_X_MM = 380.0          # |x| beyond this the widest objects leave the 640 px picture
+NEAR_Z_MM, FAR_Z_MM = 790.0, 910.0   # centre range that keeps every catalogue object in the band
+SIDES = {"left": -1, "middle": 0, "centre": 0, "center": 0, "right": 1}
+MOVES = {"left": (-STEP_X_MM, 0.0), "right": (STEP_X_MM, 0.0),
+         "nearer": (0.0, -STEP_Z_MM), "closer": (0.0, -STEP_Z_MM),
+         "farther": (0.0, STEP_Z_MM), "further": (0.0, STEP_Z_MM), "away": (0.0, STEP_Z_MM)}
+
+SCENE_HELP = (
+    ":put NAME [left|right]   put a catalogue object in view (e.g. :put cup, :put book left)",
+    ":take NAME               take it away",
+    ":move NAME left|right|nearer|farther [N]   move it (N steps of 60 mm)",
+    ":turn NAME DEGREES       turn it about its vertical axis (e.g. :turn book 30)",
+    ":clear                   take everything away",
+    ":list                    what is in view, and the catalogue",
+    ":help                    this list",
+)
+
+
+class SceneControl:
+    """The rendered camera's scene, changed by camera commands (``:put cup``) from any thread.
+
+    ``apply(command)`` returns one sentence saying what changed, or raises KilleError with
+    one sentence and changes nothing. Every change bumps ``version`` and wakes whoever waits
+    in ``wait_for_change`` (the camera worker sleeps there while nothing moves, instead of
+    re-rendering an unchanged scene three times a second).
+
+    Only catalogue objects can be put, one of each, so every command can name its object.
+    Tried and dropped: free-form names (any name renders), because a typo then silently put
+    a new random-looking object in view instead of saying what exists.
+    """
+
+    def __init__(self, objects: Sequence[SceneObject] = ()):
+        self._changed = threading.Condition()
+        self._objects: list[SceneObject] = list(objects)
+        self.version = 0
+
+    @property
+    def objects(self) -> list[SceneObject]:
+        with self._changed:
+            return list(self._objects)
+
+    def replace(self, objects: Sequence[SceneObject]) -> None:
+        with self._changed:
+            self._objects = list(objects)
+            self._bump()
+
+    def _bump(self) -> None:
+        self.version += 1
+        self._changed.notify_all()
+
+    def wait_for_change(self, seen_version: int, timeout: float) -> bool:
+        """Block until ``version`` differs from ``seen_version`` (True) or timeout (False)."""
+        with self._changed:
+            return self._changed.wait_for(lambda: self.version != seen_version, timeout)
+
+    def wake(self) -> None:
+        """Wake waiters without a change (shutting down)."""
+        with self._changed:
+            self._changed.notify_all()
+
+    # -- commands ------------------------------------------------------------------------
+
+    def apply(self, command: str) -> str:
+        from kille_voice.errors import KilleError
+
+        words = str(command).strip().lstrip(":").lower().split()
+        if not words:
+            raise KilleError("say a camera command after the colon, e.g. :put cup (:help lists them).")
+        verb, rest = words[0], words[1:]
+        handler = getattr(self, f"_cmd_{verb}", None)
+        if handler is None:
+            raise KilleError(f"unknown camera command {verb!r}; use put, take, move, turn, "
+                             "clear, list or help (:help).")
+        with self._changed:
+            return handler(rest)
+
+    def _find(self, rest: list[str], verb: str) -> tuple[int, SceneObject, list[str]]:
+        from kille_voice.errors import KilleError
+
+        if not rest:
+            raise KilleError(f"say which object: :{verb} NAME.")
+        for size in (2, 1):                 # "paint can" is two words
+            name = normalise_name(" ".join(rest[:size]))
+            for i, obj in enumerate(self._objects):
+                if normalise_name(obj.name) == name and len(rest) >= size:
+                    return i, obj, rest[size:]
+        shown = ", ".join(o.name for o in self._objects) or "nothing"
+        raise KilleError(f"there is no {' '.join(rest[:1])} in view (in view: {shown}).")
+
+    def _cmd_put(self, rest: list[str]) -> str:
+        from kille_voice.errors import KilleError
+
+        side = None
+        if rest and rest[-1] in SIDES:
+            side = rest.pop()
+        name = normalise_name(" ".join(rest))
+        if name not in CATALOG:
+            raise KilleError(f"{' '.join(rest) or 'that'!r} is not in the catalogue; put one of: "
+                             f"{', '.join(CATALOG)}." if rest else
+                             f"say what to put: :put NAME (one of {', '.join(CATALOG)}).")
+        if any(normalise_name(o.name) == name for o in self._objects):
+            raise KilleError(f"the {name} is already in view; :move {name} or :turn {name} it.")
+        used = [o.position_mm[0] for o in self._objects]
+        h = CATALOG[name].size_mm[1]
+        new = SceneObject(name, (0.0, TABLE_Y_MM - h / 2, 850.0))
+        free = [x for x in SLOTS_X_MM if abs(x) <= LIMIT_X_MM
+                and not any(_overlap(new, x, 850.0, o) for o in self._objects)]
+        if side is not None and SIDES[side]:
+            free = [x for x in free if x * SIDES[side] > 0] or free
+            # "left" of what is already there: beyond the outermost object on that side.
+            edge = max([u * SIDES[side] for u in used] + [0.0])
+            beyond = [x for x in free if x * SIDES[side] > edge]
+            free = beyond or free
+            free.sort(key=abs)
+        elif side is not None:
+            free = [x for x in free if x == 0.0] or free
+        if not free:
+            raise KilleError("there is no room for another object; :take or :move one first.")
+        self._objects.append(SceneObject(name, (free[0], TABLE_Y_MM - h / 2, 850.0)))
+        self._bump()
+        return f"Put the {name} in view{_where(free[0])}."
+
+    def _cmd_take(self, rest: list[str]) -> str:
+        i, obj, _ = self._find(rest, "take")
+        del self._objects[i]
+        self._bump()
+        return f"Took the {obj.name} away."
+
+    def _cmd_move(self, rest: list[str]) -> str:
+        from kille_voice.errors import KilleError
+
+        i, obj, rest = self._find(rest, "move")
+        if not rest or rest[0] not in MOVES:
+            raise KilleError(f"say where to: :move {obj.name} left|right|nearer|farther.")
+        steps = 1
+        if len(rest) > 1:
+            if not rest[1].isdigit() or not 1 <= int(rest[1]) <= 10:
+                raise KilleError("the number of steps must be a whole number from 1 to 10.")
+            steps = int(rest[1])
+        dx, dz = MOVES[rest[0]]
+        x, y, z = obj.position_mm
+        x, z = x + dx * steps, z + dz * steps
+        if abs(x) > LIMIT_X_MM:
+            raise KilleError(f"the {obj.name} would leave the picture; it stays where it is.")
+        if not NEAR_Z_MM <= z <= FAR_Z_MM:
+            raise KilleError(f"the {obj.name} would leave the depth range I see "
+                             f"({NEAR_Z_MM:.0f}-{FAR_Z_MM:.0f} mm); it stays where it is.")
+        for other in self._objects:
+            if other is not obj and _overlap(obj, x, z, other):
+                raise KilleError(f"the {obj.name} would bump into the {other.name}; it stays "
+                                 "where it is (two touching objects look like one).")
+        self._objects[i] = SceneObject(obj.name, (x, y, z), obj.yaw_deg)
+        self._bump()
+        return f"Moved the {obj.name} {rest[0]}: now{_where(x) or ' in the middle'}, {z:.0f} mm away."
+
+    def _cmd_turn(self, rest: list[str]) -> str:
+        from kille_voice.errors import KilleError
+
+        i, obj, rest = self._find(rest, "turn")
+        try:
+            degrees = float(rest[0]) if rest else 30.0
+        except ValueError:
+            raise KilleError(f"say how far to turn it in degrees, e.g. :turn {obj.name} 30.") from None
+        if not math.isfinite(degrees) or abs(degrees) > 360:
+            raise KilleError("turn by at most 360 degrees either way.")
+        yaw = (obj.yaw_deg + degrees + 180.0) % 360.0 - 180.0
+        self._objects[i] = SceneObject(obj.name, obj.position_mm, yaw)
+        self._bump()
+        return f"Turned the {obj.name} by {degrees:g} degrees (now {yaw:g})."
+
+    def _cmd_clear(self, rest: list[str]) -> str:
+        self._objects.clear()
+        self._bump()
+        return "Took everything away: the view is empty."
+
+    def _cmd_list(self, rest: list[str]) -> str:
+        shown = "; ".join(f"{o.name}{_where(o.position_mm[0]) or ' in the middle'}, "
+                          f"{o.position_mm[2]:.0f} mm away, turned {o.yaw_deg:g}"
+                          for o in sorted(self._objects, key=lambda o: o.position_mm[0]))
+        return (f"In view: {shown or 'nothing'}. Catalogue: {', '.join(CATALOG)}.")
+
+    def _cmd_help(self, rest: list[str]) -> str:
+        return "Camera commands (kept apart from what you say to the agent):\n  " + \
+            "\n  ".join(SCENE_HELP)
+
+
+def _overlap(obj: SceneObject, x: float, z: float, other: SceneObject, gap_mm: float = 25.0) -> bool:
+    """True when ``obj`` at (x, z) would touch ``other`` as the camera sees it: sideways
+    closer than half their widths plus a gap the segmenter can split at."""
+    reach = (math.hypot(obj.size_mm[0], obj.size_mm[2]) + math.hypot(other.size_mm[0],
+             other.size_mm[2])) / 2 if (obj.yaw_deg or other.yaw_deg) else \
+        (obj.size_mm[0] + other.size_mm[0]) / 2
+    return abs(x - other.position_mm[0]) < reach + gap_mm
+
+
+def _where(x_mm: float) -> str:
+    if abs(x_mm) < 1:
+        return ""
+    return f" {abs(x_mm):.0f} mm to the {'left' if x_mm < 0 else 'right'}"
+
+
 @dataclass
 class SyntheticSource:
     """A camera source that renders a scene; each read uses the next noise seed.
 
-    ``objects`` may be replaced between reads (a demo or test moving things around).
+    ``objects`` may be replaced between reads (a demo or test moving things around), or the
+    scene driven through ``scene`` (a ``SceneControl``: ``scene.apply(":put cup")``).
     """
 
     objects: list[SceneObject] = field(default_factory=lambda: [SceneObject("book")])
     seed: int = 0
     name: str = "synthetic"
+    scene: SceneControl | None = None
+
+    def __post_init__(self) -> None:
+        if self.scene is None:
+            self.scene = SceneControl(self.objects)
+        self._given = self.objects
 
     def __enter__(self) -> "SyntheticSource":
         return self
@@ -417,6 +635,9 @@ class SyntheticSource:
         pass
 
     def read(self) -> Frame:
-        frame = render_scene(self.objects, seed=self.seed)
+        if self.objects is not self._given:
+            self.scene.replace(self.objects)        # replaced from outside, the old way
+            self._given = self.objects
+        frame = render_scene(self.scene.objects, seed=self.seed)
         self.seed += 1
         return frame
