@@ -53,7 +53,28 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _not_text(argv: list[str]) -> int | None:
+    """Index of the first argument that is not valid UTF-8 text, or None.
+
+    Python hands undecodable bytes of argv over as lone surrogates ("caf\\udce9" for the
+    Latin-1 "caf\\xe9"); a name or path made of them cannot be stored, printed or compared,
+    so such an argument is refused up front rather than wherever it first breaks.
+    """
+    for i, arg in enumerate(argv):
+        if any("\ud800" <= ch <= "\udfff" for ch in arg):
+            return i
+    return None
+
+
 def main(argv: list[str] | None = None) -> int:
+    from kille_voice.names import terminal_text
+
+    argv = sys.argv[1:] if argv is None else list(argv)
+    bad = _not_text(argv)
+    if bad is not None:
+        print(f"kille-voice: argument {bad + 1} ({terminal_text(argv[bad])[:80]}) is not valid "
+              "UTF-8 text; names and paths must be UTF-8.", file=sys.stderr)
+        return 2
     parser = build_parser()
     args = parser.parse_args(argv)
     handler = getattr(args, "func", None)
@@ -67,7 +88,13 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return int(handler(args) or 0)
     except KilleError as exc:
-        print(f"kille-voice: {exc}", file=sys.stderr)
+        # The one place every refusal is printed: escaped, so a name or path quoted in the
+        # sentence cannot colour or reorder the terminal.
+        print(f"kille-voice: {terminal_text(exc)}", file=sys.stderr)
+        return 2
+    except RecursionError:
+        # Last resort for input nested deeper than any reader expected: still one sentence.
+        print("kille-voice: the input is nested too deeply to read.", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("kille-voice: interrupted.", file=sys.stderr)

@@ -11,6 +11,7 @@ from kille_voice.knowledge.store import KnowledgeStore
 
 def test_bench_soak_command_reports_kills_integrity_and_turns(capsys, tmp_path):
     code = main(["bench", "soak", "--json", "--kills", "2", "--turns", "30", "--block", "10",
+                 "--presentation-kills", "0",
                  "--dir", str(tmp_path)])
     report = json.loads(capsys.readouterr().out)
     assert code == 0

@@ -11,6 +11,9 @@ def register(groups) -> None:
         "soak", help="kill a learning process N times, then run N scripted turns")
     p.add_argument("--kills", type=_count, default=50, metavar="N",
                    help="SIGKILLs of a learning child process (default 50; 0 skips)")
+    p.add_argument("--presentation-kills", type=_count, default=10, metavar="N",
+                   help="SIGKILLs of 'learn NAME DIR' on a 13-view presentation (default 10; "
+                        "0 skips); each must leave none or all of the views")
     p.add_argument("--turns", type=_count, default=10_000, metavar="N",
                    help="scripted dialogue turns against one database (default 10000; 0 skips)")
     p.add_argument("--block", type=_count, default=1_000, metavar="N",
@@ -49,6 +52,8 @@ def _soak(args) -> int:
         report: dict = {}
         if args.kills:
             report["crash"] = _crash(folder / "crash.sqlite3", args)
+        if args.presentation_kills:
+            report["presentations"] = _presentations(folder, args)
         if args.turns:
             report["soak"] = _turns(folder / "soak.sqlite3", args)
     if args.json:
@@ -59,7 +64,22 @@ def _soak(args) -> int:
         report["crash"]["integrity"] == "ok" and report["crash"]["lost_samples"] == 0
         and report["crash"]["damaged_samples"] == 0)
     soak_ok = "soak" not in report or report["soak"]["integrity"] == "ok"
-    return 0 if crash_ok and soak_ok else 1
+    presentations_ok = "presentations" not in report or (
+        report["presentations"]["partial_presentations"] == 0
+        and report["presentations"]["integrity"] == "ok")
+    return 0 if crash_ok and soak_ok and presentations_ok else 1
+
+
+def _presentations(folder, args) -> dict:
+    from kille_voice.bench.crash import kill_presentations
+
+    def progress(report) -> None:
+        if not args.json and report.kills % 5 == 0:
+            print(f"  {report.kills} kills during presentations, "
+                  f"{report.partial_presentations} partial", file=sys.stderr)
+
+    return kill_presentations(folder, kills=args.presentation_kills, seed=args.seed,
+                              progress=progress).to_dict()
 
 
 def _crash(path, args) -> dict:
@@ -97,6 +117,14 @@ def _print(report: dict) -> None:
               f"{crash['integrity']}; {crash['returned_samples']} samples returned, "
               f"{crash['lost_samples']} lost, {crash['damaged_samples']} half-written.")
         for problem in crash["problems"]:
+            print(f"  problem: {problem}")
+    shown = report.get("presentations")
+    if shown:
+        print(f"Presentations: {shown['kills']} SIGKILLs of 'learn NAME DIR' on "
+              f"{shown['views_per_presentation']} views; {shown['left_none']} left none, "
+              f"{shown['left_complete']} left all, {shown['partial_presentations']} left a "
+              f"partial presentation; integrity {shown['integrity']}.")
+        for problem in shown["problems"]:
             print(f"  problem: {problem}")
     soak = report.get("soak")
     if soak:

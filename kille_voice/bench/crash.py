@@ -188,3 +188,156 @@ def kill_loop(path: Path, kills: int = 50, seed: int = 0, max_delay_s: float = 0
         if progress is not None:
             progress(report)
     return report
+
+
+# -- kills during a presentation -------------------------------------------------------------
+#
+# Issue 16: ``learn NAME DIR`` on 13 views, killed once the first sample appeared, left 1-2
+# views in 5 of 5 trials, because each view was its own transaction. A presentation is now
+# one transaction (KnowledgeStore.learn_many); this loop checks it from the outside, with the
+# real command line on real rendered frames: after every kill the object has either none of
+# the presentation's views or all of them.
+
+PRESENTATION_VIEWS = 13
+PRESENTATION_NAME = "gnome"
+# Where in the run the kill lands, in turn: as soon as the child's first sample is visible
+# to another process (the prober's moment), as soon as the write-ahead log grows (the commit
+# is being written), and at a random moment of a full run.
+KILL_MOMENTS = ("first_sample", "wal_grows", "random")
+
+
+def render_presentation(folder: Path, views: int = PRESENTATION_VIEWS) -> Path:
+    """A turning object as ``scene render --turn=-60:60:13`` writes it; returns the folder."""
+    from kille_voice.frames import write_frame
+    from kille_voice.sources.synthetic import SceneObject, render_scene
+
+    folder.mkdir(parents=True, exist_ok=True)
+    for i in range(views):
+        yaw = -60.0 + 120.0 * i / max(1, views - 1)
+        frame = render_scene([SceneObject(PRESENTATION_NAME, (0.0, 0.0, 850.0), yaw)], seed=i)
+        write_frame(frame, folder / f"frame_{i:03d}")
+    return folder
+
+
+def _learn_command(frames: Path, db: Path) -> list[str]:
+    return [sys.executable, "-m", "kille_voice", "learn", PRESENTATION_NAME, str(frames),
+            "--all-frames", "--db", str(db)]
+
+
+def _stored_views(db: Path) -> int | None:
+    """Samples in ``db`` now, read as another process would (None: no tables yet)."""
+    import sqlite3
+
+    if not db.exists():
+        return None
+    try:
+        with sqlite3.connect(f"file:{db}?mode=ro", uri=True, timeout=0.05) as reader:
+            return int(reader.execute("SELECT COUNT(*) FROM samples").fetchone()[0])
+    except sqlite3.Error:
+        return None
+
+
+@dataclass
+class PresentationReport:
+    kills: int = 0
+    views_per_presentation: int = 0
+    full_run_s: float = 0.0
+    left_none: int = 0
+    left_complete: int = 0
+    partial_presentations: int = 0
+    integrity_failures: int = 0
+    by_moment: dict = field(default_factory=dict)
+    problems: list[str] = field(default_factory=list)
+
+    def to_dict(self) -> dict:
+        return {"kills": self.kills, "views_per_presentation": self.views_per_presentation,
+                "full_run_s": round(self.full_run_s, 2), "left_none": self.left_none,
+                "left_complete": self.left_complete,
+                "partial_presentations": self.partial_presentations,
+                "integrity": "ok" if not self.integrity_failures else "FAILED",
+                "by_moment": self.by_moment, "problems": self.problems[:10]}
+
+
+def kill_presentations(folder: Path, kills: int = 10, seed: int = 0,
+                       progress=None) -> PresentationReport:
+    """SIGKILL ``learn NAME DIR --all-frames`` ``kills`` times; count partial presentations.
+
+    One unkilled run first gives the presentation's size and duration; every killed run
+    starts from an empty database, so what it left is exactly what that run stored.
+    """
+    from kille_voice.knowledge.store import KnowledgeStore
+
+    rng = random.Random(seed)
+    frames = render_presentation(folder / "presentation")
+    report = PresentationReport()
+    reference = folder / "reference.sqlite3"
+    _remove_db(reference)
+    t0 = time.monotonic()
+    subprocess.run(_learn_command(frames, reference), check=True, capture_output=True,
+                   timeout=STARTUP_TIMEOUT_S * 3)
+    report.full_run_s = time.monotonic() - t0
+    report.views_per_presentation = _stored_views(reference) or 0
+    for k in range(kills):
+        moment = KILL_MOMENTS[k % len(KILL_MOMENTS)]
+        db = folder / f"killed-{k}.sqlite3"
+        _remove_db(db)
+        _run_and_kill_learn(frames, db, moment, rng.uniform(0.3, 1.1) * report.full_run_s)
+        report.kills += 1
+        with KnowledgeStore(db) as store:
+            verdict = store.integrity_check()
+            left = len(store.samples())
+        if verdict != "ok":
+            report.integrity_failures += 1
+            report.problems.append(f"kill {k} ({moment}): integrity_check {verdict}")
+        tally = report.by_moment.setdefault(moment, {"kills": 0, "none": 0, "complete": 0,
+                                                     "partial": 0})
+        tally["kills"] += 1
+        if left == 0:
+            report.left_none += 1
+            tally["none"] += 1
+        elif left == report.views_per_presentation:
+            report.left_complete += 1
+            tally["complete"] += 1
+        else:
+            report.partial_presentations += 1
+            tally["partial"] += 1
+            report.problems.append(f"kill {k} ({moment}) left {left} of "
+                                   f"{report.views_per_presentation} views")
+        _remove_db(db)
+        if progress is not None:
+            progress(report)
+    _remove_db(reference)
+    return report
+
+
+def _run_and_kill_learn(frames: Path, db: Path, moment: str, deadline_s: float) -> None:
+    wal = db.with_name(db.name + "-wal")
+    child = subprocess.Popen(_learn_command(frames, db), stdout=subprocess.DEVNULL,
+                             stderr=subprocess.DEVNULL)
+    try:
+        t0 = time.monotonic()
+        wal_start: int | None = None
+        while child.poll() is None:
+            elapsed = time.monotonic() - t0
+            if moment == "random" and elapsed >= deadline_s:
+                break
+            if moment == "first_sample" and (_stored_views(db) or 0) > 0:
+                break
+            if moment == "wal_grows" and wal.exists():
+                size = wal.stat().st_size
+                if wal_start is None:
+                    wal_start = size        # the schema's own pages, written at creation
+                elif size > wal_start:
+                    break
+            if elapsed > STARTUP_TIMEOUT_S * 3:
+                break
+            time.sleep(0.002)
+    finally:
+        if child.poll() is None:
+            os.kill(child.pid, signal.SIGKILL)
+        child.wait()
+
+
+def _remove_db(path: Path) -> None:
+    for suffix in ("", "-wal", "-shm"):
+        path.with_name(path.name + suffix).unlink(missing_ok=True)

@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+from dataclasses import dataclass
 from pathlib import Path
 
 
@@ -21,7 +22,8 @@ def register(groups) -> None:
     p.add_argument("frames", nargs="+", metavar="FRAME", help="frame prefix or directory")
     _db_and_band(p)
     p.add_argument("--all-frames", action="store_true",
-                   help="store every frame of a directory instead of the chosen views")
+                   help="store every frame of a directory instead of the chosen views "
+                        "(a directory holds at most 300 frames)")
     p.add_argument("--max-views", type=int, default=5,
                    help="most views kept from one presentation (default 5)")
     p.add_argument("--json", action="store_true", help="print JSON")
@@ -97,10 +99,29 @@ def _nothing_seen(where: str, perceiver):
                            f"{band.far_mm / 10:g} cm in {where}.")
 
 
-def _views_of(arg: str, perceiver):
-    """(prefix, SceneView) for every frame of one FRAME argument; FrameError on bad files."""
-    from kille_voice.frames import frame_prefixes, read_frame
-    return [(prefix, perceiver.perceive(read_frame(prefix))) for prefix in frame_prefixes(arg)]
+@dataclass(frozen=True, eq=False)
+class _Seen:
+    """What one frame showed, without the frame: its images and masks are dropped as soon as
+    the frame is perceived, so a folder costs its features, not its pixels (issue 16: a
+    folder of 10,000 frames grew by 60 MB/s)."""
+
+    prefix: Path
+    regions: list[dict]              # Region.to_dict(): bbox, centroid_mm, area
+    features: list
+    focus: int | None
+
+
+def _views_of(arg: str, perceiver) -> list[_Seen]:
+    """What every frame of one FRAME argument shows, read and perceived one frame at a time
+    (at most frames.MAX_FRAMES of them); FrameError on bad files."""
+    from kille_voice.frames import iter_frames
+    seen = []
+    for prefix, frame in iter_frames(arg):
+        view = perceiver.perceive(frame)
+        seen.append(_Seen(prefix, [r.to_dict() for r in view.regions], list(view.features),
+                          view.focus()))
+        del frame, view
+    return seen
 
 
 # ---------------------------------------------------------------------------- learn
@@ -108,12 +129,14 @@ def _views_of(arg: str, perceiver):
 def _learn(args) -> int:
     from kille_voice.config import default_db_path
     from kille_voice.errors import KilleError, PerceptionError
+    from kille_voice.frames import shown_path
     from kille_voice.knowledge.store import KnowledgeStore, normalize_name
     from kille_voice.perception.views import ViewSettings, select_view_indices
 
     name = normalize_name(args.name)
-    if args.max_views < 1:
-        raise KilleError("--max-views must be at least 1.")
+    from kille_voice.frames import MAX_FRAMES
+    if not 1 <= args.max_views <= MAX_FRAMES:
+        raise KilleError(f"--max-views must be between 1 and {MAX_FRAMES}.")
     perceiver = _perceiver(args)
     # Everything is read and checked before the store is touched: a bad frame anywhere
     # leaves the knowledge exactly as it was.
@@ -121,22 +144,23 @@ def _learn(args) -> int:
     for arg in args.frames:
         views = _views_of(arg, perceiver)
         usable = []
-        for prefix, view in views:
-            index = view.focus()
+        for view in views:
+            prefix, index = view.prefix, view.focus
             if index is None:
                 if len(views) == 1:
-                    raise _nothing_seen(str(prefix), perceiver)
+                    raise _nothing_seen(shown_path(prefix), perceiver)
                 continue
             features = view.features[index]
             if len(features) < perceiver.min_keypoints:
                 if len(views) == 1:
                     raise PerceptionError(
-                        f"I can't see enough detail on the object in {prefix} "
+                        f"I can't see enough detail on the object in {shown_path(prefix)} "
                         f"({len(features)} keypoints, I need {perceiver.min_keypoints}).")
                 continue
             usable.append((prefix, view.regions[index], features, len(view.regions)))
         if not usable:
-            raise PerceptionError(f"I can't see enough detail on an object in any frame of {arg}.")
+            raise PerceptionError(f"I can't see enough detail on an object in any frame of "
+                                  f"{shown_path(arg)}.")
         if len(views) == 1 or args.all_frames:
             chosen = range(len(usable))
         else:
@@ -144,15 +168,15 @@ def _learn(args) -> int:
                                          ViewSettings(max_views=args.max_views))
         for i in chosen:
             prefix, region, features, seen = usable[i]
-            planned.append((features, {"source": str(prefix), "bbox": list(region.bbox),
+            planned.append((features, {"source": str(prefix), "bbox": list(region["bbox"]),
                                        "objects_in_view": seen,
-                                       "centroid_mm": list(region.centroid_mm),
+                                       "centroid_mm": list(region["centroid_mm"]),
                                        "presentation": str(arg) if len(views) > 1 else None,
                                        "frames_in_presentation": len(views)}))
-    ids = []
+    # Every view of every FRAME argument in ONE transaction (learn_many): a learn killed
+    # half-way leaves none of its views, never the first one or two (issue 16).
     with KnowledgeStore(default_db_path(args.db)) as store:
-        for features, view in planned:
-            ids.append(store.learn(name, features, view))
+        ids = store.learn_many(name, [f for f, _ in planned], [v for _, v in planned])
         total = len(store.samples(name))
     if args.json:
         print(json.dumps({"name": name, "learned": len(ids), "sample_ids": ids,
@@ -167,7 +191,8 @@ def _learn(args) -> int:
 
 
 def _learned_view(features, view: dict) -> str:
-    text = f"{Path(view['source']).name} ({len(features)} keypoints"
+    from kille_voice.frames import shown_path
+    text = f"{shown_path(Path(view['source']).name)} ({len(features)} keypoints"
     if view["objects_in_view"] > 1:
         x, y, z = (round(c) for c in view["centroid_mm"])
         text += (f"; of {view['objects_in_view']} objects seen, the one in the middle "
@@ -189,11 +214,13 @@ def _recognize(args) -> int:
     from kille_voice.knowledge.store import KnowledgeStore
 
     perceiver = _perceiver(args)
+    from kille_voice.frames import shown_path
+
     scenes = []
     for arg in args.frames:
         views = _views_of(arg, perceiver)
-        if not any(v.regions for _, v in views):
-            raise _nothing_seen(str(arg), perceiver)
+        if not any(v.regions for v in views):
+            raise _nothing_seen(shown_path(arg), perceiver)
         scenes.append((arg, views))
     path = default_db_path(args.db)
     if not path.exists():
@@ -208,18 +235,18 @@ def _recognize(args) -> int:
     results = []
     for arg, views in scenes:
         if len(views) == 1:
-            prefix, view = views[0]
+            view = views[0]
             for region, features in zip(view.regions, view.features):
-                results.append({"frame": str(prefix), "frames": 1, "region": region.to_dict(),
+                results.append({"frame": str(view.prefix), "frames": 1, "region": region,
                                 "keypoints": len(features),
                                 "recognition": _predict(matcher, [features], perceiver)})
         else:
             # Several frames of one scene: the object of interest in each, scores averaged.
-            focus = [(p, v, v.focus()) for p, v in views if v.regions]
-            features = [v.features[i] for _, v, i in focus]
-            _, last_view, last_index = focus[-1]
+            focus = [(v, v.focus) for v in views if v.regions]
+            features = [v.features[i] for v, i in focus]
+            last_view, last_index = focus[-1]
             results.append({"frame": str(arg), "frames": len(features),
-                            "region": last_view.regions[last_index].to_dict(),
+                            "region": last_view.regions[last_index],
                             "keypoints": int(sum(len(f) for f in features) / len(features)),
                             "recognition": _predict(matcher, features, perceiver)})
     if args.json:
@@ -242,7 +269,9 @@ def _predict(matcher, features_list, perceiver) -> dict:
 
 def _describe(result: dict) -> str:
     x, y, z = (round(c) for c in result["region"]["centroid_mm"])
-    where = f"{result['frame']}" + (f" ({result['frames']} frames)" if result["frames"] > 1 else "")
+    from kille_voice.frames import shown_path
+    where = shown_path(result["frame"]) + (f" ({result['frames']} frames)"
+                                           if result["frames"] > 1 else "")
     head = f"{where}: object at ({x}, {y}, {z}) mm"
     rec = result["recognition"]
     if rec["verdict"] == "too_little_detail":
