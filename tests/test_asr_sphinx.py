@@ -87,6 +87,22 @@ def test_results_do_not_depend_on_what_was_heard_before(grammar):
     assert again.text == first.text == "the shoe is behind the car"
 
 
+def test_every_decode_equals_a_fresh_decoders_on_the_same_audio(grammar):
+    # PocketSphinx's noise estimate used to carry over between utterances, so a clip's
+    # scores (and, on a borderline take, its words) changed with what was heard before it:
+    # through a microphone the same clip came out differently from play to play.
+    names = [take("this is a book", 1), "noise-noise-pink.wav", take("where are these", 1),
+             take("what is this"), take("the bottle is to the left of the book")]
+    with SphinxEngine(grammar) as e:
+        in_a_row = [e.transcribe(read_wav(FIXTURES / n)) for n in names + names[:1]]
+    fresh = []
+    for n in names:
+        with SphinxEngine(grammar) as e:
+            fresh.append(e.transcribe(read_wav(FIXTURES / n)))
+    fresh.append(fresh[0])
+    assert [(u.text, u.confidence) for u in in_a_row] == [(u.text, u.confidence) for u in fresh]
+
+
 def test_silence_is_nothing_heard(engine):
     utterance = engine.transcribe(read_wav(FIXTURES / "noise-silence.wav"))
     assert utterance.text == "" and engine.last_rejection == SILENCE

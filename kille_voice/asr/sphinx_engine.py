@@ -36,6 +36,8 @@ more without the padding, which a few takes need.
 
 from __future__ import annotations
 
+import warnings
+
 import itertools
 import math
 import shutil
@@ -212,9 +214,26 @@ class SphinxEngine(EngineBase):
 
     # --- decoding ------------------------------------------------------------------------
 
+    def _fresh_utterance(self) -> None:
+        """Start an utterance that owes nothing to the ones before it.
+
+        The model's feat.params turns on PocketSphinx's noise removal, whose noise estimate
+        carries over from one utterance into the next, and the model's settings win over the
+        decoder's, so ``remove_noise=False`` is ignored. The same clip therefore decoded
+        differently by what came before it: "this is an cup" first in a session and "this
+        is a book" after two other takes, and through the microphone it changed from play
+        to play (issue 18). ``start_stream`` resets that estimate; its deprecation note says
+        it is unnecessary, which these decodes disprove, so the warning is silenced. With
+        it, every decode equals a fresh decoder's on the same audio.
+        """
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", DeprecationWarning)
+            self._decoder.start_stream()
+        self._decoder.start_utt()
+
     def _run(self, search: str, pcm: np.ndarray, full_utt: bool = True):
         self._decoder.activate_search(search)
-        self._decoder.start_utt()
+        self._fresh_utterance()
         self._decoder.process_raw(pcm.tobytes(), full_utt=full_utt)
         self._decoder.end_utt()
         return self._decoder.hyp()
@@ -303,7 +322,7 @@ class SphinxEngine(EngineBase):
     def _stream_start(self) -> None:
         self._decoder.activate_search(GRAMMAR_SEARCH if self.grammar is not None
                                       else FREE_SEARCH)
-        self._decoder.start_utt()
+        self._fresh_utterance()
         self._decoder.process_raw(self._pad.tobytes())
 
     def _stream_feed(self, pcm: np.ndarray) -> str:
