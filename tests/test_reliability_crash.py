@@ -29,7 +29,14 @@ def test_killed_learning_child_loses_nothing_it_returned(tmp_path):
 def test_the_checker_notices_lost_and_damaged_samples(tmp_path):
     """The crash test can fail: a missing returned sample or altered arrays are reported."""
     path = tmp_path / "k.sqlite3"
-    round_ = run_and_kill(path, first_seq=0, rng=random.Random(1), max_delay_s=0.2)
+    # Two returned samples are needed; on a loaded machine 0.2 s may give only one, so the
+    # child runs again (each round adds to the same database) until it has learned two.
+    rng = random.Random(1)
+    round_ = run_and_kill(path, first_seq=0, rng=rng, max_delay_s=0.2)
+    for attempt in range(1, 6):
+        if len(round_.returned_samples) >= 2:
+            break
+        round_ = run_and_kill(path, first_seq=attempt * 1000, rng=rng, max_delay_s=0.2 * (attempt + 1))
     assert len(round_.returned_samples) >= 2
     victim, altered = sorted(round_.returned_samples)[:2]
     db = sqlite3.connect(path)
