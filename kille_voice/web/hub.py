@@ -8,7 +8,9 @@ transcript, the knowledge list and the relation samples. Readers never block wri
 event is appended under a lock and waiting readers are woken.
 
 Programs other than the page drive the agent through ``submit`` (the web view's POST
-/say): the text lands on ``inbox``, which the run loop reads like typed input.
+/say): the text lands on ``inbox``, which the run loop reads like typed input. Text that
+starts with a colon is a camera command (``:put cup``): the run loop gives it to the rendered
+camera, never to the agent, so the page's camera buttons need no endpoint of their own.
 """
 
 from __future__ import annotations
@@ -42,6 +44,8 @@ class LiveHub:
         self.relation_samples: list[dict] = []
         self.recognitions: list[dict] = []
         self.status: dict[str, Any] = {}
+        # The rendered camera's controls: {"drivable", "catalogue", "objects"} (live.py).
+        self.scene: dict[str, Any] = {"drivable": False, "catalogue": [], "objects": []}
         self.inbox: queue.Queue[str] = queue.Queue()
 
     # -- writing -------------------------------------------------------------------------
@@ -79,6 +83,16 @@ class LiveHub:
         elif event.type == "notice":
             self.transcript.append({"who": "notice", "text": payload.get("text", ""),
                                     "time": data["time"]})
+        elif event.type == "camera":
+            # A camera command (":put cup") and its answer: not dialogue, but the tutor
+            # should see it in order with the dialogue.
+            self.transcript.append({"who": "camera", "text": payload.get("text", ""),
+                                    "command": payload.get("command", ""),
+                                    "ok": bool(payload.get("ok")), "time": data["time"]})
+        elif event.type == "scene":
+            self.scene = {"drivable": bool(payload.get("drivable")),
+                          "catalogue": list(payload.get("catalogue", [])),
+                          "objects": list(payload.get("objects", []))}
         elif event.type == "recognition":
             self.recognitions = list(payload.get("regions", []))
         elif event.type == "knowledge":
@@ -130,6 +144,7 @@ class LiveHub:
             return {"transcript": list(self.transcript), "knowledge": list(self.knowledge),
                     "relation_samples": list(self.relation_samples),
                     "recognitions": list(self.recognitions), "status": dict(self.status),
+                    "scene": dict(self.scene),
                     "frame_seq": self._frame_seq, "last_id": self._next_id - 1}
 
     def events_since(self, last_id: int = 0) -> list[tuple[int, str]]:

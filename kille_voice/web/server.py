@@ -1,6 +1,6 @@
 """The live view: a small HTTP server on 127.0.0.1 serving the page and the event stream.
 
-Routes: ``/`` the page, ``/app.js`` and ``/app.css`` its code, ``/state`` a JSON snapshot,
+Routes: ``/`` the page, ``/app.js`` and ``/app.css`` its code, ``/favicon.svg`` its icon, ``/state`` a JSON snapshot,
 ``/frame.jpg`` the newest annotated frame, ``/events`` the Server-Sent Events stream (one
 JSON event per message, ``id`` = sequence number, resumable with ``Last-Event-ID`` or ``?after=N``), and
 ``POST /say`` with ``{"text": "..."}`` to speak to the agent as if typing.
@@ -22,7 +22,7 @@ from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from urllib.parse import parse_qs, urlsplit
 
 from kille_voice.web.hub import LiveHub
-from kille_voice.web.page import APP_CSS, APP_JS, PAGE_HTML
+from kille_voice.web.page import APP_CSS, APP_JS, FAVICON_SVG, PAGE_HTML
 
 LOOPBACK_HOST = "127.0.0.1"
 LOCAL_NAMES = ("127.0.0.1", "localhost", "[::1]")
@@ -153,6 +153,8 @@ class _Handler(BaseHTTPRequestHandler):
             self._send(HTTPStatus.OK, APP_JS.encode(), "text/javascript; charset=utf-8")
         elif path == "/app.css":
             self._send(HTTPStatus.OK, APP_CSS.encode(), "text/css; charset=utf-8")
+        elif path in ("/favicon.svg", "/favicon.ico"):     # browsers ask for the .ico anyway
+            self._send(HTTPStatus.OK, FAVICON_SVG.encode(), "image/svg+xml")
         elif path == "/state":
             self._json(self.view.hub.snapshot())
         elif path == "/frame.jpg":
