@@ -146,23 +146,9 @@ def pseudo_word(rng: np.random.Generator, syllables: tuple[int, int] = (2, 4)) -
     return "".join(rng.choice(_ONSETS) + rng.choice(_VOWELS) for _ in range(n))
 
 
-def _put_text(img: np.ndarray, text: str, org: tuple[int, int], height_px: float,
-              colour, rng: np.random.Generator, font=None, thickness=None) -> int:
-    """Draw ``text`` with its cap height about ``height_px``; return the width drawn."""
-    font = int(rng.choice(FONTS)) if font is None else font
-    if rng.random() < 0.25:
-        font |= cv2.FONT_ITALIC
-    (w1, h1), _ = cv2.getTextSize(text, font, 1.0, 1)
-    scale = max(0.2, height_px / max(h1, 1))
-    if thickness is None:
-        thickness = max(1, int(round(scale * rng.uniform(1.0, 2.6))))
-    cv2.putText(img, text, (int(org[0]), int(org[1])), font, scale, colour, thickness,
-                cv2.LINE_AA)
-    return int(w1 * scale)
-
-
 def _fit_text(img, text, x, y, max_w, height_px, colour, rng, font=None):
-    """Like _put_text but shrinks the text until it fits in ``max_w`` pixels."""
+    """Draw ``text`` (a random Hershey font unless given) as large as fits in ``max_w``
+    pixels and ``height_px`` of cap height."""
     font = int(rng.choice(FONTS)) if font is None else font
     (w1, h1), _ = cv2.getTextSize(text, font, 1.0, 1)
     scale = min(height_px / max(h1, 1), max_w / max(w1, 1))
@@ -469,14 +455,13 @@ class Box(Shape):
         return np.where(hit, tnear, FAR).astype(np.float32)
 
     def _faces(self, p):
-        size = self.hi - self.lo
-        rel = np.stack([(p - self.lo) / size, (self.hi - p) / size], 1)   # N x 2 x 3
+        """The face each hit point lies on: the nearest of the six planes."""
         dist = np.stack([np.abs(p - self.lo), np.abs(p - self.hi)], 1)
         flat = dist.transpose(0, 2, 1).reshape(len(p), 6)   # -x,+x,-y,+y,-z,+z
-        return flat.argmin(axis=1), rel
+        return flat.argmin(axis=1)
 
     def surface(self, p, d):
-        face, _ = self._faces(p)
+        face = self._faces(p)
         n = np.zeros_like(p)
         n[np.arange(len(p)), face // 2] = np.where(face % 2 == 0, -1.0, 1.0)
         size = self.hi - self.lo
@@ -601,7 +586,7 @@ class StudioObject:
                 "size_mm": [round(s, 1) for s in self.size_mm], "colour": self.colour}
 
 
-def _box_object(rng, name, kind, w, h, d, family, roles, glossy=0.0, brand=None):
+def _box_object(rng, w, h, d, family, roles, glossy=0.0, brand=None):
     brand = brand or pseudo_word(rng)
     # face order -x, +x, -y, +y, -z, +z; sizes (w_mm, h_mm) as each face is seen
     dims = [(d, h), (d, h), (w, d), (w, d), (w, h), (w, h)]
@@ -614,14 +599,14 @@ def _box_object(rng, name, kind, w, h, d, family, roles, glossy=0.0, brand=None)
 def make_cereal_box(rng, family):
     w, h, d = 170 * rng.uniform(0.9, 1.1), 240 * rng.uniform(0.9, 1.1), 60 * rng.uniform(0.9, 1.1)
     roles = ["side", "side", "plain", "top", "cover", "back"]
-    return "box", (w, h, d), _box_object(rng, "", "", w, h, d, family, roles)
+    return "box", (w, h, d), _box_object(rng, w, h, d, family, roles)
 
 
 def make_tea_tin(rng, family):
     w = 85 * rng.uniform(0.9, 1.1)
     h = 140 * rng.uniform(0.9, 1.1)
     roles = ["side", "back", "plain", "lid", "cover", "side"]
-    parts = _box_object(rng, "", "", w, h, w, family, roles, glossy=0.45)
+    parts = _box_object(rng, w, h, w, family, roles, glossy=0.45)
     return "box", (w, h, w), parts
 
 
@@ -629,13 +614,13 @@ def make_book(rng, family):
     w, h, d = 150 * rng.uniform(0.9, 1.1), 220 * rng.uniform(0.9, 1.1), 32 * rng.uniform(0.8, 1.2)
     brand = pseudo_word(rng)
     roles = ["side", "pages", "pages", "pages", "cover", "back"]   # spine on -x
-    return "box", (w, h, d), _box_object(rng, "", "", w, h, d, family, roles, brand=brand)
+    return "box", (w, h, d), _box_object(rng, w, h, d, family, roles, brand=brand)
 
 
 def make_juice_carton(rng, family):
     w, h, d = 75 * rng.uniform(0.9, 1.1), 200 * rng.uniform(0.9, 1.1), 75 * rng.uniform(0.9, 1.1)
     roles = ["side", "back", "plain", "top", "cover", "side"]
-    parts = _box_object(rng, "", "", w, h, d, family, roles, glossy=0.15)
+    parts = _box_object(rng, w, h, d, family, roles, glossy=0.15)
     cap = Family(hue=(0, 180), sat=(0.6, 0.9), val=(0.7, 0.9)).pick(rng)
     parts.append(Cylinder(13, h, h + 16, solid(cap, rng, 0.3), solid(cap, rng, 0.3),
                           cx=w * 0.2, cz=-d * 0.15))
@@ -1026,7 +1011,7 @@ class _Scene:
         mirror = np.array([m.mirror for m in mats], np.float32)[part]
         return albedo, n.astype(np.float32), spec, shin, ir, mirror
 
-    def soft_visibility(self, p, n, light_dir, rng, samples=4, cone=0.06) -> np.ndarray:
+    def soft_visibility(self, p, n, light_dir, samples=4, cone=0.06) -> np.ndarray:
         """Fraction of the key light's disc visible from points p (soft shadows)."""
         vis = np.zeros(len(p), np.float32)
         if not self.object_items:
@@ -1043,11 +1028,11 @@ class _Scene:
         return vis / samples
 
 
-def _shade(scene: _Scene, p, d, albedo, n, spec, shin, rng, shadows=True):
+def _shade(scene: _Scene, p, d, albedo, n, spec, shin, shadows=True):
     room = scene.room
     n = np.where((_dot(n, d) > 0)[:, None], -n, n)     # face the viewer
     lam = np.clip(n @ room.light_dir, 0, 1)
-    vis = scene.soft_visibility(p, n, room.light_dir, rng) if shadows else 1.0
+    vis = scene.soft_visibility(p, n, room.light_dir) if shadows else 1.0
     half = room.light_dir[None, :] - d
     half /= np.linalg.norm(half, axis=1, keepdims=True) + 1e-9
     highlight = spec * np.clip(_dot(n, half), 0, 1) ** shin * (lam > 0)
@@ -1086,7 +1071,7 @@ class _EmptyView:
             p, d = self.points[sel], self.dirs[sel]
             albedo, n, spec, shin, ir, mirror = scene.surface(i, p, d)
             n = np.where((_dot(n, d) > 0)[:, None], -n, n)
-            self.base[sel] = _shade(scene, p, d, albedo, n, spec, shin, None, shadows=False)
+            self.base[sel] = _shade(scene, p, d, albedo, n, spec, shin, shadows=False)
             self.ir[sel] = ir
             self.cos_view[sel] = np.abs(_dot(n, d))
             cos_i = np.clip(-_dot(n, d), 0, 1)
@@ -1110,7 +1095,7 @@ class _EmptyView:
             np.broadcast_to(self.projector, self.dirs.shape).astype(np.float32), self.dirs)
 
 
-def _trace_and_shade(scene: "_Scene", o, d, only=None, rng=None, shadows=False):
+def _trace_and_shade(scene: "_Scene", o, d, only=None, shadows=False):
     """Nearest hit distance and its shaded colour (black where nothing is hit)."""
     t, which = scene.trace(o, d, only=only)
     colour = np.zeros((len(d), 3), np.float32)
@@ -1118,7 +1103,7 @@ def _trace_and_shade(scene: "_Scene", o, d, only=None, rng=None, shadows=False):
         sel = which == i
         q = o[sel] + d[sel] * t[sel, None]
         albedo, n, spec, shin, _, _ = scene.surface(i, q, d[sel])
-        colour[sel] = _shade(scene, q, d[sel], albedo, n, spec, shin, rng, shadows=shadows)
+        colour[sel] = _shade(scene, q, d[sel], albedo, n, spec, shin, shadows=shadows)
     return t, colour
 
 
@@ -1161,7 +1146,7 @@ def render_scene(placed: Sequence[Placed], room: Room, camera: StudioCamera = St
             sel = hit_idx[ow[closer] == i]
             p = empty.origin + dirs[sel] * t[sel, None]
             albedo, n, spec, shin, ir, _ = scene.surface(i, p, dirs[sel])
-            colour[sel] = _shade(scene, p, dirs[sel], albedo, n, spec, shin, rng)
+            colour[sel] = _shade(scene, p, dirs[sel], albedo, n, spec, shin)
             ir_ok[sel] = ir
             cos_view[sel] = np.abs(_dot(n, dirs[sel]))
     # the objects' mirror images in the glass (where the glass itself is still in view)
