@@ -272,9 +272,35 @@ class Agent:
                 end.update(intent=intent.name if intent else None,
                            slots=dict(intent.slots) if intent else {})
         self.history.append(UserTurn(utterance, intent))
+        suggestion = self._suggestion(utterance) if intent is None else None
         return self._reply([self.policy.respond(intent, utterance, self.view,
                                                 presentation=self.presentation.views,
-                                                rejection=rejection)])
+                                                rejection=rejection, suggestion=suggestion)])
+
+    def _suggestion(self, utterance: Utterance) -> tuple[str, Intent] | None:
+        """The grammar sentence nearest typed text the parser could not read, with its
+        reading ("thsi is a bok" -> "this is a book"), for "Did you mean ...?" (issue 15).
+
+        Only typed text: a speech engine returns grammar sentences, or nothing.
+        """
+        if utterance.engine != "typed" or not utterance.text.strip():
+            return None
+        parser = self._get_parser()
+        suggest = getattr(parser, "suggest", None)
+        if suggest is None:          # a parser without typo suggestions
+            return None
+        with stage_events(self.events, Stage.NLU, op="suggest", text=utterance.text) as end:
+            try:
+                sentence = suggest(utterance.text, known_objects=self._known_objects(),
+                                   known_relations=self._known_relations())
+            except ImportError:      # the suggester's module is not installed (yet)
+                sentence = None
+            intent = None
+            if sentence:
+                intent = parser.parse(sentence, known_objects=self._known_objects(),
+                                      known_relations=self._known_relations())
+            end.update(suggestion=sentence if intent is not None else None)
+        return (sentence, intent) if intent is not None else None
 
     # ------------------------------------------------------------------ parts
 

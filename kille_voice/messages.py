@@ -68,6 +68,9 @@ INTENTS = (
     "where_is",     # where is the <object>         slots: object
     "knowledge",    # what do you know
     "bye",          # goodbye
+    "choose",       # the left one / the one on the right / the other one   slots: which
+    "help",         # help / what can i say
+    "check_relation",  # is the <a> <rel> the <b>   slots: target, relation, landmark
 )
 
 

@@ -103,18 +103,40 @@ def test_what_was_taught_persists_across_two_chat_processes(stage, tmp_path):
     assert not (tmp_path / "not-this.sqlite3").exists()
 
 
-def test_a_script_with_a_missing_scene_stops_with_file_and_line(stage, capsys, monkeypatch,
-                                                                tmp_path):
+@pytest.mark.parametrize("bad_line", ["show scenes/no-such-scene", "hear no-such-turn.wav"])
+def test_a_script_with_a_missing_file_runs_no_line_at_all(stage, capsys, monkeypatch,
+                                                          tmp_path, bad_line):
+    # Issue 12 C: every show/hear file is checked before the first line runs, so lines
+    # 1-2 are not stored when line 3 names a file that is not there.
+    from kille_voice.knowledge.store import KnowledgeStore
+
+    db = tmp_path / "k.sqlite3"
+    with KnowledgeStore(db):
+        pass
     script = tmp_path / "broken.txt"
-    script.write_text("say what do you know\nshow scenes/no-such-scene\nsay this is a book\n")
+    script.write_text(f"show scenes/book\nsay this is a book\n{bad_line}\nsay what is this\n")
     monkeypatch.chdir(stage)
-    assert main(["chat", "--db", str(tmp_path / "k.sqlite3"), "--script", str(script)]) == 2
+    assert main(["chat", "--db", str(db), "--script", str(script)]) == 2
     out, err = capsys.readouterr()
-    assert err.startswith(f"kille-voice: {script}:2: ")
+    assert err.startswith(f"kille-voice: {script}:3: ")
     assert len(err.strip().splitlines()) == 1
-    # The turns before the bad line were played and printed; nothing after it.
-    assert out.splitlines()[-1].startswith("S: I don't know anything yet")
-    assert "this is a book" not in out
+    assert out == ""
+    with KnowledgeStore(db) as store:
+        assert store.objects() == [] and store.sample_ids() == []
+
+
+def test_a_script_saved_with_a_byte_order_mark_runs(stage, capsys, monkeypatch, tmp_path):
+    # Issue 16: Windows editors start UTF-8 files with U+FEFF.
+    script = tmp_path / "bom.txt"
+    script.write_bytes("\ufeffshow scenes/book\nsay this is a book\n".encode("utf-8"))
+    db = tmp_path / "k.sqlite3"
+    monkeypatch.chdir(stage)
+    assert main(["chat", "--db", str(db), "--script", str(script)]) == 0
+    assert "S: Ok, I learned book." in capsys.readouterr().out
+    from kille_voice.knowledge.store import KnowledgeStore
+
+    with KnowledgeStore(db) as store:
+        assert [(o.name, o.samples) for o in store.objects()] == [("book", 1)]
 
 
 def test_interactive_chat_reads_typed_lines_from_stdin(stage, tmp_path):

@@ -98,14 +98,19 @@ def test_a_well_known_object_is_recognised_without_questions(store, views):
     assert [o.name for o in turn.objects][:2] == ["book", "box"]
 
 
-def test_the_central_object_is_the_one_learned(store, views):
+def test_with_two_unknown_objects_in_view_the_agent_asks_which_one_is_meant(store, views):
+    # Issue 12 B: the thesis took the central region; with two objects placed alike that
+    # was a coin toss. Now the agent asks, and learns the region the tutor picks.
     policy = DialoguePolicy(store)
     turn = say(policy, views, "book_box", "learn", object="book")
-    assert turn.act is Act.LEARNED
+    assert (turn.act, turn.text) == (Act.CLARIFY,
+                                     "Which one do you mean \u2014 the left one or the right one?")
+    assert store.objects() == []
+    turn = say(policy, views, "book_box", "choose", which="left")
+    assert (turn.act, turn.text) == (Act.LEARNED, "Ok, I learned book.")
     stored = store.samples("book")[0]
-    regions = views("book_box").regions
-    central = min(regions, key=lambda r: abs(r.centroid_mm[0]))
-    assert stored.view["bbox"] == [int(v) for v in central.bbox]
+    left = min(views("book_box").regions, key=lambda r: r.centroid_mm[0])
+    assert stored.view["bbox"] == [int(v) for v in left.bbox]
 
 
 def test_relation_learned_from_two_recognised_objects_then_described(store, views):
@@ -113,9 +118,9 @@ def test_relation_learned_from_two_recognised_objects_then_described(store, view
     for scene, name in (("box", "box"), ("box2", "box"), ("gnome", "gnome"), ("gnome2", "gnome")):
         say(policy, views, scene, "learn", object=name)
     turn = say(policy, views, "box_gnome", "recognize")
-    assert turn.act is Act.ASK_RELATION
-    assert turn.text == ("One of the objects is box, the other is gnome. "
-                         "Please tell me where these things are.")
+    # Issue 12 B: an answer for each object, left to right, not a question back.
+    assert (turn.act, turn.text) == (Act.RECOGNIZED,
+                                     "The left one is a box and the right one is a gnome.")
     turn = say(policy, views, "box_gnome", "relation", target="box",
                relation="to the left of", landmark="gnome")
     assert (turn.act, turn.relation) == (Act.RELATION_LEARNED, "to the left of")
@@ -124,7 +129,9 @@ def test_relation_learned_from_two_recognised_objects_then_described(store, view
     assert (sample.target, sample.landmark) == ("box", "gnome")
     assert sample.vector[0] < -200          # box centre left of gnome centre, in mm
     turn = say(policy, views, "box_gnome", "recognize")
-    assert (turn.act, turn.text) == (Act.RELATION_DESCRIBED, "The box is to the left of the gnome.")
+    assert (turn.act, turn.text) == (Act.RELATION_DESCRIBED,
+                                     "The left one is a box and the right one is a gnome. "
+                                     "The box is to the left of the gnome.")
     # Swapped placement: answered through the counterpart relation.
     turn = say(policy, views, "gnome_box", "where_these")
     assert turn.act is Act.RELATION_DESCRIBED

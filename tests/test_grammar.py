@@ -91,10 +91,14 @@ def test_every_intent_is_reachable_and_every_sentence_matches(grammar):
 def test_slot_names_are_those_the_policy_expects(grammar):
     expected = {"learn": {"object"}, "relabel": {"object"}, "forget": {"object"},
                 "where_is": {"object"}, "merge": {"source", "target"},
-                "rename": {"source", "target"}, "relation": {"target", "relation", "landmark"}}
+                "rename": {"source", "target"}, "relation": {"target", "relation", "landmark"},
+                "choose": {"which"}, "check_relation": {"target", "relation", "landmark"}}
     for sentence in grammar.sentences():
         intent = grammar.match(sentence)
-        assert set(intent.slots) == expected.get(intent.name, set()), sentence
+        slots = set(intent.slots)
+        if intent.name == "learn":
+            slots.discard("which")            # "the left one is a cup" (issue 12 B)
+        assert slots == expected.get(intent.name, set()), sentence
 
 
 def test_grammar_grows_with_a_new_object_and_relation(grammar):

@@ -201,6 +201,13 @@ class Grammar:
             first = [c[0] for c in choices]
             variants = [first] + [first[:k] + [value] + first[k + 1:]
                                   for k, values in enumerate(choices) for value in values[1:]]
+            # Two slots side by side ("is the <object> <relation> the ...") make word pairs
+            # across them: every combination of those two (objects x relations in
+            # check_relation), the rest of the sentence still at its first entries.
+            for k in range(len(slots) - 1):
+                if slots[k + 1] == slots[k] + 1:
+                    variants += [first[:k] + [a, b] + first[k + 2:]
+                                 for a in choices[k] for b in choices[k + 1]]
             for values in variants:
                 words = list(template)
                 for i, value in zip(slots, values):

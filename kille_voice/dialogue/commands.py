@@ -57,10 +57,12 @@ class _Transcript:
 
 def run_chat(args) -> int:
     from kille_voice.agent import Agent
-    from kille_voice.dialogue.script import parse_line, read_script
+    from kille_voice.dialogue.script import check_files, parse_line, read_script
     from kille_voice.errors import KilleError
 
     script = read_script(args.script) if args.script else None
+    if script is not None:
+        check_files(script)       # before the store is opened: a refused script changes nothing
     interactive_tty = script is None and sys.stdin.isatty()
     transcript = _Transcript(sys.stdout, args.json, echo_user=not interactive_tty)
     with Agent.open(args.db, camera=args.camera, engine_kind=args.engine) as agent:

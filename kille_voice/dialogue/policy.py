@@ -17,8 +17,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, Callable, Sequence
 
-from kille_voice.dialogue import replies
+from kille_voice.dialogue import reference, replies
 from kille_voice.dialogue.acts import error, normal_name, not_understood, system_turn
+from kille_voice.dialogue.confirm import Confirmations, NewName, Question
 from kille_voice.dialogue.repair import NameCheck, check_name
 from kille_voice.dialogue.replies import listing, phrase, plural, with_article
 from kille_voice.dialogue.scene import (SeenObject, StoreRecognizer, StoreRelations,
@@ -39,6 +40,17 @@ class _Pending:
     check: NameCheck
     features: tuple[Features, ...]
     view_meta: dict
+    view: Any = None
+
+
+@dataclass(frozen=True)
+class _Choice:
+    """"Which one do you mean?": the learn request waiting for the tutor's pick."""
+
+    intent: Intent
+    utterance: Utterance
+    view: Any
+    candidates: tuple[int, ...]
 
 
 @dataclass(frozen=True)
@@ -56,7 +68,7 @@ class _Learned:
 _STORING_ACTS = (DialogueAct.LEARNED, DialogueAct.REINFORCED, DialogueAct.RELABELED)
 
 
-class DialoguePolicy(SpatialRequests):
+class DialoguePolicy(SpatialRequests, Confirmations):
     """Decides the system's turn; the only component that changes the store in a dialogue.
 
     store: a KnowledgeStore. matcher: a factory for the object recogniser (default
@@ -76,7 +88,11 @@ class DialoguePolicy(SpatialRequests):
         self._relations = StoreRelations(store, relation_model)
         self._turns = 0
         self._last_initiative = -settings.initiative_every
-        self._pending: _Pending | None = None
+        # The one open question: a name check, a choice of object, a new name, a yes/no.
+        self._pending: _Pending | _Choice | NewName | Question | None = None
+        self._scene_names = reference.SceneNames()
+        # What "that is not what I said" took back: "I said a gnome" relearns this view.
+        self._unlearned: _Learned | None = None
         self._recognized: SeenObject | None = None
         self._described: Described | None = None
         self._noticed: tuple[str, ...] | None = None
@@ -95,7 +111,8 @@ class DialoguePolicy(SpatialRequests):
         return turn
 
     def respond(self, intent: Intent | None, utterance: Utterance, view=None,
-                presentation: Sequence = (), rejection: str | None = None) -> SystemTurn:
+                presentation: Sequence = (), rejection: str | None = None,
+                suggestion: tuple[str, Intent] | None = None) -> SystemTurn:
         """The system's reply to one tutor turn, seen together with the current view.
 
         ``presentation``: the recent SceneViews of the object being presented, oldest first
@@ -103,10 +120,14 @@ class DialoguePolicy(SpatialRequests):
         recognition averages the last ``settings.recognition_frames``. Empty: ``view`` only.
         ``rejection``: why the speech engine returned no text (its ``last_rejection``):
         silence is "I didn't hear anything", other sounds are "I didn't catch that".
+        ``suggestion``: for text the parser could not read, the nearest grammar sentence and
+        its reading ("thsi is a bok" -> "this is a book"); the agent asks "Did you mean ...?".
         """
         self._turns += 1
         self._presentation = list(presentation)
         self._rejection = rejection
+        self._suggestion = suggestion
+        self._scene_names.follow(view)
         with stage_events(self._events, Stage.DIALOGUE,
                           intent=intent.name if intent else None, text=utterance.text) as end:
             try:
@@ -146,11 +167,24 @@ class DialoguePolicy(SpatialRequests):
     # ------------------------------------------------------------------ dispatch
 
     def _decide(self, intent: Intent | None, utterance: Utterance, view) -> SystemTurn:
-        if self._pending is not None:
+        if self._pending is not None and not utterance.unsure:
             pending, self._pending = self._pending, None
-            turn = self._resolve_pending(pending, intent, utterance, view)
+            if isinstance(pending, (Question, NewName)):
+                turn = self._resolve_question(pending, intent, utterance, view)
+            elif isinstance(pending, _Choice):
+                turn = self._resolve_choice(pending, intent, utterance, view)
+            else:
+                turn = self._resolve_pending(pending, intent, utterance, view)
             if turn is not None:
                 return turn
+        suggestion, self._suggestion = getattr(self, "_suggestion", None), None
+        question = self._question_first(intent, utterance, view, suggestion)
+        if question is not None:
+            return question
+        return self._act(intent, utterance, view)
+
+    def _act(self, intent: Intent | None, utterance: Utterance, view) -> SystemTurn:
+        """Carry out a request that needs no (more) confirming."""
         if intent is None:
             if utterance.text.strip():
                 key = "not_understood"
@@ -168,31 +202,136 @@ class DialoguePolicy(SpatialRequests):
         name = normal_name(intent.slots.get("object"))
         if not name:
             return not_understood()
-        presented = self._presented(view)
+        if len(view_regions(view)) >= 2:
+            meant = self._meant_region(intent, name, utterance, view)
+            if isinstance(meant, SystemTurn):
+                return meant
+            presented = self._region_features(view, meant)
+        else:
+            presented = self._presented(view)
         if isinstance(presented, SystemTurn):
             return presented
         features, meta = presented
         check = check_name(name, utterance, self._known(), self.settings)
         if check is not None:
-            self._pending = _Pending(check, features, meta)
+            self._pending = _Pending(check, features, meta, view)
             key = "confirm_heard" if check.kind == "heard" else "confirm_similar"
             return system_turn(DialogueAct.CLARIFY,
                                phrase(key, name=check.suggestion, known=check.suggestion),
                                [ObjectScore(check.suggestion, check.confidence)])
         return self._learn(name, features, meta, DialogueAct.LEARNED, "learned")
 
+    # ------------------------------------------------------------------ which object
+
+    def _meant_region(self, intent: Intent, name: str, utterance: Utterance,
+                      view) -> int | SystemTurn:
+        """The region "this is NAME" is about, with several in view, or a question.
+
+        The tutor's pick ("the left one is a cup") first; else the one region already known
+        (or named in this scene) as NAME - another view of it; else the only region not
+        known yet. Otherwise the agent asks which one, rather than guessing.
+        """
+        regions = view.regions
+        floor = min_keypoints()
+        candidates = tuple(i for i, f in enumerate(view.features) if len(f) >= floor)
+        if not candidates:
+            return error("too_little_detail")
+        which = normal_name(intent.slots.get("which"))
+        if which.startswith("#") and which[1:].isdigit():      # picked earlier this turn
+            return int(which[1:]) if int(which[1:]) in candidates else error("too_little_detail")
+        if which:
+            index = reference.resolve(which, regions, candidates,
+                                      self._scene_names.last_named(regions))
+            if index is None:
+                return self._ask_choice(intent, utterance, view, candidates, unclear=True)
+            return self._check_region(index, name, intent, utterance, view)
+        seen = {s.index: s for s in self._see(view)}
+        called = {i: self._scene_names.name_of(regions[i]) or seen[i].name for i in candidates}
+        same = [i for i in candidates if called[i] == name]
+        if len(same) == 1:
+            return same[0]
+        unknown = [i for i in candidates if called[i] is None]
+        if len(unknown) == 1 and not same:
+            return unknown[0]
+        return self._ask_choice(intent, utterance, view, candidates)
+
+    def _ask_choice(self, intent: Intent, utterance: Utterance, view,
+                    candidates: tuple[int, ...], unclear: bool = False) -> SystemTurn:
+        self._pending = _Choice(intent, utterance, view, candidates)
+        text = reference.choice_question(view.regions, candidates)
+        if unclear:
+            text = f"{phrase('cannot_choose')} {text}"
+        return system_turn(DialogueAct.CLARIFY, text)
+
+    def _check_region(self, index: int, name: str, intent: Intent, utterance: Utterance,
+                      view) -> int | SystemTurn:
+        """``index``, unless that region already has another name in this scene: then ask
+        (a region is never stored under two names in one scene without asking)."""
+        region = view.regions[index]
+        old = self._scene_names.name_of(region)
+        if old is None or old == name:
+            return index
+        order = reference.left_to_right(view.regions)
+        side = reference.position_word(order.index(index), len(order))
+        learn = Intent("learn", {"object": name, "which": f"#{index}"}, 1.0, intent.text)
+
+        def relearn() -> SystemTurn:
+            self._scene_names.remember(region, name)   # asked and confirmed: now it is NAME
+            return self._act(learn, utterance, view)
+
+        return self._ask(relearn, "change_declined",
+                         phrase("region_named_other", side=side, a_old=with_article(old),
+                                a_name=with_article(name)), no_act=DialogueAct.ERROR)
+
+    def _resolve_choice(self, pending: _Choice, intent: Intent | None, utterance: Utterance,
+                        view) -> SystemTurn | None:
+        """The answer to "Which one do you mean?"; None: the tutor moved on."""
+        if intent is None or intent.name != "choose":
+            return None
+        which = normal_name(intent.slots.get("which"))
+        regions = pending.view.regions
+        index = reference.resolve(which, regions, pending.candidates,
+                                  self._scene_names.last_named(regions))
+        if index is None:
+            return self._ask_choice(pending.intent, pending.utterance, pending.view,
+                                    pending.candidates, unclear=True)
+        name = normal_name(pending.intent.slots.get("object"))
+        checked = self._check_region(index, name, pending.intent, pending.utterance,
+                                     pending.view)
+        if isinstance(checked, SystemTurn):
+            return checked
+        learn = Intent("learn", {"object": name, "which": f"#{index}"}, 1.0,
+                       pending.intent.text)
+        return self._act(learn, pending.utterance, pending.view)
+
+    def _on_choose(self, intent: Intent, utterance: Utterance, view) -> SystemTurn:
+        return error("nothing_to_choose")
+
+    def _region_features(self, view, index: int) -> tuple[tuple[Features, ...], dict] | SystemTurn:
+        region, features = view.regions[index], view.features[index]
+        if len(features) < min_keypoints():
+            return error("too_little_detail")
+        meta = {"bbox": [int(v) for v in region.bbox],
+                "centroid_mm": [float(v) for v in region.centroid_mm],
+                "regions": len(view.regions), "region": int(index)}
+        return (features,), meta
+
     def _on_recognize(self, intent: Intent, utterance: Utterance, view) -> SystemTurn:
         regions = view_regions(view)
         if not regions:
             return error("nothing_in_view")
         if len(regions) >= 2:
-            return self._recognize_scene(self._see(view))
+            return self._recognize_scene(self._see(view), view.regions)
         only = self._see_presented(view)
         if only.recognition is None:
             return error("too_little_detail")
         ranked = only.recognition.ranked[:3]
         if only.name is None:
             self._recognized = None
+            kind = only.recognition.looks_like
+            if kind:
+                return system_turn(DialogueAct.UNKNOWN,
+                                   phrase("unknown_looks_like", a_kind=with_article(kind)), ranked)
             return system_turn(DialogueAct.UNKNOWN, phrase("unknown"), ranked)
         self._recognized = only
         text = phrase("recognized", a_name=with_article(only.name))
@@ -217,13 +356,16 @@ class DialoguePolicy(SpatialRequests):
         meta = {"bbox": list(map(int, seen.region.bbox)), "centroid_mm": list(seen.centre),
                 "how": "reinforced"}
         return self._learn(seen.name, (seen.features,), meta, DialogueAct.REINFORCED,
-                           "reinforced")
+                           "learned")
 
     def _on_deny(self, intent: Intent, utterance: Utterance, view) -> SystemTurn:
         if self._last_act in _STORING_ACTS and self._learned is not None:
             # "Ok, I learned boss." - "No.": take it back, as "that is not what I said".
             turn = self._on_wrong(intent, utterance, view)
             if turn.act is DialogueAct.UNLEARNED:
+                # The answer ("a gnome", typed or said) relabels the view just taken back.
+                self._pending = NewName(Intent("relabel", {}, 1.0, ""), "object", "", view,
+                                        denials=1)
                 return system_turn(turn.act, phrase("unlearned_ask"), turn.objects)
             return turn
         if self._recognized is not None:
@@ -236,20 +378,22 @@ class DialoguePolicy(SpatialRequests):
 
     def _on_wrong(self, intent: Intent, utterance: Utterance, view) -> SystemTurn:
         learned, self._learned = self._learned, None
-        if learned is not None:
-            # Exactly what this session stored last, even if another process learned since.
-            with stage_events(self._events, Stage.KNOWLEDGE, op="unlearn",
-                              samples=list(learned.ids)) as end:
-                for sample_id in learned.ids:
-                    self.store.unlearn(sample_id)
-                end["name"] = name = learned.name
-        else:
-            # A new session: the last sample in the store (the thesis's behaviour).
-            with stage_events(self._events, Stage.KNOWLEDGE, op="unlearn_last") as end:
-                name = self.store.unlearn_last()
-                end["name"] = name
-        if name is None:
+        if learned is None:
+            learned = self._last_stored()
+        if learned is None:
             return error("nothing_to_unlearn")
+        # Exactly what this session stored last (even if another process learned since), or
+        # in a new session the last sample in the store (the thesis's behaviour).
+        with stage_events(self._events, Stage.KNOWLEDGE, op="unlearn",
+                          samples=list(learned.ids)) as end:
+            for sample_id in learned.ids:
+                self.store.unlearn(sample_id)
+            end["name"] = name = learned.name
+        # "I said a gnome" next relearns THIS view (the thesis's relearn), never another
+        # object's sample: relabel_last would now find the sample before it.
+        self._unlearned = learned
+        if "centroid_mm" in learned.view_meta:
+            self._scene_names.forget_centre(learned.view_meta["centroid_mm"])
         self._recognized = None
         return system_turn(DialogueAct.UNLEARNED, phrase("unlearned"), [ObjectScore(name, 0.0)])
 
@@ -258,29 +402,35 @@ class DialoguePolicy(SpatialRequests):
         if not name:
             return not_understood()
         learned, self._learned = self._learned, None
+        unlearned, self._unlearned = self._unlearned, None
         if learned is not None:
             # Exactly the views this session stored last (several for a presentation; never
             # a sample another process learned since): store them under the new name first,
             # then drop the old ones, so an interruption can leave a duplicate, never a loss.
             turn = self._learn(name, learned.features, learned.view_meta,
-                               DialogueAct.RELABELED, "relabeled")
+                               DialogueAct.RELABELED, "learned")
             with stage_events(self._events, Stage.KNOWLEDGE, op="unlearn",
                               samples=list(learned.ids)):
                 for sample_id in learned.ids:
                     self.store.unlearn(sample_id)
             return turn
+        if unlearned is not None:
+            # "That is not what I said." - "I said a gnome.": the view just taken back.
+            return self._learn(name, unlearned.features, unlearned.view_meta,
+                               DialogueAct.RELABELED, "learned")
         with stage_events(self._events, Stage.KNOWLEDGE, op="relabel_last", name=name) as end:
             old = self.store.relabel_last(name)
             end["old"] = old
         if old is None:
             return error("nothing_to_relabel")
         self._recognized = None
-        return system_turn(DialogueAct.RELABELED, phrase("relabeled", name=name),
+        return system_turn(DialogueAct.RELABELED, phrase("learned", name=name),
                            [ObjectScore(name, 1.0)])
 
     def _on_forget(self, intent: Intent, utterance: Utterance, view) -> SystemTurn:
         name = normal_name(intent.slots.get("object"))
-        if name not in self._known():
+        # Also a name whose views are all gone but which relation samples still mention.
+        if not name or name not in self.store:
             return error("unknown_name", name=name or "that")
         with stage_events(self._events, Stage.KNOWLEDGE, op="forget", name=name) as end:
             end["removed"] = self.store.forget(name)
@@ -353,6 +503,10 @@ class DialoguePolicy(SpatialRequests):
                                    DialogueAct.LEARNED, "learned")
                 return system_turn(turn.act, phrase("kept_new_name", name=check.name,
                                    known=check.suggestion), turn.objects)
+            # Misheard or mistyped: the next name the tutor types or says is for this view.
+            slots = {"which": f"#{pending.view_meta['region']}"} if "region" in pending.view_meta else {}
+            self._pending = NewName(Intent("learn", slots, 1.0, ""), "object", "",
+                                    pending.view, denials=1)
             return system_turn(DialogueAct.ASK_NAME, phrase("ask_name_again"))
         if name == "wrong":
             return system_turn(DialogueAct.ASK_NAME, phrase("ask_name_again"))
@@ -390,6 +544,15 @@ class DialoguePolicy(SpatialRequests):
                 return tuple(chosen), meta
         return (features,), meta
 
+    def _last_stored(self) -> _Learned | None:
+        """The newest sample in the store, as what a session learned (for a new session's
+        "that is not what I said"), with its features so it can be relearned."""
+        ids = self.store.sample_ids()
+        if not ids:
+            return None
+        (sample,) = [s for s in self.store.samples(since=ids[-1] - 1) if s.id == ids[-1]]
+        return _Learned(sample.name, (sample.id,), (sample.features,), dict(sample.view))
+
     def _see_presented(self, view) -> SeenObject:
         """The one object in view, recognised over the presentation's last frames when it
         has several (the thesis evaluated over 10 frames): it steadies the scores against
@@ -415,6 +578,9 @@ class DialoguePolicy(SpatialRequests):
             if len(ids) > 1:
                 end["samples"] = list(ids)
         self._learned = _Learned(name, ids, tuple(features), meta)
+        self._unlearned = None
+        if "centroid_mm" in meta:
+            self._scene_names.remember_centre(meta["centroid_mm"], name)
         self._recognized = None
         self._described = None
         return system_turn(act, phrase(key, name=name), [ObjectScore(name, 1.0)])

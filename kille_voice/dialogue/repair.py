@@ -21,6 +21,9 @@ class NameCheck:
 
     kind "heard": the name itself was heard unclearly; ask "Did you say <name>?".
     kind "similar": a new name sounds like the known ``suggestion``; ask "Did you mean it?".
+    kind "typo": as "similar", but the name was typed and is no English word while its
+    spelling is close to the suggestion's ("boox" for "box"): a no then asks for the name
+    again instead of learning the typo (issue 15).
     """
 
     kind: str
@@ -56,5 +59,31 @@ def check_name(name: str, utterance: Utterance, known: Sequence[str],
         others = [k for k in known if k != name]
         similar = sounds_like(name, others) if others else None
         if similar:
-            return NameCheck("similar", name, similar, confidence)
+            kind = "typo" if utterance.engine == "typed" and is_typo(name, similar) else "similar"
+            return NameCheck(kind, name, similar, confidence)
     return None
+
+
+# A typo is at most this many letters away from the name meant ("boox" - "box": 1).
+TYPO_EDITS = 2
+
+
+def is_typo(name: str, known: str) -> bool:
+    """``name`` is no word of the pronunciation dictionary and is spelled within
+    ``TYPO_EDITS`` edits of ``known``. "boss" (a word) next to "box" is not a typo: the
+    tutor may well have a boss object; "boox" is."""
+    from kille_voice.nlu.phonetics import default_pronouncer
+
+    if default_pronouncer().lookup(name)[1] == "dictionary":
+        return False
+    return _edits(name, known) <= TYPO_EDITS
+
+
+def _edits(a: str, b: str) -> int:
+    previous = list(range(len(b) + 1))
+    for i, x in enumerate(a, start=1):
+        current = [i]
+        for j, y in enumerate(b, start=1):
+            current.append(min(previous[j] + 1, current[j - 1] + 1, previous[j - 1] + (x != y)))
+        previous = current
+    return previous[-1]

@@ -18,11 +18,10 @@ REPLIES: dict[str, str] = {
     "learned": "Ok, I learned {name}.",
     "recognized": "The object is thought to be {a_name}.",
     "unknown": "I don't know what this is.",
-    "reinforced": "Ok, I learned {name}.",
+    "unknown_looks_like": "I don't know this one; it looks like {a_kind}.",
     "unlearned": "Ok, sorry. I forgot about it.",
     "unlearned_ask": "Ok, sorry. I forgot about it. What is it called?",
     "forgot": "Ok, I forgot all {names}.",
-    "relabeled": "Ok, I learned {name}.",
     "renamed": "Ok, from now on I call the {old} {a_name}.",
     "merged": "Ok, everything I knew as {source} is now {target}.",
     "ask_more": "Could you show me more of {name}?",
@@ -32,6 +31,43 @@ REPLIES: dict[str, str] = {
     "confirm_heard": "Did you say {name}?",
     "confirm_similar": "Did you mean {known}?",
     "kept_new_name": "Ok, I learned {name}, and I will keep it apart from {known}.",
+    # a name the speech grammar does not hold yet (issue 12 A)
+    "confirm_new_name": "Is it called {a_name}?",
+    "type_name": "Please type the name.",
+    # a reading that would change what I know, or a typo: "Did you mean '...'?" is
+    # confirm_similar with the sentence in quotes; these are the sentences it quotes
+    "reading_learn": "this is {a_object}",
+    "reading_relabel": "I said {a_object}",
+    "reading_forget": "forget the {object}",
+    "reading_merge": "when I said {source} I meant {target}",
+    "reading_rename": "call the {source} {a_target}",
+    "change_declined": "Ok, I leave everything as it was.",
+    # which object is meant, with several in view (issue 12 B)
+    "which_one": "Which one do you mean \u2014 {options}?",
+    "cannot_choose": "Sorry, I can't tell which one you mean.",
+    "nothing_to_choose": "I wasn't asking which object you mean. You can say for example "
+                         "'the left one is a cup'.",
+    "region_named_other": "I just learned {side} as {a_old}. Is it really {a_name}?",
+    "position_left": "the left one",
+    "position_right": "the right one",
+    "position_middle": "the middle one",
+    "position_nth": "the {nth} one from the left",
+    "position_only": "this one",
+    "position_others": "one of the others",
+    "scene_known": "{side} is {a_name}",
+    "scene_unknown": "I don't know {side}",
+    "scene_looks_like": "{side} looks like {a_kind}, but I don't know it",
+    # help (issue 15)
+    "help_examples": "You can say for example {examples}.",
+    "help_empty": "Show me an object and say for example 'this is a book'. "
+                  "You can also ask 'what do you know'.",
+    # yes/no questions about relations (issue 15)
+    "relation_yes": "Yes, the {target} is {relation} the {landmark} ({percent}% likely).",
+    "relation_no": "No, I don't think the {target} is {relation} the {landmark} "
+                   "({percent}% likely).",
+    "relation_unsure": "I'm not sure whether the {target} is {relation} the {landmark} "
+                       "({percent}% likely).",
+    "unknown_relation": "I don't know the relation '{relation}' yet.",
     # relations
     "seen_two": "One of the objects is {first}, the other is {second}. "
                 "Please tell me where these things are.",

@@ -161,6 +161,20 @@ class StoreRelations:
         self._refit()
         return self._model is not None
 
+    def probability(self, relation: str, vector: tuple[float, float, float]) -> float | None:
+        """P(``relation``) for one target - landmark vector; None for a relation the
+        model was never taught (nor its counterpart)."""
+        import numpy as np
+
+        self._refit()
+        if self._model is None:
+            return None
+        classes = [str(c) for c in self._model.classes_]
+        if relation not in classes:
+            return None
+        proba = self._model.predict_proba(np.asarray(vector, dtype=float).reshape(1, 3))[0]
+        return float(proba[classes.index(relation)])
+
     def describe(self, objects: Sequence[tuple[str, tuple[float, float, float]]],
                  focus: str | None = None) -> tuple[str, str, str]:
         """(target, relation, landmark) for the named centres; call only when known."""

@@ -46,7 +46,8 @@ def parse_line(text: str, source: str = "<stdin>", line: int = 1,
     ``default`` is the command for a line that starts with none of them (interactive
     sessions take plain text as ``say``); without it such a line is an error.
     """
-    stripped = text.strip()
+    # A BOM (Windows editors write one) is not part of the first command (issue 16).
+    stripped = text.lstrip("\ufeff").strip()
     if not stripped or stripped.startswith("#"):
         return None
     word, _, rest = stripped.partition(" ")
@@ -74,9 +75,49 @@ def read_script(path: str | Path) -> list[ScriptLine]:
     """Every command of a script file; a bad line is an error naming file and line."""
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        text = path.read_text(encoding="utf-8-sig")
     except FileNotFoundError:
         raise KilleError(f"There is no chat script at {path}.") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise KilleError(f"Cannot read the chat script {path} ({exc}).") from None
     return list(parse_script(text.splitlines(), str(path)))
+
+
+def check_files(lines: Iterable[ScriptLine]) -> None:
+    """Refuse a script whose ``show`` or ``hear`` files are missing, before any line runs.
+
+    Without this a script stopped at its first missing file after the lines before it had
+    already been stored (issue 12 C), so a typo in line 3 left lines 1-2 in the store.
+    Only existence is checked here; a file that exists but cannot be read still stops the
+    script at its line, which has then changed nothing for that line.
+    """
+    for line in lines:
+        try:
+            _check_line_files(line)
+        except OSError as exc:           # a path too long for the file system, say
+            raise KilleError(f"{line.where}: cannot use that path ({exc.strerror or exc}). "
+                             "Nothing was run.") from None
+
+
+def _check_line_files(line: ScriptLine) -> None:
+    from kille_voice.frames import DEPTH_SUFFIX, RGB_SUFFIX, frame_prefixes
+
+    if line.command == "show" and line.argument.strip().lower() != "nothing":
+        for path in line.paths():
+            try:
+                prefixes = frame_prefixes(path)
+            except (KilleError, ValueError) as exc:
+                raise KilleError(f"{line.where}: {exc} Nothing was run.") from None
+            for prefix in prefixes:
+                for suffix in (RGB_SUFFIX, DEPTH_SUFFIX):
+                    if not Path(f"{prefix}{suffix}").is_file():
+                        raise KilleError(f"{line.where}: there is no {prefix}{suffix}. "
+                                         "Nothing was run.")
+    elif line.command == "hear":
+        paths = line.paths()
+        if len(paths) != 1:
+            raise KilleError(f"{line.where}: 'hear' takes exactly one WAV file. "
+                             "Nothing was run.")
+        if not paths[0].is_file():
+            raise KilleError(f"{line.where}: there is no WAV file at {paths[0]}. "
+                             "Nothing was run.")

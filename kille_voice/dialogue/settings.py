@@ -25,6 +25,17 @@ class DialogueSettings:
         of its presentation (the thesis's evaluation mode used 10).
     ask_when_shown: when a new scene with two or more known objects appears, ask where
         they are (Table 1), subject to the same initiative budget.
+    confirm_changes_below: a reading that would change what the agent knows (forget,
+        merge, rename, relabel) is confirmed first ("Did you mean 'forget the gnome'?")
+        when the parser's ``Intent.confidence`` is below this. 0.8 is H5-nlu's measured
+        point (/tmp/notes/H5-to-H6.md: on its dev split, readings above 0.8 are right in
+        the large majority of cases); grammar sentences (1.0) and paraphrase-file lines
+        (0.95) are never confirmed.
+    relation_yes_above, relation_no_below: "is the book to the left of the cup?" is
+        answered yes when the relation model gives the relation at least
+        ``relation_yes_above``, no below ``relation_no_below``, and "I'm not sure" between.
+        Not measured: 0.6 / 0.3 keep a clear gap around the 0.5 decision point of the
+        model's logistic regressions, so a placement near a boundary is "not sure".
     """
 
     initiative_every: int = 3
@@ -35,6 +46,9 @@ class DialogueSettings:
     ask_when_shown: bool = True
     views_per_presentation: int = 4
     recognition_frames: int = 3
+    confirm_changes_below: float = 0.8
+    relation_yes_above: float = 0.6
+    relation_no_below: float = 0.3
 
     def __post_init__(self) -> None:
         if not isinstance(self.initiative_every, int) or self.initiative_every < 1:
@@ -49,3 +63,8 @@ class DialogueSettings:
             raise ValueError("small_margin must lie between 0 and 1")
         if not 0.0 <= self.confirm_below <= 1.0:
             raise ValueError("confirm_below must lie between 0 and 1")
+        if not 0.0 <= self.confirm_changes_below <= 1.0:
+            raise ValueError("confirm_changes_below must lie between 0 and 1")
+        if not 0.0 <= self.relation_no_below <= self.relation_yes_above <= 1.0:
+            raise ValueError("relation_no_below and relation_yes_above must lie between 0 "
+                             "and 1, the first not above the second")

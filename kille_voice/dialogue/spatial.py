@@ -81,14 +81,105 @@ class SpatialRequests:
             return problem
         return self._describe(seen, focus=focus)
 
-    def _recognize_scene(self, seen: list[SeenObject]) -> SystemTurn:
-        """'What is this?' with several objects: name them and where they are (Appendix A)."""
-        problem = self._pair_problem(seen)
-        if problem is not None:
-            return problem
+    def _on_check_relation(self, intent: Intent, utterance: Utterance, view) -> SystemTurn:
+        """"Is the book to the left of the cup?": yes, no or "I'm not sure", with the
+        relation model's probability of that relation for the two objects in view."""
+        target = normal_name(intent.slots.get("target"))
+        landmark = normal_name(intent.slots.get("landmark"))
+        relation = normal_name(intent.slots.get("relation"))
+        if not (target and landmark and relation):
+            return not_understood()
+        seen = self._see(view)
+        if not seen:
+            return error("nothing_in_view")
+        names = [s.name for s in seen]
+        for wanted in (target, landmark):
+            if wanted not in names:
+                shown = listing(with_article(n) for n in names if n) or "nothing I know"
+                return error("not_in_view", a_name=with_article(wanted), names=shown)
+            if names.count(wanted) > 1 or target == landmark:
+                return error("ambiguous_pair", name=with_article(wanted))
         if not self._relations.known:
-            return self._ask_relation(seen)
-        return self._describe(seen, focus=None)
+            return system_turn(DialogueAct.ASK_RELATION, phrase("no_relations_yet"))
+        t, lm = seen[names.index(target)], seen[names.index(landmark)]
+        p = self._relations.probability(relation, tuple(a - b for a, b in zip(t.centre,
+                                                                             lm.centre)))
+        if p is None:
+            return error("unknown_relation", relation=relation)
+        if p >= self.settings.relation_yes_above:
+            key = "relation_yes"
+        elif p < self.settings.relation_no_below:
+            key = "relation_no"
+        else:
+            key = "relation_unsure"
+        return system_turn(DialogueAct.RELATION_DESCRIBED,
+                           phrase(key, target=target, relation=relation, landmark=landmark,
+                                  percent=round(100 * p)),
+                           [ObjectScore(target, t.score), ObjectScore(landmark, lm.score)],
+                           relation)
+
+    def _on_help(self, intent: Intent, utterance: Utterance, view) -> SystemTurn:
+        """A few sentences that fit what is in view and what the agent knows."""
+        seen = self._see(view) if view is not None and view.regions else []
+        known = [o.name for o in self.store.objects()]
+        if not seen:
+            if not known:
+                return system_turn(DialogueAct.KNOWLEDGE, phrase("help_empty"))
+            examples = ["what do you know", f"forget the {known[0]}"]
+            return system_turn(DialogueAct.KNOWLEDGE, phrase(
+                "help_examples", examples=listing(f"'{e}'" for e in examples)))
+        names = [s.name for s in seen if s.name]
+        unknown = len(names) < len(seen)
+        examples = ["what is this"]
+        if len(seen) == 1:
+            examples.append(f"this is {with_article(seen[0].name or 'cup')}")
+        else:
+            examples.append(f"the left one is {with_article('cup')}" if unknown
+                            else f"where is the {names[0]}")
+        if len(names) >= 2:
+            relation = next((r for r, _ in self.store.relations()), "to the left of")
+            examples.append(f"the {names[0]} is {relation} the {names[1]}")
+            if self._relations.known:
+                examples.append(f"is the {names[1]} {relation} the {names[0]}")
+        examples.append("what do you know")
+        return system_turn(DialogueAct.KNOWLEDGE, phrase(
+            "help_examples", examples=listing(f"'{e}'" for e in examples)))
+
+    def _recognize_scene(self, seen: list[SeenObject], regions) -> SystemTurn:
+        """'What is this?' with several objects: what each one is, left to right, and with
+        relations known, where they are (Appendix A).
+
+        An answer, not a question (issue 12 B): the thesis asked "Please tell me where these
+        things are" here, which left "what is this" unanswered; the question now waits for
+        the agent's next turn of its own (``notice``).
+        """
+        from kille_voice.dialogue.reference import left_to_right, position_word
+
+        order = left_to_right(regions)
+        by_index = {s.index: s for s in seen}
+        parts = []
+        for rank, i in enumerate(order):
+            s = by_index[i]
+            side = position_word(rank, len(order))
+            if s.name:
+                parts.append(phrase("scene_known", side=side, a_name=with_article(s.name)))
+            elif s.recognition is not None and s.recognition.looks_like:
+                parts.append(phrase("scene_looks_like", side=side,
+                                    a_kind=with_article(s.recognition.looks_like)))
+            else:
+                parts.append(phrase("scene_unknown", side=side))
+        text = listing(parts)
+        text = text[:1].upper() + text[1:] + "."
+        self._recognized = None
+        scores = [ObjectScore(s.name, s.score) for s in (by_index[i] for i in order) if s.name]
+        names = [s.name for s in seen]
+        if all(names) and len(set(names)) == len(names) and self._relations.known:
+            described = self._describe(seen, focus=None)
+            return system_turn(described.act, f"{text} {described.text}", described.objects,
+                               described.relation)
+        if not scores:
+            return system_turn(DialogueAct.UNKNOWN, text)
+        return system_turn(DialogueAct.RECOGNIZED, text, scores)
 
     def _pair_problem(self, seen: list[SeenObject]) -> SystemTurn | None:
         """Why these regions cannot be related (too few, some unknown), or None."""

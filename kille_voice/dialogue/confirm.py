@@ -1,0 +1,211 @@
+"""Asking before acting: names the grammar does not hold, unsure decodes, typos, and
+readings that would change what the agent knows (issues 12 A, 13 and 15).
+
+A mixin of ``DialoguePolicy``. Each question leaves one pending value in
+``self._pending``; the next tutor turn answers it (``_resolve_question``) or moves on.
+Nothing is stored until the tutor has confirmed the name or the reading:
+
+- ``NewName``: a spoken name outside the grammar (``Utterance.new_names``). The speech
+  engine's in-grammar stand-in is never used. "Is it called a kettle?"; yes stores the
+  guess; a typed or re-spoken name answers it; no (twice, or with no guess at all) asks
+  "Please type the name."
+- ``Question``: a yes/no question whose yes runs a stored action: "Did you say 'this is
+  a banana'?" for a decode in the middle confidence band, "Did you mean 'this is a
+  book'?" for a typo, "Did you mean 'forget the gnome'?" for a knowledge-changing
+  reading the parser is not sure of. No drops it and changes nothing.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, replace
+from typing import Callable
+
+from kille_voice.dialogue.acts import normal_name, system_turn
+from kille_voice.dialogue.replies import phrase, with_article
+from kille_voice.messages import DialogueAct, Intent, ObjectScore, SystemTurn, Utterance, Word
+
+# Slots that name something new (a name the tutor teaches) or something already known.
+NAMING_SLOTS = {"learn": ("object",), "relabel": ("object",), "merge": ("target",),
+                "rename": ("target",)}
+# Intents whose reading changes the store, confirmed when the parser is not sure of them.
+CHANGING = ("forget", "merge", "rename", "relabel")
+# Words a typed answer may carry around the name: "no, a kettle", "it is called a kettle".
+_NAME_NOISE = re.compile(r"^(?:(?:no|nope|nah|not)\b[\s,.!]*)?(?:(?:it is|its|it's|this is|"
+                         r"that is|i said|i meant|called|it is called|this is called)\s+)*"
+                         r"(?:(?:a|an|the)\s+)?")
+MAX_NAME_WORDS = 3
+
+
+@dataclass(frozen=True)
+class NewName:
+    """A name to confirm before ``intent`` is carried out with it in ``slot``."""
+
+    intent: Intent
+    slot: str
+    guess: str               # "" when the engine had no guess
+    view: object
+    denials: int = 0
+
+
+@dataclass(frozen=True)
+class Question:
+    """A yes/no question: yes runs ``on_yes``; no answers with ``no_key`` (as ``no_act``)."""
+
+    on_yes: Callable[[], SystemTurn]
+    no_key: str
+    no_act: DialogueAct = DialogueAct.NOT_UNDERSTOOD
+    restore: object = None   # the question that was open before this one, kept open
+
+
+def sure(utterance: Utterance) -> Utterance:
+    return replace(utterance, unsure=False)
+
+
+def typed_name_utterance(name: str) -> Utterance:
+    """A confirmed name, as certain as typed text (no "Did you say ...?" again)."""
+    return Utterance(text=name, words=tuple(Word(w, 1.0) for w in name.split()),
+                     confidence=1.0, engine="typed")
+
+
+def name_in_answer(text: str, after_no: bool = False) -> str:
+    """The name in a short typed answer ("no, a kettle" -> "kettle"); "" if none.
+    ``after_no``: the parser read a denial, so only a name after a leading no counts."""
+    words = re.sub(r"[^\w\s'-]", " ", text.lower()).strip()
+    if after_no and not re.match(r"(?:no|nope|nah|not)\b", words):
+        return ""
+    rest = _NAME_NOISE.sub("", words, count=1).strip()
+    rest = normal_name(rest)
+    if not rest or len(rest.split()) > MAX_NAME_WORDS:
+        return ""
+    if rest in ("yes", "no", "yeah", "nope", "correct", "right", "wrong"):
+        return ""
+    return rest
+
+
+def reading(intent: Intent) -> str:
+    """The sentence a reading stands for, in the words of the grammar."""
+    slots = {k: normal_name(v) for k, v in intent.slots.items()}
+    if intent.name == "learn":
+        return phrase("reading_learn", a_object=with_article(slots.get("object", "")))
+    if intent.name == "relabel":
+        return phrase("reading_relabel", a_object=with_article(slots.get("object", "")))
+    if intent.name == "forget":
+        return phrase("reading_forget", object=slots.get("object", ""))
+    if intent.name == "merge":
+        return phrase("reading_merge", source=slots.get("source", ""),
+                      target=slots.get("target", ""))
+    if intent.name == "rename":
+        return phrase("reading_rename", source=slots.get("source", ""),
+                      a_target=with_article(slots.get("target", "")))
+    return intent.text
+
+
+class Confirmations:
+    """The questions the policy asks before it acts (see the module docstring)."""
+
+    # -- asking --------------------------------------------------------------------------
+
+    def _question_first(self, intent: Intent | None, utterance: Utterance, view,
+                        suggestion: tuple[str, Intent] | None) -> SystemTurn | None:
+        """A question to ask before acting on this turn, or None to act on it now."""
+        if intent is None:
+            if suggestion is not None and utterance.text.strip():
+                sentence, suggested = suggestion
+                return self._ask(lambda: self._decide(suggested, typed_name_utterance(sentence),
+                                                      view),
+                                 "not_understood",
+                                 phrase("confirm_similar", known=f"'{sentence}'"))
+            return None
+        if utterance.unsure:
+            said = utterance.text or intent.text
+            previous, self._pending = self._pending, None
+            return self._ask(lambda: self._decide(intent, sure(utterance), view),
+                             "not_caught", phrase("confirm_heard", name=f"'{said}'"),
+                             restore=previous)
+        if utterance.new_names:
+            return self._ask_new_names(intent, utterance, view)
+        if (intent.name in CHANGING
+                and intent.confidence < self.settings.confirm_changes_below):
+            return self._ask(lambda: self._act(intent, utterance, view), "change_declined",
+                             phrase("confirm_similar", known=f"'{reading(intent)}'"),
+                             no_act=DialogueAct.ERROR)
+        return None
+
+    def _ask(self, on_yes: Callable[[], SystemTurn], no_key: str, text: str,
+             restore: object = None, no_act: DialogueAct = DialogueAct.NOT_UNDERSTOOD
+             ) -> SystemTurn:
+        self._pending = Question(on_yes, no_key, no_act, restore)
+        return system_turn(DialogueAct.CLARIFY, text)
+
+    def _ask_new_names(self, intent: Intent, utterance: Utterance, view) -> SystemTurn:
+        naming = NAMING_SLOTS.get(intent.name, ())
+        for slot, guess in utterance.new_names.items():
+            if slot not in naming:
+                # "forget kettle" with kettle outside the grammar: nothing of that name is
+                # known, and the in-grammar stand-in must not be forgotten instead.
+                return system_turn(DialogueAct.ERROR, phrase(
+                    "unknown_name", name=normal_name(guess) or "that"))
+        slot, guess = next(iter(utterance.new_names.items()))
+        return self._ask_name(NewName(intent, slot, normal_name(guess), view))
+
+    def _ask_name(self, pending: NewName) -> SystemTurn:
+        """Ask about the guess; after one no, for the name again; after two (or with no
+        guess at all), for typing it: a third mishearing would only try the tutor."""
+        self._pending = pending
+        if pending.guess and pending.denials < 2:
+            return system_turn(DialogueAct.CLARIFY,
+                               phrase("confirm_new_name", a_name=with_article(pending.guess)),
+                               [ObjectScore(pending.guess, 0.0)])
+        if pending.denials == 1:
+            return system_turn(DialogueAct.ASK_NAME, phrase("ask_name_again"))
+        return system_turn(DialogueAct.ASK_NAME, phrase("type_name"))
+
+    # -- answers -------------------------------------------------------------------------
+
+    def _resolve_question(self, pending, intent: Intent | None, utterance: Utterance,
+                          view) -> SystemTurn | None:
+        """The answer to a pending Question or NewName; None: the tutor moved on."""
+        name = intent.name if intent is not None else None
+        if isinstance(pending, Question):
+            if name == "correct":
+                self._pending = pending.restore
+                return pending.on_yes()
+            if name == "deny":
+                self._pending = pending.restore
+                return system_turn(pending.no_act, phrase(pending.no_key))
+            return None
+        if name == "correct" and pending.guess and pending.denials < 2:
+            return self._with_name(pending, pending.guess)
+        if utterance.new_names and name in ("learn", "relabel"):
+            # Said again, and again outside the grammar: ask about the new guess.
+            guess = normal_name(next(iter(utterance.new_names.values())))
+            return self._ask_name(replace(pending, guess=guess))
+        typed = utterance.engine == "typed"
+        if name in ("learn", "relabel") and intent.slots.get("object"):
+            said = normal_name(intent.slots["object"])
+            if typed:
+                return self._with_name(pending, said)
+            # Re-spoken with a name the grammar holds: the usual checks (a low confidence
+            # still asks "Did you say box?") before it is stored.
+            self._pending = None
+            retry = Intent(pending.intent.name, {**pending.intent.slots, pending.slot: said},
+                           intent.confidence, intent.text)
+            return self._act(retry, utterance, pending.view)
+        if typed and (intent is None or name == "deny"
+                      or intent.confidence < self.settings.confirm_changes_below):
+            said = name_in_answer(utterance.text, after_no=name == "deny")
+            if said:
+                return self._with_name(pending, said)
+        if name == "deny" and pending.guess:
+            return self._ask_name(replace(pending, guess="", denials=pending.denials + 1))
+        if intent is None and not typed:
+            return self._ask_name(replace(pending, guess="", denials=2))
+        return None   # a no to "What is it called?" or another request: the tutor moved on
+
+    def _with_name(self, pending: NewName, name: str) -> SystemTurn:
+        """Carry out the pending request with the confirmed name in its slot."""
+        self._pending = None
+        intent = Intent(pending.intent.name, {**pending.intent.slots, pending.slot: name},
+                        1.0, pending.intent.text)
+        return self._act(intent, typed_name_utterance(name), pending.view)
