@@ -157,3 +157,62 @@ def test_a_failing_report_leaves_the_directory_alone(dataset_dir, tmp_path, caps
                                          relations=False, asr_json=str(tmp_path / "none.json")),
                      progress=False)
     assert not out.exists()
+
+
+def test_report_html_is_one_self_contained_page_with_the_plots_inline(report):
+    import base64
+    import re
+
+    out, index = report
+    page = (out / "report.html").read_text(encoding="utf-8")
+    markdown = index.read_text(encoding="utf-8")
+    linked = re.findall(r"!\[[^\]]*\]\(([^)]+\.png)\)", markdown)
+    sources = re.findall(r'<img src="([^"]+)"', page)
+    assert linked and len(sources) == len(linked)
+    for name, src in zip(linked, sources):
+        assert src.startswith("data:image/png;base64,")
+        assert base64.b64decode(src.split(",", 1)[1]) == (out / name).read_bytes()
+    # Nothing else is fetched: no scripts, style sheets or remote addresses.
+    assert "<script" not in page and "<link" not in page and "http://" not in page
+    assert page.count("<table>") == markdown.count("\n|---|")     # every table a table
+    assert "<h2>Speech recognition (<code>bench asr</code>)</h2>" in page
+    assert '<a href="objects_rotation.md">' in page          # detail files stay beside it
+
+
+def test_report_html_escapes_markup_from_the_data(tmp_path):
+    from kille_voice.eval.report import write_html
+
+    page = write_html('# Report\n\n| name |\n|---|\n| <img src=x onerror="alert(1)"> |\n',
+                      tmp_path).read_text()
+    assert "<img" not in page and "&lt;img src=x" in page
+    with pytest.raises(KilleError, match="outside its folder"):
+        write_html("![x](../elsewhere.png)\n", tmp_path)
+
+
+def test_bench_asr_progress_moves_while_each_engine_runs(tmp_path):
+    """The report runs bench asr one engine per child and hears about it every second.
+    The child here is a stand-in that takes 2.5 s per engine and prints bench asr's JSON
+    layout; the real bench takes minutes, which is the point of the progress."""
+    import sys
+
+    from kille_voice.eval.report import ReportSettings, run_asr_benchmark
+
+    child = tmp_path / "slow_bench.py"
+    child.write_text(
+        "import json, sys, time\n"
+        "name = sys.argv[sys.argv.index('--engines') + 1]\n"
+        "time.sleep(2.5)\n"
+        "print(json.dumps({'files': 3, 'engines': {name: {'engine': name, "
+        "'sentence_accuracy': 0.5}}}))\n")
+    heard = []
+    result = run_asr_benchmark(ReportSettings(), lambda name, s: heard.append((name, s)),
+                               command=(sys.executable, str(child)), engines=("a", "b"))
+    assert sorted(result["engines"]) == ["a", "b"] and result["files"] == 3
+    for name in ("a", "b"):
+        ticks = [s for n, s in heard if n == name]
+        assert ticks[-1] is None                          # done
+        assert len(ticks) >= 3 and all(s >= 0.9 for s in ticks[:-1])   # ticked while running
+    failing = tmp_path / "failing.py"
+    failing.write_text("import sys\nprint('no engines here', file=sys.stderr)\nsys.exit(2)\n")
+    assert run_asr_benchmark(ReportSettings(), command=(sys.executable, str(failing)),
+                             engines=("a",)) == {"error": "no engines here"}

@@ -9,6 +9,14 @@ Figure 10), ``rotation_correct_next.png`` (Figure 11), ``rotation_accuracy.png``
 sample file, leave-one-out accuracy and the Figures 14–18 scatter plots), agreement (Tables
 6, 7, 9, 10 and both kappas) and the ASR accuracy table from ``bench asr --json``.
 
+DIR/report.html is the same index as one self-contained page: the Markdown rendered with
+markdown-it-py (raw HTML in it is escaped, since names come from data), every figure inlined
+as a base64 PNG, the style inline; links to the detail files stay relative.
+
+``bench asr`` runs one engine per child process, so the progress bar moves once per engine
+and shows the seconds the current engine has taken. Tried and dropped: one child for all
+engines, during which the bar sat on its last step for minutes.
+
 Everything is written to a scratch directory first and moved into DIR at the end, so a run
 that fails leaves DIR as it was.
 """
@@ -304,26 +312,65 @@ def agreement_section(settings: ReportSettings, out: Path) -> str:
         "```", agreement.format_report(result), "```", ""])
 
 
-def run_asr_benchmark(settings: ReportSettings) -> dict | None:
-    """``bench asr --json`` output: from the saved file, or by running it; None if absent."""
+ASR_ENGINES = ("sphinx", "sphinx-adapted", "sphinx-plain", "vosk")   # bench asr's default
+
+
+def run_asr_benchmark(settings: ReportSettings,
+                      on_engine: Callable[[str, float | None], None] = lambda name, s: None,
+                      command: Sequence[str] = (sys.executable, "-m", "kille_voice", "bench",
+                                                "asr", "--json"),
+                      engines: Sequence[str] = ASR_ENGINES) -> dict | None:
+    """``bench asr --json`` output: from the saved file, or by running it; None if absent.
+
+    One child per engine; ``on_engine(name, seconds)`` hears every second while an engine
+    runs (seconds so far) and once when it is done (None), so a progress bar can move.
+    """
     if settings.asr_json:
         try:
             return json.loads(Path(settings.asr_json).read_text(encoding="utf-8"))
         except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
             raise KilleError(f"cannot read the ASR results {settings.asr_json}: {exc}.") from None
-    cmd = [sys.executable, "-m", "kille_voice", "bench", "asr", "--json"]
-    try:
-        done = subprocess.run(cmd, capture_output=True, text=True, timeout=ASR_TIMEOUT_S,
-                              env={**os.environ, "PYTHONWARNINGS": "ignore"})
-    except subprocess.TimeoutExpired:
-        return {"error": f"bench asr took longer than {ASR_TIMEOUT_S} s"}
-    if done.returncode != 0:
-        message = (done.stderr.strip().splitlines() or ["bench asr is not available"])[-1]
-        return {"error": message}
-    try:
-        return json.loads(done.stdout)
-    except json.JSONDecodeError:
-        return {"error": "bench asr --json printed something that is not JSON"}
+    import time
+
+    merged: dict | None = None
+    deadline = time.monotonic() + ASR_TIMEOUT_S
+    for name in engines:
+        started = time.monotonic()
+        with tempfile.TemporaryFile("w+") as out, tempfile.TemporaryFile("w+") as err:
+            # Files, not pipes: a child that prints a lot never blocks on a full pipe.
+            child = subprocess.Popen([*command, "--engines", name], stdout=out, stderr=err,
+                                     text=True, env={**os.environ, "PYTHONWARNINGS": "ignore"})
+            try:
+                while True:
+                    try:
+                        child.wait(timeout=1.0)
+                        break
+                    except subprocess.TimeoutExpired:
+                        if time.monotonic() > deadline:
+                            child.kill()
+                            child.wait()
+                            return {"error": f"bench asr took longer than {ASR_TIMEOUT_S} s"}
+                        on_engine(name, time.monotonic() - started)
+            finally:
+                if child.poll() is None:
+                    child.kill()
+                    child.wait()
+            out.seek(0)
+            err.seek(0)
+            stdout, stderr = out.read(), err.read()
+        on_engine(name, None)
+        if child.returncode != 0:
+            message = (stderr.strip().splitlines() or ["bench asr is not available"])[-1]
+            return {"error": message}
+        try:
+            part = json.loads(stdout)
+        except json.JSONDecodeError:
+            return {"error": "bench asr --json printed something that is not JSON"}
+        if merged is None:
+            merged = part
+        else:
+            merged.setdefault("engines", {}).update(part.get("engines", {}))
+    return merged
 
 
 ASR_COLUMNS = ("sentence_accuracy", "intent_slot_accuracy", "intent_slot_accuracy_clean",
@@ -333,12 +380,13 @@ ASR_PLOTTED = ("sentence_accuracy", "intent_slot_accuracy", "intent_slot_accurac
                "intent_slot_accuracy_varied")
 
 
-def asr_section(settings: ReportSettings, out: Path) -> str:
+def asr_section(settings: ReportSettings, out: Path,
+                on_engine: Callable[[str, float | None], None] = lambda name, s: None) -> str:
     """The ``bench asr`` table: one row per engine (its JSON: {"engines": {name: {...}}})."""
     from kille_voice.eval import plots
     if not settings.asr:
         return ""
-    result = run_asr_benchmark(settings)
+    result = run_asr_benchmark(settings, on_engine)
     if result is None or "error" in result:
         reason = result["error"] if result else "not available"
         return f"## Speech recognition\n\n(`bench asr` gave no results: {reason}.)\n"
@@ -389,7 +437,8 @@ def write_report(directory: str | Path, settings: ReportSettings = ReportSetting
             dataset, render = None, len(synthetic_views(synth))
         views = sum(protocol_views(dataset, p) for p in settings.protocols) if dataset else \
             sum(_synthetic_protocol_views(synth, p) for p in settings.protocols)
-        other_steps = 3 + int(settings.asr)
+        asr_steps = (len(ASR_ENGINES) if not settings.asr_json else 1) if settings.asr else 0
+        other_steps = 3 + asr_steps
         with tqdm(total=render + views + other_steps, desc="eval report", unit="step",
                   file=sys.stderr, disable=not progress) as bar:
             step: Callable[[int], None] = bar.update
@@ -420,14 +469,66 @@ def write_report(directory: str | Path, settings: ReportSettings = ReportSetting
             bar.update(1)
             if settings.asr:
                 bar.set_description("bench asr")
-                sections.append(asr_section(settings, scratch))
-                bar.update(1)
-        (scratch / "report.md").write_text("\n\n".join(s.strip() for s in sections if s) + "\n",
-                                           encoding="utf-8")
+                done_before = bar.n
+
+                def on_engine(name: str, seconds: float | None) -> None:
+                    if seconds is None:
+                        bar.update(1)
+                    else:
+                        bar.set_description(f"bench asr {name} ({seconds:.0f} s)")
+
+                sections.append(asr_section(settings, scratch, on_engine))
+                bar.update(max(0, done_before + asr_steps - bar.n))   # a saved file, or an error
+        markdown = "\n\n".join(s.strip() for s in sections if s) + "\n"
+        (scratch / "report.md").write_text(markdown, encoding="utf-8")
+        write_html(markdown, scratch)
         directory.mkdir(parents=True, exist_ok=True)
         for item in scratch.iterdir():
             shutil.move(str(item), str(directory / item.name))
     return directory / "report.md"
+
+
+HTML_STYLE = """
+body { font-family: system-ui, sans-serif; max-width: 1100px; margin: 2em auto; padding: 0 1em;
+       color: #222; line-height: 1.45; }
+h1, h2, h3 { color: #27384a; }
+table { border-collapse: collapse; margin: 1em 0; font-size: .9em; display: block;
+        overflow-x: auto; }
+th, td { border: 1px solid #ccc; padding: .25em .6em; text-align: right; }
+th:first-child, td:first-child { text-align: left; }
+thead { background: #eef2f6; }
+img { max-width: 100%; height: auto; }
+pre { background: #f6f6f3; padding: .8em; overflow-x: auto; }
+"""
+
+
+def write_html(markdown: str, directory: Path, name: str = "report.html") -> Path:
+    """``markdown`` (whose images are files in ``directory``) as one self-contained page."""
+    import base64
+    import html
+
+    from markdown_it import MarkdownIt
+
+    parser = MarkdownIt("commonmark", {"html": False}).enable("table")
+    tokens = parser.parse(markdown)
+    title = "kille-voice evaluation report"
+    for token in tokens:
+        for child in token.children or ():
+            if child.type != "image":
+                continue
+            src = str(child.attrGet("src") or "")
+            path = (directory / src).resolve()
+            if path.parent != directory.resolve() or path.suffix.lower() != ".png":
+                raise KilleError(f"the report links an image outside its folder: {src}.")
+            data = base64.b64encode(path.read_bytes()).decode("ascii")
+            child.attrSet("src", f"data:image/png;base64,{data}")
+    body = parser.renderer.render(tokens, parser.options, {})
+    page = (f"<!doctype html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
+            f"<title>{html.escape(title)}</title>\n<style>{HTML_STYLE}</style>\n</head>\n"
+            f"<body>\n{body}</body>\n</html>\n")
+    target = directory / name
+    target.write_text(page, encoding="utf-8")
+    return target
 
 
 def _synthetic_protocol_views(synth, protocol: str) -> int:
