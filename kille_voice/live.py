@@ -327,39 +327,24 @@ def listen(audio_input, inputs: queue.Queue, stop: threading.Event, mode: str = 
            on_listening: Callable[[bool], None] = lambda active: None) -> None:
     """Microphone blocks -> utterances (voice activity, or push-to-talk) onto the queue.
 
-    A device that fails mid-session ends listening with a notice; typing goes on.
-    ``on_listening`` hears when an utterance starts and ends (the page shows it).
+    The loop itself is ``capture.utterances``, the one the device tests and ``bench live``
+    run too; this only queues what it yields. A device that fails mid-session ends
+    listening with a notice; typing goes on. ``on_listening`` hears when an utterance
+    starts and ends (the page shows it).
     """
-    from kille_voice.audio.capture import PushToTalkRecorder, VoiceActivityEndpointer
+    from kille_voice.audio.capture import PushToTalk, utterances
 
-    vad = VoiceActivityEndpointer(audio_input.rate)
-    recorder = PushToTalkRecorder(audio_input.rate, ptt) if mode == "ptt" else None
-    hearing = False
-    while not stop.is_set():
-        try:
-            block = audio_input.read(0.1)
-        except Exception as exc:          # PortAudio's own errors, an unplugged headset
-            notice(f"The microphone stopped working ({str(exc).rstrip('.') or type(exc).__name__}); "
-                   "type your sentences instead.")
-            return
-        if block is None:
-            if getattr(audio_input, "finished", False):
-                break
-            continue
-        if muted():
-            continue             # our own voice from the speakers is not the tutor
-        segments = recorder.feed(block, time.monotonic()) if recorder else vad.feed(block)
-        active = recorder.ptt.talking if recorder else vad.in_speech
-        if active != hearing:
-            hearing = active
-            on_listening(active)
-        for segment in segments:
+    if mode == "ptt" and ptt is None:
+        ptt = PushToTalk()
+    try:
+        for segment in utterances(audio_input, stop=stop.is_set,
+                                  ptt=ptt if mode == "ptt" else None, muted=muted,
+                                  on_listening=on_listening):
             inputs.put(Heard("audio", pcm16k=segment.pcm16k(), source="microphone",
                              end_of_speech=time.monotonic()))
-    if recorder is None:
-        for segment in vad.flush():
-            inputs.put(Heard("audio", pcm16k=segment.pcm16k(), source="microphone",
-                             end_of_speech=time.monotonic()))
+    except Exception as exc:          # PortAudio's own errors, an unplugged headset
+        notice(f"The microphone stopped working ({str(exc).rstrip('.') or type(exc).__name__}); "
+               "type your sentences instead.")
 
 
 class TerminalKeys:

@@ -18,7 +18,7 @@ import time
 from collections import deque
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterator, Protocol
+from typing import Callable, Iterator, Protocol
 
 import numpy as np
 
@@ -288,6 +288,14 @@ class VoiceActivityEndpointer:
         self._pending = data[n * self.frame:]
         return done
 
+    def discard(self) -> None:
+        """Forget the utterance in progress (the agent's own voice); the noise floor stays."""
+        self._speech, self._energies, self._in_speech = [], [], False
+        self._run, self._silence, self._voiced = 0, 0, 0
+        self._run_energy.clear()
+        self._history.clear()
+        self._pending = np.zeros(0, np.float32)
+
     def flush(self) -> list[SpeechSegment]:
         segment = self._close() if self._in_speech else None
         self._pending = np.zeros(0, np.float32)
@@ -473,14 +481,42 @@ class PushToTalkRecorder:
 
 
 def utterances(source: AudioInput, settings: EndpointerSettings = EndpointerSettings(),
-               stop=lambda: False) -> Iterator[SpeechSegment]:
-    """Endpointed utterances from a live input until ``stop()`` or the input runs dry."""
+               stop: Callable[[], bool] = lambda: False, *, ptt: PushToTalk | None = None,
+               muted: Callable[[], bool] = lambda: False,
+               on_listening: Callable[[bool], None] = lambda active: None,
+               clock: Callable[[], float] = time.monotonic) -> Iterator[SpeechSegment]:
+    """Utterances from a live input until ``stop()`` or the input runs dry: THE listening loop.
+
+    ``kille-voice run`` (``live.listen``), the device tests and ``bench live`` all listen
+    through this one function. Without ``ptt`` the voice-activity endpointer cuts the
+    stream; with it, ``PushToTalk`` (fed key presses by someone else) does.
+
+    ``muted()`` is true while the agent's own reply plays: those blocks are dropped, and
+    an utterance the endpointer had opened is discarded, so a reply heard through the room
+    is never taken, whole or in part, as the tutor's speech. ``on_listening`` hears when an
+    utterance starts and ends. Errors of the input (an unplugged device) propagate.
+    """
     vad = VoiceActivityEndpointer(source.rate, settings)
+    recorder = PushToTalkRecorder(source.rate, ptt) if ptt is not None else None
+    hearing = False
     while not stop():
         block = source.read(0.1)
         if block is None:
             if getattr(source, "finished", False):
                 break
             continue
-        yield from vad.feed(block)
-    yield from vad.flush()
+        if muted():
+            if recorder is None and vad.in_speech:
+                vad.discard()
+            if hearing and recorder is None:
+                hearing = False
+                on_listening(False)
+            continue
+        found = recorder.feed(block, clock()) if recorder else vad.feed(block)
+        active = recorder.ptt.talking if recorder else vad.in_speech
+        if active != hearing:
+            hearing = active
+            on_listening(active)
+        yield from found
+    if recorder is None:
+        yield from vad.flush()
