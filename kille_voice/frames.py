@@ -195,8 +195,12 @@ def _read_json(path: Path) -> tuple[Intrinsics, float]:
     except (ValueError, RecursionError) as exc:
         # ValueError covers a 5,000-digit number (Python's int digit limit) as well as bad
         # syntax; RecursionError is [[[[...]]]] nested thousands deep.
-        reason = "it is nested too deeply" if isinstance(exc, RecursionError) \
-            else terminal_text(exc)[:120]
+        if isinstance(exc, RecursionError):
+            reason = "it is nested too deeply"
+        elif "digits" in str(exc):
+            reason = "a number in it has thousands of digits"
+        else:
+            reason = terminal_text(exc)[:120]
         raise FrameError(f"the frame metadata file {shown} is not valid JSON ({reason}).") from None
     if not isinstance(data, dict):
         raise FrameError(f"the frame metadata file {shown} must hold a JSON object.")

@@ -221,3 +221,31 @@ def test_one_corrupted_header_byte(position, value):
     data = bytearray(good_header(payload=reference()[:200].tobytes()))
     data[position] = value
     decodes_or_says_why(bytes(data))
+
+
+def test_a_huge_wav_is_refused_from_its_header(tmp_path):
+    """Issue 16: a 3 GB WAV was read whole (6.4 GB of memory) before being refused."""
+    import resource
+    import struct
+    path = tmp_path / "huge.wav"
+    data_bytes = 3 * 1024**3
+    with open(path, "wb") as out:
+        out.write(struct.pack("<4sI4s4sIHHIIHH4sI", b"RIFF", 36 + data_bytes, b"WAVE",
+                              b"fmt ", 16, 1, 1, 16000, 32000, 2, 16, b"data", data_bytes))
+        out.truncate(44 + data_bytes)               # sparse: no disk, no memory
+    before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    with pytest.raises(AudioError, match="100663 seconds long"):
+        read_wav(path)
+    grown_mb = (resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - before) / 1024
+    assert grown_mb < 100                            # a header's worth, not gigabytes
+
+
+def test_a_format_chunk_after_the_audio_is_still_found(tmp_path):
+    import struct
+    audio = (np.sin(np.arange(1600) / 5.0) * 8000).astype("<i2").tobytes()
+    fmt = struct.pack("<HHIIHH", 1, 1, 16000, 32000, 2, 16)
+    body = b"WAVE" + b"data" + struct.pack("<I", len(audio)) + audio + b"fmt " + \
+        struct.pack("<I", 16) + fmt
+    path = tmp_path / "late_fmt.wav"
+    path.write_bytes(b"RIFF" + struct.pack("<I", len(body)) + body)
+    assert len(read_wav(path)) == 1600

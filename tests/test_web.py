@@ -167,3 +167,84 @@ def test_closing_the_server_ends_open_streams():
     assert hub.closed
     response.read()          # returns (stream closed) instead of hanging until the timeout
     conn.close()
+
+
+# -- abuse (issue 16) ---------------------------------------------------------------------
+
+def test_a_deeply_nested_body_gets_400_without_a_traceback(view, capfd):
+    port = view.port
+    headers = {"Host": f"127.0.0.1:{port}", "Origin": f"http://127.0.0.1:{port}",
+               "Content-Type": "application/json"}
+    for body in (b"[" * 2048 + b"]" * 2048, b'{"text": ' + b"[" * 4000 + b"}"):
+        status, _, data = _request(view, "POST", "/say", headers, body)
+        assert status == 400 and b"nested" in data
+    # Brackets inside a string are text, not depth.
+    status, _, _ = _request(view, "POST", "/say", headers, b'{"text": "[[[[[[ book"}')
+    assert status == 202
+    assert "Traceback" not in capfd.readouterr().err
+
+
+def test_json_depth_is_counted_outside_strings():
+    from kille_voice.web.server import json_depth_exceeds
+    assert not json_depth_exceeds(b'{"text": "[[[[[[[[\\"[[["}', 1)
+    assert json_depth_exceeds(b'{"a": [{"b": [1]}]}', 3)
+    assert not json_depth_exceeds(b'{"a": [{"b": [1]}]}', 4)
+
+
+def test_two_host_headers_are_refused(view):
+    conn = socket.create_connection(("127.0.0.1", view.port), timeout=5)
+    conn.sendall(f"GET /state HTTP/1.1\r\nHost: 127.0.0.1:{view.port}\r\n"
+                 f"Host: evil.example\r\n\r\n".encode())
+    reply = conn.recv(4096)
+    conn.close()
+    assert reply.startswith(b"HTTP/1.1 400")
+
+
+def test_a_client_that_drops_its_connection_is_one_debug_line(view, capfd, caplog):
+    import logging
+    import struct
+    import time
+    caplog.set_level(logging.DEBUG, logger="kille_voice.web.server")
+    for _ in range(5):
+        conn = socket.create_connection(("127.0.0.1", view.port), timeout=5)
+        conn.sendall(f"GET / HTTP/1.1\r\nHost: 127.0.0.1:{view.port}\r\n".encode())
+        # SO_LINGER 0: close with a reset, as a killed browser tab does.
+        conn.setsockopt(socket.SOL_SOCKET, socket.SO_LINGER, struct.pack("ii", 1, 0))
+        conn.close()
+    deadline = time.monotonic() + 5
+    while time.monotonic() < deadline and len(
+            [r for r in caplog.records if "ended" in r.getMessage()]) < 5:
+        time.sleep(0.05)
+    dropped = [r for r in caplog.records if "ended" in r.getMessage()]
+    assert len(dropped) == 5 and all(r.levelno == logging.DEBUG for r in dropped)
+    assert "Traceback" not in capfd.readouterr().err
+    assert _request(view, "GET", "/state")[0] == 200      # and the server still answers
+
+
+def test_idle_connections_time_out_and_connections_are_capped():
+    import time
+    hub = LiveHub()
+    with LiveViewServer(hub, read_timeout_s=0.5, max_connections=2) as server:
+        idle = [socket.create_connection(("127.0.0.1", server.port), timeout=5)
+                for _ in range(2)]
+        time.sleep(0.2)                                   # both are being served
+        extra = socket.create_connection(("127.0.0.1", server.port), timeout=5)
+        assert extra.recv(4096).startswith(b"HTTP/1.1 503")
+        extra.close()
+        t0 = time.monotonic()
+        for conn in idle:
+            assert conn.recv(4096) == b""                 # closed by the server
+            conn.close()
+        assert time.monotonic() - t0 < 4
+        deadline = time.monotonic() + 5
+        while server._httpd.active_connections and time.monotonic() < deadline:
+            time.sleep(0.02)
+        assert server._httpd.active_connections == 0
+        assert _request(server, "GET", "/state")[0] == 200  # room again once they timed out
+
+
+def test_server_settings_are_validated():
+    with pytest.raises(ValueError):
+        LiveViewServer(LiveHub(), read_timeout_s=0)
+    with pytest.raises(ValueError):
+        LiveViewServer(LiveHub(), max_connections=0)

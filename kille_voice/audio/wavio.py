@@ -8,9 +8,12 @@ header that claims gigabytes must never make us allocate them.
 
 from __future__ import annotations
 
+import io
+import os
 import struct
 from math import gcd
 from pathlib import Path
+from typing import BinaryIO
 
 import numpy as np
 
@@ -20,6 +23,9 @@ TARGET_RATE = 16000
 MAX_SECONDS = 600.0                 # a spoken command is seconds long; refuse hour-long files
 MAX_CHANNELS = 8
 RATE_RANGE = (1000, 384000)
+# A WAV file has a handful of chunks (fmt, data, LIST, fact, ...); a file of thousands of
+# empty chunks is not audio, and walking it would only cost time.
+MAX_CHUNKS = 1000
 
 _PCM, _FLOAT, _EXTENSIBLE = 0x0001, 0x0003, 0xFFFE
 # A streaming writer that cannot seek back leaves the data size as a placeholder.
@@ -33,62 +39,84 @@ def read_wav(path: str | Path, max_seconds: float = MAX_SECONDS) -> np.ndarray:
 
 
 def read_wav_native(path: str | Path, max_seconds: float = MAX_SECONDS) -> tuple[np.ndarray, int]:
-    """Read a WAV file as float32 samples in [-1, 1], shape (frames, channels), and its rate."""
+    """Read a WAV file as float32 samples in [-1, 1], shape (frames, channels), and its rate.
+
+    The header is read first and the audio only once its length is known to be within
+    ``max_seconds``: a 3 GB file is refused after reading a few dozen bytes (issue 16: it
+    used to be read completely, 6.4 GB of memory, before "...100663 seconds long").
+    """
     p = Path(path)
     try:
-        data = p.read_bytes()
+        with open(p, "rb") as handle:
+            size = os.fstat(handle.fileno()).st_size
+            return _read_riff(handle, size, str(p), max_seconds)
     except FileNotFoundError:
         raise AudioError(f"{p} does not exist.") from None
     except IsADirectoryError:
         raise AudioError(f"{p} is a directory, not a WAV file.") from None
     except OSError as exc:
         raise AudioError(f"{p} cannot be read ({exc.strerror or exc}).") from None
-    return decode_wav(data, name=str(p), max_seconds=max_seconds)
 
 
 def decode_wav(data: bytes, name: str = "the audio", max_seconds: float = MAX_SECONDS
                ) -> tuple[np.ndarray, int]:
     """Decode the bytes of a WAV file; see ``read_wav_native``."""
-    if len(data) == 0:
+    return _read_riff(io.BytesIO(data), len(data), name, max_seconds)
+
+
+def _read_riff(handle: BinaryIO, total: int, name: str, max_seconds: float
+               ) -> tuple[np.ndarray, int]:
+    """Walk the RIFF chunks of a seekable file, reading only headers until the audio."""
+    if total == 0:
         raise AudioError(f"{name} is empty.")
-    if len(data) < 12 or data[:4] not in (b"RIFF", b"RIFX") or data[8:12] != b"WAVE":
+    head = handle.read(12)
+    if len(head) < 12 or head[:4] not in (b"RIFF", b"RIFX") or head[8:12] != b"WAVE":
         raise AudioError(f"{name} is not a WAV file.")
-    if data[:4] == b"RIFX":
+    if head[:4] == b"RIFX":
         raise AudioError(f"{name} is a big-endian WAV file, which is not supported.")
     fmt = None
-    payload = None
+    data_at: tuple[int, int] | None = None     # (offset, size) of the audio
     pos = 12
-    while pos + 8 <= len(data):
-        chunk_id = data[pos:pos + 4]
-        (size,) = struct.unpack_from("<I", data, pos + 4)
+    for _ in range(MAX_CHUNKS):
+        if pos + 8 > total:
+            break
+        handle.seek(pos)
+        chunk = handle.read(8)
+        chunk_id = chunk[:4]
+        (size,) = struct.unpack_from("<I", chunk, 4)
         body = pos + 8
         if chunk_id == b"fmt ":
-            if size < 16 or body + size > len(data):
+            if size < 16 or body + size > total or size > 1024:
                 raise AudioError(f"{name} has a truncated format header.")
-            fmt = _parse_format(data[body:body + size], name)
+            fmt = _parse_format(handle.read(size), name)
         elif chunk_id == b"data":
-            available = len(data) - body
+            available = total - body
             if size in _UNKNOWN_SIZES:
                 size = available
             elif size > available:
                 raise AudioError(f"{name} is truncated: it declares {size} bytes of audio "
                                  f"but holds {available}.")
-            payload = data[body:body + size]
-            break
+            data_at = (body, size)
+            if fmt is not None:
+                break
         pos = body + size + (size & 1)   # chunks are word-aligned
     if fmt is None:
         raise AudioError(f"{name} has no format header, so it is not a usable WAV file.")
-    if payload is None:
+    if data_at is None:
         raise AudioError(f"{name} has no audio data.")
     tag, channels, rate, bits = fmt
     frame_bytes = channels * bits // 8
-    frames = len(payload) // frame_bytes
+    frames = data_at[1] // frame_bytes
     if frames == 0:
         raise AudioError(f"{name} holds no audio samples.")
     if frames / rate > max_seconds:
         raise AudioError(f"{name} is {frames / rate:.0f} seconds long; the limit is "
                          f"{max_seconds:.0f} seconds.")
-    samples = _decode_samples(payload[:frames * frame_bytes], tag, bits)
+    handle.seek(data_at[0])
+    payload = handle.read(frames * frame_bytes)
+    if len(payload) < frames * frame_bytes:
+        raise AudioError(f"{name} is truncated.")
+    samples = _decode_samples(payload, tag, bits)
     samples = samples.reshape(frames, channels)
     if not np.all(np.isfinite(samples)):
         raise AudioError(f"{name} contains invalid (NaN or infinite) float samples.")
