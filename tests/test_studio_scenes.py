@@ -127,6 +127,20 @@ def test_a_full_turn_is_the_same_view(room):
     assert np.abs(a.depth.astype(int) - b.depth.astype(int)).max() <= 4
 
 
+def test_every_object_fits_the_band_at_every_turn():
+    # every instance the datasets use, at every yaw and the largest placement jitter
+    camera = studio.StudioCamera()
+    settings = studio.StudioSettings()
+    for kind in studio.OBJECTS:
+        for variant in range(settings.others + 1):
+            obj = studio.make_object(kind, 0, variant)
+            for yaw in range(0, 360, 15):
+                for dz in (-settings.jitter_mm, settings.jitter_mm):
+                    placed = studio.place(obj, yaw, camera, settings.jitter_mm, dz)
+                    z = camera.camera_z(placed.world_corners())
+                    assert NEAR < z.min() and z.max() < FAR, (obj.name, yaw)
+
+
 def test_other_instances_are_the_same_kind_but_another_object():
     first, other = studio.make_object("mug", 0, 0), studio.make_object("mug", 0, 1)
     assert first.kind == other.kind == "mug" and first.shape == other.shape == "cylinder"

@@ -36,8 +36,8 @@ Objects
     a sphere (ball). Every face or wrap panel is painted separately (brand words drawn with
     the Hershey fonts, logos, stripes, text columns, barcodes, nutrition tables, blobs), so a
     turned object shows a back it never showed before. ``other`` instances of a kind come
-    from the same builder with another seed, a size within +-15% and a hue within the
-    family's range.
+    from the same builder with another seed: each dimension within +-10% of the kind's
+    nominal size, the hue shifted by up to 6 steps within the kind's colour family.
 
 Tried and dropped: a small opaque pedestal under each object (its front face is in the
 band and joins the object's region, which corrupts the metric size issue 14's category
@@ -628,7 +628,9 @@ def make_juice_carton(rng, family):
 
 
 def make_tissue_box(rng, family):
-    w, h, d = 230 * rng.uniform(0.9, 1.1), 100 * rng.uniform(0.9, 1.1), 115 * rng.uniform(0.9, 1.1)
+    # 190 x 90 x 100 mm (a cube-ish box would not be a tissue box; a full-size 230 mm one
+    # turned by 45 degrees spans more camera depth than the 700-1000 mm band leaves)
+    w, h, d = 190 * rng.uniform(0.92, 1.08), 90 * rng.uniform(0.92, 1.08), 100 * rng.uniform(0.92, 1.08)
     brand = pseudo_word(rng)
     top = paint_panel(rng, w, d, family, "top", brand)
     th, tw = top.shape[:2]
@@ -759,7 +761,7 @@ def make_object(kind: str, seed: int = 0, variant: int = 0) -> StudioObject:
     rng = _rng("studio object", seed, kind, variant)
     family = entry.family
     if variant:
-        # another member of the family: the hue moves a little, the size up to +-15%
+        # another member of the family: the hue moves a little; the builder draws the size
         shift = rng.uniform(-6, 6)
         family = Family((family.hue[0] + shift, family.hue[1] + shift), family.sat, family.val)
     shape, size, parts = entry.builder(rng, family)
