@@ -561,7 +561,7 @@ class LiveSession:
                 sink = self._stack.enter_context(open_speaker(spec))
                 self.notice(f"My replies are written as WAV files into {sink.directory}.")
                 return sink
-            return self._stack.enter_context(open_speaker("pyttsx3"))
+            return self._stack.enter_context(open_speaker("speakers"))
         except AudioError as exc:
             if spec != "auto":
                 what = "--speak speakers" if spec == "speakers" else f"--speak {spec}"
@@ -634,11 +634,19 @@ class LiveSession:
         asked = self.settings.camera
         if asked and asked.strip().lower() != "auto":
             kind = asked.split(":")[0].lower()
-            with opener(asked) as source:  # FrameError/KilleError: one sentence, exit 2
-                if kind in ("kinect", "webcam") and source.read() is None:
-                    raise KilleError(f"the {kind} opened but sent no picture, so "
-                                     f"--camera {asked} cannot be used (--camera auto falls "
-                                     "back to the next camera).")
+            if kind not in ("kinect", "webcam"):
+                with opener(asked):        # FrameError/KilleError: one sentence, exit 2
+                    pass
+                return asked
+            try:
+                with opener(asked) as source:
+                    if source.read() is None:
+                        raise KilleError(f"the {kind} opened but sent no picture")
+            except KilleError as exc:
+                reason = str(exc).rstrip(".")
+                raise KilleError(f"{reason[:1].upper()}{reason[1:]}, so --camera {asked} "
+                                 "cannot be used (--camera auto falls back to the next "
+                                 "camera, and in the end to a rendered scene).") from None
             return asked
         reasons = []
         for spec in CAMERA_FALLBACKS:

@@ -92,3 +92,18 @@ def test_pyttsx3_speaker_queues_and_speaks_on_its_own_thread():
         assert speaker.spoken == ["one", "two"] and speaker.errors == []
     with pytest.raises(AudioError, match="stopped"):
         speaker.say("three")
+
+
+def test_speakers_means_the_loudspeakers_or_an_error_never_printing(monkeypatch):
+    import kille_voice.tts.pyttsx3_speaker as pyttsx3_speaker
+    from kille_voice.tts import open_speaker
+
+    def no_output():
+        raise AudioError("No audio output device was found.")
+
+    monkeypatch.setattr(pyttsx3_speaker, "check_audio_output", no_output)
+    with pytest.raises(AudioError, match="No audio output device"):
+        open_speaker("speakers")
+    heard = []
+    assert open_speaker("auto", notice=heard.append).name == "print"
+    assert heard == ["No audio output device was found. Replies are printed instead."]

@@ -74,7 +74,7 @@ class SilentSpeaker(_SpeakerBase):
 
 
 def open_speaker(spec: str = "auto", notice: Callable[[str], None] | None = None) -> Speaker:
-    """A speaker from a spec: "auto" | "pyttsx3" | "print" | "none" | "wav:DIR".
+    """A speaker from a spec: "auto" | "pyttsx3" (or "speakers") | "print" | "none" | "wav:DIR".
 
     "auto" tries pyttsx3 and falls back to printing, telling ``notice`` why, because a
     machine without speakers must still be usable.
@@ -87,6 +87,8 @@ def open_speaker(spec: str = "auto", notice: Callable[[str], None] | None = None
         from kille_voice.tts.wav_sink import WavFileSink
 
         return WavFileSink(Path(spec[4:]))
+    if spec == "speakers":               # run --speak speakers: the loudspeakers or an error
+        spec = "pyttsx3"
     if spec in ("auto", "pyttsx3"):
         from kille_voice.tts.pyttsx3_speaker import Pyttsx3Speaker
 
@@ -98,4 +100,4 @@ def open_speaker(spec: str = "auto", notice: Callable[[str], None] | None = None
             if notice is not None:
                 notice(f"{exc} Replies are printed instead.")
             return PrintSpeaker()
-    raise AudioError(f"Unknown speaker {spec!r}; use auto, pyttsx3, print, none or wav:DIR.")
+    raise AudioError(f"Unknown speaker {spec!r}; use auto, speakers, print, none or wav:DIR.")
