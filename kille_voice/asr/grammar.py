@@ -92,6 +92,7 @@ class Grammar:
             self._rules[rule_name] = _choice(names)
         self._top = _choice_of([jsgf.RuleRef(r.name) for r in source.public_rules])
         self._max_words = min(MAX_WORDS, jsgf.longest(self._top, self._rules))
+        self._words: frozenset[str] | None = None
 
     # --- building ---------------------------------------------------------------------
 
@@ -215,6 +216,18 @@ class Grammar:
                 out.setdefault(" ".join(words), None)
         return list(out)
 
+    def templates(self) -> list[tuple[str, tuple[str, ...]]]:
+        """Every sentence pattern with its intent: (intent, words), where a vocabulary slot
+        is one marker word "{object}", "{relation}", "{source}", ... named by its
+        {slot=NAME} tag ("{any}" for an untagged <object>/<relation>). Sentences without an
+        intent tag are left out. This is the intent parser's training data: it stays small
+        (vocabulary is not multiplied in) and follows the grammar file as it changes."""
+        out: dict[tuple[str, tuple[str, ...]], None] = {}
+        for intent, words in _templates(self._top, self._rules, None, 0):
+            if intent is not None and words:
+                out.setdefault((intent, words), None)
+        return list(out)
+
     def _vocabulary_of(self, rule_name: str) -> tuple[str, ...]:
         return self._objects if rule_name == "object" else self._relations
 
@@ -246,6 +259,10 @@ class Grammar:
         words = normalize_words(text)
         if not words or len(words) > self._max_words:
             return None
+        if self._words is None:
+            self._words = frozenset(self.vocabulary())
+        if not self._words.issuperset(words):
+            return None              # a word no sentence has: no need to search the rules
         for end, captures in jsgf.parses(self._top, self._rules, words):
             if end != len(words):
                 continue
@@ -267,6 +284,62 @@ class Grammar:
 
 
 # --- helpers ----------------------------------------------------------------------------
+
+# Templates of one rule are enumerated; past this many a rule is too open to be training
+# data and is left out (kille.jsgf's largest rule has a few dozen).
+MAX_TEMPLATES_PER_NODE = 20_000
+
+
+def _templates(node: jsgf.Expansion, rules: dict, intent: str | None,
+               depth: int) -> list[tuple[str | None, tuple[str, ...]]]:
+    """(intent, words) for every way through ``node``, vocabulary slots as markers."""
+    if depth > jsgf.MAX_DEPTH:
+        return []
+    if isinstance(node, jsgf.Word):
+        return [(intent, (node.text,))]
+    if isinstance(node, jsgf.RuleRef):
+        if node.name == "NULL":
+            return [(intent, ())]
+        if node.name in VOCABULARY_RULES:
+            return [(intent, ("{any}",))]
+        if node.name not in rules:
+            return []
+        return _templates(rules[node.name], rules, intent, depth + 1)
+    if isinstance(node, jsgf.Tagged):
+        slot = None
+        for tag in node.tags:
+            key, _, value = tag.partition("=")
+            if key.strip() == "intent" and value.strip() in INTENTS:
+                intent = value.strip()
+            elif key.strip() == "slot":
+                slot = value.strip()
+        if slot is not None and isinstance(node.item, jsgf.RuleRef) and (
+                node.item.name in VOCABULARY_RULES):
+            return [(intent, ("{" + slot + "}",))]
+        return _templates(node.item, rules, intent, depth + 1)
+    if isinstance(node, (jsgf.Optional_, jsgf.Repeat)):
+        inner = _templates(node.item, rules, intent, depth + 1)
+        optional = isinstance(node, jsgf.Optional_) or node.at_least == 0
+        return ([(intent, ())] if optional else []) + inner
+    if isinstance(node, jsgf.Alternatives):
+        out = []
+        for option in node.options:
+            out.extend(_templates(option, rules, intent, depth + 1))
+            if len(out) > MAX_TEMPLATES_PER_NODE:
+                return out[:MAX_TEMPLATES_PER_NODE]
+        return out
+    combined: list[tuple[str | None, tuple[str, ...]]] = [(intent, ())]
+    for item in node.items:
+        following = []
+        for got_intent, words in combined:
+            for part_intent, part in _templates(item, rules, got_intent, depth + 1):
+                following.append((part_intent if part_intent is not None else got_intent,
+                                  words + part))
+                if len(following) > MAX_TEMPLATES_PER_NODE:
+                    break
+        combined = following
+    return combined
+
 
 def _normalised(node: jsgf.Expansion) -> jsgf.Expansion:
     if isinstance(node, jsgf.Word):

@@ -1,0 +1,182 @@
+"""``kille-voice bench nlu``: the intent parser on sentences it was not trained or tuned on.
+
+The held-out split (tests/data/nlu_heldout/, one TSV per author: text, intent, slots as
+``key=value;key=value``) was written by people who never saw the parser's training data
+(grammars/kille.jsgf, grammars/paraphrases.txt) nor its dev split (tests/data/nlu_dev.tsv,
+on which its settings were tuned). Rows whose intent is "ood" (or "none", "-", empty) are
+not meant for the agent: the parser must return None for them. Reported per author and
+overall: intent+slot accuracy on in-domain rows, intent-only accuracy, out-of-domain false
+accepts and the harmful ones (read as a reading that changes knowledge), and the time per
+sentence (parser warm: classifier trained and spaCy loaded before the clock runs).
+"""
+
+from __future__ import annotations
+
+import statistics
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Sequence
+
+from kille_voice import config
+from kille_voice.errors import DataFileError
+
+OOD_LABELS = frozenset({"ood", "none", "-", "", "null", "out_of_domain", "oos"})
+HARMFUL = frozenset({"learn", "forget", "merge", "rename", "relabel"})
+MAX_ROWS = 100_000
+
+
+@dataclass(frozen=True)
+class Row:
+    text: str
+    intent: str | None               # None: out of domain
+    slots: dict
+    source: str                      # file:line
+
+
+def default_heldout_dir() -> Path:
+    return config.PROJECT_DIR / "tests" / "data" / "nlu_heldout"
+
+
+def default_dev_file() -> Path:
+    return config.PROJECT_DIR / "tests" / "data" / "nlu_dev.tsv"
+
+
+def read_rows(path: str | Path) -> list[Row]:
+    """Rows of one TSV (text, intent, slots); a header line and # comments are skipped."""
+    path = Path(path)
+    try:
+        lines = path.read_text(encoding="utf-8").splitlines()
+    except FileNotFoundError:
+        raise DataFileError(f"{path}: no such file") from None
+    except UnicodeDecodeError:
+        raise DataFileError(f"{path}: the file is not UTF-8 text") from None
+    except OSError as exc:
+        raise DataFileError(f"{path}: cannot be read ({exc.strerror or exc})") from None
+    rows = []
+    for number, line in enumerate(lines, start=1):
+        if not line.strip() or line.lstrip().startswith("#"):
+            continue
+        fields = line.split("\t")
+        if [f.strip().lower() for f in fields[:2]] == ["text", "intent"]:
+            continue
+        if len(fields) < 2:
+            raise DataFileError(f"{path}:{number}: expected text<TAB>intent<TAB>slots")
+        text, intent = fields[0].strip(), fields[1].strip()
+        slots = {}
+        raw = fields[2].strip() if len(fields) > 2 else ""
+        if raw and raw != "-":
+            for pair in raw.split(";"):
+                if not pair.strip():
+                    continue
+                key, eq, value = pair.partition("=")
+                if not eq:
+                    raise DataFileError(f"{path}:{number}: slot {pair[:40]!r} is not key=value")
+                slots[key.strip()] = " ".join(value.strip().casefold().split())
+        rows.append(Row(text, None if intent.lower() in OOD_LABELS else intent, slots,
+                        f"{path.name}:{number}"))
+        if len(rows) > MAX_ROWS:
+            raise DataFileError(f"{path}: more than {MAX_ROWS} rows")
+    return rows
+
+
+def score(parser, rows: Sequence[Row], keep_errors: int = 0) -> dict:
+    """Accuracy, out-of-domain accepts and time per sentence of ``parser`` on ``rows``."""
+    in_domain = [r for r in rows if r.intent is not None]
+    ood = [r for r in rows if r.intent is None]
+    right = intent_right = accepted = harmful = 0
+    millis = []
+    errors = []
+    for row in rows:
+        t0 = time.perf_counter()
+        intent = parser.parse(row.text)
+        millis.append((time.perf_counter() - t0) * 1000.0)
+        if row.intent is None:
+            if intent is not None:
+                accepted += 1
+                harmful += intent.name in HARMFUL
+                if len(errors) < keep_errors:
+                    errors.append({"row": row.source, "text": row.text, "expected": "ood",
+                                   "got": intent.to_dict()})
+            continue
+        got = (intent.name, dict(intent.slots)) if intent is not None else None
+        intent_right += got is not None and got[0] == row.intent
+        if got == (row.intent, row.slots):
+            right += 1
+        elif len(errors) < keep_errors:
+            errors.append({"row": row.source, "text": row.text,
+                           "expected": {"name": row.intent, "slots": row.slots},
+                           "got": intent.to_dict() if intent is not None else None})
+    report = {
+        "sentences": len(rows), "in_domain": len(in_domain), "out_of_domain": len(ood),
+        "intent_slot_accuracy": round(right / len(in_domain), 4) if in_domain else None,
+        "intent_accuracy": round(intent_right / len(in_domain), 4) if in_domain else None,
+        "ood_false_accepts": accepted, "ood_harmful_readings": harmful,
+        "ms_per_sentence": round(statistics.fmean(millis), 3) if millis else None,
+        "ms_p95": round(sorted(millis)[int(0.95 * (len(millis) - 1))], 3) if millis else None,
+    }
+    if keep_errors:
+        report["errors"] = errors
+    return report
+
+
+def run_nlu_bench(heldout: str | Path | None = None, nlp: str = "auto",
+                  keep_errors: int = 0) -> dict:
+    from kille_voice.nlu.parse import IntentParser
+    from kille_voice.nlu.templates import default_paraphrases_path
+
+    folder = Path(heldout) if heldout is not None else default_heldout_dir()
+    if folder.is_file():
+        files = [folder]
+    else:
+        files = sorted(folder.glob("*.tsv")) if folder.is_dir() else []
+    if not files:
+        raise DataFileError(f"{folder}: no held-out TSV files (text<TAB>intent<TAB>slots)")
+    parser = IntentParser(nlp=nlp)
+    started = time.perf_counter()
+    parser.parse("this is a kettle and more")           # trains the model, loads spaCy
+    warm_up = time.perf_counter() - started
+    by_author = {f.stem: score(parser, read_rows(f), keep_errors) for f in files}
+    everything = [row for f in files for row in read_rows(f)]
+    overall = score(parser, everything)
+    templates = parser.templates
+    return {
+        "heldout": str(folder), "backend": parser.backend,
+        "trained_on": {
+            "grammar": parser.grammar.path,
+            "grammar_templates": sum(t.source == "grammar" for t in templates),
+            "paraphrases": str(default_paraphrases_path()),
+            "paraphrase_templates": sum(t.source == "paraphrases" for t in templates),
+            "classifier_samples": parser.classifier.samples,
+        },
+        "tuned_on": str(default_dev_file()),
+        "scored_on": [str(f) for f in files],
+        "warm_up_seconds": round(warm_up, 2),
+        "authors": by_author, "overall": overall,
+        "goals": {"intent_slot_accuracy": ">= 0.85", "ood_harmful_readings": "0",
+                  "ms_per_sentence": "< 5"},
+    }
+
+
+def format_report(report: dict) -> str:
+    lines = [f"Intent parser ({report['backend']}) on {report['heldout']}",
+             f"  trained on {report['trained_on']['grammar']} "
+             f"({report['trained_on']['grammar_templates']} templates) and "
+             f"{report['trained_on']['paraphrases']} "
+             f"({report['trained_on']['paraphrase_templates']} templates); "
+             f"tuned on {report['tuned_on']}; warm-up {report['warm_up_seconds']} s",
+             f"  {'split':12s} {'rows':>5s} {'intent+slots':>13s} {'intent':>7s} "
+             f"{'ood':>4s} {'ood accepted':>13s} {'harmful':>8s} {'ms/sent':>8s}"]
+
+    def row(name: str, r: dict) -> str:
+        acc = "-" if r["intent_slot_accuracy"] is None else f"{100 * r['intent_slot_accuracy']:.1f}%"
+        ia = "-" if r["intent_accuracy"] is None else f"{100 * r['intent_accuracy']:.1f}%"
+        return (f"  {name:12s} {r['sentences']:5d} {acc:>13s} {ia:>7s} {r['out_of_domain']:4d} "
+                f"{r['ood_false_accepts']:13d} {r['ood_harmful_readings']:8d} "
+                f"{r['ms_per_sentence']:8.2f}")
+
+    for name, r in report["authors"].items():
+        lines.append(row(name, r))
+    lines.append(row("overall", report["overall"]))
+    lines.append("  goals: intent+slots >= 85%, 0 harmful out-of-domain readings, < 5 ms a sentence")
+    return "\n".join(lines)

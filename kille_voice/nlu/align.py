@@ -1,0 +1,159 @@
+"""Fitting a sentence to a template: which words fill which slot, and at what cost.
+
+A word-level edit distance in which a slot marker of the template takes a run of the
+sentence's words. Fixed words cost nothing when they match, one unit when they are
+missing, extra or replaced (politeness words such as "please" and "kindly" less); a slot
+costs nothing, except that a {relation} slot must be one known relation (collapsed into a
+single token beforehand) or a phrase that starts with a preposition (a relation not taught
+yet), and no other slot may swallow a known relation. The cheapest way through gives the
+slot spans; cost over the template's fixed words says how loosely the sentence fits.
+
+This is the slot half of hassil's fuzzy matching (templates with slot runs, closest
+template wins); the intent half is the classifier in ``model.py``. Tried and dropped:
+taking a name from the noun chunk nearest the end of the sentence (wrong for "forget the
+cup on the table please" and for every two-name intent).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from kille_voice.nlu.names import PHRASE_ENDS
+from kille_voice.nlu.templates import MARKERS
+
+RELATION_MARK = "\x00"                # prefix of a token that stands for a known relation
+MAX_SLOT_WORDS = 8
+MAX_NEW_RELATION_WORDS = 5
+SUBSTITUTE = 1.0
+MISSING = 1.0
+EXTRA = 1.0
+# Words a tutor adds to any command without changing it: cheap to skip.
+POLITE = frozenset("please kindly just now actually really so okay ok well then maybe um uh "
+                   "erm hmm oh hey again".split())
+EXTRA_POLITE = 0.3
+NEW_RELATION = 0.5                    # a relation not taught yet is a weaker reading
+# A known relation left out of the reading is a phrase ignored, not one word: "the apple
+# and the banana are near each other" is not a merge.
+SKIPPED_RELATION = 2.0
+PREPOSITIONS = frozenset(
+    "above below under over on in inside into onto at beside behind near next between "
+    "underneath beneath outside around against across left right far close to before "
+    "after among along amid beyond upon within atop by".split())
+_INF = float("inf")
+
+
+@dataclass(frozen=True)
+class Fit:
+    cost: float                       # missing, extra and replaced words, and command
+                                      # words inside slots
+    spans: dict                       # slot name -> (start, end) word indices
+    fixed_words: int
+
+    @property
+    def looseness(self) -> float:
+        """Cost per fixed word of the template (0 = the sentence is the template)."""
+        return self.cost / (self.fixed_words + 1)
+
+
+# A word that the commands themselves use ("forget", "you", "is") is unlikely to be part of
+# a name, so a slot that takes one pays a little: "would you kindly forget the kettle" fits
+# "forget {object}" with the kettle as the name, not with "you kindly forget the kettle".
+COMMAND_WORD_IN_SLOT = 1.0
+
+
+def _slot_cost(marker: str, words: list[str], start: int, end: int,
+               command_words: frozenset[str]) -> float:
+    has_relation = any(w.startswith(RELATION_MARK) for w in words[start:end])
+    if marker == "{relation}":
+        if end - start == 1 and has_relation:
+            return 0.0
+        if (not has_relation and end - start <= MAX_NEW_RELATION_WORDS
+                and words[start] in PREPOSITIONS):
+            return NEW_RELATION
+        return _INF
+    if has_relation:
+        return _INF
+    if marker == "{any}":
+        return 0.001 * (end - start)
+    penalty = 0.0
+    for k in range(start, end):
+        word = words[k]
+        if k > start and word in PHRASE_ENDS:
+            break                     # a relative clause or prepositional phrase follows
+        if word in command_words or word in POLITE:
+            penalty += COMMAND_WORD_IN_SLOT
+    return 0.001 * (end - start) + penalty
+
+
+def align(words: list[str], template: tuple[str, ...],
+          command_words: frozenset[str] = frozenset(),
+          slot_cache: dict | None = None) -> Fit | None:
+    """The cheapest fit of ``words`` to ``template``; None when there is none.
+
+    ``command_words``: words that cost something inside a slot (see COMMAND_WORD_IN_SLOT).
+    ``slot_cache``: a dict kept across the templates tried on one sentence (with the same
+    command words), so each slot cost is worked out once.
+    """
+    n, m = len(words), len(template)
+    cost = [[_INF] * (m + 1) for _ in range(n + 1)]
+    edits = [[0.0] * (m + 1) for _ in range(n + 1)]
+    back: list[list[tuple[int, int] | None]] = [[None] * (m + 1) for _ in range(n + 1)]
+    cost[0][0] = 0.0
+    for i in range(n + 1):
+        row, edit_row = cost[i], edits[i]
+        for j in range(m + 1):
+            if i == 0 and j == 0:
+                continue
+            best, step, best_edit = _INF, None, 0.0
+            if j > 0:
+                token = template[j - 1]
+                if token in MARKERS:
+                    for size in range(1, min(MAX_SLOT_WORDS, i) + 1):
+                        before = cost[i - size][j - 1]
+                        if before == _INF:
+                            continue
+                        key = (token, i - size, i)
+                        extra = slot_cache.get(key) if slot_cache is not None else None
+                        if extra is None:
+                            extra = _slot_cost(token, words, i - size, i, command_words)
+                            if slot_cache is not None:
+                                slot_cache[key] = extra
+                        c = before + extra
+                        if c < best:
+                            best, step = c, (i - size, j - 1)
+                            best_edit = edits[i - size][j - 1] + extra
+                else:
+                    if i > 0:
+                        e = 0.0 if words[i - 1] == token else (
+                            SKIPPED_RELATION if words[i - 1].startswith(RELATION_MARK)
+                            else SUBSTITUTE)
+                        c = cost[i - 1][j - 1] + e
+                        if c < best:
+                            best, step, best_edit = c, (i - 1, j - 1), edits[i - 1][j - 1] + e
+                    c = row[j - 1] + MISSING
+                    if c < best:
+                        best, step, best_edit = c, (i, j - 1), edit_row[j - 1] + MISSING
+            if i > 0:
+                e = (EXTRA_POLITE if words[i - 1] in POLITE else SKIPPED_RELATION
+                     if words[i - 1].startswith(RELATION_MARK) else EXTRA)
+                c = cost[i - 1][j] + e
+                if c < best:
+                    best, step, best_edit = c, (i - 1, j), edits[i - 1][j] + e
+            row[j] = best
+            edit_row[j] = best_edit
+            back[i][j] = step
+    if cost[n][m] == _INF:
+        return None
+    spans: dict[str, tuple[int, int]] = {}
+    i, j = n, m
+    while (i, j) != (0, 0):
+        step = back[i][j]
+        if step is None:
+            return None
+        pi, pj = step
+        if pj == j - 1 and template[j - 1] in MARKERS:
+            # Walking backwards: a slot named twice keeps its first place in the sentence.
+            spans[template[j - 1][1:-1]] = (pi, i)
+        i, j = pi, pj
+    fixed = sum(1 for t in template if t not in MARKERS)
+    return Fit(edits[n][m], spans, fixed)
