@@ -121,6 +121,7 @@ def test_typed_camera_commands_drive_the_scene_and_are_never_said_to_the_agent(t
         assert sorted(o.name for o in store.objects()) == ["book", "cup"]
         cup = store.samples("cup")[0]
         assert cup.view["regions"] == 1 and abs(cup.view["centroid_mm"][0]) < 60   # alone
+    assert not (tmp_path / "k.sqlite3.run.lock").exists()      # a clean exit leaves no lock
     events = [json.loads(t) for _, t in session.hub.events_since(0)]
     scenes = [e["payload"] for e in events if e["type"] == "scene"]
     assert scenes[0]["drivable"] and "cup" in scenes[0]["catalogue"]

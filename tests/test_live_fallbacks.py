@@ -143,6 +143,8 @@ def test_a_terminal_never_turns_into_the_demo(tmp_path):
         runner.join(timeout=30)
         assert not runner.is_alive() and result["rc"] == 0
         assert "demo" not in out.getvalue()
+        # Nothing was taught: the database this run created is gone again, as is its lock.
+        assert list(tmp_path.iterdir()) == []
     finally:
         session.stop.set()
         os.close(master)
