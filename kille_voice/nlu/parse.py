@@ -34,6 +34,7 @@ from typing import Any, Iterable, Sequence
 from kille_voice.asr.grammar import Grammar, clean_name, normalize_words
 from kille_voice.errors import ModelError
 from kille_voice.messages import Intent
+from kille_voice.names import has_bad_characters
 from kille_voice.nlu import names
 from kille_voice.nlu.align import PREPOSITIONS, RELATION_MARK, Fit, align
 from kille_voice.nlu.templates import (MARKERS, OOD, Template, grammar_templates,
@@ -46,6 +47,7 @@ PARAPHRASE_CONFIDENCE = 0.95
 MAX_FREE_CONFIDENCE = 0.94
 # No command is longer; longer text is not parsed (and cannot slow the agent down).
 MAX_FREE_WORDS = 40
+MAX_TEXT_CHARS = 40 * 32     # MAX_FREE_WORDS words of a generous 32 characters each
 # Intents whose reading changes what the agent knows: they need a close fit.
 CHANGING = frozenset({"learn", "relabel", "forget", "merge", "rename"})
 
@@ -185,7 +187,13 @@ class IntentParser:
                 known_relations: Iterable[str] = ()) -> Reading:
         """``parse`` with its reasons: how it was read, the intent probabilities, the
         template it fitted and how loosely."""
-        words = normalize_words(text) if isinstance(text, str) else []
+        # Bounded before any tokenizer sees it (spaCy refuses 1M characters with E088), and
+        # text with controls, bidi or zero-width characters is not understood: "this is a
+        # bo\x07ok" must not learn "bo" (kille_voice.names is the one place that decides).
+        if not isinstance(text, str) or len(text) > MAX_TEXT_CHARS \
+                or has_bad_characters(text):
+            return Reading(None, "none")
+        words = normalize_words(text)
         if not words or len(words) > MAX_FREE_WORDS:
             return Reading(None, "none")
         objects = _clean_names(known_objects)
