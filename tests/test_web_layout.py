@@ -5,6 +5,7 @@ the rendered camera's buttons driving the scene through POST /say."""
 
 from __future__ import annotations
 
+import io
 import json
 import os
 import shutil
@@ -201,3 +202,53 @@ def test_camera_buttons_post_camera_commands_to_say(tmp_path):
         finally:
             driver.quit()
     assert json.loads(json.dumps(hub.snapshot()["scene"]))["drivable"] is False
+
+
+def test_page_buttons_drive_the_rendered_camera_of_a_running_agent(tmp_path):
+    """End to end: a button on the page, POST /say, the run loop, the scene, the next frame's
+    labels on the page, and the agent never hearing the command."""
+    import threading
+
+    from selenium.webdriver.common.by import By
+    from selenium.webdriver.support.ui import Select, WebDriverWait
+
+    from kille_voice.live import LiveSession, RunSettings
+
+    read_end, write_end = os.pipe()
+    stdin, typed = os.fdopen(read_end, "r"), os.fdopen(write_end, "w")
+    out = io.StringIO()
+    session = LiveSession(RunSettings(camera="synthetic", db=tmp_path / "k.sqlite3", port=0,
+                                      demo="never", speech=False), stdin=stdin, out=out)
+    result = {}
+    runner = threading.Thread(target=lambda: result.setdefault("rc", session.run()))
+    runner.start()
+    driver = None
+    try:
+        deadline = time.monotonic() + 60
+        while session.web_url is None or session.camera is None or not session.camera.frames:
+            assert time.monotonic() < deadline, "the live agent did not start"
+            time.sleep(0.1)
+        driver = _chrome()
+        driver.get(session.web_url)
+        wait = WebDriverWait(driver, 30)
+        wait.until(lambda d: d.find_element(By.ID, "scene").is_displayed())
+        wait.until(lambda d: len(d.find_elements(By.CSS_SELECTOR, "#labels li")) == 1)
+        Select(driver.find_element(By.ID, "catalogue")).select_by_visible_text("cup")
+        driver.find_element(By.CSS_SELECTOR, '#scene [data-command="put"]').click()
+        wait.until(lambda d: "Put the cup in view" in d.find_element(By.ID, "transcript").text)
+        wait.until(lambda d: len(d.find_elements(By.CSS_SELECTOR, "#labels li")) == 2)
+        wait.until(lambda d: [r.text for r in d.find_elements(By.CSS_SELECTOR, "#inview strong")]
+                   == ["cup", "book"])
+        typed.write("goodbye\n")
+        typed.flush()
+        runner.join(timeout=30)
+        assert result.get("rc") == 0
+    finally:
+        if driver is not None:
+            driver.quit()
+        session.stop.set()
+        typed.close()
+        runner.join(timeout=30)
+    assert sorted(o.name for o in session.scene.objects) == ["book", "cup"]
+    said = [t.utterance.text for t in session.agent.history if hasattr(t, "utterance")]
+    assert said == ["goodbye"]
