@@ -31,6 +31,12 @@ SCENES: dict[str, list[SceneObject]] = {
     "book_bottle": [SceneObject("book", LEFT), SceneObject("bottle", RIGHT)],
     "book_box": [SceneObject("book", LEFT), SceneObject("box", RIGHT)],
     "cup_book": [SceneObject("cup", LEFT), SceneObject("book", RIGHT)],
+    "cup": [SceneObject("cup", (0.0, 0.0, 850.0))],
+    "kettle": [SceneObject("kettle", (0.0, 0.0, 850.0))],
+    "kettle_book": [SceneObject("kettle", LEFT), SceneObject("book", RIGHT)],
+    "cup_book_bottle": [SceneObject("cup", (-220.0, 0.0, 850.0)),
+                        SceneObject("book", (0.0, 0.0, 850.0)),
+                        SceneObject("bottle", (220.0, 0.0, 850.0))],
     "empty": [],
 }
 

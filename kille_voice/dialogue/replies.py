@@ -56,7 +56,7 @@ REPLIES: dict[str, str] = {
     "position_others": "one of the others",
     "scene_known": "{side} is {a_name}",
     "scene_unknown": "I don't know {side}",
-    "scene_looks_like": "{side} looks like {a_kind}, but I don't know it",
+    "scene_looks_like": "{side} is new to me but looks like {a_kind}",
     # help (issue 15)
     "help_examples": "You can say for example {examples}.",
     "help_empty": "Show me an object and say for example 'this is a book'. "

@@ -1,0 +1,144 @@
+"""Issue 12's lessons, checked on what the agent ends up knowing, not on its replies alone.
+
+Each scripted lesson in tests/scripts/ runs through the real ``chat --script`` command on
+rendered scenes (real segmentation, SIFT, matcher, SQLite store). Afterwards the store is
+opened and checked: the names and view counts, which view went to which name (the
+history table's ``learned`` events and each sample's stored view), and that every object,
+shown alone, is recognised under its own name.
+"""
+
+from __future__ import annotations
+
+import pytest
+
+from kille_voice.dialogue.scene import StoreRecognizer
+from kille_voice.knowledge.store import KnowledgeStore
+from kille_voice.perception.pipeline import Perceiver
+from test_chat_scripts import chat_json, check, stage  # noqa: F401  (stage is a fixture)
+from test_dialogue_scenes import scene_frame
+
+
+@pytest.fixture(scope="module")
+def perceiver():
+    return Perceiver()
+
+
+def recognised_alone(store: KnowledgeStore, perceiver, scene: str) -> str | None:
+    view = perceiver.perceive(scene_frame(scene))
+    assert len(view.regions) == 1
+    return StoreRecognizer(store).predict(view.features[0]).name
+
+
+def learned_events(store: KnowledgeStore) -> dict[int, str]:
+    """sample id -> the name it was learned under, from the history table."""
+    return {e["payload"]["sample"]: e["payload"]["name"] for e in store.history(1000)
+            if e["kind"] == "learned"}
+
+
+def run_lesson(stage, capsys, monkeypatch, tmp_path, script):
+    db = tmp_path / "k.sqlite3"
+    turns = chat_json(stage, capsys, monkeypatch, script, db)
+    check(turns, script)
+    return db
+
+
+def test_two_objects_in_view_each_name_goes_to_its_own_object(stage, capsys, monkeypatch,
+                                                              tmp_path, perceiver):
+    db = run_lesson(stage, capsys, monkeypatch, tmp_path, "two_objects.txt")
+    with KnowledgeStore(db) as store:
+        assert [(o.name, o.samples) for o in store.objects()] == [("book", 1), ("cup", 1)]
+        (cup,), (book,) = store.samples("cup"), store.samples("book")
+        # The cup stood on the left, the book on the right (camera x, mm).
+        assert cup.view["centroid_mm"][0] < 0 < book.view["centroid_mm"][0]
+        assert learned_events(store)[cup.id] == "cup"
+        assert learned_events(store)[book.id] == "book"
+        assert recognised_alone(store, perceiver, "cup") == "cup"
+        assert recognised_alone(store, perceiver, "book") == "book"
+
+
+def test_left_right_other_and_bigger_pick_the_object_meant(stage, capsys, monkeypatch,
+                                                           tmp_path, perceiver):
+    db = run_lesson(stage, capsys, monkeypatch, tmp_path, "which_one.txt")
+    with KnowledgeStore(db) as store:
+        assert [(o.name, o.samples) for o in store.objects()] == [("book", 1), ("bottle", 1)]
+        (bottle,), (book,) = store.samples("bottle"), store.samples("book")
+        assert bottle.view["centroid_mm"][0] > 0                 # "the one on the right"
+        # "the bigger one" of cup and book, once both were forgotten: the book (right).
+        assert book.view["centroid_mm"][0] > 0 and book.view["regions"] == 2
+        # The "is it really a cup?" that was answered no stored nothing anywhere.
+        assert "cup" not in [e["payload"].get("name") for e in store.history(1000)
+                             if e["kind"] == "learned" and e["payload"]["sample"] > book.id]
+        assert recognised_alone(store, perceiver, "bottle") == "bottle"
+        assert recognised_alone(store, perceiver, "book") == "book"
+
+
+def test_repair_after_unlearning_relearns_the_same_view(stage, capsys, monkeypatch, tmp_path,
+                                                        perceiver):
+    db = run_lesson(stage, capsys, monkeypatch, tmp_path, "repair_unlearn.txt")
+    with KnowledgeStore(db) as store:
+        assert [(o.name, o.samples) for o in store.objects()] == [("book", 1), ("gnome", 1)]
+        (book,), (gnome,) = store.samples("book"), store.samples("gnome")
+        events = store.history(1000)
+        bottle_sample = next(e["payload"]["sample"] for e in events
+                             if e["kind"] == "learned" and e["payload"]["name"] == "bottle")
+        assert {"name": "bottle", "sample": bottle_sample} in [
+            e["payload"] for e in events if e["kind"] == "unlearned"]
+        # The book's sample is the one taught first, untouched; the gnome has the view that
+        # was taken back from "bottle" (the gnome scene), not the book's.
+        assert learned_events(store)[book.id] == "book" and book.id < bottle_sample < gnome.id
+        gnome_view = perceiver.perceive(scene_frame("gnome")).features[0]
+        assert len(gnome.features) == len(gnome_view)
+        assert (gnome.features.descriptors == gnome_view.descriptors).all()
+        assert "bottle" not in store
+        assert recognised_alone(store, perceiver, "book") == "book"
+        assert recognised_alone(store, perceiver, "gnome") == "gnome"
+
+
+def test_no_then_a_typed_name_relabels_the_view_taken_back(stage, capsys, monkeypatch,
+                                                           tmp_path, perceiver):
+    db = run_lesson(stage, capsys, monkeypatch, tmp_path, "repair_deny_typed.txt")
+    with KnowledgeStore(db) as store:
+        assert [(o.name, o.samples) for o in store.objects()] == [("book", 1), ("gnome", 1)]
+        assert recognised_alone(store, perceiver, "book") == "book"
+        assert recognised_alone(store, perceiver, "gnome") == "gnome"
+
+
+def test_no_to_did_you_mean_after_a_typo_asks_for_the_name_again(stage, capsys, monkeypatch,
+                                                                  tmp_path):
+    db = run_lesson(stage, capsys, monkeypatch, tmp_path, "typo_name.txt")
+    with KnowledgeStore(db) as store:
+        assert [(o.name, o.samples) for o in store.objects()] == [("box", 1), ("shoebox", 1)]
+        assert "boox" not in store
+        # The shoebox sample is the view shown when "boox" was typed (scenes/box2).
+        (shoebox,) = store.samples("shoebox")
+        assert shoebox.view["centroid_mm"][0] < 0      # box2 stands at x = -30 mm
+
+
+def test_a_name_whose_last_view_is_unlearned_leaves_every_listing(stage, capsys, monkeypatch,
+                                                                  tmp_path):
+    # "that is not what I said" after the only view of a name that relation samples still
+    # mention: the name is gone from knowledge list, "what do you know" and the grammar.
+    from kille_voice.agent import Agent
+    from kille_voice.cli import main
+
+    db = tmp_path / "k.sqlite3"
+    monkeypatch.chdir(stage)
+    with Agent.open(db, engine_kind=None) as agent:
+        for scene, name in (("book", "book"), ("kettle", "kettle")):
+            agent.show(scene_frame(scene))
+            agent.handle_text(f"this is a {name}")
+        assert "kettle" in agent.grammar().objects          # a taught name is in the grammar
+        agent.show(scene_frame("kettle_book"))
+        assert agent.handle_text("the kettle is to the left of the book")[0].act.value == \
+            "relation_learned"
+        # The kettle's only view is the last thing learned: take it back.
+        assert agent.handle_text("that is not what I said")[0].act.value == "unlearned"
+        assert [o.name for o in agent.store.objects()] == ["book"]
+        assert len(agent.store.relation_samples()) == 1      # the relation sample stays
+        assert agent.handle_text("what do you know")[0].text == (
+            "I know book (1 view), and the relations 'to the left of' (1 sample).")
+        assert "kettle" not in agent.grammar().objects
+    capsys.readouterr()
+    assert main(["knowledge", "list", "--db", str(db)]) == 0
+    listing = capsys.readouterr().out
+    assert "book" in listing and "kettle" not in listing
