@@ -34,8 +34,9 @@ sessions of people reading the page.
 
 Idle CPU: with the rendered camera, the camera thread renders and perceives only while the
 scene changes (and ``SETTLE_FRAMES`` more, to fill the recognition window), then sleeps on
-the scene's condition variable; an idle ``run`` measured 21% of a core before, see
-``tests/test_live_idle.py`` for the mechanism and the report for the figure after.
+the scene's condition variable. An idle ``run --camera synthetic`` used 21% of one core
+before and 0.2% after (20 s of /proc/PID/stat, 2-core machine; the mechanism is tested in
+tests/test_live_camera.py). A Kinect or webcam still streams, since its scene can change.
 """
 
 from __future__ import annotations

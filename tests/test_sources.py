@@ -161,3 +161,19 @@ def test_webcam_source_segments_by_background_on_a_real_video(tmp_path):
     assert len(regions) == 1
     x, y, w, h = regions[0].bbox
     assert abs(x + w / 2 - (320 - 100 * 525 / 850)) < 15 and 120 < h < 160
+
+
+def test_synthetic_source_follows_replaced_objects_and_its_scene_control():
+    from kille_voice.perception.pipeline import Perceiver
+
+    source = SyntheticSource()
+    perceiver = Perceiver()
+    assert len(perceiver.perceive(source.read()).regions) == 1
+    source.objects = [SceneObject("cup", (-150.0, 65.0, 850.0)),
+                      SceneObject("book", (150.0, 0.0, 850.0))]      # the old way: replace
+    assert len(perceiver.perceive(source.read()).regions) == 2
+    version = source.scene.version
+    source.scene.apply(":take cup")                                   # the new way: commands
+    assert source.scene.version == version + 1
+    assert len(perceiver.perceive(source.read()).regions) == 1
+    assert not source.scene.wait_for_change(source.scene.version, timeout=0.05)
