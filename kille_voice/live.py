@@ -656,6 +656,10 @@ class LiveSession:
             try:
                 with opener(spec) as source:
                     if source.read() is not None:
+                        if reasons:
+                            why = "; ".join(reasons)
+                            self.notice(f"{why[:1].upper()}{why[1:]}. So the camera is the "
+                                        f"{spec} ({source.name}).")
                         return spec
                     reasons.append(f"the {spec} sent no picture")
             except KilleError as exc:

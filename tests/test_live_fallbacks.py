@@ -161,3 +161,23 @@ def test_auto_camera_fallback_is_said_in_plain_words(tmp_path):
     if "rendered scene" in text:                   # this machine has neither device
         assert "type :help" in text and "Error querying" not in text
         assert text.count("\n") == 1
+
+
+def test_auto_camera_says_why_it_is_the_webcam(tmp_path):
+    """Kinect missing, webcam there: the session uses the webcam and says why."""
+    from kille_voice.sources.synthetic import SyntheticSource
+
+    def opener(spec):
+        if spec == "kinect":
+            raise KilleError("no Kinect found: freenect sees no device.")
+        source = SyntheticSource()
+        source.name = "webcam:0"
+        return source
+
+    out = io.StringIO()
+    session = LiveSession(RunSettings(db=tmp_path / "k.sqlite3", web=False, demo="never",
+                                      speech=False), stdin=io.StringIO(""), out=out,
+                          open_source=opener)
+    assert session._choose_camera() == "webcam"
+    assert out.getvalue() == "[No Kinect found: freenect sees no device. So the camera is " \
+                             "the webcam (webcam:0).]\n"
