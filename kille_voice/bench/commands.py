@@ -39,6 +39,17 @@ def register(groups) -> None:
     n.add_argument("--json", action="store_true", help="print JSON")
     n.set_defaults(func=_nlu)
 
+    p = groups.bench.add_parser(
+        "hostile", help="the hostile inputs of issue 16 through the command line: "
+                        "refused cleanly? time and peak memory of each",
+        description="Builds each hostile input (poisoned and bomb bundles, huge images and "
+                    "WAVs, deep JSON, 1 MB lines, non-UTF-8 names) in a scratch folder and "
+                    "runs kille-voice on it in its own process.")
+    p.add_argument("--quick", action="store_true",
+                   help="skip the cases that build gigabyte-sized inputs")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.set_defaults(func=_hostile)
+
 
 def _nlu(args) -> int:
     from kille_voice.bench.nlu import format_report, run_nlu_bench
@@ -46,6 +57,22 @@ def _nlu(args) -> int:
     report = run_nlu_bench(args.heldout, nlp=args.nlp, keep_errors=args.errors)
     print(json.dumps(report, indent=1) if args.json else format_report(report))
     return 0
+
+
+def _hostile(args) -> int:
+    import tempfile
+    from pathlib import Path
+
+    from kille_voice.bench.hostile import format_report, run_all
+
+    def progress(outcome) -> None:
+        if not args.json:
+            print(f"  {outcome.name}: rc {outcome.rc}, {outcome.seconds:.1f} s", file=sys.stderr)
+
+    with tempfile.TemporaryDirectory(prefix="kille-hostile-") as tmp:
+        report = run_all(Path(tmp), quick=args.quick, progress=progress)
+    print(json.dumps(report, indent=2) if args.json else format_report(report))
+    return 0 if report["clean"] == report["cases"] else 1
 
 
 def _count(text: str) -> int:
