@@ -241,12 +241,13 @@ class DialoguePolicy(SpatialRequests, Confirmations):
             return int(which[1:]) if int(which[1:]) in candidates else error("too_little_detail")
         if which:
             index = reference.resolve(which, regions, candidates,
-                                      self._scene_names.last_named(regions))
+                                      self._scene_names.last_named(view))
             if index is None:
                 return self._ask_choice(intent, utterance, view, candidates, unclear=True)
             return self._check_region(index, name, intent, utterance, view)
         seen = {s.index: s for s in self._see(view)}
-        called = {i: self._scene_names.name_of(regions[i]) or seen[i].name for i in candidates}
+        called = {i: self._scene_names.name_of(regions[i], view.features[i]) or seen[i].name
+                  for i in candidates}
         same = [i for i in candidates if called[i] == name]
         if len(same) == 1:
             return same[0]
@@ -268,7 +269,7 @@ class DialoguePolicy(SpatialRequests, Confirmations):
         """``index``, unless that region already has another name in this scene: then ask
         (a region is never stored under two names in one scene without asking)."""
         region = view.regions[index]
-        old = self._scene_names.name_of(region)
+        old = self._scene_names.name_of(region, view.features[index])
         if old is None or old == name:
             return index
         order = reference.left_to_right(view.regions)
@@ -276,7 +277,8 @@ class DialoguePolicy(SpatialRequests, Confirmations):
         learn = Intent("learn", {"object": name, "which": f"#{index}"}, 1.0, intent.text)
 
         def relearn() -> SystemTurn:
-            self._scene_names.remember(region, name)   # asked and confirmed: now it is NAME
+            # Asked and confirmed: the region is NAME now.
+            self._scene_names.remember(region.centroid_mm, view.features[index], name)
             return self._act(learn, utterance, view)
 
         return self._ask(relearn, "change_declined",
@@ -291,7 +293,7 @@ class DialoguePolicy(SpatialRequests, Confirmations):
         which = normal_name(intent.slots.get("which"))
         regions = pending.view.regions
         index = reference.resolve(which, regions, pending.candidates,
-                                  self._scene_names.last_named(regions))
+                                  self._scene_names.last_named(pending.view))
         if index is None:
             return self._ask_choice(pending.intent, pending.utterance, pending.view,
                                     pending.candidates, unclear=True)
@@ -393,7 +395,7 @@ class DialoguePolicy(SpatialRequests, Confirmations):
         # object's sample: relabel_last would now find the sample before it.
         self._unlearned = learned
         if "centroid_mm" in learned.view_meta:
-            self._scene_names.forget_centre(learned.view_meta["centroid_mm"])
+            self._scene_names.forget(learned.view_meta["centroid_mm"], learned.features[-1])
         self._recognized = None
         return system_turn(DialogueAct.UNLEARNED, phrase("unlearned"), [ObjectScore(name, 0.0)])
 
@@ -580,7 +582,7 @@ class DialoguePolicy(SpatialRequests, Confirmations):
         self._learned = _Learned(name, ids, tuple(features), meta)
         self._unlearned = None
         if "centroid_mm" in meta:
-            self._scene_names.remember_centre(meta["centroid_mm"], name)
+            self._scene_names.remember(meta["centroid_mm"], features[-1], name)
         self._recognized = None
         self._described = None
         return system_turn(act, phrase(key, name=name), [ObjectScore(name, 1.0)])
@@ -614,6 +616,7 @@ class DialoguePolicy(SpatialRequests, Confirmations):
         self._last_initiative = self._turns
 
     def _forget_state(self, name: str) -> None:
+        self._scene_names.forget_name(name)
         if self._learned is not None and self._learned.name == name:
             self._learned = None
         if self._recognized is not None and self._recognized.name == name:

@@ -100,11 +100,18 @@ def choice_question(regions: Sequence[Any], candidates: Sequence[int]) -> str:
 
 @dataclass
 class SceneNames:
-    """Names given to regions of the current scene, by the regions' centres (mm)."""
+    """Names given to regions of the current scene.
+
+    A region is the one named before when its centre is within ``same_region_mm`` of it
+    AND its SIFT features still look alike (``perception.views.similarity`` at least
+    ``same_object_above``, the threshold ``Presentation`` uses for "the same object"): a
+    different object put down in the same place is not taken for the named one.
+    """
 
     same_region_mm: float = 60.0
+    same_object_above: float = 0.05
     regions: int = 0
-    named: list[tuple[tuple[float, float, float], str]] = field(default_factory=list)
+    named: list[tuple[tuple[float, float, float], Any, str]] = field(default_factory=list)
 
     def follow(self, view) -> None:
         """Start a new scene when the number of regions changes (or nothing is in view)."""
@@ -113,50 +120,50 @@ class SceneNames:
             self.regions = count
             self.named = []
 
-    def name_of(self, region: Any) -> str | None:
-        found = self._find(region)
-        return None if found is None else self.named[found][1]
+    def name_of(self, region: Any, features: Any) -> str | None:
+        found = self._find(_centre(region), features)
+        return None if found is None else self.named[found][2]
 
-    def remember(self, region: Any, name: str) -> None:
-        self.remember_centre(_centre(region), name)
-
-    def remember_centre(self, centre: Sequence[float], name: str) -> None:
+    def remember(self, centre: Sequence[float], features: Any, name: str) -> None:
+        """``name`` for the region at ``centre``; the latest naming goes last ("the other
+        one" is measured from it)."""
         centre = tuple(float(v) for v in centre)
-        found = self._find_centre(centre)
-        entry = (centre, name)
-        if found is None:
-            self.named.append(entry)
-        else:
-            self.named[found] = entry
-            # The latest naming is last: "the other one" is measured from it.
-            self.named.append(self.named.pop(found))
+        found = self._find(centre, features)
+        if found is not None:
+            del self.named[found]
+        self.named.append((centre, features, name))
 
-    def forget_name(self, name: str) -> None:
-        self.named = [(c, n) for c, n in self.named if n != name]
-
-    def last_named(self, regions: Sequence[Any]) -> int | None:
-        """Index in ``regions`` of the region named most recently in this scene."""
-        if not self.named:
-            return None
-        centre = self.named[-1][0]
-        for i, region in enumerate(regions):
-            if _distance(_centre(region), centre) <= self.same_region_mm:
-                return i
-        return None
-
-    def forget_centre(self, centre: Sequence[float]) -> None:
-        found = self._find_centre(tuple(float(v) for v in centre))
+    def forget(self, centre: Sequence[float], features: Any) -> None:
+        found = self._find(tuple(float(v) for v in centre), features)
         if found is not None:
             del self.named[found]
 
-    def _find(self, region: Any) -> int | None:
-        return self._find_centre(_centre(region))
+    def forget_name(self, name: str) -> None:
+        """A name forgotten, merged or renamed: its regions are unnamed again."""
+        self.named = [entry for entry in self.named if entry[2] != name]
 
-    def _find_centre(self, centre: tuple[float, float, float]) -> int | None:
-        for k, (c, _) in enumerate(self.named):
-            if _distance(centre, c) <= self.same_region_mm:
+    def last_named(self, view) -> int | None:
+        """Index in ``view`` of the region named most recently in this scene."""
+        if not self.named:
+            return None
+        centre, features, _ = self.named[-1]
+        for i, (region, seen) in enumerate(zip(view.regions, view.features)):
+            if self._same(centre, features, _centre(region), seen):
+                return i
+        return None
+
+    def _find(self, centre, features) -> int | None:
+        for k, (c, f, _) in enumerate(self.named):
+            if self._same(c, f, centre, features):
                 return k
         return None
+
+    def _same(self, centre_a, features_a, centre_b, features_b) -> bool:
+        from kille_voice.perception.views import similarity
+
+        if _distance(centre_a, centre_b) > self.same_region_mm:
+            return False
+        return similarity(features_a, features_b) >= self.same_object_above
 
 
 def _centre(region: Any) -> tuple[float, float, float]:
