@@ -25,6 +25,7 @@ COMMAND_MODULES = (
     "kille_voice.eval.commands",         # eval objects, eval report
     "kille_voice.agent_commands",        # run, bench turn
     "kille_voice.bench.commands",        # bench soak
+    "kille_voice.config_commands",       # config show
 )
 
 
@@ -61,7 +62,8 @@ def _not_text(argv: list[str]) -> int | None:
     so such an argument is refused up front rather than wherever it first breaks.
     """
     for i, arg in enumerate(argv):
-        if any("\ud800" <= ch <= "\udfff" for ch in arg):
+        # A NUL cannot come from a shell (argv are C strings) but can from a caller of main().
+        if "\x00" in arg or any("\ud800" <= ch <= "\udfff" for ch in arg):
             return i
     return None
 
@@ -73,7 +75,8 @@ def main(argv: list[str] | None = None) -> int:
     bad = _not_text(argv)
     if bad is not None:
         print(f"kille-voice: argument {bad + 1} ({terminal_text(argv[bad])[:80]}) is not valid "
-              "UTF-8 text; names and paths must be UTF-8.", file=sys.stderr)
+              "UTF-8 text; names and paths must be UTF-8 without NUL characters.",
+              file=sys.stderr)
         return 2
     parser = build_parser()
     args = parser.parse_args(argv)

@@ -302,6 +302,8 @@ def frame_prefixes(path: str | Path, most: int = MAX_FRAMES) -> list[Path]:
                              "directory of frames).")
     except OSError as exc:
         raise FrameError(f"there is no frame at {shown} ({exc.strerror}).") from None
+    except ValueError:              # "embedded null byte": no file can have that name
+        raise FrameError(f"there is no frame at {shown} (a path cannot hold a NUL).") from None
     return [prefix]
 
 

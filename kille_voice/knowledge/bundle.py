@@ -201,6 +201,8 @@ def _read_limited(path: Path, limits: ImportLimits) -> bytes | bytearray:
         # gzip raises BadGzipFile (an OSError) or EOFError for a truncated stream.
         reason = "it is truncated" if isinstance(exc, EOFError) else "it cannot be read"
         raise StoreError(f"{path} is not a kille-voice export ({reason}).") from None
+    except ValueError:              # "embedded null byte" in the path
+        raise StoreError(f"There is no export file {path} (a file name cannot hold a NUL).") from None
 
 
 def _too_big(path: Path, limits: ImportLimits):
@@ -397,6 +399,9 @@ def _check_destination(path: Path, overwrite: bool) -> None:
     except OSError as exc:
         raise StoreError(f"Cannot write the export {terminal_text(path)[:200]} "
                          f"({exc.strerror}).") from None
+    except ValueError:              # "embedded null byte"
+        raise StoreError(f"Cannot write the export {terminal_text(path)[:200]} "
+                         "(a file name cannot hold a NUL).") from None
 
 
 def _write_atomically(path: Path, data: bytes, overwrite: bool = False) -> None:
