@@ -15,6 +15,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 
 from kille_voice import config
+from kille_voice.asr.display import as_shown
 from kille_voice.audio.wavio import TARGET_RATE, is_silent, periodic_seconds
 from kille_voice.errors import AudioError, ModelError
 from kille_voice.messages import Utterance
@@ -129,12 +130,14 @@ class EngineBase:
         self._streaming = False
         pcm = np.concatenate(self._buffer) if self._buffer else np.zeros(0, np.int16)
         self._buffer = []
-        return self._stream_finish(pcm)
+        return as_shown(self._stream_finish(pcm))
 
     def transcribe(self, pcm16k: np.ndarray) -> Utterance:
         pcm = as_pcm16(pcm16k)
         gated = self.gate(pcm)
-        return gated if gated is not None else self._decode(pcm)
+        # Shown and logged with the article the next word needs; the raw hypothesis is
+        # kept in raw_text (asr/display.py).
+        return gated if gated is not None else as_shown(self._decode(pcm))
 
     def gate(self, pcm: np.ndarray) -> Utterance | None:
         """The rejection of audio with nothing to recognise, before any decoding: silence,
