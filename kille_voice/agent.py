@@ -272,10 +272,29 @@ class Agent:
                 end.update(intent=intent.name if intent else None,
                            slots=dict(intent.slots) if intent else {})
         self.history.append(UserTurn(utterance, intent))
-        suggestion = self._suggestion(utterance) if intent is None else None
+        suggestion = self._suggestion(utterance) if self._may_be_typo(utterance, intent) else None
         return self._reply([self.policy.respond(intent, utterance, self.view,
                                                 presentation=self.presentation.views,
                                                 rejection=rejection, suggestion=suggestion)])
+
+    def _may_be_typo(self, utterance: Utterance, intent: Intent | None) -> bool:
+        """Worth looking for the sentence typed text was meant to be: nothing was read, or
+        a loose reading whose words outside its names are not words of the grammar
+        ("thsi is a bok" reads as learning "bok", but "thsi" is no command word). A typo
+        inside the name alone ("this is a boox") is the name check's ("Did you mean box?"),
+        and a new name in a well-typed sentence ("it is called a kettle") is no typo."""
+        if utterance.engine != "typed" or not utterance.text.strip():
+            return False
+        if intent is None:
+            return True
+        if intent.confidence >= 1.0:
+            return False
+        from kille_voice.asr.grammar import normalize_words
+
+        named = {w for value in intent.slots.values() for w in str(value).split()}
+        vocabulary = self.grammar().vocabulary()
+        return any(w not in vocabulary and w not in named
+                   for w in normalize_words(utterance.text))
 
     def _suggestion(self, utterance: Utterance) -> tuple[str, Intent] | None:
         """The grammar sentence nearest typed text the parser could not read, with its

@@ -131,6 +131,26 @@ def test_a_typo_sentence_gets_did_you_mean_and_yes_acts_on_the_suggestion(tmp_pa
         assert [(o.name, o.samples) for o in store.objects()] == [("book", 1)]
 
 
+@pytest.mark.parametrize("typed,meant,act", [
+    ("thsi is a bok", "this is a book", Act.LEARNED),
+    ("what do you knwo", "what do you know", Act.KNOWLEDGE)])
+def test_a_typed_typo_is_offered_the_sentence_it_was_meant_to_be(agent, typed, meant, act):
+    # Through the agent's real parser and nlu.suggest: the loose reading ("learn bok") is
+    # not acted on, and the store changes only after the yes.
+    agent.show(scene_frame("book"))
+    assert reply(agent, typed) == (Act.CLARIFY, f"Did you mean '{meant}'?")
+    assert names(agent) == []
+    assert reply(agent, "yes")[0] is act
+    assert "bok" not in agent.store
+    if act is Act.LEARNED:
+        assert names(agent) == [("book", 1)]
+
+
+def test_a_new_name_in_a_well_typed_sentence_is_no_typo(agent):
+    agent.show(scene_frame("kettle"))
+    assert reply(agent, "it is called a kettle") == (Act.LEARNED, "Ok, I learned kettle.")
+
+
 def test_an_unsure_reading_that_changes_knowledge_is_confirmed(agent):
     agent.show(scene_frame("book"))
     agent.handle_text("this is a book")

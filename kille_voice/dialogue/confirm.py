@@ -109,13 +109,13 @@ class Confirmations:
     def _question_first(self, intent: Intent | None, utterance: Utterance, view,
                         suggestion: tuple[str, Intent] | None) -> SystemTurn | None:
         """A question to ask before acting on this turn, or None to act on it now."""
+        if suggestion is not None and utterance.text.strip():
+            # Typed text that reads as nothing, or only loosely: "thsi is a bok".
+            sentence, suggested = suggestion
+            return self._ask(lambda: self._decide(suggested, typed_name_utterance(sentence),
+                                                  view),
+                             "not_understood", phrase("confirm_similar", known=f"'{sentence}'"))
         if intent is None:
-            if suggestion is not None and utterance.text.strip():
-                sentence, suggested = suggestion
-                return self._ask(lambda: self._decide(suggested, typed_name_utterance(sentence),
-                                                      view),
-                                 "not_understood",
-                                 phrase("confirm_similar", known=f"'{sentence}'"))
             return None
         if utterance.unsure:
             said = utterance.text or intent.text
