@@ -7,16 +7,22 @@ thesis's evaluation mode used 10).
 
 from __future__ import annotations
 
+import logging
+import threading
 from collections import defaultdict
-from dataclasses import dataclass
-from typing import Sequence
+from dataclasses import dataclass, field
+from typing import Hashable, Iterable, Sequence
 
 import cv2
 import numpy as np
 
 from kille_voice.messages import Features, ObjectScore, Recognition
 
+FLANN_LINEAR = 0
 FLANN_KDTREE = 1
+SIFT_WIDTH = 128
+
+log = logging.getLogger(__name__)
 
 
 def harmonic_score(good: int, model_size: int, perceived_size: int) -> float:
@@ -146,8 +152,20 @@ class MatcherSettings:
     calibration_samples: int = 24
     calibration_margin: float = 1.5
     unknown_ceiling: float = 0.12
+    # Learning without a refit: new samples go to a small exact (FLANN linear) segment
+    # beside the kd-tree index; once it holds this many descriptors (about 40 views) the
+    # kd-trees are rebuilt over everything, in a background thread. Searching 8192 rows
+    # exactly costs about 5 ms for a 200-keypoint view, a sixth of the frame budget.
+    recent_rows: int = 8192
+    # True: the main index is searched exactly too (FLANN linear), so any sequence of
+    # add/remove gives exactly what a full refit gives; used to test that bookkeeping.
+    exact: bool = False
+    # False: rebuilds run in the calling thread (deterministic; for tests and benches).
+    background_rebuild: bool = True
 
     def __post_init__(self) -> None:
+        if self.recent_rows < 1:
+            raise ValueError("recent_rows must be at least 1")
         if not 0 < self.ratio < 1:
             raise ValueError("ratio must be between 0 and 1")
         if self.neighbours < 2 or self.trees < 1 or self.checks < 1:
@@ -164,85 +182,430 @@ class MatcherSettings:
             raise ValueError("calibration_samples must be >= 0 and calibration_margin >= 1")
 
 
+def sample_problem(features) -> str | None:
+    """Why the matcher cannot use a sample (None when it can).
+
+    A sample that reached the store from a bundle or an older version may carry arrays
+    the matcher cannot search (issue 16: 64-wide descriptors stopped every recognition);
+    the matcher leaves such a sample out and reports it instead of failing.
+    """
+    try:
+        descriptors = np.asarray(features.descriptors)
+        points = np.asarray(features.points)
+    except (AttributeError, TypeError, ValueError):
+        return "it is not a set of features"
+    if descriptors.ndim != 2:
+        return f"its descriptors are a {descriptors.ndim}-D array, not a table"
+    if descriptors.shape[1] != SIFT_WIDTH:
+        return f"its descriptors are {descriptors.shape[1]} wide, SIFT's are {SIFT_WIDTH}"
+    if descriptors.dtype.kind not in "fiu":
+        return f"its descriptors are {descriptors.dtype}, not numbers"
+    if points.ndim != 2 or points.shape != (len(descriptors), 2):
+        return (f"it has {len(points)} keypoint positions for {len(descriptors)} descriptors")
+    if points.dtype.kind not in "fiu":
+        return f"its keypoint positions are {points.dtype}, not numbers"
+    if not (np.isfinite(descriptors).all() and np.isfinite(points).all()):
+        return "it holds values that are not finite"
+    return None
+
+
+class _Segment:
+    """One FLANN index over the descriptors of some samples, with each row's sample."""
+
+    def __init__(self, slots: Sequence[int], descriptors: Sequence[np.ndarray], algorithm: int,
+                 trees: int):
+        sizes = np.array([len(d) for d in descriptors], np.int64)
+        self.slots = np.asarray(slots, np.int64)
+        self.rows = int(sizes.sum())
+        self.row_slot = np.repeat(self.slots, sizes)
+        starts = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(np.int64)
+        self.row_local = (np.arange(self.rows, dtype=np.int64)
+                          - np.repeat(starts, sizes)).astype(np.int32)
+        data = np.ascontiguousarray(np.vstack(descriptors), np.float32)
+        params = {"algorithm": algorithm}
+        if algorithm == FLANN_KDTREE:
+            params["trees"] = trees
+        # cv2.flann_Index keeps its own copy of the descriptors, so ``data`` can go.
+        self.index = cv2.flann_Index(data, params)
+
+    def search(self, query: np.ndarray, k: int, checks: int):
+        k = min(k, self.rows)
+        idx, d2 = self.index.knnSearch(query, k, params={"checks": checks})
+        idx = idx.astype(np.int64).reshape(len(query), k)
+        d2 = d2.astype(np.float64).reshape(len(query), k)
+        missing = idx < 0                       # FLANN pads with -1 when it finds fewer
+        idx = np.where(missing, 0, idx)
+        return (self.row_slot[idx], self.row_local[idx].astype(np.int64),
+                np.where(missing, np.inf, d2))
+
+
+@dataclass(frozen=True)
+class _IndexState:
+    """What a query reads: replaced whole (never changed in place) on add/remove/rebuild."""
+
+    main: _Segment | None = None
+    recent: _Segment | None = None
+    recent_slots: tuple[int, ...] = ()
+    removed_rows: int = 0                       # rows of ``main`` that belong to removed samples
+    alive: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
+    name_of_slot: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    names: tuple[str, ...] = ()
+    live_rows: int = 0
+
+
 class ObjectMatcher(_FrameAveraging):
     """One approximate-nearest-neighbour index over every stored descriptor, then RANSAC.
 
-    A perceived descriptor is matched once against the whole index (FLANN kd-trees built in
-    ``fit``) instead of once per sample. Lowe's ratio test compares the nearest neighbour
-    with the nearest one of a *different* object, so several views of one object do not
-    cancel each other out. Each sample's matches are then checked geometrically: only the
-    inliers of a RANSAC affine fit between the sample's keypoints and the perceived ones
-    count, which removes the chance matches that make Algorithm 1's scores noisy.
+    A perceived descriptor is matched once against the whole index instead of once per
+    sample. Lowe's ratio test compares the nearest neighbour with the nearest one of a
+    *different* object, so several views of one object do not cancel each other out. Each
+    sample's matches are then checked geometrically: only the inliers of a RANSAC affine
+    fit between the sample's keypoints and the perceived ones count, which removes the
+    chance matches that make Algorithm 1's scores noisy.
+
+    Learning without a refit (issue 14): ``add`` puts new samples in a small segment that
+    is searched exactly (FLANN's linear index) beside the kd-tree segment; the nearest
+    neighbours of both are merged by distance, so a new view is recognisable as soon as
+    ``add`` returns. ``remove`` hides a sample's rows at once and rebuilds the kd-trees
+    without them; ``rename`` only relabels. Once the exact segment holds
+    ``recent_rows`` descriptors, or rows were removed, the kd-trees are rebuilt over every
+    live sample in a background thread and swapped in when done.
+
+    Tried and dropped (measured on 1,000 generated objects x 4 views, 880k descriptors,
+    2 cores): faiss-cpu 1.16's IndexHNSWFlat took 544 s to build and 1.4 s to add one
+    view; IndexIVFFlat (nlist 1024-4096) added a view in 30-50 ms but answered a 209-
+    keypoint view in 70-300 ms against FLANN kd-trees' 35 ms at the same top-1 recall.
     """
 
     def __init__(self, settings: MatcherSettings = MatcherSettings()):
         self.settings = settings
-        self.names_: list[str] = []
         self.threshold_ = settings.unknown_below
+        self.skipped_: list[tuple[Hashable, str, str]] = []   # (key, name, why)
+        self._lock = threading.RLock()
+        self._rebuilding: threading.Thread | None = None
+        self._rebuild_again = False
+        self._reset()
 
-    def fit(self, samples: Sequence[tuple[str, Features]]) -> "ObjectMatcher":
-        s = self.settings
-        samples = [(n, f) for n, f in samples if len(f) > 0]
-        self.names_ = sorted({n for n, _ in samples})
-        name_index = {n: i for i, n in enumerate(self.names_)}
-        self.sample_name_ = np.array([name_index[n] for n, _ in samples], np.int64)
-        self.sample_size_ = np.array([len(f) for _, f in samples], np.int64)
-        self.points_ = [np.asarray(f.points, np.float32) for _, f in samples]
-        self.offsets_ = np.concatenate([[0], np.cumsum(self.sample_size_)]).astype(np.int64)
-        self.index_ = None
-        if samples:
-            descriptors = np.ascontiguousarray(
-                np.vstack([f.descriptors for _, f in samples]), np.float32)
-            self.row_sample_ = np.repeat(np.arange(len(samples)), self.sample_size_)
-            self.row_name_ = self.sample_name_[self.row_sample_]
-            self.index_ = cv2.flann_Index(descriptors, {"algorithm": FLANN_KDTREE, "trees": s.trees})
-            # cv2.flann_Index keeps its own copy of the descriptors, so ours can go.
-            self.descriptor_bytes_ = descriptors.nbytes
-        self.threshold_ = self._calibrate(samples)
+    # -- bookkeeping -----------------------------------------------------------------------
+
+    def _reset(self) -> None:
+        self._key_slot: dict[Hashable, int] = {}
+        self._slot_key: list[Hashable] = []
+        self._slot_name: list[str | None] = []        # None once removed
+        self._points: list[np.ndarray | None] = []
+        self._descriptors: list[np.ndarray | None] = []
+        self._sizes: list[int] = []
+        self._state = _IndexState()
+
+    @property
+    def names_(self) -> list[str]:
+        return list(self._state.names)
+
+    @property
+    def descriptor_bytes_(self) -> int:
+        return int(sum(d.nbytes for d in self._descriptors if d is not None))
+
+    def keys(self) -> list[Hashable]:
+        """Keys of the samples in the index, oldest first."""
+        return [self._slot_key[s] for s in self._live_slots()]
+
+    def _live_slots(self) -> list[int]:
+        return [s for s, n in enumerate(self._slot_name) if n is not None]
+
+    def live_samples(self) -> list[tuple[str, Features]]:
+        """(name, Features) of every sample in the index, oldest first (points_mm not kept)."""
+        out = []
+        for s in self._live_slots():
+            d = self._descriptors[s].astype(np.float32)
+            out.append((self._slot_name[s], Features(
+                self._points[s], np.full((len(d), 3), np.nan, np.float32), d)))
+        return out
+
+    @staticmethod
+    def _compact(descriptors: np.ndarray) -> np.ndarray:
+        # OpenCV's SIFT rounds every component to an integer in 0..255 (calcSIFTDescriptor
+        # saturates to uchar), so uint8 keeps them exactly at a quarter of the memory; kept
+        # for rebuilds, since FLANN holds its own float32 copy.
+        d = np.asarray(descriptors)
+        if d.dtype == np.uint8:
+            return d
+        small = d.astype(np.uint8)
+        if d.size and d.min() >= 0 and d.max() <= 255 and np.array_equal(small, d):
+            return small
+        return np.ascontiguousarray(d, np.float32)
+
+    def _labels(self) -> dict:
+        names = tuple(sorted({n for n in self._slot_name if n is not None}))
+        index = {n: i for i, n in enumerate(names)}
+        name_of_slot = np.array([index.get(n, -1) if n is not None else -1
+                                 for n in self._slot_name], np.int64)
+        alive = name_of_slot >= 0
+        live_rows = int(np.asarray(self._sizes, np.int64)[alive].sum()) if alive.any() else 0
+        return {"names": names, "name_of_slot": name_of_slot, "alive": alive,
+                "live_rows": live_rows}
+
+    def _accept(self, samples: Iterable[tuple[str, Features]],
+                keys: Sequence[Hashable] | None) -> list[int]:
+        """Record usable samples; returns their slots. Unusable ones go to ``skipped_``."""
+        samples = list(samples)
+        if keys is None:
+            keys = [("sample", len(self._slot_key) + i) for i in range(len(samples))]
+        if len(keys) != len(samples):
+            raise ValueError("one key per sample")
+        slots = []
+        for key, (name, features) in zip(keys, samples):
+            if key in self._key_slot:
+                raise ValueError(f"sample {key!r} is already in the index")
+            problem = sample_problem(features)
+            if problem is None and len(features) == 0:
+                continue
+            if problem is not None:
+                self.skipped_.append((key, str(name), problem))
+                log.warning("sample %r of %r left out of recognition: %s", key, name, problem)
+                continue
+            slot = len(self._slot_key)
+            self._key_slot[key] = slot
+            self._slot_key.append(key)
+            self._slot_name.append(str(name))
+            self._points.append(np.ascontiguousarray(features.points, np.float32))
+            self._descriptors.append(self._compact(features.descriptors))
+            self._sizes.append(len(features))
+            slots.append(slot)
+        return slots
+
+    def _segment(self, slots: Sequence[int], exact: bool) -> _Segment | None:
+        if not slots:
+            return None
+        algorithm = FLANN_LINEAR if exact or self.settings.exact else FLANN_KDTREE
+        return _Segment(slots, [self._descriptors[s] for s in slots], algorithm,
+                        self.settings.trees)
+
+    # -- learning --------------------------------------------------------------------------
+
+    def fit(self, samples: Sequence[tuple[str, Features]],
+            keys: Sequence[Hashable] | None = None) -> "ObjectMatcher":
+        """Index ``samples`` from scratch (one kd-tree segment) and calibrate."""
+        self.wait_for_rebuild()
+        with self._lock:
+            self._reset()
+            self.skipped_ = []
+            slots = self._accept(samples, keys)
+            self._state = _IndexState(main=self._segment(slots, exact=False), **self._labels())
+        self.recalibrate()
         return self
 
-    def _calibrate(self, samples) -> float:
+    def add(self, samples: Sequence[tuple[str, Features]],
+            keys: Sequence[Hashable] | None = None) -> list[Hashable]:
+        """Index more samples without a refit; returns the keys of those accepted.
+
+        The threshold is not recalibrated here (24 probe recognitions would cost more
+        than the learning itself); it is after each rebuild, or on ``recalibrate()``.
+        """
+        with self._lock:
+            slots = self._accept(samples, keys)
+            if not slots:
+                return []
+            state = self._state
+            recent_slots = state.recent_slots + tuple(slots)
+            self._state = _IndexState(
+                main=state.main, recent=self._segment(recent_slots, exact=True),
+                recent_slots=recent_slots, removed_rows=state.removed_rows, **self._labels())
+            if self._state.recent.rows > self.settings.recent_rows:
+                self._schedule_rebuild()
+            return [self._slot_key[s] for s in slots]
+
+    def remove(self, keys: Iterable[Hashable]) -> int:
+        """Take samples out of recognition at once (their rows are masked, then dropped at
+        the next rebuild, which this schedules); returns how many were in the index."""
+        with self._lock:
+            state = self._state
+            gone = {self._key_slot.pop(k) for k in keys if k in self._key_slot}
+            if not gone:
+                return 0
+            for slot in gone:
+                self._slot_name[slot] = None
+                self._points[slot] = self._descriptors[slot] = None
+            recent_slots = tuple(s for s in state.recent_slots if s not in gone)
+            main_gone = sum(self._sizes[s] for s in gone if s not in state.recent_slots)
+            recent = (state.recent if len(recent_slots) == len(state.recent_slots)
+                      else self._segment(recent_slots, exact=True))
+            self._state = _IndexState(main=state.main, recent=recent, recent_slots=recent_slots,
+                                      removed_rows=state.removed_rows + main_gone,
+                                      **self._labels())
+            if main_gone:
+                self._schedule_rebuild()
+            return len(gone)
+
+    def remove_name(self, name: str) -> int:
+        """Forget every sample of ``name``; returns how many there were."""
+        with self._lock:
+            return self.remove([self._slot_key[s] for s in self._live_slots()
+                                if self._slot_name[s] == name])
+
+    def rename(self, old: str, new: str) -> int:
+        """Relabel every sample of ``old`` as ``new`` (a rename, or a merge into ``new``)."""
+        return self.relabel({self._slot_key[s]: new for s in self._live_slots()
+                             if self._slot_name[s] == old})
+
+    def relabel(self, names_by_key: dict[Hashable, str]) -> int:
+        """Give samples new names; no index change, only labels."""
+        with self._lock:
+            changed = 0
+            for key, name in names_by_key.items():
+                slot = self._key_slot.get(key)
+                if slot is not None and self._slot_name[slot] != name:
+                    self._slot_name[slot] = str(name)
+                    changed += 1
+            if changed:
+                state = self._state
+                self._state = _IndexState(main=state.main, recent=state.recent,
+                                          recent_slots=state.recent_slots,
+                                          removed_rows=state.removed_rows, **self._labels())
+            return changed
+
+    def sync(self, listing: Sequence[tuple[Hashable, str]], load) -> dict[str, int]:
+        """Bring the index in line with a store's ``listing`` of (key, name), oldest first.
+
+        ``load(keys)`` returns (name, Features) for the keys not indexed yet; only those are
+        read. Keys gone from the listing are removed, renamed ones relabelled. Returns the
+        counts of each change.
+        """
+        wanted = dict(listing)
+        with self._lock:
+            present = set(self._key_slot)
+            gone = [k for k in present if k not in wanted]
+            new = [k for k, _ in listing if k not in present and
+                   k not in {key for key, _, _ in self.skipped_}]
+            renamed = {k: n for k, n in wanted.items()
+                       if k in present and self._slot_name[self._key_slot[k]] != n}
+            removed = self.remove(gone) if gone else 0
+            relabelled = self.relabel(renamed) if renamed else 0
+            added = len(self.add(load(new), keys=new)) if new else 0
+        return {"added": added, "removed": removed, "relabelled": relabelled}
+
+    # -- rebuilds --------------------------------------------------------------------------
+
+    def _schedule_rebuild(self) -> None:
+        if not self.settings.background_rebuild:
+            self._rebuild()
+            return
+        if self._rebuilding is not None and self._rebuilding.is_alive():
+            self._rebuild_again = True
+            return
+        self._rebuilding = threading.Thread(target=self._rebuild_loop, daemon=True,
+                                            name="kille-index-rebuild")
+        self._rebuilding.start()
+
+    def _rebuild_loop(self) -> None:
+        while True:
+            self._rebuild()
+            with self._lock:
+                if not self._rebuild_again:
+                    return
+                self._rebuild_again = False
+
+    def _rebuild(self) -> None:
+        """kd-trees over every live sample, swapped in with what was learned meanwhile."""
+        with self._lock:
+            slots = self._live_slots()
+            descriptors = [self._descriptors[s] for s in slots]
+        main = None
+        if slots:
+            algorithm = FLANN_LINEAR if self.settings.exact else FLANN_KDTREE
+            # The slow part (seconds at 1,000 objects) runs without the lock; OpenCV
+            # releases the GIL while it builds, so recognition goes on meanwhile.
+            main = _Segment(slots, descriptors, algorithm, self.settings.trees)
+        with self._lock:
+            covered = set(slots)
+            live = set(self._live_slots())
+            recent_slots = tuple(s for s in self._live_slots() if s not in covered)
+            removed_rows = sum(self._sizes[s] for s in covered - live)
+            self._state = _IndexState(main=main, recent=self._segment(recent_slots, exact=True),
+                                      recent_slots=recent_slots, removed_rows=removed_rows,
+                                      **self._labels())
+        if not self.settings.background_rebuild or not self._rebuild_again:
+            self.recalibrate()
+
+    def wait_for_rebuild(self, timeout: float | None = None) -> None:
+        """Block until a background rebuild (if any) has been swapped in."""
+        thread = self._rebuilding
+        if thread is not None:
+            thread.join(timeout)
+
+    def recalibrate(self) -> float:
+        """Raise the unknown threshold to what impostors score (see MatcherSettings)."""
+        self.threshold_ = self._calibrate()
+        return self.threshold_
+
+    def _calibrate(self) -> float:
         """Impostor scores: each probed sample matched with its own name excluded."""
         s = self.settings
-        if len(self.names_) < 2 or s.calibration_samples == 0:
+        with self._lock:
+            state = self._state
+            slots = self._live_slots()
+            probes = []
+            if len(state.names) >= 2 and s.calibration_samples > 0 and slots:
+                picks = np.linspace(0, len(slots) - 1, min(s.calibration_samples, len(slots)))
+                for i in np.unique(picks.astype(int)):
+                    slot = slots[int(i)]
+                    d = self._descriptors[slot].astype(np.float32)
+                    probes.append((self._slot_name[slot], Features(
+                        self._points[slot], np.zeros((len(d), 3), np.float32), d)))
+        if not probes:
             return s.unknown_below
-        picks = np.linspace(0, len(samples) - 1, min(s.calibration_samples, len(samples)))
-        impostor = [self._scores(samples[int(i)][1], exclude=samples[int(i)][0])
-                    for i in np.unique(picks.astype(int))]
-        best = [max(scores.values(), default=0.0) for scores, _ in impostor]
+        best = [max(self._scores(f, exclude=name, state=state)[0].values(), default=0.0)
+                for name, f in probes]
         # Capped: one object taught under two names (a misheard word not yet merged) makes
         # its impostor score as high as a true match and must not silence every answer.
         raised = np.quantile(best, 0.9) * s.calibration_margin
         return float(max(s.unknown_below, min(s.unknown_ceiling, raised)))
 
+    # -- recognition -----------------------------------------------------------------------
+
     def _threshold(self) -> tuple[float, int]:
         return self.threshold_, self.settings.min_inliers
 
-    def _scores(self, features: Features, exclude: str | None = None):
+    def _neighbours(self, state: _IndexState, query: np.ndarray, k: int):
+        """k nearest live rows over both segments: (slot, row within sample, distance)."""
+        parts = []
+        for segment, extra in ((state.main, state.removed_rows), (state.recent, 0)):
+            if segment is None:
+                continue
+            # Removed rows are still in the kd-trees until the rebuild: ask for more
+            # neighbours so that masking them leaves k.
+            slot, local, d2 = segment.search(query, k + min(extra, k), self.settings.checks)
+            d2 = np.where(state.alive[slot], d2, np.inf)
+            parts.append((slot, local, d2))
+        slot, local, d2 = (np.concatenate(p, axis=1) for p in zip(*parts))
+        order = np.argsort(d2, axis=1, kind="stable")[:, :k]
+        slot, local, d2 = (np.take_along_axis(a, order, 1) for a in (slot, local, d2))
+        return slot, local, np.sqrt(np.maximum(d2, 0))   # FLANN gives squared L2
+
+    def _scores(self, features: Features, exclude: str | None = None,
+                state: _IndexState | None = None):
         s = self.settings
-        scores = {n: 0.0 for n in self.names_ if n != exclude}
+        state = state or self._state
+        scores = {n: 0.0 for n in state.names if n != exclude}
         inliers_by_name: dict[str, int] = {}
-        if self.index_ is None or len(features) < 2:
+        if not state.names or len(features) < 2 or sample_problem(features) is not None:
             return scores, inliers_by_name
         query = np.ascontiguousarray(features.descriptors, np.float32)
-        k = int(min(s.neighbours, len(self.row_name_)))
-        rows, dist = self.index_.knnSearch(query, k, params={"checks": s.checks})
-        rows = rows.astype(np.int64).reshape(len(query), k)
-        dist = np.sqrt(np.maximum(dist.reshape(len(query), k), 0))   # FLANN gives squared L2
-        names = self.row_name_[rows]
+        k = int(min(s.neighbours, state.live_rows))
+        slots, local, dist = self._neighbours(state, query, k)
+        names = np.where(np.isfinite(dist), state.name_of_slot[slots], -1)
         if exclude is not None:
-            excluded = self.names_.index(exclude)
+            excluded = state.names.index(exclude)
             dist = np.where(names == excluded, np.inf, dist)
             order = np.argsort(dist, axis=1, kind="stable")
-            rows, dist, names = (np.take_along_axis(a, order, 1) for a in (rows, dist, names))
+            slots, local, dist, names = (np.take_along_axis(a, order, 1)
+                                         for a in (slots, local, dist, names))
         first = names[:, 0]
         every = np.arange(len(query))
-        other = names != first[:, None]
+        other = (names != first[:, None]) & np.isfinite(dist)
         # The second distance of the ratio test: the nearest descriptor of another object;
         # failing that (one object known, or all k neighbours on it), the second nearest
         # of the same sample (Lowe's own test, as in Algorithm 1); failing that, the k-th.
-        samples_k = self.row_sample_[rows]
-        same_sample = samples_k == samples_k[:, :1]
+        same_sample = slots == slots[:, :1]
         same_sample[:, 0] = False
         second = np.where(other.any(axis=1), dist[every, other.argmax(axis=1)],
                           np.where(same_sample.any(axis=1), dist[every, same_sample.argmax(axis=1)],
@@ -253,24 +616,26 @@ class ObjectMatcher(_FrameAveraging):
         q_idx, col = np.nonzero(candidate)
         if not len(q_idx):
             return scores, inliers_by_name
-        row = rows[q_idx, col]
-        sample = self.row_sample_[row]
+        sample = slots[q_idx, col]
+        row = local[q_idx, col]
         # One correspondence per (perceived keypoint, sample): the nearest (columns are sorted).
-        _, first_hit = np.unique(q_idx * len(self.sample_size_) + sample, return_index=True)
+        _, first_hit = np.unique(q_idx * (int(sample.max()) + 1) + sample, return_index=True)
         q_idx, row, sample = q_idx[first_hit], row[first_hit], sample[first_hit]
-        for sample_id in np.unique(sample):
-            pick = sample == sample_id
+        seen = np.asarray(features.points, np.float32)
+        for slot in np.unique(sample):
+            pick = sample == slot
             if pick.sum() < s.min_inliers:
                 continue
-            model_pts = self.points_[sample_id][row[pick] - self.offsets_[sample_id]]
-            seen_pts = np.asarray(features.points, np.float32)[q_idx[pick]]
-            inliers = self._inliers(model_pts, seen_pts)
+            model_pts = self._points[slot]
+            if model_pts is None:              # removed while this query ran
+                continue
+            inliers = self._inliers(model_pts[row[pick]], seen[q_idx[pick]])
             # Three points always fit an affine map, so a few "inliers" among many
             # candidates are chance; a real view explains a good share of its matches.
             if inliers < s.min_inliers or inliers < s.min_inlier_share * pick.sum():
                 continue
-            name = self.names_[self.sample_name_[sample_id]]
-            score = harmonic_score(inliers, int(self.sample_size_[sample_id]), len(features))
+            name = state.names[state.name_of_slot[slot]]
+            score = harmonic_score(inliers, int(self._sizes[slot]), len(features))
             if score > scores.get(name, 0.0):
                 scores[name] = score
                 inliers_by_name[name] = inliers
