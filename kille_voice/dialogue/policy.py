@@ -7,7 +7,12 @@ cannot be acted on gets an honest answer and changes nothing in the store.
 State kept between turns (all of it small and in memory; knowledge itself is in the store):
   - the last recognition (what "correct" reinforces, what "no" rejects),
   - the last relation described (what "correct" reinforces for relations),
-  - a name waiting for confirmation ("Did you say box?") with the view it was said about,
+  - one open question and what it is about: a name to confirm ("Did you say box?") with
+    the view it was said about, "Which one do you mean?" with the view and the candidate
+    regions (dialogue.reference), a name outside the grammar ("Is it called a kettle?"),
+    or a yes/no whose yes carries out a request (dialogue.confirm),
+  - which region got which name in the current scene (never two names without asking),
+  - what "that is not what I said" took back, so "I said a gnome" relearns that view,
   - when the agent last took the initiative (at most one unsolicited question every
     ``settings.initiative_every`` turns).
 """
@@ -93,6 +98,7 @@ class DialoguePolicy(SpatialRequests, Confirmations):
         self._scene_names = reference.SceneNames()
         # What "that is not what I said" took back: "I said a gnome" relearns this view.
         self._unlearned: _Learned | None = None
+        self._suggestion: tuple[str, Intent] | None = None
         self._recognized: SeenObject | None = None
         self._described: Described | None = None
         self._noticed: tuple[str, ...] | None = None
@@ -177,7 +183,7 @@ class DialoguePolicy(SpatialRequests, Confirmations):
                 turn = self._resolve_pending(pending, intent, utterance, view)
             if turn is not None:
                 return turn
-        suggestion, self._suggestion = getattr(self, "_suggestion", None), None
+        suggestion, self._suggestion = self._suggestion, None
         question = self._question_first(intent, utterance, view, suggestion)
         if question is not None:
             return question
@@ -506,7 +512,8 @@ class DialoguePolicy(SpatialRequests, Confirmations):
                 return system_turn(turn.act, phrase("kept_new_name", name=check.name,
                                    known=check.suggestion), turn.objects)
             # Misheard or mistyped: the next name the tutor types or says is for this view.
-            slots = {"which": f"#{pending.view_meta['region']}"} if "region" in pending.view_meta else {}
+            region = pending.view_meta.get("region")
+            slots = {"which": f"#{region}"} if region is not None else {}
             self._pending = NewName(Intent("learn", slots, 1.0, ""), "object", "",
                                     pending.view, denials=1)
             return system_turn(DialogueAct.ASK_NAME, phrase("ask_name_again"))
