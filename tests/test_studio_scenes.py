@@ -217,3 +217,14 @@ def test_the_command_line_writes_a_dataset(tmp_path, monkeypatch):
     ds = ObjectDataset.open(out)
     assert ds.check("category") == (160, 120)
     assert set(ds.views["tea tin"]) == {"round1", "round2", "round3", "round4", "test4", "other1"}
+
+
+def test_add_parser_gives_a_scene_studio_command(tmp_path):
+    import argparse
+    parser = argparse.ArgumentParser(prog="kille-voice")
+    scene = parser.add_subparsers().add_parser("scene").add_subparsers()
+    studio.add_parser(scene)
+    args = parser.parse_args(["scene", "studio", "--out", str(tmp_path / "d"),
+                              "--protocol", "rotation", "--turn-frames", "7"])
+    assert args.func is studio.run_command
+    assert (args.protocol, args.turn_frames, args.seed, args.others) == ("rotation", 7, 0, 3)

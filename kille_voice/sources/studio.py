@@ -1408,12 +1408,7 @@ def run_command(args: argparse.Namespace) -> int:
     return 0
 
 
-def add_parser(subparsers) -> argparse.ArgumentParser:
-    """Add ``studio`` to a sub-command group (e.g. ``kille-voice scene``'s) and return it."""
-    p = subparsers.add_parser(
-        "studio", help="write an eval-objects dataset from the second (studio) renderer",
-        description="Render the studio scenes (a renderer independent of `scene render`) "
-                    "into the `eval objects --dataset` layout.")
+def _add_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, help="dataset folder to write")
     p.add_argument("--protocol", choices=PROTOCOLS + ("all",), default="all",
                    help="which protocol's views to write (default all)")
@@ -1428,12 +1423,21 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     return p
 
 
+DESCRIPTION = ("Render the studio scenes (a renderer independent of `scene render`) into the "
+               "`eval objects --dataset` layout.")
+
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    """Add ``studio`` to a sub-command group (e.g. ``kille-voice scene``'s) and return it."""
+    return _add_arguments(subparsers.add_parser(
+        "studio", help="write an eval-objects dataset from the second (studio) renderer",
+        description=DESCRIPTION))
+
+
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m kille_voice.sources.studio",
-                                     description="Studio scenes: a second RGB-D renderer.")
-    sub = parser.add_subparsers(dest="command")
-    add_parser(sub)
-    args = parser.parse_args(["studio", *(sys.argv[1:] if argv is None else argv)])
+    parser = _add_arguments(argparse.ArgumentParser(
+        prog="python -m kille_voice.sources.studio", description=DESCRIPTION))
+    args = parser.parse_args(sys.argv[1:] if argv is None else argv)
     try:
         return run_command(args)
     except KilleError as exc:
