@@ -346,3 +346,31 @@ def test_learn_many_is_one_change(store):
     with pytest.raises(StoreError, match="Features"):
         store.learn_many("cup", [make_features(), "bad"])
     assert len(store.samples("cup")) == 2 and store.revision == before + 1
+
+
+def test_a_name_with_no_views_left_is_not_listed_but_its_relations_stay(store, tmp_path):
+    # Issue 12 C: after "that is not what I said" took a name's last view, the name must
+    # leave knowledge list, "what do you know", the live view and the grammar (they all
+    # read objects()), while the relation samples that mention it are kept.
+    from kille_voice.knowledge.bundle import export_bundle, import_bundle
+
+    store.learn("book", make_features(seed=1))
+    kettle = store.learn("kettle", make_features(seed=2))
+    store.add_relation_sample("to the left of", "kettle", "book", (-300.0, 0.0, 0.0))
+    assert [o.name for o in store.objects()] == ["book", "kettle"]
+    store.unlearn(kettle)
+    assert [(o.name, o.samples) for o in store.objects()] == [("book", 1)]
+    assert [(o.name, o.samples) for o in store.objects(include_empty=True)] == \
+        [("book", 1), ("kettle", 0)]
+    assert "kettle" in store and len(store.relation_samples()) == 1
+    # A bundle keeps such a name, so its relation samples import again.
+    export_bundle(store, tmp_path / "k.kille")
+    with KnowledgeStore(tmp_path / "other.sqlite3") as other:
+        import_bundle(other, tmp_path / "k.kille")
+        assert [o.name for o in other.objects()] == ["book"]
+        assert len(other.relation_samples()) == 1
+    # Teaching it again lists it again; forgetting it removes the relation samples too.
+    store.learn("kettle", make_features(seed=3))
+    assert [o.name for o in store.objects()] == ["book", "kettle"]
+    store.forget("kettle")
+    assert store.relation_samples() == [] and "kettle" not in store
