@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
+
 import pytest
 
 from kille_voice.bench.recognition import BenchSettings, format_report, object_names, run_recognition_bench
@@ -11,7 +13,8 @@ from kille_voice.cli import main
 
 
 def test_small_run_reports_both_matchers_side_by_side():
-    report = run_recognition_bench(BenchSettings(objects=(2, 4), samples=2, frames=2))
+    report = run_recognition_bench(BenchSettings(objects=(2, 4), samples=2, frames=2, rendered=3,
+                                                 learns=2))
     assert [r["objects"] for r in report["runs"]] == [2, 4]
     for run in report["runs"]:
         assert run["samples"] == 2 * run["objects"]
@@ -20,7 +23,28 @@ def test_small_run_reports_both_matchers_side_by_side():
         assert 0 <= run["project_correct"] <= 2 and 0 <= run["thesis_correct"] <= 2
         assert run["project_frame_ms"] >= run["perception_ms"]
         assert set(run["cpu_ms"]) == {"perception", "thesis", "project"}
-    assert "thesis ms" in format_report(report)
+        # learning went through a real store and the matcher's add, and was recognised
+        assert run["learn_ms"] > 0 and run["forget_ms"] > 0 and run["rebuild_ms"] > 0
+        assert run["learns"] == 2 and 0 <= run["learned_recognised"] <= 2
+        assert run["matcher_bytes_per_sample"] > 600 * 10
+    assert report["runs"][1]["rendered_objects"] == 3       # the fourth from its texture
+    assert "learn ms" in format_report(report)
+
+
+def test_thesis_left_out_above_its_limit_keeps_its_keys():
+    report = run_recognition_bench(BenchSettings(objects=(3,), samples=1, frames=1, rendered=2,
+                                                 learns=1, thesis_max_objects=2))
+    run = report["runs"][0]
+    assert run["thesis_ms"] is None and run["thesis_correct"] is None and run["ratio"] is None
+    assert run["project_ms"] > 0
+    assert " - " in format_report(report)
+
+
+def test_texture_views_are_sift_of_distinct_objects():
+    from kille_voice.bench.recognition import texture_views
+    a, b = texture_views("object 0001", 4), texture_views("object 0002", 4)
+    assert len(a) == 4 and all(len(f) >= 20 and f.descriptors.shape[1] == 128 for f in a)
+    assert not np.array_equal(a[0].descriptors[:20], b[0].descriptors[:20])
 
 
 def test_cli_json_and_bad_arguments(capsys):
