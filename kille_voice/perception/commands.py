@@ -15,6 +15,8 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
+from kille_voice.sources import studio
+
 
 def register(groups) -> None:
     p = groups.root.add_parser("learn", help="learn an object from recorded frames")
@@ -59,6 +61,7 @@ def register(groups) -> None:
     p = scene_sub.add_parser("catalog", help="the objects the renderer knows, with shapes and sizes")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=_catalog)
+    studio.add_parser(scene_sub)      # the second, independent renderer (held-out scenes)
 
     p = groups.bench.add_parser(
         "recognition", help="thesis matcher vs the project's, 10/100/500 objects",
