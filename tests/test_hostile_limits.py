@@ -47,7 +47,7 @@ def test_a_gzip_bomb_is_refused_while_inflating_within_bounded_memory(tmp_path, 
             b"a", 300 * MIB, b'", "objects": []}'), "--db", "k.sqlite3"])
     outcome = hostile.run_case(case, tmp_path)
     assert outcome.clean, (outcome.rc, outcome.stderr[-300:], outcome.new_files)
-    assert "too large to import" in outcome.stderr
+    assert "compression bomb" in outcome.stderr
     assert outcome.peak_rss_mb - idle_mb < MAX_ABOVE_IDLE_MB
 
 

@@ -217,6 +217,15 @@ def test_zip_bomb_is_refused_while_decompressing(tmp_path):
                      ImportLimits(max_json_bytes=1024 * 1024))
 
 
+def test_a_compression_bomb_is_refused_by_its_inflation_ratio(tmp_path):
+    """Past 50x its size (and the 16 MiB floor) a gzip file is refused while inflating."""
+    bomb = gzip.compress(b" " * (40 * 1024 * 1024), 9)          # ~40 KB -> 40 MiB
+    _assert_rejected(tmp_path, bomb, "more than 50 times its size")
+    # Under the floor the ratio is not held against a file: only the document is checked.
+    small = gzip.compress(b" " * (8 * 1024 * 1024) + b"[]", 9)
+    _assert_rejected(tmp_path, small, "must be a JSON object")
+
+
 def test_sample_count_limit(tmp_path, exported):
     path, _ = exported
     bad = tmp_path / "many.kvk"

@@ -62,6 +62,12 @@ class ImportLimits:
     # After decompression. 256 MiB holds ~400 views of 1000 keypoints; the peak RSS of an
     # import is about 2.2x this (see the module docstring).
     max_json_bytes: int = 256 * 1024 * 1024
+    # A real export inflates about 4.2x (measured: 13 rendered views of a gnome, 620 KB of
+    # gzip -> 2.6 MB of JSON); a compression bomb inflates 1000x. Past 50x (and past the
+    # floor, so small files are never judged by ratio) the file is refused while inflating,
+    # after tens of megabytes instead of max_json_bytes (a 1 MB bomb took 3-6 s to reach it).
+    max_inflation_ratio: int = 50
+    inflation_floor_bytes: int = 16 * 1024 * 1024
     max_objects: int = 10_000
     max_samples: int = 100_000
     max_keypoints: int = 20_000                    # per sample
@@ -188,10 +194,17 @@ def _read_limited(path: Path, limits: ImportLimits) -> bytes | bytearray:
             # Decompress in bounded steps: a small "zip bomb" must not fill memory.
             # Decompress in bounded steps into one buffer: a small "zip bomb" is refused
             # once it has inflated past the limit, never after.
+            most = min(limits.max_json_bytes,
+                       max(limits.inflation_floor_bytes, limits.max_inflation_ratio * size))
             with gzip.GzipFile(fileobj=handle) as unzip:
                 data = bytearray()
                 while chunk := unzip.read(1 << 20):
-                    if len(data) + len(chunk) > limits.max_json_bytes:
+                    if len(data) + len(chunk) > most:
+                        if most < limits.max_json_bytes:
+                            raise StoreError(
+                                f"{path} is not a kille-voice export: it inflates to more than "
+                                f"{limits.max_inflation_ratio} times its size, which no export "
+                                "does (a compression bomb).")
                         _too_big(path, limits)
                     data += chunk
                 return data
