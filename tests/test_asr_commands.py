@@ -125,3 +125,23 @@ def test_bench_asr_json_on_a_small_fixture_set(capsys, tmp_path):
 def test_bench_asr_without_a_manifest(capsys, tmp_path):
     assert main(["bench", "asr", "--fixtures", str(tmp_path)]) == 2
     assert "manifest.json does not exist" in capsys.readouterr().err
+
+
+def test_transcribe_json_keeps_a_refused_hypothesis_as_candidate(capsys):
+    """Issue 13.2: a user can see what the gate refused and why (the sentence and its
+    scores); accepted records say whether they were unsure and which names were new."""
+    from kille_voice.asr.grammar import Grammar
+
+    files = sorted(FIXTURES.glob("off-0[0-5]-*.wav")) + [FIXTURES / "in-00a-what_is_this.wav"]
+    assert main(["transcribe", "--engine", "sphinx", "--json", *map(str, files)]) == 0
+    records = [json.loads(line) for line in capsys.readouterr().out.splitlines()]
+    grammar = Grammar.load()
+    refused = [r for r in records if not r["text"]]
+    assert refused and all({"rejected", "candidate", "scores"} <= set(r) for r in refused)
+    judged = [r for r in refused if r["rejected"] == "low_confidence"]
+    assert judged, "some off-grammar sentence reaches the score gate"
+    for record in judged:
+        assert grammar.match(record["candidate"]) is not None
+        assert isinstance(record["scores"]["per_frame"], float)
+    accepted = [r for r in records if r["text"]]
+    assert accepted and all({"unsure", "new_names"} <= set(r) for r in accepted)

@@ -206,9 +206,11 @@ BROKEN = [
     ("public <s> = this is | | that {intent=learn};\n", 3, "expected a word"),
     ("public <s> = this is <thing> {intent=learn};\n", 3, "<thing>"),
     ("public <s> = this is {intent=teach};\n", 3, "no known intent"),
-    ("public <s> = this is {color=red};\n", 3, "not a tag"),
+    ("public <s> = this is {color=red} | hi {intent=bye};\n", 3, "not a tag"),
     ("<s> = hello;\n", 3, "no public rule"),
-    ("import <other.*>;\npublic <s> = hi {intent=bye};\n", 3, "imports"),
+    ("import <other.*>;\npublic <s> = hi {intent=bye};\n", 3, "other.jsgf"),
+    ("import other;\npublic <s> = hi {intent=bye};\n", 3, "write an import"),
+    ("public <s> = " + " | ".join(f"w{i}" for i in range(1001)) + ";\n", 3, "alternatives"),
     ("public <s> = hi <t> {intent=bye};\n<t> = again <s>;\n", 3, "themselves"),
     ("public <s> = hi {intent=bye};\n<s> = again;\n", 4, "twice"),
     ("public <s> = hello | bye {intent=bye};\n", 3, "no {intent=NAME} tag"),
@@ -230,7 +232,8 @@ def test_a_syntax_error_names_file_and_line(tmp_path, body, line, words):
 
 
 def test_bad_vocabulary_files_name_file_and_line(tmp_path):
-    (tmp_path / "g.jsgf").write_text("grammar g; public <s> = hi <object> {intent=bye};")
+    (tmp_path / "g.jsgf").write_text("grammar g; public <s> = hi <object> [<relation>] "
+                                     "{intent=bye};")
     (tmp_path / "objects.txt").write_text("ball\n<evil>\n")
     with pytest.raises(GrammarError) as caught:
         Grammar.load(tmp_path / "g.jsgf")

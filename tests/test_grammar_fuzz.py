@@ -33,7 +33,10 @@ def check_loaded(grammar: Grammar, probe: str) -> None:
     """A grammar that loaded must be usable everywhere without raising."""
     sentences = list(itertools.islice(grammar.sentences(), 30))
     for sentence in sentences[:5]:
-        assert grammar.match(sentence) is not None
+        # A tagged grammar's sentence has its Intent, a plain grammar's is a transcript.
+        heard = grammar.heard(sentence)
+        assert heard is not None
+        assert (grammar.match(sentence) is not None) == grammar.tagged
     assert grammar.match(probe) is None or grammar.match(probe).name
     grammar.vocabulary()
     text = grammar.to_jsgf()

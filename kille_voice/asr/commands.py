@@ -93,11 +93,19 @@ def transcribe_command(args) -> int:
                 record.update(text=utterance.text, confidence=round(utterance.confidence, 4),
                               seconds=round(utterance.seconds, 3),
                               decode_seconds=round(time.perf_counter() - t0, 3))
-                if not utterance.text:
+                if utterance.text:
+                    record["unsure"] = bool(getattr(utterance, "unsure", False))
+                    record["new_names"] = dict(getattr(utterance, "new_names", {}) or {})
+                else:
                     problem = {SILENCE: NOTHING_HEARD,
                                NO_SPEECH: "that sounds like noise, not speech."}.get(
                         engine.last_rejection, "what was said is not a sentence of the grammar.")
                     record["rejected"] = engine.last_rejection
+                    # The sentence the gate refused, and why: a user can see how close it was.
+                    record["candidate"] = getattr(engine, "last_candidate", "") or ""
+                    record["scores"] = {k: (round(v, 4) if isinstance(v, float) else v)
+                                        for k, v in dict(getattr(engine, "last_scores", {})
+                                                         or {}).items()}
             except KilleError as exc:
                 failures += 1
                 problem = str(exc)

@@ -105,7 +105,7 @@ class EngineBase:
         """The grammar's parse of ``text`` (None without grammar or when not a sentence)."""
         if self.grammar is None or not text:
             return None
-        return self.grammar.match(text)
+        return self.grammar.heard(text)
 
     def silent_utterance(self, seconds: float) -> Utterance:
         self.last_rejection = SILENCE

@@ -82,14 +82,21 @@ class Grammar:
     def __init__(self, source: jsgf.JsgfGrammar, objects: Sequence[str] = (),
                  relations: Sequence[str] = ()):
         self._source = source
-        self._objects = tuple(dict.fromkeys(objects))
-        self._relations = tuple(dict.fromkeys(relations))
+        # The project's names go only into a grammar that has the rules for them: a
+        # foreign grammar (cards, digits) is decoded as its author wrote it.
+        self._uses = tuple(name for name in VOCABULARY_RULES if uses_rule(source, name))
+        self._objects = tuple(dict.fromkeys(objects)) if "object" in self._uses else ()
+        self._relations = tuple(dict.fromkeys(relations)) if "relation" in self._uses else ()
+        self.tagged = has_intent_tags(source)
         # Grammar words are spelled the way input is normalised ("what's" -> what is), so
-        # every sentence the engines can return is one that ``match`` reads.
+        # every sentence the engines can return is one that ``match`` reads; identical
+        # alternatives are written once (see jsgf.deduplicated).
         self._rules: dict[str, jsgf.Expansion] = {
-            name: _normalised(rule.expansion) for name, rule in source.rules.items()}
+            name: jsgf.deduplicated(_normalised(rule.expansion))
+            for name, rule in source.rules.items()}
         for rule_name, names in zip(VOCABULARY_RULES, (self._objects, self._relations)):
-            self._rules[rule_name] = _choice(names)
+            if rule_name in self._uses:
+                self._rules[rule_name] = _choice(names)
         self._top = _choice_of([jsgf.RuleRef(r.name) for r in source.public_rules])
         self._max_words = min(MAX_WORDS, jsgf.longest(self._top, self._rules))
         self._words: frozenset[str] | None = None
@@ -106,29 +113,36 @@ class Grammar:
         """
         grammar_path = Path(path) if path is not None else config.grammars_dir() / GRAMMAR_FILE
         text = _read_text(grammar_path)
-        source = jsgf.parse_jsgf(text, str(grammar_path), provided=VOCABULARY_RULES)
+        source = jsgf.parse_jsgf(text, str(grammar_path), provided=VOCABULARY_RULES,
+                                 loader=_import_loader(grammar_path.parent))
         _check_tags(source)
         objects = list(_initial_words(source, "object"))
         relations = list(_initial_words(source, "relation"))
-        obj_file = _beside(grammar_path, objects_path, OBJECTS_FILE)
-        if obj_file is not None:
-            objects += read_objects(obj_file)
-        rel_file = _beside(grammar_path, relations_path, RELATIONS_FILE)
-        if rel_file is not None:
-            relations += read_relations(rel_file)
-        elif not relations:
-            relations += THESIS_RELATIONS
-        return cls(source, objects, relations)
+        if uses_rule(source, "object"):
+            obj_file = _beside(grammar_path, objects_path, OBJECTS_FILE)
+            if obj_file is not None:
+                objects += read_objects(obj_file)
+        if uses_rule(source, "relation"):
+            rel_file = _beside(grammar_path, relations_path, RELATIONS_FILE)
+            if rel_file is not None:
+                relations += read_relations(rel_file)
+            elif not relations:
+                relations += THESIS_RELATIONS
+        grammar = cls(source, objects, relations)
+        _check_size(source, grammar._rules, grammar._top)
+        return grammar
 
     @classmethod
     def from_string(cls, text: str, objects: Sequence[str] = (), relations: Sequence[str] = (),
                     path: str = "<string>") -> "Grammar":
         source = jsgf.parse_jsgf(text, path, provided=VOCABULARY_RULES)
         _check_tags(source)
-        return cls(source, list(_initial_words(source, "object")) + [
+        grammar = cls(source, list(_initial_words(source, "object")) + [
             _checked_name(o, "object") for o in objects],
             list(_initial_words(source, "relation")) + [
             _checked_name(r, "relation") for r in relations])
+        _check_size(source, grammar._rules, grammar._top)
+        return grammar
 
     def with_vocabulary(self, objects: Iterable[str] = (), relations: Iterable[str] = (),
                         strict: bool = False) -> "Grammar":
@@ -144,6 +158,10 @@ class Grammar:
         else:
             new_objects = [c for c in map(clean_name, objects) if c is not None]
             new_relations = [c for c in map(clean_name, relations) if c is not None]
+        if "object" not in self._uses:
+            new_objects = []
+        if "relation" not in self._uses:
+            new_relations = []
         if (set(new_objects) <= set(self._objects)
                 and set(new_relations) <= set(self._relations)):
             return self
@@ -251,8 +269,27 @@ class Grammar:
             prefix = "public " if rule.public and len(public) == 1 else ""
             lines.append(f"{prefix}<{name}> = {jsgf.render(self._rules[name])};")
         for name in VOCABULARY_RULES:
-            lines.append(f"<{name}> = {jsgf.render(self._rules[name])};")
+            if name in self._uses:
+                lines.append(f"<{name}> = {jsgf.render(self._rules[name])};")
         return "\n".join(lines) + "\n"
+
+    def heard(self, text: str):
+        """What the engines accept: the Intent of a sentence of a tagged grammar, the
+        sentence itself (a plain transcript) for a grammar without {intent=...} tags, or
+        None when ``text`` is not a whole sentence of the grammar."""
+        if self.tagged:
+            return self.match(text)
+        words = normalize_words(text)
+        if not words or len(words) > self._max_words:
+            return None
+        if self._words is None:
+            self._words = frozenset(self.vocabulary())
+        if not self._words.issuperset(words):
+            return None
+        for end, _ in jsgf.parses(self._top, self._rules, words):
+            if end == len(words):
+                return " ".join(words)
+        return None
 
     def match(self, text: str) -> Intent | None:
         """The intent and slots of an in-grammar sentence; None when it is not one."""
@@ -392,7 +429,15 @@ def _initial_words(source: jsgf.JsgfGrammar, rule_name: str) -> Iterator[str]:
             yield " ".join(words)
 
 
+def has_intent_tags(source: jsgf.JsgfGrammar) -> bool:
+    return any(tag.partition("=")[0].strip() == "intent"
+               for rule in source.rules.values()
+               for node in jsgf.tagged_nodes(rule.expansion) for tag in node.tags)
+
+
 def _check_tags(source: jsgf.JsgfGrammar) -> None:
+    if not has_intent_tags(source):
+        return          # a plain grammar (PocketSphinx's own, say): sentences are transcripts
     for rule in source.rules.values():
         for node in jsgf.tagged_nodes(rule.expansion):
             for tag in node.tags:
@@ -441,6 +486,70 @@ def _always_tagged(node: jsgf.Expansion, source: jsgf.JsgfGrammar,
     if isinstance(node, jsgf.Repeat):
         return node.at_least > 0 and _always_tagged(node.item, source, memo)
     return False
+
+
+def uses_rule(source: jsgf.JsgfGrammar, rule_name: str) -> bool:
+    """Does the grammar define or refer to <rule_name>?"""
+    return rule_name in source.rules or any(
+        ref.name == rule_name for rule in source.rules.values()
+        for ref in jsgf.references(rule.expansion))
+
+
+def _import_loader(folder: Path):
+    """Finds an imported grammar beside the importing file, as PocketSphinx does:
+    <name>.jsgf or <name>.gram (for "com.acme.digits" also digits.jsgf / digits.gram)."""
+
+    def load(grammar_name: str) -> tuple[str, str]:
+        stems = dict.fromkeys([grammar_name, grammar_name.rpartition(".")[2]])
+        tried = []
+        for stem in stems:
+            if not re.fullmatch(r"[\w.\-]+", stem) or stem.startswith("."):
+                break
+            for suffix in (".jsgf", ".gram"):
+                candidate = folder / (stem + suffix)
+                tried.append(candidate.name)
+                if candidate.is_file():
+                    return _read_text(candidate), str(candidate)
+        raise LookupError(f"the imported grammar {grammar_name[:60]} is not in {folder} "
+                          f"(looked for {', '.join(tried) or 'a file of that name'})")
+
+    return load
+
+
+# Bounds on the decoder's finite-state graph, checked when a grammar file is loaded (names
+# taught later grow it further; see the report of issue 16). Measured with
+# tests/test_grammar_bounds.py on a 1 s WAV with the bundled model, on a 2-core machine
+# shared with 7 other jobs (load 12): one group of 1,000 words decoded in 0.4-0.7 s; two
+# groups of 141 words in a row (19,881 word pairs) in 2.5 s, so pairs are kept to a tenth of
+# that; kille.jsgf with objects.txt has 566 words and 995 pairs (0.8 s). 2,000 copies of one
+# word took 114 s before identical alternatives were merged (issue 16).
+MAX_DECODER_WORDS = 1_000
+MAX_WORD_PAIRS = 2_000
+MAX_ALTERNATIVES = 1_000
+
+
+def _check_size(source: jsgf.JsgfGrammar, rules: dict, top: jsgf.Expansion) -> None:
+    for name, expansion in rules.items():
+        if name in VOCABULARY_RULES:
+            continue
+        wide = jsgf.widest(expansion)
+        if wide > MAX_ALTERNATIVES:
+            rule = source.rules[name]
+            raise GrammarError(f"<{name}> has a group of {wide:,} alternatives, more than "
+                               f"the {MAX_ALTERNATIVES:,} the recogniser can search in real "
+                               "time", source.path, rule.line)
+    size = jsgf.decoder_size(top, rules)
+    pairs = jsgf.word_pairs(top, rules) if size <= MAX_DECODER_WORDS else 0
+    if size > MAX_DECODER_WORDS or pairs > MAX_WORD_PAIRS:
+        memo: dict = {}
+        own = [n for n in source.rules if n not in VOCABULARY_RULES]
+        biggest = max(own, key=lambda n: jsgf.decoder_size(rules[n], rules, memo))
+        what = (f"{size:,} words (more than {MAX_DECODER_WORDS:,})"
+                if size > MAX_DECODER_WORDS else
+                f"{pairs:,} word-to-word transitions (more than {MAX_WORD_PAIRS:,})")
+        raise GrammarError(f"the grammar expands to {what} for the recogniser, which it "
+                           f"cannot search in real time; the largest rule is <{biggest}>",
+                           source.path, source.rules[biggest].line)
 
 
 def _beside(grammar_path: Path, explicit: str | Path | None, filename: str) -> Path | None:

@@ -2,8 +2,10 @@
 
 Only what a finite command grammar needs: words, quoted words, ``<rule>`` references,
 ``( )`` groups, ``[ ]`` options, ``|`` alternatives (``/weight/`` accepted and ignored),
-``*`` / ``+`` repeats and ``{tag}`` tags. Imports and recursive rules are refused with a
-clear error, because both engines and the parser need every sentence to be enumerable.
+``*`` / ``+`` repeats, ``{tag}`` tags and ``import <grammar.rule>;`` / ``import
+<grammar.*>;`` of grammar files in the same folder (the caller's loader finds them).
+Recursive rules are refused with a clear error, because both engines and the parser need
+every sentence to be enumerable.
 
 Three pure functions work on the parsed rules: ``expand`` (every sentence), ``parses``
 (every way a word sequence fits a rule, with the tags it passed through) and ``render``
@@ -14,8 +16,8 @@ from __future__ import annotations
 
 import itertools
 import re
-from dataclasses import dataclass, field
-from typing import Iterator, Mapping, Sequence, Union
+from dataclasses import dataclass, field, replace
+from typing import Callable, Iterator, Mapping, Sequence, Union
 
 from kille_voice.errors import GrammarError
 
@@ -284,13 +286,19 @@ def _statements(toks: list[_Tok]) -> Iterator[tuple[list[_Tok], int]]:
         raise GrammarError("the last statement does not end with ';'", None, current[0].line)
 
 
-def parse_jsgf(text: str, path: str | None = None,
-               provided: Sequence[str] = ()) -> JsgfGrammar:
+def parse_jsgf(text: str, path: str | None = None, provided: Sequence[str] = (),
+               loader: Callable[[str], tuple[str, str]] | None = None,
+               _seen: tuple[str, ...] = ()) -> JsgfGrammar:
     """Read JSGF text. ``provided`` names rules the caller fills in (vocabulary), so a
-    reference to them is not an error even when the file does not define them."""
+    reference to them is not an error even when the file does not define them.
+
+    ``loader(grammar_name)`` returns (text, path) of an imported grammar; its rules come in
+    renamed ``grammar__rule`` (so one file can be written for PocketSphinx), its public
+    rules also under their own and their qualified name, as JSGF's import says."""
     toks = _tokens(text, path)
     name = None
     rules: dict[str, Rule] = {}
+    imports: list[tuple[str, int]] = []
     try:
         statements = list(_statements(toks))
     except GrammarError as exc:
@@ -300,7 +308,8 @@ def parse_jsgf(text: str, path: str | None = None,
             raise GrammarError("an empty statement (a ';' on its own)", path, end_line)
         head = stmt[0]
         if head.kind == "header":
-            if not re.match(r"^#JSGF\s+V1\.0(\s+\S+){0,2}\s*$", head.text):
+            # PocketSphinx reads "#JSGF v1.0;" too (its own test grammars use it).
+            if not re.match(r"^#JSGF\s+V1\.0(\s+\S+){0,2}\s*$", head.text, re.IGNORECASE):
                 raise GrammarError("the header must read '#JSGF V1.0;'", path, head.line)
             continue
         if head.kind == "word" and head.text == "grammar":
@@ -309,8 +318,11 @@ def parse_jsgf(text: str, path: str | None = None,
             name = stmt[1].text
             continue
         if head.kind == "word" and head.text == "import":
-            raise GrammarError("imports are not supported; put every rule in one file",
-                               path, head.line)
+            if len(stmt) != 2 or stmt[1].kind != "ref" or "." not in stmt[1].text.strip():
+                raise GrammarError("write an import as 'import <grammar.rule>;' or "
+                                   "'import <grammar.*>;'", path, head.line)
+            imports.append((stmt[1].text.strip(), head.line))
+            continue
         public = head.kind == "word" and head.text == "public"
         rest = stmt[1:] if public else stmt
         if (len(rest) < 2 or rest[0].kind != "ref" or rest[1].kind != "punct"
@@ -330,6 +342,11 @@ def parse_jsgf(text: str, path: str | None = None,
             raise GrammarError(f"unexpected {tok.text!r}; is a '|', ')' or ']' missing?",
                                path, tok.line)
         rules[rule_name] = Rule(rule_name, expansion, public, rest[0].line)
+    if imports:
+        if loader is None:
+            raise GrammarError("this grammar imports other grammars, which are looked for "
+                               "beside its file; load it from a file", path, imports[0][1])
+        rules = _with_imports(rules, imports, path, loader, _seen + ((name or "grammar"),))
     if not any(r.public for r in rules.values()):
         raise GrammarError("the grammar has no public rule (write 'public <name> = ...;')",
                            path, toks[-1].line if toks else 1)
@@ -343,6 +360,153 @@ def parse_jsgf(text: str, path: str | None = None,
         raise GrammarError(f"rules and groups are nested more than {MAX_DEPTH} deep",
                            path, grammar.public_rules[0].line)
     return grammar
+
+
+MAX_IMPORTED_GRAMMARS = 32
+_MANGLE = "__"
+
+
+def _with_imports(rules: dict[str, Rule], imports: list[tuple[str, int]], path: str | None,
+                  loader: Callable[[str], tuple[str, str]],
+                  seen: tuple[str, ...]) -> dict[str, Rule]:
+    """The file's rules plus the rules its imports name, references resolved."""
+    merged = dict(rules)
+    visible: dict[str, str] = {}          # a name this file may use -> the merged rule name
+    for target, line in imports:
+        grammar_name, _, rule_name = target.rpartition(".")
+        if grammar_name in seen:
+            raise GrammarError(f"grammars import each other in a circle "
+                               f"({' -> '.join(seen + (grammar_name,))})", path, line)
+        if len(seen) > MAX_IMPORTED_GRAMMARS:
+            raise GrammarError(f"more than {MAX_IMPORTED_GRAMMARS} grammars import each "
+                               "other", path, line)
+        try:
+            text, other_path = loader(grammar_name)
+        except LookupError as exc:                # the file is not there: say where from
+            raise GrammarError(str(exc.args[0]), path, line) from None
+        other = parse_jsgf(text, other_path, loader=loader, _seen=seen)
+        prefix = grammar_name.rpartition(".")[2] + _MANGLE
+        renames = {n: prefix + n for n in other.rules}
+        for other_name, rule in other.rules.items():
+            new_name = renames[other_name]
+            if new_name in merged:
+                continue                  # imported twice
+            merged[new_name] = Rule(new_name, _renamed(rule.expansion, renames), False,
+                                    rule.line)
+        wanted = [r for r in other.rules.values() if r.public and (
+            rule_name == "*" or r.name == rule_name)]
+        if not wanted:
+            raise GrammarError(f"<{target}> names no public rule of grammar {grammar_name} "
+                               f"({other_path})", path, line)
+        for rule in wanted:
+            visible.setdefault(rule.name, renames[rule.name])
+            visible[f"{grammar_name}.{rule.name}"] = renames[rule.name]
+    own = {n: n for n in rules}
+    for name, rule in rules.items():
+        merged[name] = Rule(name, _renamed(rule.expansion, {**visible, **own}), rule.public,
+                            rule.line)
+    return merged
+
+
+def _renamed(node: Expansion, names: Mapping[str, str]) -> Expansion:
+    if isinstance(node, RuleRef):
+        return RuleRef(names.get(node.name, node.name), node.line)
+    if isinstance(node, Sequence_):
+        return Sequence_(tuple(_renamed(i, names) for i in node.items))
+    if isinstance(node, Alternatives):
+        return Alternatives(tuple(_renamed(o, names) for o in node.options))
+    if isinstance(node, (Optional_, Repeat, Tagged)):
+        return replace(node, item=_renamed(node.item, names))
+    return node
+
+
+def deduplicated(node: Expansion) -> Expansion:
+    """The same expansion with identical alternatives written once ("a | a | b" is "a | b"):
+    PocketSphinx builds a path for each copy, and 2,000 copies of one word took 114 s to
+    decode a second of speech (issue 16)."""
+    if isinstance(node, Sequence_):
+        return Sequence_(tuple(deduplicated(i) for i in node.items))
+    if isinstance(node, Alternatives):
+        options = tuple(dict.fromkeys(deduplicated(o) for o in node.options))
+        return options[0] if len(options) == 1 else Alternatives(options)
+    if isinstance(node, (Optional_, Repeat, Tagged)):
+        return replace(node, item=deduplicated(node.item))
+    return node
+
+
+def decoder_size(node: Expansion, rules: RuleTable, memo: dict[str, int] | None = None) -> int:
+    """Word arcs of the finite-state graph PocketSphinx builds: every rule reference is a
+    copy of the rule, so this is the word count with references written out."""
+    memo = {} if memo is None else memo
+    if isinstance(node, Word):
+        return 1
+    if isinstance(node, RuleRef):
+        if node.name not in rules:
+            return 0
+        if node.name not in memo:
+            memo[node.name] = 0               # no loops (check_references refuses them)
+            memo[node.name] = decoder_size(rules[node.name], rules, memo)
+        return memo[node.name]
+    if isinstance(node, (Sequence_, Alternatives)):
+        children = node.items if isinstance(node, Sequence_) else node.options
+        return sum(decoder_size(c, rules, memo) for c in children)
+    return 1 + decoder_size(node.item, rules, memo)
+
+
+def word_pairs(node: Expansion, rules: RuleTable) -> int:
+    """How many (word, next word) transitions the decoder's graph has: at each point where
+    one word may end and another begin, the product of the two counts. Decoding time
+    follows this (two groups of 141 words in a row, 20,000 pairs, took 2.5 s for a second
+    of speech on a busy machine; one group of 1,000 words, no pairs, 0.4 s)."""
+    memo: dict[str, tuple[int, int, bool, int]] = {}
+
+    def walk(n: Expansion) -> tuple[int, int, bool, int]:
+        """(words that can start it, words that can end it, may it be empty, pairs)."""
+        if isinstance(n, Word):
+            return 1, 1, False, 0
+        if isinstance(n, RuleRef):
+            if n.name == "NULL":
+                return 0, 0, True, 0
+            if n.name not in rules:
+                return 0, 0, False, 0
+            if n.name not in memo:
+                memo[n.name] = (0, 0, True, 0)          # no loops (refused earlier)
+                memo[n.name] = walk(rules[n.name])
+            return memo[n.name]
+        if isinstance(n, Tagged):
+            return walk(n.item)
+        if isinstance(n, (Optional_, Repeat)):
+            first, last, empty, pairs = walk(n.item)
+            if isinstance(n, Repeat):
+                pairs += last * first
+            return first, last, empty or isinstance(n, Optional_) or n.at_least == 0, pairs
+        if isinstance(n, Alternatives):
+            parts = [walk(o) for o in n.options]
+            return (sum(p[0] for p in parts), sum(p[1] for p in parts),
+                    any(p[2] for p in parts), sum(p[3] for p in parts))
+        first = last = pairs = 0
+        empty = True
+        for item in n.items:
+            f, l, e, p = walk(item)
+            pairs += p + last * f
+            if empty:
+                first += f
+            last = l + (last if e else 0)
+            empty = empty and e
+        return first, last, empty, pairs
+
+    return walk(node)[3]
+
+
+def widest(node: Expansion) -> int:
+    """The most alternatives one group of ``node`` has (rule references not followed)."""
+    if isinstance(node, Alternatives):
+        return max(len(node.options), max(widest(o) for o in node.options))
+    if isinstance(node, Sequence_):
+        return max(widest(i) for i in node.items)
+    if isinstance(node, (Optional_, Repeat, Tagged)):
+        return widest(node.item)
+    return 1
 
 
 def depth(node: Expansion, rules: Mapping[str, Rule], memo: dict[str, int]) -> int:
