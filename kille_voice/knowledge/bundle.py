@@ -15,11 +15,14 @@ layout above and against what the matcher needs (SIFT's 128-wide descriptors, fi
 in SIFT's range, pixel and millimetre positions a Kinect can produce, relation vectors within
 the camera's reach), and only then writes it in one transaction: a bad file changes nothing.
 
-Memory: the inflated size is counted while inflating and the text is parsed once, so an
-import needs about twice ``max_json_bytes`` at most (measured: the largest accepted file,
-256 MiB of JSON, peaks at ~2.2x its size). Tried and dropped: a 1 GiB limit, which let a 1 MB
-gzip bundle inflate to 6 GB of RSS; a streaming JSON parser, which needs a package (ijson)
-the project does not have and is slower for the bundles people actually export (a few MB).
+Memory: the inflated size is counted while inflating (and a file inflating past 50x its
+size is refused then), and the text is parsed once, so an import needs about 2.3x
+``max_json_bytes`` at most. Measured on bundles of random 1000-keypoint samples built for
+it: 154 MiB of JSON (228 samples, near the 160 MiB limit) imports in 10 s at a peak of
+386 MiB resident; 115 MiB peaks at 308 MiB. Tried and dropped: a 1 GiB limit, which let a
+1 MB gzip bundle inflate to 6 GB of RSS; 256 MiB, whose largest valid bundle would peak
+near 600 MB at that 2.3x; a streaming JSON parser, which needs a package (ijson) the
+project does not have, for bundles people export at a few MB.
 """
 
 from __future__ import annotations
@@ -58,10 +61,10 @@ SIFT_VALUE_RANGE = (0.0, 255.0)
 class ImportLimits:
     """The most an import will read; anything larger is refused before it is parsed."""
 
-    max_file_bytes: int = 256 * 1024 * 1024        # on disk (compressed)
-    # After decompression. 256 MiB holds ~400 views of 1000 keypoints; the peak RSS of an
-    # import is about 2.2x this (see the module docstring).
-    max_json_bytes: int = 256 * 1024 * 1024
+    max_file_bytes: int = 160 * 1024 * 1024        # on disk (compressed)
+    # After decompression. 160 MiB holds ~230 views of 1000 keypoints (~570 of a typical
+    # 400); an import's peak memory is about 2.3x the JSON (see the module docstring).
+    max_json_bytes: int = 160 * 1024 * 1024
     # A real export inflates about 4.2x (measured: 13 rendered views of a gnome, 620 KB of
     # gzip -> 2.6 MB of JSON); a compression bomb inflates 1000x. Past 50x (and past the
     # floor, so small files are never judged by ratio) the file is refused while inflating,
