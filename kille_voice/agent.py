@@ -215,6 +215,13 @@ class Agent:
         with self._lock:
             return self.policy.recognize(view)
 
+    def recognize_presented(self, view) -> list:
+        """Per region of ``view``, the Recognition "what is this" would answer with now (the
+        mean over the presentation's last frames for one presented object): the live page's
+        labels, so what it shows and what the agent says agree."""
+        with self._lock:
+            return self.policy.recognize_presented(view, self.presentation.views)
+
     def show_nothing(self) -> None:
         self.set_view(None)
 

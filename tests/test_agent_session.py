@@ -115,3 +115,21 @@ def test_a_camera_loop_asks_once_and_does_not_recognise_every_frame(agent):
     recognitions = [e for e in events.events[before:]
                     if e.stage.value == "perception" and e.type == "start"]
     assert 1 <= len(recognitions) <= 30 // Agent.NOTICE_EVERY_FRAMES + 1
+
+
+def test_recognize_presented_is_what_what_is_this_answers(agent):
+    # The live page labels with recognize_presented (issue 15): it must give the name the
+    # spoken answer gives, averaged over the presentation's frames, without dialogue events.
+    agent, events, _ = agent
+    agent.show([scene_frame("book"), scene_frame("book2")])
+    agent.handle_text("this is a book")
+    agent.show([scene_frame("book2"), scene_frame("book")])
+    assert len(agent.presentation.views) >= 2
+    before = (len(agent.history), len(events.events))
+    (label,) = agent.recognize_presented(agent.view)
+    assert (len(agent.history), len(events.events)) == before
+    (answer,) = agent.handle_text("what is this")
+    assert label.name == "book" and answer.objects[0].name == label.name
+    agent.show(scene_frame("cup_book"))
+    labels = agent.recognize_presented(agent.view)
+    assert len(labels) == 2 and labels[1].name == "book" and labels[0].name is None

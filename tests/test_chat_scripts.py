@@ -183,3 +183,32 @@ def test_show_a_directory_of_frames_is_one_presentation(tmp_path, capsys, monkey
     assert knowledge["act"] == "knowledge"
     [(name, views)] = [(o["name"], o["score"]) for o in knowledge["objects"]]
     assert name == "book" and 2 <= views <= 4
+
+
+def test_a_script_with_an_unusable_frame_leaves_no_database_behind(stage, capsys, monkeypatch,
+                                                                    tmp_path):
+    # Issue 16: the frames of every show line are read before the database is opened, so a
+    # refused frame (here a .json nested far too deep) creates no k.sqlite3.
+    import shutil
+
+    bad = tmp_path / "bad"
+    for suffix in (".rgb.png", ".depth.png"):
+        shutil.copy(stage / "scenes" / f"book{suffix}", tmp_path / f"bad{suffix}")
+    (tmp_path / "bad.json").write_text("[" * 100_000 + "]" * 100_000)
+    script = tmp_path / "s.txt"
+    script.write_text(f"say what do you know\nshow {bad}\nsay this is a book\n")
+    db = tmp_path / "k.sqlite3"
+    monkeypatch.chdir(stage)
+    assert main(["chat", "--db", str(db), "--script", str(script)]) == 2
+    out, err = capsys.readouterr()
+    assert err.startswith(f"kille-voice: {script}:2: ") and len(err.strip().splitlines()) == 1
+    assert out == "" and not db.exists()
+
+
+def test_the_transcript_escapes_control_characters(stage, capsys, monkeypatch, tmp_path):
+    script = tmp_path / "s.txt"
+    script.write_text("say what is \x1b[31mthis\n")
+    monkeypatch.chdir(stage)
+    assert main(["chat", "--db", str(tmp_path / "k.sqlite3"), "--script", str(script)]) == 0
+    out = capsys.readouterr().out
+    assert "\x1b" not in out and "\\x1b[31m" in out

@@ -52,7 +52,10 @@ class _Transcript:
         self.written = len(history)
 
     def _line(self, text: str) -> None:
-        print(text, file=self.out, flush=True)
+        from kille_voice.names import terminal_text
+
+        # A name typed with an escape sequence must not colour (or clear) the terminal.
+        print(terminal_text(text), file=self.out, flush=True)
 
 
 def run_chat(args) -> int:
@@ -108,16 +111,14 @@ def _stdin_lines(prompt: bool):
 
 def _show(agent, line):
     from kille_voice.errors import KilleError
-    from kille_voice.frames import read_frames
+    from kille_voice.frames import read_many
 
     if line.argument.strip().lower() == "nothing":
         agent.show_nothing()
         return []
-    frames = []
     try:
-        for path in line.paths():
-            frames.extend(read_frames(path))
-        return agent.show(frames)
+        # Every prefix is listed (and their number bounded) before any frame is decoded.
+        return agent.show(read_many(line.paths()))
     except KilleError as exc:
         raise KilleError(f"{line.where}: {exc}") from None
 

@@ -566,8 +566,7 @@ class DialoguePolicy(SpatialRequests, Confirmations):
         """The one object in view, recognised over the presentation's last frames when it
         has several (the thesis evaluated over 10 frames): it steadies the scores against
         noise, at the price of one match per frame."""
-        views = self._presentation if view in self._presentation else []
-        frames = central_features(views[-self.settings.recognition_frames:], min_keypoints())
+        frames = self._presented_frames(view, self._presentation)
         if len(frames) < 2:
             return self._see(view)[0]
         region, features = view.regions[0], view.features[0]
@@ -593,6 +592,21 @@ class DialoguePolicy(SpatialRequests, Confirmations):
         self._recognized = None
         self._described = None
         return system_turn(act, phrase(key, name=name), [ObjectScore(name, 1.0)])
+
+    def _presented_frames(self, view, presentation: Sequence) -> list[Features]:
+        views = list(presentation) if view in presentation else []
+        return central_features(views[-self.settings.recognition_frames:], min_keypoints())
+
+    def recognize_presented(self, view, presentation: Sequence = ()) -> list:
+        """The Recognition (or None: too little detail) per region that "what is this"
+        would answer with, reporting no events: with one object that is part of
+        ``presentation``, the mean over its last frames, else each region's own. The live
+        page labels with it, so label and spoken answer agree (issue 15)."""
+        if len(view_regions(view)) == 1:
+            frames = self._presented_frames(view, presentation)
+            if len(frames) >= 2:
+                return [self._recognizer.predict_frames(frames)]
+        return [s.recognition for s in self.recognize(view)]
 
     def recognize(self, view) -> list[SeenObject]:
         """Every region of ``view`` with its recognition, reporting no events: for labelling

@@ -87,17 +87,37 @@ class StoreRecognizer:
 
     def _fitted(self):
         revision = self._store.revision
-        if revision != self._revision:
-            samples = [(s.name, s.features) for s in self._store.samples()]
+        if revision == self._revision:
+            return self._matcher
+        if self._matcher is not None and hasattr(self._matcher, "sync"):
+            # Learning without a refit (issue 14.3): only new samples are read and added,
+            # gone ones removed, relabelled ones renamed; a refit of 1,000 objects took 17 s.
+            self._matcher.sync(self._store.sample_names(), self._load)
+        else:
+            samples = [(s.id, s.name, s.features) for s in self._store.samples()]
             if samples:
                 factory = self._factory
                 if factory is None:
                     from kille_voice.perception.match import ObjectMatcher as factory
-                self._matcher = factory().fit(samples)
+                matcher = factory()
+                pairs = [(n, f) for _, n, f in samples]
+                if hasattr(matcher, "sync"):     # keyed by sample id, so sync can follow
+                    matcher.fit(pairs, [i for i, _, _ in samples])
+                else:                            # the thesis's matcher, or a test's own
+                    matcher.fit(pairs)
+                self._matcher = matcher
             else:
                 self._matcher = None
-            self._revision = revision
+        self._revision = revision
         return self._matcher
+
+    def _load(self, ids):
+        """(name, Features) for the sample ``ids`` (the new ones, read once)."""
+        wanted = set(ids)
+        if not wanted:
+            return []
+        got = {s.id: s for s in self._store.samples(since=min(wanted) - 1) if s.id in wanted}
+        return [(got[i].name, got[i].features) for i in ids]
 
     def predict(self, features: Features) -> Recognition:
         matcher = self._fitted()

@@ -88,8 +88,11 @@ def check_files(lines: Iterable[ScriptLine]) -> None:
 
     Without this a script stopped at its first missing file after the lines before it had
     already been stored (issue 12 C), so a typo in line 3 left lines 1-2 in the store.
-    Only existence is checked here; a file that exists but cannot be read still stops the
-    script at its line, which has then changed nothing for that line.
+    Every frame of a ``show`` line is also read once (and dropped) so a frame that exists
+    but cannot be used is refused here too, before the database is opened or created
+    (issue 16: a refused frame left a new k.sqlite3 behind). WAV files are only checked
+    to exist: reading them is the speech engine's business, and a bad one changes
+    nothing at its own line.
     """
     for line in lines:
         try:
@@ -100,19 +103,24 @@ def check_files(lines: Iterable[ScriptLine]) -> None:
 
 
 def _check_line_files(line: ScriptLine) -> None:
-    from kille_voice.frames import DEPTH_SUFFIX, RGB_SUFFIX, frame_prefixes
+    from kille_voice.frames import MAX_FRAMES, DEPTH_SUFFIX, RGB_SUFFIX, frame_prefixes, read_frame
 
     if line.command == "show" and line.argument.strip().lower() != "nothing":
-        for path in line.paths():
-            try:
-                prefixes = frame_prefixes(path)
-            except (KilleError, ValueError) as exc:
-                raise KilleError(f"{line.where}: {exc} Nothing was run.") from None
+        prefixes: list[Path] = []
+        try:
+            for path in line.paths():
+                prefixes.extend(frame_prefixes(path))
+                if len(prefixes) > MAX_FRAMES:
+                    raise KilleError(f"that is more than {MAX_FRAMES} frames at once; show "
+                                     f"at most {MAX_FRAMES}.")
             for prefix in prefixes:
                 for suffix in (RGB_SUFFIX, DEPTH_SUFFIX):
                     if not Path(f"{prefix}{suffix}").is_file():
-                        raise KilleError(f"{line.where}: there is no {prefix}{suffix}. "
-                                         "Nothing was run.")
+                        raise KilleError(f"there is no {prefix}{suffix}.")
+            for prefix in prefixes:
+                read_frame(prefix)           # read and dropped: one frame in memory at a time
+        except (KilleError, ValueError) as exc:
+            raise KilleError(f"{line.where}: {exc} Nothing was run.") from None
     elif line.command == "hear":
         paths = line.paths()
         if len(paths) != 1:

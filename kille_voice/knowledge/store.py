@@ -390,6 +390,13 @@ class KnowledgeStore:
             result.append(StoredSample(int(sid), oname, features, view_dict, float(created)))
         return result
 
+    def sample_names(self) -> list[tuple[int, str]]:
+        """(id, name) of every sample, oldest first (cheap: no arrays are read); what a
+        recogniser that learns without a refit compares its index with."""
+        return [(int(i), str(n)) for i, n in self._read(
+            "SELECT s.id, o.name FROM samples s JOIN objects o ON o.id = s.object_id "
+            "ORDER BY s.id")]
+
     def sample_ids(self) -> list[int]:
         """Ids of every stored sample, oldest first (cheap: no arrays are read)."""
         return [int(r[0]) for r in self._read("SELECT id FROM samples ORDER BY id")]
