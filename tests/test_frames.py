@@ -159,3 +159,83 @@ def test_corrupted_real_png_raises_only_frame_error(tmp_path, position, value):
         read_frame(tmp_path / "f")
     except FrameError:
         pass
+
+
+# -- hostile frames (issue 16) ---------------------------------------------------------------
+
+def _png_declaring(width: int, height: int) -> bytes:
+    import struct
+    import zlib
+
+    def chunk(kind: bytes, body: bytes) -> bytes:
+        return struct.pack(">I", len(body)) + kind + body + \
+            struct.pack(">I", zlib.crc32(kind + body) & 0xFFFFFFFF)
+    return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", width, height, 8, 2,
+                                                               0, 0, 0))
+            + chunk(b"IDAT", zlib.compress(b"\0" * (1 + 3 * min(width, 4096)) * 4))
+            + chunk(b"IEND", b""))
+
+
+def test_a_huge_png_is_refused_from_its_header_without_decoding(tmp_path, monkeypatch):
+    """A 1 MB PNG of 20000 x 20000 was decoded (2.4 GB) before it was refused."""
+    import cv2
+    from kille_voice.frames import png_size
+
+    assert png_size(_png_declaring(20000, 20000)[:24]) == (20000, 20000)
+    (tmp_path / "f.rgb.png").write_bytes(_png_declaring(20000, 20000))
+    (tmp_path / "f.depth.png").write_bytes(_png_declaring(20000, 20000))
+
+    def no_decoding(*args, **kwargs):
+        raise AssertionError("cv2.imdecode was called on a frame refused by its header")
+
+    monkeypatch.setattr(cv2, "imdecode", no_decoding)
+    with pytest.raises(FrameError, match="20000x20000 pixels, too large"):
+        read_frame(tmp_path / "f")
+
+
+@pytest.mark.parametrize("text, message", [
+    ('{"fx": ' + "9" * 5000 + "}", "thousands of digits"),
+    ('{"fx": ' + "9" * 400 + "}", "between"),
+    ('{"timestamp": ' + "9" * 400 + "}", "between"),
+    ("[" * 100_000 + "]" * 100_000, "nested too deeply"),
+    ('{"intrinsics": ' + "{" * 50_000, "nested too deeply|not valid JSON"),
+    ('{"fx": 1e999}', "between"),
+])
+def test_hostile_frame_json_is_one_sentence(tmp_path, text, message):
+    prefix = tmp_path / "f"
+    write_frame(small_frame(), prefix)
+    (tmp_path / "f.json").write_text(text)
+    with pytest.raises(FrameError, match=message) as info:
+        read_frame(prefix)
+    assert "\n" not in str(info.value) and len(str(info.value)) < 400
+
+
+def test_a_folder_over_the_frame_cap_is_refused_before_reading(tmp_path, monkeypatch):
+    import kille_voice.frames as frames
+
+    for i in range(frames.MAX_FRAMES + 1):
+        (tmp_path / f"f{i:04d}.rgb.png").touch()
+    monkeypatch.setattr(frames, "read_frame", lambda p: pytest.fail("a frame was read"))
+    with pytest.raises(FrameError, match=f"more than {frames.MAX_FRAMES} frames"):
+        list(frames.iter_frames(tmp_path))
+    with pytest.raises(FrameError, match=f"more than {frames.MAX_FRAMES} frames"):
+        frames.read_many([tmp_path])
+
+
+def test_read_many_refuses_too_many_prefixes_before_reading_any(tmp_path, monkeypatch):
+    import kille_voice.frames as frames
+
+    write_frame(small_frame(), tmp_path / "f")
+    read = []
+    monkeypatch.setattr(frames, "read_frame", lambda p: read.append(p))
+    with pytest.raises(FrameError, match="more than 300 frames at once"):
+        frames.read_many([tmp_path / "f"] * 5000)
+    assert read == []
+    assert len(frames.read_many([tmp_path / "f"] * 3)) == 3
+
+
+def test_a_megabyte_path_is_one_short_sentence():
+    from kille_voice.frames import frame_prefixes
+    with pytest.raises(FrameError) as info:
+        frame_prefixes("a" * (1 << 20))
+    assert len(str(info.value)) < 400 and "too long" in str(info.value)

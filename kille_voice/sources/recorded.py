@@ -6,6 +6,9 @@ from pathlib import Path
 
 from kille_voice.frames import Frame, frame_prefixes, read_frame
 
+# An hour at 30 fps; the list of names costs ~100 bytes a frame (~11 MB), the frames nothing.
+MAX_RECORDING_FRAMES = 108_000
+
 
 class RecordedSource:
     """Plays recorded frames; ``loop`` starts again after the last (a camera never ends).
@@ -23,7 +26,9 @@ class RecordedSource:
         self._next = 0
 
     def __enter__(self) -> "RecordedSource":
-        self._prefixes = frame_prefixes(self.path)
+        # A recording is played one frame at a time, so it may be far longer than one
+        # presentation (frames.MAX_FRAMES); only its list of names is held.
+        self._prefixes = frame_prefixes(self.path, most=MAX_RECORDING_FRAMES)
         self._next = 0
         return self
 
