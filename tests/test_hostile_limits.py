@@ -67,3 +67,14 @@ def test_the_peak_reader_sees_a_child_that_allocates(tmp_path):
         subprocess.run([sys.executable, "-c", code], check=True,
                        env=dict(os.environ, KILLE_PEAK_FILE=str(peak_file)))
         assert int(peak_file.read_text()) / 1024 > 300
+
+
+def test_a_recording_may_be_longer_than_one_presentation(tmp_path):
+    """The 300-frame cap is for one presentation or scene, not for a recorded camera."""
+    from kille_voice.frames import MAX_FRAMES
+    from kille_voice.sources.recorded import RecordedSource
+
+    for i in range(MAX_FRAMES + 50):
+        (tmp_path / f"f{i:04d}.rgb.png").touch()
+    with RecordedSource(tmp_path, loop=False) as source:
+        assert len(source) == MAX_FRAMES + 50
