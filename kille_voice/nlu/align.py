@@ -59,6 +59,10 @@ class Fit:
 # a name, so a slot that takes one pays a little: "would you kindly forget the kettle" fits
 # "forget {object}" with the kettle as the name, not with "you kindly forget the kettle".
 COMMAND_WORD_IN_SLOT = 1.0
+# Past one of these a slot's words are a relative clause or a prepositional phrase ("the
+# cup that i bought"), which the name leaves out, so they cost nothing.
+CLAUSE_STARTS = PHRASE_ENDS - frozenset("i you we he she they please now again too here "
+                                        "there not".split())
 
 
 def _slot_cost(marker: str, words: list[str], start: int, end: int,
@@ -78,7 +82,7 @@ def _slot_cost(marker: str, words: list[str], start: int, end: int,
     penalty = 0.0
     for k in range(start, end):
         word = words[k]
-        if k > start and word in PHRASE_ENDS:
+        if k > start and word in CLAUSE_STARTS:
             break                     # a relative clause or prepositional phrase follows
         if word in command_words or word in POLITE:
             penalty += COMMAND_WORD_IN_SLOT
