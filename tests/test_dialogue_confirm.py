@@ -112,6 +112,19 @@ def test_an_unsure_decode_is_asked_about_yes_acts_no_drops_it(agent):
     assert names(agent) == [("book", 1)]
 
 
+def test_an_unsure_question_is_answered_at_once_and_stores_nothing(tmp_path):
+    with Agent.open(tmp_path / "k.sqlite3", engine_kind=None) as agent:
+        agent.show(scene_frame("book"))
+        assert reply(agent, spoken("what is this", unsure=True)) == \
+            (Act.UNKNOWN, "I don't know what this is.")
+    settings = DialogueSettings(confirm_unsure_questions=True)
+    with Agent.open(tmp_path / "k.sqlite3", engine_kind=None, settings=settings) as agent:
+        agent.show(scene_frame("book"))
+        assert reply(agent, spoken("what is this", unsure=True)) == \
+            (Act.CLARIFY, "Did you say 'what is this'?")
+        assert agent.store.objects() == []
+
+
 # ------------------------------------------------------------------ typos and readings (13, 15)
 
 def test_a_typo_sentence_gets_did_you_mean_and_yes_acts_on_the_suggestion(tmp_path):

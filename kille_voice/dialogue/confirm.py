@@ -30,6 +30,10 @@ NAMING_SLOTS = {"learn": ("object",), "relabel": ("object",), "merge": ("target"
                 "rename": ("target",)}
 # Intents whose reading changes the store, confirmed when the parser is not sure of them.
 CHANGING = ("forget", "merge", "rename", "relabel")
+# Requests that only ask: an unsure decode of one of these is answered at once (unless
+# DialogueSettings.confirm_unsure_questions): the answer itself shows what was heard, and
+# nothing is stored, so "Did you say 'what is this'?" would only cost the tutor a turn.
+QUESTIONS = ("recognize", "where_these", "where_is", "knowledge", "help", "check_relation")
 # Words a typed answer may carry around the name: "no, a kettle", "it is called a kettle".
 _NAME_NOISE = re.compile(r"^(?:(?:no|nope|nah|not)\b[\s,.!]*)?(?:(?:it is|its|it's|this is|"
                          r"that is|i said|i meant|called|it is called|this is called)\s+)*"
@@ -117,7 +121,8 @@ class Confirmations:
                              "not_understood", phrase("confirm_similar", known=f"'{sentence}'"))
         if intent is None:
             return None
-        if utterance.unsure:
+        if utterance.unsure and (intent.name not in QUESTIONS
+                                 or self.settings.confirm_unsure_questions):
             said = utterance.text or intent.text
             previous, self._pending = self._pending, None
             return self._ask(lambda: self._decide(intent, sure(utterance), view),

@@ -31,6 +31,11 @@ class DialogueSettings:
         point (/tmp/notes/H5-to-H6.md: on its dev split, readings above 0.8 are right in
         the large majority of cases); grammar sentences (1.0) and paraphrase-file lines
         (0.95) are never confirmed.
+    confirm_unsure_questions: a decode in the speech engine's middle confidence band
+        (``Utterance.unsure``) is confirmed ("Did you say 'this is a book'?") before it is
+        acted on; with False (the default) requests that only ask something ("what is
+        this", "what do you know", "where is the book") are answered at once, since the
+        answer shows what was heard and nothing is stored.
     relation_yes_above, relation_no_below: "is the book to the left of the cup?" is
         answered yes when the relation model gives the relation at least
         ``relation_yes_above``, no below ``relation_no_below``, and "I'm not sure" between.
@@ -47,6 +52,7 @@ class DialogueSettings:
     views_per_presentation: int = 4
     recognition_frames: int = 3
     confirm_changes_below: float = 0.8
+    confirm_unsure_questions: bool = False
     relation_yes_above: float = 0.6
     relation_no_below: float = 0.3
 
