@@ -99,19 +99,25 @@ def align(words: list[str], template: tuple[str, ...],
     command words), so each slot cost is worked out once.
     """
     n, m = len(words), len(template)
+    # Per word, what skipping or replacing it costs (looked up, not recomputed per cell).
+    extra_cost = [EXTRA_POLITE if w in POLITE else SKIPPED_RELATION
+                  if w.startswith(RELATION_MARK) else EXTRA for w in words]
+    replace_cost = [SKIPPED_RELATION if w.startswith(RELATION_MARK) else SUBSTITUTE
+                    for w in words]
     cost = [[_INF] * (m + 1) for _ in range(n + 1)]
     edits = [[0.0] * (m + 1) for _ in range(n + 1)]
     back: list[list[tuple[int, int] | None]] = [[None] * (m + 1) for _ in range(n + 1)]
     cost[0][0] = 0.0
+    is_slot = [t in MARKERS for t in template]
     for i in range(n + 1):
-        row, edit_row = cost[i], edits[i]
+        row, edit_row, back_row = cost[i], edits[i], back[i]
         for j in range(m + 1):
             if i == 0 and j == 0:
                 continue
             best, step, best_edit = _INF, None, 0.0
             if j > 0:
                 token = template[j - 1]
-                if token in MARKERS:
+                if is_slot[j - 1]:
                     for size in range(1, min(MAX_SLOT_WORDS, i) + 1):
                         before = cost[i - size][j - 1]
                         if before == _INF:
@@ -128,9 +134,7 @@ def align(words: list[str], template: tuple[str, ...],
                             best_edit = edits[i - size][j - 1] + extra
                 else:
                     if i > 0:
-                        e = 0.0 if words[i - 1] == token else (
-                            SKIPPED_RELATION if words[i - 1].startswith(RELATION_MARK)
-                            else SUBSTITUTE)
+                        e = 0.0 if words[i - 1] == token else replace_cost[i - 1]
                         c = cost[i - 1][j - 1] + e
                         if c < best:
                             best, step, best_edit = c, (i - 1, j - 1), edits[i - 1][j - 1] + e
@@ -138,14 +142,13 @@ def align(words: list[str], template: tuple[str, ...],
                     if c < best:
                         best, step, best_edit = c, (i, j - 1), edit_row[j - 1] + MISSING
             if i > 0:
-                e = (EXTRA_POLITE if words[i - 1] in POLITE else SKIPPED_RELATION
-                     if words[i - 1].startswith(RELATION_MARK) else EXTRA)
+                e = extra_cost[i - 1]
                 c = cost[i - 1][j] + e
                 if c < best:
                     best, step, best_edit = c, (i - 1, j), edits[i - 1][j] + e
             row[j] = best
             edit_row[j] = best_edit
-            back[i][j] = step
+            back_row[j] = step
     if cost[n][m] == _INF:
         return None
     spans: dict[str, tuple[int, int]] = {}

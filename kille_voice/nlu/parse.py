@@ -76,13 +76,16 @@ class ParserSettings:
     candidates: how many of the likeliest intents are fitted to their templates.
     templates_per_intent: how many templates of each (the closest by shared words).
     All four were set on the dev split tests/data/nlu_dev.tsv (never on the held-out
-    split): see ``kille-voice bench nlu``.
+    split; ``kille-voice bench nlu --heldout tests/data/nlu_dev.tsv``): floor 0.3 vs 0.4
+    was 96.4% vs 95.5% with the same 2 ood accepted; max_looseness 0.75 read one more dev
+    sentence (97.3%) but let "the apple and the banana are near each other" be a merge;
+    3 candidates x 4 templates read the same as 4 x 6 in 2.5 instead of 3.4 ms.
     """
 
     floor: float = 0.3
     max_looseness: float = 0.5
-    candidates: int = 4
-    templates_per_intent: int = 6
+    candidates: int = 3
+    templates_per_intent: int = 4
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.floor <= 1.0:
@@ -300,7 +303,13 @@ class IntentParser:
         best = None
         command_words = self._command_words_for(objects)
         cache = self._slot_cache
+        present = set(marked)
         for template in group.closest(marked, self.settings.templates_per_intent):
+            # Each fixed word the sentence lacks costs at least one edit: a template that
+            # cannot beat the best fit so far is not fitted.
+            if best is not None and sum(1 for w in template.fixed if w not in present) >= \
+                    best[2].cost:
+                continue
             fit = align(marked, template.words, command_words, cache)
             if fit is None or (best is not None and fit.cost >= best[2].cost):
                 continue
