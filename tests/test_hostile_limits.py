@@ -15,10 +15,6 @@ from kille_voice.bench import hostile
 MIB = 1 << 20
 MAX_ABOVE_IDLE_MB = 500
 
-# Open in a file another session owns: `chat --script` opens (creates) its database before
-# a `show` line's frame is read, so this refusal is clean except that it leaves k.sqlite3.
-LEAVES_A_DATABASE = {"frame .json nested 100,000 deep (chat show)"}
-
 
 @pytest.fixture(scope="module")
 def idle_mb(tmp_path_factory):
@@ -34,8 +30,7 @@ def test_each_hostile_input_is_refused_cleanly(case, tmp_path, idle_mb):
     outcome = hostile.run_case(case, tmp_path)
     detail = (outcome.rc, outcome.stderr[-400:], outcome.new_files)
     assert outcome.expected_rc and outcome.no_traceback and outcome.one_sentence, detail
-    if case.name not in LEAVES_A_DATABASE:
-        assert outcome.rc == 0 or not outcome.new_files, detail
+    assert outcome.rc == 0 or not outcome.new_files, detail
     assert outcome.peak_rss_mb - idle_mb < MAX_ABOVE_IDLE_MB, outcome.peak_rss_mb
 
 

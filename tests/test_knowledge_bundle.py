@@ -266,3 +266,9 @@ def test_export_replaces_the_file_atomically(tmp_path, exported):
     with KnowledgeStore(tmp_path / "c.sqlite3") as store:
         import_bundle(store, path)
         assert "cup" in store
+
+
+def test_a_zero_bomb_is_refused_at_its_first_megabyte(tmp_path):
+    bomb = gzip.compress(bytes(64 * 1024 * 1024), 9)
+    _assert_rejected(tmp_path, bomb, "NUL bytes, so it is not JSON")
+    _assert_rejected(tmp_path, b'{"format": "\x00"}', "NUL bytes")

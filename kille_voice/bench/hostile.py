@@ -248,6 +248,9 @@ def cases() -> list[Case]:
         Case("frame .json nested 100,000 deep (chat show)", "3", lambda d: [
             "chat", "--script", _script(d, f"show {_frame_with_json(d, '[' * 100_000)}\n"),
             "--db", "k.sqlite3"]),
+        Case("chat show with 5,000 prefixes", "2", lambda d: [
+            "chat", "--script", _script(d, "show " + " ".join([str(_frame(d))] * 5000) + "\n"),
+            "--db", "k.sqlite3"]),
         Case("a 1 MB say line", "3", lambda d: [
             "chat", "--script", _script(d, "say " + "a" * MIB + "\n"), "--db", "k.sqlite3"],
             expect_rc=0),

@@ -193,7 +193,10 @@ def _read_limited(path: Path, limits: ImportLimits) -> bytes | bytearray:
             if head != GZIP_MAGIC:
                 if size > limits.max_json_bytes:
                     _too_big(path, limits)
-                return handle.read()
+                data = handle.read()
+                if b"\x00" in data:
+                    _not_json(path, "it holds NUL bytes")
+                return data
             # Decompress in bounded steps: a small "zip bomb" must not fill memory.
             # Decompress in bounded steps into one buffer: a small "zip bomb" is refused
             # once it has inflated past the limit, never after.
@@ -202,6 +205,8 @@ def _read_limited(path: Path, limits: ImportLimits) -> bytes | bytearray:
             with gzip.GzipFile(fileobj=handle) as unzip:
                 data = bytearray()
                 while chunk := unzip.read(1 << 20):
+                    if b"\x00" in chunk:
+                        _not_json(path, "it holds NUL bytes")
                     if len(data) + len(chunk) > most:
                         if most < limits.max_json_bytes:
                             raise StoreError(
@@ -219,6 +224,12 @@ def _read_limited(path: Path, limits: ImportLimits) -> bytes | bytearray:
         raise StoreError(f"{path} is not a kille-voice export ({reason}).") from None
     except ValueError:              # "embedded null byte" in the path
         raise StoreError(f"There is no export file {path} (a file name cannot hold a NUL).") from None
+
+
+def _not_json(path: Path, reason: str):
+    # JSON text never holds a raw NUL (even inside strings it must be escaped), and a zero
+    # bomb is nothing else: refused at its first megabyte.
+    raise StoreError(f"{path} is not a kille-voice export ({reason}, so it is not JSON).")
 
 
 def _too_big(path: Path, limits: ImportLimits):
