@@ -92,9 +92,9 @@ REPLIES: dict[str, str] = {
                          "towards me.",
     "only_one_object": "I only see one object. Please show me two.",
     "unknown_in_pair": "One of the objects is {known}, but I don't know the other one. "
-                       "Please show it to me alone and tell me what it is.",
-    "all_unknown_pair": "I don't know these objects yet. Please show them to me one at a "
-                        "time and tell me what they are.",
+                       "Please tell me what it is.",
+    "all_unknown_pair": "I don't know these objects yet. Please tell me what they are, for "
+                        "example 'the left one is a cup'.",
     "not_in_view": "I don't see {a_name} here. I see {names}.",
     "ambiguous_pair": "I see two things I think are {name}, so I can't tell them apart.",
     "nothing_to_confirm": "I haven't recognised anything yet, so there is nothing to confirm.",
