@@ -12,6 +12,7 @@ sentence (parser warm: classifier trained and spaCy loaded before the clock runs
 
 from __future__ import annotations
 
+import os
 import statistics
 import time
 from dataclasses import dataclass
@@ -152,6 +153,9 @@ def run_nlu_bench(heldout: str | Path | None = None, nlp: str = "auto",
         "tuned_on": str(default_dev_file()),
         "scored_on": [str(f) for f in files],
         "warm_up_seconds": round(warm_up, 2),
+        # Timings depend on what else the machine runs: the 1-minute load average beside them.
+        "load_average": round(os.getloadavg()[0], 2) if hasattr(os, "getloadavg") else None,
+        "cpus": os.cpu_count(),
         "authors": by_author, "overall": overall,
         "goals": {"intent_slot_accuracy": ">= 0.85", "ood_harmful_readings": "0",
                   "ms_per_sentence": "< 5"},
@@ -164,7 +168,8 @@ def format_report(report: dict) -> str:
              f"({report['trained_on']['grammar_templates']} templates) and "
              f"{report['trained_on']['paraphrases']} "
              f"({report['trained_on']['paraphrase_templates']} templates); "
-             f"tuned on {report['tuned_on']}; warm-up {report['warm_up_seconds']} s",
+             f"tuned on {report['tuned_on']}; warm-up {report['warm_up_seconds']} s; "
+             f"load average {report['load_average']} on {report['cpus']} CPUs",
              f"  {'split':12s} {'rows':>5s} {'intent+slots':>13s} {'intent':>7s} "
              f"{'ood':>4s} {'ood accepted':>13s} {'harmful':>8s} {'ms/sent':>8s}"]
 

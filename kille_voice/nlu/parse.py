@@ -372,6 +372,9 @@ class IntentParser:
         rest = span
         while rest and rest[0] in names.DETERMINERS:
             rest = rest[1:]
+        known = names.known_suffix(rest, objects)
+        if known is not None and names.rules_name(span, objects) == known:
+            return known     # "my new paint can": the known name, no parse needed
         if len(rest) <= 1 or self.backend == "rules":
             return names.rules_name(span, objects)
         # The slot's words are parsed in a carrier sentence: alone, the small model reads
