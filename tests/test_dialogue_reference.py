@@ -76,3 +76,14 @@ def test_choose_without_a_question_is_answered_honestly(tmp_path):
         (turn,) = agent.handle_text("the left one")
         assert turn.act is Act.ERROR and "wasn't asking" in turn.text
         assert agent.store.objects() == []
+
+
+def test_the_other_one_is_the_one_beside_the_object_already_known(tmp_path):
+    with Agent.open(tmp_path / "k.sqlite3", engine_kind=None) as agent:
+        agent.show(scene_frame("cup"))
+        agent.handle_text("this is a cup")
+        agent.show(scene_frame("cup_book"))     # a new scene: nothing named in it yet
+        (turn,) = agent.handle_text("the other one is a book")
+        assert (turn.act, turn.text) == (Act.LEARNED, "Ok, I learned book.")
+        (book,) = agent.store.samples("book")
+        assert book.view["centroid_mm"][0] > 0

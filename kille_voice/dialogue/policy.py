@@ -246,8 +246,7 @@ class DialoguePolicy(SpatialRequests, Confirmations):
         if which.startswith("#") and which[1:].isdigit():      # picked earlier this turn
             return int(which[1:]) if int(which[1:]) in candidates else error("too_little_detail")
         if which:
-            index = reference.resolve(which, regions, candidates,
-                                      self._scene_names.last_named(view))
+            index = reference.resolve(which, regions, candidates, self._reference_point(view))
             if index is None:
                 return self._ask_choice(intent, utterance, view, candidates, unclear=True)
             return self._check_region(index, name, intent, utterance, view)
@@ -261,6 +260,15 @@ class DialoguePolicy(SpatialRequests, Confirmations):
         if len(unknown) == 1 and not same:
             return unknown[0]
         return self._ask_choice(intent, utterance, view, candidates)
+
+    def _reference_point(self, view) -> int | None:
+        """The region "the other one" is other than: the one named last in this scene, else
+        the only one recognised (a cup known from before beside something new)."""
+        named = self._scene_names.last_named(view)
+        if named is not None:
+            return named
+        known = [s.index for s in self._see(view) if s.name]
+        return known[0] if len(known) == 1 and len(view.regions) == 2 else None
 
     def _ask_choice(self, intent: Intent, utterance: Utterance, view,
                     candidates: tuple[int, ...], unclear: bool = False) -> SystemTurn:
@@ -299,7 +307,7 @@ class DialoguePolicy(SpatialRequests, Confirmations):
         which = normal_name(intent.slots.get("which"))
         regions = pending.view.regions
         index = reference.resolve(which, regions, pending.candidates,
-                                  self._scene_names.last_named(pending.view))
+                                  self._reference_point(pending.view))
         if index is None:
             return self._ask_choice(pending.intent, pending.utterance, pending.view,
                                     pending.candidates, unclear=True)
