@@ -86,6 +86,9 @@ def score(parser, rows: Sequence[Row], keep_errors: int = 0) -> dict:
     in_domain = [r for r in rows if r.intent is not None]
     ood = [r for r in rows if r.intent is None]
     right = intent_right = accepted = harmful = 0
+    harmful_confidences: list[float] = []
+    confirm_below = _confirm_threshold()
+    bands = {"above": [0, 0], "below": [0, 0]}       # free readings: [count, right]
     millis = []
     errors = []
     for row in rows:
@@ -95,13 +98,19 @@ def score(parser, rows: Sequence[Row], keep_errors: int = 0) -> dict:
         if row.intent is None:
             if intent is not None:
                 accepted += 1
-                harmful += intent.name in HARMFUL
+                if intent.name in HARMFUL:
+                    harmful += 1
+                    harmful_confidences.append(intent.confidence)
                 if len(errors) < keep_errors:
                     errors.append({"row": row.source, "text": row.text, "expected": "ood",
                                    "got": intent.to_dict()})
             continue
         got = (intent.name, dict(intent.slots)) if intent is not None else None
         intent_right += got is not None and got[0] == row.intent
+        if intent is not None and intent.confidence < 0.95:       # a free-text reading
+            band = "above" if intent.confidence >= confirm_below else "below"
+            bands[band][0] += 1
+            bands[band][1] += got == (row.intent, row.slots)
         if got == (row.intent, row.slots):
             right += 1
         elif len(errors) < keep_errors:
@@ -113,12 +122,32 @@ def score(parser, rows: Sequence[Row], keep_errors: int = 0) -> dict:
         "intent_slot_accuracy": round(right / len(in_domain), 4) if in_domain else None,
         "intent_accuracy": round(intent_right / len(in_domain), 4) if in_domain else None,
         "ood_false_accepts": accepted, "ood_harmful_readings": harmful,
+        # The dialogue confirms a knowledge-changing reading below this confidence, so only
+        # these would change the store without a question.
+        "confirm_changes_below": confirm_below,
+        "ood_harmful_unconfirmed": sum(c >= confirm_below for c in harmful_confidences),
+        "ood_harmful_max_confidence": max(harmful_confidences, default=None),
+        # Is the confidence meaningful? Free-text readings of in-domain rows (not grammar
+        # sentences or exact paraphrase lines) at or above the threshold, and below it.
+        "free_readings_at_or_above_threshold": {"count": bands["above"][0],
+                                                "right": bands["above"][1]},
+        "free_readings_below_threshold": {"count": bands["below"][0],
+                                          "right": bands["below"][1]},
         "ms_per_sentence": round(statistics.fmean(millis), 3) if millis else None,
         "ms_p95": round(sorted(millis)[int(0.95 * (len(millis) - 1))], 3) if millis else None,
     }
     if keep_errors:
         report["errors"] = errors
     return report
+
+
+def _confirm_threshold() -> float:
+    try:
+        from kille_voice.dialogue.settings import DialogueSettings
+
+        return float(getattr(DialogueSettings(), "confirm_changes_below", 1.0))
+    except Exception:                 # the dialogue package is not there: confirm all
+        return 1.0
 
 
 def run_nlu_bench(heldout: str | Path | None = None, nlp: str = "auto",
@@ -183,5 +212,13 @@ def format_report(report: dict) -> str:
     for name, r in report["authors"].items():
         lines.append(row(name, r))
     lines.append(row("overall", report["overall"]))
+    o = report["overall"]
+    lines.append(f"  harmful out-of-domain readings the dialogue would act on without asking "
+                 f"(confidence >= {o['confirm_changes_below']}): {o['ood_harmful_unconfirmed']}"
+                 + (f" (highest harmful confidence {o['ood_harmful_max_confidence']})"
+                    if o["ood_harmful_max_confidence"] is not None else ""))
+    hi, lo = o["free_readings_at_or_above_threshold"], o["free_readings_below_threshold"]
+    lines.append(f"  free-text readings at or above {o['confirm_changes_below']}: "
+                 f"{hi['right']} of {hi['count']} right; below: {lo['right']} of {lo['count']}")
     lines.append("  goals: intent+slots >= 85%, 0 harmful out-of-domain readings, < 5 ms a sentence")
     return "\n".join(lines)
