@@ -29,7 +29,7 @@ def take(text: str, which: int = 0) -> str:
 # A sample across intents, voices, noise and formats (kept small: the suite must be quick).
 RECOGNISED = [take("what is this"), take("this is a book", 1),
               take("when i said shoe i meant shoebox", 1),
-              take("the bottle is to the left of the book"), take("what do you know", 1),
+              take("the bottle is to the left of the book", 1), take("what do you know", 1),
               take("i did not say that"), take("forget everything about the gnome")]
 NON_SPEECH = ["noise-noise-white.wav", "noise-noise-pink.wav", "noise-cough-1.wav",
               "noise-clicks.wav", "noise-hum-50hz.wav", "noise-tone-beeps.wav",
@@ -128,20 +128,59 @@ def grammar_match(engine, text):
 
 
 def test_off_grammar_speech_scores_below_the_gate_and_grammar_speech_above(engine):
-    # The confidence is the path score per frame against the calibrated centre: a sentence
-    # of the grammar fits its path, a forced one does not.
+    # The confidence is the grammar path against the phone loop on the same audio: a
+    # sentence of the grammar fits its path about as well as the loop, a forced one does not.
     heard = engine.transcribe(read_wav(FIXTURES / "off-08-i_forgot_my_keys_at_the_office.wav"))
-    forced = engine.last_scores["per_frame"]
+    forced = engine.last_scores["normalised"]
     assert heard.text == "" and engine.last_rejection in (LOW_CONFIDENCE, NOT_IN_GRAMMAR)
     assert grammar_match(engine, engine.last_candidate)      # the sentence it was forced onto
+    assert engine.last_scores["band"] == "low"
     engine.transcribe(read_wav(FIXTURES / take("what is this")))
-    fitting = engine.last_scores["per_frame"]
-    centre = engine.confidence_centre
-    assert forced < centre < fitting, (forced, centre, fitting)
+    fitting = engine.last_scores["normalised"]
+    assert forced < engine.settings.refuse_below < fitting, (forced, fitting)
+    assert fitting == pytest.approx(engine.last_scores["per_frame"]
+                                    - engine.last_scores["phone_loop_per_frame"], abs=0.01)
+
+
+def test_a_refused_sentence_is_kept_as_the_candidate_and_cleared_by_the_next_file(engine):
+    engine.transcribe(read_wav(FIXTURES / "off-08-i_forgot_my_keys_at_the_office.wav"))
+    assert engine.last_candidate and engine.last_scores["band"] == "low"
+    engine.transcribe(read_wav(FIXTURES / "noise-noise-white.wav"))      # gated before decoding
+    assert engine.last_candidate == "" and engine.last_scores == {}
+
+
+def test_the_absolute_gate_is_still_there_for_comparison(grammar):
+    with SphinxEngine(grammar, SphinxSettings(normalised_gate=False)) as absolute:
+        absolute.transcribe(read_wav(FIXTURES / take("what is this")))
+        assert "normalised" not in absolute.last_scores
+        assert absolute.last_scores["per_frame"] > absolute.confidence_centre
+
+
+CARDS = FIXTURES / "human" / "cards"
+# PocketSphinx's own test grammar with one intent tag, so it does not depend on how
+# tagless grammars are read; real human recordings with their transcriptions.
+CARDS_TRANSCRIPTS = {"001.wav": "ten of clubs", "002.wav": "four queen of clubs",
+                     "003.wav": "seven of clubs"}
+
+
+def cards_grammar():
+    text = (CARDS / "cards.gram").read_text().replace("#JSGF v1.0;", "#JSGF V1.0;")
+    text = text.replace("public <cards> = <cards_3> | <cards_2> | <card> | <cards_same_suit> "
+                        "| <cards_no_suit>;",
+                        "public <cards> = (<cards_3> | <cards_2> | <card> | <cards_same_suit> "
+                        "| <cards_no_suit>) {intent=knowledge};")
+    return Grammar.from_string(text, path="cards.gram")
+
+
+def test_padding_adds_no_word_to_a_recording_that_starts_with_speech():
+    # "ten of clubs" starts at its first sample; padded, it came out "five ten of clubs".
+    with SphinxEngine(cards_grammar()) as e:
+        heard = {name: e.transcribe(read_wav(CARDS / name)).text for name in CARDS_TRANSCRIPTS}
+    assert heard == CARDS_TRANSCRIPTS
 
 
 def test_streaming_gives_partials_and_the_same_final_result(engine):
-    pcm = read_wav(FIXTURES / take("the bottle is to the left of the book"))
+    pcm = read_wav(FIXTURES / take("the bottle is to the left of the book", 1))
     engine.start()
     partials = [engine.feed(pcm[i:i + 1600]) for i in range(0, len(pcm), 1600)]
     final = engine.finish()

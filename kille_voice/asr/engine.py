@@ -73,6 +73,10 @@ class EngineBase:
     def __init__(self, grammar=None) -> None:
         self.grammar = grammar
         self.last_rejection: str | None = None
+        # The whole sentence the last decode judged, accepted or refused ("" when none), and
+        # the scores it was judged on: what `transcribe --json` shows of a refusal.
+        self.last_candidate = ""
+        self.last_scores: dict = {}
         self.unusable_words: list[str] = []   # grammar words this engine cannot hear
         self.voicing_gate = True                 # reject unvoiced sound before decoding
         self._buffer: list[np.ndarray] = []
@@ -102,7 +106,8 @@ class EngineBase:
         return self.name
 
     def match(self, text: str):
-        """The grammar's parse of ``text`` (None without grammar or when not a sentence)."""
+        """The grammar's parse of ``text`` (None without grammar or when not a sentence);
+        for a grammar without {intent=...} tags, the sentence itself (Grammar.heard)."""
         if self.grammar is None or not text:
             return None
         return self.grammar.heard(text)
@@ -134,6 +139,7 @@ class EngineBase:
 
     def transcribe(self, pcm16k: np.ndarray) -> Utterance:
         pcm = as_pcm16(pcm16k)
+        self.last_candidate, self.last_scores = "", {}
         gated = self.gate(pcm)
         # Shown and logged with the article the next word needs; the raw hypothesis is
         # kept in raw_text (asr/display.py).

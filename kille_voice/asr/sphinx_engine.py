@@ -8,18 +8,19 @@ accepted when it passes four gates, each cheap:
 3. completeness: PocketSphinx returns the best *partial* path when no sentence fits
    ("where is the"), so the text must be a whole sentence (``Grammar.match``); when it is
    not, the lattice's 10 best paths are searched for a whole sentence first;
-4. the grammar path's acoustic score per frame (log-likelihood of the best path, padding
-   included). Speech of the grammar fits its path well; another sentence forced onto the
-   grammar, or music, fits badly. Squashed to 0..1 it is the utterance confidence; the centre
-   (-31.5 per frame, as ``Hypothesis.best_score`` reports it) was calibrated on
-   audio_fixtures/ (``kille-voice bench asr`` reports it, and a cross-validated figure that
-   fits it on one half of the sentences and tests it on the other) so that at most 1 in 10
-   off-grammar sentences passes. ``min_confidence`` 0.5 rejects below the centre. A model
-   adapted to the tutor (adapt.py) scores the tutor's commands higher, and carries its own
-   centre in its ``adaptation.json``.
-   An earlier gate compared this score with an all-phone loop's; on the fixtures the loop
-   separated worse (it kept 65 instead of 72 of the correct sentences at the same
-   off-grammar rate) and cost half the decoding time, so it is gone.
+4. confidence (confidence.py): the grammar path's score per frame minus the score per frame
+   of PocketSphinx's all-phone loop on the same audio. Speech of the grammar fits its path
+   nearly as well as the unconstrained loop; another sentence forced onto the grammar, or
+   music, fits far worse; the voice and the channel move both scores and mostly cancel.
+   Three bands: high is accepted, middle is accepted with ``Utterance.unsure`` (the
+   dialogue asks "Did you say ...?"), low is refused; a refused sentence stays in
+   ``last_candidate`` with its ``last_scores``. The thresholds were fitted on the voice
+   families of audio_fixtures/ and audio_fixtures/voices/ and checked with each family
+   held out (``kille-voice bench asr`` reports both).
+   The gate before it thresholded the absolute score per frame against a centre fitted on
+   the espeak-ng fixtures (``normalised_gate=False`` still does, and a model adapted to
+   the tutor carries its own centre for it): that score depends on the voice as much as on
+   the sentence, so voices the model scores low were refused even when decoded right.
 
 Tried on the fixtures and dropped (``kille-voice bench asr`` before and after): other
 feature settings (no noise removal, live CMN, other filter-bank edges, dither), frequency
@@ -31,7 +32,10 @@ What did work is speaker adaptation of the acoustic model itself (adapt.py).
 
 File audio is padded with a little quiet at both ends because PocketSphinx drops the last
 word when the audio stops inside it; a take that then yields no sentence is decoded once
-more without the padding, which a few takes need.
+more without the padding, which a few takes need. Audio that starts inside its first word
+(a recording cut at the first sound) is also decoded as it is, and when that gives the
+padded sentence minus leading words it wins: there the padding had added a word ("ten of
+clubs" came out "five ten of clubs" on PocketSphinx's own test recording).
 """
 
 from __future__ import annotations
@@ -47,6 +51,7 @@ from pathlib import Path
 
 import numpy as np
 
+from kille_voice.asr.confidence import HIGH, LOW, MIDDLE, band, normalised_score
 from kille_voice.asr.engine import (LOW_CONFIDENCE, NOT_IN_GRAMMAR, NOTHING_RECOGNISED,
                                     EngineBase)
 from kille_voice.audio.wavio import TARGET_RATE
@@ -55,9 +60,22 @@ from kille_voice.messages import Utterance, Word
 
 GRAMMAR_SEARCH = "kille_grammar"
 FREE_SEARCH = "kille_free"
+PHONE_SEARCH = "kille_phones"     # the all-phone loop: the reference of the normalised gate
 _FRAMES_PER_SECOND = 100
-_LN_BASE = math.log(1.0001)       # PocketSphinx scores are logs in base 1.0001
+_LN_BASE = math.log(1.0001)
+# A first word starting this few frames after the padding starts with the audio itself.
+_AUDIO_START_FRAMES = 3
+_GUESS_TAIL_FRAMES = 8            # audio kept after a name's last frame for its free reading       # PocketSphinx scores are logs in base 1.0001
 BASE_CONFIDENCE_CENTRE = -31.5
+# The normalised gate's bands (grammar path minus phone loop, per frame, in the units of
+# ``last_scores``), fitted by confidence.calibrate_bands on the 279 grammar sentences, 48
+# off-grammar sentences and 15 non-speech clips of audio_fixtures/ and audio_fixtures/voices/
+# (espeak-ng, flite and festival voices): the most right sentences with at most 1 in 10
+# off-grammar and no non-speech through; over sure_above at most 1 in 20 accepted decodes
+# was wrong. Fitted with any one family held out, refuse_below moved by under 0.1
+# (-14.95..-15.00); the absolute score's threshold moved by 2.5 (``bench asr``).
+NORMALISED_REFUSE_BELOW = -15.0
+NORMALISED_SURE_ABOVE = -7.2
 _MODEL_FILES = ("mdef", "means", "variances", "feat.params", "transition_matrices")
 
 
@@ -82,6 +100,12 @@ class SphinxSettings:
     # a model directory from `kille-voice models adapt`; None: the bundled US-English model
     acoustic_model: str | None = None
     word_beam: float | None = None  # None: PocketSphinx's default, or an adapted model's own
+    # The normalised gate (confidence.py): the grammar path against the all-phone loop on
+    # the same audio, per frame. Off: the absolute score against ``confidence_centre``.
+    normalised_gate: bool = True
+    refuse_below: float = NORMALISED_REFUSE_BELOW   # under it: refused (calibrated, see there)
+    sure_above: float = NORMALISED_SURE_ABOVE       # under it (and not refused): unsure
+    normalised_scale: float = 2.0                   # of the 0..1 confidence shown for it
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.pad_seconds <= 2.0:
@@ -98,6 +122,10 @@ class SphinxSettings:
             raise ValueError("min_confidence must be between 0 and 1")
         if self.word_beam is not None and not 0.0 < self.word_beam < 1.0:
             raise ValueError("word_beam must be between 0 and 1")
+        if self.sure_above < self.refuse_below:
+            raise ValueError("sure_above must not be below refuse_below")
+        if self.normalised_scale <= 0:
+            raise ValueError("normalised_scale must be positive")
 
 
 class SphinxEngine(EngineBase):
@@ -109,10 +137,6 @@ class SphinxEngine(EngineBase):
         super().__init__(grammar=None)
         self.settings = settings
         self.voicing_gate = settings.voicing_gate
-        self.last_scores: dict[str, float] = {}
-        # The whole sentence the confidence gate last judged, accepted or not ("" when the
-        # decoder gave none): what calibrating the gate needs.
-        self.last_candidate = ""
         try:
             import pocketsphinx
         except ImportError:
@@ -130,6 +154,10 @@ class SphinxEngine(EngineBase):
                                 if settings.acoustic_model else "reinstall pocketsphinx.")
                              ) from None
         self._has_free = False
+        try:
+            self._decoder.add_allphone_file(PHONE_SEARCH, None)
+        except RuntimeError as exc:
+            raise ModelError(f"PocketSphinx cannot build its phone loop ({exc}).") from None
         self._variants_added: set[str] = set()
         self.set_grammar(grammar)
         rng = np.random.default_rng(0)
@@ -150,10 +178,7 @@ class SphinxEngine(EngineBase):
         if grammar is None:
             self.grammar = None
             self.unusable_words = []
-            if not self._has_free:
-                self._decoder.add_lm_file(FREE_SEARCH,
-                                          self._ps.get_model_path("en-us/en-us.lm.bin"))
-                self._has_free = True
+            self._ensure_free_search()
             self._decoder.activate_search(FREE_SEARCH)
             return []
         unusable = self._add_pronunciations(sorted(grammar.vocabulary()))
@@ -245,17 +270,43 @@ class SphinxEngine(EngineBase):
             hyp = self._run(FREE_SEARCH, padded)
             return self._result(hyp, seconds, confidence=hyp.prob if hyp else 0.0)
         hyp = self._run(GRAMMAR_SEARCH, padded)
+        if self._speech_at_start():
+            # Audio that starts inside a word (a recording cut at the first sound): there
+            # the padding can add a word the tutor did not say ("ten of clubs" came out
+            # as "five ten of clubs"). The audio as it is decides when its sentence is
+            # the padded one without those leading words.
+            padded_words = hyp.hypstr.split() if hyp is not None else []
+            bare = self._run(GRAMMAR_SEARCH, pcm)
+            bare_words = bare.hypstr.split() if bare is not None else []
+            if (bare_words and len(bare_words) < len(padded_words)
+                    and padded_words[-len(bare_words):] == bare_words
+                    and self.match(bare.hypstr) is not None):
+                return self._judge(bare, pcm, seconds)
+            hyp = self._run(GRAMMAR_SEARCH, padded)
         result = self._judge(hyp, padded, seconds)
         if (self.settings.retry_unpadded and len(self._pad)
                 and self.last_rejection in (NOTHING_RECOGNISED, NOT_IN_GRAMMAR)):
             # The padding that saves the last word of most takes costs a few others
             # their path to the sentence's end; those get a second pass without it.
-            first = self.last_rejection
+            first, kept = self.last_rejection, (self.last_candidate, self.last_scores)
             retry = self._judge(self._run(GRAMMAR_SEARCH, pcm), pcm, seconds)
             if retry.text:
                 return retry
             self.last_rejection = first
+            if not self.last_candidate:
+                self.last_candidate, self.last_scores = kept
         return result
+
+    def _speech_at_start(self) -> bool:
+        """Whether the last (padded) decode put its first word where the audio begins."""
+        pad = len(self._pad) / TARGET_RATE * _FRAMES_PER_SECOND
+        if pad <= 0:
+            return False
+        for seg in self._decoder.seg() or ():
+            if seg.word.startswith(("<", "[")) or seg.word == "(NULL)":
+                continue
+            return seg.start_frame <= pad + _AUDIO_START_FRAMES
+        return False
 
     def _judge(self, hyp, padded: np.ndarray, seconds: float) -> Utterance:
         text = hyp.hypstr.strip() if hyp is not None else ""
@@ -275,22 +326,44 @@ class SphinxEngine(EngineBase):
                                  seconds=seconds)
             text = hyp.hypstr.strip()
             words = tuple(Word(w, 0.5) for w in text.split())   # no segmentation for it
-        confidence = 1.0
         frames = max(1.0, len(padded) / TARGET_RATE * _FRAMES_PER_SECOND)
         per_frame = _log_score(hyp.best_score) / frames
-        self.last_scores = {"per_frame": per_frame, "posterior": float(hyp.prob)}
+        posterior = float(hyp.prob)
         self.last_candidate = text
-        if self.settings.score_gate:
-            s = self.settings
-            confidence = 1.0 / (1.0 + math.exp(-(per_frame - self.confidence_centre)
-                                               / s.confidence_scale))
-        if confidence < self.settings.min_confidence:
+        self.last_scores = {"per_frame": round(per_frame, 3), "posterior": round(posterior, 4)}
+        confidence, which = self._confidence(per_frame, padded, frames)
+        if which == LOW:
             self.last_rejection = LOW_CONFIDENCE
             return Utterance("", words=words, engine=self.name, confidence=confidence,
                              seconds=seconds)
         self.last_rejection = None
         return Utterance(text, words=words, engine=self.name, confidence=confidence,
-                         in_grammar=True, seconds=seconds)
+                         in_grammar=True, seconds=seconds, unsure=which == MIDDLE)
+
+    def _ensure_free_search(self) -> None:
+        if not self._has_free:
+            self._decoder.add_lm_file(FREE_SEARCH, self._ps.get_model_path("en-us/en-us.lm.bin"))
+            self._has_free = True
+
+    def _confidence(self, per_frame: float, audio: np.ndarray, frames: float
+                    ) -> tuple[float, str]:
+        """The 0..1 confidence and band of a whole sentence whose grammar path scored
+        ``per_frame`` on ``audio`` (confidence.py); the scores go to ``last_scores``."""
+        s = self.settings
+        if not s.score_gate:
+            return 1.0, HIGH
+        if not s.normalised_gate:
+            confidence = 1.0 / (1.0 + math.exp(-(per_frame - self.confidence_centre)
+                                               / s.confidence_scale))
+            return confidence, (HIGH if confidence >= s.min_confidence else LOW)
+        loop = self._run(PHONE_SEARCH, audio)
+        loop_per_frame = _log_score(loop.best_score) / frames if loop is not None else 0.0
+        score = normalised_score(per_frame, loop_per_frame)
+        which = band(score, s.refuse_below, s.sure_above)
+        self.last_scores.update(phone_loop_per_frame=round(loop_per_frame, 3),
+                                normalised=round(score, 3), band=which)
+        confidence = 1.0 / (1.0 + math.exp(-(score - s.refuse_below) / s.normalised_scale))
+        return confidence, which
 
     def _complete_alternative(self):
         """The first of the N best hypotheses that is a whole grammar sentence, or None."""

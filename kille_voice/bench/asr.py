@@ -28,6 +28,9 @@ from kille_voice.errors import DataFileError, KilleError
 GOALS = {"intent_slot_accuracy_noisy": 0.95, "intent_slot_accuracy_varied": 0.95,
          "non_speech_accepted": 0, "off_grammar_accept_rate": 0.10, "rtf": 0.10}
 DEFAULT_ENGINES = ("sphinx", "sphinx-adapted", "sphinx-plain", "vosk")
+VOICES_DIR = "voices"          # audio_fixtures/voices/: other synthesizer families
+NEW_NAMES_SET = "new_names"    # its clips whose name is none of the grammar's
+KEEP_SAMPLES = False          # tests and calibration keep the per-file samples in the report
 
 
 def fixtures_dir() -> Path:
@@ -94,6 +97,9 @@ def bench_engine(engine, grammar, rows: list[dict], directory: Path, engine_for=
     decode_s = audio_s = cpu_s = 0.0
     errors = []
     gate_samples: list[dict] = []
+    band_samples: list[dict] = []
+    families: dict[str, dict[str, int]] = {}
+    unsure = 0
     for row in rows:
         pcm = read_wav(directory / row["file"])
         used = engine_for(row) if engine_for is not None else engine
@@ -114,6 +120,29 @@ def bench_engine(engine, grammar, rows: list[dict], directory: Path, engine_for=
         elif kind in ("in_grammar", "off_grammar"):
             gate_samples.append({"file": row["file"], "kind": kind, "score": None,
                                  "fold": _fold(row["file"]), "correct": False})
+        family = family_of(row)
+        normalised = getattr(used, "last_scores", {}).get("normalised")
+        band_samples.append({"file": row["file"], "kind": kind if kind != "silence" else "non_speech",
+                             "family": family, "score": normalised if candidate else None,
+                             "absolute": score if candidate else None,
+                             "correct": kind == "in_grammar" and bool(candidate)
+                             and _same_intent(grammar, candidate, row)})
+        tally_f = families.setdefault(family or "non-speech", dict.fromkeys(
+            ("in_grammar_files", "intent_slot_right", "unsure", "in_grammar_rejected",
+             "off_grammar_files", "off_grammar_accepted", "non_speech_files",
+             "non_speech_accepted"), 0))
+        if kind in ("non_speech", "silence"):
+            tally_f["non_speech_files"] += 1
+            tally_f["non_speech_accepted"] += bool(text)
+        elif kind == "off_grammar":
+            tally_f["off_grammar_files"] += 1
+            tally_f["off_grammar_accepted"] += bool(text)
+        else:
+            tally_f["in_grammar_files"] += 1
+            tally_f["intent_slot_right"] += _same_intent(grammar, text, row)
+            tally_f["unsure"] += bool(text) and utterance.unsure
+            tally_f["in_grammar_rejected"] += not text
+            unsure += bool(text) and utterance.unsure
         if kind in ("non_speech", "silence"):
             accepted["non_speech"][0] += bool(text)
             accepted["non_speech"][1] += 1
@@ -148,6 +177,8 @@ def bench_engine(engine, grammar, rows: list[dict], directory: Path, engine_for=
         "intent_slot_accuracy_varied": _ratio(*counts["intent_varied"]),
         "intent_slot_accuracy_by_voice": {v: _ratio(*c) for v, c in sorted(by_voice.items())},
         "in_grammar_rejected": rejected_in_grammar,
+        "in_grammar_unsure": unsure,
+        "by_family": {f: _family_row(t) for f, t in sorted(families.items())},
         "non_speech_accepted": accepted["non_speech"][0],
         "non_speech_files": accepted["non_speech"][1],
         "off_grammar_accepted": accepted["off_grammar"][0],
@@ -158,6 +189,8 @@ def bench_engine(engine, grammar, rows: list[dict], directory: Path, engine_for=
         "audio_seconds": round(audio_s, 1),
         "errors": errors,
     }
+    if any(x["score"] is not None for x in band_samples):
+        result["band_samples"] = band_samples
     settings = getattr(engine, "settings", None)
     if getattr(settings, "score_gate", False) and gate_samples:
         result["gate_calibration"] = gate_report(gate_samples, engine.confidence_centre)
@@ -178,6 +211,21 @@ def bench_engine(engine, grammar, rows: list[dict], directory: Path, engine_for=
         "rtf": (result["rtf"] or 0) < GOALS["rtf"],
     }
     return result
+
+
+def family_of(row: dict) -> str | None:
+    """The synthesizer (or speaker) family of a row: its ``family``, else "espeak" for the
+    espeak-ng fixtures; None for non-speech."""
+    if row.get("family"):
+        return str(row["family"])
+    return "espeak" if row.get("voice") else None
+
+
+def _family_row(t: dict) -> dict:
+    row = dict(t)
+    row["intent_slot_accuracy"] = _ratio(t["intent_slot_right"], t["in_grammar_files"])
+    row["off_grammar_accept_rate"] = _ratio(t["off_grammar_accepted"], t["off_grammar_files"])
+    return row
 
 
 def _same_intent(grammar, text: str, row: dict) -> bool:
@@ -258,17 +306,33 @@ def gate_report(samples: list[dict], shipped_centre: float) -> dict:
                 "folds": folds}}
 
 
+def voices_dir(directory: Path) -> Path | None:
+    """The voice-family set beside the fixtures (audio_fixtures/voices/), when present."""
+    d = directory / VOICES_DIR
+    return d if (d / "manifest.json").is_file() else None
+
+
 def run_asr_bench(engines=DEFAULT_ENGINES, directory: Path | None = None, grammar=None,
-                  vosk_model=None) -> dict:
+                  vosk_model=None, voices: Path | None | bool = True) -> dict:
+    """The benchmark over ``directory`` (default audio_fixtures/) and, with ``voices``
+    (True: ``directory``/voices when it exists; or a directory; False: none), over the
+    voice-family set too: each engine's ``by_family`` table then covers both, the
+    existing keys stay the fixtures' own, and ``voices`` holds the set's own figures.
+    New-name clips (``set`` = new_names) are scored apart, in ``new_names``."""
     from kille_voice.asr.grammar import Grammar
 
     directory = Path(directory) if directory is not None else fixtures_dir()
-    rows = load_manifest(directory)
+    rows = [r for r in load_manifest(directory) if r.get("set") != NEW_NAMES_SET]
     grammar = grammar if grammar is not None else Grammar.load()
+    extra_dir = voices_dir(directory) if voices is True else (Path(voices) if voices else None)
+    extra = load_manifest(extra_dir) if extra_dir is not None else []
     report = {"fixtures": str(directory), "files": len(rows),
               "kinds": {k: sum(r["kind"] == k for r in rows)
                         for k in ("in_grammar", "off_grammar", "non_speech", "silence")},
               "goals": GOALS, "engines": {}}
+    if extra_dir is not None:
+        report["voices"] = {"directory": str(extra_dir), "files": len(extra),
+                            "families": sorted({f for f in map(family_of, extra) if f})}
     for kind in engines:
         if kind == "sphinx-adapted":
             from kille_voice.bench.asr_adapted import bench_adapted
@@ -280,8 +344,95 @@ def run_asr_bench(engines=DEFAULT_ENGINES, directory: Path | None = None, gramma
             report["engines"][kind] = {"skipped": why_not}
             continue
         with engine:
-            report["engines"][kind] = bench_engine(engine, grammar, rows, directory)
+            result = bench_engine(engine, grammar, rows, directory)
+            if extra:
+                known = [r for r in extra if r.get("set") != NEW_NAMES_SET]
+                more = bench_engine(engine, grammar, known, extra_dir)
+                result["voices"] = {k: v for k, v in more.items()
+                                    if k not in ("band_samples", "description", "engine")}
+                result["by_family"] = merge_families(result["by_family"], more["by_family"])
+                result["band_samples"] = (result.get("band_samples", [])
+                                          + more.get("band_samples", []))
+                new = [r for r in extra if r.get("set") == NEW_NAMES_SET]
+                if new:
+                    result["new_names"] = bench_new_names(engine, grammar, new, extra_dir)
+        samples = result.get("band_samples") if KEEP_SAMPLES else result.pop("band_samples", None)
+        if samples and getattr(getattr(engine, "settings", None), "score_gate", False):
+            result["gate_by_family"] = family_gate_report(samples, engine.settings)
+        report["engines"][kind] = result
     return report
+
+
+NAMING_INTENTS = ("learn", "relabel", "merge", "rename")
+
+
+def bench_new_names(engine, grammar, rows: list[dict], directory: Path) -> dict:
+    """Clips of command frames holding a name the grammar lacks (``new_name`` rows):
+    ``guess_right`` (the engine's ``new_names`` guess is the name), ``detected_new`` (any
+    new_names), ``asked_first`` (accepted as unsure: the dialogue asks "Did you say ...?"
+    before acting), ``refused`` (no text), ``confident_known`` (accepted, sure, as a known
+    name) and, of those, ``wrong_known_stored`` (a naming intent: the agent would store a
+    known name for the new object without asking)."""
+    from kille_voice.audio.wavio import read_wav
+
+    tally = dict.fromkeys(("guess_right", "detected_new", "asked_first", "refused",
+                           "confident_known", "wrong_known_stored"), 0)
+    by_family: dict[str, dict[str, int]] = {}
+    stored = []
+    for row in rows:
+        utterance = engine.transcribe(read_wav(directory / row["file"]))
+        name = str(row.get("name") or next(iter((row.get("slots") or {}).values()), ""))
+        guesses = set(utterance.new_names.values())
+        outcome = ("detected_new" if utterance.new_names else "refused" if not utterance.text
+                   else "asked_first" if utterance.unsure else "confident_known")
+        fam = by_family.setdefault(family_of(row) or "?", dict.fromkeys(tally, 0))
+        for t in (tally, fam):
+            t[outcome] += 1
+            t["guess_right"] += name in guesses
+        if outcome == "confident_known":
+            intent = grammar.match(utterance.text)
+            if intent is not None and intent.name in NAMING_INTENTS:
+                for t in (tally, fam):
+                    t["wrong_known_stored"] += 1
+                stored.append({"file": row["file"], "said": row.get("text"),
+                               "heard": utterance.text})
+    return {"files": len(rows), **tally, "by_family": by_family,
+            "wrong_known_stored_files": stored,
+            "right_after_one_confirmation": _ratio(tally["detected_new"], len(rows))}
+
+
+def merge_families(a: dict, b: dict) -> dict:
+    """Two ``by_family`` tables as one (a family in both is counted once over both)."""
+    out = {}
+    for family in sorted(set(a) | set(b)):
+        rows = [t for t in (a.get(family), b.get(family)) if t]
+        counts = {k: sum(t[k] for t in rows) for k in rows[0]
+                  if k not in ("intent_slot_accuracy", "off_grammar_accept_rate")}
+        out[family] = _family_row(counts)
+    return out
+
+
+def family_gate_report(samples: list[dict], settings) -> dict:
+    """The bands as shipped, fitted on all families, and fitted with each family held out
+    and scored on it (confidence.cross_validate), for the normalised score."""
+    from kille_voice.asr.confidence import calibrate_bands, cross_validate, outcome
+
+    shipped = outcome(samples, settings.refuse_below, settings.sure_above)
+    fitted = calibrate_bands(samples)
+    folds = cross_validate(samples)
+    held = [f["test"] for f in folds.values()]
+    # The same with the absolute score per frame (the gate before this one), for comparison.
+    absolute = [{**x, "score": x.get("absolute")} for x in samples]
+    absolute_folds = cross_validate(absolute)
+    return {"absolute_held_out_family": {f: v["test"] for f, v in absolute_folds.items()},
+            "score": "normalised (grammar path minus phone loop, per frame)",
+            "shipped": shipped, "fitted_on_all": outcome(samples, *fitted),
+            "held_out_family": folds,
+            "held_out_total": {
+                "correct_accepted": sum(t["correct_accepted"] for t in held),
+                "in_grammar_files": sum(t["in_grammar_files"] for t in held),
+                "off_grammar_accepted": sum(t["off_grammar_accepted"] for t in held),
+                "off_grammar_files": sum(t["off_grammar_files"] for t in held)}}
 
 
 def format_report(report: dict) -> str:
@@ -318,5 +469,49 @@ def format_report(report: dict) -> str:
                          f"sentences and scored on the other half: intent-and-slot accuracy "
                          f"{cv['intent_slot_accuracy']}, off-grammar accepted "
                          f"{cv['off_grammar_accepted']}/{cv['off_grammar_files']}")
+    lines += family_table(report)
+    for n in names:
+        gate = report["engines"][n].get("gate_by_family")
+        if gate:
+            for family, fold in gate["held_out_family"].items():
+                t = fold["test"]
+                lines.append(f"{n}: bands fitted without {family} and scored on it: "
+                             f"{t['correct_accepted']}/{t['in_grammar_files']} right "
+                             f"({t['correct_unsure']} of them unsure), off-grammar accepted "
+                             f"{t['off_grammar_accepted']}/{t['off_grammar_files']}, "
+                             f"non-speech accepted {t['non_speech_accepted']}")
+        new = report["engines"][n].get("new_names")
+        if new:
+            lines.append(f"{n}: new names ({new['files']} clips): guess right {new['guess_right']}, "
+                         f"detected as new {new['detected_new']}, asked first "
+                         f"{new['asked_first']}, refused {new['refused']}, wrong known name "
+                         f"stored {new['wrong_known_stored']}")
     lines.append(f"goals: {report['goals']}")
     return "\n".join(lines)
+
+
+def family_table(report: dict) -> list[str]:
+    """Per voice family and engine: intent-and-slot accuracy (unsure decodes among the
+    right ones), in-grammar refused, off-grammar and non-speech accepted."""
+    names = [n for n, e in report["engines"].items() if e.get("by_family")]
+    if not names:
+        return []
+    families = sorted({f for n in names for f in report["engines"][n]["by_family"]})
+    lines = ["", "per voice family: intent-and-slot accuracy (unsure) / refused / "
+                 "off-grammar accepted / non-speech accepted",
+             f"{'':16s}" + "".join(f"{n:>28s}" for n in names)]
+    for family in families:
+        cells = []
+        for n in names:
+            t = report["engines"][n]["by_family"].get(family)
+            if t is None:
+                cells.append(f"{'-':>28s}")
+            elif family == "non-speech":
+                cells.append(f"{t['non_speech_accepted']}/{t['non_speech_files']} accepted".rjust(28))
+            else:
+                acc = t["intent_slot_accuracy"]
+                cells.append((f"{acc if acc is not None else '-'} ({t['unsure']}) / "
+                              f"{t['in_grammar_rejected']} / "
+                              f"{t['off_grammar_accepted']}/{t['off_grammar_files']}").rjust(28))
+        lines.append(f"{family:16s}" + "".join(cells))
+    return lines

@@ -1,0 +1,136 @@
+"""A recogniser confidence that carries over to voices it was not calibrated on (issue 13.2).
+
+The grammar path's acoustic score per frame says as much about the voice and the channel as
+about whether the sentence fits: a voice the model scores low is refused even when its
+decode is right. Here the score is normalised by a speaker-independent reference computed
+on the same audio: PocketSphinx's all-phone search (an unconstrained phone loop, uniform
+phone transitions), whose best path fits any speech about as well as the voice allows. The
+normalised score is the difference of the two per frame, in the log domain (log of their
+likelihood ratio): near the phone loop when the sentence fits, far below it when the grammar
+forced other words (or noise) onto a sentence. The voice moves both scores together and
+largely cancels.
+
+Three bands (``band``): ``high`` is accepted; ``middle`` is accepted with
+``Utterance.unsure`` (the dialogue asks "Did you say ...?"); ``low`` is refused, and the
+refused sentence is kept as the engine's ``last_candidate`` with its ``last_scores``.
+
+``calibrate_bands`` fits the two thresholds on some voice families; ``cross_validate``
+fits them with one family held out at a time and scores that family (``bench asr``).
+
+Tried and dropped (measured with ``kille-voice bench asr`` on audio_fixtures/ and
+audio_fixtures/voices/):
+- the absolute score per frame with a centre fitted on the espeak-ng fixtures (the gate
+  before this one): it refused clean, correct decodes of other voices;
+- the phone loop with PocketSphinx's phone language model (en-us-phone.lm.bin) as the
+  reference: its phone bigram scores differ between voices and it separated the espeak-ng
+  fixtures no better than the uniform loop;
+- the lattice posterior of the best path (``Hypothesis.prob``): close to 1 for most forced
+  off-grammar sentences, because a small grammar leaves few competing paths.
+"""
+
+from __future__ import annotations
+
+from typing import Iterable, Sequence
+
+HIGH, MIDDLE, LOW = "high", "middle", "low"
+
+
+def normalised_score(grammar_per_frame: float, phone_loop_per_frame: float) -> float:
+    """The grammar path's score against the phone loop's on the same frames (log ratio)."""
+    return grammar_per_frame - phone_loop_per_frame
+
+
+def band(score: float, refuse_below: float, sure_above: float) -> str:
+    """``low`` under ``refuse_below``; ``high`` at or over ``sure_above``; else ``middle``."""
+    if score < refuse_below:
+        return LOW
+    return HIGH if score >= sure_above else MIDDLE
+
+
+def _cuts(scores: Sequence[float]) -> list[float]:
+    ordered = sorted(set(scores))
+    if not ordered:
+        return [0.0]
+    return ([ordered[0] - 1.0] + [(a + b) / 2 for a, b in zip(ordered, ordered[1:])]
+            + [ordered[-1] + 1.0])
+
+
+def calibrate_bands(samples: Iterable[dict], max_off_grammar_rate: float = 0.10,
+                    max_sure_error_rate: float = 0.05) -> tuple[float, float]:
+    """(refuse_below, sure_above) fitted on ``samples``: dicts with ``kind``
+    ("in_grammar", "off_grammar", "non_speech"), ``score`` (normalised, or None when no
+    sentence came out) and ``correct`` (the candidate has the right intent and slots).
+
+    refuse_below keeps the most correct sentences while at most ``max_off_grammar_rate``
+    of the off-grammar sentences (rounded down) and no non-speech pass; of equally good
+    cuts, the middle one. sure_above is the lowest cut over which at most
+    ``max_sure_error_rate`` of what passes is wrong (an off-grammar sentence or a wrong
+    decode): below it, the dialogue asks first.
+    """
+    samples = [s for s in samples if s.get("score") is not None or s["kind"] == "off_grammar"]
+    scored = [s for s in samples if s.get("score") is not None]
+    n_off = sum(s["kind"] == "off_grammar" for s in samples)
+    allowed = int(max_off_grammar_rate * n_off + 1e-9)
+    cuts = _cuts([s["score"] for s in scored])
+    best: list[float] = []
+    best_kept = -1
+    for cut in cuts:
+        passed = [s for s in scored if s["score"] >= cut]
+        if (sum(s["kind"] == "off_grammar" for s in passed) > allowed
+                or any(s["kind"] == "non_speech" for s in passed)):
+            continue
+        kept = sum(s["kind"] == "in_grammar" and s["correct"] for s in passed)
+        if kept > best_kept:
+            best, best_kept = [cut], kept
+        elif kept == best_kept:
+            best.append(cut)
+    refuse_below = best[len(best) // 2] if best else cuts[-1]
+    sure_above = cuts[-1]
+    for cut in cuts:
+        if cut < refuse_below:
+            continue
+        passed = [s for s in scored if s["score"] >= cut]
+        wrong = sum(not (s["kind"] == "in_grammar" and s["correct"]) for s in passed)
+        if not passed or wrong <= max_sure_error_rate * len(passed):
+            sure_above = cut
+            break
+    return refuse_below, max(sure_above, refuse_below)
+
+
+def outcome(samples: Iterable[dict], refuse_below: float, sure_above: float) -> dict:
+    """What the bands do to ``samples``: correct sentences accepted (sure or unsure), wrong
+    decodes accepted, off-grammar and non-speech accepted."""
+    samples = list(samples)
+    ins = [s for s in samples if s["kind"] == "in_grammar"]
+    off = [s for s in samples if s["kind"] == "off_grammar"]
+    non = [s for s in samples if s["kind"] == "non_speech"]
+
+    def passes(s):
+        return s.get("score") is not None and s["score"] >= refuse_below
+
+    right = [s for s in ins if s["correct"] and passes(s)]
+    return {"refuse_below": round(refuse_below, 3), "sure_above": round(sure_above, 3),
+            "in_grammar_files": len(ins), "correct_accepted": len(right),
+            "correct_unsure": sum(s["score"] < sure_above for s in right),
+            "intent_slot_accuracy": round(len(right) / len(ins), 4) if ins else None,
+            "wrong_accepted": sum(not s["correct"] and passes(s) for s in ins),
+            "off_grammar_accepted": sum(passes(s) for s in off), "off_grammar_files": len(off),
+            "non_speech_accepted": sum(passes(s) for s in non), "non_speech_files": len(non)}
+
+
+def cross_validate(samples: Sequence[dict], families: Sequence[str] | None = None) -> dict:
+    """Leave one voice family out: fit the bands on the others, score the held-out one.
+    Non-speech belongs to no family and is scored in every fold."""
+    if families is None:
+        families = sorted({s["family"] for s in samples if s.get("family")})
+    folds = {}
+    for held in families:
+        fit = [s for s in samples if s.get("family") not in (held, None)
+               or s["kind"] == "non_speech"]
+        test = [s for s in samples if s.get("family") == held or s["kind"] == "non_speech"]
+        if not any(s["kind"] == "in_grammar" for s in fit):
+            continue
+        refuse_below, sure_above = calibrate_bands(fit)
+        folds[held] = {"fitted_on": sorted({s["family"] for s in fit if s.get("family")}),
+                       "test": outcome(test, refuse_below, sure_above)}
+    return folds
