@@ -103,6 +103,10 @@ def _run(capsys, folder: Path, argv: list[str]) -> int:
     finally:
         os.chdir(old_cwd)
     _, err = capsys.readouterr()
+    if os.environ.get("KILLE_FUZZ_TALLY"):      # for the README's count of hostile inputs
+        with open(os.environ["KILLE_FUZZ_TALLY"], "a", encoding="utf-8") as tally:
+            command = argv[0] if argv[0] != "knowledge" else f"knowledge {argv[1]}"
+            tally.write(f"{command}\t{code}\n")
     assert code in (0, 2), (argv[:3], code, err[-300:])
     assert "Traceback" not in err
     if code == 2:
