@@ -194,6 +194,17 @@ class RecogniserResult:
     # per condition, the recogniser's verdict for each shown object: a name, or None for
     # "unknown" (ObjectMatcher's calibrated threshold; the thesis's algorithm always answers)
     answers: Mapping[str, tuple] = field(default_factory=dict)
+    # per condition, what the recogniser said an unknown view looks like (None: nothing)
+    hedges: Mapping[str, tuple] = field(default_factory=dict)
+
+    def hedged_correctly(self, conditions: Sequence[str]) -> float:
+        """Share of views named right, or called unknown but "looks like" the right one
+        (the category protocol's kind: its test objects are other members of it)."""
+        triples = [(a, h, s) for c in conditions
+                   for a, h, s in zip(self.answers.get(c, ()), self.hedges.get(c, ()),
+                                      self.matrices[c].shown)]
+        return (sum(a == s or (a is None and h == s) for a, h, s in triples) / len(triples)
+                if triples else 0.0)
 
     def answered_correctly(self, conditions: Sequence[str]) -> float:
         """Share of views where the recogniser's verdict named the right object."""
@@ -269,6 +280,8 @@ class ProtocolResult:
             # the verdict (a name or "I don't know") was the right name
             "answered_accuracy": primary.answered_correctly(self.scored),
             "baseline_answered_accuracy": baseline.answered_correctly(self.scored),
+            # right name, or "I don't know this one; it looks like a <right name>"
+            "hedged_accuracy": primary.hedged_correctly(self.scored),
         }
         for r in others:
             out[f"{r.label.replace('-', '_')}_accuracy"] = r.accuracy(self.scored)
@@ -278,7 +291,8 @@ class ProtocolResult:
             entry = {"accuracy": primary.accuracy([c]), "baseline_accuracy": baseline.accuracy([c]),
                      "correct_next": primary.mean_correct_next([c]),
                      "baseline_correct_next": baseline.mean_correct_next([c]),
-                     "answered_accuracy": primary.answered_correctly([c])}
+                     "answered_accuracy": primary.answered_correctly([c]),
+                     "hedged_accuracy": primary.hedged_correctly([c])}
             for r in others:
                 entry[f"{r.label.replace('-', '_')}_accuracy"] = r.accuracy([c])
             per[self.condition_key(c)] = entry
@@ -334,6 +348,7 @@ def run_protocol(dataset, protocol: str, recognisers: Sequence | None = None,
     names = dataset.objects
     matrices: dict[str, dict[str, ScoreMatrix]] = {r.label: {} for r in recognisers}
     answers: dict[str, dict[str, list]] = {r.label: {} for r in recognisers}
+    hedges: dict[str, dict[str, list]] = {r.label: {} for r in recognisers}
 
     def look(name: str, view: str) -> Observation:
         obs = observe(dataset.frame(name, view), perceiver)
@@ -349,6 +364,8 @@ def run_protocol(dataset, protocol: str, recognisers: Sequence | None = None,
                 rows[r.label].append((name, _scores(recognition)))
                 # what the agent would say: the name, or "I don't know" below its threshold
                 answers[r.label].setdefault(condition, []).append(recognition.name)
+                hedges[r.label].setdefault(condition, []).append(
+                    getattr(recognition, "looks_like", None))
         for r in recognisers:
             matrices[r.label][condition] = ScoreMatrix.from_rows(rows[r.label], names)
 
@@ -382,7 +399,8 @@ def run_protocol(dataset, protocol: str, recognisers: Sequence | None = None,
         for c in conditions:
             test(c, {n: c for n in names})
     results = {r.label: RecogniserResult(r.label, matrices[r.label], r.samples(),
-                                         {c: tuple(a) for c, a in answers[r.label].items()})
+                                         {c: tuple(a) for c, a in answers[r.label].items()},
+                                         {c: tuple(h) for c, h in hedges[r.label].items()})
                for r in recognisers}
     return ProtocolResult(protocol=protocol, dataset=str(dataset.root), objects=tuple(names),
                           conditions=conditions, scored=scored, results=results,

@@ -10,13 +10,14 @@ from __future__ import annotations
 import logging
 import threading
 from collections import defaultdict
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Hashable, Iterable, Sequence
 
 import cv2
 import numpy as np
 
 from kille_voice.messages import Features, ObjectScore, Recognition
+from kille_voice.perception.describe import DescribeSettings, closest, combine, describe_points
 
 FLANN_LINEAR = 0
 FLANN_KDTREE = 1
@@ -162,6 +163,7 @@ class MatcherSettings:
     exact: bool = False
     # False: rebuilds run in the calling thread (deterministic; for tests and benches).
     background_rebuild: bool = True
+    describe: DescribeSettings = field(default_factory=DescribeSettings)
 
     def __post_init__(self) -> None:
         if self.recent_rows < 1:
@@ -295,6 +297,8 @@ class ObjectMatcher(_FrameAveraging):
         self._points: list[np.ndarray | None] = []
         self._descriptors: list[np.ndarray | None] = []
         self._sizes: list[int] = []
+        self._described: list = []                  # describe.Description per slot, or None
+        self._kinds: dict[str, object] | None = None  # per name, combined; None = stale
         self._state = _IndexState()
 
     @property
@@ -370,7 +374,10 @@ class ObjectMatcher(_FrameAveraging):
             self._points.append(np.ascontiguousarray(features.points, np.float32))
             self._descriptors.append(self._compact(features.descriptors))
             self._sizes.append(len(features))
+            self._described.append(describe_points(features.points_mm, self.settings.describe)
+                                   if np.shape(features.points_mm) == (len(features), 3) else None)
             slots.append(slot)
+        self._kinds = None
         return slots
 
     def _segment(self, slots: Sequence[int], exact: bool) -> _Segment | None:
@@ -422,6 +429,7 @@ class ObjectMatcher(_FrameAveraging):
             gone = {self._key_slot.pop(k) for k in keys if k in self._key_slot}
             if not gone:
                 return 0
+            self._kinds = None
             for slot in gone:
                 self._slot_name[slot] = None
                 self._points[slot] = self._descriptors[slot] = None
@@ -457,6 +465,7 @@ class ObjectMatcher(_FrameAveraging):
                     self._slot_name[slot] = str(name)
                     changed += 1
             if changed:
+                self._kinds = None
                 state = self._state
                 self._state = _IndexState(main=state.main, recent=state.recent,
                                           recent_slots=state.recent_slots,
@@ -649,6 +658,36 @@ class ObjectMatcher(_FrameAveraging):
                                        maxIters=500, confidence=0.99, refineIters=0)
         return int(mask.sum()) if mask is not None else 0
 
+    def kinds(self) -> dict:
+        """Each known name's coarse description (describe.combine over its samples)."""
+        with self._lock:
+            if self._kinds is None:
+                views: dict[str, list] = defaultdict(list)
+                for slot in self._live_slots():
+                    views[self._slot_name[slot]].append(self._described[slot])
+                self._kinds = {n: d for n, d in ((n, combine(v)) for n, v in views.items())
+                               if d is not None}
+            return self._kinds
+
+    def looks_like(self, features: Features) -> str | None:
+        """The known name whose size and shape are nearest this view's, if near enough."""
+        if np.shape(features.points_mm) != (len(features), 3):
+            return None
+        return closest(describe_points(features.points_mm, self.settings.describe),
+                       self.kinds(), self.settings.describe)
+
     def predict(self, features: Features) -> Recognition:
         scores, inliers = self._scores(features)
-        return _recognition(scores, inliers, self.threshold_, self.settings.min_inliers)
+        result = _recognition(scores, inliers, self.threshold_, self.settings.min_inliers)
+        if result.verdict == "unknown":
+            # An instance match always wins; only a view no instance explains is hedged.
+            return replace(result, looks_like=self.looks_like(features))
+        return result
+
+    def predict_frames(self, frames: Sequence[Features]) -> Recognition:
+        result = super().predict_frames(frames)
+        if result.verdict == "unknown":
+            votes = [k for k in map(self.looks_like, frames) if k is not None]
+            if votes:
+                return replace(result, looks_like=max(sorted(set(votes)), key=votes.count))
+        return result
