@@ -17,15 +17,24 @@ refused sentence is kept as the engine's ``last_candidate`` with its ``last_scor
 ``calibrate_bands`` fits the two thresholds on some voice families; ``cross_validate``
 fits them with one family held out at a time and scores that family (``bench asr``).
 
-Tried and dropped (measured with ``kille-voice bench asr`` on audio_fixtures/ and
-audio_fixtures/voices/):
+Measured (``kille-voice bench asr``; tuned and scored as said beside each figure):
 - the absolute score per frame with a centre fitted on the espeak-ng fixtures (the gate
-  before this one): it refused clean, correct decodes of other voices;
+  before this one): fitted on all families, it keeps about as many right sentences as the
+  normalised score (192 vs 195 of 279), but its threshold is not stable across families
+  (fitted with one family held out it moves between -24.6 and -27.1, the normalised one
+  between -14.95 and -15.0), and scored on held-out families it keeps fewer right
+  sentences (espeak 74 vs 90 of 152, flite 47 vs 48 of 63, festival 56 vs 56 of 64);
+  with its shipped centre it let 11 of 36 off-grammar sentences and 1 of 5 non-speech
+  clips of the new voices through. Kept as ``normalised_gate=False``.
 - the phone loop with PocketSphinx's phone language model (en-us-phone.lm.bin) as the
-  reference: its phone bigram scores differ between voices and it separated the espeak-ng
-  fixtures no better than the uniform loop;
-- the lattice posterior of the best path (``Hypothesis.prob``): close to 1 for most forced
-  off-grammar sentences, because a small grammar leaves few competing paths.
+  reference: 66 instead of 70 of the 88 fixture sentences kept at 1 of 12 off-grammar
+  (both fitted and scored on the espeak-ng fixtures). Dropped.
+- the lattice posterior of the best path (``Hypothesis.prob``): no threshold on it keeps a
+  single fixture sentence with at most 1 in 10 off-grammar sentences through; forced
+  sentences get posteriors as high as right ones (a small grammar leaves few competing
+  paths). Dropped.
+- N-best agreement was not tried here; the engine already searches the 10 best paths for
+  a whole sentence, and N-best voting on intents gained 1 of 88 earlier (sphinx_engine.py).
 """
 
 from __future__ import annotations

@@ -30,7 +30,6 @@ GOALS = {"intent_slot_accuracy_noisy": 0.95, "intent_slot_accuracy_varied": 0.95
 DEFAULT_ENGINES = ("sphinx", "sphinx-adapted", "sphinx-plain", "vosk")
 VOICES_DIR = "voices"          # audio_fixtures/voices/: other synthesizer families
 NEW_NAMES_SET = "new_names"    # its clips whose name is none of the grammar's
-KEEP_SAMPLES = False          # tests and calibration keep the per-file samples in the report
 
 
 def fixtures_dir() -> Path:
@@ -313,12 +312,15 @@ def voices_dir(directory: Path) -> Path | None:
 
 
 def run_asr_bench(engines=DEFAULT_ENGINES, directory: Path | None = None, grammar=None,
-                  vosk_model=None, voices: Path | None | bool = True) -> dict:
+                  vosk_model=None, voices: Path | None | bool = True,
+                  keep_samples: bool = False) -> dict:
     """The benchmark over ``directory`` (default audio_fixtures/) and, with ``voices``
     (True: ``directory``/voices when it exists; or a directory; False: none), over the
     voice-family set too: each engine's ``by_family`` table then covers both, the
     existing keys stay the fixtures' own, and ``voices`` holds the set's own figures.
-    New-name clips (``set`` = new_names) are scored apart, in ``new_names``."""
+    New-name clips (``set`` = new_names) are scored apart, in ``new_names``. With
+    ``keep_samples`` each engine keeps its per-file ``band_samples`` (score, family, right
+    or not): what calibrating the bands needs."""
     from kille_voice.asr.grammar import Grammar
 
     directory = Path(directory) if directory is not None else fixtures_dir()
@@ -356,7 +358,8 @@ def run_asr_bench(engines=DEFAULT_ENGINES, directory: Path | None = None, gramma
                 new = [r for r in extra if r.get("set") == NEW_NAMES_SET]
                 if new:
                     result["new_names"] = bench_new_names(engine, grammar, new, extra_dir)
-        samples = result.get("band_samples") if KEEP_SAMPLES else result.pop("band_samples", None)
+        samples = (result.get("band_samples") if keep_samples
+                   else result.pop("band_samples", None))
         if samples and getattr(getattr(engine, "settings", None), "score_gate", False):
             result["gate_by_family"] = family_gate_report(samples, engine.settings)
         report["engines"][kind] = result
