@@ -24,12 +24,19 @@ def register(groups: Any) -> None:
                              "(views round1-4, test1-4, turnNN, yaw000-yaw315, otherN)")
     source.add_argument("--synthetic", action="store_true",
                         help="render the thesis's ten objects and evaluate on them")
+    source.add_argument("--studio", action="store_true",
+                        help="render the second scene generator's ten objects "
+                             "(sources/studio.py: its own lighting, room, camera height and "
+                             "textures, no code shared with --synthetic) and evaluate on them")
+    source.add_argument("--both", action="store_true",
+                        help="evaluate on --synthetic and on --studio and print them side by side")
     # Validated in the handler (not argparse choices) so a bad name gets our one sentence.
     objects.add_argument("--protocol", default="baseline", metavar="baseline|rotation|category",
                          help="baseline (default), rotation or category")
     objects.add_argument("--seed", type=int, default=0, help="seed of the synthetic dataset")
     objects.add_argument("--keep", metavar="DIR",
-                         help="with --synthetic: write the rendered dataset here and keep it")
+                         help="with --synthetic or --studio: write the rendered dataset here "
+                              "and keep it")
     objects.add_argument("--json", action="store_true", help="print JSON")
     objects.set_defaults(func=run_objects)
 
@@ -64,6 +71,14 @@ def _dataset(args: Any) -> Iterator[Any]:
     if args.dataset:
         yield ObjectDataset.open(args.dataset)
         return
+    if getattr(args, "studio", False):
+        from kille_voice.sources.studio import write_dataset
+        if args.keep:
+            yield ObjectDataset.open(write_dataset(args.keep, args.protocol, seed=args.seed))
+            return
+        with tempfile.TemporaryDirectory(prefix="kille-eval-studio-") as tmp:
+            yield ObjectDataset.open(write_dataset(tmp, args.protocol, seed=args.seed))
+        return
     settings = SyntheticSettings(protocols=(args.protocol,), seed=args.seed)
     if args.keep:
         yield write_synthetic_dataset(args.keep, settings, progress=_bar_step("rendering", settings))
@@ -89,19 +104,78 @@ def _progress(what: str, total: int):
     return step
 
 
-def run_objects(args: Any) -> int:
-    from kille_voice.eval.dataset import check_protocol
+def _evaluate(args: Any) -> dict:
     from kille_voice.eval.objects import protocol_views, run_protocol
-    check_protocol(args.protocol)          # before rendering or reading anything
     with _dataset(args) as dataset:
         dataset.check(args.protocol)
         result = run_protocol(dataset, args.protocol,
                               progress=_progress(args.protocol, protocol_views(dataset, args.protocol)))
         data = result.to_dict()
         if not args.dataset:
-            data["dataset"] = "synthetic" if not args.keep else str(args.keep)
-    print(json.dumps(data, indent=2) if args.json else format_objects(data))
+            generator = "studio" if getattr(args, "studio", False) else "synthetic"
+            data["dataset"] = generator if not args.keep else str(args.keep)
+    return data
+
+
+def run_objects(args: Any) -> int:
+    from argparse import Namespace
+
+    from kille_voice.errors import KilleError
+    from kille_voice.eval.dataset import check_protocol
+    check_protocol(args.protocol)          # before rendering or reading anything
+    if not getattr(args, "both", False):
+        data = _evaluate(args)
+        print(json.dumps(data, indent=2) if args.json else format_objects(data))
+        return 0
+    if args.keep:
+        raise KilleError("--keep takes one dataset; use it with --synthetic or --studio.")
+    generators = {}
+    for generator in ("synthetic", "studio"):
+        one = Namespace(**{**vars(args), "synthetic": generator == "synthetic",
+                           "studio": generator == "studio", "both": False})
+        generators[generator] = _evaluate(one)
+    data = {"protocol": args.protocol, "generators": generators,
+            "side_by_side": side_by_side(generators)}
+    if args.json:
+        print(json.dumps(data, indent=2))
+    else:
+        print("\n\n".join([*(format_objects(d) for d in generators.values()),
+                            format_side_by_side(data["side_by_side"])]))
     return 0
+
+
+SIDE_KEYS = ("accuracy", "baseline_accuracy", "answered_accuracy", "hedged_accuracy",
+             "thesis_all_frames_accuracy")
+
+
+def side_by_side(generators: dict) -> dict:
+    """The headline figures of each generator's run, and per condition, in one table."""
+    out: dict = {}
+    for generator, data in generators.items():
+        per = data[PER_KEY[data["protocol"]]]
+        out[generator] = {
+            **{k: data[k] for k in SIDE_KEYS if k in data},
+            "correct": data["correct"], "total": data["total"],
+            "per_condition": {c: e["accuracy"] for c, e in per.items()},
+        }
+        if "goal" in data and "accuracy" in data["goal"]:
+            out[generator]["goal_accuracy"] = data["goal"]["accuracy"]
+    return out
+
+
+def format_side_by_side(table: dict) -> str:
+    generators = list(table)
+    rows = [k for k in (*SIDE_KEYS, "goal_accuracy") if any(k in table[g] for g in generators)]
+    conditions = list(next(iter(table.values()))["per_condition"])
+    lines = ["Side by side (each generator's frames; nothing tuned on the studio ones):",
+             f"{'':<28}" + "".join(f"{g:>12}" for g in generators)]
+    for k in rows:
+        lines.append(f"{k:<28}" + "".join(
+            f"{table[g][k]:12.1%}" if k in table[g] else f"{'-':>12}" for g in generators))
+    for c in conditions:
+        lines.append(f"{'accuracy ' + c:<28}" + "".join(
+            f"{table[g]['per_condition'].get(c, 0.0):12.1%}" for g in generators))
+    return "\n".join(lines)
 
 
 def run_report(args: Any) -> int:
