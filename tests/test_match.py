@@ -163,3 +163,22 @@ def test_views_of_a_turn_recognise_sides_the_front_alone_misses():
         front_right = sum(front.predict(f).name == n for n, f in turned.items())
         views_right = sum(views.predict(f).name == n for n, f in turned.items())
         assert views_right >= 5 and views_right > front_right + 2, (yaw, front_right, views_right)
+
+
+def test_side_coverage_asks_for_the_back_only_when_every_view_is_one_side():
+    from kille_voice.perception.views import SideSettings, relative_turn, side_coverage
+    perceiver = Perceiver()
+    views = {y: perceiver.perceive(render_scene([SceneObject("book", (0, 0, 850), y)],
+                                                seed=y + 200)).focus_features()
+             for y in (-50, 0, 30, 60, 180)}
+    assert relative_turn(views[0], views[30]) == pytest.approx(30, abs=6)
+    assert relative_turn(views[0], views[-50]) == pytest.approx(-50, abs=6)
+    assert relative_turn(views[0], views[180]) is None          # the back shares nothing
+    front = side_coverage([views[-50], views[0], views[30], views[60]])
+    assert front.needs_other_side and front.unrelated == 0
+    assert front.span_degrees == pytest.approx(110, abs=12)
+    with_back = side_coverage([views[0], views[30], views[180]])
+    assert not with_back.needs_other_side and with_back.unrelated == 1
+    assert not side_coverage([]).needs_other_side
+    with pytest.raises(ValueError):
+        SideSettings(min_matches=2)
