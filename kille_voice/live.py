@@ -466,8 +466,11 @@ class LiveSession:
     # -- output ---------------------------------------------------------------------------
 
     def say_line(self, text: str) -> None:
+        # Text typed on the live page reaches this terminal too: escaped, so "\x1b[31m"
+        # prints as letters and colours nothing (issue 16).
+        from kille_voice.names import terminal_text
         with self._print_lock:
-            print(text, file=self.out, flush=True)
+            print(terminal_text(text), file=self.out, flush=True)
 
     def notice(self, text: str) -> None:
         """A notice, printed once per session and put on the stream."""
