@@ -117,3 +117,25 @@ def test_real_human_recordings_decode_with_their_own_grammars(capsys):
             got[record["file"]] = record["text"]
     wrong = [(f, got[str(HUMAN / f)], text) for f, _, text in cases if got[str(HUMAN / f)] != text]
     assert wrong == []
+
+
+def test_many_grammars_importing_each_other_are_read_once_each_and_bounded(tmp_path):
+    """Twenty files that each import all the earlier ones: read once each (not 2^20 times);
+    more grammars than the bound is one sentence naming the importing file and line."""
+    import time
+
+    for k in range(20):
+        imports = "".join(f"import <g{i}.*>;\n" for i in range(k))
+        body = f"w{k}" + (f" | <r{k - 1}>" if k else "")
+        write(tmp_path, f"g{k}.jsgf", f"#JSGF V1.0;\ngrammar g{k};\n{imports}"
+              f"public <r{k}> = {body};\n")
+    started = time.perf_counter()
+    grammar = Grammar.load(tmp_path / "g19.jsgf")
+    assert time.perf_counter() - started < 10
+    assert {f"w{i}" for i in range(20)} <= set(grammar.sentences())
+    for k in range(20, 40):
+        write(tmp_path, f"g{k}.jsgf", f"#JSGF V1.0;\ngrammar g{k};\nimport <g{k - 1}.*>;\n"
+              f"public <r{k}> = w{k} | <r{k - 1}>;\n")
+    with pytest.raises(GrammarError, match="grammars are imported") as caught:
+        Grammar.load(tmp_path / "g39.jsgf")
+    assert caught.value.path.endswith(".jsgf") and caught.value.line >= 3

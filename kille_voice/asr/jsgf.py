@@ -85,6 +85,7 @@ class JsgfGrammar:
     name: str
     rules: Mapping[str, Rule]
     path: str | None = None
+    imported: frozenset[str] = frozenset()     # rules that came in by import (renamed)
 
     @property
     def public_rules(self) -> tuple[Rule, ...]:
@@ -288,7 +289,8 @@ def _statements(toks: list[_Tok]) -> Iterator[tuple[list[_Tok], int]]:
 
 def parse_jsgf(text: str, path: str | None = None, provided: Sequence[str] = (),
                loader: Callable[[str], tuple[str, str]] | None = None,
-               _seen: tuple[str, ...] = ()) -> JsgfGrammar:
+               _seen: tuple[str, ...] = (),
+               _parsed: dict | None = None) -> JsgfGrammar:
     """Read JSGF text. ``provided`` names rules the caller fills in (vocabulary), so a
     reference to them is not an error even when the file does not define them.
 
@@ -342,15 +344,18 @@ def parse_jsgf(text: str, path: str | None = None, provided: Sequence[str] = (),
             raise GrammarError(f"unexpected {tok.text!r}; is a '|', ')' or ']' missing?",
                                path, tok.line)
         rules[rule_name] = Rule(rule_name, expansion, public, rest[0].line)
+    own_names = set(rules)
     if imports:
         if loader is None:
             raise GrammarError("this grammar imports other grammars, which are looked for "
                                "beside its file; load it from a file", path, imports[0][1])
-        rules = _with_imports(rules, imports, path, loader, _seen + ((name or "grammar"),))
+        rules = _with_imports(rules, imports, path, loader, _seen + ((name or "grammar"),),
+                              {} if _parsed is None else _parsed)
     if not any(r.public for r in rules.values()):
         raise GrammarError("the grammar has no public rule (write 'public <name> = ...;')",
                            path, toks[-1].line if toks else 1)
-    grammar = JsgfGrammar(name or "grammar", rules, path)
+    grammar = JsgfGrammar(name or "grammar", rules, path,
+                          frozenset(n for n in rules if n not in own_names))
     try:
         check_references(grammar, provided)
         deepest = max(depth(RuleRef(r.name), grammar.rules, {}) for r in grammar.public_rules)
@@ -367,9 +372,13 @@ _MANGLE = "__"
 
 
 def _with_imports(rules: dict[str, Rule], imports: list[tuple[str, int]], path: str | None,
-                  loader: Callable[[str], tuple[str, str]],
-                  seen: tuple[str, ...]) -> dict[str, Rule]:
-    """The file's rules plus the rules its imports name, references resolved."""
+                  loader: Callable[[str], tuple[str, str]], seen: tuple[str, ...],
+                  parsed: dict) -> dict[str, Rule]:
+    """The file's rules plus the rules its imports name, references resolved.
+
+    ``parsed`` holds every grammar read so far in this load, so a grammar imported by many
+    others is read once (files that each import all the earlier ones would otherwise be
+    read 2^n times)."""
     merged = dict(rules)
     visible: dict[str, str] = {}          # a name this file may use -> the merged rule name
     for target, line in imports:
@@ -377,16 +386,24 @@ def _with_imports(rules: dict[str, Rule], imports: list[tuple[str, int]], path: 
         if grammar_name in seen:
             raise GrammarError(f"grammars import each other in a circle "
                                f"({' -> '.join(seen + (grammar_name,))})", path, line)
-        if len(seen) > MAX_IMPORTED_GRAMMARS:
-            raise GrammarError(f"more than {MAX_IMPORTED_GRAMMARS} grammars import each "
-                               "other", path, line)
-        try:
-            text, other_path = loader(grammar_name)
-        except LookupError as exc:                # the file is not there: say where from
-            raise GrammarError(str(exc.args[0]), path, line) from None
-        other = parse_jsgf(text, other_path, loader=loader, _seen=seen)
+        loading = parsed.setdefault(None, [])      # every grammar started in this load
+        other = parsed.get(grammar_name)
+        if other is None:
+            if len(loading) >= MAX_IMPORTED_GRAMMARS:
+                raise GrammarError(f"more than {MAX_IMPORTED_GRAMMARS} grammars are imported",
+                                   path, line)
+            loading.append(grammar_name)
+            try:
+                text, other_path = loader(grammar_name)
+            except LookupError as exc:                # the file is not there: say where from
+                raise GrammarError(str(exc.args[0]), path, line) from None
+            other = parse_jsgf(text, other_path, loader=loader, _seen=seen, _parsed=parsed)
+            parsed[grammar_name] = other
+        other_path = other.path
         prefix = grammar_name.rpartition(".")[2] + _MANGLE
-        renames = {n: prefix + n for n in other.rules}
+        # Its own rules get its name in front; what it imported itself keeps the name it
+        # was given then, so a grammar imported along several ways is one copy.
+        renames = {n: n if n in other.imported else prefix + n for n in other.rules}
         for other_name, rule in other.rules.items():
             new_name = renames[other_name]
             if new_name in merged:
