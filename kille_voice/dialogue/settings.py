@@ -27,10 +27,12 @@ class DialogueSettings:
         they are (Table 1), subject to the same initiative budget.
     confirm_changes_below: a reading that would change what the agent knows (forget,
         merge, rename, relabel) is confirmed first ("Did you mean 'forget the gnome'?")
-        when the parser's ``Intent.confidence`` is below this. 0.8 is H5-nlu's measured
-        point (/tmp/notes/H5-to-H6.md: on its dev split, readings above 0.8 are right in
-        the large majority of cases); grammar sentences (1.0) and paraphrase-file lines
-        (0.95) are never confirmed.
+        when the parser's ``Intent.confidence`` is below this. 0.8 was chosen on the NLU
+        dev split (tests/data/nlu_dev.tsv: free readings >= 0.8 right 63 of 65) and scored
+        on the held-out split (tests/data/nlu_heldout/, four authors: >= 0.8 right 64 of
+        65; the one knowledge-changing reading of 43 out-of-domain rows scored 0.51, so it
+        is asked about), measured with ``kille-voice bench nlu``. Grammar sentences (1.0)
+        and paraphrase-file lines (0.95) are never confirmed.
     confirm_unsure_questions: a decode in the speech engine's middle confidence band
         (``Utterance.unsure``) is confirmed ("Did you say 'this is a book'?") before it is
         acted on; with False (the default) requests that only ask something ("what is
