@@ -35,8 +35,9 @@ def test_a_grammar_without_tags_gives_plain_transcripts_and_no_project_names(tmp
     grammar = Grammar.load(HUMAN / "cards" / "cards.gram")
     assert not grammar.tagged
     assert grammar.objects == () and grammar.relations == ()
-    assert grammar.heard("ten of clubs") == "ten of clubs"
-    assert grammar.heard("Ten of Clubs!") == "ten of clubs"
+    assert grammar.heard("ten of clubs").text == "ten of clubs"
+    assert grammar.heard("Ten of Clubs!").text == "ten of clubs"
+    assert grammar.heard("ten of clubs").name is None
     assert grammar.heard("of clubs ten") is None and grammar.match("ten of clubs") is None
     text = grammar.to_jsgf()
     assert "<object>" not in text and "<relation>" not in text
@@ -46,7 +47,7 @@ def test_a_grammar_without_tags_gives_plain_transcripts_and_no_project_names(tmp
     # Its own tags (not kille-voice's) are fine in a plain grammar.
     tagged = Grammar.load(write(tmp_path, "t.jsgf", "#JSGF V1.0;\ngrammar t;\n"
                                 "public <s> = (red {color} | blue) ball;\n"))
-    assert tagged.heard("red ball") == "red ball"
+    assert tagged.heard("red ball").text == "red ball"
 
 
 def test_project_names_go_only_where_the_grammar_has_their_rules(tmp_path):

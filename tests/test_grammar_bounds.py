@@ -96,3 +96,16 @@ def test_the_largest_accepted_grammars_decode_a_second_of_speech_in_real_time(tm
         seconds = time.perf_counter() - started
     print(f"{shape}: {seconds:.2f} s to decode {duration:.2f} s")
     assert seconds < duration
+
+
+def test_rules_that_double_each_other_are_refused_at_once(tmp_path):
+    """<r1> = <r0> <r0>; <r2> = <r1> <r1>; ... is 2^40 words: refused by counting, in
+    linear time, before anything walks its sentences."""
+    rules = "".join(f"<r{k}> = <r{k - 1}> <r{k - 1}>;\n" for k in range(1, 41))
+    path = tmp_path / "double.jsgf"
+    path.write_text("#JSGF V1.0;\ngrammar d;\npublic <s> = <r40>;\n<r0> = hi | ho;\n" + rules,
+                    encoding="utf-8")
+    started = time.perf_counter()
+    with pytest.raises(GrammarError, match="words"):
+        Grammar.load(path)
+    assert time.perf_counter() - started < 5

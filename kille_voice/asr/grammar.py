@@ -15,7 +15,8 @@ import dataclasses
 import re
 import unicodedata
 from pathlib import Path
-from typing import Iterable, Iterator, Sequence
+from dataclasses import dataclass
+from typing import Iterable, Iterator, Mapping, Sequence
 
 from kille_voice import config
 from kille_voice.asr import jsgf
@@ -76,11 +77,22 @@ def clean_name(name: str) -> str | None:
     return clean if normalize_words(clean) == clean.split() else None
 
 
+@dataclass(frozen=True)
+class Transcript:
+    """A whole sentence of a grammar without {intent=...} tags: words and nothing meant.
+    Shaped like an Intent (name None, no slots) so code that asks ``intent.name`` works."""
+
+    text: str
+    name: None = None
+    slots: Mapping[str, str] = dataclasses.field(default_factory=dict)
+    confidence: float = 1.0
+
+
 class Grammar:
     """A loaded grammar with its vocabulary; immutable."""
 
     def __init__(self, source: jsgf.JsgfGrammar, objects: Sequence[str] = (),
-                 relations: Sequence[str] = ()):
+                 relations: Sequence[str] = (), check_size: bool = False):
         self._source = source
         # The project's names go only into a grammar that has the rules for them: a
         # foreign grammar (cards, digits) is decoded as its author wrote it.
@@ -98,6 +110,10 @@ class Grammar:
             if rule_name in self._uses:
                 self._rules[rule_name] = _choice(names)
         self._top = _choice_of([jsgf.RuleRef(r.name) for r in source.public_rules])
+        if check_size:
+            # Before anything walks the sentences: rules that double each other
+            # (<b> = <a> <a>; <c> = <b> <b>; ...) are refused here, in linear time.
+            _check_size(source, self._rules, self._top)
         self._max_words = min(MAX_WORDS, jsgf.longest(self._top, self._rules))
         self._words: frozenset[str] | None = None
 
@@ -128,21 +144,17 @@ class Grammar:
                 relations += read_relations(rel_file)
             elif not relations:
                 relations += THESIS_RELATIONS
-        grammar = cls(source, objects, relations)
-        _check_size(source, grammar._rules, grammar._top)
-        return grammar
+        return cls(source, objects, relations, check_size=True)
 
     @classmethod
     def from_string(cls, text: str, objects: Sequence[str] = (), relations: Sequence[str] = (),
                     path: str = "<string>") -> "Grammar":
         source = jsgf.parse_jsgf(text, path, provided=VOCABULARY_RULES)
         _check_tags(source)
-        grammar = cls(source, list(_initial_words(source, "object")) + [
+        return cls(source, list(_initial_words(source, "object")) + [
             _checked_name(o, "object") for o in objects],
             list(_initial_words(source, "relation")) + [
-            _checked_name(r, "relation") for r in relations])
-        _check_size(source, grammar._rules, grammar._top)
-        return grammar
+            _checked_name(r, "relation") for r in relations], check_size=True)
 
     def with_vocabulary(self, objects: Iterable[str] = (), relations: Iterable[str] = (),
                         strict: bool = False) -> "Grammar":
@@ -274,8 +286,8 @@ class Grammar:
         return "\n".join(lines) + "\n"
 
     def heard(self, text: str):
-        """What the engines accept: the Intent of a sentence of a tagged grammar, the
-        sentence itself (a plain transcript) for a grammar without {intent=...} tags, or
+        """What the engines accept: the Intent of a sentence of a tagged grammar, a
+        Transcript (the sentence, name None) for a grammar without {intent=...} tags, or
         None when ``text`` is not a whole sentence of the grammar."""
         if self.tagged:
             return self.match(text)
@@ -288,7 +300,7 @@ class Grammar:
             return None
         for end, _ in jsgf.parses(self._top, self._rules, words):
             if end == len(words):
-                return " ".join(words)
+                return Transcript(" ".join(words))
         return None
 
     def match(self, text: str) -> Intent | None:
