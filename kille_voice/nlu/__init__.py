@@ -1,6 +1,9 @@
 """nlu: what the tutor meant.
 
-parse.IntentParser turns text into an Intent (grammar sentences by their tags, free text by
-patterns and spaCy noun phrases); names finds object names in noun phrases; phonetics says
-how names sound (pronunciations for the recognisers, sound-alike warnings for the dialogue).
+parse.IntentParser turns text into an Intent: grammar sentences by their tags, other text by
+a classifier trained at start from the grammar's templates and grammars/paraphrases.txt
+(model.py, with an out-of-domain class) plus a template fit that finds the slots (align.py;
+templates.py reads both sources). suggest turns a sentence with typos into the grammar
+sentence it was meant to be. names finds object names in noun phrases; phonetics says how
+names sound (pronunciations for the recognisers, sound-alike warnings for the dialogue).
 """
