@@ -112,6 +112,15 @@ def test_an_unsure_decode_is_asked_about_yes_acts_no_drops_it(agent):
     assert names(agent) == [("book", 1)]
 
 
+@pytest.mark.parametrize("answer", ["no, a kettle", "kettle"])
+def test_a_typed_name_answers_did_you_say_about_a_naming(agent, answer):
+    agent.show(scene_frame("kettle"))
+    assert reply(agent, spoken("this is a cap", unsure=True)) == \
+        (Act.CLARIFY, "Did you say 'this is a cap'?")
+    assert reply(agent, answer) == (Act.LEARNED, "Ok, I learned kettle.")
+    assert names(agent) == [("kettle", 1)]
+
+
 def test_an_unsure_question_is_answered_at_once_and_stores_nothing(tmp_path):
     with Agent.open(tmp_path / "k.sqlite3", engine_kind=None) as agent:
         agent.show(scene_frame("book"))

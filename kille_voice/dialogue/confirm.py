@@ -60,6 +60,9 @@ class Question:
     no_key: str
     no_act: DialogueAct = DialogueAct.NOT_UNDERSTOOD
     restore: object = None   # the question that was open before this one, kept open
+    # "Did you say 'this is a cap'?" about a naming request: a typed name ("kettle",
+    # "no, a kettle") answers it with the right name.
+    naming: NewName | None = None
 
 
 def sure(utterance: Utterance) -> Utterance:
@@ -125,9 +128,11 @@ class Confirmations:
                                  or self.settings.confirm_unsure_questions):
             said = utterance.text or intent.text
             previous, self._pending = self._pending, None
+            slots = NAMING_SLOTS.get(intent.name, ())
+            naming = NewName(intent, slots[0], "", view) if slots else None
             return self._ask(lambda: self._decide(intent, sure(utterance), view),
                              "not_caught", phrase("confirm_heard", name=f"'{said}'"),
-                             restore=previous)
+                             restore=previous, naming=naming)
         if utterance.new_names:
             return self._ask_new_names(intent, utterance, view)
         if (intent.name in CHANGING
@@ -138,9 +143,9 @@ class Confirmations:
         return None
 
     def _ask(self, on_yes: Callable[[], SystemTurn], no_key: str, text: str,
-             restore: object = None, no_act: DialogueAct = DialogueAct.NOT_UNDERSTOOD
-             ) -> SystemTurn:
-        self._pending = Question(on_yes, no_key, no_act, restore)
+             restore: object = None, no_act: DialogueAct = DialogueAct.NOT_UNDERSTOOD,
+             naming: NewName | None = None) -> SystemTurn:
+        self._pending = Question(on_yes, no_key, no_act, restore, naming)
         return system_turn(DialogueAct.CLARIFY, text)
 
     def _ask_new_names(self, intent: Intent, utterance: Utterance, view) -> SystemTurn:
@@ -172,10 +177,18 @@ class Confirmations:
                           view) -> SystemTurn | None:
         """The answer to a pending Question or NewName; None: the tutor moved on."""
         name = intent.name if intent is not None else None
+        typed = utterance.engine == "typed"
+        loose = intent is None or name == "deny" or (
+            intent.confidence < self.settings.confirm_changes_below)
         if isinstance(pending, Question):
             if name == "correct":
                 self._pending = pending.restore
                 return pending.on_yes()
+            if pending.naming is not None and typed and loose:
+                said = name_in_answer(utterance.text, after_no=name == "deny")
+                if said:
+                    self._pending = pending.restore
+                    return self._with_name(pending.naming, said)
             if name == "deny":
                 self._pending = pending.restore
                 return system_turn(pending.no_act, phrase(pending.no_key))
@@ -186,7 +199,6 @@ class Confirmations:
             # Said again, and again outside the grammar: ask about the new guess.
             guess = normal_name(next(iter(utterance.new_names.values())))
             return self._ask_name(replace(pending, guess=guess))
-        typed = utterance.engine == "typed"
         if name in ("learn", "relabel") and intent.slots.get("object"):
             said = normal_name(intent.slots["object"])
             if typed:
@@ -197,8 +209,7 @@ class Confirmations:
             retry = Intent(pending.intent.name, {**pending.intent.slots, pending.slot: said},
                            intent.confidence, intent.text)
             return self._act(retry, utterance, pending.view)
-        if typed and (intent is None or name == "deny"
-                      or intent.confidence < self.settings.confirm_changes_below):
+        if typed and loose:
             said = name_in_answer(utterance.text, after_no=name == "deny")
             if said:
                 return self._with_name(pending, said)
