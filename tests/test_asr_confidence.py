@@ -139,3 +139,27 @@ def test_bench_asr_reports_families_held_out_bands_and_new_names(tmp_path):
     assert "gate_by_family" not in report["engines"]["sphinx-plain"]
     text = format_report(report)
     assert "per voice family" in text and "new names (2 clips)" in text
+
+
+NEW_NAME_CLIPS = ["new_names/164-festival-kal_diphone-none-this_one_is_a_pear.wav",
+                  "new_names/175-flite-slt-none-here_is_a_paint_brush.wav",
+                  "new_names/000-flite-kal16-none-this_is_a_kettle.wav"]
+
+
+@pytest.mark.parametrize("clip", NEW_NAME_CLIPS, ids=lambda c: c.split("-")[-1])
+def test_a_new_name_never_comes_out_as_a_sure_learn_of_a_known_name(engine, clip):
+    # "this one is a pear" decodes as "this one is a bear" between the two sure thresholds:
+    # sure for a question, not for writing a name into the store.
+    utterance = engine.transcribe(read_wav(VOICES / clip))
+    assert not utterance.text or utterance.unsure, (clip, utterance.text, engine.last_scores)
+
+
+def test_storing_sentences_need_the_stricter_threshold_to_be_sure():
+    clip = VOICES / NEW_NAME_CLIPS[0]
+    lenient = SphinxSettings(sure_above_storing=SphinxSettings().sure_above)
+    with SphinxEngine(Grammar.load(), lenient) as e:
+        heard = e.transcribe(read_wav(clip))
+        score = e.last_scores["normalised"]
+    strict = SphinxSettings()
+    assert strict.sure_above <= score < strict.sure_above_storing
+    assert heard.text == "this one is a bear" and not heard.unsure

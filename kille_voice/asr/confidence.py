@@ -42,6 +42,9 @@ from __future__ import annotations
 from typing import Iterable, Sequence
 
 HIGH, MIDDLE, LOW = "high", "middle", "low"
+# Intents whose sentence writes a name into the store: they are sure only over a stricter
+# threshold (``sure_above_storing``), since a wrong one is stored without a question.
+STORING_INTENTS = ("learn", "relabel", "merge", "rename")
 
 
 def normalised_score(grammar_per_frame: float, phone_loop_per_frame: float) -> float:

@@ -18,8 +18,8 @@ accepted when it passes four gates, each cheap:
    families of audio_fixtures/ and audio_fixtures/voices/ and checked with each family
    held out (``kille-voice bench asr`` reports both).
    The gate before it thresholded the absolute score per frame against a centre fitted on
-   the espeak-ng fixtures (``normalised_gate=False`` still does, and a model adapted to
-   the tutor carries its own centre for it): that score depends on the voice as much as on
+   the espeak-ng fixtures (``normalised_gate=False`` still does, and so does a model
+   adapted to the tutor, with the centre in its adaptation.json): that score depends on the voice as much as on
    the sentence, so voices the model scores low were refused even when decoded right.
 
 Tried on the fixtures and dropped (``kille-voice bench asr`` before and after): other
@@ -51,7 +51,8 @@ from pathlib import Path
 
 import numpy as np
 
-from kille_voice.asr.confidence import HIGH, LOW, MIDDLE, band, normalised_score
+from kille_voice.asr.confidence import (HIGH, LOW, MIDDLE, STORING_INTENTS, band,
+                                        normalised_score)
 from kille_voice.asr.engine import (LOW_CONFIDENCE, NOT_IN_GRAMMAR, NOTHING_RECOGNISED,
                                     EngineBase)
 from kille_voice.audio.wavio import TARGET_RATE
@@ -76,6 +77,11 @@ BASE_CONFIDENCE_CENTRE = -31.5
 # (-14.95..-15.00); the absolute score's threshold moved by 2.5 (``bench asr``).
 NORMALISED_REFUSE_BELOW = -15.0
 NORMALISED_SURE_ABOVE = -7.2
+# A sentence that stores a name (confidence.STORING_INTENTS) is sure only over this: on the
+# same data at most 1 in 50 accepted decodes over it was wrong (calibrate_bands with
+# max_sure_error_rate 0.02). Fitted on the known-name sentences only; the new-name clips
+# of audio_fixtures/voices/new_names/ were scored with it, not used to fit it.
+NORMALISED_SURE_ABOVE_STORING = -3.7
 _MODEL_FILES = ("mdef", "means", "variances", "feat.params", "transition_matrices")
 
 
@@ -105,6 +111,7 @@ class SphinxSettings:
     normalised_gate: bool = True
     refuse_below: float = NORMALISED_REFUSE_BELOW   # under it: refused (calibrated, see there)
     sure_above: float = NORMALISED_SURE_ABOVE       # under it (and not refused): unsure
+    sure_above_storing: float = NORMALISED_SURE_ABOVE_STORING   # the same, for learn & co.
     normalised_scale: float = 2.0                   # of the 0..1 confidence shown for it
 
     def __post_init__(self) -> None:
@@ -122,8 +129,8 @@ class SphinxSettings:
             raise ValueError("min_confidence must be between 0 and 1")
         if self.word_beam is not None and not 0.0 < self.word_beam < 1.0:
             raise ValueError("word_beam must be between 0 and 1")
-        if self.sure_above < self.refuse_below:
-            raise ValueError("sure_above must not be below refuse_below")
+        if self.sure_above < self.refuse_below or self.sure_above_storing < self.refuse_below:
+            raise ValueError("sure_above and sure_above_storing must not be below refuse_below")
         if self.normalised_scale <= 0:
             raise ValueError("normalised_scale must be positive")
 
@@ -331,7 +338,7 @@ class SphinxEngine(EngineBase):
         posterior = float(hyp.prob)
         self.last_candidate = text
         self.last_scores = {"per_frame": round(per_frame, 3), "posterior": round(posterior, 4)}
-        confidence, which = self._confidence(per_frame, padded, frames)
+        confidence, which = self._confidence(text, per_frame, padded, frames)
         if which == LOW:
             self.last_rejection = LOW_CONFIDENCE
             return Utterance("", words=words, engine=self.name, confidence=confidence,
@@ -345,21 +352,26 @@ class SphinxEngine(EngineBase):
             self._decoder.add_lm_file(FREE_SEARCH, self._ps.get_model_path("en-us/en-us.lm.bin"))
             self._has_free = True
 
-    def _confidence(self, per_frame: float, audio: np.ndarray, frames: float
+    def _confidence(self, text: str, per_frame: float, audio: np.ndarray, frames: float
                     ) -> tuple[float, str]:
-        """The 0..1 confidence and band of a whole sentence whose grammar path scored
+        """The 0..1 confidence and band of the sentence ``text`` whose grammar path scored
         ``per_frame`` on ``audio`` (confidence.py); the scores go to ``last_scores``."""
         s = self.settings
         if not s.score_gate:
             return 1.0, HIGH
-        if not s.normalised_gate:
+        if not s.normalised_gate or self.adaptation is not None:
+            # A model adapted to the tutor keeps the absolute gate with the centre its
+            # adaptation was measured with (adapt.py); the bands were fitted on the
+            # bundled model only.
             confidence = 1.0 / (1.0 + math.exp(-(per_frame - self.confidence_centre)
                                                / s.confidence_scale))
             return confidence, (HIGH if confidence >= s.min_confidence else LOW)
         loop = self._run(PHONE_SEARCH, audio)
         loop_per_frame = _log_score(loop.best_score) / frames if loop is not None else 0.0
         score = normalised_score(per_frame, loop_per_frame)
-        which = band(score, s.refuse_below, s.sure_above)
+        intent = self.match(text)
+        storing = intent is not None and intent.name in STORING_INTENTS
+        which = band(score, s.refuse_below, s.sure_above_storing if storing else s.sure_above)
         self.last_scores.update(phone_loop_per_frame=round(loop_per_frame, 3),
                                 normalised=round(score, 3), band=which)
         confidence = 1.0 / (1.0 + math.exp(-(score - s.refuse_below) / s.normalised_scale))
