@@ -19,8 +19,9 @@ accepted when it passes four gates, each cheap:
    held out (``kille-voice bench asr`` reports both).
    The gate before it thresholded the absolute score per frame against a centre fitted on
    the espeak-ng fixtures (``normalised_gate=False`` still does, and so does a model
-   adapted to the tutor, with the centre in its adaptation.json): that score depends on the voice as much as on
-   the sentence, so voices the model scores low were refused even when decoded right.
+   adapted to the tutor, with the centre in its adaptation.json): that score depends on
+   the voice as much as on the sentence, so voices the model scores low were refused even
+   when decoded right.
 
 Tried on the fixtures and dropped (``kille-voice bench asr`` before and after): other
 feature settings (no noise removal, live CMN, other filter-bank edges, dither), frequency
@@ -63,10 +64,9 @@ GRAMMAR_SEARCH = "kille_grammar"
 FREE_SEARCH = "kille_free"
 PHONE_SEARCH = "kille_phones"     # the all-phone loop: the reference of the normalised gate
 _FRAMES_PER_SECOND = 100
-_LN_BASE = math.log(1.0001)
+_LN_BASE = math.log(1.0001)       # PocketSphinx scores are logs in base 1.0001
 # A first word starting this few frames after the padding starts with the audio itself.
 _AUDIO_START_FRAMES = 3
-_GUESS_TAIL_FRAMES = 8            # audio kept after a name's last frame for its free reading       # PocketSphinx scores are logs in base 1.0001
 BASE_CONFIDENCE_CENTRE = -31.5
 # The normalised gate's bands (grammar path minus phone loop, per frame, in the units of
 # ``last_scores``), fitted by confidence.calibrate_bands on the 279 grammar sentences, 48

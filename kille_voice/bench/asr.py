@@ -121,7 +121,8 @@ def bench_engine(engine, grammar, rows: list[dict], directory: Path, engine_for=
                                  "fold": _fold(row["file"]), "correct": False})
         family = family_of(row)
         normalised = getattr(used, "last_scores", {}).get("normalised")
-        band_samples.append({"file": row["file"], "kind": kind if kind != "silence" else "non_speech",
+        band_samples.append({"file": row["file"],
+                             "kind": kind if kind != "silence" else "non_speech",
                              "family": family, "score": normalised if candidate else None,
                              "absolute": score if candidate else None,
                              "correct": kind == "in_grammar" and bool(candidate)
@@ -196,7 +197,9 @@ def bench_engine(engine, grammar, rows: list[dict], directory: Path, engine_for=
     if settings is not None and hasattr(settings, "min_confidence"):
         result["reject_threshold"] = {k: v for k, v in vars(settings).items()
                                       if k in ("min_confidence", "confidence_scale",
-                                               "score_gate", "voicing_gate")}
+                                               "score_gate", "voicing_gate",
+                                               "normalised_gate", "refuse_below",
+                                               "sure_above", "sure_above_storing")}
         result["reject_threshold"]["confidence_centre"] = getattr(engine, "confidence_centre",
                                                                   None)
     result["goals_met"] = {
@@ -485,7 +488,8 @@ def format_report(report: dict) -> str:
                              f"non-speech accepted {t['non_speech_accepted']}")
         new = report["engines"][n].get("new_names")
         if new:
-            lines.append(f"{n}: new names ({new['files']} clips): guess right {new['guess_right']}, "
+            lines.append(f"{n}: new names ({new['files']} clips): guess right "
+                         f"{new['guess_right']}, "
                          f"detected as new {new['detected_new']}, asked first "
                          f"{new['asked_first']}, refused {new['refused']}, wrong known name "
                          f"stored {new['wrong_known_stored']}")
@@ -510,7 +514,8 @@ def family_table(report: dict) -> list[str]:
             if t is None:
                 cells.append(f"{'-':>28s}")
             elif family == "non-speech":
-                cells.append(f"{t['non_speech_accepted']}/{t['non_speech_files']} accepted".rjust(28))
+                cells.append((f"{t['non_speech_accepted']}/{t['non_speech_files']} "
+                             "accepted").rjust(28))
             else:
                 acc = t["intent_slot_accuracy"]
                 cells.append((f"{acc if acc is not None else '-'} ({t['unsure']}) / "
