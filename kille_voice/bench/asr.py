@@ -14,6 +14,15 @@ the centre fitted on all fixtures and the one the engine ships with.
 gate, default settings): the baseline the project's engine is measured against.
 "sphinx-adapted" is the project's engine after speaker adaptation (asr_adapted.py): each
 voice's takes decoded with a model adapted on that voice's enrollment recordings.
+
+When audio_fixtures/voices/ exists (other synthesizer families: flite, festival, more
+espeak-ng voices), each engine also runs over it: ``by_family`` is the per-family table
+(the fixtures count as the espeak family), ``voices`` the set's own figures under the
+usual keys, ``gate_by_family`` the normalised gate's bands as shipped, fitted on all
+families, and fitted with each family held out and scored on it (``held_out_family``;
+``absolute_held_out_family`` is the same for the old absolute score), and ``new_names``
+what becomes of the clips whose name the grammar lacks (asked first, refused, stored
+under a known name). The keys above stay the fixtures' own.
 """
 
 from __future__ import annotations
