@@ -26,6 +26,7 @@ def test_small_run_reports_both_matchers_side_by_side():
         # learning went through a real store and the matcher's add, and was recognised
         assert run["learn_ms"] > 0 and run["forget_ms"] > 0 and run["rebuild_ms"] > 0
         assert run["learns"] == 2 and 0 <= run["learned_recognised"] <= 2
+        assert run["forgotten_hidden"] is True
         assert run["matcher_bytes_per_sample"] > 600 * 10
     assert report["runs"][1]["rendered_objects"] == 3       # the fourth from its texture
     assert "learn ms" in format_report(report)

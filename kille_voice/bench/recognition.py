@@ -7,8 +7,9 @@ milliseconds per frame for matching alone and for the whole frame (segmentation 
 matching), their ratio, the index build time, memory per stored sample, and (issue 14)
 ``learn_ms``: from "this is X" (the view's features in hand) until that view can be
 recognised, i.e. the sample written to a real KnowledgeStore holding all N objects plus
-the matcher's ``add``; ``forget_ms`` likewise for "forget X", and ``rebuild_ms`` for the
-background kd-tree rebuild that follows a forget.
+the matcher's ``add``; ``forget_ms`` likewise for "forget X" of an object learned long
+ago, and ``rebuild_ms`` until the background kd-tree rebuild that follows it is swapped in
+(recognition goes on meanwhile, with the forgotten rows masked).
 
 The first ``rendered`` objects are rendered and segmented like live frames (about 55 ms a
 view). Beyond them, to reach 5,000 objects x 4 views in minutes rather than half an hour,
@@ -149,14 +150,18 @@ def _learn_and_forget(project, store, perceiver, settings, count, names, say):
         learn_ms.append((time.perf_counter() - start) * 1000)
         recognised += project.predict(again).ranked[0].name == name
         say(f"{count} objects: learned {j + 1}/{settings.learns}")
+    # Forgetting a new object only shrinks the exact segment; an old one (in the kd-trees)
+    # is masked at once and rebuilt away in the background: that is the case timed here.
+    old = names[0]
     start = time.perf_counter()
-    store.forget(name)
-    project.remove_name(name)
+    store.forget(old)
+    project.remove_name(old)
     forget_ms.append((time.perf_counter() - start) * 1000)
+    hidden = all(s.name != old for s in project.predict(again).ranked)
     start = time.perf_counter()
     project.wait_for_rebuild()
     rebuild_ms = (time.perf_counter() - start) * 1000 + forget_ms[-1]
-    return learn_ms, recognised, forget_ms, rebuild_ms
+    return learn_ms, recognised, forget_ms, rebuild_ms, hidden
 
 
 def run_recognition_bench(settings: BenchSettings = BenchSettings(), progress=None) -> dict:
@@ -209,7 +214,7 @@ def run_recognition_bench(settings: BenchSettings = BenchSettings(), progress=No
                 # One transaction for the whole store (seconds, not one commit per view).
                 store.add_many([(n, f, {}, 0.0) for n, f in samples], [], skip_duplicates=False)
                 say(f"{count} objects: store of {len(samples)} samples built; learning")
-                learn_ms, learned_ok, forget_ms, rebuild_ms = _learn_and_forget(
+                learn_ms, learned_ok, forget_ms, rebuild_ms, hidden = _learn_and_forget(
                     project, store, perceiver, settings, count, names, say)
         descriptor_bytes = sum(f.descriptors.nbytes + f.points.nbytes + f.points_mm.nbytes
                                for _, f in samples)
@@ -235,6 +240,8 @@ def run_recognition_bench(settings: BenchSettings = BenchSettings(), progress=No
             "learns": settings.learns,
             "forget_ms": round(med(forget_ms), 2),
             "rebuild_ms": round(rebuild_ms, 1),
+            # the forgotten object no longer scored, before its rebuild was swapped in
+            "forgotten_hidden": hidden,
             "bytes_per_sample": int(descriptor_bytes / max(1, len(samples))),
             "index_bytes_per_sample": int(index_bytes / max(1, len(samples))),
             # What the matcher itself keeps per view: SIFT as uint8 for rebuilds, keypoint
