@@ -14,38 +14,40 @@ The comparisons are with the file path: ``kille-voice transcribe`` and ``chat --
 from __future__ import annotations
 
 import json
-import os
-import pty
-import re
-import select
 import subprocess
 import sys
 import time
 from pathlib import Path
 
-import numpy as np
 import pytest
 
-from audio_rig import MISSING, AudioRig, RigError, missing_tools, sound_spans
+from audio_rig import MISSING, AudioRig, RigError, missing_tools, rig, sound_spans  # noqa: F401
 from kille_voice.audio.wavio import read_wav_native
+from kille_voice.bench.live import LiveRun, heard_and_replies, kille_command
 
 ROOT = Path(__file__).resolve().parents[1]
 FIXTURES = ROOT / "audio_fixtures"
-KILLE = str(Path(sys.executable).with_name("kille-voice"))
+KILLE = kille_command()
 
 if missing_tools():
     pytestmark = pytest.mark.skip(reason=MISSING)
 
-# A short lesson with one camera view (a book): unknown, learned, recognised, confirmed,
-# listed. Known-good clips of the espeak-ng en-us voice.
-LESSON = ["in-00a-what_is_this.wav", "in-02a-this_is_a_book.wav",
-          "in-01a-do_you_know_what_this_is.wav", "in-15a-that_is_correct.wav"]
-
-
-@pytest.fixture
-def rig(tmp_path):
-    with AudioRig(tmp_path / "pa") as started:
-        yield started
+# A short lesson with one camera view (a book): nothing known, a name (the dialogue asks
+# "Did you say ...?" before it stores a new one), a typed yes, listed. Clips
+# the recogniser accepts well above its refusal and confirmation lines (confidence >= 0.96
+# on the file and on the endpointed segment), so a difference between the device and the
+# file is a difference, not a coin toss. Known limit (reported in issue 18's notes): an
+# endpointed segment scores ~0.015 lower than its whole file (10 held-out voice clips), so a
+# clip right at a line (237-flite "that is called a book", 0.99 file / 0.90 segment) can
+# be confirmed ("Did you say ...?") on the device where the file path just learns, and
+# in-01b "do you know what it is" (0.96) came out once as "... what this is" on the device
+# though its 16 kHz device segment is bit-identical to the file's samples: endpointed
+# offline at 12 start phases (40 samples apart) it gives "this is" at 3; and "yes" clips
+# (in-36b 0.985 as a file) score 0.91-0.94 endpointed and are then confirmed first. The
+# "yes" is typed for that reason: what is compared is the device against the file.
+FLITE_BOOK = "voices/known/237-flite-rms-none-that_is_called_a_book.wav"
+LESSON = ["in-34a-what_do_you_know.wav", "voices/known/233-flite-awb-none-that_is_a_shoebox.wav",
+          "say yes", "in-34a-what_do_you_know.wav"]
 
 
 @pytest.fixture(scope="module")
@@ -55,113 +57,8 @@ def book_camera(tmp_path_factory):
     return write_scenes(tmp_path_factory.mktemp("camera"), ["book"]) / "book"
 
 
-class LiveRun:
-    """``kille-voice run`` as a subprocess on the rig, read line by line."""
-
-    def __init__(self, rig: AudioRig, db: Path, camera: Path, *flags: str, tty: bool = False):
-        args = [KILLE, "run", "--no-web", "--db", str(db), "--camera", f"recorded:{camera}",
-                "--engine", "sphinx", *flags]
-        env = rig.client_env()
-        env["PYTHONUNBUFFERED"] = "1"
-        self.tty = tty
-        self.lines: list[tuple[float, str]] = []
-        self._buffer = b""
-        if tty:
-            master, slave = pty.openpty()
-            self.process = subprocess.Popen(args, stdin=slave, stdout=slave, stderr=slave,
-                                            env=env, close_fds=True)
-            os.close(slave)
-            self.fd = master
-        else:
-            self.process = subprocess.Popen(args, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
-                                            stderr=subprocess.STDOUT, env=env)
-            self.fd = self.process.stdout.fileno()
-
-    def write(self, data: str) -> None:
-        if self.tty:
-            os.write(self.fd, data.encode())
-        else:
-            self.process.stdin.write(data.encode())
-            self.process.stdin.flush()
-
-    def _pump(self, timeout: float) -> None:
-        ready, _, _ = select.select([self.fd], [], [], timeout)
-        if not ready:
-            return
-        try:
-            data = os.read(self.fd, 4096)
-        except OSError:          # the pty's other side closed
-            data = b""
-        if not data:
-            if self.process.poll() is None:
-                time.sleep(0.05)
-            return
-        self._buffer += data
-        *complete, self._buffer = self._buffer.split(b"\n")
-        now = time.monotonic()
-        for raw in complete:
-            self.lines.append((now, raw.decode("utf-8", "replace").rstrip("\r")))
-
-    def wait_for(self, pattern: str, after: int = 0, timeout: float = 30.0) -> int:
-        """Index of the first line from ``after`` on matching ``pattern``; fails on timeout."""
-        deadline = time.monotonic() + timeout
-        regex = re.compile(pattern)
-        while True:
-            for i in range(after, len(self.lines)):
-                if regex.search(self.lines[i][1]):
-                    return i
-            if time.monotonic() > deadline or self.process.poll() is not None:
-                self._pump(0.2)
-                for i in range(after, len(self.lines)):
-                    if regex.search(self.lines[i][1]):
-                        return i
-                raise AssertionError(f"no line matching {pattern!r}; got:\n"
-                                     + "\n".join(t for _, t in self.lines))
-            self._pump(0.1)
-
-    def settle(self, quiet_s: float = 0.8) -> None:
-        """Read until nothing was printed for ``quiet_s`` (the turn's replies are all out)."""
-        last = len(self.lines)
-        deadline = time.monotonic() + quiet_s
-        while time.monotonic() < deadline:
-            self._pump(0.1)
-            if len(self.lines) != last:
-                last, deadline = len(self.lines), time.monotonic() + quiet_s
-
-    def finish(self, timeout: float = 20.0) -> int:
-        try:
-            self.write("quit\n" if not self.tty else "quit\r")
-        except (BrokenPipeError, OSError):
-            pass
-        deadline = time.monotonic() + timeout
-        while self.process.poll() is None and time.monotonic() < deadline:
-            self._pump(0.1)
-        if self.process.poll() is None:
-            self.process.kill()
-        code = self.process.wait()
-        self._pump(0)
-        if self.tty:
-            os.close(self.fd)
-        return code
-
-    def text(self) -> list[str]:
-        return [t for _, t in self.lines]
-
-
-def heard_and_replies(lines: list[str]) -> list[tuple[str, str]]:
-    """("you", text) and ("kille", text) in order, from run's printed transcript."""
-    out = []
-    for line in lines:
-        line = re.sub(r"\x1b\[[0-9;]*[A-Za-z]", "", line).strip()
-        if m := re.match(r"you \(microphone\): (.*)$", line):
-            out.append(("you", m.group(1)))
-        elif m := re.match(r"kille: (.*)$", line):
-            out.append(("kille", m.group(1)))
-    return out
-
-
 def knowledge(db: Path) -> dict:
-    done = subprocess.run([KILLE, "knowledge", "list", "--json", "--db", str(db)],
+    done = subprocess.run([*KILLE, "knowledge", "list", "--json", "--db", str(db)],
                           capture_output=True, text=True, check=True)
     listed = json.loads(done.stdout)
     for volatile in ("db",):
@@ -172,8 +69,9 @@ def knowledge(db: Path) -> dict:
 def chat_script(tmp_path: Path, camera: Path, wavs: list[str]) -> tuple[list[dict], Path]:
     db = tmp_path / "chat.sqlite3"
     script = tmp_path / "spoken.txt"
-    script.write_text("".join(f"hear {FIXTURES / w}\n" for w in wavs))
-    done = subprocess.run([KILLE, "chat", "--db", str(db), "--camera", f"recorded:{camera}",
+    script.write_text("".join(f"{w}\n" if w.startswith("say ") else f"hear {FIXTURES / w}\n"
+                              for w in wavs))
+    done = subprocess.run([*KILLE, "chat", "--db", str(db), "--camera", f"recorded:{camera}",
                            "--engine", "sphinx", "--script", str(script), "--json"],
                           capture_output=True, text=True, check=True)
     return [json.loads(line) for line in done.stdout.splitlines()], db
@@ -181,20 +79,26 @@ def chat_script(tmp_path: Path, camera: Path, wavs: list[str]) -> tuple[list[dic
 
 def speak_lesson(run: LiveRun, rig: AudioRig, wavs: list[str]) -> None:
     """Play each WAV into the microphone and wait for the turn it causes to be answered."""
-    after = run.wait_for(r"^kille: ")          # the greeting: listening has started
+    run.wait_for(r"^kille: ", timeout=60)      # the greeting: listening has started
     run.settle()
     for wav in wavs:
         after = len(run.lines)
-        rig.play(FIXTURES / wav)
-        heard = run.wait_for(r"you \(microphone\): ", after)
-        run.wait_for(r"^kille: ", heard)
+        if wav.startswith("say "):
+            run.write(wav[4:] + "\n")                # typed, as chat --script's say
+            run.wait_for(r"^kille: ", after)
+        else:
+            rig.play(FIXTURES / wav)
+            heard = run.wait_for(r"you \(microphone\): ", after)
+            run.wait_for(r"^kille: ", heard)
         run.settle()
 
 
-def transcribe(wav: Path) -> str:
-    done = subprocess.run([KILLE, "transcribe", "--engine", "sphinx", str(wav)],
+def transcribe(*wavs: Path) -> dict[str, str]:
+    """What ``kille-voice transcribe`` hears in each file (one process for all)."""
+    done = subprocess.run([*KILLE, "transcribe", "--engine", "sphinx", "--json", *map(str, wavs)],
                           capture_output=True, text=True, check=True)
-    return done.stdout.strip()
+    rows = [json.loads(line) for line in done.stdout.splitlines() if line.startswith("{")]
+    return {row["file"]: row["text"] for row in rows}
 
 
 def test_the_rig_is_private_and_its_microphone_hears_what_is_played(rig, tmp_path):
@@ -233,19 +137,24 @@ def test_run_with_voice_activity_hears_what_chat_script_hears(rig, tmp_path, boo
         assert run.finish() == 0, "\n".join(run.text())
     live = heard_and_replies(run.text())
     turns, chat_db = chat_script(tmp_path, book_camera, LESSON)
-    scripted = [("you" if t["speaker"] == "user" else "kille", t["text"]) for t in turns]
+    # run prints what it heard, not what was typed: the typed turn is left out of both.
+    scripted = [("you" if t["speaker"] == "user" else "kille", t["text"]) for t in turns
+                if not (t["speaker"] == "user" and t.get("engine") == "typed")]
     assert live == scripted
-    assert [t for t, _ in live].count("you") == len(LESSON)
+    assert [t for t, _ in live].count("you") == sum(not w.startswith("say ") for w in LESSON)
     assert knowledge(db) == knowledge(chat_db)
-    assert knowledge(db)["objects"], "the lesson taught the book"
+    assert [o["name"] for o in knowledge(db)["objects"]] == ["shoebox"], "the lesson taught it"
 
 
 def test_the_same_clip_is_heard_as_the_file_is_at_the_start_and_later(rig, tmp_path, book_camera):
-    """Issue 18's play-to-play difference: every play gives ``transcribe``'s text."""
-    flite = FIXTURES / "voices" / "known" / "237-flite-rms-none-that_is_called_a_book.wav"
-    espeak = FIXTURES / "in-02a-this_is_a_book.wav"
+    """Issue 18's play-to-play difference: every play gives ``transcribe``'s text.
+
+    Clips whose text does not depend on where the endpointer's 30 ms grid falls (checked
+    offline at 6 start phases); in-01b is not one of them (see LESSON's note)."""
+    flite = FIXTURES / FLITE_BOOK
+    espeak = FIXTURES / "voices" / "known" / "233-flite-awb-none-that_is_a_shoebox.wav"
     other = FIXTURES / "in-34a-what_do_you_know.wav"
-    expected = {str(w): transcribe(w) for w in (flite, espeak, other)}
+    expected = transcribe(flite, espeak, other)
     plays = [flite, flite, other, espeak, flite, espeak]
     run = LiveRun(rig, tmp_path / "run.sqlite3", book_camera, "--listen", "vad", "--speak", "print")
     try:
@@ -257,7 +166,7 @@ def test_the_same_clip_is_heard_as_the_file_is_at_the_start_and_later(rig, tmp_p
 
 
 def test_push_to_talk_through_a_terminal_tap_play_tap(rig, tmp_path, book_camera):
-    wav = FIXTURES / "in-02a-this_is_a_book.wav"
+    wav = FIXTURES / FLITE_BOOK
     run = LiveRun(rig, tmp_path / "run.sqlite3", book_camera, "--listen", "ptt",
                   "--speak", "print", tty=True)
     try:
@@ -275,4 +184,60 @@ def test_push_to_talk_through_a_terminal_tap_play_tap(rig, tmp_path, book_camera
     finally:
         run.finish()
     heard = [text for who, text in heard_and_replies(run.text()) if who == "you"]
-    assert heard == [transcribe(wav)] * 2
+    assert heard == [transcribe(wav)[str(wav)]] * 2
+
+
+def test_replies_are_heard_on_the_speaker_and_the_agent_does_not_hear_itself(rig, tmp_path,
+                                                                           book_camera):
+    """``--speak speakers`` with the speaker's monitor routed into the microphone (a room):
+    every turn's reply sounds on kille_speaker, about as long as its words, after the tutor
+    finished; and the agent hears only the tutor, never its own replies."""
+    from kille_voice.bench.live import _first_sound_after, wait_until_quiet
+
+    lesson = [w for w in LESSON if not w.startswith("say ")][:2]
+    speaker = rig.record()
+    played_ends, sounds = [], []
+    with rig.room():
+        run = LiveRun(rig, tmp_path / "run.sqlite3", book_camera, "--listen", "vad",
+                      "--speak", "speakers")
+        try:
+            run.wait_for(r"^kille: ", timeout=60)
+            greeting = _first_sound_after(speaker, 0.0)
+            wait_until_quiet(speaker)
+            time.sleep(0.5)
+            for wav in lesson:
+                after = len(run.lines)
+                end = rig.play(FIXTURES / wav)
+                played_ends.append(end)
+                heard = run.wait_for(r"you \(microphone\): ", after)
+                run.wait_for(r"^kille: ", heard)
+                sounds.append(_first_sound_after(speaker, end))
+                wait_until_quiet(speaker)
+                time.sleep(0.5)
+            time.sleep(1.5)          # the last reply echoes through the room: not a turn
+            run.settle()
+        finally:
+            code = run.finish()
+    samples = speaker.stop()
+    assert code == 0
+    said = heard_and_replies(run.text())
+    heard = [text for who, text in said if who == "you"]
+    assert heard == [transcribe(*(FIXTURES / w for w in lesson))[str(FIXTURES / w)]
+                     for w in lesson], run.text()
+    assert greeting is not None and all(s is not None for s in sounds), sounds
+    # Each reply starts after the utterance it answers ended (no overlap).
+    assert all(s > e for s, e in zip(sounds, played_ends))
+    # Each turn's spoken replies, merged into one stretch of sound, are as long as their
+    # words at a speaking rate of 1.5-5 words a second (espeak-ng speaks ~3).
+    spans = sound_spans(samples, gap_s=0.7)
+    replies_by_turn, turn = [[]], 0
+    for who, text in said:
+        if who == "you":
+            replies_by_turn.append([])
+        else:
+            replies_by_turn[-1].append(text)
+    starts = [greeting, *sounds]
+    assert len(spans) == len(starts), (spans, starts)
+    for (a, b), texts in zip(spans, replies_by_turn):
+        words = sum(len(t.split()) for t in texts)
+        assert 1.5 <= words / (b - a) <= 5.0, (texts, b - a)

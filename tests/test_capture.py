@@ -207,8 +207,35 @@ def test_push_to_talk_recorder_delivers_what_was_said_while_talking(speech):
         segments += recorder.feed(audio[i:i + block], t)
     assert len(segments) == 1
     seconds = len(segments[0].samples) / rate
-    assert abs(seconds - (len(parts[0]) / rate + 0.2)) < 0.1
+    tail = PushToTalkSettings().release_tail_ms / 1000
+    assert abs(seconds - (len(parts[0]) / rate + 0.2 + tail)) < 0.1
     assert abs(segments[0].start_s - 0.9) < 0.05
+
+
+def test_push_to_talk_keeps_what_is_still_in_the_device_after_the_release(speech):
+    """The last word is on its way through the device buffers when the key goes up."""
+    parts, rate = speech
+    audio = np.concatenate([_noise(1.0, rate, -60), parts[0], _noise(1.0, rate, -60)])
+    spoken_end = 1.0 + len(parts[0]) / rate
+    block = rate // 50
+    for tail_ms in (0, 150):
+        recorder = PushToTalkRecorder(rate, PushToTalk(PushToTalkSettings(release_tail_ms=tail_ms)))
+        recorder.ptt.press(0.1)               # a tap (no repeat follows): talking
+        segments = []
+        for i in range(0, len(audio), block):
+            t = i / rate
+            if spoken_end - 0.1 <= t < spoken_end - 0.1 + 1 / 50:
+                recorder.ptt.press(t)         # the key goes up 100 ms before the voice ends
+            segments += recorder.feed(audio[i:i + block], t)
+        assert len(segments) == 1
+        end = segments[0].start_s + len(segments[0].samples) / rate
+        if tail_ms:
+            assert end >= spoken_end          # the whole sentence
+            assert abs(end - (spoken_end - 0.1 + tail_ms / 1000)) < 0.05
+        else:
+            assert end < spoken_end - 0.05
+    with pytest.raises(ValueError):
+        PushToTalkSettings(release_tail_ms=-1)
 
 
 FIXTURES = capture.__file__.rsplit("/kille_voice/", 1)[0] + "/audio_fixtures"

@@ -58,6 +58,22 @@ def _no_microphone(exc: Exception) -> str:
     return f"No microphone found ({detail}), so type your sentences instead."
 
 
+def _capture_rate(sd, device, info: dict) -> int:
+    """16 kHz when the device takes it, else its own default rate.
+
+    At 16 kHz the recogniser gets the samples as they came, with no resampling of ours in
+    between (issue 18: on the virtual microphone, a 16 kHz clip captured at 44.1 kHz and
+    resampled back was heard as "do you know what this is" in one play and "... it is" in
+    the next, where the file gives "it is"). Many cards refuse 16 kHz; they keep their own
+    rate and ``wavio.to_pcm16k`` resamples each utterance in one piece.
+    """
+    try:
+        sd.check_input_settings(device=device, samplerate=16000, channels=1, dtype="float32")
+        return 16000
+    except Exception:      # PortAudioError or ValueError: the device refuses 16 kHz
+        return int(info.get("default_samplerate") or 16000)
+
+
 class Microphone:
     """The default (or a chosen) input device, captured at its own rate in mono.
 
@@ -82,7 +98,7 @@ class Microphone:
         import sounddevice as sd
 
         info = find_input_device(self.device)
-        self.rate = int(info.get("default_samplerate") or 16000)
+        self.rate = _capture_rate(sd, self.device, info)
         self.name = str(info.get("name", "microphone"))
         blocksize = max(1, self.rate * self.block_ms // 1000)
         self._blocks = queue.Queue(maxsize=max(1, int(self.max_queued_s * 1000 / self.block_ms)))
@@ -204,6 +220,12 @@ class EndpointerSettings:
     max_utterance_s: float = 15.0
     floor_window_s: float = 1.5
     min_variation_db: float = 6.0
+    # Closing silence handed to the recogniser with the utterance (recorded anyway while
+    # the endpointer waits for end_silence_ms, so more costs no waiting). Swept 150/300/
+    # 450/600 ms on the first 8 clean in-grammar fixtures (issue 18): each agreed with the
+    # whole file on 6 of 8, the misses moving at random near PocketSphinx's refusal line,
+    # so the earlier 150 ms stays.
+    kept_silence_ms: int = 150
 
     def __post_init__(self) -> None:
         if not 0.2 <= self.floor_window_s <= 30:
@@ -214,7 +236,8 @@ class EndpointerSettings:
             raise ValueError("margin_db must be positive")
         if not -120 < self.min_dbfs < 0:
             raise ValueError("min_dbfs must be between -120 and 0")
-        for name in ("start_ms", "end_silence_ms", "pre_roll_ms", "min_speech_ms"):
+        for name in ("start_ms", "end_silence_ms", "pre_roll_ms", "min_speech_ms",
+                     "kept_silence_ms"):
             if getattr(self, name) < 0:
                 raise ValueError(f"{name} must not be negative")
         if self.max_utterance_s <= 0:
@@ -352,8 +375,8 @@ class VoiceActivityEndpointer:
             np.percentile(spoken, 90) - np.percentile(spoken, 10)) < s.min_variation_db
         if voiced * s.frame_ms < s.min_speech_ms or steady:
             return None
-        # Keep a little of the closing silence: recognisers want to hear the word end.
-        keep = (last - start + 1) + max(1, 150 // s.frame_ms)
+        # Keep the closing silence: recognisers want to hear the sentence end.
+        keep = (last - start + 1) + max(1, s.kept_silence_ms // s.frame_ms)
         samples = np.concatenate(frames[:keep]).astype(np.float32)
         seconds = self.frame / self.rate
         return SpeechSegment(samples=samples, rate=self.rate, start_s=start * seconds,
@@ -383,10 +406,17 @@ class PushToTalkSettings:
     """
 
     repeat_window_s: float = 0.75   # longer than the slowest common auto-repeat delay
+    # Audio kept after the release: what was said just before the key went up is still on
+    # its way through the device (PulseAudio and PortAudio buffers). On the virtual
+    # microphone (tests/test_audio_devices.py), a tap at the very end of a clip lost its last
+    # word in 1 of 3 turns without it; 150 ms is several device periods and costs 150 ms.
+    release_tail_ms: int = 150
 
     def __post_init__(self) -> None:
         if not 0.05 <= self.repeat_window_s <= 5.0:
             raise ValueError("repeat_window_s must be between 0.05 and 5 seconds")
+        if not 0 <= self.release_tail_ms <= 2000:
+            raise ValueError("release_tail_ms must be between 0 and 2000")
 
 
 class PushToTalk:
@@ -460,17 +490,29 @@ class PushToTalkRecorder:
         self._blocks: list[np.ndarray] = []
         self._elapsed = 0.0
         self._start = 0.0
+        self._tail_left = 0       # samples still to keep after a release; 0: not closing
 
     def feed(self, block: np.ndarray, t: float) -> list[SpeechSegment]:
         self.ptt.tick(t)
         out: list[SpeechSegment] = []
-        if self.ptt.take_ended() and self._blocks:
-            out.append(self._segment())
-        if self.ptt.talking:
-            if not self._blocks:
-                self._start = self._elapsed
-            self._blocks.append(np.asarray(block, np.float32))
+        block = np.asarray(block, np.float32)
+        at = self._elapsed
         self._elapsed += len(block) / self.rate
+        if self.ptt.take_ended() and self._blocks and not self._tail_left:
+            self._tail_left = max(1, self.rate * self.ptt.settings.release_tail_ms // 1000)
+        if self._tail_left:
+            keep = block[:self._tail_left]
+            self._blocks.append(keep)
+            self._tail_left -= len(keep)
+            if self._tail_left > 0:
+                return out
+            out.append(self._segment())
+            at += len(keep) / self.rate
+            block = block[len(keep):]
+        if self.ptt.talking and len(block):
+            if not self._blocks:
+                self._start = at
+            self._blocks.append(block)
         return out
 
     def _segment(self) -> SpeechSegment:

@@ -50,11 +50,30 @@ def register(groups) -> None:
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=_hostile)
 
+    p = groups.bench.add_parser(
+        "live", help="end of speech to the reply's first sound, through virtual audio devices "
+                     "(a private PulseAudio): VAD and push-to-talk at 10 and 100 objects")
+    p.add_argument("--turns", type=_count, default=8, metavar="N",
+                   help="timed turns per mode and object count (default 8)")
+    p.add_argument("--wav", metavar="FILE",
+                   help="the tutor's clip (default: the cleanest 'do you know what this is')")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.set_defaults(func=_live)
+
 
 def _nlu(args) -> int:
     from kille_voice.bench.nlu import format_report, run_nlu_bench
 
     report = run_nlu_bench(args.heldout, nlp=args.nlp, keep_errors=args.errors)
+    print(json.dumps(report, indent=1) if args.json else format_report(report))
+    return 0
+
+
+def _live(args) -> int:
+    from kille_voice.bench.live import LiveBenchSettings, format_report, run_live_bench
+
+    report = run_live_bench(LiveBenchSettings(turns=max(1, args.turns), wav=args.wav),
+                            progress=lambda text: print(f"  {text}", file=sys.stderr))
     print(json.dumps(report, indent=1) if args.json else format_report(report))
     return 0
 
