@@ -74,13 +74,16 @@ def test_noise_and_silence_are_not_heard_and_change_nothing(tmp_path, capsys, mo
     write_scenes(tmp_path, ["book"])
     script = tmp_path / "noise.txt"
     book = FIXTURES / resolve("in-02b-this_is_a_book.wav", manifest())
-    script.write_text(f"show scenes/book\nhear {book}\n"
+    yes = FIXTURES / resolve("in-36a-yes.wav", manifest())
+    script.write_text(f"show scenes/book\nhear {book}\nhear {yes}\n"
                       f"hear {FIXTURES}/noise-silence.wav\nhear {FIXTURES}/noise-cough-1.wav\n")
     monkeypatch.chdir(tmp_path)
     db = tmp_path / "k.sqlite3"
     assert main(["chat", "--db", str(db), "--engine", "sphinx", "--script", str(script)]) == 0
     lines = capsys.readouterr().out.splitlines()
-    assert lines[1:] == ["U: this is a book", "S: Ok, I learned book.",
+    # A sentence that stores a name is confirmed first by the engine's stricter threshold.
+    assert lines[1:] == ["U: this is a book", "S: Did you say 'this is a book'?",
+                         "U: yes", "S: Ok, I learned book.",
                          "U: (nothing heard)", "S: I didn't hear anything.",
                          "U: (nothing heard)",
                          "S: Sorry, I didn't catch that. Could you say it again?"]

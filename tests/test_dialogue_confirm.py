@@ -262,3 +262,10 @@ def test_an_unknown_view_with_a_kind_gets_the_hedged_answer(tmp_path):
         agent.show(scene_frame("cup_book"))
         assert reply(agent, "what is this")[1] == (
             "The left one is new to me but looks like a cup and the right one is a book.")
+
+
+def test_an_unsure_yes_answers_the_open_question(agent):
+    agent.show(scene_frame("book"))
+    reply(agent, spoken("this is a book", unsure=True))
+    assert reply(agent, spoken("yes", unsure=True)) == (Act.LEARNED, "Ok, I learned book.")
+    assert names(agent) == [("book", 1)]

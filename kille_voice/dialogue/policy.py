@@ -173,7 +173,10 @@ class DialoguePolicy(SpatialRequests, Confirmations):
     # ------------------------------------------------------------------ dispatch
 
     def _decide(self, intent: Intent | None, utterance: Utterance, view) -> SystemTurn:
-        if self._pending is not None and not utterance.unsure:
+        # An unsure "yes" or "no" still answers the open question: asking "Did you say
+        # 'yes'?" about the answer to "Did you say 'this is a book'?" would never end.
+        answers = intent is not None and intent.name in ("correct", "deny")
+        if self._pending is not None and (answers or not utterance.unsure):
             pending, self._pending = self._pending, None
             if isinstance(pending, (Question, NewName)):
                 turn = self._resolve_question(pending, intent, utterance, view)
