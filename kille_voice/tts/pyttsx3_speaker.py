@@ -21,7 +21,7 @@ _STOP = object()
 def check_audio_output() -> None:
     """Raise AudioError with one sentence when nothing could play the reply."""
     try:
-        import sounddevice
+        import sounddevice  # lazy: heavy (PortAudio, loaded only to play replies)
 
         sounddevice.query_devices(kind="output")
     except Exception:   # PortAudioError, or PortAudio itself missing
@@ -41,7 +41,7 @@ class Pyttsx3Speaker(_SpeakerBase):
         if check_output:
             check_audio_output()
         try:
-            import pyttsx3  # noqa: F401  (fail here, not on the worker thread)
+            import pyttsx3  # noqa: F401  # lazy: heavy (fail here, not on the worker thread)
         except ImportError:
             raise AudioError("pyttsx3 is not installed; pip install pyttsx3.") from None
         self.rate = rate
@@ -57,7 +57,7 @@ class Pyttsx3Speaker(_SpeakerBase):
             raise AudioError(f"pyttsx3 could not start: {self.errors[0]}")
 
     def _run(self) -> None:
-        import pyttsx3
+        import pyttsx3  # lazy: heavy (its drivers load espeak-ng)
 
         try:
             engine = pyttsx3.init()

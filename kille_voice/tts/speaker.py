@@ -8,10 +8,7 @@ to listening while it talks.
 from __future__ import annotations
 
 import sys
-from pathlib import Path
-from typing import Callable, Protocol, TextIO, runtime_checkable
-
-from kille_voice.errors import AudioError
+from typing import Protocol, TextIO, runtime_checkable
 
 
 @runtime_checkable
@@ -71,33 +68,3 @@ class SilentSpeaker(_SpeakerBase):
 
     def say(self, text: str) -> None:
         self.spoken.append(text)
-
-
-def open_speaker(spec: str = "auto", notice: Callable[[str], None] | None = None) -> Speaker:
-    """A speaker from a spec: "auto" | "pyttsx3" (or "speakers") | "print" | "none" | "wav:DIR".
-
-    "auto" tries pyttsx3 and falls back to printing, telling ``notice`` why, because a
-    machine without speakers must still be usable.
-    """
-    if spec == "print":
-        return PrintSpeaker()
-    if spec == "none":
-        return SilentSpeaker()
-    if spec.startswith("wav:"):
-        from kille_voice.tts.wav_sink import WavFileSink
-
-        return WavFileSink(Path(spec[4:]))
-    if spec == "speakers":               # run --speak speakers: the loudspeakers or an error
-        spec = "pyttsx3"
-    if spec in ("auto", "pyttsx3"):
-        from kille_voice.tts.pyttsx3_speaker import Pyttsx3Speaker
-
-        try:
-            return Pyttsx3Speaker()
-        except AudioError as exc:
-            if spec == "pyttsx3":
-                raise
-            if notice is not None:
-                notice(f"{exc} Replies are printed instead.")
-            return PrintSpeaker()
-    raise AudioError(f"Unknown speaker {spec!r}; use auto, speakers, print, none or wav:DIR.")
