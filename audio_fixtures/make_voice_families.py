@@ -621,7 +621,7 @@ def main(argv: list[str] | None = None) -> int:
         return copy_human(HUMAN_DIR)
     if args.check is not None:
         return check(args.out, args.check)
-    from kille_voice.asr.grammar import Grammar
+    from kille_voice.language.grammar import Grammar
 
     grammar = Grammar.load()
     missing = missing_programs()

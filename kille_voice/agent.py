@@ -296,7 +296,7 @@ class Agent:
             return True
         if intent.confidence >= 1.0:
             return False
-        from kille_voice.asr.grammar import normalize_words
+        from kille_voice.language.grammar import normalize_words
 
         named = {w for value in intent.slots.values() for w in str(value).split()}
         vocabulary = self.grammar().vocabulary()
@@ -346,7 +346,7 @@ class Agent:
 
     def grammar(self):
         """The grammar grown by every name and relation learned so far."""
-        from kille_voice.asr.grammar import Grammar
+        from kille_voice.language.grammar import Grammar
 
         if self._grammar is None:
             self._grammar = Grammar.load()
@@ -355,7 +355,7 @@ class Agent:
 
     def _get_parser(self):
         if self._parser is None:
-            from kille_voice.asr.grammar import Grammar
+            from kille_voice.language.grammar import Grammar
             from kille_voice.nlu.parse import IntentParser
 
             if self._grammar is None:

@@ -69,7 +69,7 @@ def _not_text(argv: list[str]) -> int | None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from kille_voice.names import terminal_text
+    from kille_voice.language.names import terminal_text
 
     argv = sys.argv[1:] if argv is None else list(argv)
     bad = _not_text(argv)

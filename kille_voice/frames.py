@@ -21,7 +21,7 @@ import cv2
 import numpy as np
 
 from kille_voice.errors import FrameError
-from kille_voice.names import terminal_text
+from kille_voice.language.names import terminal_text
 
 RGB_SUFFIX = ".rgb.png"
 DEPTH_SUFFIX = ".depth.png"

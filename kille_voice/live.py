@@ -468,7 +468,7 @@ class LiveSession:
     def say_line(self, text: str) -> None:
         # Text typed on the live page reaches this terminal too: escaped, so "\x1b[31m"
         # prints as letters and colours nothing (issue 16).
-        from kille_voice.names import terminal_text
+        from kille_voice.language.names import terminal_text
         with self._print_lock:
             print(terminal_text(text), file=self.out, flush=True)
 
@@ -579,7 +579,7 @@ class LiveSession:
         if self.engine is not None:
             return self.engine
         from kille_voice.asr.engine import open_engine
-        from kille_voice.asr.grammar import Grammar
+        from kille_voice.language.grammar import Grammar
 
         try:
             grammar = Grammar.load().with_vocabulary(

@@ -15,7 +15,7 @@ from kille_voice.asr import adapt
 from kille_voice.asr.adapt import (AdaptationSettings, EnrollmentTake, SpeakerAdapter,
                                    read_adaptation, read_enrollment)
 from kille_voice.asr.engine import find_acoustic_model, open_engine
-from kille_voice.asr.grammar import Grammar
+from kille_voice.language.grammar import Grammar
 from kille_voice.asr.sphinx_engine import BASE_CONFIDENCE_CENTRE, SphinxEngine, SphinxSettings
 from kille_voice.audio.wavio import read_wav, write_wav
 from kille_voice.errors import AudioError, ModelError

@@ -130,7 +130,7 @@ def test_bench_asr_without_a_manifest(capsys, tmp_path):
 def test_transcribe_json_keeps_a_refused_hypothesis_as_candidate(capsys):
     """Issue 13.2: a user can see what the gate refused and why (the sentence and its
     scores); accepted records say whether they were unsure and which names were new."""
-    from kille_voice.asr.grammar import Grammar
+    from kille_voice.language.grammar import Grammar
 
     files = sorted(FIXTURES.glob("off-0[0-5]-*.wav")) + [FIXTURES / "in-00a-what_is_this.wav"]
     assert main(["transcribe", "--engine", "sphinx", "--json", *map(str, files)]) == 0

@@ -11,7 +11,7 @@ import pytest
 
 from kille_voice.asr.confidence import (HIGH, LOW, MIDDLE, band, calibrate_bands,
                                         cross_validate, normalised_score, outcome)
-from kille_voice.asr.grammar import Grammar
+from kille_voice.language.grammar import Grammar
 from kille_voice.asr.sphinx_engine import SphinxEngine, SphinxSettings
 from kille_voice.audio.wavio import read_wav
 

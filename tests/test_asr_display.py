@@ -28,7 +28,7 @@ def test_articles_fit_the_next_word(raw, shown):
 
 
 def test_every_object_name_of_the_grammar_gets_the_article_it_is_said_with():
-    from kille_voice.asr.grammar import Grammar
+    from kille_voice.language.grammar import Grammar
 
     names = Grammar.load().objects
     vowel_sound = {"apple"}
@@ -51,7 +51,7 @@ def test_the_engine_shows_the_fitted_text_and_keeps_what_it_decoded():
     """A real PocketSphinx decode with a grammar that only allows "this is an cup": the
     hypothesis is forced to the wrong article, the text shown has the right one."""
     from kille_voice.asr.engine import open_engine
-    from kille_voice.asr.grammar import Grammar
+    from kille_voice.language.grammar import Grammar
 
     grammar = Grammar.from_string(
         "#JSGF V1.0;\ngrammar forced;\npublic <command> = this is an cup {intent=learn};\n")

@@ -11,7 +11,7 @@ import pytest
 
 from kille_voice.asr.engine import (LOW_CONFIDENCE, NO_SPEECH, NOT_IN_GRAMMAR,
                                     NOTHING_RECOGNISED, SILENCE, open_engine)
-from kille_voice.asr.grammar import Grammar
+from kille_voice.language.grammar import Grammar
 from kille_voice.asr.sphinx_engine import SphinxEngine, SphinxSettings
 from kille_voice.audio.wavio import read_wav
 from kille_voice.errors import AudioError

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from kille_voice.asr.grammar import Grammar
+from kille_voice.language.grammar import Grammar
 from kille_voice.audio.wavio import is_silent, read_wav_native
 
 FIXTURES = Path(__file__).resolve().parent.parent / "audio_fixtures"

@@ -5,7 +5,8 @@ from __future__ import annotations
 
 import pytest
 
-from kille_voice.asr.grammar import THESIS_RELATIONS, Grammar, normalize_words
+from kille_voice.language.grammar import THESIS_RELATIONS, Grammar
+from kille_voice.language.names import normalize_words
 from kille_voice.errors import GrammarError
 from kille_voice.messages import INTENTS
 

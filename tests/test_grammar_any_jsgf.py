@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from kille_voice.asr.grammar import Grammar
+from kille_voice.language.grammar import Grammar
 from kille_voice.cli import main
 from kille_voice.errors import GrammarError
 

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from kille_voice.asr.grammar import (MAX_ALTERNATIVES, MAX_DECODER_WORDS, MAX_WORD_PAIRS,
+from kille_voice.language.grammar import (MAX_ALTERNATIVES, MAX_DECODER_WORDS, MAX_WORD_PAIRS,
                                      Grammar)
 from kille_voice.audio.wavio import read_wav
 from kille_voice.errors import GrammarError
@@ -22,7 +22,7 @@ ONE_SECOND = Path(__file__).resolve().parent.parent / "audio_fixtures" / "human"
 
 def dictionary_words(count: int) -> list[str]:
     """Distinct words PocketSphinx can pronounce (so no guessing of pronunciations)."""
-    from kille_voice.nlu.phonetics import default_dictionary_path
+    from kille_voice.language.pronunciation import default_dictionary_path
 
     words = []
     with open(default_dictionary_path(), encoding="utf-8", errors="replace") as handle:

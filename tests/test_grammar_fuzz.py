@@ -9,8 +9,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from kille_voice.asr import jsgf
-from kille_voice.asr.grammar import Grammar
+from kille_voice.language import jsgf
+from kille_voice.language.grammar import Grammar
 from kille_voice.errors import GrammarError
 
 FUZZ = settings(max_examples=150, deadline=None,

@@ -139,7 +139,7 @@ def book_frame(tmp_path_factory):
 @FUZZ
 @given(name=names)
 def test_learn_takes_any_name(capsys, book_frame, name):
-    from kille_voice.names import NameProblem, clean_name
+    from kille_voice.language.names import NameProblem, clean_name
     with _scratch() as tmp:
         folder = Path(tmp)
         for part in ("f.rgb.png", "f.depth.png"):

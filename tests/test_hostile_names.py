@@ -9,7 +9,7 @@ import pytest
 from kille_voice.cli import main
 from kille_voice.knowledge.store import KnowledgeStore, normalize_name
 from kille_voice.errors import StoreError
-from kille_voice.names import (MAX_NAME_LENGTH, NameProblem, clean_name, has_bad_characters,
+from kille_voice.language.names import (MAX_NAME_LENGTH, NameProblem, clean_name, has_bad_characters,
                                plain_name, terminal_text)
 
 

@@ -7,7 +7,7 @@ import importlib.util
 
 import pytest
 
-from kille_voice.asr.grammar import Grammar
+from kille_voice.language.grammar import Grammar
 from kille_voice.errors import ModelError
 from kille_voice.messages import Intent
 from kille_voice.nlu.parse import IntentParser, relation_variants

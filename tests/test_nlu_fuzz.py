@@ -7,10 +7,11 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from kille_voice.asr.grammar import Grammar
+from kille_voice.language.grammar import Grammar
 from kille_voice.messages import INTENTS, Intent
 from kille_voice.nlu.parse import IntentParser
-from kille_voice.nlu.phonetics import phonetic_distance, pronunciation, sounds_like
+from kille_voice.language.phonetics import phonetic_distance, sounds_like
+from kille_voice.language.pronunciation import pronunciation
 
 FUZZ = settings(max_examples=200, deadline=None,
                 suppress_health_check=[HealthCheck.too_slow])

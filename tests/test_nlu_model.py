@@ -8,7 +8,7 @@ import json
 
 import pytest
 
-from kille_voice.asr.grammar import Grammar
+from kille_voice.language.grammar import Grammar
 from kille_voice.bench.nlu import read_rows, run_nlu_bench, score
 from kille_voice.cli import main
 from kille_voice.errors import DataFileError, GrammarError

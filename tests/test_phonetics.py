@@ -7,10 +7,10 @@ import shutil
 
 import pytest
 
-from kille_voice.nlu.phonetics import (ARPABET, Pronouncer, default_dictionary_path,
-                                       espeak_phones, ipa_to_arpabet, letter_to_sound,
-                                       phonetic_distance, pronunciation, read_dictionary,
-                                       sounds_like)
+from kille_voice.language.phonetics import phonetic_distance, sounds_like
+from kille_voice.language.pronunciation import (ARPABET, Pronouncer, default_dictionary_path,
+                                                espeak_phones, ipa_to_arpabet, letter_to_sound,
+                                                pronunciation, read_dictionary)
 
 
 def test_dictionary_words_come_from_pocketsphinx_dictionary():

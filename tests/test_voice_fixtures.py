@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from kille_voice.asr.grammar import Grammar, read_objects
+from kille_voice.language.grammar import Grammar, read_objects
 from kille_voice.audio.wavio import is_silent, read_wav
 
 ROOT = Path(__file__).resolve().parent.parent

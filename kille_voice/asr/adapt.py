@@ -31,6 +31,7 @@ import numpy as np
 from kille_voice import config
 from kille_voice.audio.wavio import TARGET_RATE, is_silent, read_wav, write_wav
 from kille_voice.errors import AudioError, ModelError
+from kille_voice.language.pronunciation import espeak_pronunciations
 
 MANIFEST = "adaptation.json"
 PROMPTS_FILE = "prompts.tsv"
@@ -357,8 +358,6 @@ def _non_speech_codebooks(mdef_text: Path) -> list[int]:
 
 def _write_dictionary(out: Path, dictionary: Path, words: set[str]) -> None:
     """Pronunciations of just the takes' words (bw reads the whole file it is given)."""
-    from kille_voice.asr.sphinx_engine import espeak_pronunciations
-
     lines, found = [], set()
     with open(dictionary, encoding="utf-8", errors="replace") as f:
         for line in f:

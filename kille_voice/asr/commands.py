@@ -68,7 +68,7 @@ def register(groups) -> None:
 def _load_grammar(args):
     if args.free:
         return None
-    from kille_voice.asr.grammar import Grammar
+    from kille_voice.language.grammar import Grammar
 
     return Grammar.load(args.grammar) if args.grammar else Grammar.load()
 

@@ -45,8 +45,6 @@ import warnings
 
 import itertools
 import math
-import shutil
-import subprocess
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -58,6 +56,7 @@ from kille_voice.asr.engine import (LOW_CONFIDENCE, NOT_IN_GRAMMAR, NOTHING_RECO
                                     EngineBase)
 from kille_voice.audio.wavio import TARGET_RATE
 from kille_voice.errors import GrammarError, ModelError
+from kille_voice.language.pronunciation import ARPABET, espeak_pronunciations, letter_to_sound
 from kille_voice.messages import Utterance, Word
 
 GRAMMAR_SEARCH = "kille_grammar"
@@ -201,8 +200,6 @@ class SphinxEngine(EngineBase):
 
     def _add_pronunciations(self, words: list[str]) -> list[str]:
         """Give every grammar word a pronunciation; return the words that got none."""
-        from kille_voice.nlu import phonetics
-
         unusable = []
         additions: list[tuple[str, str]] = []
         known = {w: self._decoder.lookup_word(w) for w in words}
@@ -215,7 +212,7 @@ class SphinxEngine(EngineBase):
                 # The decoder's dictionary is cmudict, so a word it lacks is not in
                 # cmudict either: generate it (espeak-ng, else letter rules).
                 phones = spoken.get(word) or " ".join(
-                    p for p in phonetics.letter_to_sound(word) if p in phonetics.ARPABET)
+                    p for p in letter_to_sound(word) if p in ARPABET)
                 if phones:
                     additions.append((word, phones))
                 else:
@@ -421,34 +418,6 @@ class SphinxEngine(EngineBase):
         # The live pass gave the partial results; the final answer comes from one pass over
         # the whole utterance (batch normalisation), the same as ``transcribe``.
         return self.transcribe(pcm)
-
-
-def espeak_pronunciations(words: list[str]) -> dict[str, str]:
-    """ARPAbet pronunciations from one espeak-ng run over all ``words`` (one per line)."""
-    from kille_voice.nlu import phonetics
-
-    words = [w for w in words if w and "\n" not in w]
-    if not words:
-        return {}
-    program = shutil.which("espeak-ng") or shutil.which("espeak")
-    if program is None:
-        return {}
-    try:
-        # Words go in on stdin so none can be read as an option.
-        done = subprocess.run([program, "-q", "--ipa", "-v", "en-us", "--stdin"],
-                              input="".join(f"{w}.\n" for w in words), capture_output=True, text=True,
-                              timeout=30)
-    except (OSError, subprocess.SubprocessError):
-        return {}
-    lines = [line for line in done.stdout.splitlines() if line.strip()]
-    if done.returncode != 0 or len(lines) != len(words):
-        return {}
-    out = {}
-    for word, ipa in zip(words, lines):
-        phones = [p for p in phonetics.ipa_to_arpabet(ipa) if p in phonetics.ARPABET]
-        if phones:
-            out[word] = " ".join(phones)
-    return out
 
 
 def _model_options(settings: SphinxSettings) -> tuple[dict | None, dict, float]:

@@ -94,7 +94,7 @@ def _ratio(num: int, den: int) -> float | None:
 def bench_engine(engine, grammar, rows: list[dict], directory: Path, engine_for=None) -> dict:
     """Score ``engine`` over ``rows``; ``engine_for(row)``, when given, picks the engine of
     each row instead (the adapted models, one per voice; ``engine`` then describes them)."""
-    from kille_voice.asr.grammar import normalize_words
+    from kille_voice.language.grammar import normalize_words
     from kille_voice.audio.wavio import read_wav
 
     counts = {k: [0, 0] for k in ("sentence", "intent", "intent_noisy", "intent_clean",
@@ -333,7 +333,7 @@ def run_asr_bench(engines=DEFAULT_ENGINES, directory: Path | None = None, gramma
     New-name clips (``set`` = new_names) are scored apart, in ``new_names``. With
     ``keep_samples`` each engine keeps its per-file ``band_samples`` (score, family, right
     or not): what calibrating the bands needs."""
-    from kille_voice.asr.grammar import Grammar
+    from kille_voice.language.grammar import Grammar
 
     directory = Path(directory) if directory is not None else fixtures_dir()
     rows = [r for r in load_manifest(directory) if r.get("set") != NEW_NAMES_SET]

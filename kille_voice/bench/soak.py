@@ -87,7 +87,7 @@ def soak(path: Path, settings: SoakSettings = SoakSettings(),
          progress: Callable[[dict], None] | None = None) -> dict:
     """Run ``settings.turns`` scripted turns against the database at ``path``."""
     from kille_voice.agent import Agent
-    from kille_voice.asr.grammar import Grammar
+    from kille_voice.language.grammar import Grammar
     from kille_voice.knowledge.store import KnowledgeStore
     from kille_voice.nlu.parse import IntentParser
 

@@ -85,7 +85,7 @@ def _percentile(values: list[float], q: float) -> float:
 def run_turn_bench(settings: TurnBenchSettings = TurnBenchSettings()) -> dict:
     from kille_voice.agent import Agent
     from kille_voice.asr.engine import open_engine
-    from kille_voice.asr.grammar import Grammar
+    from kille_voice.language.grammar import Grammar
     from kille_voice.audio.wavio import read_wav
     from kille_voice.events import EventRecorder
     from kille_voice.knowledge.store import KnowledgeStore

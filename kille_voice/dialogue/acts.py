@@ -6,7 +6,7 @@ from typing import Any, Sequence
 
 from kille_voice.dialogue.replies import phrase
 from kille_voice.messages import DialogueAct, ObjectScore, SystemTurn
-from kille_voice.names import plain_name as normal_name  # noqa: F401  (re-exported)
+from kille_voice.language.names import plain_name as normal_name  # noqa: F401  (re-exported)
 
 
 def system_turn(act: DialogueAct, text: str, objects: Sequence[ObjectScore] = (),

@@ -52,7 +52,7 @@ class _Transcript:
         self.written = len(history)
 
     def _line(self, text: str) -> None:
-        from kille_voice.names import terminal_text
+        from kille_voice.language.names import terminal_text
 
         # A name typed with an escape sequence must not colour (or clear) the terminal.
         print(terminal_text(text), file=self.out, flush=True)

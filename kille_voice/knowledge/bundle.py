@@ -46,7 +46,7 @@ import numpy as np
 from kille_voice.errors import StoreError
 from kille_voice.knowledge.store import KnowledgeStore, features_to_blobs, normalize_name
 from kille_voice.messages import Features
-from kille_voice.names import MAX_NAME_LENGTH, terminal_text
+from kille_voice.language.names import MAX_NAME_LENGTH, terminal_text
 
 FORMAT_NAME = "kille-voice-knowledge"
 FORMAT_VERSION = 1

@@ -153,5 +153,5 @@ def _count(n: int, noun: str) -> str:
 
 
 def _shown(value) -> str:
-    from kille_voice.names import terminal_text
+    from kille_voice.language.names import terminal_text
     return terminal_text(value)

@@ -27,7 +27,7 @@ import numpy as np
 from kille_voice.errors import StoreError
 from kille_voice.knowledge.schema import APPLICATION_TABLE, MIGRATIONS, SCHEMA_VERSION
 from kille_voice.messages import Features
-from kille_voice.names import MAX_NAME_LENGTH, NameProblem, clean_name
+from kille_voice.language.names import MAX_NAME_LENGTH, NameProblem, clean_name
 
 SQLITE_MAGIC = b"SQLite format 3\x00"
 BUSY_TIMEOUT_MS = 15_000
@@ -59,7 +59,7 @@ class RelationSample:
 
 
 def normalize_name(name: Any, what: str = "name") -> str:
-    """The one name normaliser (kille_voice.names.clean_name) with the store's error type."""
+    """The one name normaliser (kille_voice.language.names.clean_name) with the store's error type."""
     try:
         return clean_name(name, what)
     except NameProblem as problem:

@@ -4,6 +4,6 @@ parse.IntentParser turns text into an Intent: grammar sentences by their tags, o
 a classifier trained at start from the grammar's templates and grammars/paraphrases.txt
 (model.py, with an out-of-domain class) plus a template fit that finds the slots (align.py;
 templates.py reads both sources). suggest turns a sentence with typos into the grammar
-sentence it was meant to be. names finds object names in noun phrases; phonetics says how
-names sound (pronunciations for the recognisers, sound-alike warnings for the dialogue).
+sentence it was meant to be. names finds object names in noun phrases. The grammar, the name
+spelling and the pronunciations it reads with are in kille_voice.language.
 """

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from typing import Any, Sequence
 
-from kille_voice.asr.grammar import clean_name
+from kille_voice.language.names import grammar_name
 
 DETERMINERS = frozenset(
     "a an the this that these those my your our his her their its some any all every each "
@@ -63,7 +63,7 @@ def rules_name(words: Sequence[str], known: Sequence[str] = ()) -> str | None:
     if len(kept) > 3 or kept[-1] in PRONOUNS or any(w in PHRASE_ENDS for w in kept):
         return known_suffix(kept, known)
     singular = _singular(kept, known)
-    return clean_name(" ".join(singular if singular is not None else kept))
+    return grammar_name(" ".join(singular if singular is not None else kept))
 
 
 def _describes(word: str) -> bool:
@@ -139,4 +139,4 @@ def spacy_name(doc: Any, start_char: int, end_char: int,
         return rules_name(words, known)
     if name.split()[-1] in PRONOUNS:
         return None
-    return clean_name(name)
+    return grammar_name(name)

@@ -31,10 +31,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterable, Sequence
 
-from kille_voice.asr.grammar import Grammar, clean_name, normalize_words
 from kille_voice.errors import ModelError
+from kille_voice.language.grammar import Grammar
+from kille_voice.language.names import grammar_name, has_bad_characters, normalize_words
 from kille_voice.messages import Intent
-from kille_voice.names import has_bad_characters
 from kille_voice.nlu import names
 from kille_voice.nlu.align import PREPOSITIONS, RELATION_MARK, Fit, align
 from kille_voice.nlu.templates import (MARKERS, OOD, Template, grammar_templates,
@@ -192,7 +192,7 @@ class IntentParser:
         template it fitted and how loosely."""
         # Bounded before any tokenizer sees it (spaCy refuses 1M characters with E088), and
         # text with controls, bidi or zero-width characters is not understood: "this is a
-        # bo\x07ok" must not learn "bo" (kille_voice.names is the one place that decides).
+        # bo\x07ok" must not learn "bo" (kille_voice.language.names is the one place that decides).
         if not isinstance(text, str) or len(text) > MAX_TEXT_CHARS \
                 or has_bad_characters(text):
             return Reading(None, "none")
@@ -454,7 +454,7 @@ def _new_relation(span: list[str]) -> str | None:
     if not span or span[0] not in PREPOSITIONS or any(
             w in ("the", "a", "an", "is", "not", "are") for w in span):
         return None
-    return clean_name(" ".join(span))
+    return grammar_name(" ".join(span))
 
 
 def _adjacent_slots_split_at_a_known_name(template: tuple[str, ...], fit: Fit,
@@ -506,7 +506,7 @@ def _strip_fillers(words: list[str]) -> list[str]:
 def _clean_names(values: Iterable[str]) -> tuple[str, ...]:
     out = []
     for value in values or ():
-        clean = clean_name(value) if isinstance(value, str) else None
+        clean = grammar_name(value) if isinstance(value, str) else None
         if clean is not None:
             out.append(clean)
     return tuple(dict.fromkeys(out))

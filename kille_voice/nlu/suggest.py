@@ -18,7 +18,8 @@ from __future__ import annotations
 import heapq
 import itertools
 
-from kille_voice.asr.grammar import Grammar, normalize_words
+from kille_voice.language.grammar import Grammar
+from kille_voice.language.names import normalize_words
 
 MAX_UNKNOWN_WORDS = 3
 MAX_WORDS = 20

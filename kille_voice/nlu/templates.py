@@ -14,9 +14,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from kille_voice import config
-from kille_voice.asr import jsgf
-from kille_voice.asr.grammar import Grammar, _read_text, normalize_words
 from kille_voice.errors import GrammarError
+from kille_voice.language import jsgf
+from kille_voice.language.files import read_text
+from kille_voice.language.grammar import Grammar
+from kille_voice.language.names import normalize_words
 from kille_voice.messages import INTENTS
 
 PARAPHRASES_FILE = "paraphrases.txt"
@@ -58,7 +60,7 @@ def grammar_templates(grammar: Grammar) -> list[Template]:
 def read_paraphrases(path: str | Path | None = None) -> list[Template]:
     """Templates of a paraphrase file; a malformed line is a GrammarError naming it."""
     path = Path(path) if path is not None else default_paraphrases_path()
-    text = _read_text(path)
+    text = read_text(path)
     out: dict[tuple[str, tuple[str, ...]], Template] = {}
     for number, line in enumerate(text.splitlines(), start=1):
         stripped = line.strip()

@@ -38,9 +38,9 @@ from typing import Any, Iterable, Mapping, Sequence
 
 import numpy as np
 
-from kille_voice import config
-from kille_voice.errors import GrammarError, KilleError, PerceptionError
-from kille_voice.names import plain_name as normalise_relation
+from kille_voice.errors import KilleError, PerceptionError
+from kille_voice.language.names import plain_name as normalise_relation
+from kille_voice.language.relations import read_counterparts
 
 DIRECTIONAL = "directional"
 TOPOLOGICAL = "topological"
@@ -55,44 +55,9 @@ class UntrainedRelationsError(KilleError):
 # --------------------------------------------------------------------------- counterparts
 
 def load_counterparts(path: str | Path | None = None) -> dict[str, str]:
-    """relation -> counterpart from grammars/relations.tsv (header ``relation<TAB>counterpart``).
-
-    The table must be symmetric (if A's counterpart is B, B's is A); a relation may be its
-    own counterpart ("near"). Errors name the file and line.
-    """
-    path = Path(path) if path is not None else config.grammars_dir() / "relations.tsv"
-    try:
-        lines = path.read_text(encoding="utf-8").splitlines()
-    except (OSError, UnicodeDecodeError) as exc:
-        raise GrammarError(f"cannot read the relation table ({exc.__class__.__name__})",
-                           str(path)) from None
-    table: dict[str, str] = {}
-    header_seen = False
-    for number, raw in enumerate(lines, start=1):
-        if not raw.strip() or raw.lstrip().startswith("#"):
-            continue
-        fields = [normalise_relation(f) for f in raw.split("\t")]
-        if not header_seen:
-            if fields != ["relation", "counterpart"]:
-                raise GrammarError("the header must be 'relation<TAB>counterpart'",
-                                   str(path), number)
-            header_seen = True
-            continue
-        if len(fields) != 2 or not all(fields):
-            raise GrammarError("each line needs a relation and its counterpart separated by "
-                               "one tab", str(path), number)
-        relation, counterpart = fields
-        if relation in table and table[relation] != counterpart:
-            raise GrammarError(f"'{relation}' is given two different counterparts",
-                               str(path), number)
-        table[relation] = counterpart
-    if not header_seen:
-        raise GrammarError("the relation table is empty", str(path))
-    for relation, counterpart in table.items():
-        if table.get(counterpart) != relation:
-            raise GrammarError(f"the counterpart of '{counterpart}' must be '{relation}' "
-                               "(the table must be symmetric)", str(path))
-    return table
+    """relation -> counterpart from grammars/relations.tsv (kille_voice.language.relations,
+    the reader the grammar uses too): symmetric, errors name the file and line."""
+    return read_counterparts(path)
 
 
 def _sample_fields(sample: Any) -> tuple[str, Sequence[float]]:

@@ -25,7 +25,7 @@ import cv2
 import numpy as np
 
 from kille_voice.frames import Frame, Intrinsics
-from kille_voice.names import plain_name as normalise_name
+from kille_voice.language.names import plain_name as normalise_name
 
 WALL_MM = 1500.0            # behind the default 700-1000 mm band, as a room wall would be
 TEXTURE_PX_PER_MM = 1.2     # texture resolution; ~2x the image's at 850 mm, so no aliasing

@@ -5,10 +5,15 @@ compared or printed (the store, an imported bundle, the command line, the parser
 refuses what can hide or disguise a name rather than quietly dropping it: "bo\\x07ok" is not
 "book" and must not become "bo" either, and a right-to-left override would make a name print
 as something else. ``plain_name`` is the lenient spelling for looking things up (it never
-raises); ``terminal_text`` escapes any text for printing.
+raises); ``terminal_text`` escapes any text for printing. ``normalize_words`` reduces typed
+and recognised text to the grammar's words ("What's this?" -> what is this), and
+``grammar_name`` is ``clean_name`` plus the grammar's rule that a name is words that read back
+unchanged from such text (None otherwise, so an odd stored name cannot stop the recogniser).
 
 Tried and dropped: stripping the bad characters silently. It turns "bo\\x07ok" into "book"
-and so learns a name the tutor never typed; refusing says what happened.
+and so learns a name the tutor never typed; refusing says what happened. Also dropped: the
+grammar's own normaliser with its own limit of 100 characters (until issue 17); a name the
+store refuses at 81 characters could still become a grammar word.
 """
 
 from __future__ import annotations
@@ -95,3 +100,45 @@ def terminal_text(value: object) -> str:
     prints as the letters "\\x1b[31m" and colours nothing.
     """
     return _ESCAPE.sub(lambda m: ascii(m.group())[1:-1], str(value))
+
+
+# Typed and recognised text is reduced to the grammar's form: "What's this?" -> what is this.
+CONTRACTIONS = {
+    "what's": "what is", "that's": "that is", "it's": "it is", "this's": "this is",
+    "where's": "where is", "here's": "here is", "there's": "there is", "i'm": "i am",
+    "don't": "do not", "didn't": "did not", "doesn't": "does not", "isn't": "is not",
+    "aren't": "are not", "wasn't": "was not", "can't": "cannot", "i've": "i have",
+    "you've": "you have", "what're": "what are", "where're": "where are", "who's": "who is",
+    "let's": "let us", "good-bye": "good bye",
+    # The same typed without the apostrophe; none of these is a word of its own.
+    "whats": "what is", "thats": "that is", "wheres": "where is", "heres": "here is",
+    "didnt": "did not", "dont": "do not", "isnt": "is not",
+}
+_APOSTROPHES = str.maketrans({"\u2019": "'", "\u2018": "'", "\u02bc": "'", "`": "'"})
+_NOT_WORD = re.compile(r"[^\w'\-]+")
+_NAME_WORD = re.compile(r"^[\w][\w'\-]*$")
+
+
+def normalize_words(text: str) -> list[str]:
+    """Lower-case words without punctuation, contractions spelled out."""
+    text = unicodedata.normalize("NFKC", str(text)).translate(_APOSTROPHES).casefold()
+    words: list[str] = []
+    for raw in _NOT_WORD.sub(" ", text).split():
+        word = raw.strip("'-_")
+        if not word:
+            continue
+        words.extend(CONTRACTIONS.get(word, word).split())
+    return words
+
+
+def grammar_name(name: object) -> str | None:
+    """``clean_name`` of the name as the grammar reads text (NFKC, case-folded), or None when
+    it is refused or cannot be a word sequence of the grammar ("<b>", "a|b")."""
+    try:
+        clean = clean_name(unicodedata.normalize("NFKC", str(name)).casefold())
+    except NameProblem:
+        return None
+    if not all(_NAME_WORD.match(w) for w in clean.split()):
+        return None
+    # A name must read back unchanged from typed or recognised text.
+    return clean if normalize_words(clean) == clean.split() else None

@@ -13,69 +13,27 @@ from __future__ import annotations
 
 import dataclasses
 import re
-import unicodedata
 from pathlib import Path
 from dataclasses import dataclass
 from typing import Iterable, Iterator, Mapping, Sequence
 
 from kille_voice import config
-from kille_voice.asr import jsgf
 from kille_voice.errors import GrammarError
+from kille_voice.language import jsgf
+from kille_voice.language.files import read_text
+from kille_voice.language.names import grammar_name, normalize_words
+from kille_voice.language.relations import RELATIONS_FILE, read_relation_pairs
 from kille_voice.messages import INTENTS, Intent
 
 GRAMMAR_FILE = "kille.jsgf"
 OBJECTS_FILE = "objects.txt"
-RELATIONS_FILE = "relations.tsv"
+
 VOCABULARY_RULES = ("object", "relation")
 # The relations of the thesis, used when relations.tsv is missing.
 THESIS_RELATIONS = ("to the left of", "to the right of", "in front of", "behind", "near",
                     "close to")
 # Longer input than this cannot be a command; stop before matching work grows with it.
 MAX_WORDS = 64
-MAX_FILE_BYTES = 4_000_000
-
-# Typed and recognised text is reduced to the grammar's form: "What's this?" -> what is this.
-CONTRACTIONS = {
-    "what's": "what is", "that's": "that is", "it's": "it is", "this's": "this is",
-    "where's": "where is", "here's": "here is", "there's": "there is", "i'm": "i am",
-    "don't": "do not", "didn't": "did not", "doesn't": "does not", "isn't": "is not",
-    "aren't": "are not", "wasn't": "was not", "can't": "cannot", "i've": "i have",
-    "you've": "you have", "what're": "what are", "where're": "where are", "who's": "who is",
-    "let's": "let us", "good-bye": "good bye",
-    # The same typed without the apostrophe; none of these is a word of its own.
-    "whats": "what is", "thats": "that is", "wheres": "where is", "heres": "here is",
-    "didnt": "did not", "dont": "do not", "isnt": "is not",
-}
-_APOSTROPHES = str.maketrans({"\u2019": "'", "\u2018": "'", "\u02bc": "'", "`": "'"})
-_NOT_WORD = re.compile(r"[^\w'\-]+")
-_NAME_WORD = re.compile(r"^[\w][\w'\-]*$")
-
-
-def normalize_words(text: str) -> list[str]:
-    """Lower-case words without punctuation, contractions spelled out."""
-    text = unicodedata.normalize("NFKC", str(text)).translate(_APOSTROPHES).casefold()
-    words: list[str] = []
-    for raw in _NOT_WORD.sub(" ", text).split():
-        word = raw.strip("'-_")
-        if not word:
-            continue
-        words.extend(CONTRACTIONS.get(word, word).split())
-    return words
-
-
-def normalize_name(name: str) -> str:
-    """An object or relation name as the grammar and the store spell it."""
-    return " ".join(normalize_words(name))
-
-
-def clean_name(name: str) -> str | None:
-    """The name in normal form, or None when it cannot be a word sequence of the grammar."""
-    clean = " ".join(unicodedata.normalize("NFKC", str(name)).casefold().split())
-    if not clean or len(clean) > 100 or not all(_NAME_WORD.match(w) for w in clean.split()):
-        return None
-    # A name must read back unchanged from typed or recognised text.
-    return clean if normalize_words(clean) == clean.split() else None
-
 
 @dataclass(frozen=True)
 class Transcript:
@@ -128,7 +86,7 @@ class Grammar:
         project's grammars/ directory; without relations.tsv the thesis relations are used.
         """
         grammar_path = Path(path) if path is not None else config.grammars_dir() / GRAMMAR_FILE
-        text = _read_text(grammar_path)
+        text = read_text(grammar_path)
         source = jsgf.parse_jsgf(text, str(grammar_path), provided=VOCABULARY_RULES,
                                  loader=_import_loader(grammar_path.parent))
         _check_tags(source)
@@ -168,8 +126,8 @@ class Grammar:
             new_objects = [_checked_name(o, "object") for o in objects]
             new_relations = [_checked_name(r, "relation") for r in relations]
         else:
-            new_objects = [c for c in map(clean_name, objects) if c is not None]
-            new_relations = [c for c in map(clean_name, relations) if c is not None]
+            new_objects = [c for c in map(grammar_name, objects) if c is not None]
+            new_relations = [c for c in map(grammar_name, relations) if c is not None]
         if "object" not in self._uses:
             new_objects = []
         if "relation" not in self._uses:
@@ -183,7 +141,7 @@ class Grammar:
     @staticmethod
     def unusable_names(names: Iterable[str]) -> list[str]:
         """The names that cannot become words of a grammar (the agent can say so)."""
-        return [n for n in names if clean_name(n) is None]
+        return [n for n in names if grammar_name(n) is None]
 
     # --- reading ----------------------------------------------------------------------
 
@@ -422,7 +380,7 @@ def _choice_of(options: list[jsgf.Expansion]) -> jsgf.Expansion:
 
 
 def _checked_name(name: str, kind: str) -> str:
-    clean = clean_name(name)
+    clean = grammar_name(name)
     if clean is None:
         raise GrammarError(f"{str(name)[:60]!r} cannot be an {kind} name of the grammar "
                            "(use letters, digits, ' and -)" if kind == "object" else
@@ -521,7 +479,7 @@ def _import_loader(folder: Path):
                 candidate = folder / (stem + suffix)
                 tried.append(candidate.name)
                 if candidate.is_file():
-                    return _read_text(candidate), str(candidate)
+                    return read_text(candidate), str(candidate)
         raise LookupError(f"the imported grammar {grammar_name[:60]} is not in {folder} "
                           f"(looked for {', '.join(tried) or 'a file of that name'})")
 
@@ -573,32 +531,15 @@ def _beside(grammar_path: Path, explicit: str | Path | None, filename: str) -> P
     return None
 
 
-def _read_text(path: Path) -> str:
-    try:
-        if path.stat().st_size > MAX_FILE_BYTES:
-            raise GrammarError("the file is too large to be a grammar", str(path))
-        return path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise GrammarError("no such file", str(path)) from None
-    except IsADirectoryError:
-        raise GrammarError("this is a directory, not a file", str(path)) from None
-    except UnicodeDecodeError:
-        raise GrammarError("the file is not UTF-8 text", str(path)) from None
-    except OSError as exc:
-        raise GrammarError(f"cannot be read ({exc.strerror or exc})", str(path)) from None
-    except ValueError:                   # e.g. a NUL byte in the path
-        raise GrammarError("this is not a usable file name", repr(str(path))) from None
-
-
 def read_objects(path: str | Path) -> list[str]:
     """Object names, one a line; blank lines and lines starting with # are skipped."""
     path = Path(path)
     names = []
-    for number, line in enumerate(_read_text(path).splitlines(), start=1):
+    for number, line in enumerate(read_text(path).splitlines(), start=1):
         line = line.strip()
         if not line or line.startswith("#"):
             continue
-        clean = clean_name(line)
+        clean = grammar_name(line)
         if clean is None:
             raise GrammarError(f"{line[:60]!r} cannot be an object name (use letters, digits, "
                                "' and -)", str(path), number)
@@ -607,20 +548,5 @@ def read_objects(path: str | Path) -> list[str]:
 
 
 def read_relations(path: str | Path) -> list[str]:
-    """Relation names from relations.tsv (``relation<TAB>counterpart``, header line first)."""
-    path = Path(path)
-    names = []
-    for number, line in enumerate(_read_text(path).splitlines(), start=1):
-        if not line.strip() or line.lstrip().startswith("#"):
-            continue
-        fields = [f.strip() for f in line.split("\t")]
-        if number == 1 and fields[:2] == ["relation", "counterpart"]:
-            continue
-        if len(fields) != 2:
-            raise GrammarError("expected 'relation<TAB>counterpart'", str(path), number)
-        for field in fields:
-            clean = clean_name(field)
-            if clean is None:
-                raise GrammarError(f"{field[:60]!r} cannot be a relation name", str(path), number)
-            names.append(clean)
-    return names
+    """Relation names from relations.tsv, both columns, in file order (see ``relations``)."""
+    return [name for pair in read_relation_pairs(path) for name in pair]

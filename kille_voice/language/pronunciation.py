@@ -1,12 +1,10 @@
-"""How names sound: CMU (ARPAbet) pronunciations and a distance between them.
+"""How names sound: CMU (ARPAbet) pronunciations of words and names.
 
-Two uses: the speech engines need a pronunciation for every new word a tutor teaches
-(PocketSphinx's ``Decoder.add_word(word, "B AA K S")``), and the dialogue warns when a new
-name sounds like a known one ("boss" and "box" differ by one phone: "Did you mean box?").
-
-A pronunciation comes from PocketSphinx's bundled US-English dictionary (cmudict-en-us.dict),
-else from espeak-ng's IPA output mapped to ARPAbet, else from simple letter-to-sound rules.
-Phones carry no stress digits, the form PocketSphinx's dictionary uses.
+The speech engines need a pronunciation for every new word a tutor teaches (PocketSphinx's
+``Decoder.add_word(word, "B AA K S")``) and the phonetic distance (``phonetics``) compares
+them. A pronunciation comes from PocketSphinx's bundled US-English dictionary
+(cmudict-en-us.dict), else from espeak-ng's IPA output mapped to ARPAbet, else from simple
+letter-to-sound rules. Phones carry no stress digits, the form PocketSphinx's dictionary uses.
 """
 
 from __future__ import annotations
@@ -17,18 +15,11 @@ import shutil
 import subprocess
 import unicodedata
 from pathlib import Path
-from typing import Iterable, Sequence
 
 ARPABET = frozenset(
     "AA AE AH AO AW AY B CH D DH EH ER EY F G HH IH IY JH K L M N NG OW OY P R S SH T TH "
     "UH UW V W Y Z ZH".split())
 VOWELS = frozenset("AA AE AH AO AW AY EH ER EY IH IY OW OY UH UW".split())
-# Phones of one manner of articulation are easy to confuse; a swap within a class costs
-# half a swap across classes.
-PHONE_CLASSES = (VOWELS, frozenset("P B T D K G".split()),
-                 frozenset("F V TH DH S Z SH ZH HH".split()), frozenset("CH JH".split()),
-                 frozenset("M N NG".split()), frozenset("L R W Y".split()))
-SOUNDS_LIKE_THRESHOLD = 0.3     # boss~box 0.25, cap~cup 0.17; book~box 0.38, car~cap 0.5
 MAX_WORD_CHARS = 100
 
 # espeak-ng's IPA for US English -> ARPAbet; longest symbols first when reading.
@@ -89,7 +80,7 @@ class Pronouncer:
     def lookup(self, word: str) -> tuple[tuple[str, ...], str]:
         """(phones, source) for one word or a several-word name; source says where from:
         "dictionary", "espeak-ng" or "rules" (the weakest source any word needed)."""
-        words = _words(word)
+        words = spoken_words(word)
         if not words:
             return (), "rules"
         phones: list[str] = []
@@ -184,7 +175,8 @@ def letter_to_sound(word: str) -> tuple[str, ...]:
     return tuple(phones)
 
 
-def _words(text: str) -> list[str]:
+def spoken_words(text: str) -> list[str]:
+    """The words of a name as they are pronounced: NFKC, case-folded, no punctuation."""
     text = unicodedata.normalize("NFKC", str(text))[:MAX_WORD_CHARS].casefold()
     return [w.strip("'-") for w in re.split(r"[^\w'\-]+", text) if w.strip("'-_")]
 
@@ -200,43 +192,27 @@ def pronunciation(word: str) -> tuple[str, ...]:
     return default_pronouncer().pronunciation(word)
 
 
-def phonetic_distance(a: str | Sequence[str], b: str | Sequence[str]) -> float:
-    """0 (same sounds) .. 1 (nothing alike): edit distance on phones, divided by the
-    longer pronunciation; a swap within a phone class costs half. Strings are words."""
-    pa = pronunciation(a) if isinstance(a, str) else tuple(a)
-    pb = pronunciation(b) if isinstance(b, str) else tuple(b)
-    if not pa and not pb:
-        return 0.0
-    if not pa or not pb:
-        return 1.0
-    previous = [float(j) for j in range(len(pb) + 1)]
-    for i, x in enumerate(pa, start=1):
-        current = [float(i)]
-        for j, y in enumerate(pb, start=1):
-            current.append(min(previous[j] + 1, current[j - 1] + 1,
-                               previous[j - 1] + _swap_cost(x, y)))
-        previous = current
-    return previous[-1] / max(len(pa), len(pb))
-
-
-def _swap_cost(x: str, y: str) -> float:
-    if x == y:
-        return 0.0
-    if any(x in c and y in c for c in PHONE_CLASSES):
-        return 0.5
-    return 1.0
-
-
-def sounds_like(name: str, candidates: Iterable[str],
-                threshold: float = SOUNDS_LIKE_THRESHOLD) -> str | None:
-    """The candidate that sounds most like ``name`` (within ``threshold``), else None.
-    A candidate spelled the same as ``name`` is not a sound-alike: it is the name itself."""
-    own = " ".join(_words(name))
-    best, best_distance = None, threshold
-    for candidate in candidates:
-        if " ".join(_words(candidate)) == own:
-            continue
-        distance = phonetic_distance(own, candidate)
-        if distance <= best_distance and (best is None or distance < best_distance):
-            best, best_distance = candidate, distance
-    return best
+def espeak_pronunciations(words: list[str]) -> dict[str, str]:
+    """ARPAbet pronunciations from one espeak-ng run over all ``words`` (one per line)."""
+    words = [w for w in words if w and "\n" not in w]
+    if not words:
+        return {}
+    program = shutil.which("espeak-ng") or shutil.which("espeak")
+    if program is None:
+        return {}
+    try:
+        # Words go in on stdin so none can be read as an option.
+        done = subprocess.run([program, "-q", "--ipa", "-v", "en-us", "--stdin"],
+                              input="".join(f"{w}.\n" for w in words), capture_output=True, text=True,
+                              timeout=30)
+    except (OSError, subprocess.SubprocessError):
+        return {}
+    lines = [line for line in done.stdout.splitlines() if line.strip()]
+    if done.returncode != 0 or len(lines) != len(words):
+        return {}
+    out = {}
+    for word, ipa in zip(words, lines):
+        phones = [p for p in ipa_to_arpabet(ipa) if p in ARPABET]
+        if phones:
+            out[word] = " ".join(phones)
+    return out
