@@ -12,6 +12,9 @@ from __future__ import annotations
 import tempfile
 import time
 from pathlib import Path
+from kille_voice.asr.adapt import SpeakerAdapter, read_enrollment
+from kille_voice.asr.sphinx_engine import SphinxEngine, SphinxSettings
+from kille_voice.bench.asr_scoring import bench_engine
 
 ENROLLMENT_DIR = "enrollment"
 
@@ -24,10 +27,6 @@ def enrolled_voices(directory: Path) -> dict[str, Path]:
 
 
 def bench_adapted(grammar, rows: list[dict], directory: Path) -> dict:
-    from kille_voice.asr.adapt import SpeakerAdapter, read_enrollment
-    from kille_voice.asr.sphinx_engine import SphinxEngine, SphinxSettings
-    from kille_voice.bench.asr import bench_engine
-
     voices = enrolled_voices(directory)
     spoken = {r["voice"] for r in rows if r.get("voice")}
     if not voices or not spoken <= set(voices):

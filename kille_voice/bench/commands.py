@@ -3,8 +3,14 @@
 
 from __future__ import annotations
 
+import argparse
 import json
 import sys
+import tempfile
+from pathlib import Path
+
+from kille_voice.bench.common import print_report
+from kille_voice.errors import KilleError
 
 
 def register(groups) -> None:
@@ -62,27 +68,25 @@ def register(groups) -> None:
 
 
 def _nlu(args) -> int:
-    from kille_voice.bench.nlu import format_report, run_nlu_bench
+    from kille_voice.bench.nlu import format_report, run_nlu_bench  # lazy: heavy (spaCy)
 
     report = run_nlu_bench(args.heldout, nlp=args.nlp, keep_errors=args.errors)
-    print(json.dumps(report, indent=1) if args.json else format_report(report))
+    print_report(report, args.json, format_report)
     return 0
 
 
 def _live(args) -> int:
-    from kille_voice.bench.live import LiveBenchSettings, format_report, run_live_bench
+    from kille_voice.bench.live import (  # lazy: heavy (PortAudio, PocketSphinx)
+        LiveBenchSettings, format_report, run_live_bench)
 
     report = run_live_bench(LiveBenchSettings(turns=max(1, args.turns), wav=args.wav),
                             progress=lambda text: print(f"  {text}", file=sys.stderr))
-    print(json.dumps(report, indent=1) if args.json else format_report(report))
+    print_report(report, args.json, format_report)
     return 0
 
 
 def _hostile(args) -> int:
-    import tempfile
-    from pathlib import Path
-
-    from kille_voice.bench.hostile import format_report, run_all
+    from kille_voice.bench.hostile import format_report, run_all  # lazy: heavy (OpenCV)
 
     def progress(outcome) -> None:
         if not args.json:
@@ -90,13 +94,11 @@ def _hostile(args) -> int:
 
     with tempfile.TemporaryDirectory(prefix="kille-hostile-") as tmp:
         report = run_all(Path(tmp), quick=args.quick, progress=progress)
-    print(json.dumps(report, indent=2) if args.json else format_report(report))
+    print_report(report, args.json, format_report, indent=2)
     return 0 if report["clean"] == report["cases"] else 1
 
 
 def _count(text: str) -> int:
-    import argparse
-
     try:
         value = int(text)
     except ValueError:
@@ -107,11 +109,6 @@ def _count(text: str) -> int:
 
 
 def _soak(args) -> int:
-    import tempfile
-    from pathlib import Path
-
-    from kille_voice.errors import KilleError
-
     if args.block < 1:
         raise KilleError("--block must be at least 1.")
     with tempfile.TemporaryDirectory(prefix="kille-soak-") as tmp:
@@ -139,7 +136,7 @@ def _soak(args) -> int:
 
 
 def _presentations(folder, args) -> dict:
-    from kille_voice.bench.crash import kill_presentations
+    from kille_voice.bench.crash import kill_presentations  # lazy: heavy (OpenCV, numpy)
 
     def progress(report) -> None:
         if not args.json and report.kills % 5 == 0:
@@ -151,7 +148,7 @@ def _presentations(folder, args) -> dict:
 
 
 def _crash(path, args) -> dict:
-    from kille_voice.bench.crash import kill_loop
+    from kille_voice.bench.crash import kill_loop  # lazy: heavy (OpenCV, numpy)
 
     for suffix in ("", "-wal", "-shm"):
         path.with_name(path.name + suffix).unlink(missing_ok=True)
@@ -165,7 +162,7 @@ def _crash(path, args) -> dict:
 
 
 def _turns(path, args) -> dict:
-    from kille_voice.bench.soak import SoakSettings, soak
+    from kille_voice.bench.soak import SoakSettings, soak  # lazy: heavy (OpenCV, scikit-learn)
 
     for suffix in ("", "-wal", "-shm"):
         path.with_name(path.name + suffix).unlink(missing_ok=True)

@@ -21,7 +21,10 @@ from pathlib import Path
 
 import numpy as np
 
+from kille_voice.frames import write_frame
+from kille_voice.knowledge.store import KnowledgeStore
 from kille_voice.messages import Features
+from kille_voice.sources.synthetic import SceneObject, render_scene
 
 NAMES = ("apple", "banana", "bear", "book", "bottle", "box", "cap", "car", "cup", "gnome")
 STARTUP_TIMEOUT_S = 60.0
@@ -39,8 +42,6 @@ def sample_features(seq: int) -> Features:
 
 def child_main(argv: list[str] | None = None) -> None:
     """The learning child: ``python -c '...child_main()' DB FIRST_SEQ``; runs until killed."""
-    from kille_voice.knowledge.store import KnowledgeStore
-
     path, first = (argv or sys.argv[1:])[:2]
     seq = int(first)
     with KnowledgeStore(path) as store:
@@ -134,8 +135,6 @@ class CrashReport:
 def check_after_kill(path: Path, round_: KillRound, report: CrashReport,
                      returned_samples: set[int], returned_relations: set[int]) -> None:
     """Open the database like the next session would, and check what the child left."""
-    from kille_voice.knowledge.store import KnowledgeStore
-
     since = min(round_.returned_samples) - 1
     with KnowledgeStore(path) as store:
         verdict = store.integrity_check()
@@ -208,9 +207,6 @@ KILL_MOMENTS = ("first_sample", "wal_grows", "random")
 
 def render_presentation(folder: Path, views: int = PRESENTATION_VIEWS) -> Path:
     """A turning object as ``scene render --turn=-60:60:13`` writes it; returns the folder."""
-    from kille_voice.frames import write_frame
-    from kille_voice.sources.synthetic import SceneObject, render_scene
-
     folder.mkdir(parents=True, exist_ok=True)
     for i in range(views):
         yaw = -60.0 + 120.0 * i / max(1, views - 1)
@@ -265,8 +261,6 @@ def kill_presentations(folder: Path, kills: int = 10, seed: int = 0,
     One unkilled run first gives the presentation's size and duration; every killed run
     starts from an empty database, so what it left is exactly what that run stored.
     """
-    from kille_voice.knowledge.store import KnowledgeStore
-
     rng = random.Random(seed)
     frames = render_presentation(folder / "presentation")
     report = PresentationReport()

@@ -28,6 +28,9 @@ from typing import Callable
 
 import numpy as np
 
+from kille_voice.frames import write_frame
+from kille_voice.sources.synthetic import SceneObject, render_scene
+
 MIB = 1 << 20
 
 
@@ -159,8 +162,6 @@ def _png_header_only(path: Path, width: int, height: int) -> Path:
 
 
 def _frame(folder: Path, name: str = "f") -> Path:
-    from kille_voice.frames import write_frame
-    from kille_voice.sources.synthetic import SceneObject, render_scene
     prefix = folder / name
     write_frame(render_scene([SceneObject("book", (0.0, 0.0, 850.0), 0.0)], seed=0), prefix)
     return prefix

@@ -20,7 +20,10 @@ from pathlib import Path
 from typing import Sequence
 
 from kille_voice import config
+from kille_voice.dialogue.settings import DialogueSettings
 from kille_voice.errors import DataFileError
+from kille_voice.nlu.parse import IntentParser
+from kille_voice.nlu.templates import default_paraphrases_path
 
 OOD_LABELS = frozenset({"ood", "none", "-", "", "null", "out_of_domain", "oos"})
 HARMFUL = frozenset({"learn", "forget", "merge", "rename", "relabel"})
@@ -142,19 +145,12 @@ def score(parser, rows: Sequence[Row], keep_errors: int = 0) -> dict:
 
 
 def _confirm_threshold() -> float:
-    try:
-        from kille_voice.dialogue.settings import DialogueSettings
-
-        return float(getattr(DialogueSettings(), "confirm_changes_below", 1.0))
-    except Exception:                 # the dialogue package is not there: confirm all
-        return 1.0
+    # Settings without the field (an older dialogue package): every change is confirmed.
+    return float(getattr(DialogueSettings(), "confirm_changes_below", 1.0))
 
 
 def run_nlu_bench(heldout: str | Path | None = None, nlp: str = "auto",
                   keep_errors: int = 0) -> dict:
-    from kille_voice.nlu.parse import IntentParser
-    from kille_voice.nlu.templates import default_paraphrases_path
-
     folder = Path(heldout) if heldout is not None else default_heldout_dir()
     if folder.is_file():
         files = [folder]

@@ -32,7 +32,14 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from kille_voice.bench.memory import resident_bytes
+from kille_voice.bench.common import resident_bytes, time_ms
+from kille_voice.knowledge.store import KnowledgeStore
+from kille_voice.messages import Features
+from kille_voice.perception.features import FeatureSettings
+from kille_voice.perception.match import ObjectMatcher, ThesisMatcher
+from kille_voice.perception.pipeline import Perceiver
+from kille_voice.sources.synthetic import (CATALOG, SceneObject, TEXTURE_PX_PER_MM,
+                                           make_catalog_object, render_scene, texture)
 
 OBJECT_COUNTS = (10, 100, 500)
 GOAL = {"objects": 100, "samples": 4, "project_frame_ms_below": 50.0,
@@ -64,7 +71,6 @@ class BenchSettings:
 
 def object_names(count: int) -> list[str]:
     """The thesis's objects first, then generated names (each with its own texture)."""
-    from kille_voice.sources.synthetic import CATALOG
     names = list(CATALOG)[:count]
     names += [f"object {i:04d}" for i in range(count - len(names))]
     return names
@@ -76,9 +82,6 @@ def _yaws(samples: int) -> np.ndarray:
 
 def texture_views(name: str, samples: int, distance_mm: float = 850.0, fx: float = 525.0):
     """SIFT of ``name``'s generated front texture, scaled and foreshortened to each yaw."""
-    from kille_voice.messages import Features
-    from kille_voice.perception.features import FeatureSettings
-    from kille_voice.sources.synthetic import TEXTURE_PX_PER_MM, make_catalog_object, texture
     settings = FeatureSettings()
     w, h, _ = make_catalog_object(name).size_mm
     face = texture(f"{name}/front", max(8, int(w * TEXTURE_PX_PER_MM)),
@@ -107,7 +110,6 @@ def texture_views(name: str, samples: int, distance_mm: float = 850.0, fx: float
 
 
 def _learn_samples(names, samples, seed, perceiver, rendered: int | None = None):
-    from kille_voice.sources.synthetic import SceneObject, render_scene
     yaws = _yaws(samples)
     learned = []
     for i, name in enumerate(names):
@@ -124,18 +126,8 @@ def _learn_samples(names, samples, seed, perceiver, rendered: int | None = None)
     return learned
 
 
-def _time_ms(fn, *args, cpu: list | None = None):
-    start, start_cpu = time.perf_counter(), time.process_time()
-    result = fn(*args)
-    if cpu is not None:
-        # CPU time as well: on a shared machine wall time mostly measures the neighbours.
-        cpu.append((time.process_time() - start_cpu) * 1000)
-    return (time.perf_counter() - start) * 1000, result
-
-
 def _learn_and_forget(project, store, perceiver, settings, count, names, say):
     """learn_ms / forget_ms / rebuild_ms on a matcher and store holding ``count`` objects."""
-    from kille_voice.sources.synthetic import SceneObject, render_scene
     learn_ms, recognised, forget_ms = [], 0, []
     for j in range(settings.learns):
         name = f"new object {j:02d}"
@@ -165,11 +157,6 @@ def _learn_and_forget(project, store, perceiver, settings, count, names, say):
 
 
 def run_recognition_bench(settings: BenchSettings = BenchSettings(), progress=None) -> dict:
-    from kille_voice.knowledge.store import KnowledgeStore
-    from kille_voice.perception.match import ObjectMatcher, ThesisMatcher
-    from kille_voice.perception.pipeline import Perceiver
-    from kille_voice.sources.synthetic import SceneObject, render_scene
-
     say = progress or (lambda text: None)
     perceiver = Perceiver()
     largest = max(settings.objects)
@@ -185,7 +172,7 @@ def run_recognition_bench(settings: BenchSettings = BenchSettings(), progress=No
         samples = [(n, f) for n, f in all_samples if n in known]
         say(f"{count} objects: fitting")
         rss0 = resident_bytes()
-        fit_ms, project = _time_ms(ObjectMatcher().fit, samples)
+        fit_ms, project = time_ms(ObjectMatcher().fit, samples)
         index_bytes = max(0, resident_bytes() - rss0)
         with_thesis = count <= settings.thesis_max_objects
         thesis = ThesisMatcher().fit(samples) if with_thesis else None
@@ -197,15 +184,15 @@ def run_recognition_bench(settings: BenchSettings = BenchSettings(), progress=No
             scene = [SceneObject(name, (float(rng.uniform(-120, 120)), float(rng.uniform(-60, 60)),
                                         float(rng.uniform(780, 900))), float(rng.uniform(-30, 30)))]
             frame = render_scene(scene, seed=settings.seed + 100000 + f)
-            ms, view = _time_ms(perceiver.perceive, frame, cpu=cpu["perception"])
+            ms, view = time_ms(perceiver.perceive, frame, cpu=cpu["perception"])
             perceive_ms.append(ms)
             index = view.focus()
             features = view.features[index]
-            ms, result = _time_ms(project.predict, features, cpu=cpu["project"])
+            ms, result = time_ms(project.predict, features, cpu=cpu["project"])
             project_ms.append(ms)
             correct["project"] += result.name == name
             if thesis is not None:
-                ms, result = _time_ms(thesis.predict, features, cpu=cpu["thesis"])
+                ms, result = time_ms(thesis.predict, features, cpu=cpu["thesis"])
                 thesis_ms.append(ms)
                 correct["thesis"] += result.ranked[0].name == name if result.ranked else 0
             say(f"{count} objects: frame {f + 1}/{settings.frames}")

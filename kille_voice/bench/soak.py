@@ -17,15 +17,21 @@ from typing import Callable
 
 import numpy as np
 
-from kille_voice.bench.memory import resident_bytes
+from kille_voice.agent import Agent
+from kille_voice.bench.common import percentile, resident_mb
+from kille_voice.knowledge.store import KnowledgeStore
+from kille_voice.language.grammar import Grammar
+from kille_voice.nlu.parse import IntentParser
+# Imported here, not on first use, so that the recognisers' libraries are loaded before
+# the first memory reading: "start" is the agent ready to talk, not half-way through imports.
+import kille_voice.perception.match  # noqa: F401  (OpenCV, FLANN)
+from kille_voice.perception.pipeline import Perceiver
+import kille_voice.perception.relations  # noqa: F401  (scikit-learn)
+from kille_voice.sources.synthetic import SceneObject, render_scene
 
 # Objects whose names do not sound alike, so the agent learns without asking "did you say?".
 NAMES = ("apple", "banana", "bear", "car", "gnome", "shoe")
 YAWS = (0.0, 25.0, 12.0, -20.0)
-
-
-def resident_mb() -> float:
-    return resident_bytes() / 2**20
 
 
 
@@ -34,9 +40,6 @@ class Scenes:
     """Perceived views of single objects (several yaws) and of left/right pairs, made once."""
 
     def __init__(self, names=NAMES, yaws=YAWS) -> None:
-        from kille_voice.perception.pipeline import Perceiver
-        from kille_voice.sources.synthetic import SceneObject, render_scene
-
         perceiver = Perceiver()
         self.single = {}
         for i, name in enumerate(names):
@@ -86,11 +89,6 @@ class SoakSettings:
 def soak(path: Path, settings: SoakSettings = SoakSettings(),
          progress: Callable[[dict], None] | None = None) -> dict:
     """Run ``settings.turns`` scripted turns against the database at ``path``."""
-    from kille_voice.agent import Agent
-    from kille_voice.language.grammar import Grammar
-    from kille_voice.knowledge.store import KnowledgeStore
-    from kille_voice.nlu.parse import IntentParser
-
     scenes = Scenes()
     parser = IntentParser(Grammar.load())
     acts: dict[str, int] = {}
@@ -101,11 +99,9 @@ def soak(path: Path, settings: SoakSettings = SoakSettings(),
     with KnowledgeStore(path) as store:
         agent = Agent(store, parser=parser, engine_kind=None, speaker=None)
         agent.greet()
-        # Load the parser's language model and the recognisers' libraries before the first
-        # reading, so that "start" is the agent ready to talk, not half-way through imports.
+        # Load the parser's language model before the first reading, so that "start" is the
+        # agent ready to talk (the recognisers' libraries are imported with this module).
         parser.parse("what is this", known_objects=(), known_relations=())
-        import kille_voice.perception.match  # noqa: F401  (OpenCV, FLANN)
-        import kille_voice.perception.relations  # noqa: F401  (scikit-learn)
         rss_start = resident_mb()
         r = 0
         while turns < settings.turns:
@@ -150,10 +146,10 @@ def soak(path: Path, settings: SoakSettings = SoakSettings(),
 
 def _block(turns: int, latencies: list[float], cpu: list[float], store) -> dict:
     values, cpu_values = np.asarray(latencies), np.asarray(cpu)
-    return {"turns": turns, "p50_ms": round(float(np.percentile(values, 50)), 2),
-            "p99_ms": round(float(np.percentile(values, 99)), 2),
+    return {"turns": turns, "p50_ms": round(percentile(values, 50), 2),
+            "p99_ms": round(percentile(values, 99), 2),
             "max_ms": round(float(values.max()), 2),
-            "cpu_p50_ms": round(float(np.percentile(cpu_values, 50)), 2),
-            "cpu_p99_ms": round(float(np.percentile(cpu_values, 99)), 2),
+            "cpu_p50_ms": round(percentile(cpu_values, 50), 2),
+            "cpu_p99_ms": round(percentile(cpu_values, 99), 2),
             "rss_mb": round(resident_mb(), 1),
             "samples_stored": len(store.sample_ids())}

@@ -18,9 +18,19 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
-
+from kille_voice.agent import Agent
+from kille_voice.asr.engine import open_engine
+from kille_voice.audio.capture import EndpointerSettings
+from kille_voice.audio.wavio import read_wav
+from kille_voice.bench.common import percentile
+from kille_voice.config import PROJECT_DIR
 from kille_voice.errors import KilleError
+from kille_voice.events import EventRecorder
+from kille_voice.knowledge.store import KnowledgeStore
+from kille_voice.language.grammar import Grammar
+from kille_voice.perception.pipeline import Perceiver
+from kille_voice.sources.synthetic import CATALOG, SceneObject, render_scene
+from kille_voice.tts.wav_sink import render_speech
 
 EXTRA_NAMES = (
     "lamp mug pen pencil phone remote spoon fork knife plate bowl glass jar kettle teapot "
@@ -51,8 +61,6 @@ class TurnBenchSettings:
 
 
 def object_names(count: int) -> list[str]:
-    from kille_voice.sources.synthetic import CATALOG
-
     names = list(dict.fromkeys(list(CATALOG) + EXTRA_NAMES))
     if count > len(names):
         names += [f"{a} {b}" for a in EXTRA_NAMES for b in ("box", "cup", "car")]
@@ -64,7 +72,6 @@ def fixture_wav(explicit: str | None = None, text: str = "what is this") -> tupl
     """The WAV to speak: ``explicit``, else the cleanest fixture of ``text``, else espeak-ng."""
     if explicit:
         return Path(explicit), "given"
-    from kille_voice.config import PROJECT_DIR
 
     manifest = PROJECT_DIR / "audio_fixtures" / "manifest.json"
     if manifest.is_file():
@@ -72,26 +79,12 @@ def fixture_wav(explicit: str | None = None, text: str = "what is this") -> tupl
         rows.sort(key=lambda r: (r.get("snr_db") is not None, r.get("file", "")))
         if rows and (manifest.parent / rows[0]["file"]).is_file():
             return manifest.parent / rows[0]["file"], rows[0]["file"]
-    from kille_voice.tts.wav_sink import render_speech
 
     path = Path(tempfile.mkdtemp(prefix="kille-bench-")) / "what-is-this.wav"
     return render_speech(text, path, words_per_minute=150), "espeak-ng (no fixture found)"
 
 
-def _percentile(values: list[float], q: float) -> float:
-    return float(np.percentile(np.asarray(values), q))
-
-
 def run_turn_bench(settings: TurnBenchSettings = TurnBenchSettings()) -> dict:
-    from kille_voice.agent import Agent
-    from kille_voice.asr.engine import open_engine
-    from kille_voice.language.grammar import Grammar
-    from kille_voice.audio.wavio import read_wav
-    from kille_voice.events import EventRecorder
-    from kille_voice.knowledge.store import KnowledgeStore
-    from kille_voice.perception.pipeline import Perceiver
-    from kille_voice.sources.synthetic import SceneObject, render_scene
-
     wav, wav_label = fixture_wav(settings.wav)
     pcm = read_wav(wav)
     names = object_names(settings.objects)
@@ -131,7 +124,6 @@ def run_turn_bench(settings: TurnBenchSettings = TurnBenchSettings()) -> dict:
                     replies.append(turns[-1].text if turns else "")
                     agent.set_view(scene)
                 engine_name = getattr(engine, "name", settings.engine)
-    from kille_voice.audio.capture import EndpointerSettings
 
     return {
         "objects": learned,
@@ -142,7 +134,7 @@ def run_turn_bench(settings: TurnBenchSettings = TurnBenchSettings()) -> dict:
         "heard": max(set(texts), key=texts.count) if texts else "",
         "reply": max(set(replies), key=replies.count) if replies else "",
         "median_ms": round(statistics.median(timings), 1),
-        "p95_ms": round(_percentile(timings, 95), 1),
+        "p95_ms": round(percentile(timings, 95), 1),
         "max_ms": round(max(timings), 1),
         # Median time inside each stage (start to end event); the rest is glue.
         "stages_median_ms": {k: round(statistics.median(v), 1) for k, v in stages.items()},
