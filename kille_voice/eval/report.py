@@ -116,7 +116,7 @@ def objects_section(data: dict, out: Path) -> str:
     acc_keys = ["accuracy", "baseline_accuracy"] + [k for k in per[conditions[0]]
                                                     if k.endswith("_accuracy") and k not in
                                                     ("accuracy", "baseline_accuracy",
-                                                     "answered_accuracy")]
+                                                     "answered_accuracy", "hedged_accuracy")]
     acc_names = [data["recogniser"], data["baseline_recogniser"]] + [
         k[:-len("_accuracy")].replace("_", "-") for k in acc_keys[2:]]
     summary_rows = [[c] + [per[c][k] for k in acc_keys] + [per[c]["answered_accuracy"]]
@@ -181,7 +181,9 @@ def objects_section(data: dict, out: Path) -> str:
                "own objects.", ""]
     else:
         md += ["Accuracy counts the other objects of each category only; the `baseline` row "
-               "is the trained object itself, for comparison (as in thesis Figure 12).", ""]
+               "is the trained object itself, for comparison (as in thesis Figure 12). "
+               f"With \"I don't know this one; it looks like a …\" naming the right kind "
+               f"counted right: {_pct(data['hedged_accuracy'])}.", ""]
     md += [f"### Accuracy and mean correct–next per {CONDITION[protocol]}", "",
            md_table(summary_headers, [[r[0]] + [_pct(v) for v in r[1:2 + len(acc_keys)]]
                                       + r[2 + len(acc_keys):] for r in summary_rows]), "",
