@@ -20,12 +20,14 @@ def test_small_run_reports_both_matchers_side_by_side():
         assert run["samples"] == 2 * run["objects"]
         assert run["thesis_ms"] > 0 and run["project_ms"] > 0 and run["ratio"] > 0
         assert run["bytes_per_sample"] > 128 * 4 * 10     # at least ten SIFT descriptors
-        assert 0 <= run["project_correct"] <= 2 and 0 <= run["thesis_correct"] <= 2
+        # Each frame shows one of the learned objects at a new place and yaw (seeded): both
+        # matchers name it (a bound such as 0 <= n <= 2 passed for a matcher that never did).
+        assert run["project_correct"] == 2 and run["thesis_correct"] == 2
         assert run["project_frame_ms"] >= run["perception_ms"]
         assert set(run["cpu_ms"]) == {"perception", "thesis", "project"}
         # learning went through a real store and the matcher's add, and was recognised
         assert run["learn_ms"] > 0 and run["forget_ms"] > 0 and run["rebuild_ms"] > 0
-        assert run["learns"] == 2 and 0 <= run["learned_recognised"] <= 2
+        assert run["learns"] == 2 and run["learned_recognised"] == 2
         assert run["forgotten_hidden"] is True
         assert run["matcher_bytes_per_sample"] > 600 * 10
     assert report["runs"][1]["rendered_objects"] == 3       # the fourth from its texture
