@@ -30,16 +30,16 @@ own thread and hand the result to ``set_view`` so listening never waits for it.
 from __future__ import annotations
 
 import threading
-from contextlib import ExitStack
+from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass
-from typing import Any, Callable, Sequence
+from typing import Any, Callable, Iterator, Sequence
 
 import numpy as np
 
 from kille_voice.dialogue.policy import DialoguePolicy
 from kille_voice.dialogue.scene import Presentation
 from kille_voice.dialogue.settings import DialogueSettings
-from kille_voice.events import EventCallback, ignore, stage_events
+from kille_voice.events import EventCallback, ignore, stage_events, stamped
 from kille_voice.messages import Intent, Stage, SystemTurn, Utterance, Word
 
 
@@ -89,9 +89,15 @@ class Agent:
         self.store = store
         self.camera = camera
         self.speaker = speaker
-        self.events = events
+        # Tutor turns handled so far; every event is stamped with it (Event.turn), so a
+        # listener can group the stages of one turn. Nested entry points (handle_wav ->
+        # handle_audio -> handle_utterance) count once: _turn_depth tracks the nesting.
+        self.turn_id = 0
+        self._turn_depth = threading.local()
+        self._turn_lock = threading.Lock()
+        self.events = stamped(events, lambda: self.turn_id)
         self.policy = DialoguePolicy(store, settings, matcher=matcher,
-                                     relation_model=relation_model, events=events)
+                                     relation_model=relation_model, events=self.events)
         self.history: list[UserTurn | SystemTurn] = []
         self.view = None
         self.presentation = Presentation()
@@ -238,6 +244,23 @@ class Agent:
 
     # ------------------------------------------------------------------ hearing
 
+    @contextmanager
+    def _turn(self) -> Iterator[None]:
+        """One handled tutor turn: the outermost entry point counts it.
+
+        Not under ``self._lock``: that would hold the camera loop's ``set_view`` back for
+        the whole speech decode. The nesting depth is per thread.
+        """
+        depth = getattr(self._turn_depth, "n", 0)
+        if depth == 0:
+            with self._turn_lock:
+                self.turn_id += 1
+        self._turn_depth.n = depth + 1
+        try:
+            yield
+        finally:
+            self._turn_depth.n = depth
+
     def handle_text(self, text: str) -> list[SystemTurn]:
         """One typed tutor turn."""
         return self.handle_utterance(typed_utterance(text))
@@ -246,6 +269,11 @@ class Agent:
         """One spoken tutor turn from a WAV file (any common PCM form)."""
         from kille_voice.audio.wavio import read_wav
 
+        with self._turn():
+            return self._handle_wav(path, read_wav)
+
+    def _handle_wav(self, path, read_wav) -> list[SystemTurn]:
+
         with stage_events(self.events, Stage.AUDIO, file=str(path)) as end:
             pcm = read_wav(path)
             end["seconds"] = round(len(pcm) / 16000.0, 3)
@@ -253,6 +281,10 @@ class Agent:
 
     def handle_audio(self, pcm16k: np.ndarray) -> list[SystemTurn]:
         """One spoken tutor turn: 16 kHz mono int16 samples through the speech engine."""
+        with self._turn():
+            return self._handle_audio(pcm16k)
+
+    def _handle_audio(self, pcm16k: np.ndarray) -> list[SystemTurn]:
         engine = self.open_engine()
         with stage_events(self.events, Stage.ASR, engine=engine.name) as end:
             utterance = engine.transcribe(np.asarray(pcm16k, dtype=np.int16))
@@ -266,7 +298,7 @@ class Agent:
 
         ``rejection``: why the engine gave no text ("silence", "not_in_grammar", ...).
         """
-        with self._lock:
+        with self._lock, self._turn():
             return self._handle_utterance(utterance, rejection)
 
     def _handle_utterance(self, utterance: Utterance, rejection: str | None) -> list[SystemTurn]:

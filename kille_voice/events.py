@@ -6,11 +6,13 @@ the stream of ``Event`` values it produced with the expected one.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from contextlib import contextmanager
 from typing import Callable, Iterator
 
-from kille_voice.messages import Event, Stage
+from kille_voice.errors import KilleError
+from kille_voice.messages import Event, EventType, Stage
 
 EventCallback = Callable[[Event], None]
 
@@ -30,7 +32,7 @@ class EventRecorder:
 
     def kinds(self) -> list[tuple[str, str]]:
         """(stage, type) pairs in order: the shape of a session, without payloads."""
-        return [(e.stage.value, e.type) for e in self.events]
+        return [(e.stage.value, e.type.value) for e in self.events]
 
 
 @contextmanager
@@ -39,11 +41,26 @@ def stage_events(callback: EventCallback, stage: Stage, **payload) -> Iterator[d
 
     The block may add to the yielded dict; what it adds goes into the ``end`` payload.
     """
-    callback(Event(stage=stage, type="start", payload=dict(payload), time=time.time()))
+    callback(Event(stage=stage, type=EventType.START, payload=dict(payload), time=time.time()))
     result: dict = {}
     try:
         yield result
     except Exception as exc:
-        callback(Event(stage=stage, type="error", payload={"message": str(exc)}, time=time.time()))
+        callback(Event(stage=stage, type=EventType.ERROR, payload=error_payload(exc),
+                       time=time.time()))
         raise
-    callback(Event(stage=stage, type="end", payload=result, time=time.time()))
+    callback(Event(stage=stage, type=EventType.END, payload=result, time=time.time()))
+
+
+def error_payload(exc: BaseException) -> dict:
+    """An error event's payload: the sentence, and the code (``ErrorCode`` value) of a
+    KilleError; anything else (a bug) has code "" so a listener can tell the two apart."""
+    code = exc.code.value if isinstance(exc, KilleError) else ""
+    return {"message": str(exc), "code": code}
+
+
+def stamped(callback: EventCallback, turn: Callable[[], int]) -> EventCallback:
+    """A callback that passes each event on with ``turn()`` as its turn id."""
+    def forward(event: Event) -> None:
+        callback(dataclasses.replace(event, turn=turn()))
+    return forward

@@ -226,16 +226,40 @@ class SystemTurn:
     text: str
     objects: tuple[ObjectScore, ...] = ()
     relation: str | None = None
+    # The dialogue.replies key the text was made from ("learned"); "" for text joined
+    # from several sentences or an error's own sentence.
+    reply: str = ""
 
     def to_dict(self) -> dict[str, Any]:
         return {"act": self.act.value, "text": self.text,
-                "objects": [o.to_dict() for o in self.objects], "relation": self.relation}
+                "objects": [o.to_dict() for o in self.objects], "relation": self.relation,
+                "reply": self.reply}
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> "SystemTurn":
         return cls(act=DialogueAct(data["act"]), text=str(data["text"]),
                    objects=tuple(ObjectScore.from_dict(o) for o in data.get("objects", ())),
-                   relation=data.get("relation"))
+                   relation=data.get("relation"), reply=str(data.get("reply", "")))
+
+
+class EventType(str, Enum):
+    """What an ``Event`` reports. A str-Enum: ``EventType.START == "start"``, and the JSON
+    on /events keeps the plain strings it had before the enum."""
+
+    START = "start"
+    END = "end"
+    ERROR = "error"
+    # the live session's own kinds (live.py, web/hub.py, the page's script)
+    UTTERANCE = "utterance"
+    REPLY = "reply"
+    NOTICE = "notice"
+    CAMERA = "camera"
+    SCENE = "scene"
+    RECOGNITION = "recognition"
+    KNOWLEDGE = "knowledge"
+    FRAME = "frame"
+    LISTENING = "listening"
+    STATUS = "status"
 
 
 @dataclass(frozen=True)
@@ -243,18 +267,26 @@ class Event:
     """One report from a stage: the stream the web view and other programs follow."""
 
     stage: Stage
-    type: str                       # "start", "end", "error", or a stage-specific kind
+    type: EventType
     payload: Mapping[str, Any] = field(default_factory=dict)
     time: float = 0.0
+    # Which tutor turn the event belongs to: the agent counts handled turns (1, 2, ...) and
+    # stamps every event with the count so far; 0 before the first (greeting, first scene).
+    turn: int = 0
+
+    def __post_init__(self) -> None:
+        # A plain string is still accepted ("start"), and one no kind names is refused.
+        object.__setattr__(self, "type", EventType(self.type))
 
     def to_dict(self) -> dict[str, Any]:
-        return {"stage": self.stage.value, "type": self.type,
-                "payload": dict(self.payload), "time": self.time}
+        return {"stage": self.stage.value, "type": self.type.value,
+                "payload": dict(self.payload), "time": self.time, "turn": self.turn}
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> "Event":
-        return cls(stage=Stage(data["stage"]), type=str(data["type"]),
-                   payload=dict(data.get("payload", {})), time=float(data.get("time", 0.0)))
+        return cls(stage=Stage(data["stage"]), type=EventType(data["type"]),
+                   payload=dict(data.get("payload", {})), time=float(data.get("time", 0.0)),
+                   turn=int(data.get("turn", 0)))
 
 
 @dataclass(frozen=True, eq=False)

@@ -50,6 +50,13 @@ def test_a_scripted_session_reports_the_expected_event_stream(agent):
     assert [Event.from_dict(e.to_dict()) for e in events.events] == events.events
     assert speaker.spoken == ["Hello, I want to learn some objects!", "Ok, I learned book.",
                               "The object is thought to be a book. Could you show me more of book?"]
+    # Each event carries the tutor turn it belongs to: 0 for the greeting and the first
+    # scene, then 1 and 2 for the two typed turns (eight events each).
+    assert [e.turn for e in events.events] == [0] * 8 + [1] * 8 + [2] * 8
+    # Each system turn names the reply it said; the dialogue's end event repeats it.
+    replies = [t.reply for t in a.history if isinstance(t, SystemTurn)]
+    assert replies == ["greet", "learned", "ask_more"]
+    assert [d["reply"] for d in ends["dialogue"]] == ["greet", "learned", "ask_more"]
 
 
 def test_history_keeps_user_and_system_turns_in_order(agent):

@@ -5,9 +5,10 @@ import json
 import numpy as np
 import pytest
 
+from kille_voice.errors import ErrorCode, PerceptionError
 from kille_voice.events import EventRecorder, stage_events
 from kille_voice.messages import (DialogueAct, Event, Features, Intent, ObjectScore,
-                                  Recognition, Stage, SystemTurn, Utterance, Word)
+                                  EventType, Recognition, Stage, SystemTurn, Utterance, Word)
 
 MESSAGES = [
     Word("box", 0.42),
@@ -20,8 +21,10 @@ MESSAGES = [
     SystemTurn(DialogueAct.RECOGNIZED, "The object is thought to be a book.",
                (ObjectScore("book", 0.3),), None),
     SystemTurn(DialogueAct.RELATION_DESCRIBED, "The book is to the left of the box.",
-               (ObjectScore("book", 0.3), ObjectScore("box", 0.2)), "to the left of"),
+               (ObjectScore("book", 0.3), ObjectScore("box", 0.2)), "to the left of",
+               "relation_described"),
     Event(Stage.ASR, "end", {"text": "what is this", "n": 3}, 12.5),
+    Event(Stage.DIALOGUE, EventType.REPLY, {"text": "Hello"}, 3.0, turn=7),
 ]
 
 
@@ -62,4 +65,27 @@ def test_stage_events_report_start_end_and_error_through_one_callback():
     assert recorder.kinds() == [("nlu", "start"), ("nlu", "end"),
                                 ("perception", "start"), ("perception", "error")]
     assert recorder.events[1].payload == {"intent": "recognize"}
-    assert recorder.events[3].payload == {"message": "camera fell over"}
+    # A bug is no KilleError: its code is "" so a listener can tell it from a refusal.
+    assert recorder.events[3].payload == {"message": "camera fell over", "code": ""}
+
+
+def test_an_error_event_carries_the_errors_code():
+    recorder = EventRecorder()
+    with pytest.raises(PerceptionError):
+        with stage_events(recorder, Stage.PERCEPTION):
+            raise PerceptionError(code=ErrorCode.PERCEPTION_NO_DEPTH)
+    assert recorder.events[-1].payload == {
+        "message": "I can't tell how far away that object is.", "code": "perception.no_depth"}
+
+
+def test_event_types_are_an_enum_with_the_plain_strings_in_json():
+    event = Event(Stage.ASR, "start")
+    assert event.type is EventType.START
+    assert json.loads(json.dumps(event.to_dict()))["type"] == "start"
+    with pytest.raises(ValueError):
+        Event(Stage.ASR, "exploded")
+
+
+def test_a_system_turn_from_older_json_has_no_reply_key():
+    data = {"act": "learned", "text": "Ok, I learned box.", "objects": [], "relation": None}
+    assert SystemTurn.from_dict(data).reply == ""

@@ -26,7 +26,7 @@ from kille_voice.dialogue import reference, replies
 from kille_voice.dialogue.acts import error, normal_name, not_understood, system_turn
 from kille_voice.dialogue.confirm import Confirmations, NewName, Question
 from kille_voice.dialogue.repair import NameCheck, check_name
-from kille_voice.dialogue.replies import listing, phrase, plural, with_article
+from kille_voice.dialogue.replies import error_reply, listing, phrase, plural, with_article
 from kille_voice.dialogue.scene import (SeenObject, StoreRecognizer, StoreRelations,
                                         central_features, central_index, min_keypoints,
                                         view_regions)
@@ -113,7 +113,7 @@ class DialoguePolicy(SpatialRequests, Confirmations):
     def greet(self) -> SystemTurn:
         turn = system_turn(DialogueAct.GREET, phrase("greet"))
         with stage_events(self._events, Stage.DIALOGUE, intent=None, trigger="start") as end:
-            end.update(act=turn.act.value, text=turn.text)
+            end.update(act=turn.act.value, text=turn.text, reply=turn.reply)
         return turn
 
     def respond(self, intent: Intent | None, utterance: Utterance, view=None,
@@ -140,9 +140,11 @@ class DialoguePolicy(SpatialRequests, Confirmations):
                 turn = self._decide(intent, utterance, view)
             except KilleError as exc:
                 # The store refused (locked, full...) or the scene cannot be used: the
-                # error's own sentence is the honest answer; nothing was half-done.
-                turn = system_turn(DialogueAct.ERROR, str(exc))
-            end.update(act=turn.act.value, text=turn.text)
+                # dialogue's sentence for the error's code is the honest answer (the
+                # error's own sentence when the code has none); nothing was half-done.
+                turn = system_turn(DialogueAct.ERROR, error_reply(exc) or str(exc))
+                end.update(code=exc.code.value)
+            end.update(act=turn.act.value, text=turn.text, reply=turn.reply)
         self._last_act = turn.act
         return turn
 
@@ -167,7 +169,7 @@ class DialoguePolicy(SpatialRequests, Confirmations):
         self._took_initiative()
         turn = self._ask_relation(seen)
         with stage_events(self._events, Stage.DIALOGUE, intent=None, trigger="scene") as end:
-            end.update(act=turn.act.value, text=turn.text)
+            end.update(act=turn.act.value, text=turn.text, reply=turn.reply)
         return turn
 
     # ------------------------------------------------------------------ dispatch
@@ -279,7 +281,8 @@ class DialoguePolicy(SpatialRequests, Confirmations):
         text = reference.choice_question(view.regions, candidates)
         if unclear:
             text = f"{phrase('cannot_choose')} {text}"
-        return system_turn(DialogueAct.CLARIFY, text)
+        return system_turn(DialogueAct.CLARIFY, text,
+                           reply="cannot_choose" if unclear else "which_one")
 
     def _check_region(self, index: int, name: str, intent: Intent, utterance: Utterance,
                       view) -> int | SystemTurn:
@@ -357,7 +360,8 @@ class DialoguePolicy(SpatialRequests, Confirmations):
         if self._unsure(only) and self._may_take_initiative():
             self._took_initiative()
             return system_turn(DialogueAct.ASK_MORE_SAMPLES,
-                               f"{text} {phrase('ask_more', name=only.name)}", ranked)
+                               f"{text} {phrase('ask_more', name=only.name)}", ranked,
+                               reply="ask_more")
         return system_turn(DialogueAct.RECOGNIZED, text, ranked)
 
     def _on_correct(self, intent: Intent, utterance: Utterance, view) -> SystemTurn:

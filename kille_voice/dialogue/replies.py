@@ -10,6 +10,8 @@ from __future__ import annotations
 
 from typing import Iterable
 
+from kille_voice.errors import ErrorCode, KilleError
+
 REPLIES: dict[str, str] = {
     # session
     "greet": "Hello, I want to learn some objects!",
@@ -104,12 +106,63 @@ REPLIES: dict[str, str] = {
                           "what it is.",
     "unknown_name": "I don't know anything called {name}.",
     "same_name": "{name} and {name} are the same name, so there is nothing to merge.",
+    # a stage below the dialogue refused (its ErrorCode is mapped in ERROR_REPLIES)
+    "relations_none_known": "I don't know any spatial relations yet.",
+    "no_depth": "I can't tell how far away that object is.",
+    "no_centre": "I can't see enough detail to find that object's centre.",
+    "one_object_no_relation": "I only see one object, so I can't say where it is relative "
+                              "to another.",
+    "same_name_in_view": "I see two objects with the same name, so I can't tell which is "
+                         "which.",
+    "target_not_in_view": "I don't see the {name}.",
+    "name_taken": "I already know something called {new!r}; merge {old!r} into it instead.",
+}
+
+# What the dialogue says when a stage raises a KilleError with one of these codes; the
+# error's ``fields`` fill the template. A code missing here (or an error without a code)
+# is answered with the error's own sentence, as before codes existed.
+ERROR_REPLIES: dict[ErrorCode, str] = {
+    ErrorCode.RELATIONS_NONE_KNOWN: "relations_none_known",
+    ErrorCode.PERCEPTION_NO_DEPTH: "no_depth",
+    ErrorCode.PERCEPTION_NO_CENTRE: "no_centre",
+    ErrorCode.PERCEPTION_ONE_OBJECT: "one_object_no_relation",
+    ErrorCode.PERCEPTION_SAME_NAME: "same_name_in_view",
+    ErrorCode.PERCEPTION_NOT_IN_VIEW: "target_not_in_view",
+    # The store's sentence quoted the name ('box'); the dialogue's own check says it
+    # without quotes, and one sentence is kept for both.
+    ErrorCode.KNOWLEDGE_UNKNOWN_NAME: "unknown_name",
+    ErrorCode.KNOWLEDGE_NAME_TAKEN: "name_taken",
 }
 
 
-def phrase(key: str, **fields: object) -> str:
+class Phrase(str):
+    """A filled-in template that remembers its key, so a ``SystemTurn`` built from it can
+    carry the key (``SystemTurn.reply``) without every call site naming it twice.
+
+    Tried and dropped: a ``say(act, key, **fields)`` helper. Template fields such as
+    ``relation`` and ``objects`` collide with SystemTurn's own arguments, and the
+    questions in dialogue.confirm pass a finished sentence along before a turn is built.
+    Joining phrases (f-strings, ``listing``) gives a plain str: such a turn names its
+    key explicitly, or carries none.
+    """
+
+    key: str
+
+    def __new__(cls, text: str, key: str) -> "Phrase":
+        self = super().__new__(cls, text)
+        self.key = key
+        return self
+
+
+def phrase(key: str, **fields: object) -> Phrase:
     """The sentence for ``key`` with its fields filled in."""
-    return REPLIES[key].format(**fields)
+    return Phrase(REPLIES[key].format(**fields), key)
+
+
+def error_reply(error: KilleError) -> Phrase | None:
+    """The dialogue's sentence for a stage's coded error, or None when it has none."""
+    key = ERROR_REPLIES.get(error.code)
+    return None if key is None else phrase(key, **error.fields)
 
 
 def with_article(name: str) -> str:

@@ -24,7 +24,7 @@ from typing import Any, Iterator, Mapping
 
 import numpy as np
 
-from kille_voice.errors import StoreError
+from kille_voice.errors import ErrorCode, StoreError
 from kille_voice.knowledge.schema import APPLICATION_TABLE, MIGRATIONS, SCHEMA_VERSION
 from kille_voice.messages import Features
 from kille_voice.language.names import MAX_NAME_LENGTH, NameProblem, clean_name
@@ -272,7 +272,7 @@ class KnowledgeStore:
     def _require(self, db: sqlite3.Connection, name: str) -> int:
         object_id = self._object_id(db, name)
         if object_id is None:
-            raise StoreError(f"I don't know anything called {name!r}.")
+            raise StoreError(code=ErrorCode.KNOWLEDGE_UNKNOWN_NAME, name=name)
         return object_id
 
     def _ensure(self, db: sqlite3.Connection, name: str) -> int:
@@ -376,7 +376,7 @@ class KnowledgeStore:
         if name is not None:
             name = normalize_name(name)
             if not self._read("SELECT 1 FROM objects WHERE name = ?", (name,)):
-                raise StoreError(f"I don't know anything called {name!r}.")
+                raise StoreError(code=ErrorCode.KNOWLEDGE_UNKNOWN_NAME, name=name)
             sql += " AND o.name = ?"
             params += (name,)
         result = []
@@ -444,13 +444,12 @@ class KnowledgeStore:
         old, new = normalize_name(old), normalize_name(new, "new name")
         if old == new:
             if old not in self:
-                raise StoreError(f"I don't know anything called {old!r}.")
+                raise StoreError(code=ErrorCode.KNOWLEDGE_UNKNOWN_NAME, name=old)
             return
         with self._transaction() as db:
             object_id = self._require(db, old)
             if self._object_id(db, new) is not None:
-                raise StoreError(f"I already know something called {new!r}; "
-                                 f"merge {old!r} into it instead.")
+                raise StoreError(code=ErrorCode.KNOWLEDGE_NAME_TAKEN, old=old, new=new)
             db.execute("UPDATE objects SET name = ? WHERE id = ?", (new, object_id))
             self._history(db, "renamed", {"old": old, "new": new})
 

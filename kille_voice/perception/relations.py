@@ -38,7 +38,7 @@ from typing import Any, Iterable, Mapping, Sequence
 
 import numpy as np
 
-from kille_voice.errors import KilleError, PerceptionError
+from kille_voice.errors import ErrorCode, KilleError, PerceptionError
 from kille_voice.language.names import plain_name as normalise_relation
 from kille_voice.language.relations import read_counterparts
 
@@ -50,6 +50,8 @@ _EPS_MM = 1e-6
 
 class UntrainedRelationsError(KilleError):
     """A relation was asked for before any relation was taught."""
+
+    default_code = ErrorCode.RELATIONS_NONE_KNOWN
 
 
 # --------------------------------------------------------------------------- counterparts
@@ -232,7 +234,7 @@ class RelationModel:
 
     def _check_fitted(self) -> None:
         if not hasattr(self, "classes_"):
-            raise UntrainedRelationsError("I don't know any spatial relations yet.")
+            raise UntrainedRelationsError()
 
     def _features(self, X: Any) -> np.ndarray:
         F = relation_features(_as_queries(X), use_height=True)
@@ -321,7 +323,7 @@ class ThesisRelationModel:
 
     def predict_proba(self, X: Any) -> np.ndarray:
         if not hasattr(self, "classes_"):
-            raise UntrainedRelationsError("I don't know any spatial relations yet.")
+            raise UntrainedRelationsError()
         X = _as_queries(X)
         if self._svc is None:
             return np.ones((len(X), 1))
@@ -351,7 +353,7 @@ def model_from_samples(samples: Iterable[Any], counterparts: Mapping[str, str] |
     table = load_counterparts() if counterparts is None else counterparts
     X, y = samples_with_counterparts(samples, table)
     if len(X) == 0:
-        raise UntrainedRelationsError("I don't know any spatial relations yet.")
+        raise UntrainedRelationsError()
     return RelationModel(settings, counterparts=table).fit(X, y)
 
 
@@ -371,7 +373,7 @@ def region_centre(region: Any) -> np.ndarray:
     """
     centre = np.asarray(region.centroid_mm, dtype=float).reshape(3)
     if not np.all(np.isfinite(centre)) or centre[2] <= 0:
-        raise PerceptionError("I can't tell how far away that object is.")
+        raise PerceptionError(code=ErrorCode.PERCEPTION_NO_DEPTH)
     return centre
 
 
@@ -383,7 +385,7 @@ def centre_of_regions(frame: Any, masks: Sequence[np.ndarray]) -> np.ndarray:
         mask |= np.asarray(m, dtype=bool)
     mask &= np.asarray(frame.depth) > 0
     if not mask.any():
-        raise PerceptionError("I can't tell how far away that object is.")
+        raise PerceptionError(code=ErrorCode.PERCEPTION_NO_DEPTH)
     vs, us = np.nonzero(mask)
     points = frame.intrinsics.backproject(us, vs, frame.depth[vs, us])
     return np.median(np.asarray(points, dtype=float), axis=0)
@@ -405,7 +407,7 @@ def thesis_keypoint_centre(points_mm: np.ndarray, match_distances: np.ndarray,
     valid = np.isfinite(points).all(axis=1) & np.isfinite(distances)
     valid[valid] = points[valid, 2] > 0
     if not valid.any():
-        raise PerceptionError("I can't tell how far away that object is.")
+        raise PerceptionError(code=ErrorCode.PERCEPTION_NO_DEPTH)
     points, distances = points[valid], distances[valid]
     best = np.argsort(distances, kind="stable")[:k]
     return points[best].mean(axis=0)
@@ -428,7 +430,7 @@ def thesis_centre(features: Any, model_descriptors: np.ndarray,
     descriptors of its learned model: the mean position of the k best-matched keypoints."""
     distances = nearest_descriptor_distances(features.descriptors, model_descriptors)
     if not np.isfinite(distances).any():
-        raise PerceptionError("I can't see enough detail to find that object's centre.")
+        raise PerceptionError(code=ErrorCode.PERCEPTION_NO_CENTRE)
     return thesis_keypoint_centre(features.points_mm, distances, k)
 
 
@@ -458,12 +460,10 @@ def describe(objects: Sequence[tuple[str, Sequence[float]]], model: Any,
     Ties are broken by name so the same scene always gives the same answer.
     """
     if len(objects) < 2:
-        raise PerceptionError("I only see one object, so I can't say where it is "
-                              "relative to another.")
+        raise PerceptionError(code=ErrorCode.PERCEPTION_ONE_OBJECT)
     names = [normalise_relation(name) for name, _ in objects]
     if len(set(names)) != len(names):
-        raise PerceptionError("I see two objects with the same name, so I can't tell "
-                              "which is which.")
+        raise PerceptionError(code=ErrorCode.PERCEPTION_SAME_NAME)
     centres = {name: np.asarray(c, dtype=float).reshape(3) for name, (_, c) in
                zip(names, objects)}
 
@@ -475,7 +475,7 @@ def describe(objects: Sequence[tuple[str, Sequence[float]]], model: Any,
     if focus is not None:
         target = normalise_relation(focus)
         if target not in centres:
-            raise PerceptionError(f"I don't see the {target}.")
+            raise PerceptionError(code=ErrorCode.PERCEPTION_NOT_IN_VIEW, name=target)
         landmark = nearest_to(target)
     else:
         counts = Counter({normalise_relation(k): v for k, v in (landmark_counts or {}).items()})

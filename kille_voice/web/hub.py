@@ -22,7 +22,7 @@ import time
 from collections import deque
 from typing import Any, Iterator
 
-from kille_voice.messages import Event, Stage
+from kille_voice.messages import Event, EventType, Stage
 
 MAX_SUBMIT_CHARS = 500
 
@@ -69,7 +69,7 @@ class LiveHub:
 
     def _remember(self, event: Event, data: dict) -> None:
         payload = data["payload"]
-        if event.type == "utterance":
+        if event.type is EventType.UTTERANCE:
             engine = payload.get("engine", "")
             if engine == "typed" and payload.get("source") not in (None, "typed"):
                 engine = f"typed ({payload['source']})"        # the web page, the demo
@@ -77,33 +77,33 @@ class LiveHub:
                                     "engine": engine,
                                     "confidence": payload.get("confidence"),
                                     "time": data["time"]})
-        elif event.type == "reply":
+        elif event.type is EventType.REPLY:
             self.transcript.append({"who": "kille", "text": payload.get("text", ""),
                                     "act": payload.get("act", ""), "time": data["time"]})
-        elif event.type == "notice":
+        elif event.type is EventType.NOTICE:
             self.transcript.append({"who": "notice", "text": payload.get("text", ""),
                                     "time": data["time"]})
-        elif event.type == "camera":
+        elif event.type is EventType.CAMERA:
             # A camera command (":put cup") and its answer: not dialogue, but the tutor
             # should see it in order with the dialogue.
             self.transcript.append({"who": "camera", "text": payload.get("text", ""),
                                     "command": payload.get("command", ""),
                                     "ok": bool(payload.get("ok")), "time": data["time"]})
-        elif event.type == "scene":
+        elif event.type is EventType.SCENE:
             self.scene = {"drivable": bool(payload.get("drivable")),
                           "catalogue": list(payload.get("catalogue", [])),
                           "objects": list(payload.get("objects", []))}
-        elif event.type == "recognition":
+        elif event.type is EventType.RECOGNITION:
             self.recognitions = list(payload.get("regions", []))
-        elif event.type == "knowledge":
+        elif event.type is EventType.KNOWLEDGE:
             self.knowledge = list(payload.get("objects", []))
             self.relation_samples = list(payload.get("relation_samples", []))
-        elif event.type == "status":
+        elif event.type is EventType.STATUS:
             self.status.update(payload)
 
     def notice(self, text: str) -> None:
         """A sentence for the tutor that is not a dialogue reply (fallbacks, camera lost)."""
-        self.publish(Event(Stage.DIALOGUE, "notice", {"text": text}, time.time()))
+        self.publish(Event(Stage.DIALOGUE, EventType.NOTICE, {"text": text}, time.time()))
 
     def set_frame(self, jpeg: bytes, info: dict | None = None) -> None:
         """The newest annotated frame; readers get a small "frame" event, not the pixels."""
@@ -111,7 +111,7 @@ class LiveHub:
             self._frame = jpeg
             self._frame_seq += 1
             seq = self._frame_seq
-        self.publish(Event(Stage.CAMERA, "frame", {"seq": seq, **(info or {})}, time.time()))
+        self.publish(Event(Stage.CAMERA, EventType.FRAME, {"seq": seq, **(info or {})}, time.time()))
 
     def submit(self, text: str) -> None:
         """Text from another local program, handled as if the tutor had typed it."""
