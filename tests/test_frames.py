@@ -157,8 +157,11 @@ def test_corrupted_real_png_raises_only_frame_error(tmp_path, position, value):
     (tmp_path / "f.depth.png").write_bytes(bytes(data[: max(8, position % len(data) + 1)]))
     try:
         read_frame(tmp_path / "f")
-    except FrameError:
-        pass
+    except FrameError as exc:
+        # One sentence on one line that says which frame and that its depth image is at fault.
+        message = str(exc)
+        assert "\n" not in message and message.endswith(".")
+        assert "depth" in message and str(tmp_path / "f") in message
 
 
 # -- hostile frames (issue 16) ---------------------------------------------------------------
