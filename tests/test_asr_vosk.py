@@ -74,10 +74,19 @@ def test_off_grammar_speech_is_not_a_command(engine, korean):
     assert utterance.words                      # Vosk did hear (forced) words
 
 
-def test_every_accepted_result_is_a_grammar_sentence(engine, grammar, korean):
+def test_every_accepted_result_is_a_grammar_sentence(engine, grammar, korean, tmp_path):
+    # Grammar sentences come through as themselves, so an engine that refuses everything
+    # fails here. At espeak-ng's default 175 words a minute the model splices most of them
+    # (the words come out in another order), hence 150 for these three.
+    for text, intent in (("맞아", "correct"), ("이것 은 사과 입니다", "learn"),
+                         ("이것 은 무엇 입니까", "recognize")):
+        path = render_speech(text, tmp_path / f"{intent}.wav", voice="ko", words_per_minute=150)
+        heard = engine.transcribe(read_wav(path)).text
+        assert heard == text and grammar.match(heard).name == intent
+    # Whatever else comes through is a grammar sentence ("책" is no known object).
     for text in ("이것 은 사과 입니다", "사과 는 어디 있어", "이것 은 무엇 입니까", "책 을 읽어요"):
-        utterance = engine.transcribe(korean(text))
-        assert utterance.text == "" or grammar.match(utterance.text) is not None
+        heard = engine.transcribe(korean(text)).text
+        assert heard == "" or grammar.match(heard) is not None
 
 
 @pytest.fixture
