@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Sequence
 
 from kille_voice import config
+from kille_voice.bench.common import time_ms
 from kille_voice.dialogue.settings import DialogueSettings
 from kille_voice.errors import DataFileError
 from kille_voice.nlu.parse import IntentParser
@@ -95,9 +96,8 @@ def score(parser, rows: Sequence[Row], keep_errors: int = 0) -> dict:
     millis = []
     errors = []
     for row in rows:
-        t0 = time.perf_counter()
-        intent = parser.parse(row.text)
-        millis.append((time.perf_counter() - t0) * 1000.0)
+        ms, intent = time_ms(parser.parse, row.text)
+        millis.append(ms)
         if row.intent is None:
             if intent is not None:
                 accepted += 1
