@@ -4,6 +4,8 @@ and the pyttsx3 speaker queues replies on its own thread."""
 from __future__ import annotations
 
 import io
+import subprocess
+import sys
 
 import pytest
 
@@ -107,3 +109,15 @@ def test_speakers_means_the_loudspeakers_or_an_error_never_printing(monkeypatch)
     heard = []
     assert open_speaker("auto", notice=heard.append).name == "print"
     assert heard == ["No audio output device was found. Replies are printed instead."]
+
+
+def test_opening_the_package_loads_no_speech_library():
+    # tts/__init__ imports every speaker module at the top; pyttsx3 and PortAudio must
+    # still wait until a spoken reply is asked for (a machine without them can run).
+    code = ("import sys, kille_voice.tts as t; "
+            "assert t.open_speaker('print').name == 'print'; "
+            "print(sorted(m for m in ('pyttsx3', 'sounddevice') if m in sys.modules))")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=60)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "[]"
