@@ -414,7 +414,7 @@ class Agent:
                 from kille_voice.errors import AudioError
 
                 raise AudioError("No speech engine is set up, so I can only take typed turns.")
-            from kille_voice.asr.engine import open_engine
+            from kille_voice.asr.factory import open_engine
 
             self._engine = open_engine(self._engine_kind, grammar=self.grammar())
             self._engine_vocabulary = self._vocabulary()

@@ -578,7 +578,7 @@ class LiveSession:
         """The recogniser, opened now so the tutor hears which engine and grammar it uses."""
         if self.engine is not None:
             return self.engine
-        from kille_voice.asr.engine import open_engine
+        from kille_voice.asr.factory import open_engine
         from kille_voice.language.grammar import Grammar
 
         try:
@@ -618,7 +618,7 @@ class LiveSession:
         """An engine asked for by name must be installed, microphone or not (exit 2)."""
         if self.engine is not None or self.settings.engine != "vosk":
             return
-        from kille_voice.asr.engine import find_vosk_model
+        from kille_voice.asr.factory import find_vosk_model
 
         if find_vosk_model(None) is None:
             raise ModelError("--engine vosk was asked for, but no English Vosk model is "

@@ -14,11 +14,11 @@ import pytest
 from kille_voice.asr import adapt
 from kille_voice.asr.adapt import (AdaptationSettings, EnrollmentTake, SpeakerAdapter,
                                    read_adaptation, read_enrollment)
-from kille_voice.asr.engine import find_acoustic_model, open_engine
-from kille_voice.language.grammar import Grammar
+from kille_voice.asr.factory import find_acoustic_model, open_engine
 from kille_voice.asr.sphinx_engine import BASE_CONFIDENCE_CENTRE, SphinxEngine, SphinxSettings
 from kille_voice.audio.wavio import read_wav, write_wav
 from kille_voice.errors import AudioError, ModelError
+from kille_voice.language.grammar import Grammar
 
 FIXTURES = Path(__file__).resolve().parent.parent / "audio_fixtures"
 VOICE = "en+f3"          # the voice the bundled model hears worst
@@ -244,6 +244,26 @@ def test_engines_find_the_adapted_model(adapted, monkeypatch, tmp_path, grammar)
     monkeypatch.setenv("KILLE_SPHINX_MODEL", str(tmp_path / "gone"))
     with pytest.raises(ModelError, match="from KILLE_SPHINX_MODEL"):
         find_acoustic_model()
+
+
+def test_settings_given_to_the_factory_keep_the_adapted_model_it_found(adapted, monkeypatch,
+                                                                      tmp_path, grammar):
+    # Issue 17.4: open_engine(settings=...) used to drop the adapted model it had found.
+    monkeypatch.delenv("KILLE_SPHINX_MODEL", raising=False)
+    monkeypatch.setenv("KILLE_MODELS", str(tmp_path))
+    shutil.copytree(adapted, tmp_path / "sphinx-adapted")
+    mine = SphinxSettings(nbest=3, voicing_gate=False)
+    with open_engine("sphinx", grammar, settings=mine) as engine:
+        assert "adapted to F3" in engine.describe()
+        assert engine.settings.acoustic_model == str(tmp_path / "sphinx-adapted")
+        assert (engine.settings.nbest, engine.settings.voicing_gate) == (3, False)
+    assert mine.acoustic_model is None          # the caller's value is not changed
+    # The flag still wins over what was found, and a model the settings name wins too.
+    with open_engine("sphinx", grammar, acoustic_model="bundled", settings=mine) as engine:
+        assert "bundled" in engine.describe() and engine.settings.nbest == 3
+    named = SphinxSettings(acoustic_model=str(adapted), nbest=3)
+    with open_engine("sphinx", grammar, settings=named) as engine:
+        assert engine.settings.acoustic_model == str(adapted)
 
 
 def test_a_broken_model_directory_is_one_sentence(tmp_path, adapted, grammar):

@@ -50,7 +50,7 @@ def test_the_raw_hypothesis_is_kept_and_the_words_are_the_recognisers():
 def test_the_engine_shows_the_fitted_text_and_keeps_what_it_decoded():
     """A real PocketSphinx decode with a grammar that only allows "this is an cup": the
     hypothesis is forced to the wrong article, the text shown has the right one."""
-    from kille_voice.asr.engine import open_engine
+    from kille_voice.asr.factory import open_engine
     from kille_voice.language.grammar import Grammar
 
     grammar = Grammar.from_string(

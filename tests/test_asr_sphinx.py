@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 from kille_voice.asr.engine import (LOW_CONFIDENCE, NO_SPEECH, NOT_IN_GRAMMAR,
-                                    NOTHING_RECOGNISED, SILENCE, open_engine)
+                                    NOTHING_RECOGNISED, SILENCE)
+from kille_voice.asr.factory import open_engine
 from kille_voice.language.grammar import Grammar
 from kille_voice.asr.sphinx_engine import SphinxEngine, SphinxSettings
 from kille_voice.audio.wavio import read_wav

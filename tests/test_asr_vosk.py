@@ -10,7 +10,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from kille_voice.asr.engine import NOT_IN_GRAMMAR, SILENCE, find_vosk_model, open_engine
+from kille_voice.asr.engine import NOT_IN_GRAMMAR, SILENCE
+from kille_voice.asr.factory import find_vosk_model, open_engine
 from kille_voice.language.grammar import Grammar
 from kille_voice.asr.vosk_engine import VoskEngine, VoskSettings
 from kille_voice.audio.wavio import read_wav

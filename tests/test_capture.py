@@ -263,7 +263,7 @@ def test_every_spoken_fixture_is_one_utterance_and_steady_noise_is_none():
 
 
 def test_an_endpointed_fixture_is_heard_as_the_whole_file_is():
-    from kille_voice.asr.engine import open_engine
+    from kille_voice.asr.factory import open_engine
     from kille_voice.language.grammar import Grammar
     from kille_voice.audio.wavio import read_wav
 

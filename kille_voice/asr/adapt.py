@@ -185,7 +185,7 @@ class SpeakerAdapter:
                              "--out or remove it.")
         audio = [self._checked(take) for take in takes]
         tools = find_tools()
-        import pocketsphinx
+        import pocketsphinx  # lazy: heavy (the decoder's C library)
 
         base = Path(pocketsphinx.get_model_path("en-us/en-us"))
         dictionary = Path(pocketsphinx.get_model_path("en-us/cmudict-en-us.dict"))
@@ -383,7 +383,7 @@ def _check_listing(takes, audio, dictionary: Path) -> None:
     listing shuffled against its files every take comes out as another one. Adapting on
     such a listing would teach the model wrong sounds, so a quarter wrong refuses it.
     """
-    import pocketsphinx
+    import pocketsphinx  # lazy: heavy (the decoder's C library)
 
     sentences = sorted({t.text for t in takes})
     if len(sentences) < 2:

@@ -8,7 +8,18 @@ import sys
 import time
 from pathlib import Path
 
-from kille_voice.errors import KilleError, ModelError
+from kille_voice.asr.adapt import (SpeakerAdapter, default_model_dir, find_tools, load_prompts,
+                                   prompt_listing, read_enrollment)
+from kille_voice.asr.engine import NO_SPEECH, SILENCE
+from kille_voice.asr.enroll import record_enrollment
+from kille_voice.asr.factory import find_vosk_model, open_engine
+from kille_voice.asr.models import (DEFAULT_MODEL, MODEL_SITE, download_model, installed_models,
+                                    verify_model)
+from kille_voice.audio.capture import Microphone, find_input_device
+from kille_voice.audio.wavio import NOTHING_HEARD, read_wav
+from kille_voice.bench.asr import format_report, run_asr_bench
+from kille_voice.errors import AudioError, KilleError, ModelError
+from kille_voice.language.grammar import Grammar
 
 
 def register(groups) -> None:
@@ -30,8 +41,6 @@ def register(groups) -> None:
     ml = msub.add_parser("list", help="installed speech models")
     ml.set_defaults(func=models_list_command)
     md = msub.add_parser("download", help="download a Vosk model into models/")
-    from kille_voice.asr.models import DEFAULT_MODEL
-
     md.add_argument("name", nargs="?", default=DEFAULT_MODEL)
     md.add_argument("--dest", metavar="DIR", help="where to unpack (default models/)")
     md.add_argument("--site", default=None, help="model site (default the official Vosk site)")
@@ -68,15 +77,10 @@ def register(groups) -> None:
 def _load_grammar(args):
     if args.free:
         return None
-    from kille_voice.language.grammar import Grammar
-
     return Grammar.load(args.grammar) if args.grammar else Grammar.load()
 
 
 def transcribe_command(args) -> int:
-    from kille_voice.asr.engine import NO_SPEECH, SILENCE, open_engine
-    from kille_voice.audio.wavio import NOTHING_HEARD, read_wav
-
     grammar = _load_grammar(args)
     failures = 0
     with open_engine(args.engine, grammar, vosk_model=args.vosk_model,
@@ -120,9 +124,6 @@ def transcribe_command(args) -> int:
 
 
 def models_list_command(args) -> int:
-    from kille_voice.asr.engine import find_vosk_model
-    from kille_voice.asr.models import installed_models
-
     try:
         chosen = find_vosk_model()
     except KilleError:
@@ -138,10 +139,6 @@ def models_list_command(args) -> int:
 
 
 def models_download_command(args) -> int:
-    from kille_voice.asr.models import download_model, verify_model
-
-    from kille_voice.asr.models import MODEL_SITE
-
     path = download_model(args.name, dest=args.dest, site=args.site or MODEL_SITE)
     for line in verify_model(path).lines():
         print(line)
@@ -149,9 +146,6 @@ def models_download_command(args) -> int:
 
 
 def models_verify_command(args) -> int:
-    from kille_voice.asr.engine import find_vosk_model
-    from kille_voice.asr.models import verify_model
-
     path = Path(args.path) if args.path else find_vosk_model()
     if path is None:
         raise ModelError("No Vosk model is installed to verify; give its directory, e.g. "
@@ -166,15 +160,11 @@ def models_verify_command(args) -> int:
 
 
 def models_prompts_command(args) -> int:
-    from kille_voice.asr.adapt import load_prompts, prompt_listing
-
     print(prompt_listing(load_prompts()), end="")
     return 0
 
 
 def models_adapt_command(args) -> int:
-    from kille_voice.asr.adapt import SpeakerAdapter, default_model_dir, find_tools, read_enrollment
-
     find_tools()            # before anyone reads thirty sentences for nothing
     out = Path(args.out) if args.out else default_model_dir()
     if args.record:
@@ -194,11 +184,6 @@ def models_adapt_command(args) -> int:
 
 
 def _record(args, out: Path):
-    from kille_voice.asr.adapt import load_prompts
-    from kille_voice.asr.enroll import record_enrollment
-    from kille_voice.audio.capture import Microphone, find_input_device
-    from kille_voice.errors import AudioError
-
     try:
         find_input_device(args.device)
     except AudioError:
@@ -212,8 +197,6 @@ def _record(args, out: Path):
 
 
 def bench_asr_command(args) -> int:
-    from kille_voice.bench.asr import format_report, run_asr_bench
-
     engines = tuple(e.strip() for e in args.engines.split(",") if e.strip())
     report = run_asr_bench(engines, Path(args.fixtures) if args.fixtures else None,
                            vosk_model=args.vosk_model)

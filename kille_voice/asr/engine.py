@@ -1,4 +1,4 @@
-"""One interface in front of both recognisers, and the choice between them.
+"""One interface in front of both recognisers (the choice between them is ``factory``).
 
 A ``SpeechEngine`` takes 16 kHz mono int16 audio, whole (``transcribe``) or in chunks
 (``start`` / ``feed`` / ``finish``), and returns an ``Utterance``. With a grammar, the text
@@ -8,19 +8,15 @@ command the tutor did not say. ``last_rejection`` says why the last text was "".
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from kille_voice import config
 from kille_voice.asr.display import as_shown
 from kille_voice.audio.wavio import TARGET_RATE, is_silent, periodic_seconds
-from kille_voice.errors import AudioError, ModelError
+from kille_voice.errors import AudioError
 from kille_voice.messages import Utterance
-
-ENGINES = ("auto", "vosk", "sphinx")
 
 # Why a text came back empty (``SpeechEngine.last_rejection``).
 SILENCE = "silence"                  # nothing loud enough: "I didn't hear anything"
@@ -184,93 +180,3 @@ class EngineBase:
 
     def _decode(self, pcm: np.ndarray) -> Utterance:
         raise NotImplementedError
-
-
-# --- choosing an engine -----------------------------------------------------------------
-
-def vosk_cache_dir() -> Path:
-    return Path.home() / ".cache" / "vosk"
-
-
-def looks_like_vosk_model(path: Path) -> bool:
-    return (path / "am" / "final.mdl").is_file() and (path / "conf").is_dir()
-
-
-def find_vosk_model(explicit: str | Path | None = None, lang: str = "en") -> Path | None:
-    """An installed Vosk model: --vosk-model, KILLE_VOSK_MODEL, models/, Vosk's cache.
-
-    An explicit path (flag or environment) must be a model, else ModelError; the searched
-    directories only offer models whose name says they are for ``lang`` (vosk-model-*-en-*).
-    """
-    for given, origin in ((explicit, "--vosk-model"),
-                          (os.environ.get("KILLE_VOSK_MODEL"), "KILLE_VOSK_MODEL")):
-        if given:
-            path = Path(given)
-            if not path.is_dir():
-                raise ModelError(f"The Vosk model {path} (from {origin}) does not exist; "
-                                 "run `kille-voice models download` or fix the path.")
-            if not looks_like_vosk_model(path):
-                raise ModelError(f"{path} (from {origin}) is not a Vosk model: am/final.mdl "
-                                 "or conf/ is missing; `kille-voice models verify` says more.")
-            return path
-    for root in (config.models_dir(), vosk_cache_dir()):
-        if not root.is_dir():
-            continue
-        for candidate in sorted(root.iterdir()):
-            parts = candidate.name.lower().split("-")
-            if lang in parts and candidate.is_dir() and looks_like_vosk_model(candidate):
-                return candidate
-    return None
-
-
-BUNDLED = "bundled"     # --acoustic-model value: the model that ships with pocketsphinx
-
-
-def find_acoustic_model(explicit: str | Path | None = None) -> Path | None:
-    """PocketSphinx's acoustic model: --acoustic-model, KILLE_SPHINX_MODEL, else the adapted
-    model `kille-voice models adapt` leaves in models/sphinx-adapted; None: the bundled one.
-
-    An explicit path must exist (``SphinxEngine`` then checks its files); "bundled" asks for
-    the model that ships with pocketsphinx even when an adapted one is installed.
-    """
-    from kille_voice.asr.adapt import default_model_dir, read_adaptation
-
-    for given, origin in ((explicit, "--acoustic-model"),
-                          (os.environ.get("KILLE_SPHINX_MODEL"), "KILLE_SPHINX_MODEL")):
-        if given:
-            if str(given) == BUNDLED:
-                return None
-            path = Path(given)
-            if not path.is_dir():
-                raise ModelError(f"The acoustic model {path} (from {origin}) does not exist; "
-                                 "make one with `kille-voice models adapt` or fix the path.")
-            return path
-    adapted = default_model_dir()
-    return adapted if read_adaptation(adapted) is not None else None
-
-
-def open_engine(kind: str = "auto", grammar=None, vosk_model: str | Path | None = None,
-                acoustic_model: str | Path | None = None, **settings) -> EngineBase:
-    """A ready engine: "vosk", "sphinx", or "auto" (Vosk if an English model is installed,
-    else PocketSphinx: with the tutor's adapted model when there is one, else the
-    US-English model that ships with pocketsphinx)."""
-    if kind not in ENGINES:
-        raise ModelError(f"Unknown speech engine {kind!r}; use one of {', '.join(ENGINES)}.")
-    if kind == "auto":
-        model = find_vosk_model(vosk_model)
-        kind = "vosk" if model is not None else "sphinx"
-        vosk_model = model
-    if kind == "vosk":
-        from kille_voice.asr.vosk_engine import VoskEngine
-
-        model = find_vosk_model(vosk_model)
-        if model is None:
-            raise ModelError("No English Vosk model is installed; run `kille-voice models "
-                             "download`, or pass --vosk-model DIR, or use --engine sphinx.")
-        return VoskEngine(model, grammar=grammar, **settings)
-    from kille_voice.asr.sphinx_engine import SphinxEngine, SphinxSettings
-
-    model = find_acoustic_model(acoustic_model)
-    if model is not None and "settings" not in settings:
-        settings["settings"] = SphinxSettings(acoustic_model=str(model))
-    return SphinxEngine(grammar=grammar, **settings)

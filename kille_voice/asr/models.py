@@ -15,7 +15,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from kille_voice import config
-from kille_voice.asr.engine import vosk_cache_dir
+from kille_voice.asr.factory import vosk_cache_dir
 from kille_voice.errors import ModelError
 
 MODEL_SITE = "https://alphacephei.com/vosk/models"
@@ -79,7 +79,7 @@ def installed_models() -> list[tuple[str, Path]]:
                 if candidate.is_dir() and (candidate / "am" / "final.mdl").is_file():
                     found.append((where, candidate))
     try:
-        import pocketsphinx
+        import pocketsphinx  # lazy: heavy (the decoder's C library)
 
         found.append(("pocketsphinx", Path(pocketsphinx.get_model_path()) / "en-us"))
     except ImportError:
@@ -90,8 +90,8 @@ def installed_models() -> list[tuple[str, Path]]:
 def download_model(name: str = DEFAULT_MODEL, dest: str | Path | None = None,
                    site: str = MODEL_SITE, progress: bool = True, timeout: float = 30.0) -> Path:
     """Fetch ``name``.zip from the model site, unpack it into ``dest`` (models/), verify it."""
-    import requests
-    from tqdm import tqdm
+    import requests  # lazy: heavy (only `models download` needs it)
+    from tqdm import tqdm  # lazy: heavy (only `models download` needs it)
 
     if not name or "/" in name or name.startswith("."):
         raise ModelError(f"{name!r} is not a Vosk model name (e.g. {DEFAULT_MODEL}).")

@@ -50,6 +50,7 @@ from pathlib import Path
 
 import numpy as np
 
+from kille_voice.asr.adapt import read_adaptation
 from kille_voice.asr.confidence import (HIGH, LOW, MIDDLE, STORING_INTENTS, band,
                                         normalised_score)
 from kille_voice.asr.engine import (LOW_CONFIDENCE, NOT_IN_GRAMMAR, NOTHING_RECOGNISED,
@@ -144,7 +145,7 @@ class SphinxEngine(EngineBase):
         self.settings = settings
         self.voicing_gate = settings.voicing_gate
         try:
-            import pocketsphinx
+            import pocketsphinx  # lazy: heavy (the decoder's C library)
         except ImportError:
             raise ModelError("pocketsphinx is not installed; pip install pocketsphinx.") from None
         self._ps = pocketsphinx
@@ -427,8 +428,6 @@ def _model_options(settings: SphinxSettings) -> tuple[dict | None, dict, float]:
     options: dict = {}
     record = None
     if settings.acoustic_model is not None:
-        from kille_voice.asr.adapt import read_adaptation
-
         options["hmm"] = _checked_model_dir(settings.acoustic_model)
         record = read_adaptation(settings.acoustic_model)
     own = record or {}

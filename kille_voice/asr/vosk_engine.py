@@ -18,13 +18,17 @@ from pathlib import Path
 import numpy as np
 
 from kille_voice.asr.engine import (LOW_CONFIDENCE, NOT_IN_GRAMMAR, NOTHING_RECOGNISED,
-                                    EngineBase, looks_like_vosk_model)
+                                    EngineBase)
 from kille_voice.audio.wavio import TARGET_RATE
 from kille_voice.errors import ModelError
 from kille_voice.messages import Utterance, Word
 
 UNKNOWN_WORD = "[unk]"
 MAX_PHRASES = 20000      # beyond this Vosk's graph build takes seconds per grammar change
+
+
+def looks_like_vosk_model(path: Path) -> bool:
+    return (path / "am" / "final.mdl").is_file() and (path / "conf").is_dir()
 
 
 @dataclass(frozen=True)
@@ -56,7 +60,7 @@ class VoskEngine(EngineBase):
             raise ModelError(f"{self.model_path} is not a complete Vosk model (am/final.mdl or "
                              "conf/ is missing); `kille-voice models verify` says more.")
         try:
-            import vosk
+            import vosk  # lazy: heavy (Kaldi; loads only when a Vosk engine is built)
         except ImportError:
             raise ModelError("vosk is not installed; pip install vosk.") from None
         vosk.SetLogLevel(-1)

@@ -33,7 +33,7 @@ from pathlib import Path
 
 from kille_voice import config
 from kille_voice.asr.confidence import calibrate_bands, cross_validate, outcome
-from kille_voice.asr.engine import find_vosk_model, open_engine
+from kille_voice.asr.factory import find_vosk_model, open_engine
 from kille_voice.asr.sphinx_engine import SphinxEngine, SphinxSettings
 from kille_voice.audio.wavio import read_wav
 from kille_voice.bench.asr_adapted import bench_adapted

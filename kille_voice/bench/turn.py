@@ -19,7 +19,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from kille_voice.agent import Agent
-from kille_voice.asr.engine import open_engine
+from kille_voice.asr.factory import open_engine
 from kille_voice.audio.capture import EndpointerSettings
 from kille_voice.audio.wavio import read_wav
 from kille_voice.bench.common import percentile

@@ -54,7 +54,7 @@ LETTER_RULES = (
 def default_dictionary_path() -> Path | None:
     """PocketSphinx's bundled US-English dictionary, if pocketsphinx is installed."""
     try:
-        import pocketsphinx
+        import pocketsphinx  # lazy: heavy (the decoder's C library)
     except ImportError:
         return None
     path = Path(pocketsphinx.get_model_path()) / "en-us" / "cmudict-en-us.dict"

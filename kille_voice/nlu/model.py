@@ -23,6 +23,8 @@ import random
 import threading
 from typing import Sequence
 
+import numpy as np
+
 from kille_voice.nlu.templates import MARKERS, OOD, Template
 
 # Names for the slots while training; made up or generic, so no name is special.
@@ -96,11 +98,11 @@ class IntentClassifier:
 
     def __init__(self, templates: Sequence[Template], objects: Sequence[str],
                  relations: Sequence[str]):
-        import numpy as np
-        from sklearn.feature_extraction.text import TfidfVectorizer
-        from sklearn.linear_model import LogisticRegression
-        from scipy import sparse
-        from threadpoolctl import threadpool_limits
+        # lazy: heavy (scikit-learn and SciPy take ~1 s to import; only parsing needs them)
+        from scipy import sparse  # lazy: heavy
+        from sklearn.feature_extraction.text import TfidfVectorizer  # lazy: heavy
+        from sklearn.linear_model import LogisticRegression  # lazy: heavy
+        from threadpoolctl import threadpool_limits  # lazy: heavy
 
         texts, labels = training_set(templates, objects, relations)
         if len(set(labels)) < 2:

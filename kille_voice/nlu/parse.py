@@ -31,12 +31,16 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterable, Sequence
 
+import numpy as np
+
 from kille_voice.errors import ModelError
 from kille_voice.language.grammar import Grammar
 from kille_voice.language.names import grammar_name, has_bad_characters, normalize_words
 from kille_voice.messages import Intent
 from kille_voice.nlu import names
+from kille_voice.nlu import suggest as suggestion
 from kille_voice.nlu.align import PREPOSITIONS, RELATION_MARK, Fit, align
+from kille_voice.nlu.model import classifier_for
 from kille_voice.nlu.templates import (MARKERS, OOD, Template, grammar_templates,
                                        read_paraphrases)
 
@@ -174,8 +178,6 @@ class IntentParser:
     @property
     def classifier(self):
         if self._classifier is None:
-            from kille_voice.nlu.model import classifier_for
-
             self._classifier = classifier_for(self.templates, self.grammar.objects,
                                               self.grammar.relations)
         return self._classifier
@@ -219,10 +221,8 @@ class IntentParser:
                 known_relations: Iterable[str] = ()) -> str | None:
         """The grammar sentence the text was probably meant to be ("thsi is a bok" ->
         "this is a book"), or None; see ``nlu.suggest``."""
-        from kille_voice.nlu.suggest import suggest
-
         grammar = self._grammar_with(_clean_names(known_objects), _clean_names(known_relations))
-        return suggest(text, grammar)
+        return suggestion.suggest(text, grammar)
 
     # --- free text --------------------------------------------------------------------
 
@@ -393,8 +393,6 @@ class _TemplateGroup:
     worth fitting word by word)."""
 
     def __init__(self, templates: Sequence[Template]):
-        import numpy as np
-
         unique = list({t.words: t for t in templates}.values())
         self.templates = unique
         self.column = {w: k for k, w in enumerate(sorted({w for t in unique for w in t.fixed}))}
