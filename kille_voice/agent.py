@@ -32,6 +32,7 @@ from __future__ import annotations
 import threading
 from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass
+from functools import partial
 from typing import Any, Callable, Iterator, Sequence
 
 import numpy as np
@@ -41,6 +42,9 @@ from kille_voice.dialogue.scene import Presentation
 from kille_voice.dialogue.settings import DialogueSettings
 from kille_voice.events import EventCallback, ignore, stage_events, stamped
 from kille_voice.messages import Intent, Stage, SystemTurn, Utterance, Word
+from kille_voice.perception.match import ObjectMatcher
+from kille_voice.perception.relations import RelationModel
+from kille_voice.settings import AgentSettings
 
 
 @dataclass(frozen=True)
@@ -85,7 +89,18 @@ class Agent:
                  settings: DialogueSettings = DialogueSettings(),
                  matcher: Callable[[], Any] | None = None,
                  relation_model: Callable[[], Any] | None = None,
-                 events: EventCallback = ignore) -> None:
+                 events: EventCallback = ignore,
+                 stages: AgentSettings | None = None) -> None:
+        # ``stages``: every stage's settings in one tree (``run --config/--set``); where it
+        # is given it decides the dialogue's, matcher's, relation model's, parser's,
+        # perceiver's and recogniser's settings, unless a ready part is passed in.
+        self.stages = stages if stages is not None else AgentSettings(dialogue=settings)
+        if stages is not None:
+            settings = stages.dialogue
+            if matcher is None:
+                matcher = partial(ObjectMatcher, stages.matcher)
+            if relation_model is None:
+                relation_model = partial(RelationModel, stages.relations)
         self.store = store
         self.camera = camera
         self.speaker = speaker
@@ -392,14 +407,15 @@ class Agent:
 
             if self._grammar is None:
                 self._grammar = Grammar.load()
-            self._parser = IntentParser(self._grammar)
+            self._parser = IntentParser(self._grammar, settings=self.stages.parser)
         return self._parser
 
     def _get_perceiver(self):
         if self._perceiver is None:
             from kille_voice.perception.pipeline import Perceiver
 
-            self._perceiver = Perceiver()
+            self._perceiver = Perceiver(segment_settings=self.stages.segment,
+                                        feature_settings=self.stages.features)
         return self._perceiver
 
     def open_engine(self):
@@ -416,7 +432,8 @@ class Agent:
                 raise AudioError("No speech engine is set up, so I can only take typed turns.")
             from kille_voice.asr.factory import open_engine
 
-            self._engine = open_engine(self._engine_kind, grammar=self.grammar())
+            self._engine = open_engine(self._engine_kind, grammar=self.grammar(),
+                                       **self.stages.engine_options(self._engine_kind))
             self._engine_vocabulary = self._vocabulary()
             self._owned.callback(self._engine.close)
         elif self._vocabulary() != self._engine_vocabulary:

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+from kille_voice.config_commands import add_settings_arguments
+
 
 RUN_EPILOG = """\
 The rendered camera (--camera synthetic, or auto without a Kinect or webcam) is driven
@@ -60,6 +62,7 @@ def register(groups) -> None:
     run.add_argument("--demo", choices=("auto", "always", "never"), default="auto",
                      help="the scripted demo on a scratch database: when standard input is "
                           "not a terminal and ends unused (auto), now (always), or never")
+    add_settings_arguments(run)
     run.set_defaults(func=_run)
 
     turn = groups.bench.add_parser(
@@ -95,7 +98,10 @@ def _run(args: argparse.Namespace) -> int:
         from kille_voice.sources import open_source
 
         open_source(args.camera)          # a bad spec is one sentence now, not in a thread
-    return LiveSession(settings).run()
+    from kille_voice.settings import load_settings
+
+    stages, _ = load_settings(args.config, args.overrides)
+    return LiveSession(settings, stages=stages).run()
 
 
 def _bench_turn(args: argparse.Namespace) -> int:

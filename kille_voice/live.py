@@ -52,9 +52,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, TextIO
 
+from kille_voice.audio.capture import EndpointerSettings
 from kille_voice.errors import AudioError, KilleError, ModelError
 from kille_voice.events import stage_events
 from kille_voice.messages import DialogueAct, Event, Stage, SystemTurn, Utterance
+from kille_voice.settings import AgentSettings
 
 CAMERA_FALLBACKS = ("kinect", "webcam", "synthetic")
 LISTEN_MODES = ("auto", "vad", "ptt")
@@ -325,7 +327,8 @@ def read_lines(stream: TextIO, inputs: queue.Queue, stop: threading.Event) -> No
 def listen(audio_input, inputs: queue.Queue, stop: threading.Event, mode: str = "vad",
            ptt=None, muted: Callable[[], bool] = lambda: False,
            notice: Callable[[str], None] = lambda text: None,
-           on_listening: Callable[[bool], None] = lambda active: None) -> None:
+           on_listening: Callable[[bool], None] = lambda active: None,
+           endpointer: EndpointerSettings = EndpointerSettings()) -> None:
     """Microphone blocks -> utterances (voice activity, or push-to-talk) onto the queue.
 
     The loop itself is ``capture.utterances``, the one the device tests and ``bench live``
@@ -338,7 +341,7 @@ def listen(audio_input, inputs: queue.Queue, stop: threading.Event, mode: str = 
     if mode == "ptt" and ptt is None:
         ptt = PushToTalk()
     try:
-        for segment in utterances(audio_input, stop=stop.is_set,
+        for segment in utterances(audio_input, endpointer, stop=stop.is_set,
                                   ptt=ptt if mode == "ptt" else None, muted=muted,
                                   on_listening=on_listening):
             inputs.put(Heard("audio", pcm16k=segment.pcm16k(), source="microphone",
@@ -431,8 +434,10 @@ class LiveSession:
 
     def __init__(self, settings: RunSettings = RunSettings(), *, audio_input=None,
                  speaker=None, stdin: TextIO | None = None, out: TextIO | None = None,
-                 hub=None, engine=None, open_source=None):
+                 hub=None, engine=None, open_source=None,
+                 stages: AgentSettings | None = None):
         self.settings = settings
+        self.stages = stages if stages is not None else AgentSettings()
         self.out = out if out is not None else sys.stdout
         self.stdin = stdin if stdin is not None else sys.stdin
         from kille_voice.web.hub import LiveHub
@@ -585,7 +590,9 @@ class LiveSession:
             grammar = Grammar.load().with_vocabulary(
                 objects=tuple(o.name for o in store.objects()),
                 relations=tuple(name for name, _ in store.relations()))
-            engine = self._stack.enter_context(open_engine(self.settings.engine, grammar=grammar))
+            engine = self._stack.enter_context(open_engine(
+                self.settings.engine, grammar=grammar,
+                **self.stages.engine_options(self.settings.engine)))
         except KilleError as exc:
             if self.settings.engine != "auto":
                 raise                       # asked for by name: that engine or exit 2
@@ -748,7 +755,8 @@ class LiveSession:
             audio = None
         self._audio = audio
         self.agent = self._stack.enter_context(
-            Agent(store, engine=engine, engine_kind=None, events=self.hub))
+            Agent(store, engine=engine, engine_kind=None, events=self.hub,
+                  stages=self.stages))
         self.camera = CameraWorker(camera_spec, self.agent, self.hub, self.notice, self.reply,
                                    fps=self.settings.camera_fps, retry_s=self.settings.retry_s,
                                    open_source=self._camera_opener(camera_spec)).start()
@@ -769,11 +777,12 @@ class LiveSession:
         if audio is not None:
             from kille_voice.audio.capture import PushToTalk
 
-            ptt = PushToTalk()
+            ptt = PushToTalk(self.stages.push_to_talk)
             self._thread(listen, audio, self.inputs, self.stop, mode, ptt,
                          lambda: time.monotonic() < self._mute_until, self.notice,
                          lambda active: self.hub.publish(
-                             Event(Stage.AUDIO, "listening", {"active": active}, time.time())))
+                             Event(Stage.AUDIO, "listening", {"active": active}, time.time())),
+                         self.stages.endpointer)
             if interactive and mode == "ptt":
                 keys = self._stack.enter_context(TerminalKeys(self.stdin, self.inputs, ptt, self.out))
                 self._thread(keys.run, self.stop)
@@ -929,8 +938,8 @@ class LiveSession:
             self.camera.stop()              # the demo shows its own rendered scenes
         with tempfile.TemporaryDirectory(prefix="kille-demo-") as scratch, \
                 KnowledgeStore(Path(scratch) / "demo.sqlite3") as store, \
-                Agent(store, engine_kind=None,
-                      events=self.hub) as agent:
+                Agent(store, engine_kind=None, events=self.hub,
+                      stages=self.stages) as agent:
             self.agent = agent
             self.status(camera="synthetic (demo)", database="scratch (demo)",
                         listening="demo script", engine="none")

@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterable, Mapping
 
+from kille_voice.asr.factory import find_vosk_model
 from kille_voice.asr.sphinx_engine import SphinxSettings
 from kille_voice.asr.vosk_engine import VoskSettings
 from kille_voice.audio.capture import EndpointerSettings, PushToTalkSettings
@@ -64,12 +65,43 @@ class AgentSettings:
     def stages(cls) -> tuple[str, ...]:
         return tuple(f.name for f in dataclasses.fields(cls))
 
+    def engine_options(self, kind: str) -> dict[str, Any]:
+        """The keyword the engine factory takes for ``kind`` ("auto" resolved as it would
+        be); nothing when that engine's settings are the defaults, so the factory's own
+        choice (an adapted model's thresholds, say) stands."""
+        if kind == "auto":
+            kind = "vosk" if find_vosk_model(None) is not None else "sphinx"
+        chosen = self.vosk if kind == "vosk" else self.sphinx
+        return {} if chosen == type(chosen)() else {"settings": chosen}
+
     def items(self) -> Iterable[tuple[str, str, Any]]:
-        """(stage, key, value) for every setting, in pipeline order."""
+        """(stage, key, value) for every setting, in pipeline order; a nested settings
+        object's fields are keys with a dot (``matcher`` ``describe.max_distance``)."""
         for stage in self.stages():
-            value = getattr(self, stage)
-            for f in dataclasses.fields(value):
-                yield stage, f.name, getattr(value, f.name)
+            for key, value in _flat(getattr(self, stage)):
+                yield stage, key, value
+
+
+def _flat(settings, prefix: str = "") -> Iterable[tuple[str, Any]]:
+    for f in dataclasses.fields(settings):
+        value = getattr(settings, f.name)
+        if dataclasses.is_dataclass(value):
+            yield from _flat(value, f"{prefix}{f.name}.")
+        else:
+            yield f"{prefix}{f.name}", value
+
+
+def _replaced(settings, given: Mapping[str, Any]):
+    """A copy of ``settings`` with ``given`` (dotted keys reach nested settings) applied."""
+    direct = {k: v for k, v in given.items() if "." not in k}
+    nested: dict[str, dict[str, Any]] = {}
+    for key, value in given.items():
+        if "." in key:
+            head, rest = key.split(".", 1)
+            nested.setdefault(head, {})[rest] = value
+    for head, inner in nested.items():
+        direct[head] = _replaced(getattr(settings, head), inner)
+    return dataclasses.replace(settings, **direct)
 
 
 def default_config_path() -> Path:
@@ -104,7 +136,7 @@ def load_settings(config: str | Path | None = None, overrides: Iterable[str] = (
     built = {}
     for stage, given in values.items():
         try:
-            built[stage] = dataclasses.replace(_default(stage), **given)
+            built[stage] = _replaced(_default(stage), given)
         except ValueError as exc:
             where = sorted({sources[f"{stage}.{k}"] for k in given})
             raise SettingsError(f"{' and '.join(where)}: [{stage}] {str(exc).rstrip('.')}.") \
@@ -150,8 +182,17 @@ def _read_toml(path: Path) -> Iterable[tuple[str, str, Any]]:
         _check_stage(stage, str(path))
         if not isinstance(table, dict):
             raise SettingsError(f"{path}: {stage} must be a table ([{stage}]) of settings.")
-        for key, value in table.items():
+        for key, value in _flat_table(table):
             yield stage, key, _typed(stage, key, value, str(path))
+
+
+def _flat_table(table: Mapping[str, Any], prefix: str = "") -> Iterable[tuple[str, Any]]:
+    """A TOML table's keys, a sub-table's (``[matcher.describe]``) with a dot."""
+    for key, value in table.items():
+        if isinstance(value, dict):
+            yield from _flat_table(value, f"{prefix}{key}.")
+        else:
+            yield f"{prefix}{key}", value
 
 
 def _split_override(text: str) -> tuple[str, str, str]:
@@ -175,12 +216,15 @@ def _default(stage: str):
 
 def _hint(stage: str, key: str, where: str):
     _check_stage(stage, where)
-    cls = type(_default(stage))
-    names = [f.name for f in dataclasses.fields(cls)]
+    names = [name for name, _ in _flat(_default(stage))]
     if key not in names:
         raise SettingsError(f"{where}: [{stage}] has no setting {key!r}; it has "
                             f"{', '.join(names)}.")
-    return typing.get_type_hints(cls)[key]
+    owner = _default(stage)
+    *path, last = key.split(".")
+    for part in path:
+        owner = getattr(owner, part)
+    return typing.get_type_hints(type(owner))[last]
 
 
 def _kinds(hint) -> tuple[set[type], bool]:

@@ -97,3 +97,28 @@ def test_config_show_prints_the_tree_with_sources(tmp_path):
     bad = run_cli("config", "show", "--set", "views.max_views=lots")
     assert bad.returncode == 2 and "takes a whole number" in bad.stderr
     assert "Traceback" not in bad.stderr
+
+
+def test_nested_settings_are_reached_with_a_dotted_key(tmp_path):
+    config = tmp_path / "config.toml"
+    config.write_text("[matcher.describe]\nmax_distance = 0.3\n")
+    settings, sources = load_settings(config, ["matcher.describe.max_distance=0.25"])
+    assert settings.matcher.describe.max_distance == 0.25
+    assert sources["matcher.describe.max_distance"] == "--set"
+    assert "describe.max_distance = 0.25    # --set" in show(settings, sources)
+
+
+def test_run_and_chat_build_their_stages_from_the_tree(tmp_path):
+    from kille_voice.agent import Agent
+    from kille_voice.knowledge.store import KnowledgeStore
+
+    settings, _ = load_settings(None, ["dialogue.initiative_every=7", "matcher.ratio=0.7",
+                                       "parser.floor=0.4"])
+    with KnowledgeStore(tmp_path / "k.sqlite3") as store:
+        agent = Agent(store, engine_kind=None, stages=settings)
+        assert agent.policy.settings.initiative_every == 7
+        assert agent._get_parser().settings.floor == 0.4
+        assert agent.policy._recognizer._factory().settings.ratio == 0.7
+    done = run_cli("chat", "--db", str(tmp_path / "c.sqlite3"), "--set", "dialogue.nosuch=1")
+    assert done.returncode == 2 and "no setting 'nosuch'" in done.stderr
+    assert not (tmp_path / "c.sqlite3").exists()

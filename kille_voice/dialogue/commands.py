@@ -6,6 +6,8 @@ import json
 import sys
 from typing import TextIO
 
+from kille_voice.config_commands import add_settings_arguments
+
 
 def register(groups) -> None:
     p = groups.root.add_parser(
@@ -25,6 +27,7 @@ def register(groups) -> None:
                    help="one JSON object a line per turn instead of U:/S: lines")
     p.add_argument("--engine", default="auto", choices=("auto", "vosk", "sphinx"),
                    help="speech engine for 'hear' lines (default: auto)")
+    add_settings_arguments(p)
     p.set_defaults(func=run_chat)
 
 
@@ -68,7 +71,11 @@ def run_chat(args) -> int:
         check_files(script)       # before the store is opened: a refused script changes nothing
     interactive_tty = script is None and sys.stdin.isatty()
     transcript = _Transcript(sys.stdout, args.json, echo_user=not interactive_tty)
-    with Agent.open(args.db, camera=args.camera, engine_kind=args.engine) as agent:
+    from kille_voice.settings import load_settings
+
+    stages, _ = load_settings(args.config, args.overrides)
+    with Agent.open(args.db, camera=args.camera, engine_kind=args.engine,
+                    stages=stages) as agent:
         agent.greet()
         transcript.catch_up(agent.history)
         lines = script if script is not None else _stdin_lines(interactive_tty)
