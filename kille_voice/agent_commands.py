@@ -82,7 +82,7 @@ def register(groups) -> None:
 def _run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from kille_voice.live import LiveSession, RunSettings
+    from kille_voice.live.session import LiveSession, RunSettings
 
     from kille_voice.errors import KilleError
 

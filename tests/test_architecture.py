@@ -68,8 +68,6 @@ PENDING_RESTRUCTURE: dict[str, str] = {
         "not moved yet; outside the files of the helper that wrote this test; 10 then",
     "kille_voice/knowledge/commands.py":
         "not moved yet; outside the files of the helper that wrote this test; 8 then",
-    "kille_voice/live.py":
-        "H10 is splitting live.py into live/ and reworking audio/ (issue 17.1); 26 then",
     "kille_voice/perception/commands.py":
         "not moved yet; outside the files of the helper that wrote this test; 27 then",
     "kille_voice/sources/__init__.py":

@@ -83,7 +83,7 @@ def test_a_taught_name_is_stored_normalised(tmp_path, capsys):
 def test_the_live_terminal_escapes_what_the_page_typed():
     """The agent echoed ESC[31m typed on the live page to its terminal raw (issue 16)."""
     import io
-    from kille_voice.live import LiveSession
+    from kille_voice.live.session import LiveSession
     out = io.StringIO()
     LiveSession(out=out, stdin=io.StringIO()).say_line("U: \x1b[31mred\u202e")
     assert out.getvalue() == "U: \\x1b[31mred\\u202e\n"

@@ -21,7 +21,9 @@ from kille_voice.audio.capture import WavPlayback
 from kille_voice.errors import FrameError, KilleError
 from kille_voice.frames import write_frame
 from kille_voice.knowledge.store import KnowledgeStore
-from kille_voice.live import CameraWorker, LiveSession, RunSettings, _take_run_lock
+from kille_voice.knowledge.lock import take_run_lock
+from kille_voice.live.camera import CameraWorker
+from kille_voice.live.session import LiveSession, RunSettings
 from kille_voice.sources.synthetic import SceneObject, render_scene
 from kille_voice.tts.wav_sink import WavFileSink, render_speech
 
@@ -263,9 +265,9 @@ def test_second_instance_on_one_database_is_told_and_shares_safely(tmp_path):
 
     db = tmp_path / "shared.sqlite3"
     with ExitStack() as first:
-        assert _take_run_lock(db, first)
+        assert take_run_lock(db, first)
         with ExitStack() as second:
-            assert not _take_run_lock(db, second)
+            assert not take_run_lock(db, second)
         out = LockedText()
         session = LiveSession(RunSettings(camera="synthetic", db=db, web=False, demo="never",
                                           speech=False),
@@ -274,7 +276,7 @@ def test_second_instance_on_one_database_is_told_and_shares_safely(tmp_path):
         assert session.run() == 0
         assert "Another kille-voice is already running" in out.text()
     with ExitStack() as again:
-        assert _take_run_lock(db, again)       # released when the first one ended
+        assert take_run_lock(db, again)       # released when the first one ended
 
 
 def test_run_settings_and_bad_camera_spec_are_one_sentence(tmp_path):

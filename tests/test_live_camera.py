@@ -12,7 +12,8 @@ import pytest
 
 from kille_voice.errors import KilleError
 from kille_voice.knowledge.store import KnowledgeStore
-from kille_voice.live import SETTLE_FRAMES, CameraWorker, LiveSession, RunSettings
+from kille_voice.live.camera import SETTLE_FRAMES, CameraWorker
+from kille_voice.live.session import LiveSession, RunSettings
 from kille_voice.perception.pipeline import Perceiver
 from kille_voice.sources.synthetic import (CATALOG, FAR_Z_MM, NEAR_Z_MM, SceneControl,
                                            SceneObject, SyntheticSource)

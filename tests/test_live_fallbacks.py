@@ -15,7 +15,7 @@ import time
 import pytest
 
 from kille_voice.errors import AudioError, KilleError
-from kille_voice.live import LiveSession, RunSettings
+from kille_voice.live.session import LiveSession, RunSettings
 
 
 def run_cli(*args, tmp_path, stdin="", env=None, timeout=120):
@@ -56,13 +56,13 @@ def test_an_explicit_port_that_is_taken_stops_with_one_sentence(tmp_path):
 
 
 def test_port_auto_moves_to_a_free_port_and_says_so(tmp_path, monkeypatch):
-    import kille_voice.live as live
+    import kille_voice.live.session as live_session
 
     with socket.socket() as taken:
         taken.bind(("127.0.0.1", 0))
         taken.listen()
         port = taken.getsockname()[1]
-        monkeypatch.setattr(live, "DEFAULT_PORT", port)
+        monkeypatch.setattr(live_session, "DEFAULT_PORT", port)
         out = io.StringIO()
         session = LiveSession(RunSettings(camera="synthetic", db=tmp_path / "k.sqlite3",
                                           demo="never", speech=False),

@@ -9,7 +9,8 @@ import threading
 import numpy as np
 
 from kille_voice.errors import AudioError
-from kille_voice.live import LiveSession, RunSettings, listen
+from kille_voice.live.inputs import listen
+from kille_voice.live.session import LiveSession, RunSettings
 from kille_voice.tts.speaker import _SpeakerBase
 
 

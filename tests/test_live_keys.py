@@ -11,7 +11,7 @@ import threading
 import time
 
 from kille_voice.audio.capture import PushToTalk
-from kille_voice.live import TerminalKeys
+from kille_voice.live.inputs import TerminalKeys
 
 
 def test_space_on_an_empty_line_is_push_to_talk_and_other_keys_type():

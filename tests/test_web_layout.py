@@ -212,7 +212,7 @@ def test_page_buttons_drive_the_rendered_camera_of_a_running_agent(tmp_path):
     from selenium.webdriver.common.by import By
     from selenium.webdriver.support.ui import Select, WebDriverWait
 
-    from kille_voice.live import LiveSession, RunSettings
+    from kille_voice.live.session import LiveSession, RunSettings
 
     read_end, write_end = os.pipe()
     stdin, typed = os.fdopen(read_end, "r"), os.fdopen(write_end, "w")

@@ -41,34 +41,42 @@ tests/test_live_camera.py). A Kinect or webcam still streams, since its scene ca
 
 from __future__ import annotations
 
-import os
 import queue
 import sys
-import tempfile
 import threading
 import time
 from contextlib import ExitStack
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, TextIO
+from typing import Any, TextIO
 
-from kille_voice.audio.capture import EndpointerSettings
+from kille_voice.agent import Agent, UserTurn
+from kille_voice.asr.factory import find_vosk_model, open_engine
+from kille_voice.audio.capture import NO_MICROPHONE, Microphone, PushToTalk
+from kille_voice.config import default_db_path
 from kille_voice.errors import AudioError, KilleError, ModelError
 from kille_voice.events import stage_events
-from kille_voice.messages import DialogueAct, Event, Stage, SystemTurn, Utterance
+from kille_voice.knowledge.lock import take_run_lock
+from kille_voice.knowledge.store import KnowledgeStore
+from kille_voice.language.grammar import Grammar
+from kille_voice.language.names import terminal_text
+from kille_voice.live.camera import CameraWorker
+from kille_voice.live.demo import play_demo
+from kille_voice.live.inputs import Heard, TerminalKeys, listen, read_lines
+from kille_voice.messages import Event, Stage, SystemTurn, Utterance
 from kille_voice.settings import AgentSettings
+from kille_voice.sources.choose import choose_camera
+from kille_voice.sources.synthetic import CATALOG, SceneControl, SceneObject, SyntheticSource
+from kille_voice.tts import open_speaker
+from kille_voice.web.hub import LiveHub
+from kille_voice.web.server import LiveViewServer
 
-CAMERA_FALLBACKS = ("kinect", "webcam", "synthetic")
 LISTEN_MODES = ("auto", "vad", "ptt")
 DEMO_MODES = ("auto", "always", "never")
 QUIT_WORDS = {"quit", "exit", "/quit"}
 SPEAK_MODES = ("auto", "speakers", "print", "wav:DIR")
 DEFAULT_PORT = 8765
 CAMERA_PREFIX = ":"
-# Frames an unchanged rendered scene is still processed for: the dialogue recognises one
-# object over its last DialogueSettings.recognition_frames (3) frames, so the page's label
-# and the spoken answer both rest on a full window before the camera thread sleeps.
-SETTLE_FRAMES = 3
 
 
 @dataclass(frozen=True)
@@ -108,321 +116,6 @@ class RunSettings:
         return "print" if not self.speech else self.speak
 
 
-@dataclass(frozen=True)
-class Heard:
-    """One item on the dialogue thread's input queue."""
-
-    kind: str                        # "text", "audio", "eof"
-    text: str = ""
-    pcm16k: Any = None
-    source: str = "typed"            # "typed", "web", "microphone", "demo"
-    end_of_speech: float = 0.0       # time.monotonic() when the tutor stopped talking
-
-
-# ------------------------------------------------------------------------- the camera
-
-class CameraWorker:
-    """Reads, perceives, recognises and publishes frames on its own thread.
-
-    A source that raises, or (for live devices) delivers nothing for ``lost_after_s``, is
-    lost: the tutor is told once, the view is emptied, and the source is reopened every
-    ``retry_s`` until it answers again. A recording that ends keeps its last view.
-    """
-
-    def __init__(self, spec: str, agent, hub, notice: Callable[[str], None],
-                 on_turns: Callable[[list[SystemTurn]], None], fps: float = 3.0,
-                 retry_s: float = 2.0, lost_after_s: float = 3.0, open_source=None):
-        from kille_voice.perception.pipeline import Perceiver
-
-        self.spec = spec
-        self.agent = agent
-        self.hub = hub
-        self.notice = notice
-        self.on_turns = on_turns
-        self.period = 1.0 / fps
-        self.retry_s = retry_s
-        self.lost_after_s = lost_after_s
-        self.live_device = spec.split(":")[0] in ("kinect", "webcam")
-        self.perceiver = Perceiver()
-        self._open_source = open_source
-        self._stop = threading.Event()
-        # Set while the dialogue handles a turn: on 2 cores, SIFT on the next frame would
-        # take CPU from the recogniser exactly when the tutor is waiting for the answer.
-        self.turn_in_progress = threading.Event()
-        self._thread: threading.Thread | None = None
-        self.frames = 0
-        self.lost = False
-        self.ended = False
-        self.error: str | None = None
-        self.sleeping = False            # True while waiting for a rendered scene to change
-        self._scene = None
-        self._settled = threading.Condition()
-        self.settled_version: int | None = None   # scene version whose window is full
-
-    def start(self) -> "CameraWorker":
-        self._thread = threading.Thread(target=self._run, name="kille-camera", daemon=True)
-        self._thread.start()
-        return self
-
-    def stop(self) -> None:
-        self._stop.set()
-        if self._scene is not None:
-            self._scene.wake()
-        if self._thread is not None:
-            self._thread.join(timeout=10)
-
-    def wait_settled(self, version: int, timeout: float = 15.0) -> bool:
-        """Block until the rendered scene's ``version`` has filled the recognition window
-        (a camera command's change is seen before the next sentence is answered)."""
-        with self._settled:
-            return self._settled.wait_for(
-                lambda: self.settled_version is not None and self.settled_version >= version
-                or self._stop.is_set() or self.lost or self.ended, timeout)
-
-    def _open(self):
-        if self._open_source is not None:
-            return self._open_source(self.spec)
-        from kille_voice.sources import open_source
-
-        return open_source(self.spec)
-
-    def _run(self) -> None:
-        while not self._stop.is_set():
-            try:
-                with self._open() as source:
-                    if self.lost:
-                        self.lost = False
-                        self.notice(f"The camera ({source.name}) is back.")
-                    self._frames_from(source)
-            except KilleError as exc:
-                self._lose(str(exc))
-            except Exception as exc:        # a driver's own exception: still just "lost"
-                self._lose(f"{type(exc).__name__}: {exc}")
-            if self.ended or self._stop.is_set():
-                return
-            self._stop.wait(self.retry_s)
-
-    def _frames_from(self, source) -> None:
-        quiet_since = time.monotonic()
-        # A rendered scene says when it changes; a device or recording may change any time.
-        scene = self._scene = getattr(source, "scene", None)
-        version, unchanged = None, 0
-        while not self._stop.is_set():
-            if scene is not None:
-                if scene.version == version:
-                    unchanged += 1
-                else:
-                    version, unchanged = scene.version, 0
-                if unchanged >= SETTLE_FRAMES:
-                    with self._settled:
-                        self.settled_version = version
-                        self._settled.notify_all()
-                    self.sleeping = True
-                    scene.wait_for_change(version, timeout=5.0)   # woken by a change or stop
-                    self.sleeping = False
-                    continue
-            started = time.monotonic()
-            frame = source.read()
-            if frame is None:
-                if not self.live_device:
-                    self.ended = True
-                    self.notice("The recording has ended; I keep its last picture in view.")
-                    return
-                if time.monotonic() - quiet_since > self.lost_after_s:
-                    raise KilleError(f"{source.name} has sent no frame for "
-                                     f"{self.lost_after_s:.0f} seconds")
-                self._stop.wait(0.05)
-                continue
-            quiet_since = time.monotonic()
-            while self.turn_in_progress.is_set() and not self._stop.is_set():
-                self._stop.wait(0.02)
-            self.process(frame)
-            self._stop.wait(max(0.0, self.period - (time.monotonic() - started)))
-
-    def process(self, frame) -> None:
-        """Perceive one frame, give it to the agent, and label it for the page.
-
-        The label is the recognition the agent's "what is this" would give for this very
-        view (``smoothed_recognitions``), so the page and the spoken answer agree. Tried and
-        dropped: labelling each frame on its own, which flickered between names while the
-        spoken answer (averaged over the last frames) said "I don't know".
-        """
-        view = self.perceiver.perceive(frame)
-        turns = self.agent.set_view(view)
-        publish_view(self.hub, view, smoothed_recognitions(self.agent, view))
-        self.frames += 1
-        if turns:
-            self.on_turns(turns)
-
-    def _lose(self, reason: str) -> None:
-        self.error = reason
-        if self._stop.is_set():
-            return                  # shutting down: not a lost camera
-        if not self.lost:
-            self.lost = True
-            self.agent.show_nothing()
-            self.notice(f"I lost the camera ({reason.rstrip('.')}); I keep listening and "
-                        "try to reconnect.")
-
-
-def smoothed_recognitions(agent, view) -> list:
-    """What the agent would answer "what is this" with, per region of ``view``.
-
-    One object in view, part of the agent's current presentation: the mean over the last
-    ``recognition_frames`` frames, exactly as ``DialoguePolicy._see_presented`` does; two or
-    more: each region from this frame, as ``_recognize_scene`` does. The agent's own
-    ``recognize_presented`` is used when it has one (the dialogue owner's API).
-    """
-    own = getattr(agent, "recognize_presented", None)
-    if own is not None:
-        return own(view)
-    from kille_voice.dialogue.scene import central_features, min_keypoints
-
-    if view is not None and len(view.regions) == 1:
-        views = list(agent.presentation.views)
-        if views and views[-1] is view:
-            frames = central_features(views[-agent.policy.settings.recognition_frames:],
-                                      min_keypoints())
-            if len(frames) >= 2:
-                with agent._lock:         # the recogniser refits from the store: one thread
-                    return [agent.policy._recognizer.predict_frames(frames)]
-    return [s.recognition for s in agent.recognize(view)]
-
-
-def publish_view(hub, view, recognitions) -> None:
-    """The annotated frame and the recognition of each region, onto the live stream."""
-    from kille_voice.web.annotate import annotate, to_jpeg
-
-    image = annotate(view.frame, view.regions, view.features, recognitions)
-    hub.set_frame(to_jpeg(image), {"regions": len(view.regions)})
-    regions = []
-    for region, features, recognition in zip(view.regions, view.features, recognitions):
-        entry = {"bbox": [int(v) for v in region.bbox], "keypoints": len(features),
-                 "centroid_mm": [round(float(v), 1) for v in region.centroid_mm]}
-        if recognition is not None:
-            entry.update(recognition.to_dict())
-        else:
-            entry.update({"ranked": [], "verdict": "unknown"})
-        regions.append(entry)
-    hub.publish(Event(Stage.PERCEPTION, "recognition", {"regions": regions}, time.time()))
-
-
-# ------------------------------------------------------------------------- input threads
-
-def read_lines(stream: TextIO, inputs: queue.Queue, stop: threading.Event) -> None:
-    """Typed lines onto the queue; an "eof" item when the stream ends."""
-    while not stop.is_set():
-        try:
-            line = stream.readline()
-        except (OSError, ValueError, AttributeError):   # closed, or no stdin at all (None)
-            line = ""
-        if not line:
-            inputs.put(Heard("eof"))
-            return
-        text = line.strip()
-        if text:
-            inputs.put(Heard("text", text=text, source="typed"))
-
-
-def listen(audio_input, inputs: queue.Queue, stop: threading.Event, mode: str = "vad",
-           ptt=None, muted: Callable[[], bool] = lambda: False,
-           notice: Callable[[str], None] = lambda text: None,
-           on_listening: Callable[[bool], None] = lambda active: None,
-           endpointer: EndpointerSettings = EndpointerSettings()) -> None:
-    """Microphone blocks -> utterances (voice activity, or push-to-talk) onto the queue.
-
-    The loop itself is ``capture.utterances``, the one the device tests and ``bench live``
-    run too; this only queues what it yields. A device that fails mid-session ends
-    listening with a notice; typing goes on. ``on_listening`` hears when an utterance
-    starts and ends (the page shows it).
-    """
-    from kille_voice.audio.capture import PushToTalk, utterances
-
-    if mode == "ptt" and ptt is None:
-        ptt = PushToTalk()
-    try:
-        for segment in utterances(audio_input, endpointer, stop=stop.is_set,
-                                  ptt=ptt if mode == "ptt" else None, muted=muted,
-                                  on_listening=on_listening):
-            inputs.put(Heard("audio", pcm16k=segment.pcm16k(), source="microphone",
-                             end_of_speech=time.monotonic()))
-    except Exception as exc:          # PortAudio's own errors, an unplugged headset
-        notice(f"The microphone stopped working ({str(exc).rstrip('.') or type(exc).__name__}); "
-               "type your sentences instead.")
-
-
-class TerminalKeys:
-    """A terminal in cbreak mode: space on an empty line is push-to-talk, the rest is typing.
-
-    Terminals report presses (and auto-repeat), not releases; ``PushToTalk`` makes "hold"
-    and "tap to toggle" out of them. Restores the terminal on exit.
-    """
-
-    def __init__(self, stream: TextIO, inputs: queue.Queue, ptt, echo: TextIO):
-        self.stream = stream
-        self.inputs = inputs
-        self.ptt = ptt
-        self.echo = echo
-        self.buffer = ""
-        self._saved = None
-
-    def __enter__(self) -> "TerminalKeys":
-        import termios
-        import tty
-
-        fd = self.stream.fileno()
-        self._saved = termios.tcgetattr(fd)
-        tty.setcbreak(fd)
-        return self
-
-    def __exit__(self, *exc) -> None:
-        import termios
-
-        if self._saved is not None:
-            termios.tcsetattr(self.stream.fileno(), termios.TCSADRAIN, self._saved)
-
-    def key(self, char: str, t: float) -> None:
-        """One key press (the unit tests feed these directly)."""
-        if char == " " and not self.buffer:
-            was = self.ptt.talking
-            self.ptt.press(t)
-            if self.ptt.talking != was:
-                self.echo.write("[listening…]\n" if self.ptt.talking else "[done]\n")
-                self.echo.flush()
-        elif char in ("\r", "\n"):
-            text, self.buffer = self.buffer.strip(), ""
-            self.echo.write("\n")
-            if text:
-                self.inputs.put(Heard("text", text=text, source="typed"))
-        elif char in ("\x7f", "\b"):
-            if self.buffer:
-                self.buffer = self.buffer[:-1]
-                self.echo.write("\b \b")
-        elif char == "\x04":                       # Ctrl-D on an empty line: end
-            if not self.buffer:
-                self.inputs.put(Heard("eof"))
-        elif char.isprintable():
-            self.buffer += char
-            self.echo.write(char)
-        self.echo.flush()
-
-    def run(self, stop: threading.Event) -> None:
-        import select
-
-        fd = self.stream.fileno()
-        while not stop.is_set():
-            ready, _, _ = select.select([fd], [], [], 0.1)
-            if not ready:
-                continue
-            data = os.read(fd, 64).decode("utf-8", "replace")
-            if not data:
-                self.inputs.put(Heard("eof"))
-                return
-            for char in data:
-                self.key(char, time.monotonic())
-
-
-# ------------------------------------------------------------------------- the session
 
 class LiveSession:
     """One run of the live agent; ``run()`` returns the exit status.
@@ -440,7 +133,6 @@ class LiveSession:
         self.stages = stages if stages is not None else AgentSettings()
         self.out = out if out is not None else sys.stdout
         self.stdin = stdin if stdin is not None else sys.stdin
-        from kille_voice.web.hub import LiveHub
 
         self.hub = hub if hub is not None else LiveHub()
         self.inputs: queue.Queue[Heard] = queue.Queue()
@@ -473,7 +165,6 @@ class LiveSession:
     def say_line(self, text: str) -> None:
         # Text typed on the live page reaches this terminal too: escaped, so "\x1b[31m"
         # prints as letters and colours nothing (issue 16).
-        from kille_voice.language.names import terminal_text
         with self._print_lock:
             print(terminal_text(text), file=self.out, flush=True)
 
@@ -531,14 +222,12 @@ class LiveSession:
     # -- setting up -----------------------------------------------------------------------
 
     def _open_store(self, path: Path):
-        from kille_voice.knowledge.store import KnowledgeStore
-
         if not path.exists():
             # Registered before the store opens, so it runs after the store has closed.
             self._stack.callback(_remove_if_empty, path, self._store_counts)
         store = self._stack.enter_context(KnowledgeStore(path))
         self._stack.callback(self._count_store, store)
-        if not _take_run_lock(path, self._stack):
+        if not take_run_lock(path, self._stack):
             self.notice(f"Another kille-voice is already running on {path}; we share it "
                         "safely, and what either learns the other knows at its next turn.")
         return store
@@ -563,7 +252,6 @@ class LiveSession:
         spec = self.settings.speaker_spec
         if spec == "print":
             return None                    # every reply is printed anyway
-        from kille_voice.tts import open_speaker
 
         try:
             if spec.startswith("wav:"):
@@ -583,8 +271,6 @@ class LiveSession:
         """The recogniser, opened now so the tutor hears which engine and grammar it uses."""
         if self.engine is not None:
             return self.engine
-        from kille_voice.asr.factory import open_engine
-        from kille_voice.language.grammar import Grammar
 
         try:
             grammar = Grammar.load().with_vocabulary(
@@ -609,9 +295,6 @@ class LiveSession:
     def _open_audio(self):
         if self.audio_input is not None:
             return self.audio_input
-        from kille_voice.audio.capture import Microphone
-
-        from kille_voice.audio.capture import NO_MICROPHONE
 
         try:
             return self._stack.enter_context(Microphone())
@@ -625,7 +308,6 @@ class LiveSession:
         """An engine asked for by name must be installed, microphone or not (exit 2)."""
         if self.engine is not None or self.settings.engine != "vosk":
             return
-        from kille_voice.asr.factory import find_vosk_model
 
         if find_vosk_model(None) is None:
             raise ModelError("--engine vosk was asked for, but no English Vosk model is "
@@ -633,57 +315,12 @@ class LiveSession:
                              "--engine auto uses PocketSphinx instead).")
 
     def _choose_camera(self) -> str:
-        """The camera to use.
-
-        Asked for by name (kinect, webcam, a recording): that one, or one sentence (exit
-        status 2). ``auto`` (or nothing): kinect -> webcam -> the rendered scene, and when
-        it is not the Kinect the tutor hears why and how to drive the rendered one.
-        """
-        from kille_voice.sources import open_source
-
-        opener = self.open_source or open_source
-        asked = self.settings.camera
-        if asked and asked.strip().lower() != "auto":
-            kind = asked.split(":")[0].lower()
-            if kind not in ("kinect", "webcam"):
-                with opener(asked):        # FrameError/KilleError: one sentence, exit 2
-                    pass
-                return asked
-            try:
-                with opener(asked) as source:
-                    if source.read() is None:
-                        raise KilleError(f"the {kind} opened but sent no picture")
-            except KilleError as exc:
-                reason = str(exc).rstrip(".")
-                raise KilleError(f"{reason[:1].upper()}{reason[1:]}, so --camera {asked} "
-                                 "cannot be used (--camera auto falls back to the next "
-                                 "camera, and in the end to a rendered scene).") from None
-            return asked
-        reasons = []
-        for spec in CAMERA_FALLBACKS:
-            if spec == "synthetic":
-                break
-            try:
-                with opener(spec) as source:
-                    if source.read() is not None:
-                        if reasons:
-                            why = "; ".join(reasons)
-                            self.notice(f"{why[:1].upper()}{why[1:]}. So the camera is the "
-                                        f"{spec} ({source.name}).")
-                        return spec
-                    reasons.append(f"the {spec} sent no picture")
-            except KilleError as exc:
-                reasons.append(str(exc).rstrip("."))
-        why = "; ".join(reasons)
-        self.notice(f"{why[:1].upper()}{why[1:]}. So the camera shows a rendered scene, "
-                    "which you can change: type :help.")
-        return "synthetic"
+        """The camera to use (``sources.choose.choose_camera``); the tutor hears why."""
+        return choose_camera(self.settings.camera, self.notice, self.open_source)
 
     def _camera_opener(self, spec: str):
         """Sources for the camera thread; the rendered one always shares ``self.scene``."""
         if spec.split(":")[0].lower() == "synthetic" and self.open_source is None:
-            from kille_voice.sources.synthetic import SceneControl, SceneObject, SyntheticSource
-
             if self.scene is None:
                 self.scene = SceneControl([SceneObject("book")])
             return lambda _spec: SyntheticSource(scene=self.scene)
@@ -693,7 +330,6 @@ class LiveSession:
         """The live view: on the port asked for or exit 2; ``auto`` moves on, and says so."""
         if not self.settings.web:
             return
-        from kille_voice.web.server import LiveViewServer
 
         asked = self.settings.port
         try:
@@ -734,9 +370,6 @@ class LiveSession:
             self.hub.close()
 
     def _run(self) -> int:
-        from kille_voice.agent import Agent
-        from kille_voice.config import default_db_path
-
         if self.settings.demo == "always":
             self._start_web()
             return self.run_demo()
@@ -775,8 +408,6 @@ class LiveSession:
                     engine=getattr(engine, "name", self.settings.engine) if audio is not None
                     else "none")
         if audio is not None:
-            from kille_voice.audio.capture import PushToTalk
-
             ptt = PushToTalk(self.stages.push_to_talk)
             self._thread(listen, audio, self.inputs, self.stop, mode, ptt,
                          lambda: time.monotonic() < self._mute_until, self.notice,
@@ -868,8 +499,6 @@ class LiveSession:
 
     def publish_scene(self) -> None:
         """What the page's camera buttons offer: the catalogue and the objects in view."""
-        from kille_voice.sources.synthetic import CATALOG
-
         payload = {"drivable": self.scene is not None,
                    "catalogue": list(CATALOG) if self.scene is not None else [],
                    "objects": [o.to_dict() for o in self.scene.objects] if self.scene else []}
@@ -930,69 +559,10 @@ class LiveSession:
 
     def run_demo(self) -> int:
         """The scripted demo on rendered scenes, in a scratch database; returns 0."""
-        from kille_voice.agent import Agent
-        from kille_voice.knowledge.store import KnowledgeStore
-
-        greeted = self.agent is not None
-        if self.camera is not None:
-            self.camera.stop()              # the demo shows its own rendered scenes
-        with tempfile.TemporaryDirectory(prefix="kille-demo-") as scratch, \
-                KnowledgeStore(Path(scratch) / "demo.sqlite3") as store, \
-                Agent(store, engine_kind=None, events=self.hub,
-                      stages=self.stages) as agent:
-            self.agent = agent
-            self.status(camera="synthetic (demo)", database="scratch (demo)",
-                        listening="demo script", engine="none")
-            from kille_voice.perception.pipeline import Perceiver
-
-            perceiver = Perceiver()
-            self.publish_knowledge(force=True)
-            if not greeted:
-                self.reply(agent.greet())
-            for step, (scene, text) in enumerate(DEMO_SCRIPT):
-                if self.stop.is_set():
-                    break
-                if scene is not None:
-                    view = perceiver.perceive(_render(scene, seed=step))
-                    turns = agent.set_view(view)
-                    publish_view(self.hub, view, smoothed_recognitions(agent, view))
-                    if turns:
-                        self.reply(turns)
-                self.handle(Heard("text", text=text, source="demo"))
-                if agent.finished:
-                    break
-            else:
-                # Not the agent's "bye" ("I will remember what you taught me"): the demo's
-                # database is a scratch one, deleted now.
-                self.reply([SystemTurn(DialogueAct.GOODBYE, DEMO_GOODBYE)])
-        return 0
-
-
-# The demo: learn two objects, recognise one, teach a relation, ask, list, leave.
-DEMO_SCRIPT: tuple[tuple[tuple | None, str], ...] = (
-    ((("book", (0.0, 0.0, 850.0), 0.0),), "this is a book"),
-    ((("cup", (0.0, 30.0, 820.0), 0.0),), "this is a cup"),
-    ((("book", (40.0, 0.0, 870.0), 12.0),), "what is this"),
-    ((("cup", (-170.0, 30.0, 840.0), 0.0), ("book", (150.0, 0.0, 860.0), 0.0)),
-     "the cup is to the left of the book"),
-    ((("cup", (-150.0, 30.0, 800.0), 10.0), ("book", (170.0, 0.0, 880.0), -8.0)),
-     "where are these"),
-    (None, "what do you know"),
-)
-DEMO_GOODBYE = ("That was the demo. It used a scratch database, now deleted, so I keep nothing "
-                "of it: run kille-voice run in a terminal to teach me for real. Goodbye!")
-
-
-def _render(scene, seed: int = 0) -> Any:
-    from kille_voice.sources.synthetic import SceneObject, render_scene
-
-    objects = [SceneObject(name, position_mm=pos, yaw_deg=yaw) for name, pos, yaw in scene]
-    return render_scene(objects, seed=seed)
+        return play_demo(self)
 
 
 def _last_utterance(agent) -> Utterance | None:
-    from kille_voice.agent import UserTurn
-
     for turn in reversed(agent.history):
         if isinstance(turn, UserTurn):
             return turn.utterance
@@ -1005,47 +575,6 @@ def _is_tty(stream) -> bool:
     except (AttributeError, ValueError):
         return False
 
-
-def _take_run_lock(db: Path, stack: ExitStack) -> bool:
-    """An advisory lock beside the database: False when another ``run`` holds it.
-
-    The lock file is removed again by whoever holds the lock when it leaves, so a clean exit
-    leaves nothing beside the database. A second run that opened the file just before it
-    was removed would lock a deleted file; so after locking, the path must still name the
-    file that was locked, or the lock is taken again on the new one.
-    """
-    try:
-        import fcntl
-    except ImportError:               # not POSIX: nothing to detect with, sharing is still safe
-        return True
-    path = db.with_name(db.name + ".run.lock")
-    for _ in range(5):
-        try:
-            handle = open(path, "a+")
-        except OSError:
-            return True
-        try:
-            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            stack.callback(handle.close)
-            return False
-        try:
-            same = os.stat(path).st_ino == os.fstat(handle.fileno()).st_ino
-        except FileNotFoundError:
-            same = False
-        if same:
-            stack.callback(_release_run_lock, path, handle)
-            return True
-        handle.close()                # removed under us by a run that was leaving: again
-    return True
-
-
-def _release_run_lock(path: Path, handle) -> None:
-    try:
-        path.unlink()                 # while still holding the lock (see _take_run_lock)
-    except OSError:
-        pass
-    handle.close()
 
 
 def _remove_if_empty(path: Path, counts: dict) -> None:

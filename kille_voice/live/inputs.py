@@ -1,0 +1,141 @@
+"""The input threads: typed lines, terminal keys (push-to-talk) and the microphone.
+
+Each puts ``Heard`` items on the dialogue thread's queue. ``listen`` is only a queue feeder
+over ``audio.capture.utterances``, the loop the device tests and ``bench live`` run too, so
+the code that listens in a session is the code that is tested.
+"""
+
+from __future__ import annotations
+
+import os
+import queue
+import threading
+import time
+from dataclasses import dataclass
+from typing import Any, Callable, TextIO
+
+from kille_voice.audio.capture import EndpointerSettings, PushToTalk, utterances
+
+
+@dataclass(frozen=True)
+class Heard:
+    """One item on the dialogue thread's input queue."""
+
+    kind: str                        # "text", "audio", "eof"
+    text: str = ""
+    pcm16k: Any = None
+    source: str = "typed"            # "typed", "web", "microphone", "demo"
+    end_of_speech: float = 0.0       # time.monotonic() when the tutor stopped talking
+
+
+
+def read_lines(stream: TextIO, inputs: queue.Queue, stop: threading.Event) -> None:
+    """Typed lines onto the queue; an "eof" item when the stream ends."""
+    while not stop.is_set():
+        try:
+            line = stream.readline()
+        except (OSError, ValueError, AttributeError):   # closed, or no stdin at all (None)
+            line = ""
+        if not line:
+            inputs.put(Heard("eof"))
+            return
+        text = line.strip()
+        if text:
+            inputs.put(Heard("text", text=text, source="typed"))
+
+
+def listen(audio_input, inputs: queue.Queue, stop: threading.Event, mode: str = "vad",
+           ptt=None, muted: Callable[[], bool] = lambda: False,
+           notice: Callable[[str], None] = lambda text: None,
+           on_listening: Callable[[bool], None] = lambda active: None,
+           endpointer: EndpointerSettings = EndpointerSettings()) -> None:
+    """Microphone blocks -> utterances (voice activity, or push-to-talk) onto the queue.
+
+    The loop itself is ``capture.utterances``, the one the device tests and ``bench live``
+    run too; this only queues what it yields. A device that fails mid-session ends
+    listening with a notice; typing goes on. ``on_listening`` hears when an utterance
+    starts and ends (the page shows it).
+    """
+    if mode == "ptt" and ptt is None:
+        ptt = PushToTalk()
+    try:
+        for segment in utterances(audio_input, endpointer, stop=stop.is_set,
+                                  ptt=ptt if mode == "ptt" else None, muted=muted,
+                                  on_listening=on_listening):
+            inputs.put(Heard("audio", pcm16k=segment.pcm16k(), source="microphone",
+                             end_of_speech=time.monotonic()))
+    except Exception as exc:          # PortAudio's own errors, an unplugged headset
+        notice(f"The microphone stopped working ({str(exc).rstrip('.') or type(exc).__name__}); "
+               "type your sentences instead.")
+
+
+class TerminalKeys:
+    """A terminal in cbreak mode: space on an empty line is push-to-talk, the rest is typing.
+
+    Terminals report presses (and auto-repeat), not releases; ``PushToTalk`` makes "hold"
+    and "tap to toggle" out of them. Restores the terminal on exit.
+    """
+
+    def __init__(self, stream: TextIO, inputs: queue.Queue, ptt, echo: TextIO):
+        self.stream = stream
+        self.inputs = inputs
+        self.ptt = ptt
+        self.echo = echo
+        self.buffer = ""
+        self._saved = None
+
+    def __enter__(self) -> "TerminalKeys":
+        import termios
+        import tty
+
+        fd = self.stream.fileno()
+        self._saved = termios.tcgetattr(fd)
+        tty.setcbreak(fd)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        import termios
+
+        if self._saved is not None:
+            termios.tcsetattr(self.stream.fileno(), termios.TCSADRAIN, self._saved)
+
+    def key(self, char: str, t: float) -> None:
+        """One key press (the unit tests feed these directly)."""
+        if char == " " and not self.buffer:
+            was = self.ptt.talking
+            self.ptt.press(t)
+            if self.ptt.talking != was:
+                self.echo.write("[listening…]\n" if self.ptt.talking else "[done]\n")
+                self.echo.flush()
+        elif char in ("\r", "\n"):
+            text, self.buffer = self.buffer.strip(), ""
+            self.echo.write("\n")
+            if text:
+                self.inputs.put(Heard("text", text=text, source="typed"))
+        elif char in ("\x7f", "\b"):
+            if self.buffer:
+                self.buffer = self.buffer[:-1]
+                self.echo.write("\b \b")
+        elif char == "\x04":                       # Ctrl-D on an empty line: end
+            if not self.buffer:
+                self.inputs.put(Heard("eof"))
+        elif char.isprintable():
+            self.buffer += char
+            self.echo.write(char)
+        self.echo.flush()
+
+    def run(self, stop: threading.Event) -> None:
+        import select
+
+        fd = self.stream.fileno()
+        while not stop.is_set():
+            ready, _, _ = select.select([fd], [], [], 0.1)
+            if not ready:
+                continue
+            data = os.read(fd, 64).decode("utf-8", "replace")
+            if not data:
+                self.inputs.put(Heard("eof"))
+                return
+            for char in data:
+                self.key(char, time.monotonic())
+
