@@ -3,8 +3,11 @@
 from __future__ import annotations
 
 import argparse
+import json
+from pathlib import Path
 
 from kille_voice.config_commands import add_settings_arguments
+from kille_voice.errors import KilleError
 
 
 RUN_EPILOG = """\
@@ -80,11 +83,7 @@ def register(groups) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
-    from kille_voice.live.session import LiveSession, RunSettings
-
-    from kille_voice.errors import KilleError
+    from kille_voice.live.session import LiveSession, RunSettings  # lazy: heavy (cv2)
 
     try:
         settings = RunSettings(camera=args.camera, engine=args.engine,
@@ -95,21 +94,18 @@ def _run(args: argparse.Namespace) -> int:
     except ValueError as exc:
         raise KilleError(f"{exc}.") from None
     if args.camera and args.camera.strip().lower() != "auto":
-        from kille_voice.sources import open_source
+        from kille_voice.sources import open_source  # lazy: heavy (numpy)
 
         open_source(args.camera)          # a bad spec is one sentence now, not in a thread
-    from kille_voice.settings import load_settings
+    from kille_voice.settings import load_settings  # lazy: heavy (cv2, scipy)
 
     stages, _ = load_settings(args.config, args.overrides)
     return LiveSession(settings, stages=stages).run()
 
 
 def _bench_turn(args: argparse.Namespace) -> int:
-    import json
-
-    from kille_voice.bench.turn import TurnBenchSettings, format_report, run_turn_bench
-
-    from kille_voice.errors import KilleError
+    from kille_voice.bench.turn import (  # lazy: heavy (cv2)
+        TurnBenchSettings, format_report, run_turn_bench)
 
     try:
         settings = TurnBenchSettings(objects=args.objects, turns=args.turns, engine=args.engine,

@@ -32,8 +32,6 @@ PROJECT = "kille_voice"
 PENDING_RESTRUCTURE: dict[str, str] = {
     "kille_voice/agent.py":
         "not moved yet; outside the files of the helper that wrote this test; 11 then",
-    "kille_voice/agent_commands.py":
-        "not moved yet; outside the files of the helper that wrote this test; 5 then",
     "kille_voice/bench/live.py":
         "H10 is splitting live.py into live/ and reworking audio/ (issue 17.1); 13 then",
     "kille_voice/cli.py":
