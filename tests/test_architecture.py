@@ -68,8 +68,6 @@ PENDING_RESTRUCTURE: dict[str, str] = {
         "not moved yet; outside the files of the helper that wrote this test; 8 then",
     "kille_voice/perception/commands.py":
         "not moved yet; outside the files of the helper that wrote this test; 27 then",
-    "kille_voice/sources/__init__.py":
-        "not moved yet; outside the files of the helper that wrote this test; 5 then",
     "kille_voice/sources/synthetic.py":
         "not moved yet; outside the files of the helper that wrote this test; 5 then",
 }

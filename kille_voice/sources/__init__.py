@@ -11,6 +11,11 @@ from typing import Protocol, runtime_checkable
 
 from kille_voice.errors import KilleError
 from kille_voice.frames import Frame
+from kille_voice.sources.kinect import KinectSource
+from kille_voice.sources.recorded import RecordedSource
+from kille_voice.sources.rosbag import RosbagSource
+from kille_voice.sources.synthetic import SyntheticSource
+from kille_voice.sources.webcam import WebcamSource
 
 SPECS = ("kinect", "kinect:INDEX", "webcam", "webcam:INDEX", "recorded:PATH", "synthetic",
          "rosbag:FILE")
@@ -45,22 +50,17 @@ def open_source(spec: str) -> CameraSource:
     kind, _, arg = str(spec).strip().partition(":")
     kind = kind.lower()
     if kind == "kinect":
-        from kille_voice.sources.kinect import KinectSource
         return KinectSource(index=_index(arg, spec) if arg else 0)
     if kind == "webcam":
-        from kille_voice.sources.webcam import WebcamSource
         return WebcamSource(device=_index(arg, spec) if arg else 0)
     if kind == "recorded":
         if not arg:
             raise KilleError("a recorded camera needs a path: recorded:PATH.")
-        from kille_voice.sources.recorded import RecordedSource
         return RecordedSource(arg)
     if kind == "synthetic":
-        from kille_voice.sources.synthetic import SyntheticSource
         return SyntheticSource()
     if kind == "rosbag":
         if not arg:
             raise KilleError("a rosbag camera needs a file: rosbag:FILE.")
-        from kille_voice.sources.rosbag import RosbagSource
         return RosbagSource(arg)
     raise KilleError(f"unknown camera {spec!r}; use one of {', '.join(SPECS)}.")
