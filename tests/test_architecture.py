@@ -39,7 +39,7 @@ PENDING_RESTRUCTURE: dict[str, str] = {
     "kille_voice/config_commands.py":
         "not moved yet; outside the files of the helper that wrote this test; 1 then",
     "kille_voice/dialogue/commands.py":
-        "not moved yet; outside the files of the helper that wrote this test; 8 then",
+        "not moved yet; outside the files of the helper that wrote this test; 9 then",
     "kille_voice/dialogue/policy.py":
         "not moved yet; outside the files of the helper that wrote this test; 1 then",
     "kille_voice/dialogue/reference.py":
