@@ -192,6 +192,18 @@ class LiveSession:
                 self._mute_until = time.monotonic() + len(turn.text) / 14.0
         self.publish_knowledge()
 
+    def _hearing_itself(self) -> bool:
+        """Whether the microphone would now hear the agent's own reply: while it is queued
+        or playing, for the estimated length of a reply whose speaker cannot say, and for
+        half a second after (the sound server's buffers play on). Timing by the text's
+        length alone let the end of a long reply through on a loaded machine."""
+        now = time.monotonic()
+        speaker = self._speaker_opened or None
+        if speaker is not None and (getattr(speaker, "busy", False)
+                                    or now - getattr(speaker, "finished_at", 0.0) < 0.5):
+            return True
+        return now < self._mute_until
+
     def speak(self, text: str) -> None:
         """Speak a reply (already printed); a speaker that fails is dropped with a notice."""
         speaker = self._open_speaker()
@@ -410,7 +422,7 @@ class LiveSession:
         if audio is not None:
             ptt = PushToTalk(self.stages.push_to_talk)
             self._thread(listen, audio, self.inputs, self.stop, mode, ptt,
-                         lambda: time.monotonic() < self._mute_until, self.notice,
+                         self._hearing_itself, self.notice,
                          lambda active: self.hub.publish(
                              Event(Stage.AUDIO, "listening", {"active": active}, time.time())),
                          self.stages.endpointer)

@@ -11,6 +11,7 @@ import platform
 import queue
 import shutil
 import threading
+import time
 
 from kille_voice.errors import AudioError
 from kille_voice.tts.speaker import _SpeakerBase
@@ -49,6 +50,10 @@ class Pyttsx3Speaker(_SpeakerBase):
         self.spoken: list[str] = []
         self.errors: list[str] = []
         self._queue: queue.Queue = queue.Queue()
+        # When the last reply finished playing (monotonic seconds): the live agent keeps the
+        # microphone muted while a reply plays and a moment after, so it does not take its
+        # own voice for the tutor's.
+        self.finished_at = 0.0
         self._ready = threading.Event()
         self._thread = threading.Thread(target=self._run, name="kille-tts", daemon=True)
         self._thread.start()
@@ -81,7 +86,13 @@ class Pyttsx3Speaker(_SpeakerBase):
             except Exception as exc:
                 self.errors.append(str(exc) or type(exc).__name__)
             finally:
+                self.finished_at = time.monotonic()
                 self._queue.task_done()
+
+    @property
+    def busy(self) -> bool:
+        """A reply is queued or playing."""
+        return self._queue.unfinished_tasks > 0
 
     def say(self, text: str) -> None:
         if not self._thread.is_alive():
