@@ -18,16 +18,7 @@ from kille_voice.perception.pipeline import Perceiver
 from kille_voice.sources.synthetic import (CATALOG, FAR_Z_MM, NEAR_Z_MM, SceneControl,
                                            SceneObject, SyntheticSource)
 from kille_voice.web.hub import LiveHub
-
-
-def wait_for(condition, timeout=60.0, what="condition"):
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        value = condition()
-        if value:
-            return value
-        time.sleep(0.05)
-    raise AssertionError(f"timed out waiting for {what}")
+from test_live import wait_for
 
 
 def names(scene):

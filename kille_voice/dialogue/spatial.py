@@ -28,15 +28,22 @@ class Described:
     vector: tuple[float, float, float]
 
 
+def _relation_slots(intent: Intent) -> tuple[str, str, str] | None:
+    """(target, relation, landmark) of a relation sentence, spelt as stored; None when one
+    is missing."""
+    target, relation, landmark = (normal_name(intent.slots.get(k))
+                                  for k in ("target", "relation", "landmark"))
+    return (target, relation, landmark) if target and landmark and relation else None
+
+
 class SpatialRequests:
     """Learning and describing relations between the objects in view."""
 
     def _on_relation(self, intent: Intent, utterance: Utterance, view) -> SystemTurn:
-        target = normal_name(intent.slots.get("target"))
-        landmark = normal_name(intent.slots.get("landmark"))
-        relation = normal_name(intent.slots.get("relation"))
-        if not (target and landmark and relation):
+        slots = _relation_slots(intent)
+        if slots is None:
             return not_understood()
+        target, relation, landmark = slots
         seen = self._see(view)
         problem = self._pair_problem(seen)
         if problem is not None:
@@ -84,11 +91,10 @@ class SpatialRequests:
     def _on_check_relation(self, intent: Intent, utterance: Utterance, view) -> SystemTurn:
         """"Is the book to the left of the cup?": yes, no or "I'm not sure", with the
         relation model's probability of that relation for the two objects in view."""
-        target = normal_name(intent.slots.get("target"))
-        landmark = normal_name(intent.slots.get("landmark"))
-        relation = normal_name(intent.slots.get("relation"))
-        if not (target and landmark and relation):
+        slots = _relation_slots(intent)
+        if slots is None:
             return not_understood()
+        target, relation, landmark = slots
         seen = self._see(view)
         if not seen:
             return error("nothing_in_view")
