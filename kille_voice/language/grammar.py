@@ -243,18 +243,24 @@ class Grammar:
                 lines.append(f"<{name}> = {jsgf.render(self._rules[name])};")
         return "\n".join(lines) + "\n"
 
+    def _searchable(self, text: str) -> list[str] | None:
+        """``text``'s words when the rules could hold them; None when it is empty, longer
+        than any sentence, or has a word no sentence has (no need to search the rules)."""
+        words = normalize_words(text)
+        if not words or len(words) > self._max_words:
+            return None
+        if self._words is None:
+            self._words = frozenset(self.vocabulary())
+        return words if self._words.issuperset(words) else None
+
     def heard(self, text: str):
         """What the engines accept: the Intent of a sentence of a tagged grammar, a
         Transcript (the sentence, name None) for a grammar without {intent=...} tags, or
         None when ``text`` is not a whole sentence of the grammar."""
         if self.tagged:
             return self.match(text)
-        words = normalize_words(text)
-        if not words or len(words) > self._max_words:
-            return None
-        if self._words is None:
-            self._words = frozenset(self.vocabulary())
-        if not self._words.issuperset(words):
+        words = self._searchable(text)
+        if words is None:
             return None
         for end, _ in jsgf.parses(self._top, self._rules, words):
             if end == len(words):
@@ -263,13 +269,9 @@ class Grammar:
 
     def match(self, text: str) -> Intent | None:
         """The intent and slots of an in-grammar sentence; None when it is not one."""
-        words = normalize_words(text)
-        if not words or len(words) > self._max_words:
+        words = self._searchable(text)
+        if words is None:
             return None
-        if self._words is None:
-            self._words = frozenset(self.vocabulary())
-        if not self._words.issuperset(words):
-            return None              # a word no sentence has: no need to search the rules
         for end, captures in jsgf.parses(self._top, self._rules, words):
             if end != len(words):
                 continue
