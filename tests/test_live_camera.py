@@ -7,6 +7,7 @@ from __future__ import annotations
 import io
 import json
 import time
+from contextlib import contextmanager
 
 import pytest
 
@@ -157,7 +158,9 @@ def test_camera_commands_on_a_real_device_or_recording_say_they_do_nothing(tmp_p
     assert "camera commands do nothing" in out.getvalue()
 
 
-def test_the_camera_thread_sleeps_while_the_rendered_scene_is_unchanged(tmp_path):
+@contextmanager
+def book_in_view(tmp_path):
+    """A running camera worker at 20 fps on a rendered book, its agent, scene and hub."""
     from kille_voice.agent import Agent
 
     scene = SceneControl([SceneObject("book")])
@@ -167,42 +170,37 @@ def test_the_camera_thread_sleeps_while_the_rendered_scene_is_unchanged(tmp_path
                               fps=20.0, open_source=lambda spec: SyntheticSource(scene=scene))
         worker.start()
         try:
-            wait_for(lambda: worker.sleeping, timeout=30, what="the worker to settle")
-            settled = worker.frames
-            assert settled == SETTLE_FRAMES
-            time.sleep(1.0)                            # 20 frames' worth at 20 fps
-            assert worker.frames == settled and worker.sleeping
-            scene.apply(":put cup")
-            assert worker.wait_settled(scene.version, timeout=30)
-            assert worker.frames == settled + SETTLE_FRAMES
-            assert len(agent.view.regions) == 2
+            yield scene, hub, agent, worker
         finally:
             worker.stop()
-        assert not worker._thread.is_alive()          # stop wakes the sleeping worker
+
+
+def test_the_camera_thread_sleeps_while_the_rendered_scene_is_unchanged(tmp_path):
+    with book_in_view(tmp_path) as (scene, hub, agent, worker):
+        wait_for(lambda: worker.sleeping, timeout=30, what="the worker to settle")
+        settled = worker.frames
+        assert settled == SETTLE_FRAMES
+        time.sleep(1.0)                            # 20 frames' worth at 20 fps
+        assert worker.frames == settled and worker.sleeping
+        scene.apply(":put cup")
+        assert worker.wait_settled(scene.version, timeout=30)
+        assert worker.frames == settled + SETTLE_FRAMES
+        assert len(agent.view.regions) == 2
+    assert not worker._thread.is_alive()          # stop wakes the sleeping worker
 
 
 def test_page_label_and_spoken_answer_agree(tmp_path):
     """The label the page shows is the recognition "what is this" answers with: the mean
     over the last frames, not the newest frame alone (which flickered)."""
-    from kille_voice.agent import Agent
-
-    scene = SceneControl([SceneObject("book")])
-    hub = LiveHub()
-    with KnowledgeStore(tmp_path / "k.sqlite3") as store, Agent(store) as agent:
-        worker = CameraWorker("synthetic", agent, hub, lambda text: None, lambda turns: None,
-                              fps=20.0, open_source=lambda spec: SyntheticSource(scene=scene))
-        worker.start()
-        try:
-            wait_for(lambda: worker.sleeping, timeout=30, what="the first view")
-            assert "learned book" in agent.handle_text("this is a book")[-1].text
-            # Turned a long way: the scores now differ frame by frame.
-            scene.apply(":turn book 40")
-            assert worker.wait_settled(scene.version, timeout=30)
-            label = [json.loads(t)["payload"] for _, t in hub.events_since(0)
-                     if json.loads(t)["type"] == "recognition"][-1]["regions"][0]
-            reply = agent.handle_text("what is this")[-1]
-        finally:
-            worker.stop()
+    with book_in_view(tmp_path) as (scene, hub, agent, worker):
+        wait_for(lambda: worker.sleeping, timeout=30, what="the first view")
+        assert "learned book" in agent.handle_text("this is a book")[-1].text
+        # Turned a long way: the scores now differ frame by frame.
+        scene.apply(":turn book 40")
+        assert worker.wait_settled(scene.version, timeout=30)
+        label = [json.loads(t)["payload"] for _, t in hub.events_since(0)
+                 if json.loads(t)["type"] == "recognition"][-1]["regions"][0]
+        reply = agent.handle_text("what is this")[-1]
     spoken = reply.objects[0]
     assert label["ranked"][0]["name"] == spoken.name
     assert label["ranked"][0]["score"] == pytest.approx(spoken.score, abs=1e-9)
