@@ -104,6 +104,9 @@ def _replaced(settings, given: Mapping[str, Any]):
     return dataclasses.replace(settings, **direct)
 
 
+_DEFAULTS = AgentSettings()       # frozen: one copy serves every lookup of a default
+
+
 def default_config_path() -> Path:
     """``KILLE_CONFIG``, else the user's configuration folder (platformdirs)."""
     env = os.environ.get(CONFIG_ENV)
@@ -211,7 +214,7 @@ def _check_stage(stage: str, where: str) -> None:
 
 
 def _default(stage: str):
-    return getattr(AgentSettings(), stage)
+    return getattr(_DEFAULTS, stage)
 
 
 def _hint(stage: str, key: str, where: str):
