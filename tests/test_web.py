@@ -248,3 +248,30 @@ def test_server_settings_are_validated():
         LiveViewServer(LiveHub(), read_timeout_s=0)
     with pytest.raises(ValueError):
         LiveViewServer(LiveHub(), max_connections=0)
+
+
+@pytest.mark.parametrize("text", ["what is \x1b[31mthis", "this is a bo\x07ok", "forget\x7f book",
+                                  "what is \x9bthis", "this is a \u202ekoob", "this is a bo\u200bok",
+                                  "\ufeffwhat is this", "this is a book\u2066"])
+def test_say_with_control_bidi_or_zero_width_characters_is_refused(view, text):
+    port = view.port
+    headers = {"Host": f"127.0.0.1:{port}", "Origin": f"http://127.0.0.1:{port}",
+               "Content-Type": "application/json"}
+    before = view.hub.snapshot()
+    status, _, data = _request(view, "POST", "/say", headers, json.dumps({"text": text}).encode())
+    assert status == 400
+    assert json.loads(data) == {"error": "text cannot contain control, invisible or "
+                                         "direction-changing characters"}
+    assert view.hub.inbox.empty()
+    assert view.hub.snapshot() == before
+
+
+def test_say_with_accented_and_other_scripts_still_passes(view):
+    port = view.port
+    headers = {"Host": f"127.0.0.1:{port}", "Origin": f"http://127.0.0.1:{port}",
+               "Content-Type": "application/json"}
+    for text in ("this is a café", "this is a Ölkanne", "this is a чашка", "this is a\tbook"):
+        status, _, _ = _request(view, "POST", "/say", headers,
+                                json.dumps({"text": text}, ensure_ascii=False).encode())
+        assert status == 202, text
+        assert view.hub.inbox.get_nowait() == " ".join(text.split())

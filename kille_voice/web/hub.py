@@ -22,6 +22,7 @@ import time
 from collections import deque
 from typing import Any, Iterator
 
+from kille_voice.language.names import has_bad_characters
 from kille_voice.messages import Event, EventType, Stage
 
 MAX_SUBMIT_CHARS = 500
@@ -119,6 +120,11 @@ class LiveHub:
             raise ValueError("text must be a non-empty string")
         if len(text) > MAX_SUBMIT_CHARS:
             raise ValueError(f"text must be at most {MAX_SUBMIT_CHARS} characters")
+        if has_bad_characters(text):
+            # Refused, not escaped and passed on: the agent would echo "\x1b[31m" or learn
+            # "bo" from "bo\x07ok" (issue 16); the names module knows which characters.
+            raise ValueError("text cannot contain control, invisible or direction-changing "
+                             "characters")
         self.inbox.put(" ".join(text.split()))
 
     def close(self) -> None:

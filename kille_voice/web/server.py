@@ -17,7 +17,9 @@ the first; a JSON body nested deeper than ``MAX_JSON_DEPTH`` gets 400 before it 
 (a 4 KB ``[[[...]]]`` used to raise RecursionError on the agent's terminal and answer
 nothing); a connection that sends nothing for ``READ_TIMEOUT_S`` is closed, and at most
 ``MAX_CONNECTIONS`` are served at once (503 beyond), since each holds a thread; a client
-that drops its connection is one line at debug level, never a traceback.
+that drops its connection is one line at debug level, never a traceback. Text holding
+control, bidi or zero-width characters gets 400 with one sentence and never reaches the
+agent (``LiveHub.submit`` asks the names module, which knows those characters).
 """
 
 from __future__ import annotations
