@@ -14,7 +14,8 @@ State kept between turns (all of it small and in memory; knowledge itself is in 
   - which region got which name in the current scene (never two names without asking),
   - what "that is not what I said" took back, so "I said a gnome" relearns that view,
   - when the agent last took the initiative (at most one unsolicited question every
-    ``settings.initiative_every`` turns).
+    ``settings.initiative_every`` turns), and which names it has asked to see the other
+    side of, or found already seen all round (each asked about once a session).
 """
 
 from __future__ import annotations
@@ -36,6 +37,7 @@ from kille_voice.errors import KilleError
 from kille_voice.events import EventCallback, ignore, stage_events
 from kille_voice.messages import (DialogueAct, Features, Intent, ObjectScore, Stage,
                                   SystemTurn, Utterance)
+from kille_voice.perception.views import side_coverage
 
 
 @dataclass(frozen=True)
@@ -93,6 +95,9 @@ class DialoguePolicy(SpatialRequests, Confirmations):
         self._relations = StoreRelations(store, relation_model)
         self._turns = 0
         self._last_initiative = -settings.initiative_every
+        # Names asked "Could you show me the back of ...?" or whose views already cover
+        # their sides: never asked (or their views compared) again this session.
+        self._sides_settled: set[str] = set()
         # The one open question: a name check, a choice of object, a new name, a yes/no.
         self._pending: _Pending | _Choice | NewName | Question | None = None
         self._scene_names = reference.SceneNames()
@@ -606,7 +611,35 @@ class DialoguePolicy(SpatialRequests, Confirmations):
             self._scene_names.remember(meta["centroid_mm"], features[-1], name)
         self._recognized = None
         self._described = None
-        return system_turn(act, phrase(key, name=name), [ObjectScore(name, 1.0)])
+        text = phrase(key, name=name)
+        if act is DialogueAct.LEARNED and "presentation" in meta and self._ask_other_side(name):
+            # Still a LEARNED turn: "no" after it takes the lesson back, as after any
+            # lesson; the question needs no answer, the next "this is a book" is one.
+            return system_turn(act, f"{text} {phrase('ask_other_side', name=name)}",
+                               [ObjectScore(name, 1.0)], reply="ask_other_side")
+        return system_turn(act, text, [ObjectScore(name, 1.0)])
+
+    def _ask_other_side(self, name: str) -> bool:
+        """Whether to ask for the side of ``name`` no stored view shows (thesis-style
+        initiative, as "Could you show me more of ...?" after recognising): once per name
+        a session, within the initiative budget, and only while every stored view of it
+        lies within +-60 degrees of the others (perception.views.side_coverage).
+
+        Asked after lessons from a presentation (the camera's frames of the object, as
+        live), not after a lesson on one still frame: the thesis's dialogues (Table 1,
+        section 3.3, tests/scripts/) are lessons on still pictures and keep their wording
+        and their initiative budget.
+
+        It waits for the budget (never right after another unsolicited question) but does
+        not spend it: it wants no answer, so it must not hold back the question of Table 1
+        ("One of the objects is book, the other is box. Please tell me where ...")."""
+        if name in self._sides_settled or not self._may_take_initiative():
+            return False
+        with stage_events(self._events, Stage.PERCEPTION, op="side_coverage", name=name) as end:
+            coverage = side_coverage([s.features for s in self.store.samples(name)])
+            end.update(span_degrees=coverage.span_degrees, unrelated=coverage.unrelated)
+        self._sides_settled.add(name)
+        return coverage.needs_other_side
 
     def _presented_frames(self, view, presentation: Sequence) -> list[Features]:
         views = list(presentation) if view in presentation else []
@@ -653,6 +686,7 @@ class DialoguePolicy(SpatialRequests, Confirmations):
 
     def _forget_state(self, name: str) -> None:
         self._scene_names.forget_name(name)
+        self._sides_settled.discard(name)      # forgotten or renamed: its views are gone
         if self._learned is not None and self._learned.name == name:
             self._learned = None
         if self._recognized is not None and self._recognized.name == name:

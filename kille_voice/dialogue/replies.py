@@ -27,6 +27,7 @@ REPLIES: dict[str, str] = {
     "renamed": "Ok, from now on I call the {old} {a_name}.",
     "merged": "Ok, everything I knew as {source} is now {target}.",
     "ask_more": "Could you show me more of {name}?",
+    "ask_other_side": "Could you show me the back of the {name} too?",
     "ask_name_after_no": "Sorry. What is it then?",
     "ask_name_again": "Sorry. What is it called?",
     # confirmation before storing
