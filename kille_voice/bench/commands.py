@@ -1,5 +1,6 @@
 """``kille-voice bench soak``: crash safety and a long scripted session, as numbers;
-``kille-voice bench nlu``: the intent parser on held-out paraphrases."""
+``kille-voice bench nlu``: the intent parser on held-out paraphrases;
+``kille-voice bench vocabulary``: decoding time against the number of taught names."""
 
 from __future__ import annotations
 
@@ -57,6 +58,22 @@ def register(groups) -> None:
     p.set_defaults(func=_hostile)
 
     p = groups.bench.add_parser(
+        "vocabulary", help="PocketSphinx decoding time (CPU, wall, real-time factor) with the "
+                           "default grammar plus N taught names")
+    p.add_argument("--names", type=_counts, default="0,50,100,200,400", metavar="N,N,...",
+                   help="numbers of taught names to time (default 0,50,100,200,400)")
+    p.add_argument("--repeats", type=_count, default=1, metavar="N",
+                   help="decodes of each clip per count; the median is reported (default 1)")
+    p.add_argument("--clips", type=_count, default=2, metavar="N",
+                   help="clean clips of each kind (in-grammar, off-grammar) from "
+                        "audio_fixtures/voices/ (default 2)")
+    p.add_argument("--skip", type=_count, default=0, metavar="N",
+                   help="pass over the first N clips of each kind, to check a bound on clips "
+                        "it was not chosen on (default 0)")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.set_defaults(func=_vocabulary)
+
+    p = groups.bench.add_parser(
         "live", help="end of speech to the reply's first sound, through virtual audio devices "
                      "(a private PulseAudio): VAD and push-to-talk at 10 and 100 objects")
     p.add_argument("--turns", type=_count, default=8, metavar="N",
@@ -71,6 +88,23 @@ def _nlu(args) -> int:
     from kille_voice.bench.nlu import format_report, run_nlu_bench  # lazy: heavy (spaCy)
 
     report = run_nlu_bench(args.heldout, nlp=args.nlp, keep_errors=args.errors)
+    print_report(report, args.json, format_report)
+    return 0
+
+
+def _vocabulary(args) -> int:
+    from kille_voice.bench.vocabulary import (  # lazy: heavy (PocketSphinx)
+        format_report, run_vocabulary_bench)
+
+    def progress(row) -> None:
+        if not args.json:
+            print(f"  {row['names']} names: {row['cpu_s']:.2f} CPU s, {row['wall_s']:.2f} s "
+                  f"for {row['audio_s']:.2f} s of audio", file=sys.stderr)
+
+    if args.clips < 1:
+        raise KilleError("--clips must be at least 1.")
+    report = run_vocabulary_bench(args.names, repeats=args.repeats,
+                                  per_kind=args.clips, skip=args.skip, progress=progress)
     print_report(report, args.json, format_report)
     return 0
 
@@ -106,6 +140,14 @@ def _count(text: str) -> int:
     if value < 0:
         raise argparse.ArgumentTypeError("must be 0 or more")
     return value
+
+
+def _counts(text: str) -> tuple[int, ...]:
+    """``0,50,100`` -> (0, 50, 100): whole numbers, 0 or more, separated by commas."""
+    counts = tuple(_count(part.strip()) for part in text.split(",") if part.strip())
+    if not counts:
+        raise argparse.ArgumentTypeError("give one or more numbers, for example 0,50,100")
+    return counts
 
 
 def _soak(args) -> int:

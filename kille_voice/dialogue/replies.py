@@ -117,6 +117,8 @@ REPLIES: dict[str, str] = {
                          "which.",
     "target_not_in_view": "I don't see the {name}.",
     "name_taken": "I already know something called {new!r}; merge {old!r} into it instead.",
+    "knowledge_full": "I already know the most names I can listen for ({most}), so I didn't "
+                      "learn that; please make me forget one first.",
 }
 
 # What the dialogue says when a stage raises a KilleError with one of these codes; the
@@ -133,6 +135,7 @@ ERROR_REPLIES: dict[ErrorCode, str] = {
     # without quotes, and one sentence is kept for both.
     ErrorCode.KNOWLEDGE_UNKNOWN_NAME: "unknown_name",
     ErrorCode.KNOWLEDGE_NAME_TAKEN: "name_taken",
+    ErrorCode.KNOWLEDGE_FULL: "knowledge_full",
 }
 
 

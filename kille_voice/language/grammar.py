@@ -498,6 +498,22 @@ def _import_loader(folder: Path):
 MAX_DECODER_WORDS = 1_000
 MAX_WORD_PAIRS = 2_000
 MAX_ALTERNATIVES = 1_000
+# Taught names are alternatives of <object> that no bound above sees (they come after the
+# file is loaded, one per lesson), so the knowledge store holds at most this many
+# (KnowledgeStore.max_names; the grammar's own names come on top). Measured with `kille-voice
+# bench vocabulary --repeats 3 --clips 3 [--skip 3|6]`: kille.jsgf with its 13 names plus N
+# dictionary words, PocketSphinx with the bundled model, clean 1.5-3.3 s clips of
+# audio_fixtures/voices/ (3 in-grammar, 3 off-grammar per set), 2 cores at load 2-4.5.
+# Worst clip's CPU real-time factor, set A (first clips) / set B (--skip 3): 0.25/0.21 at 0
+# names, 0.27/0.48 at 100, 0.39/0.68 at 200, -/1.05 at 300, 0.98/1.40 at 400, 3.3/- at
+# 1,000; opening the decoder (after every lesson) took 0.4-0.7 s up to 200, 1.7-2.7 s at 400.
+# Rule: the largest N whose worst clip stays under 0.5 of real time on A and B, so a machine
+# twice as busy still answers in time: 100 (200 passed on A alone; B showed 0.68). Scored
+# on set C (--skip 6, not used to choose): worst 0.55 CPU / 0.56 wall at 100 names, under
+# real time though a little over the 0.5 aimed at (0.63 / 0.84 at 200), load 2.2. No bound
+# keeps a 2-core machine at load 16 in real time (issue 16 measured 100 names at 5.3 s on
+# a 1.1 s clip there).
+MAX_TAUGHT_NAMES = 100
 
 
 def _check_size(source: jsgf.JsgfGrammar, rules: dict, top: jsgf.Expansion) -> None:
