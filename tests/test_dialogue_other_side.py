@@ -9,8 +9,6 @@ store is a real SQLite file, and the question's premise is checked on the store 
 
 from __future__ import annotations
 
-import pytest
-
 from kille_voice.agent import Agent
 from kille_voice.dialogue.replies import phrase
 from kille_voice.knowledge.store import KnowledgeStore

@@ -37,6 +37,7 @@ from kille_voice.errors import KilleError
 from kille_voice.events import EventCallback, ignore, stage_events
 from kille_voice.messages import (DialogueAct, Features, Intent, ObjectScore, Stage,
                                   SystemTurn, Utterance)
+from kille_voice.perception.describe import describe_region
 from kille_voice.perception.views import side_coverage
 
 
@@ -356,9 +357,18 @@ class DialoguePolicy(SpatialRequests, Confirmations):
         if only.name is None:
             self._recognized = None
             kind = only.recognition.looks_like
+            described = self._described_unknown(view, only)
+            if kind and described:
+                return system_turn(DialogueAct.UNKNOWN,
+                                   phrase("unknown_coloured_looks_like", colour=described[0],
+                                          a_kind=with_article(kind)), ranked)
             if kind:
                 return system_turn(DialogueAct.UNKNOWN,
                                    phrase("unknown_looks_like", a_kind=with_article(kind)), ranked)
+            if described:
+                return system_turn(DialogueAct.UNKNOWN,
+                                   phrase("unknown_described",
+                                          a_thing=with_article(replies.thing(*described))), ranked)
             return system_turn(DialogueAct.UNKNOWN, phrase("unknown"), ranked)
         self._recognized = only
         text = phrase("recognized", a_name=with_article(only.name))
@@ -368,6 +378,18 @@ class DialoguePolicy(SpatialRequests, Confirmations):
                                f"{text} {phrase('ask_more', name=only.name)}", ranked,
                                reply="ask_more")
         return system_turn(DialogueAct.RECOGNIZED, text, ranked)
+
+    def _described_unknown(self, view, seen: SeenObject) -> tuple[str, str] | None:
+        """(colour name, shape) of an object the agent does not know, from the pixels in
+        its mask and its keypoints' depth (perception.describe), for "it is a red box-like
+        thing". Only for a presented object (several frames, as live): an answer about one
+        still picture keeps the thesis's "I don't know what this is." (tests/scripts/)."""
+        if len(self._presented_frames(view, self._presentation)) < 2:
+            return None
+        described = describe_region(view.frame, seen.region, seen.features.points_mm)
+        if described is None or described.colour_name is None:
+            return None
+        return described.colour_name, described.shape
 
     def _on_correct(self, intent: Intent, utterance: Utterance, view) -> SystemTurn:
         if self._described is not None:

@@ -21,6 +21,9 @@ REPLIES: dict[str, str] = {
     "recognized": "The object is thought to be {a_name}.",
     "unknown": "I don't know what this is.",
     "unknown_looks_like": "I don't know this one; it looks like {a_kind}.",
+    "unknown_described": "I don't know this one; it is {a_thing}.",
+    "unknown_coloured_looks_like": "I don't know this one; it is {colour} and looks like "
+                                   "{a_kind}.",
     "unlearned": "Ok, sorry. I forgot about it.",
     "unlearned_ask": "Ok, sorry. I forgot about it. What is it called?",
     "forgot": "Ok, I forgot all {names}.",
@@ -167,6 +170,15 @@ def error_reply(error: KilleError) -> Phrase | None:
     """The dialogue's sentence for a stage's coded error, or None when it has none."""
     key = ERROR_REPLIES.get(error.code)
     return None if key is None else phrase(key, **error.fields)
+
+
+# An unknown object by the shape perception.describe gives it ("a red box-like thing").
+SHAPE_THINGS = {"box": "box-like thing", "cylinder": "cylinder-like thing", "other": "thing"}
+
+
+def thing(colour: str, shape: str) -> str:
+    """'red box-like thing', 'grey thing' (an unknown shape is just a thing)."""
+    return f"{colour} {SHAPE_THINGS.get(shape, 'thing')}"
 
 
 def with_article(name: str) -> str:

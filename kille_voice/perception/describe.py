@@ -10,7 +10,12 @@ like a cup").
 
 Sizes come from the keypoints' camera positions (``Features.points_mm``), which the store
 keeps for every sample, so every stored view can be described without its image. Colour
-needs the image and is given only by ``describe_region``.
+needs the image and is given only by ``describe_region``: every pixel of the object's mask
+(shrunk a little, as the outline mixes in the wall) is named in HSV from a small fixed set
+(``COLOUR_NAMES``: black by value, grey and white by saturation, else by hue) and the
+commonest name is the object's colour ("a red box-like thing"). A vote of names, not a mean
+colour: a red label with white letters is red, where its mean would be pink, and red's hue
+wraps round (a mean of 2 and 178 is cyan).
 
 Tried and dropped: the visible depth extent as a third size (it follows the yaw, not the
 object: a box's depth is 0 face-on and its diagonal turned); the region's outline width
@@ -23,9 +28,16 @@ import math
 from dataclasses import dataclass
 from typing import Sequence
 
+import cv2
 import numpy as np
 
 SHAPES = ("box", "cylinder", "other")
+# Hue ranges (OpenCV's 0..180, half of degrees) of the colour wheel's basic names, split
+# half-way between the names' centres (red 0, orange 15, yellow 30, green 60, cyan 90,
+# blue 120, purple 140, pink 160); not tuned. Red wraps round: below 8 and from 170.
+HUE_NAMES = ((8, "red"), (22, "orange"), (40, "yellow"), (78, "green"), (100, "cyan"),
+             (130, "blue"), (150, "purple"), (170, "pink"), (181, "red"))
+COLOUR_NAMES = ("black", "grey", "white") + tuple(dict.fromkeys(n for _, n in HUE_NAMES))
 
 
 @dataclass(frozen=True)
@@ -40,6 +52,14 @@ class DescribeSettings:
     # --protocol category: members of a kind at 0.85-1.3x size), not on the studio frames.
     max_distance: float = 0.45
     shape_penalty: float = 0.3
+    # Colour naming (0..255 as OpenCV's HSV): darker than ``black_below`` is black; less
+    # saturated than ``grey_below`` is white from ``white_from`` up, else grey. Tuned on
+    # the synthetic renderer only (a rendered view's name against its unlit paint's,
+    # tests/measure_colour.py), then scored on the studio renderer.
+    black_below: int = 50
+    grey_below: int = 50
+    white_from: int = 180
+    colour_erode_px: int = 3
 
     def __post_init__(self) -> None:
         if self.min_points < 6:
@@ -47,6 +67,11 @@ class DescribeSettings:
         if self.surface_noise_mm <= 0 or self.max_distance <= 0 or self.shape_penalty < 0:
             raise ValueError("surface_noise_mm and max_distance must be positive, "
                              "shape_penalty not negative")
+        for name in ("black_below", "grey_below", "white_from"):
+            if not 0 <= getattr(self, name) <= 255:
+                raise ValueError(f"{name} must lie between 0 and 255")
+        if self.colour_erode_px < 0:
+            raise ValueError("colour_erode_px must not be negative")
 
 
 @dataclass(frozen=True)
@@ -58,12 +83,55 @@ class Description:
     depth_mm: float
     shape: str
     colour: tuple[int, int, int] | None = None   # mean BGR of the region, when known
+    colour_name: str | None = None               # one of COLOUR_NAMES, when known
 
     def to_dict(self) -> dict:
         return {"size_mm": [round(self.width_mm, 1), round(self.height_mm, 1),
                             round(self.depth_mm, 1)],
                 "shape": self.shape,
-                "colour": list(self.colour) if self.colour is not None else None}
+                "colour": list(self.colour) if self.colour is not None else None,
+                "colour_name": self.colour_name}
+
+
+def colour_names(bgr_pixels: np.ndarray,
+                 settings: DescribeSettings = DescribeSettings()) -> np.ndarray:
+    """The name (an index into COLOUR_NAMES) of every pixel of an N x 3 uint8 BGR array."""
+    pixels = np.asarray(bgr_pixels, np.uint8).reshape(-1, 1, 3)
+    if not len(pixels):                          # cvtColor refuses an empty image
+        return np.zeros(0, np.int64)
+    hsv = cv2.cvtColor(pixels, cv2.COLOR_BGR2HSV).reshape(-1, 3).astype(np.int32)
+    hue, sat, val = hsv[:, 0], hsv[:, 1], hsv[:, 2]
+    hue_names = [COLOUR_NAMES.index(n) for _, n in HUE_NAMES]
+    named = np.asarray(hue_names)[np.searchsorted([b for b, _ in HUE_NAMES], hue, side="right")]
+    grey = np.where(val >= settings.white_from, COLOUR_NAMES.index("white"),
+                    COLOUR_NAMES.index("grey"))
+    named = np.where(sat < settings.grey_below, grey, named)
+    return np.where(val < settings.black_below, COLOUR_NAMES.index("black"), named)
+
+
+def dominant_colour(bgr_pixels: np.ndarray,
+                    settings: DescribeSettings = DescribeSettings()) -> str | None:
+    """The commonest colour name among the pixels (None for no pixels)."""
+    names = colour_names(bgr_pixels, settings)
+    if not len(names):
+        return None
+    counts = np.bincount(names, minlength=len(COLOUR_NAMES))
+    return COLOUR_NAMES[int(counts.argmax())]
+
+
+def region_colour(frame, mask: np.ndarray,
+                  settings: DescribeSettings = DescribeSettings()) -> str | None:
+    """The dominant colour of the frame's pixels inside ``mask``, shrunk by
+    ``colour_erode_px`` first (the outline's pixels blend object and wall); the whole mask
+    when shrinking would leave nothing."""
+    mask = np.asarray(mask, bool)
+    inner = mask
+    if settings.colour_erode_px:
+        size = 2 * settings.colour_erode_px + 1
+        inner = cv2.erode(mask.astype(np.uint8), np.ones((size, size), np.uint8)).astype(bool)
+        if not inner.any():
+            inner = mask
+    return dominant_colour(frame.rgb[inner], settings) if inner.any() else None
 
 
 def _surface_shape(xyz: np.ndarray, settings: DescribeSettings) -> str:
@@ -125,7 +193,7 @@ def describe_region(frame, region, points_mm: np.ndarray | None = None,
         return None
     colour = tuple(int(c) for c in frame.rgb[mask].mean(axis=0)) if mask.any() else None
     return Description(described.width_mm, described.height_mm, described.depth_mm,
-                       described.shape, colour)
+                       described.shape, colour, region_colour(frame, mask, settings))
 
 
 def combine(descriptions: Sequence[Description]) -> Description | None:
@@ -137,9 +205,12 @@ def combine(descriptions: Sequence[Description]) -> Description | None:
     shape = max(SHAPES, key=lambda s: (shapes.count(s), -SHAPES.index(s)))
     colours = [d.colour for d in views if d.colour is not None]
     colour = tuple(int(c) for c in np.median(colours, axis=0)) if colours else None
+    names = [d.colour_name for d in views if d.colour_name is not None]
+    colour_name = max(sorted(set(names)), key=names.count) if names else None
     return Description(float(np.median([d.width_mm for d in views])),
                        float(np.median([d.height_mm for d in views])),
-                       float(np.median([d.depth_mm for d in views])), shape, colour)
+                       float(np.median([d.depth_mm for d in views])), shape, colour,
+                       colour_name)
 
 
 def distance(a: Description, b: Description,
