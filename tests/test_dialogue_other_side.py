@@ -9,11 +9,14 @@ store is a real SQLite file, and the question's premise is checked on the store 
 
 from __future__ import annotations
 
+import pytest
+
 from kille_voice.agent import Agent
 from kille_voice.dialogue.replies import phrase
 from kille_voice.knowledge.store import KnowledgeStore
 from kille_voice.messages import DialogueAct as Act
-from kille_voice.perception.views import side_coverage
+from kille_voice.perception.pipeline import Perceiver
+from kille_voice.perception.views import SideSettings, side_coverage
 from kille_voice.sources.synthetic import SceneObject, SyntheticSource
 
 BACK_OF_BOOK = phrase("ask_other_side", name="book")
@@ -125,3 +128,16 @@ def test_a_lesson_on_one_still_frame_does_not_ask(tmp_path):
         [turn] = agent.handle_text("this is a book")
         assert (turn.act, turn.reply) == (Act.LEARNED, "learned")
         assert stored_sides(store, "book").needs_other_side
+
+
+def test_many_stored_views_are_judged_on_a_bounded_spread_of_them():
+    perceiver = Perceiver()
+    front, back = (perceiver.perceive(camera(SceneObject("book", yaw_deg=yaw)).read())
+                   .focus_features() for yaw in (0.0, 180.0))
+    settings = SideSettings(max_views=4)
+    many_fronts = side_coverage([front] * 9, settings)
+    assert len(many_fronts.turns) == 4 and many_fronts.needs_other_side
+    # the spread keeps the first and the last view, so a back stored last still counts
+    assert not side_coverage([front] * 9 + [back], settings).needs_other_side
+    with pytest.raises(ValueError):
+        SideSettings(max_views=1)

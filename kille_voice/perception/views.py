@@ -94,12 +94,18 @@ class SideSettings:
     inlier_mm: float = 8.0
     iterations: int = 200
     half_span_degrees: float = 60.0
+    # Relating views costs one match per pair tried (about 20 ms each): an object with more
+    # stored views is judged on this many of them, spread evenly (16 take about half a
+    # second on 2 cores, and the dialogue waits for it after a lesson).
+    max_views: int = 16
 
     def __post_init__(self) -> None:
         if not 0 < self.ratio < 1 or self.min_matches < 3 or self.inlier_mm <= 0:
             raise ValueError("need 0 < ratio < 1, min_matches >= 3 and inlier_mm > 0")
         if self.iterations < 1 or not 0 < self.half_span_degrees < 180:
             raise ValueError("iterations must be >= 1 and half_span_degrees in (0, 180)")
+        if self.max_views < 2:
+            raise ValueError("max_views must be at least 2")
 
 
 def _rigid(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -157,11 +163,16 @@ def side_coverage(views: Sequence, settings: SideSettings = SideSettings()) -> S
     others, so the dialogue can ask "Could you show me the back of the book?".
 
     A view that cannot be related to the first one shares nothing with it, which happens
-    when it shows another side; then the object is not asked about.
+    when it shows another side; then the object is not asked about. Of more than
+    ``max_views`` views, that many spread evenly over them are compared (``turns`` and
+    ``unrelated`` then count those).
     """
     features = [_features(v) for v in views]
     if not features:
         return SideCoverage((), 0, 0.0, False)
+    if len(features) > settings.max_views:
+        keep = np.linspace(0, len(features) - 1, settings.max_views).round().astype(int)
+        features = [features[i] for i in keep]
     # Chained: a view at +60 shares little with one at -60 but much with the one at 0.
     placed: dict[int, float] = {0: 0.0}
     grew = True
