@@ -113,3 +113,21 @@ def test_what_is_this_for_an_unknown_presented_object_says_its_colour_and_shape(
                                    a_thing=with_article(thing(expected_colour, "cylinder")))
         assert turn.reply == "unknown_described"
         assert [o.name for o in store.objects()] == ["book"]   # asking stored nothing
+
+
+def test_an_unknown_presented_object_of_a_known_kind_gets_colour_and_kind(tmp_path):
+    from test_dialogue_confirm import _KindMatcher      # the matcher, with "looks like a cup"
+
+    cup = SceneObject("cup")
+    with KnowledgeStore(tmp_path / "k.sqlite3") as store, \
+            Agent(store, camera=SyntheticSource(objects=[SceneObject("book")]),
+                  matcher=_KindMatcher) as agent:
+        agent.look()
+        agent.handle_text("this is a book")
+        agent.camera.objects = [cup]
+        for _ in range(3):
+            agent.look()
+        [turn] = agent.handle_text("what is this")
+        assert (turn.act, turn.reply) == (Act.UNKNOWN, "unknown_coloured_looks_like")
+        assert turn.text == phrase("unknown_coloured_looks_like", colour=paint_colour(cup),
+                                   a_kind="a cup")
