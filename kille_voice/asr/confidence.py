@@ -33,6 +33,15 @@ Measured (``kille-voice bench asr``; tuned and scored as said beside each figure
   single fixture sentence with at most 1 in 10 off-grammar sentences through; forced
   sentences get posteriors as high as right ones (a small grammar leaves few competing
   paths). Dropped.
+- the same difference per frame of *speech* (the frames the phone loop puts on phones, not
+  on SIL), so that an endpointed take and its file, which differ in silence only, score
+  alike (issue 18): they then fall on the same side of the fitted threshold for 30 of 30
+  clean fixtures (23 of 30 per frame of input), but the bands keep 91 instead of 194 of 279
+  right sentences (fitted on all families; a whistle scores like speech once its silence no
+  longer dilutes it, and no sentence under it may pass). Over speech frames plus a fixed
+  allowance of K frames, as if every input had the same silence: 120 (K=60), 136 (K=150)
+  of 279, file and take agreeing on 28-29 of 30. Dropped; the file/microphone gap stays
+  (tests/test_capture.py keeps it as a strict xfail).
 - N-best agreement was not tried here; the engine already searches the 10 best paths for
   a whole sentence, and N-best voting on intents gained 1 of 88 earlier (sphinx_engine.py).
 """

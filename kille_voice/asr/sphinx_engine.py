@@ -31,6 +31,19 @@ and "cup", net -4), re-decoding the object word's span against the object names 
 (much worse without its context), N-best voting on intent and slots (+1), wider beams.
 What did work is speaker adaptation of the acoustic model itself (adapt.py).
 
+New names (issue 12) are not detected here; besides the four ways in the README, measured
+on audio_fixtures/voices/ (new_names and known sets, nothing fitted but a grid searched):
+- the sentence's carrier with the name slot open to a phone loop (single-phone dictionary
+  words), decoded with at most 3,000 active HMMs a frame: 1.4-5 s a clip instead of 40 s,
+  but the loop's prior weight only acts within the beam: at 1e-3..1e-10 every name, known
+  or not, went to the loop, at 1e-30 the loop was pruned away and none did;
+- the phones the all-phone loop (the gate's own decode) put in the name's span, against the
+  pronunciations of the known names (edit distance over length), only where the gate was not
+  sure and the carrier's own phones fitted: of the thresholds searched, those that flagged
+  at most 1 of 84 right known-name sentences as new found at most 20 of 162 new names
+  (flite, festival, espeak-ng); 34 of 162 cost 4 of 84. Dropped: too few found, and a
+  tutor would be asked to type known names.
+
 File audio is padded with a little quiet at both ends because PocketSphinx drops the last
 word when the audio stops inside it; a take that then yields no sentence is decoded once
 more without the padding, which a few takes need. Audio that starts inside its first word
