@@ -32,6 +32,12 @@ class ErrorCode(str, Enum):
     PERCEPTION_ONE_OBJECT = "perception.one_object"
     PERCEPTION_SAME_NAME = "perception.same_name"
     PERCEPTION_NOT_IN_VIEW = "perception.not_in_view"
+    PERCEPTION_NOTHING_IN_FRONT = "perception.nothing_in_front"
+    PERCEPTION_NOTHING_IN_BAND = "perception.nothing_in_band"
+    PERCEPTION_TOO_LITTLE_DETAIL = "perception.too_little_detail"
+    # audio
+    AUDIO_FOLDER_TAKEN = "audio.folder_taken"
+    AUDIO_HEARD_NOTHING = "audio.heard_nothing"
     # knowledge
     KNOWLEDGE_UNKNOWN_NAME = "knowledge.unknown_name"
     KNOWLEDGE_NAME_TAKEN = "knowledge.name_taken"
@@ -50,6 +56,15 @@ DETAILS: dict[ErrorCode, str] = {
     ErrorCode.PERCEPTION_SAME_NAME: "I see two objects with the same name, so I can't tell "
                                     "which is which.",
     ErrorCode.PERCEPTION_NOT_IN_VIEW: "I don't see the {name}.",
+    ErrorCode.PERCEPTION_NOTHING_IN_FRONT: "I don't see anything in front of me.",
+    ErrorCode.PERCEPTION_NOTHING_IN_BAND: "I don't see anything between {near_cm:g} and "
+                                          "{far_cm:g} cm.",
+    ErrorCode.PERCEPTION_TOO_LITTLE_DETAIL: "I can't see enough detail on that object "
+                                            "({keypoints} keypoints, I need {needed}).",
+    ErrorCode.AUDIO_FOLDER_TAKEN: "{folder} exists and holds no recordings of kille-voice; "
+                                  "choose another folder.",
+    ErrorCode.AUDIO_HEARD_NOTHING: "I heard nothing for sentence {number} ({prompt!r}); "
+                                   "the recording stopped there.",
     ErrorCode.KNOWLEDGE_UNKNOWN_NAME: "I don't know anything called {name!r}.",
     ErrorCode.KNOWLEDGE_NAME_TAKEN: "I already know something called {new!r}; "
                                     "merge {old!r} into it instead.",
