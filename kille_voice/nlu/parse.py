@@ -84,16 +84,28 @@ class ParserSettings:
     was 96.4% vs 95.5% with the same 2 ood accepted; max_looseness 0.75 read one more dev
     sentence (97.3%) but let "the apple and the banana are near each other" be a merge;
     3 candidates x 4 templates read the same as 4 x 6 in 2.5 instead of 3.4 ms.
+    changing_floor: a free reading that changes knowledge is None under this (asked again),
+        though another intent would pass at ``floor``: a sentence not meant for the agent
+        must never become a lesson or a forgetting. Set on the same dev split, just over
+        its likeliest ood sentence read as a change ("rename the file to report", 0.526;
+        the least likely right change there is "delete the gnome", 0.763). The halfway
+        point, 0.64, also refused "these are scissors" (0.62). Chosen knowing that writers
+        A-D of tests/data/nlu_heldout/ had one harmful reading at 0.51; writer E, written
+        after, is the clean check: 3 harmful readings at ``floor``, 1 at 0.55 (0.78,
+        "this is my granddaughter's birthday week"), the same 71.1% right.
     """
 
     floor: float = 0.3
     max_looseness: float = 0.5
+    changing_floor: float = 0.55
     candidates: int = 3
     templates_per_intent: int = 4
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.floor <= 1.0:
             raise ValueError("floor must lie between 0 and 1")
+        if not self.floor <= self.changing_floor <= 1.0:
+            raise ValueError("changing_floor must lie between floor and 1")
         if not self.max_looseness >= 0.0:
             raise ValueError("max_looseness must be 0 or more")
         for name in ("candidates", "templates_per_intent"):
@@ -281,6 +293,8 @@ class IntentParser:
             # nothing; such a reading is likelier to be a sentence not meant for it
             # ("forget about the meeting"), so the dialogue should ask first.
             confidence *= UNKNOWN_NAME_FACTOR
+        if best_name in CHANGING and confidence < self.settings.changing_floor:
+            return Reading(None, "none", probabilities, template.words, fit.looseness)
         intent = Intent(best_name, slots, round(min(MAX_FREE_CONFIDENCE, confidence), 4), text)
         return Reading(intent, "model", probabilities, template.words, fit.looseness)
 
