@@ -57,7 +57,16 @@ CHANGING = frozenset({"learn", "relabel", "forget", "merge", "rename"})
 
 LEADING_FILLERS = ("okay", "ok", "well", "so", "um", "uh", "erm", "hmm", "hey", "oh", "please",
                    "now", "and", "alright", "kille", "hey kille")
-TRAILING_FILLERS = ("please", "now", "then", "thanks", "thank you", "okay", "ok")
+TRAILING_FILLERS = ("please", "now", "then", "thanks", "thank you", "okay", "ok", "i think",
+                    "i suppose", "i guess", "i believe", "you know", "you see")
+# Hesitations carry no meaning wherever they stand ("this is uh this is a sieve"); a speech
+# engine without a grammar writes them, and so do people dictating.
+HESITATIONS = frozenset({"um", "umm", "uh", "uhm", "er", "erm", "hmm", "mm", "ah", "eh"})
+# After these, "you know" / "i think" is the question itself ("what do you know"), not a hedge.
+ASKING_WORDS = frozenset({"do", "did", "does", "what", "how", "can", "could", "would", "should",
+                          "will", "that", "all"})
+# A restart repeats the words before it: "this is this is a sieve" -> "this is a sieve".
+MAX_RESTART_WORDS = 4
 REFERRING_INTENTS = frozenset({"forget", "where_is"})
 # The fit factor of an intent the classifier ranked too low to be fitted, and of "ood" when
 # no ood template fits at all.
@@ -498,7 +507,25 @@ def relation_variants(relations: Sequence[str]) -> dict[str, str]:
     return variants
 
 
+def _without_restarts(words: list[str]) -> list[str]:
+    """``words`` with hesitations dropped and each immediately repeated run of up to
+    MAX_RESTART_WORDS words kept once, unless the sentence ends with it: there it is a
+    name more likely than a restart ("this is a tom tom")."""
+    words = [w for w in words if w not in HESITATIONS] or words
+    out: list[str] = []
+    for i, word in enumerate(words):
+        out.append(word)
+        if i == len(words) - 1:
+            break
+        for n in range(min(MAX_RESTART_WORDS, len(out) // 2), 0, -1):
+            if out[-n:] == out[-2 * n:-n]:
+                del out[-n:]
+                break
+    return out
+
+
 def _strip_fillers(words: list[str]) -> list[str]:
+    words = _without_restarts(words)
     changed = True
     while changed and len(words) > 1:
         changed = False
@@ -509,7 +536,8 @@ def _strip_fillers(words: list[str]) -> list[str]:
                 break
         for filler in sorted(TRAILING_FILLERS, key=len, reverse=True):
             f = filler.split()
-            if words[-len(f):] == f and len(words) > len(f):
+            if (words[-len(f):] == f and len(words) > len(f)
+                    and not (f[0] in ("you", "i") and words[-len(f) - 1] in ASKING_WORDS)):
                 words, changed = words[:-len(f)], True
                 break
     return words

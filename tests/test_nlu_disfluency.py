@@ -1,0 +1,42 @@
+"""Hesitations and restarts in typed or transcribed text (issue 13.1): "this is uh this is a
+sieve" is a lesson about a sieve, and the words a restart repeats are read once."""
+
+from __future__ import annotations
+
+import pytest
+
+from kille_voice.nlu.parse import IntentParser
+
+
+@pytest.fixture(scope="module")
+def parser():
+    return IntentParser(nlp="rules")
+
+
+@pytest.mark.parametrize("text, intent, slots", [
+    ("this is uh this is a sieve", "learn", {"object": "sieve"}),
+    ("um this is a um a ladle", "learn", {"object": "ladle"}),
+    ("er i said a ladle", "relabel", {"object": "ladle"}),
+    ("please uh forget the um the sieve", "forget", {"object": "sieve"}),
+    ("um call the box a crate i think", "rename", {"source": "box", "target": "crate"}),
+    ("the the cup is near the book", "relation",
+     {"target": "cup", "relation": "near", "landmark": "book"}),
+])
+def test_hesitations_and_restarts_are_read_through(parser, text, intent, slots):
+    got = parser.parse(text)
+    assert got is not None and (got.name, dict(got.slots)) == (intent, slots)
+
+
+def test_a_question_ending_in_you_know_keeps_it(parser):
+    # "you know" is a hedge after a sentence, but here it is the question itself.
+    got = parser.parse("um what do you know then")
+    assert got is not None and got.name == "knowledge"
+
+
+def test_a_name_of_a_repeated_word_is_not_a_restart(parser):
+    got = parser.parse("this is a tom tom")
+    assert got is not None and got.slots == {"object": "tom tom"}
+
+
+def test_hesitations_alone_are_not_a_request(parser):
+    assert parser.parse("um er uh") is None
