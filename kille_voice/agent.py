@@ -31,16 +31,18 @@ from __future__ import annotations
 
 import threading
 from contextlib import ExitStack, contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import partial
 from typing import Any, Callable, Iterator, Sequence
 
 import numpy as np
 
 from kille_voice.dialogue.policy import DialoguePolicy
+from kille_voice.dialogue.replies import phrase
 from kille_voice.dialogue.scene import Presentation
 from kille_voice.dialogue.settings import DialogueSettings
 from kille_voice.events import EventCallback, ignore, stage_events, stamped
+from kille_voice.language.grammar import Grammar, names_to_listen_for, normalize_words
 from kille_voice.messages import Intent, Stage, SystemTurn, Utterance, Word
 from kille_voice.perception.match import ObjectMatcher
 from kille_voice.perception.relations import RelationModel
@@ -80,8 +82,9 @@ class Agent:
     scenes can also be given to ``show``). speaker: a tts Speaker, or None to stay silent.
     engine: an open SpeechEngine, or ``engine_kind`` ("auto", "vosk", "sphinx") to open one
     on the first spoken turn. Either way the engine's grammar is grown (``set_grammar``)
-    whenever a new name or relation has been learned. Components passed in belong to the
-    caller; what the agent opens itself it closes in ``close()``.
+    whenever a new name or relation has been learned (of the names, the most recently taught
+    MAX_TAUGHT_NAMES; typed text is read with every known name). Components passed in belong
+    to the caller; what the agent opens itself it closes in ``close()``.
     """
 
     def __init__(self, store, *, camera=None, speaker=None, engine=None,
@@ -123,6 +126,8 @@ class Agent:
         self._parser = parser
         self._perceiver = perceiver
         self._grammar = None
+        # Said once a session: a lesson pushed a name out of the recogniser's grammar.
+        self._told_names_left_out = False
         self._owned = ExitStack()
         self._lock = threading.RLock()
 
@@ -327,9 +332,22 @@ class Agent:
                            slots=dict(intent.slots) if intent else {})
         self.history.append(UserTurn(utterance, intent))
         suggestion = self._suggestion(utterance) if self._may_be_typo(utterance, intent) else None
-        return self._reply([self.policy.respond(intent, utterance, self.view,
-                                                presentation=self.presentation.views,
-                                                rejection=rejection, suggestion=suggestion)])
+        heard_before = None if self._told_names_left_out else self._listening().heard
+        turn = self.policy.respond(intent, utterance, self.view,
+                                   presentation=self.presentation.views,
+                                   rejection=rejection, suggestion=suggestion)
+        return self._reply([self._with_names_left_out(turn, heard_before)])
+
+    def _with_names_left_out(self, turn: SystemTurn,
+                             heard_before: tuple[str, ...] | None) -> SystemTurn:
+        """``turn``, and once a session, after the turn whose lesson pushed a name out of
+        the recogniser's grammar, the sentence saying so: the name is still known, by sight
+        and typed, but no longer heard (``names_to_listen_for``)."""
+        if heard_before is None or not set(heard_before) & set(self._listening().unheard):
+            return turn
+        self._told_names_left_out = True
+        return replace(turn, text=f"{turn.text} {phrase('names_left_out')}",
+                       reply="names_left_out")
 
     def _may_be_typo(self, utterance: Utterance, intent: Intent | None) -> bool:
         """Worth looking for the sentence typed text was meant to be: nothing was read, or
@@ -343,8 +361,6 @@ class Agent:
             return True
         if intent.confidence >= 1.0:
             return False
-        from kille_voice.language.grammar import normalize_words
-
         named = {w for value in intent.slots.values() for w in str(value).split()}
         vocabulary = self.grammar().vocabulary()
         return any(w not in vocabulary and w not in named
@@ -391,23 +407,27 @@ class Agent:
     def _known_relations(self) -> tuple[str, ...]:
         return tuple(name for name, _ in self.store.relations())
 
-    def grammar(self):
-        """The grammar grown by every name and relation learned so far."""
-        from kille_voice.language.grammar import Grammar
-
+    def _base_grammar(self) -> Grammar:
         if self._grammar is None:
             self._grammar = Grammar.load()
-        return self._grammar.with_vocabulary(objects=self._known_objects(),
-                                             relations=self._known_relations())
+        return self._grammar
+
+    def _listening(self):
+        """Which taught names the recogniser's grammar holds and which it leaves out."""
+        return names_to_listen_for(self.store.names_newest_first(), self._base_grammar().objects)
+
+    def grammar(self):
+        """The speech recogniser's grammar: every relation learned so far, and the most
+        recently taught object names up to MAX_TAUGHT_NAMES (``Grammar.with_taught_names``).
+        The parser reads typed text with every known name."""
+        return self._base_grammar().with_taught_names(self.store.names_newest_first(),
+                                                      relations=self._known_relations())
 
     def _get_parser(self):
         if self._parser is None:
-            from kille_voice.language.grammar import Grammar
             from kille_voice.nlu.parse import IntentParser
 
-            if self._grammar is None:
-                self._grammar = Grammar.load()
-            self._parser = IntentParser(self._grammar, settings=self.stages.parser)
+            self._parser = IntentParser(self._base_grammar(), settings=self.stages.parser)
         return self._parser
 
     def _get_perceiver(self):
@@ -440,8 +460,10 @@ class Agent:
             # The grammar grows with every learned name, so a new name can be heard next turn.
             with stage_events(self.events, Stage.ASR, op="set_grammar") as end:
                 end["unusable"] = list(self._engine.set_grammar(self.grammar()))
+                # Known names the grammar leaves out (heard only when typed), for the log.
+                end["not_listened_for"] = len(self._listening().unheard)
             self._engine_vocabulary = self._vocabulary()
         return self._engine
 
     def _vocabulary(self) -> tuple:
-        return (self._known_objects(), self._known_relations())
+        return (self._listening().heard, self._known_relations())

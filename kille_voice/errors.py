@@ -41,7 +41,6 @@ class ErrorCode(str, Enum):
     # knowledge
     KNOWLEDGE_UNKNOWN_NAME = "knowledge.unknown_name"
     KNOWLEDGE_NAME_TAKEN = "knowledge.name_taken"
-    KNOWLEDGE_FULL = "knowledge.full"
 
 
 # One plain sentence per code for the command line and logs (str.format fields from the
@@ -68,9 +67,6 @@ DETAILS: dict[ErrorCode, str] = {
     ErrorCode.KNOWLEDGE_UNKNOWN_NAME: "I don't know anything called {name!r}.",
     ErrorCode.KNOWLEDGE_NAME_TAKEN: "I already know something called {new!r}; "
                                     "merge {old!r} into it instead.",
-    ErrorCode.KNOWLEDGE_FULL: "That would make {names} object names, more than the {most} "
-                              "the speech recogniser can listen for in real time, so nothing "
-                              "was stored; forget some first.",
 }
 
 

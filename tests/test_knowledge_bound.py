@@ -1,152 +1,179 @@
-"""The bound on object names (issue 16.5): every taught name is one more alternative the
-recogniser searches, so the store holds at most ``max_names`` of them. A lesson or an import
-past it stores nothing and is answered with one sentence; the store is checked afterwards.
+"""The bound on names the speech recogniser listens for (issue 16.5), and no bound on what is
+known (issue 14: 1,000 objects): every taught name is one more alternative PocketSphinx
+searches, so the recogniser's grammar holds only the most recently taught
+``MAX_TAUGHT_NAMES`` of them; the store keeps them all, and the others are still recognised
+by sight and understood when typed.
 
-The bound is set low with the store's ``max_names`` parameter (real SQLite, real perception
-of rendered scenes); the shipped value and its measurement are in language/grammar.py.
+Real SQLite stores throughout; the bound is set low with ``most``, the parameter of the one
+function that chooses (``names_to_listen_for``, through ``Grammar.with_taught_names``). The
+shipped value and its measurement are in language/grammar.py.
 """
 
 from __future__ import annotations
 
 import gzip
 import json
+from itertools import product
 
+import numpy as np
 import pytest
 
-from kille_voice.agent import typed_utterance
+from kille_voice.agent import Agent
 from kille_voice.cli import main
-from kille_voice.dialogue.policy import DialoguePolicy
 from kille_voice.dialogue.replies import phrase
-from kille_voice.errors import ErrorCode, StoreError
 from kille_voice.knowledge.bundle import export_bundle, import_bundle
 from kille_voice.knowledge.store import KnowledgeStore
-from kille_voice.language.grammar import MAX_TAUGHT_NAMES
-from kille_voice.messages import DialogueAct as Act, Intent
+from kille_voice.language.grammar import MAX_TAUGHT_NAMES, Grammar, names_to_listen_for
+from kille_voice.messages import DialogueAct as Act, Features
 from kille_voice.perception.pipeline import Perceiver
 from test_dialogue_scenes import scene_frame
+
+# Names that are not in grammars/objects.txt (those are heard anyway and take no place).
+TAUGHT = ("kettle", "mug", "lamp", "vase", "teapot", "spoon")
+
+
+def make_features(seed: int, n: int = 12) -> Features:
+    rng = np.random.default_rng(seed)
+    return Features(rng.uniform(0, 640, (n, 2)).astype(np.float32),
+                    rng.normal(0, 100, (n, 3)).astype(np.float32),
+                    rng.uniform(0, 255, (n, 128)).astype(np.float32))
+
+
+def teach_in_order(store: KnowledgeStore, names) -> None:
+    """One lesson per name, oldest first."""
+    for i, name in enumerate(names):
+        store.learn(name, make_features(i))
+
+
+def filler_names(count: int) -> list[str]:
+    """``count`` distinct grammar words no grammar file has ("zorbaa", "zorbab", ...)."""
+    letters = "abcdefghijklmnopqrstuvwxyz"
+    return [f"zorb{a}{b}" for a, b in product(letters, letters)][:count]
+
+
+@pytest.fixture(scope="module")
+def base():
+    return Grammar.load()
+
+
+def test_the_store_keeps_every_name_and_the_grammar_the_newest(tmp_path, base):
+    with KnowledgeStore(tmp_path / "k.sqlite3") as store:
+        teach_in_order(store, TAUGHT)
+        assert sorted(o.name for o in store.objects()) == sorted(TAUGHT)
+        assert store.names_newest_first() == list(reversed(TAUGHT))
+        grammar = base.with_taught_names(store.names_newest_first(), most=3)
+        taught_in_grammar = [n for n in grammar.objects if n not in base.objects]
+        assert taught_in_grammar == ["spoon", "teapot", "vase"]      # sorted, the 3 newest
+        assert "spoon" in grammar.objects and "kettle" not in grammar.objects
+        assert len(grammar.objects) == len(base.objects) + 3
+        # A new view of the oldest name makes it the newest: heard again, "mug" drops out.
+        store.learn("kettle", make_features(99))
+        chosen = names_to_listen_for(store.names_newest_first(), base.objects, most=3)
+        assert chosen.heard == ("kettle", "spoon", "teapot")
+        assert chosen.unheard == ("vase", "lamp", "mug")
+        assert sorted(o.name for o in store.objects()) == sorted(TAUGHT)
+
+
+def test_the_grammars_own_names_and_unusable_names_take_no_place(base):
+    assert {"book", "gnome"} <= set(base.objects)
+    chosen = names_to_listen_for(["book", "Kettle", "a|b", "kettle", "gnome", "mug", "lamp"],
+                                 base.objects, most=2)
+    assert chosen == (("kettle", "mug"), ("lamp",))
+    grammar = base.with_taught_names(["book", "kettle", "gnome", "mug", "lamp"], most=2)
+    assert {"book", "gnome", "kettle", "mug"} <= set(grammar.objects)
+    assert "lamp" not in grammar.objects
+    assert names_to_listen_for(["kettle"], most=0) == ((), ("kettle",))
+
+
+@pytest.mark.parametrize("bad", [-1, 2.5, True, "3", None])
+def test_the_bound_is_validated(base, bad):
+    with pytest.raises(ValueError, match="most must be a whole number"):
+        names_to_listen_for(["kettle"], most=bad)
+
+
+def test_an_import_of_more_names_than_the_bound_changes_the_store_as_usual(tmp_path, base):
+    bundle = tmp_path / "five.kvk"
+    with KnowledgeStore(tmp_path / "source.sqlite3") as source:
+        teach_in_order(source, TAUGHT[:5])
+        export_bundle(source, bundle)
+    with KnowledgeStore(tmp_path / "k.sqlite3") as store:
+        store.learn("spoon", make_features(50))
+        result = import_bundle(store, bundle)
+        assert result["samples"] == 5
+        assert sorted(o.name for o in store.objects()) == sorted(TAUGHT)
+        assert store.counts()["samples"] == 6
+        assert [e["kind"] for e in store.history()].count("imported") == 1
+        # The imported views are the newest: the grammar holds three of them, not "spoon".
+        chosen = names_to_listen_for(store.names_newest_first(), base.objects, most=3)
+        assert len(chosen.heard) == 3 and "spoon" in chosen.unheard
+
+
+def names_bundle(path, names):
+    """A valid bundle of objects without samples (names only)."""
+    document = {"format": "kille-voice-knowledge", "version": 1,
+                "objects": [{"name": name, "samples": []} for name in names]}
+    path.write_bytes(gzip.compress(json.dumps(document).encode()))
+    return path
+
+
+def test_the_command_line_imports_more_names_than_the_recogniser_listens_for(tmp_path, capsys):
+    db = tmp_path / "fresh.sqlite3"
+    names = filler_names(MAX_TAUGHT_NAMES + 1)
+    assert main(["knowledge", "import", str(names_bundle(tmp_path / "many.kvk", names)),
+                 "--db", str(db)]) == 0
+    capsys.readouterr()
+    with KnowledgeStore(db) as store:
+        assert sorted(o.name for o in store.objects(include_empty=True)) == names
 
 
 @pytest.fixture(scope="module")
 def views():
     perceiver = Perceiver()
-    cache = {}
-
-    def view(name):
-        if name not in cache:
-            cache[name] = perceiver.perceive(scene_frame(name))
-        return cache[name]
-
-    return view
+    return {name: perceiver.perceive(scene_frame(name)) for name in ("kettle", "cup")}
 
 
-def snapshot(store: KnowledgeStore) -> tuple:
-    """Everything a refused change must leave as it was."""
-    return ([(o.name, o.samples) for o in store.objects(include_empty=True)],
-            store.sample_ids(), store.relation_samples(), store.counts(), store.revision)
+def test_a_lesson_past_the_bound_is_heard_and_the_agent_says_once_what_it_left_out(
+        tmp_path, views):
+    fillers = filler_names(MAX_TAUGHT_NAMES)
+    with KnowledgeStore(tmp_path / "k.sqlite3") as store:
+        store.add_many([(name, make_features(i), {}, 0.0) for i, name in enumerate(fillers)],
+                       [])
+        with Agent(store) as agent:
+            assert set(fillers) <= set(agent.grammar().objects)   # at the bound: all heard
+            agent.set_view(views["kettle"])
+            turn = agent.handle_text("this is a kettle")[0]
+            assert turn.act is Act.LEARNED
+            assert turn.text == f"{phrase('learned', name='kettle')} {phrase('names_left_out')}"
+            assert turn.text == ("Ok, I learned kettle. I know more names than I can listen "
+                                 "for now; the ones I haven't been taught for longest I'll "
+                                 "understand only when typed.")
+            assert turn.reply == "names_left_out"
+            assert "kettle" in store and len(store.objects()) == MAX_TAUGHT_NAMES + 1
+            heard = agent.grammar().objects
+            assert "kettle" in heard and fillers[0] not in heard and fillers[1] in heard
+            # Once a session: the next name pushed out is not announced again.
+            agent.set_view(views["cup"])
+            second = agent.handle_text("this is a mug")[0]
+            assert second.act is Act.LEARNED and phrase("names_left_out") not in second.text
+            assert "mug" in agent.grammar().objects and fillers[1] not in agent.grammar().objects
+            assert len(store.objects()) == MAX_TAUGHT_NAMES + 2
 
 
-def teach(policy, views, scene, name):
-    return policy.respond(Intent("learn", {"object": name}), typed_utterance(f"this is a {name}"),
-                          views(scene))
-
-
-def test_a_lesson_past_the_bound_stores_nothing_and_says_so(tmp_path, views):
-    with KnowledgeStore(tmp_path / "k.sqlite3", max_names=2) as store:
-        policy = DialoguePolicy(store)
-        assert teach(policy, views, "book", "book").act is Act.LEARNED
-        assert teach(policy, views, "cup", "cup").act is Act.LEARNED
-        before = snapshot(store)
-        turn = teach(policy, views, "gnome", "gnome")
-        assert turn.act is Act.ERROR
-        assert turn.text == phrase("knowledge_full", most=2)
-        assert turn.text == ("I already know the most names I can listen for (2), so I didn't "
-                             "learn that; please make me forget one first.")
-        assert snapshot(store) == before
-        assert "gnome" not in store
-        # Another view of a name it knows adds no name: still learned.
-        assert teach(policy, views, "book2", "book").act is Act.LEARNED
-        assert [(o.name, o.samples) for o in store.objects()] == [("book", 2), ("cup", 1)]
-
-
-def test_forgetting_one_makes_room_and_a_relabel_adds_no_name(tmp_path, views):
-    with KnowledgeStore(tmp_path / "k.sqlite3", max_names=2) as store:
-        store.learn("book", views("book").features[0])
-        store.learn("cup", views("cup").features[0])
-        # The last sample is cup's only one: moved to "mug", cup goes, the count stays 2.
-        assert store.relabel_last("mug") == "cup"
-        assert [o.name for o in store.objects()] == ["book", "mug"]
-        with pytest.raises(StoreError) as refused:
-            store.learn("gnome", views("gnome").features[0])
-        assert refused.value.code is ErrorCode.KNOWLEDGE_FULL
-        assert str(refused.value) == ("That would make 3 object names, more than the 2 the "
-                                      "speech recogniser can listen for in real time, so "
-                                      "nothing was stored; forget some first.")
-        store.forget("mug")
-        store.learn("gnome", views("gnome").features[0])
-        assert [o.name for o in store.objects()] == ["book", "gnome"]
-
-
-def test_a_store_already_past_the_bound_keeps_working_but_takes_no_new_name(tmp_path, views):
-    db = tmp_path / "k.sqlite3"
-    with KnowledgeStore(db) as store:
-        for name in ("book", "cup", "gnome"):
-            store.learn(name, views(name).features[0])
-    with KnowledgeStore(db, max_names=2) as store:
-        store.learn("book", views("book2").features[0])
-        before = snapshot(store)
-        with pytest.raises(StoreError, match="That would make 4 object names"):
-            store.learn("box", views("box").features[0])
-        assert snapshot(store) == before
-        store.forget("cup")
-        assert [o.name for o in store.objects()] == ["book", "gnome"]
-
-
-def test_an_import_past_the_bound_changes_nothing(tmp_path, views):
-    bundle = tmp_path / "three.kvk"
-    with KnowledgeStore(tmp_path / "source.sqlite3") as source:
-        for name in ("book", "cup", "gnome"):
-            source.learn(name, views(name).features[0])
-        export_bundle(source, bundle)
-    with KnowledgeStore(tmp_path / "k.sqlite3", max_names=3) as store:
-        store.learn("box", views("box").features[0])
-        before = snapshot(store)
-        with pytest.raises(StoreError) as refused:
-            import_bundle(store, bundle)
-        assert refused.value.code is ErrorCode.KNOWLEDGE_FULL
-        assert "That would make 4 object names, more than the 3" in str(refused.value)
-        assert snapshot(store) == before
-        assert not [e for e in store.history() if e["kind"] == "imported"]
-        store.forget("box")
-        assert import_bundle(store, bundle)["samples"] == 3
-        assert [o.name for o in store.objects()] == ["book", "cup", "gnome"]
-
-
-def names_bundle(path, count: int):
-    """A valid bundle of ``count`` objects without samples (names only)."""
-    document = {"format": "kille-voice-knowledge", "version": 1,
-                "objects": [{"name": f"thing {i}", "samples": []} for i in range(count)]}
-    path.write_bytes(gzip.compress(json.dumps(document).encode()))
-    return path
-
-
-def test_a_bundle_with_more_names_than_the_recogniser_can_take_is_refused_before_the_db(
-        tmp_path, capsys):
-    db = tmp_path / "fresh.sqlite3"
-    too_many = names_bundle(tmp_path / "too_many.kvk", MAX_TAUGHT_NAMES + 1)
-    assert main(["knowledge", "import", str(too_many), "--db", str(db)]) == 2
-    err = capsys.readouterr().err
-    assert err == (f"kille-voice: That would make {MAX_TAUGHT_NAMES + 1} object names, more "
-                   f"than the {MAX_TAUGHT_NAMES} the speech recogniser can listen for in real "
-                   "time, so nothing was stored; forget some first.\n")
-    assert not db.exists()
-    at_bound = names_bundle(tmp_path / "at_bound.kvk", MAX_TAUGHT_NAMES)
-    assert main(["knowledge", "import", str(at_bound), "--db", str(db)]) == 0
-    with KnowledgeStore(db) as store:
-        assert len(store.objects(include_empty=True)) == MAX_TAUGHT_NAMES
-
-
-def test_max_names_is_validated(tmp_path):
-    for bad in (0, -1, 2.5, True, "3"):
-        with pytest.raises(ValueError, match="max_names"):
-            KnowledgeStore(tmp_path / "k.sqlite3", max_names=bad)
-    assert not (tmp_path / "k.sqlite3").exists()
+def test_a_name_outside_the_grammar_is_still_understood_when_typed(tmp_path):
+    fillers = filler_names(MAX_TAUGHT_NAMES + 2)
+    with KnowledgeStore(tmp_path / "k.sqlite3") as store:
+        store.add_many([(name, make_features(i), {}, 0.0) for i, name in enumerate(fillers)],
+                       [])
+        with Agent(store) as agent:
+            oldest = fillers[0]
+            assert oldest not in agent.grammar().objects
+            known = agent.handle_text("what do you know")[0]
+            assert known.act is Act.KNOWLEDGE and oldest in known.text
+            turn = agent.handle_text(f"forget the {oldest}")[0]
+            assert turn.act is Act.FORGOT and oldest in turn.text
+            assert oldest not in store
+            assert len(store.objects()) == MAX_TAUGHT_NAMES + 1
+            # Forgetting pushes no name out, so nothing is announced; the next oldest is
+            # still left out (two past the bound, one forgotten).
+            assert phrase("names_left_out") not in turn.text
+            assert fillers[1] not in agent.grammar().objects

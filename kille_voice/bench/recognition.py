@@ -197,10 +197,7 @@ def run_recognition_bench(settings: BenchSettings = BenchSettings(), progress=No
                 correct["thesis"] += result.ranked[0].name == name if result.ranked else 0
             say(f"{count} objects: frame {f + 1}/{settings.frames}")
         with tempfile.TemporaryDirectory(prefix="kille-bench-") as tmp:
-            # The matcher's benchmark holds more names than the agent may listen for
-            # (MAX_TAUGHT_NAMES, language/grammar.py); no grammar is built here.
-            with KnowledgeStore(Path(tmp) / "knowledge.db",
-                                max_names=count + settings.learns) as store:
+            with KnowledgeStore(Path(tmp) / "knowledge.db") as store:
                 # One transaction for the whole store (seconds, not one commit per view).
                 store.add_many([(n, f, {}, 0.0) for n, f in samples], [], skip_duplicates=False)
                 say(f"{count} objects: store of {len(samples)} samples built; learning")

@@ -100,8 +100,7 @@ def run_turn_bench(settings: TurnBenchSettings = TurnBenchSettings()) -> dict:
                     continue                 # a texture too plain to learn: fewer objects
             learn_s = time.perf_counter() - started
             learned = len(store.objects())
-            grammar = Grammar.load().with_vocabulary(
-                objects=tuple(o.name for o in store.objects()))
+            grammar = Grammar.load().with_taught_names(store.names_newest_first())
             recorder = EventRecorder()
             with open_engine(settings.engine, grammar=grammar) as engine, \
                     Agent(store, engine=engine, events=recorder) as agent:

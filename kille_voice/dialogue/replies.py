@@ -120,8 +120,11 @@ REPLIES: dict[str, str] = {
                          "which.",
     "target_not_in_view": "I don't see the {name}.",
     "name_taken": "I already know something called {new!r}; merge {old!r} into it instead.",
-    "knowledge_full": "I already know the most names I can listen for ({most}), so I didn't "
-                      "learn that; please make me forget one first.",
+    # Said once a session, after the lesson that first pushes a name out of the speech
+    # recogniser's grammar (it holds only the most recently taught names; see
+    # language/grammar.py MAX_TAUGHT_NAMES); the name is still known by sight and typed.
+    "names_left_out": "I know more names than I can listen for now; the ones I haven't been "
+                      "taught for longest I'll understand only when typed.",
 }
 
 # What the dialogue says when a stage raises a KilleError with one of these codes; the
@@ -138,7 +141,6 @@ ERROR_REPLIES: dict[ErrorCode, str] = {
     # without quotes, and one sentence is kept for both.
     ErrorCode.KNOWLEDGE_UNKNOWN_NAME: "unknown_name",
     ErrorCode.KNOWLEDGE_NAME_TAKEN: "name_taken",
-    ErrorCode.KNOWLEDGE_FULL: "knowledge_full",
 }
 
 

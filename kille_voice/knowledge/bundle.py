@@ -44,8 +44,7 @@ from typing import Any
 import numpy as np
 
 from kille_voice.errors import StoreError
-from kille_voice.knowledge.store import (KnowledgeStore, check_name_bound, features_to_blobs,
-                                         normalize_name)
+from kille_voice.knowledge.store import KnowledgeStore, features_to_blobs, normalize_name
 from kille_voice.messages import Features
 from kille_voice.language.names import MAX_NAME_LENGTH, terminal_text
 
@@ -160,7 +159,7 @@ def read_bundle(path: Path, limits: ImportLimits = ImportLimits()) -> Bundle:
         reason = exc.args[0] if isinstance(exc, _BundleProblem) else "it is not valid JSON"
         raise StoreError(f"{path} is not a kille-voice export ({reason}).") from None
     try:
-        bundle = _validate(document, limits)
+        return _validate(document, limits)
     except _NewerFormat as newer:
         raise StoreError(f"{path} was exported by a newer kille-voice (format version "
                          f"{newer.args[0]}; this version reads up to {FORMAT_VERSION}); "
@@ -170,11 +169,6 @@ def read_bundle(path: Path, limits: ImportLimits = ImportLimits()) -> Bundle:
     except StoreError as exc:
         raise StoreError(f"{path} is not a valid kille-voice export: "
                          f"{str(exc).rstrip('.')}.") from None
-    # A bundle with more names than the recogniser can listen for is refused before any
-    # database is opened or created; with what a store knows already, the store's own
-    # transaction judges the sum (the same check, the same sentence).
-    check_name_bound(len(bundle.names))
-    return bundle
 
 
 class _BundleProblem(ValueError):

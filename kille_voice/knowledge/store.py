@@ -26,7 +26,6 @@ import numpy as np
 
 from kille_voice.errors import ErrorCode, StoreError
 from kille_voice.knowledge.schema import APPLICATION_TABLE, MIGRATIONS, SCHEMA_VERSION
-from kille_voice.language.grammar import MAX_TAUGHT_NAMES
 from kille_voice.messages import Features
 from kille_voice.language.names import MAX_NAME_LENGTH, NameProblem, clean_name
 
@@ -65,14 +64,6 @@ def normalize_name(name: Any, what: str = "name") -> str:
         return clean_name(name, what)
     except NameProblem as problem:
         raise StoreError(str(problem)) from None
-
-
-def check_name_bound(names: int, names_before: int = 0, most: int = MAX_TAUGHT_NAMES) -> None:
-    """The bound on object names (each is one more alternative the recogniser searches):
-    StoreError with one sentence when a change would leave ``names`` > ``most``. A store
-    already past it (an older database) still takes changes that add no name."""
-    if names > most and names > names_before:
-        raise StoreError(code=ErrorCode.KNOWLEDGE_FULL, names=names, most=most)
 
 
 def _json_default(value: Any) -> Any:
@@ -126,19 +117,14 @@ class KnowledgeStore:
 
     ``create=False`` refuses a path where no database exists yet. ``timeout_s`` is how long a
     change waits for another process's change to finish before giving up with StoreError.
-    ``max_names``: the most object names it holds, since each is an alternative of the
-    grammar's <object> rule (see ``MAX_TAUGHT_NAMES``); a change past it stores nothing.
     """
 
     def __init__(self, path: str | Path, create: bool = True,
-                 timeout_s: float = BUSY_TIMEOUT_MS / 1000, max_names: int = MAX_TAUGHT_NAMES):
+                 timeout_s: float = BUSY_TIMEOUT_MS / 1000):
         if not timeout_s > 0:
             raise ValueError("timeout_s must be positive")
-        if isinstance(max_names, bool) or not isinstance(max_names, int) or max_names < 1:
-            raise ValueError("max_names must be a whole number of at least 1")
         self.path = Path(path)
         self._timeout_s = float(timeout_s)
-        self.max_names = max_names
         self._lock = threading.RLock()
         self._check_file()
         if not create and not self.path.exists():
@@ -240,20 +226,15 @@ class KnowledgeStore:
 
     @contextmanager
     def _transaction(self, bump: bool = True) -> Iterator[sqlite3.Connection]:
-        """One change: all of it commits or none of it does; ``bump`` (a knowledge change)
-        moves the revision and is held to the bound on names."""
+        """One change: all of it commits or none of it does; ``bump`` moves the revision."""
         with self._lock:
             try:
                 self._db.execute("BEGIN IMMEDIATE")
             except sqlite3.Error as exc:
                 raise self._db_error(exc) from None
             try:
-                # Only knowledge changes (bump) can add a name; a migration runs before
-                # the objects table exists.
-                names_before = self._name_count() if bump else 0
                 yield self._db
                 if bump:
-                    self._check_name_bound(names_before)
                     self._db.execute(f"UPDATE {APPLICATION_TABLE} SET revision = revision + 1")
                 self._db.execute("COMMIT")
             except BaseException as exc:
@@ -265,15 +246,6 @@ class KnowledgeStore:
                 if isinstance(exc, sqlite3.Error):
                     raise self._db_error(exc) from None
                 raise
-
-    def _name_count(self) -> int:
-        return int(self._db.execute("SELECT COUNT(*) FROM objects").fetchone()[0])
-
-    def _check_name_bound(self, names_before: int) -> None:
-        # Every change that can add an object (a lesson, a presentation, a relabel, an
-        # import) is one transaction, so it is judged here by what it leaves, before it
-        # commits: refused, it stores nothing.
-        check_name_bound(self._name_count(), names_before, self.max_names)
 
     def _read(self, sql: str, params: tuple = ()) -> list[tuple]:
         with self._lock:
@@ -444,6 +416,15 @@ class KnowledgeStore:
         rows = self._read("SELECT o.name, COUNT(s.id) FROM objects o LEFT JOIN samples s "
                           "ON s.object_id = o.id GROUP BY o.id" + having + " ORDER BY o.name")
         return [ObjectSummary(name, int(count)) for name, count in rows]
+
+    def names_newest_first(self) -> list[str]:
+        """The names of ``objects()``, the one whose latest view was stored last first
+        (sample ids only grow: a lesson, a relabel or an import moves a name to the front);
+        the order in which the recogniser's grammar keeps names when it cannot hold them
+        all (language.grammar.names_to_listen_for)."""
+        return [str(r[0]) for r in self._read(
+            "SELECT o.name FROM objects o JOIN samples s ON s.object_id = o.id "
+            "GROUP BY o.id ORDER BY MAX(s.id) DESC")]
 
     def __contains__(self, name: object) -> bool:
         try:

@@ -15,7 +15,7 @@ import dataclasses
 import re
 from pathlib import Path
 from dataclasses import dataclass
-from typing import Iterable, Iterator, Mapping, Sequence
+from typing import Iterable, Iterator, Mapping, NamedTuple, Sequence
 
 from kille_voice import config
 from kille_voice.errors import GrammarError
@@ -137,6 +137,15 @@ class Grammar:
             return self
         return Grammar(self._source, self._objects + tuple(new_objects),
                        self._relations + tuple(new_relations))
+
+    def with_taught_names(self, objects_newest_first: Iterable[str],
+                          relations: Iterable[str] = (), most: int | None = None) -> "Grammar":
+        """The speech recogniser's grammar: ``with_vocabulary`` of every relation but of
+        only the most recently taught object names (``names_to_listen_for``; at most
+        ``most``, default MAX_TAUGHT_NAMES), since decoding time grows with every name."""
+        chosen = names_to_listen_for(objects_newest_first, self._objects,
+                                     MAX_TAUGHT_NAMES if most is None else most)
+        return self.with_vocabulary(chosen.heard, relations)
 
     @staticmethod
     def unusable_names(names: Iterable[str]) -> list[str]:
@@ -499,8 +508,10 @@ MAX_DECODER_WORDS = 1_000
 MAX_WORD_PAIRS = 2_000
 MAX_ALTERNATIVES = 1_000
 # Taught names are alternatives of <object> that no bound above sees (they come after the
-# file is loaded, one per lesson), so the knowledge store holds at most this many
-# (KnowledgeStore.max_names; the grammar's own names come on top). Measured with `kille-voice
+# file is loaded, one per lesson), so the recogniser's grammar holds at most this many of
+# them, the most recently taught (names_to_listen_for; the grammar's own names come on top).
+# The knowledge store keeps every name: the others are still recognised by sight and
+# understood when typed (issue 14 asks for 1,000 objects). Measured with `kille-voice
 # bench vocabulary --repeats 3 --clips 3 [--skip 3|6]`: kille.jsgf with its 13 names plus N
 # dictionary words, PocketSphinx with the bundled model, clean 1.5-3.3 s clips of
 # audio_fixtures/voices/ (3 in-grammar, 3 off-grammar per set), 2 cores at load 2-4.5.
@@ -514,6 +525,32 @@ MAX_ALTERNATIVES = 1_000
 # keeps a 2-core machine at load 16 in real time (issue 16 measured 100 names at 5.3 s on
 # a 1.1 s clip there).
 MAX_TAUGHT_NAMES = 100
+
+
+class Listening(NamedTuple):
+    """Which taught names a recogniser's grammar holds (``heard``, sorted, so the grammar
+    changes only when the set does) and which it leaves out (``unheard``, newest first),
+    both spelled as grammar words."""
+
+    heard: tuple[str, ...]
+    unheard: tuple[str, ...]
+
+
+def names_to_listen_for(taught_newest_first: Iterable[str], own_names: Iterable[str] = (),
+                        most: int = MAX_TAUGHT_NAMES) -> Listening:
+    """The taught names a recogniser listens for: the ``most`` most recently taught
+    (``KnowledgeStore.names_newest_first``), so a name just taught is always heard.
+
+    ``own_names``, the names the grammar starts with (objects.txt), are heard anyway and
+    take no place; neither does a name that cannot be a grammar word (``grammar_name``), a
+    repeat, or a spelling of one of these.
+    """
+    if isinstance(most, bool) or not isinstance(most, int) or most < 0:
+        raise ValueError("most must be a whole number, 0 or more")
+    own = set(filter(None, map(grammar_name, own_names)))
+    taught = [n for n in dict.fromkeys(map(grammar_name, taught_newest_first))
+              if n is not None and n not in own]
+    return Listening(tuple(sorted(taught[:most])), tuple(taught[most:]))
 
 
 def _check_size(source: jsgf.JsgfGrammar, rules: dict, top: jsgf.Expansion) -> None:

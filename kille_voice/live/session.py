@@ -285,8 +285,8 @@ class LiveSession:
             return self.engine
 
         try:
-            grammar = Grammar.load().with_vocabulary(
-                objects=tuple(o.name for o in store.objects()),
+            grammar = Grammar.load().with_taught_names(
+                store.names_newest_first(),
                 relations=tuple(name for name, _ in store.relations()))
             engine = self._stack.enter_context(open_engine(
                 self.settings.engine, grammar=grammar,
