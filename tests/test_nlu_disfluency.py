@@ -40,3 +40,8 @@ def test_a_name_of_a_repeated_word_is_not_a_restart(parser):
 
 def test_hesitations_alone_are_not_a_request(parser):
     assert parser.parse("um er uh") is None
+
+
+def test_you_know_as_the_object_of_a_request_is_not_a_hedge(parser):
+    got = parser.parse("could you tell me everything you know")
+    assert got is not None and got.name == "knowledge"

@@ -57,14 +57,13 @@ CHANGING = frozenset({"learn", "relabel", "forget", "merge", "rename"})
 
 LEADING_FILLERS = ("okay", "ok", "well", "so", "um", "uh", "erm", "hmm", "hey", "oh", "please",
                    "now", "and", "alright", "kille", "hey kille")
-TRAILING_FILLERS = ("please", "now", "then", "thanks", "thank you", "okay", "ok", "i think",
-                    "i suppose", "i guess", "i believe", "you know", "you see")
+TRAILING_FILLERS = ("please", "now", "then", "thanks", "thank you", "okay", "ok")
+# Hedges after a sentence ("call the box a crate i think"), dropped only where what is left
+# is a grammar sentence: "tell me everything you know" must keep its "you know".
+TRAILING_HEDGES = ("i think", "i suppose", "i guess", "i believe", "you know", "you see")
 # Hesitations carry no meaning wherever they stand ("this is uh this is a sieve"); a speech
 # engine without a grammar writes them, and so do people dictating.
 HESITATIONS = frozenset({"um", "umm", "uh", "uhm", "er", "erm", "hmm", "mm", "ah", "eh"})
-# After these, "you know" / "i think" is the question itself ("what do you know"), not a hedge.
-ASKING_WORDS = frozenset({"do", "did", "does", "what", "how", "can", "could", "would", "should",
-                          "will", "that", "all"})
 # A restart repeats the words before it: "this is this is a sieve" -> "this is a sieve".
 MAX_RESTART_WORDS = 4
 REFERRING_INTENTS = frozenset({"forget", "where_is"})
@@ -230,13 +229,18 @@ class IntentParser:
         intent = grammar.match(" ".join(words))
         if intent is not None:
             return Reading(intent, "grammar")
-        stripped = _strip_fillers(words)
-        if stripped != words:            # "okay, this is a book please"
-            words = stripped
-            intent = grammar.match(" ".join(words))
-            if intent is not None:
-                return Reading(intent, "grammar")
-        return self._free_text(words, grammar.objects, grammar.relations)
+        variants = list(dict.fromkeys(
+            tuple(_strip_fillers(words, hedges)) for hedges in (True, False)))
+        for stripped in variants:
+            if list(stripped) != words:      # "okay, this is a book please"
+                intent = grammar.match(" ".join(stripped))
+                if intent is not None:
+                    return Reading(intent, "grammar")
+        # With and without a trailing hedge the sentence may mean different things ("call
+        # the box a crate i think"; "tell me everything you know"): the surer reading wins.
+        readings = [self._free_text(list(v), grammar.objects, grammar.relations)
+                    for v in variants]
+        return max(readings, key=lambda r: r.intent.confidence if r.intent else -1.0)
 
     def suggest(self, text: str, known_objects: Iterable[str] = (),
                 known_relations: Iterable[str] = ()) -> str | None:
@@ -524,8 +528,11 @@ def _without_restarts(words: list[str]) -> list[str]:
     return out
 
 
-def _strip_fillers(words: list[str]) -> list[str]:
+def _strip_fillers(words: list[str], hedges: bool = False) -> list[str]:
+    """``words`` without restarts and without the fillers around them (and the hedges
+    after them, with ``hedges``)."""
     words = _without_restarts(words)
+    trailing = TRAILING_FILLERS + (TRAILING_HEDGES if hedges else ())
     changed = True
     while changed and len(words) > 1:
         changed = False
@@ -534,10 +541,9 @@ def _strip_fillers(words: list[str]) -> list[str]:
             if words[:len(f)] == f and len(words) > len(f):
                 words, changed = words[len(f):], True
                 break
-        for filler in sorted(TRAILING_FILLERS, key=len, reverse=True):
+        for filler in sorted(trailing, key=len, reverse=True):
             f = filler.split()
-            if (words[-len(f):] == f and len(words) > len(f)
-                    and not (f[0] in ("you", "i") and words[-len(f) - 1] in ASKING_WORDS)):
+            if words[-len(f):] == f and len(words) > len(f):
                 words, changed = words[:-len(f)], True
                 break
     return words
