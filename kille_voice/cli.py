@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 from kille_voice import __version__
 from kille_voice.errors import KilleError
+from kille_voice.language.names import terminal_text
 
 COMMAND_MODULES = (
     "kille_voice.perception.commands",   # learn, recognize, scene, bench recognition
@@ -69,8 +70,6 @@ def _not_text(argv: list[str]) -> int | None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from kille_voice.language.names import terminal_text
-
     argv = sys.argv[1:] if argv is None else list(argv)
     bad = _not_text(argv)
     if bad is not None:

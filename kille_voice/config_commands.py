@@ -27,7 +27,7 @@ def register(groups) -> None:
 
 
 def _show(args) -> int:
-    from kille_voice.settings import load_settings, show  # imports every stage's module
+    from kille_voice.settings import load_settings, show  # lazy: heavy (SciPy: every stage)
 
     settings, sources = load_settings(args.config, args.overrides)
     if args.json:

@@ -32,12 +32,6 @@ PROJECT = "kille_voice"
 PENDING_RESTRUCTURE: dict[str, str] = {
     "kille_voice/agent.py":
         "not moved yet; outside the files of the helper that wrote this test; 11 then",
-    "kille_voice/bench/live.py":
-        "H10 is splitting live.py into live/ and reworking audio/ (issue 17.1); 13 then",
-    "kille_voice/cli.py":
-        "not moved yet; outside the files of the helper that wrote this test; 1 then",
-    "kille_voice/config_commands.py":
-        "not moved yet; outside the files of the helper that wrote this test; 1 then",
     "kille_voice/dialogue/commands.py":
         "not moved yet; outside the files of the helper that wrote this test; 9 then",
     "kille_voice/dialogue/policy.py":
@@ -52,24 +46,8 @@ PENDING_RESTRUCTURE: dict[str, str] = {
         "not moved yet; outside the files of the helper that wrote this test; 1 then",
     "kille_voice/dialogue/spatial.py":
         "not moved yet; outside the files of the helper that wrote this test; 1 then",
-    "kille_voice/eval/commands.py":
-        "not moved yet; outside the files of the helper that wrote this test; 8 then",
-    "kille_voice/eval/dataset.py":
-        "not moved yet; outside the files of the helper that wrote this test; 4 then",
-    "kille_voice/eval/objects.py":
-        "not moved yet; outside the files of the helper that wrote this test; 8 then",
-    "kille_voice/eval/relation_commands.py":
-        "not moved yet; outside the files of the helper that wrote this test; 4 then",
-    "kille_voice/eval/relations.py":
-        "not moved yet; outside the files of the helper that wrote this test; 12 then",
-    "kille_voice/eval/report.py":
-        "not moved yet; outside the files of the helper that wrote this test; 10 then",
     "kille_voice/knowledge/commands.py":
         "not moved yet; outside the files of the helper that wrote this test; 8 then",
-    "kille_voice/perception/commands.py":
-        "not moved yet; outside the files of the helper that wrote this test; 27 then",
-    "kille_voice/sources/synthetic.py":
-        "not moved yet; outside the files of the helper that wrote this test; 5 then",
 }
 
 

@@ -41,7 +41,15 @@ from pathlib import Path
 
 import numpy as np
 
+from kille_voice.audio.capture import EndpointerSettings
+from kille_voice.audio.rig import RECORD_RATE, AudioRig, sound_spans
+from kille_voice.audio.wavio import read_wav_native
+from kille_voice.bench.turn import fixture_wav, object_names
 from kille_voice.errors import KilleError
+from kille_voice.frames import write_frame
+from kille_voice.knowledge.store import KnowledgeStore
+from kille_voice.perception.pipeline import Perceiver
+from kille_voice.sources.synthetic import SceneObject, render_scene
 
 MODES = ("vad", "ptt")
 
@@ -183,7 +191,6 @@ def heard_and_replies(lines: list[str]) -> list[tuple[str, str]]:
 
 def wait_until_quiet(recording, quiet_s: float = 0.5, timeout: float = 20.0) -> None:
     """Wait until the recorded loudspeaker has been silent for ``quiet_s`` seconds."""
-    from kille_voice.audio.rig import RECORD_RATE, sound_spans
 
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
@@ -214,10 +221,6 @@ class LiveBenchSettings:
 
 def _learned_db(path: Path, count: int) -> int:
     """A database with ``count`` learned objects (rendered and perceived, as bench turn)."""
-    from kille_voice.bench.turn import object_names
-    from kille_voice.knowledge.store import KnowledgeStore
-    from kille_voice.perception.pipeline import Perceiver
-    from kille_voice.sources.synthetic import SceneObject, render_scene
 
     perceiver = Perceiver()
     with KnowledgeStore(path) as store:
@@ -231,8 +234,6 @@ def _learned_db(path: Path, count: int) -> int:
 
 
 def _book_camera(folder: Path) -> Path:
-    from kille_voice.frames import write_frame
-    from kille_voice.sources.synthetic import SceneObject, render_scene
 
     prefix = folder / "camera" / "book"
     prefix.parent.mkdir(parents=True, exist_ok=True)
@@ -247,7 +248,6 @@ def _percentile(values: list[float], q: float) -> float:
 
 def _first_sound_after(recording, since: float, timeout: float = 15.0) -> float | None:
     """time.monotonic() of the first sound on ``recording`` after ``since``; None if none."""
-    from kille_voice.audio.rig import RECORD_RATE, sound_spans
 
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
@@ -261,7 +261,6 @@ def _first_sound_after(recording, since: float, timeout: float = 15.0) -> float 
 
 def _last_sound_before(recording, until: float, window_s: float = 5.0) -> float | None:
     """time.monotonic() of the end of the last sound on ``recording`` before ``until``."""
-    from kille_voice.audio.rig import RECORD_RATE, sound_spans
 
     end = int((until - recording.started) * RECORD_RATE)
     start = max(0, end - int(window_s * RECORD_RATE))
@@ -323,9 +322,6 @@ def measure_session(rig, db: Path, camera: Path, clip: Path, mode: str, turns: i
 
 def run_live_bench(settings: LiveBenchSettings = LiveBenchSettings(),
                    progress=lambda text: None) -> dict:
-    from kille_voice.audio.capture import EndpointerSettings
-    from kille_voice.audio.rig import AudioRig
-    from kille_voice.bench.turn import fixture_wav
 
     # "do you know what this is" rather than bench turn's "what is this": its clean fixture
     # is accepted far above the refusal line (0.96), "what is this" (0.81) was refused on
@@ -368,7 +364,6 @@ def run_live_bench(settings: LiveBenchSettings = LiveBenchSettings(),
 
 
 def _clip_seconds(clip: Path) -> float:
-    from kille_voice.audio.wavio import read_wav_native
 
     samples, rate = read_wav_native(clip)
     return len(samples) / rate

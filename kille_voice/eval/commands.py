@@ -8,6 +8,11 @@ import tempfile
 from contextlib import contextmanager
 from typing import Any, Iterator
 
+from kille_voice.errors import KilleError
+from kille_voice.eval.dataset import (ObjectDataset, SyntheticSettings, check_protocol,
+                                      synthetic_views, write_synthetic_dataset)
+from kille_voice.sources.studio import write_dataset
+
 PROTOCOL_CHOICES = ("baseline", "rotation", "category")
 
 
@@ -67,12 +72,10 @@ def register(groups: Any) -> None:
 def _dataset(args: Any) -> Iterator[Any]:
     """The dataset to evaluate: the user's directory, or a rendered one (temporary unless
     --keep names a directory)."""
-    from kille_voice.eval.dataset import ObjectDataset, SyntheticSettings, write_synthetic_dataset
     if args.dataset:
         yield ObjectDataset.open(args.dataset)
         return
     if getattr(args, "studio", False):
-        from kille_voice.sources.studio import write_dataset
         if args.keep:
             yield ObjectDataset.open(write_dataset(args.keep, args.protocol, seed=args.seed))
             return
@@ -88,7 +91,6 @@ def _dataset(args: Any) -> Iterator[Any]:
 
 
 def _bar_step(what: str, settings: Any):
-    from kille_voice.eval.dataset import synthetic_views
     return _progress(what, len(synthetic_views(settings)))
 
 
@@ -105,7 +107,7 @@ def _progress(what: str, total: int):
 
 
 def _evaluate(args: Any) -> dict:
-    from kille_voice.eval.objects import protocol_views, run_protocol
+    from kille_voice.eval.objects import protocol_views, run_protocol  # lazy: heavy (SciPy)
     with _dataset(args) as dataset:
         dataset.check(args.protocol)
         result = run_protocol(dataset, args.protocol,
@@ -120,8 +122,6 @@ def _evaluate(args: Any) -> dict:
 def run_objects(args: Any) -> int:
     from argparse import Namespace
 
-    from kille_voice.errors import KilleError
-    from kille_voice.eval.dataset import check_protocol
     check_protocol(args.protocol)          # before rendering or reading anything
     if not getattr(args, "both", False):
         data = _evaluate(args)
@@ -179,8 +179,7 @@ def format_side_by_side(table: dict) -> str:
 
 
 def run_report(args: Any) -> int:
-    from kille_voice.eval.report import ReportSettings, write_report
-    from kille_voice.errors import KilleError
+    from kille_voice.eval.report import ReportSettings, write_report  # lazy: heavy (SciPy)
     protocols = tuple(p.strip() for p in args.protocols.split(",") if p.strip())
     try:
         settings = ReportSettings(dataset=args.dataset, protocols=protocols,

@@ -31,7 +31,8 @@ from typing import Mapping
 import numpy as np
 
 from kille_voice.errors import DataFileError
-from kille_voice.frames import DEPTH_SUFFIX, RGB_SUFFIX, Frame, read_frame
+from kille_voice.frames import DEPTH_SUFFIX, RGB_SUFFIX, Frame, read_frame, write_frame
+from kille_voice.sources.synthetic import SceneObject, make_catalog_object, render_scene
 
 PROTOCOLS = ("baseline", "rotation", "category")
 ROUNDS = 4
@@ -195,7 +196,6 @@ class SyntheticSettings:
 def _home_position(name: str) -> tuple[float, float, float]:
     """Where the tutor holds an object: centred, far enough back that it stays inside the
     700-1000 mm band at every yaw (the band's near edge would clip a turned shoebox)."""
-    from kille_voice.sources.synthetic import make_catalog_object
     entry = make_catalog_object(name)
     w, _, d = entry.size_mm
     reach = (w / 2) if entry.shape == "cylinder" else float(np.hypot(w / 2, d / 2))
@@ -211,7 +211,6 @@ def view_seed(seed: int, name: str, view: str) -> int:
 
 def synthetic_views(settings: SyntheticSettings) -> list[tuple[str, str, list, float]]:
     """(object, view, scene objects, timestamp) for every view the settings ask for."""
-    from kille_voice.sources.synthetic import SceneObject, make_catalog_object
     out: list[tuple[str, str, list, float]] = []
 
     def placed(name: str, yaw: float, jitter: bool = True, view: str = "") -> SceneObject:
@@ -261,8 +260,6 @@ def synthetic_views(settings: SyntheticSettings) -> list[tuple[str, str, list, f
 def write_synthetic_dataset(root: str | Path, settings: SyntheticSettings = SyntheticSettings(),
                             progress=None) -> ObjectDataset:
     """Render a dataset in the documented layout under ``root`` and open it."""
-    from kille_voice.frames import write_frame
-    from kille_voice.sources.synthetic import render_scene
     root = Path(root)
     views = synthetic_views(settings)
     for name, view, scene, stamp in views:

@@ -14,6 +14,12 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
+from kille_voice.eval.dataset import TEST_ANGLES, check_protocol
+from kille_voice.messages import Features, Recognition
+from kille_voice.perception.match import MatcherSettings, ObjectMatcher, ThesisMatcher
+from kille_voice.perception.pipeline import Perceiver
+from kille_voice.perception.views import select_views
+
 
 def correct_next(scores: Mapping[str, float], correct: str) -> float:
     """Score of ``correct`` minus the highest score of any other name (thesis section 5.1.2).
@@ -146,7 +152,6 @@ class _TaughtRecogniser:
         return len(self._samples)
 
     def recognise(self, observation: Observation):
-        from kille_voice.messages import Recognition
         if not self._samples:
             return Recognition(ranked=(), verdict="unknown")
         if self._matcher is None:
@@ -170,7 +175,6 @@ class ThesisRecogniser(_TaughtRecogniser):
         self.label = "thesis" if frames == "one" else "thesis-all-frames"
 
     def _new_matcher(self):
-        from kille_voice.perception.match import ThesisMatcher
         return ThesisMatcher()
 
     def teach(self, name: str, presentation: Sequence[Observation]) -> None:
@@ -319,7 +323,6 @@ class ProtocolResult:
 
 def observe(frame, perceiver) -> Observation:
     """The features of the largest object in ``frame`` (empty when nothing is in the band)."""
-    from kille_voice.messages import Features
     view = perceiver.perceive(frame)
     index = view.focus()
     return Observation(frame, Features.empty() if index is None else view.features[index])
@@ -336,8 +339,6 @@ def default_recognisers(protocol: str) -> list:
 def run_protocol(dataset, protocol: str, recognisers: Sequence | None = None,
                  perceiver=None, progress=None) -> ProtocolResult:
     """Run one protocol on an ``ObjectDataset``; ``progress(n)`` is told of every n views done."""
-    from kille_voice.eval.dataset import check_protocol
-    from kille_voice.perception.pipeline import Perceiver
     import cv2
     check_protocol(protocol)
     dataset.check(protocol)
@@ -390,7 +391,6 @@ def run_protocol(dataset, protocol: str, recognisers: Sequence | None = None,
             test(v, {n: dataset.series(n, "other")[int(v[5:]) - 1] for n in names})
         conditions, scored = ("baseline",) + variants, variants
     else:
-        from kille_voice.eval.dataset import TEST_ANGLES
         for name in names:
             presentation = [look(name, v) for v in dataset.series(name, "turn")]
             for r in recognisers:
@@ -437,11 +437,9 @@ class ProjectRecogniser(_TaughtRecogniser):
             return [presentation[0].features]
         if self._select is not None:
             return list(self._select(presentation))
-        from kille_voice.perception.views import select_views
         return list(select_views(presentation))
 
     def _new_matcher(self):
-        from kille_voice.perception.match import MatcherSettings, ObjectMatcher
         return ObjectMatcher(self.matcher_settings or MatcherSettings())
 
     def teach(self, name: str, presentation: Sequence[Observation]) -> None:

@@ -5,6 +5,10 @@ from __future__ import annotations
 import json
 from typing import Any
 
+from kille_voice.errors import KilleError
+from kille_voice.eval.agreement import evaluate_file as evaluate_agreement_file
+from kille_voice.eval.agreement import format_report as format_agreement_report
+
 
 def register(groups: Any) -> None:
     relations = groups.eval.add_parser(
@@ -41,18 +45,17 @@ def register(groups: Any) -> None:
 
 def run_relations(args: Any) -> int:
     if args.synthetic:
-        from kille_voice.eval.relations import (SyntheticSettings, evaluate_synthetic,
-                                                          format_synthetic)
+        from kille_voice.eval.relations import (  # lazy: heavy (SciPy)
+            SyntheticSettings, evaluate_synthetic, format_synthetic)
 
         try:
             settings = SyntheticSettings(rounds=args.rounds, seed=args.seed)
         except ValueError as exc:
-            from kille_voice.errors import KilleError
             raise KilleError(f"{exc}.") from None
         result = evaluate_synthetic(settings)
         print(json.dumps(result, indent=2) if args.json else format_synthetic(result))
         return 0
-    from kille_voice.eval.relations import evaluate_file, format_report
+    from kille_voice.eval.relations import evaluate_file, format_report  # lazy: heavy (SciPy)
 
     result = evaluate_file(args.data)
     print(json.dumps(result, indent=2) if args.json else format_report(result))
@@ -60,8 +63,6 @@ def run_relations(args: Any) -> int:
 
 
 def run_agreement(args: Any) -> int:
-    from kille_voice.eval.agreement import evaluate_file, format_report
-
-    result = evaluate_file(args.data, reversed_as=args.reversed)
-    print(json.dumps(result, indent=2) if args.json else format_report(result))
+    result = evaluate_agreement_file(args.data, reversed_as=args.reversed)
+    print(json.dumps(result, indent=2) if args.json else format_agreement_report(result))
     return 0

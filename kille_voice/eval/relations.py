@@ -20,8 +20,15 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from kille_voice.errors import DataFileError
+from kille_voice.errors import DataFileError, PerceptionError
 from kille_voice.eval.tsv import read_tsv
+from kille_voice.perception.features import extract_features
+from kille_voice.perception.relations import (RelationModel, ThesisRelationModel,
+                                              centre_of_regions, load_counterparts,
+                                              model_from_samples, relation_vector,
+                                              samples_with_counterparts, thesis_centre)
+from kille_voice.perception.segment import DepthBand, segment
+from kille_voice.sources.synthetic import SceneObject, make_catalog_object, render_scene
 
 REQUIRED_COLUMNS = ("relation", "x", "y", "z")
 # Thesis 5.2.3: the tutor had no clear concept of a difference between these two.
@@ -66,7 +73,6 @@ def leave_one_out(samples: RelationSamples, make_model: Callable[[], Any],
     ``counterparts`` None = train on the raw samples (the thesis); a table = add the
     counterpart of every training sample (the project).
     """
-    from kille_voice.perception.relations import samples_with_counterparts
 
     predictions = []
     for i, (_, vector) in enumerate(samples):
@@ -105,8 +111,6 @@ def few_sample_accuracy(samples: RelationSamples, table: dict[str, str],
     """Accuracy after k taught samples of every relation (the rest tested), averaged over
     seeded random draws: how well each model does early on, when a tutor has shown only a
     few placements. Keys: k as a string."""
-    from kille_voice.perception.relations import (RelationModel, ThesisRelationModel,
-                                                  samples_with_counterparts)
 
     relations = sorted({relation for relation, _ in samples})
     out: dict[str, dict[str, float]] = {}
@@ -137,8 +141,6 @@ def few_sample_accuracy(samples: RelationSamples, table: dict[str, str],
 
 
 def evaluate_samples(samples: RelationSamples) -> dict[str, Any]:
-    from kille_voice.perception.relations import (RelationModel, ThesisRelationModel,
-                                                  load_counterparts)
 
     if len(samples) < 2:
         raise DataFileError("leave-one-out needs at least two samples.")
@@ -300,15 +302,12 @@ class RenderedPlacement:
 
 def _on_table(name: str, x: float, z: float, settings: SyntheticSettings,
               yaw_deg: float = 0.0) -> Any:
-    from kille_voice.sources.synthetic import SceneObject, make_catalog_object
 
     height = make_catalog_object(name).size_mm[1]
     return SceneObject(name, (x, settings.table_y_mm - height / 2, z), yaw_deg=yaw_deg)
 
 
 def _segment(frame: Any, settings: SyntheticSettings) -> list[Any]:
-    from kille_voice.errors import PerceptionError
-    from kille_voice.perception.segment import DepthBand, segment
 
     far = settings.landmark_z_mm + settings.far_mm + 150
     try:
@@ -320,7 +319,6 @@ def _segment(frame: Any, settings: SyntheticSettings) -> list[Any]:
 def learned_descriptors(settings: SyntheticSettings) -> dict[str, np.ndarray]:
     """SIFT descriptors of each object shown alone (the learned model the thesis's
     keypoint centre matches against)."""
-    from kille_voice.perception.features import extract_features
 
     models = {}
     for name in (settings.landmark, settings.target):
@@ -337,10 +335,6 @@ def _render_placement(round_index: int, placement: Placement, settings: Syntheti
                       rng: Any, seed: int, models: dict[str, np.ndarray]
                       ) -> RenderedPlacement | None:
     """Render, segment and measure one placement; None if an object was not seen."""
-    from kille_voice.errors import PerceptionError
-    from kille_voice.perception.features import extract_features
-    from kille_voice.perception.relations import (centre_of_regions, relation_vector,
-                                                  thesis_centre)
 
     lx = float(rng.uniform(-1, 1) * settings.jitter_mm)
     lz = settings.landmark_z_mm + float(rng.uniform(-1, 1) * settings.jitter_mm)
@@ -378,7 +372,6 @@ def _render_placement(round_index: int, placement: Placement, settings: Syntheti
 
 
 def _render(objects: Sequence[Any], seed: int) -> Any:
-    from kille_voice.sources.synthetic import render_scene
 
     return render_scene(objects, seed=seed, noise=True)
 
@@ -405,9 +398,6 @@ def synthetic_rounds(settings: SyntheticSettings, first_round: int, count: int,
 
 
 def evaluate_synthetic(settings: SyntheticSettings = SyntheticSettings()) -> dict[str, Any]:
-    from kille_voice.perception.relations import (ThesisRelationModel, load_counterparts,
-                                                  model_from_samples,
-                                                  samples_with_counterparts)
 
     table = load_counterparts()
     models = learned_descriptors(settings)

@@ -38,7 +38,12 @@ import numpy as np
 
 from kille_voice.config import PROJECT_DIR
 from kille_voice.errors import KilleError
-from kille_voice.eval.dataset import PROTOCOLS
+from kille_voice.eval import agreement, plots, relations
+from kille_voice.eval.dataset import (PROTOCOLS, ObjectDataset, SyntheticSettings,
+                                      synthetic_views, write_synthetic_dataset)
+from kille_voice.eval.objects import ScoreMatrix, protocol_views, run_protocol
+from kille_voice.eval.relation_plots import write_thesis_relation_figures
+from kille_voice.eval.thesis_tables import load_rounds, table4, table5
 
 CHECKOUT_DATA = PROJECT_DIR / "tests" / "data"
 ASR_TIMEOUT_S = 1800
@@ -97,14 +102,12 @@ CONDITION = {"baseline": "round", "rotation": "angle (deg)", "category": "shown"
 
 
 def _matrix_md(matrix: dict) -> str:
-    from kille_voice.eval.objects import ScoreMatrix
     return ScoreMatrix(tuple(matrix["shown"]), tuple(matrix["scored"]),
                        np.array(matrix["values"], float)).to_markdown()
 
 
 def objects_section(data: dict, out: Path) -> str:
     """Write objects_<protocol>.{md,json,csv} and the protocol's figures; return Markdown."""
-    from kille_voice.eval import plots
     protocol = data["protocol"]
     per = data[PER_KEY[protocol]]
     conditions = list(per)
@@ -218,8 +221,6 @@ def objects_section(data: dict, out: Path) -> str:
 
 def thesis_section(out: Path) -> str:
     """The thesis's own baseline data (Tables 11–14) as its Figure 10, for comparison."""
-    from kille_voice.eval import plots
-    from kille_voice.eval.thesis_tables import load_rounds, table4, table5
     path = CHECKOUT_DATA / "thesis_tables_11_14.tsv"
     if not path.is_file():
         return ""
@@ -254,8 +255,6 @@ def _default(path: str | None, name: str) -> Path | None:
 
 
 def relations_section(settings: ReportSettings, out: Path) -> str:
-    from kille_voice.eval import relations
-    from kille_voice.eval.relation_plots import write_thesis_relation_figures
     md = ["## Spatial relations", ""]
     rows: list[list] = []
     if settings.relations_synthetic:
@@ -298,7 +297,6 @@ def relations_section(settings: ReportSettings, out: Path) -> str:
 
 
 def agreement_section(settings: ReportSettings, out: Path) -> str:
-    from kille_voice.eval import agreement
     data = _default(settings.judgements, "table24_judgements.tsv")
     if data is None:
         return ("## Relation agreement\n\n(No judgements file: pass --judgements FILE.tsv.)\n")
@@ -385,7 +383,6 @@ ASR_PLOTTED = ("sentence_accuracy", "intent_slot_accuracy", "intent_slot_accurac
 def asr_section(settings: ReportSettings, out: Path,
                 on_engine: Callable[[str, float | None], None] = lambda name, s: None) -> str:
     """The ``bench asr`` table: one row per engine (its JSON: {"engines": {name: {...}}})."""
-    from kille_voice.eval import plots
     if not settings.asr:
         return ""
     result = run_asr_benchmark(settings, on_engine)
@@ -420,9 +417,6 @@ def write_report(directory: str | Path, settings: ReportSettings = ReportSetting
                  progress: bool = True) -> Path:
     """Run everything the settings ask for and write DIR/report.md and its files."""
     from tqdm import tqdm
-    from kille_voice.eval.dataset import (ObjectDataset, SyntheticSettings, synthetic_views,
-                                          write_synthetic_dataset)
-    from kille_voice.eval.objects import protocol_views, run_protocol
     directory = Path(directory)
     if directory.exists() and not directory.is_dir():
         raise KilleError(f"the report directory {directory} is a file.")

@@ -15,7 +15,13 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
+from kille_voice.config import default_db_path
+from kille_voice.errors import KilleError, PerceptionError
+from kille_voice.frames import MAX_FRAMES, iter_frames, shown_path, write_frame
+from kille_voice.knowledge.store import KnowledgeStore, normalize_name
+from kille_voice.perception.match import ObjectMatcher, ThesisMatcher
 from kille_voice.sources import studio
+from kille_voice.sources.synthetic import CATALOG, SceneObject, render_scene
 
 
 def register(groups) -> None:
@@ -85,9 +91,8 @@ def _db_and_band(p: argparse.ArgumentParser) -> None:
 
 
 def _perceiver(args):
-    from kille_voice.errors import KilleError
-    from kille_voice.perception.pipeline import Perceiver
-    from kille_voice.perception.segment import DepthBand
+    from kille_voice.perception.pipeline import Perceiver  # lazy: heavy (SciPy)
+    from kille_voice.perception.segment import DepthBand  # lazy: heavy (SciPy)
     try:
         band = DepthBand(args.near, args.far)
     except ValueError as exc:
@@ -96,7 +101,6 @@ def _perceiver(args):
 
 
 def _nothing_seen(where: str, perceiver):
-    from kille_voice.errors import PerceptionError
     band = perceiver.band
     return PerceptionError(f"I don't see anything between {band.near_mm / 10:g} and "
                            f"{band.far_mm / 10:g} cm in {where}.")
@@ -117,7 +121,6 @@ class _Seen:
 def _views_of(arg: str, perceiver) -> list[_Seen]:
     """What every frame of one FRAME argument shows, read and perceived one frame at a time
     (at most frames.MAX_FRAMES of them); FrameError on bad files."""
-    from kille_voice.frames import iter_frames
     seen = []
     for prefix, frame in iter_frames(arg):
         view = perceiver.perceive(frame)
@@ -130,14 +133,10 @@ def _views_of(arg: str, perceiver) -> list[_Seen]:
 # ---------------------------------------------------------------------------- learn
 
 def _learn(args) -> int:
-    from kille_voice.config import default_db_path
-    from kille_voice.errors import KilleError, PerceptionError
-    from kille_voice.frames import shown_path
-    from kille_voice.knowledge.store import KnowledgeStore, normalize_name
-    from kille_voice.perception.views import ViewSettings, select_view_indices
+    from kille_voice.perception.views import (  # lazy: heavy (SciPy)
+        ViewSettings, select_view_indices)
 
     name = normalize_name(args.name)
-    from kille_voice.frames import MAX_FRAMES
     if not 1 <= args.max_views <= MAX_FRAMES:
         raise KilleError(f"--max-views must be between 1 and {MAX_FRAMES}.")
     perceiver = _perceiver(args)
@@ -194,7 +193,6 @@ def _learn(args) -> int:
 
 
 def _learned_view(features, view: dict) -> str:
-    from kille_voice.frames import shown_path
     text = f"{shown_path(Path(view['source']).name)} ({len(features)} keypoints"
     if view["objects_in_view"] > 1:
         x, y, z = (round(c) for c in view["centroid_mm"])
@@ -206,18 +204,12 @@ def _learned_view(features, view: dict) -> str:
 # ---------------------------------------------------------------------------- recognize
 
 def _matcher(kind: str, samples):
-    from kille_voice.perception.match import ObjectMatcher, ThesisMatcher
     matcher = ThesisMatcher() if kind == "thesis" else ObjectMatcher()
     return matcher.fit(samples)
 
 
 def _recognize(args) -> int:
-    from kille_voice.config import default_db_path
-    from kille_voice.errors import KilleError
-    from kille_voice.knowledge.store import KnowledgeStore
-
     perceiver = _perceiver(args)
-    from kille_voice.frames import shown_path
 
     scenes = []
     for arg in args.frames:
@@ -272,7 +264,6 @@ def _predict(matcher, features_list, perceiver) -> dict:
 
 def _describe(result: dict) -> str:
     x, y, z = (round(c) for c in result["region"]["centroid_mm"])
-    from kille_voice.frames import shown_path
     where = shown_path(result["frame"]) + (f" ({result['frames']} frames)"
                                            if result["frames"] > 1 else "")
     head = f"{where}: object at ({x}, {y}, {z}) mm"
@@ -293,9 +284,6 @@ def _describe(result: dict) -> str:
 
 def parse_object_spec(spec: str):
     """``NAME@X,Y,Z[,YAW]`` -> SceneObject; KilleError naming the spec when it is wrong."""
-    from kille_voice.errors import KilleError
-    from kille_voice.sources.synthetic import SceneObject
-
     name, at, place = spec.rpartition("@")
     problem = f"--object expects NAME@X,Y,Z[,YAW] (mm, degrees), got {spec!r}"
     if not at or not name.strip():
@@ -314,7 +302,6 @@ def parse_object_spec(spec: str):
 
 def parse_turn(spec: str) -> list[float]:
     """``FROM:TO:N`` -> N yaw offsets from FROM to TO degrees (inclusive)."""
-    from kille_voice.errors import KilleError
     parts = spec.split(":")
     problem = f"--turn expects FROM:TO:N (degrees and a frame count from 1 to 1000), got {spec!r}."
     if len(parts) != 3:
@@ -332,10 +319,6 @@ def parse_turn(spec: str) -> list[float]:
 
 def _render(args) -> int:
     from dataclasses import replace
-
-    from kille_voice.errors import KilleError
-    from kille_voice.frames import write_frame
-    from kille_voice.sources.synthetic import render_scene
 
     objects = [parse_object_spec(s) for s in args.objects]
     turns = parse_turn(args.turn) if args.turn else None
@@ -358,7 +341,6 @@ def _render(args) -> int:
 
 
 def _catalog(args) -> int:
-    from kille_voice.sources.synthetic import CATALOG
     rows = [{"name": n, "shape": e.shape, "size_mm": list(e.size_mm)} for n, e in CATALOG.items()]
     if args.json:
         print(json.dumps(rows, indent=2))
@@ -372,8 +354,8 @@ def _catalog(args) -> int:
 # ---------------------------------------------------------------------------- bench
 
 def _bench(args) -> int:
-    from kille_voice.bench.recognition import BenchSettings, format_report, run_recognition_bench
-    from kille_voice.errors import KilleError
+    from kille_voice.bench.recognition import (  # lazy: heavy (SciPy)
+        BenchSettings, format_report, run_recognition_bench)
 
     try:
         counts = tuple(int(v) for v in str(args.objects).split(","))

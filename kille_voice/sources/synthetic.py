@@ -24,6 +24,7 @@ from typing import Sequence
 import cv2
 import numpy as np
 
+from kille_voice.errors import KilleError
 from kille_voice.frames import Frame, Intrinsics
 from kille_voice.language.names import plain_name as normalise_name
 
@@ -469,7 +470,6 @@ class SceneControl:
     # -- commands ------------------------------------------------------------------------
 
     def apply(self, command: str) -> str:
-        from kille_voice.errors import KilleError
 
         words = str(command).strip().lstrip(":").lower().split()
         if not words:
@@ -483,7 +483,6 @@ class SceneControl:
             return handler(rest)
 
     def _find(self, rest: list[str], verb: str) -> tuple[int, SceneObject, list[str]]:
-        from kille_voice.errors import KilleError
 
         if not rest:
             raise KilleError(f"say which object: :{verb} NAME.")
@@ -496,7 +495,6 @@ class SceneControl:
         raise KilleError(f"there is no {' '.join(rest[:1])} in view (in view: {shown}).")
 
     def _cmd_put(self, rest: list[str]) -> str:
-        from kille_voice.errors import KilleError
 
         side = None
         if rest and rest[-1] in SIDES:
@@ -535,7 +533,6 @@ class SceneControl:
         return f"Took the {obj.name} away."
 
     def _cmd_move(self, rest: list[str]) -> str:
-        from kille_voice.errors import KilleError
 
         i, obj, rest = self._find(rest, "move")
         if not rest or rest[0] not in MOVES:
@@ -562,7 +559,6 @@ class SceneControl:
         return f"Moved the {obj.name} {rest[0]}: now{_where(x) or ' in the middle'}, {z:.0f} mm away."
 
     def _cmd_turn(self, rest: list[str]) -> str:
-        from kille_voice.errors import KilleError
 
         i, obj, rest = self._find(rest, "turn")
         try:
