@@ -17,7 +17,7 @@ from kille_voice.asr.adapt import (AdaptationSettings, EnrollmentTake, SpeakerAd
 from kille_voice.asr.factory import find_acoustic_model, open_engine
 from kille_voice.asr.sphinx_engine import BASE_CONFIDENCE_CENTRE, SphinxEngine, SphinxSettings
 from kille_voice.audio.wavio import read_wav, write_wav
-from kille_voice.errors import AudioError, ModelError
+from kille_voice.errors import AudioError, ErrorCode, ModelError
 from kille_voice.language.grammar import Grammar
 
 FIXTURES = Path(__file__).resolve().parent.parent / "audio_fixtures"
@@ -299,13 +299,17 @@ def test_a_recording_broken_off_leaves_nothing(tmp_path):
 
     one = read_wav(read_enrollment(ENROLLMENT)[0].wav)
     short = WavPlayback(np.concatenate([one, np.zeros(16000 * 3, np.int16)]), rate=16000)
-    with pytest.raises(AudioError, match="I heard nothing for sentence 2"):
+    with pytest.raises(AudioError, match="I heard nothing for sentence 2") as nothing:
         record_enrollment(["show me the apple and the banana", "a cup"], short, 16000,
                           tmp_path / "takes", show=lambda _: None)
+    assert nothing.value.code is ErrorCode.AUDIO_HEARD_NOTHING
+    assert nothing.value.fields == {"number": 2, "prompt": "a cup"}
     assert list(tmp_path.iterdir()) == []           # not even the first take is left
     (tmp_path / "mine").mkdir()
-    with pytest.raises(AudioError, match="holds no recordings of kille-voice"):
+    with pytest.raises(AudioError, match="holds no recordings of kille-voice") as taken:
         record_enrollment(["a cup"], short, 16000, tmp_path / "mine", show=lambda _: None)
+    assert taken.value.code is ErrorCode.AUDIO_FOLDER_TAKEN
+    assert list((tmp_path / "mine").iterdir()) == []           # the folder is left alone
 
 
 def test_models_prompts_and_adapt_commands(capsys, tmp_path, monkeypatch):

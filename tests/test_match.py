@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from kille_voice.errors import PerceptionError
+from kille_voice.errors import ErrorCode, PerceptionError
 from kille_voice.messages import Features
 from kille_voice.perception.features import extract_features
 from kille_voice.perception.match import (MatcherSettings, ObjectMatcher, ThesisMatcher,
@@ -119,10 +119,15 @@ def test_too_little_detail_is_a_clear_error():
     blank[:, :] = (120, 120, 120)                      # an untextured object
     view = Perceiver().perceive(type(frame)(blank, frame.depth, frame.intrinsics))
     assert len(view.regions) == 1 and len(view.features[0]) < MIN_KEYPOINTS
-    with pytest.raises(PerceptionError, match="I can't see enough detail"):
+    with pytest.raises(PerceptionError, match="I can't see enough detail") as little:
         view.focus_features()
+    assert little.value.code is ErrorCode.PERCEPTION_TOO_LITTLE_DETAIL
+    assert little.value.fields == {"keypoints": len(view.features[0]), "needed": MIN_KEYPOINTS}
     empty = Perceiver().perceive(render_scene([SceneObject("book", (0, 0, 1300))], seed=1))
     assert empty.regions == [] and empty.features == [] and empty.focus() is None
+    with pytest.raises(PerceptionError, match="I don't see anything in front of me") as none:
+        empty.focus_features()
+    assert none.value.code is ErrorCode.PERCEPTION_NOTHING_IN_FRONT
 
 
 def test_focus_is_the_object_in_the_middle():

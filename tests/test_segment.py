@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from kille_voice.errors import PerceptionError
+from kille_voice.errors import ErrorCode, PerceptionError
 from kille_voice.frames import Frame
 from kille_voice.perception.segment import DepthBand, SegmentSettings, segment
 from kille_voice.sources.synthetic import SceneObject, render_scene
@@ -57,8 +57,11 @@ def test_turned_box_and_cylinder_are_not_cut_apart():
 
 def test_nothing_in_band_and_configurable_band():
     frame = render_scene([SceneObject("book", (0, 0, 1200))], seed=1)
-    with pytest.raises(PerceptionError, match="I don't see anything between 70 and 100 cm"):
+    with pytest.raises(PerceptionError, match="I don't see anything between 70 and 100 cm") \
+            as nothing:
         segment(frame)
+    assert nothing.value.code is ErrorCode.PERCEPTION_NOTHING_IN_BAND
+    assert nothing.value.fields == {"near_cm": 70.0, "far_cm": 100.0}
     assert len(segment(frame, DepthBand(1100, 1300))) == 1
 
 

@@ -18,7 +18,7 @@ from kille_voice.asr.adapt import (PROMPTS_FILE, EnrollmentTake, prompt_listing,
                                    take_file_name)
 from kille_voice.audio.capture import EndpointerSettings, VoiceActivityEndpointer
 from kille_voice.audio.wavio import TARGET_RATE, write_wav
-from kille_voice.errors import AudioError
+from kille_voice.errors import AudioError, ErrorCode
 
 WAIT_SECONDS = 20.0    # silence this long after a sentence is shown ends the recording
 
@@ -32,8 +32,7 @@ def record_enrollment(prompts: list[str], source, rate: int, out_dir: str | Path
     only when every sentence is recorded: a session broken off leaves nothing behind."""
     out_dir = Path(out_dir)
     if out_dir.exists() and not (out_dir / PROMPTS_FILE).is_file():
-        raise AudioError(f"{out_dir} exists and holds no recordings of kille-voice; "
-                         "choose another folder.")
+        raise AudioError(code=ErrorCode.AUDIO_FOLDER_TAKEN, folder=out_dir)
     out_dir.parent.mkdir(parents=True, exist_ok=True)
     scratch = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", dir=out_dir.parent))
     try:
@@ -42,8 +41,8 @@ def record_enrollment(prompts: list[str], source, rate: int, out_dir: str | Path
             show(f"[{i + 1}/{len(prompts)}] Please read: {prompt}")
             segment = _next_utterance(source, endpointer)
             if segment is None:
-                raise AudioError(f"I heard nothing for sentence {i + 1} ({prompt!r}); "
-                                 "the recording stopped there.")
+                raise AudioError(code=ErrorCode.AUDIO_HEARD_NOTHING, number=i + 1,
+                                 prompt=prompt)
             write_wav(scratch / take_file_name(i), segment.pcm16k().astype("float64") / 32768,
                       TARGET_RATE, bits=16)
         (scratch / PROMPTS_FILE).write_text(prompt_listing(prompts), encoding="utf-8")

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from kille_voice.errors import PerceptionError
+from kille_voice.errors import ErrorCode, PerceptionError
 from kille_voice.frames import Frame
 from kille_voice.messages import Features
 from kille_voice.perception.features import FeatureSettings, extract_features
@@ -44,12 +44,11 @@ class SceneView:
         """Features of the region of interest; PerceptionError when there is too little."""
         index = self.focus()
         if index is None:
-            raise PerceptionError("I don't see anything in front of me.")
+            raise PerceptionError(code=ErrorCode.PERCEPTION_NOTHING_IN_FRONT)
         features = self.features[index]
         if len(features) < min_keypoints:
-            raise PerceptionError(
-                f"I can't see enough detail on that object ({len(features)} keypoints, "
-                f"I need {min_keypoints}).")
+            raise PerceptionError(code=ErrorCode.PERCEPTION_TOO_LITTLE_DETAIL,
+                                  keypoints=len(features), needed=min_keypoints)
         return features
 
 

@@ -13,7 +13,7 @@ import cv2
 import numpy as np
 from scipy import ndimage
 
-from kille_voice.errors import PerceptionError
+from kille_voice.errors import ErrorCode, PerceptionError
 from kille_voice.frames import Frame
 
 
@@ -86,8 +86,8 @@ def segment(frame: Frame, band: DepthBand = DepthBand(),
     """Regions of the objects in the depth band, sorted left to right."""
     raw = band_mask(frame, band)
     if not raw.any():
-        raise PerceptionError(
-            f"I don't see anything between {band.near_mm / 10:g} and {band.far_mm / 10:g} cm.")
+        raise PerceptionError(code=ErrorCode.PERCEPTION_NOTHING_IN_BAND,
+                              near_cm=band.near_mm / 10, far_cm=band.far_mm / 10)
     # Work inside the band's bounding box (plus the kernels' reach): far cheaper than the
     # whole frame when objects fill only part of it.
     bx, by, bw, bh = cv2.boundingRect(raw.view(np.uint8))
