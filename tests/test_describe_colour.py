@@ -97,16 +97,23 @@ def test_studio_objects_of_a_clear_colour_family_are_named_as_the_studio_names_t
         assert region_colour(frame, region.mask) == obj.colour, (kind, yaw)
 
 
+def _asked_about_a_presented_cup(agent, cup: SceneObject):
+    """The reply to "what is this" when a cup is shown over three frames after a book was
+    taught."""
+    agent.look()
+    agent.handle_text("this is a book")
+    agent.camera.objects = [cup]
+    for _ in range(3):
+        agent.look()
+    [turn] = agent.handle_text("what is this")
+    return turn
+
+
 def test_what_is_this_for_an_unknown_presented_object_says_its_colour_and_shape(tmp_path):
     cup = SceneObject("cup")
     with KnowledgeStore(tmp_path / "k.sqlite3") as store, \
             Agent(store, camera=SyntheticSource(objects=[SceneObject("book")])) as agent:
-        agent.look()
-        agent.handle_text("this is a book")
-        agent.camera.objects = [cup]
-        for _ in range(3):
-            agent.look()
-        [turn] = agent.handle_text("what is this")
+        turn = _asked_about_a_presented_cup(agent, cup)
         expected_colour = paint_colour(cup)
         assert turn.act is Act.UNKNOWN
         assert turn.text == phrase("unknown_described",
@@ -122,12 +129,7 @@ def test_an_unknown_presented_object_of_a_known_kind_gets_colour_and_kind(tmp_pa
     with KnowledgeStore(tmp_path / "k.sqlite3") as store, \
             Agent(store, camera=SyntheticSource(objects=[SceneObject("book")]),
                   matcher=_KindMatcher) as agent:
-        agent.look()
-        agent.handle_text("this is a book")
-        agent.camera.objects = [cup]
-        for _ in range(3):
-            agent.look()
-        [turn] = agent.handle_text("what is this")
+        turn = _asked_about_a_presented_cup(agent, cup)
         assert (turn.act, turn.reply) == (Act.UNKNOWN, "unknown_coloured_looks_like")
         assert turn.text == phrase("unknown_coloured_looks_like", colour=paint_colour(cup),
                                    a_kind="a cup")

@@ -14,7 +14,8 @@ import pytest
 
 from kille_voice.dialogue.policy import DialoguePolicy
 from kille_voice.dialogue.replies import ERROR_REPLIES, REPLIES, error_reply
-from kille_voice.errors import DETAILS, ErrorCode, GrammarError, KilleError, StoreError
+from kille_voice.errors import (DETAILS, ErrorCode, GrammarError, KilleError,
+                                PerceptionError, StoreError)
 from kille_voice.events import EventRecorder
 from kille_voice.knowledge.store import KnowledgeStore
 from kille_voice.messages import DialogueAct, EventType, Features, Intent, Utterance
@@ -126,3 +127,17 @@ def test_the_dialogue_answers_a_coded_store_error_with_its_reply(tmp_path):
         assert events.events[-1].payload["code"] == "knowledge.name_taken"
         assert [o.name for o in store.objects()] == ["box"]          # nothing was renamed
         assert len(store.samples("box")) == 1
+
+
+@pytest.mark.parametrize("code, fields, key", [
+    (ErrorCode.PERCEPTION_NOTHING_IN_FRONT, {}, "nothing_in_view"),
+    (ErrorCode.PERCEPTION_NOTHING_IN_BAND, {"near_cm": 70, "far_cm": 100}, "nothing_in_view"),
+    (ErrorCode.PERCEPTION_TOO_LITTLE_DETAIL, {"keypoints": 3, "needed": 10},
+     "too_little_detail"),
+])
+def test_perception_refusals_are_answered_in_the_dialogues_words(code, fields, key):
+    error = PerceptionError(code=code, **fields)
+    # The command line says the error's own sentence (with the numbers); the tutor hears
+    # what to do about it.
+    assert str(error) == DETAILS[code].format(**fields)
+    assert error_reply(error) == REPLIES[key]

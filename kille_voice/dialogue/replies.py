@@ -137,6 +137,11 @@ ERROR_REPLIES: dict[ErrorCode, str] = {
     ErrorCode.PERCEPTION_ONE_OBJECT: "one_object_no_relation",
     ErrorCode.PERCEPTION_SAME_NAME: "same_name_in_view",
     ErrorCode.PERCEPTION_NOT_IN_VIEW: "target_not_in_view",
+    # In a conversation the depth band and the keypoint count mean nothing to the tutor:
+    # what to do about it does.
+    ErrorCode.PERCEPTION_NOTHING_IN_FRONT: "nothing_in_view",
+    ErrorCode.PERCEPTION_NOTHING_IN_BAND: "nothing_in_view",
+    ErrorCode.PERCEPTION_TOO_LITTLE_DETAIL: "too_little_detail",
     # The store's sentence quoted the name ('box'); the dialogue's own check says it
     # without quotes, and one sentence is kept for both.
     ErrorCode.KNOWLEDGE_UNKNOWN_NAME: "unknown_name",
