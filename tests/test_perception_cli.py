@@ -10,8 +10,12 @@ import numpy as np
 import pytest
 
 from kille_voice.cli import main
+from kille_voice.dialogue.replies import REPLIES, error_reply
+from kille_voice.errors import ErrorCode
 from kille_voice.frames import read_frame, read_frames, write_frame
 from kille_voice.knowledge.store import KnowledgeStore
+from kille_voice.perception.commands import _nothing_seen
+from kille_voice.perception.pipeline import Perceiver
 
 TAUGHT = {"book": "0,0,850", "bottle": "0,0,820", "shoe": "0,20,860", "paint can": "0,0,850",
           "car": "0,0,840"}
@@ -147,3 +151,13 @@ def test_scene_catalog(capsys):
     code, out, _ = run(capsys, "scene", "catalog", "--json")
     names = {row["name"] for row in json.loads(out)}
     assert code == 0 and {"paint can", "shoebox", "gnome"} <= names
+
+
+def test_the_learn_commands_refusals_carry_their_codes():
+    # The command line's sentence names the frame; the code and the band travel with it,
+    # so the dialogue (or any other caller) can answer in its own words.
+    error = _nothing_seen("frames/far", Perceiver())
+    assert error.code is ErrorCode.PERCEPTION_NOTHING_IN_BAND
+    assert error.fields == {"near_cm": 70, "far_cm": 100}
+    assert str(error) == "I don't see anything between 70 and 100 cm in frames/far."
+    assert error_reply(error) == REPLIES["nothing_in_view"]

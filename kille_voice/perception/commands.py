@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from kille_voice.config import default_db_path
-from kille_voice.errors import KilleError, PerceptionError
+from kille_voice.errors import ErrorCode, KilleError, PerceptionError
 from kille_voice.frames import MAX_FRAMES, iter_frames, shown_path, write_frame
 from kille_voice.knowledge.store import KnowledgeStore, normalize_name
 from kille_voice.perception.match import ObjectMatcher, ThesisMatcher
@@ -102,8 +102,11 @@ def _perceiver(args):
 
 def _nothing_seen(where: str, perceiver):
     band = perceiver.band
+    # The command line names the frame; the code and the band are there for anyone else.
     return PerceptionError(f"I don't see anything between {band.near_mm / 10:g} and "
-                           f"{band.far_mm / 10:g} cm in {where}.")
+                           f"{band.far_mm / 10:g} cm in {where}.",
+                           code=ErrorCode.PERCEPTION_NOTHING_IN_BAND,
+                           near_cm=band.near_mm / 10, far_cm=band.far_mm / 10)
 
 
 @dataclass(frozen=True, eq=False)
@@ -157,12 +160,16 @@ def _learn(args) -> int:
                 if len(views) == 1:
                     raise PerceptionError(
                         f"I can't see enough detail on the object in {shown_path(prefix)} "
-                        f"({len(features)} keypoints, I need {perceiver.min_keypoints}).")
+                        f"({len(features)} keypoints, I need {perceiver.min_keypoints}).",
+                        code=ErrorCode.PERCEPTION_TOO_LITTLE_DETAIL,
+                        keypoints=len(features), needed=perceiver.min_keypoints)
                 continue
             usable.append((prefix, view.regions[index], features, len(view.regions)))
         if not usable:
             raise PerceptionError(f"I can't see enough detail on an object in any frame of "
-                                  f"{shown_path(arg)}.")
+                                  f"{shown_path(arg)}.",
+                                  code=ErrorCode.PERCEPTION_TOO_LITTLE_DETAIL,
+                                  needed=perceiver.min_keypoints)
         if len(views) == 1 or args.all_frames:
             chosen = range(len(usable))
         else:
