@@ -32,8 +32,6 @@ PROJECT = "kille_voice"
 PENDING_RESTRUCTURE: dict[str, str] = {
     "kille_voice/agent.py":
         "not moved yet; outside the files of the helper that wrote this test; 11 then",
-    "kille_voice/dialogue/commands.py":
-        "not moved yet; outside the files of the helper that wrote this test; 9 then",
     "kille_voice/dialogue/policy.py":
         "not moved yet; outside the files of the helper that wrote this test; 1 then",
     "kille_voice/dialogue/reference.py":

@@ -7,6 +7,10 @@ import sys
 from typing import TextIO
 
 from kille_voice.config_commands import add_settings_arguments
+from kille_voice.dialogue.script import check_files, parse_line, read_script
+from kille_voice.errors import KilleError
+from kille_voice.frames import read_many
+from kille_voice.language.names import terminal_text
 
 
 def register(groups) -> None:
@@ -41,7 +45,7 @@ class _Transcript:
 
     def catch_up(self, history) -> None:
         """Write every turn of ``history`` not written yet, in order."""
-        from kille_voice.agent import UserTurn, system_turn_dict
+        from kille_voice.agent import UserTurn, system_turn_dict  # lazy: heavy (SciPy)
 
         for turn in history[self.written:]:
             if isinstance(turn, UserTurn):
@@ -55,24 +59,19 @@ class _Transcript:
         self.written = len(history)
 
     def _line(self, text: str) -> None:
-        from kille_voice.language.names import terminal_text
-
         # A name typed with an escape sequence must not colour (or clear) the terminal.
         print(terminal_text(text), file=self.out, flush=True)
 
 
 def run_chat(args) -> int:
-    from kille_voice.agent import Agent
-    from kille_voice.dialogue.script import check_files, parse_line, read_script
-    from kille_voice.errors import KilleError
+    from kille_voice.agent import Agent  # lazy: heavy (SciPy)
+    from kille_voice.settings import load_settings  # lazy: heavy (SciPy: every stage)
 
     script = read_script(args.script) if args.script else None
     if script is not None:
         check_files(script)       # before the store is opened: a refused script changes nothing
     interactive_tty = script is None and sys.stdin.isatty()
     transcript = _Transcript(sys.stdout, args.json, echo_user=not interactive_tty)
-    from kille_voice.settings import load_settings
-
     stages, _ = load_settings(args.config, args.overrides)
     with Agent.open(args.db, camera=args.camera, engine_kind=args.engine,
                     stages=stages) as agent:
@@ -117,9 +116,6 @@ def _stdin_lines(prompt: bool):
 
 
 def _show(agent, line):
-    from kille_voice.errors import KilleError
-    from kille_voice.frames import read_many
-
     if line.argument.strip().lower() == "nothing":
         agent.show_nothing()
         return []
@@ -131,8 +127,6 @@ def _show(agent, line):
 
 
 def _turn(agent, line):
-    from kille_voice.errors import KilleError
-
     if line.command == "say":
         return agent.handle_text(line.argument)
     try:
