@@ -32,20 +32,6 @@ PROJECT = "kille_voice"
 PENDING_RESTRUCTURE: dict[str, str] = {
     "kille_voice/agent.py":
         "not moved yet; outside the files of the helper that wrote this test; 11 then",
-    "kille_voice/dialogue/policy.py":
-        "not moved yet; outside the files of the helper that wrote this test; 1 then",
-    "kille_voice/dialogue/reference.py":
-        "not moved yet; outside the files of the helper that wrote this test; 1 then",
-    "kille_voice/dialogue/repair.py":
-        "not moved yet; outside the files of the helper that wrote this test; 2 then",
-    "kille_voice/dialogue/scene.py":
-        "not moved yet; outside the files of the helper that wrote this test; 6 then",
-    "kille_voice/dialogue/script.py":
-        "not moved yet; outside the files of the helper that wrote this test; 1 then",
-    "kille_voice/dialogue/spatial.py":
-        "not moved yet; outside the files of the helper that wrote this test; 1 then",
-    "kille_voice/knowledge/commands.py":
-        "not moved yet; outside the files of the helper that wrote this test; 8 then",
 }
 
 

@@ -38,7 +38,7 @@ from kille_voice.events import EventCallback, ignore, stage_events
 from kille_voice.messages import (DialogueAct, Features, Intent, ObjectScore, Stage,
                                   SystemTurn, Utterance)
 from kille_voice.perception.describe import describe_region
-from kille_voice.perception.views import side_coverage
+from kille_voice.perception.views import ViewSettings, select_views, side_coverage
 
 
 @dataclass(frozen=True)
@@ -586,8 +586,6 @@ class DialoguePolicy(SpatialRequests, Confirmations):
                 "regions": len(view.regions)}
         views = self._presentation if view in self._presentation else []
         if len(views) > 1:
-            from kille_voice.perception.views import ViewSettings, select_views
-
             chosen = select_views(central_features(views, floor),
                                   ViewSettings(max_views=self.settings.views_per_presentation))
             if chosen:

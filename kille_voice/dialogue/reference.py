@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 from typing import Any, Sequence
 
 from kille_voice.dialogue.replies import phrase
+from kille_voice.perception.views import similarity
 
 WHICH = ("left", "right", "middle", "bigger", "smaller", "other")
 
@@ -159,8 +160,6 @@ class SceneNames:
         return None
 
     def _same(self, centre_a, features_a, centre_b, features_b) -> bool:
-        from kille_voice.perception.views import similarity
-
         if _distance(centre_a, centre_b) > self.same_region_mm:
             return False
         return similarity(features_a, features_b) >= self.same_object_above

@@ -12,6 +12,8 @@ from dataclasses import dataclass
 from typing import Sequence
 
 from kille_voice.dialogue.settings import DialogueSettings
+from kille_voice.language.phonetics import sounds_like
+from kille_voice.language.pronunciation import default_pronouncer
 from kille_voice.messages import Utterance
 
 
@@ -54,8 +56,6 @@ def check_name(name: str, utterance: Utterance, known: Sequence[str],
     if confidence < settings.confirm_below:
         return NameCheck("heard", name, name, confidence)
     if settings.warn_sounds_like and name not in known:
-        from kille_voice.language.phonetics import sounds_like
-
         others = [k for k in known if k != name]
         similar = sounds_like(name, others) if others else None
         if similar:
@@ -72,8 +72,6 @@ def is_typo(name: str, known: str) -> bool:
     """``name`` is no word of the pronunciation dictionary and is spelled within
     ``TYPO_EDITS`` edits of ``known``. "boss" (a word) next to "box" is not a typo: the
     tutor may well have a boss object; "boox" is."""
-    from kille_voice.language.pronunciation import default_pronouncer
-
     if default_pronouncer().lookup(name)[1] == "dictionary":
         return False
     return _edits(name, known) <= TYPO_EDITS

@@ -13,6 +13,11 @@ from dataclasses import dataclass
 from typing import Any, Callable, Sequence
 
 from kille_voice.messages import Features, Recognition
+from kille_voice.perception.match import ObjectMatcher
+from kille_voice.perception.pipeline import MIN_KEYPOINTS
+from kille_voice.perception.relations import RelationModel, samples_with_counterparts
+from kille_voice.perception.relations import describe as describe_relation
+from kille_voice.perception.views import similarity
 
 
 @dataclass(frozen=True)
@@ -71,8 +76,6 @@ def _centre(region) -> tuple[float, float, float]:
 
 
 def min_keypoints() -> int:
-    from kille_voice.perception.pipeline import MIN_KEYPOINTS
-
     return int(MIN_KEYPOINTS)
 
 
@@ -96,9 +99,7 @@ class StoreRecognizer:
         else:
             samples = [(s.id, s.name, s.features) for s in self._store.samples()]
             if samples:
-                factory = self._factory
-                if factory is None:
-                    from kille_voice.perception.match import ObjectMatcher as factory
+                factory = ObjectMatcher if self._factory is None else self._factory
                 matcher = factory()
                 pairs = [(n, f) for _, n, f in samples]
                 if hasattr(matcher, "sync"):     # keyed by sample id, so sync can follow
@@ -161,8 +162,6 @@ class StoreRelations:
         revision = self._store.revision
         if revision == self._revision:
             return
-        from kille_voice.perception.relations import samples_with_counterparts
-
         self._model = None
         samples = self._store.relation_samples()
         self._landmarks = {}
@@ -170,9 +169,7 @@ class StoreRelations:
             self._landmarks[s.landmark] = self._landmarks.get(s.landmark, 0) + 1
         if samples:
             X, y = samples_with_counterparts(samples)
-            factory = self._factory
-            if factory is None:
-                from kille_voice.perception.relations import RelationModel as factory
+            factory = RelationModel if self._factory is None else self._factory
             self._model = factory().fit(X, y)
         self._revision = revision
 
@@ -198,10 +195,8 @@ class StoreRelations:
     def describe(self, objects: Sequence[tuple[str, tuple[float, float, float]]],
                  focus: str | None = None) -> tuple[str, str, str]:
         """(target, relation, landmark) for the named centres; call only when known."""
-        from kille_voice.perception.relations import describe
-
         self._refit()
-        target, relation, landmark = describe(list(objects), self._model, focus=focus,
+        target, relation, landmark = describe_relation(list(objects), self._model, focus=focus,
                                               landmark_counts=self._landmarks)
         return (str(target), str(relation), str(landmark))
 
@@ -238,8 +233,6 @@ class Presentation:
         self.views = []
 
     def _continues(self, last, view, index: int) -> bool:
-        from kille_voice.perception.views import similarity
-
         if len(last.regions) != len(view.regions):
             return False
         last_index = central_index(last)

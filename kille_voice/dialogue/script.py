@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Iterable, Iterator
 
 from kille_voice.errors import KilleError
+from kille_voice.frames import DEPTH_SUFFIX, MAX_FRAMES, RGB_SUFFIX, frame_prefixes, read_frame
 
 COMMANDS = ("show", "say", "hear")
 
@@ -103,8 +104,6 @@ def check_files(lines: Iterable[ScriptLine]) -> None:
 
 
 def _check_line_files(line: ScriptLine) -> None:
-    from kille_voice.frames import MAX_FRAMES, DEPTH_SUFFIX, RGB_SUFFIX, frame_prefixes, read_frame
-
     if line.command == "show" and line.argument.strip().lower() != "nothing":
         prefixes: list[Path] = []
         try:

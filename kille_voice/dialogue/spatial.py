@@ -12,6 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from kille_voice.dialogue.acts import error, normal_name, not_understood, system_turn
+from kille_voice.dialogue.reference import left_to_right, position_word
 from kille_voice.dialogue.replies import listing, phrase, with_article
 from kille_voice.dialogue.scene import SeenObject
 from kille_voice.events import stage_events
@@ -159,8 +160,6 @@ class SpatialRequests:
         things are" here, which left "what is this" unanswered; the question now waits for
         the agent's next turn of its own (``notice``).
         """
-        from kille_voice.dialogue.reference import left_to_right, position_word
-
         order = left_to_right(regions)
         by_index = {s.index: s for s in seen}
         parts = []

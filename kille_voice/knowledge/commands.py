@@ -4,6 +4,12 @@ from __future__ import annotations
 
 import argparse
 import json
+from pathlib import Path
+
+from kille_voice.config import default_db_path
+from kille_voice.knowledge.bundle import _check_destination, add_bundle, export_bundle, read_bundle
+from kille_voice.knowledge.store import KnowledgeStore, normalize_name
+from kille_voice.language.names import terminal_text
 
 
 def register(groups) -> None:
@@ -37,16 +43,10 @@ def register(groups) -> None:
 
 
 def _open(args, create: bool = False):
-    from kille_voice.config import default_db_path
-    from kille_voice.knowledge.store import KnowledgeStore
-
     return KnowledgeStore(default_db_path(args.db), create=create)
 
 
 def _list(args) -> int:
-    from kille_voice.config import default_db_path
-    from kille_voice.knowledge.store import KnowledgeStore
-
     path = default_db_path(args.db)
     objects: list = []
     relations: list = []
@@ -76,7 +76,6 @@ def _list(args) -> int:
 
 def _names(*values: str) -> list[str]:
     """Every NAME argument through the one normaliser, before the database is opened."""
-    from kille_voice.knowledge.store import normalize_name
     return [normalize_name(v) for v in values]
 
 
@@ -105,10 +104,6 @@ def _merge(args) -> int:
 
 
 def _export(args) -> int:
-    from pathlib import Path
-
-    from kille_voice.knowledge.bundle import _check_destination, export_bundle
-
     # Refused before the database is opened: a missing folder or a file that exists.
     _check_destination(Path(args.file), args.force)
     with _open(args) as store:
@@ -123,10 +118,6 @@ def _export(args) -> int:
 
 
 def _import(args) -> int:
-    from pathlib import Path
-
-    from kille_voice.knowledge.bundle import add_bundle, read_bundle
-
     # Validate the file completely before the database is even opened (or created); an
     # empty bundle does not open it at all (no new file, no history row).
     bundle = read_bundle(Path(args.file))
@@ -153,5 +144,4 @@ def _count(n: int, noun: str) -> str:
 
 
 def _shown(value) -> str:
-    from kille_voice.language.names import terminal_text
     return terminal_text(value)
