@@ -1,8 +1,10 @@
-"""The agent: camera -> perception, (audio -> asr ->) text -> nlu -> dialogue -> tts.
+"""The agent: camera -> perception, (audio -> asr ->) text -> nlu -> dialogue.
 
 ``Agent`` wires the stages together and keeps the transcript; it decides nothing itself
 (that is ``DialoguePolicy``). It is used by ``kille-voice chat`` (typed and scripted
-sessions) and by the live agent (``kille-voice run``). The whole API:
+sessions) and by the live agent (``kille-voice run``). It speaks nothing: its caller does
+(the live session is the one place replies are spoken, since it also mutes listening while
+the loudspeaker talks and says so when a speaker fails). The whole API:
 
     with Agent.open(db="k.sqlite3", camera="synthetic") as agent:   # or Agent(store, ...)
         agent.greet()                     -> list[SystemTurn]
@@ -10,16 +12,16 @@ sessions) and by the live agent (``kille-voice run``). The whole API:
         agent.set_view(scene_view)        -> list[SystemTurn]   a scene perceived elsewhere
         agent.show_nothing()                                    empty the view
         agent.look()                      -> list[SystemTurn]   read a frame from the camera
-        agent.handle_text("what is this") -> list[SystemTurn]   a typed turn
-        agent.handle_audio(pcm16k)        -> list[SystemTurn]   a spoken turn (int16, 16 kHz)
-        agent.handle_wav("turn.wav")      -> list[SystemTurn]
+        agent.handle_text("what is this") -> TurnResult         a typed turn
+        agent.handle_audio(pcm16k)        -> TurnResult         a spoken turn (int16, 16 kHz)
+        agent.handle_wav("turn.wav")      -> TurnResult
         agent.open_engine()               -> SpeechEngine (opened on first use otherwise)
         agent.history                     UserTurn / SystemTurn values, in order
         agent.finished                    True after "goodbye"
 
 Every stage reports start/end/error events through the one ``events`` callback: camera and
-perception (segmenting a shown frame), asr, nlu, tts here; dialogue, recognition and
-knowledge changes in the policy.
+perception (segmenting a shown frame), asr, nlu here; dialogue, recognition and knowledge
+changes in the policy; tts in the live session.
 
 The methods may be called from several threads (a camera thread calling ``set_view`` or
 ``look`` while the dialogue thread handles turns): one lock keeps turns and views whole.
@@ -37,16 +39,24 @@ from typing import Any, Callable, Iterator, Sequence
 
 import numpy as np
 
+from kille_voice.asr.factory import open_engine
+from kille_voice.audio.wavio import read_wav
+from kille_voice.config import default_db_path
 from kille_voice.dialogue.policy import DialoguePolicy
 from kille_voice.dialogue.replies import phrase
 from kille_voice.dialogue.scene import Presentation
 from kille_voice.dialogue.settings import DialogueSettings
+from kille_voice.errors import AudioError
 from kille_voice.events import EventCallback, ignore, stage_events, stamped
+from kille_voice.knowledge.store import KnowledgeStore
 from kille_voice.language.grammar import Grammar, names_to_listen_for, normalize_words
-from kille_voice.messages import Intent, Stage, SystemTurn, Utterance, Word
+from kille_voice.messages import Intent, Stage, SystemTurn, TurnResult, Utterance, Word
+from kille_voice.nlu.parse import IntentParser
 from kille_voice.perception.match import ObjectMatcher
+from kille_voice.perception.pipeline import Perceiver
 from kille_voice.perception.relations import RelationModel
 from kille_voice.settings import AgentSettings
+from kille_voice.sources import open_source
 
 
 @dataclass(frozen=True)
@@ -79,15 +89,15 @@ class Agent:
     """One tutoring session over a knowledge store.
 
     store: an open KnowledgeStore. camera: an open CameraSource for ``look()`` (optional;
-    scenes can also be given to ``show``). speaker: a tts Speaker, or None to stay silent.
-    engine: an open SpeechEngine, or ``engine_kind`` ("auto", "vosk", "sphinx") to open one
-    on the first spoken turn. Either way the engine's grammar is grown (``set_grammar``)
+    scenes can also be given to ``show``). engine: an open SpeechEngine, or ``engine_kind``
+    ("auto", "vosk", "sphinx") to open one on the first spoken turn (None: typed turns
+    only). Either way the engine's grammar is grown (``set_grammar``)
     whenever a new name or relation has been learned (of the names, the most recently taught
     MAX_TAUGHT_NAMES; typed text is read with every known name). Components passed in belong
     to the caller; what the agent opens itself it closes in ``close()``.
     """
 
-    def __init__(self, store, *, camera=None, speaker=None, engine=None,
+    def __init__(self, store, *, camera=None, engine=None,
                  engine_kind: str | None = None, parser=None, perceiver=None,
                  settings: DialogueSettings = DialogueSettings(),
                  matcher: Callable[[], Any] | None = None,
@@ -106,7 +116,6 @@ class Agent:
                 relation_model = partial(RelationModel, stages.relations)
         self.store = store
         self.camera = camera
-        self.speaker = speaker
         # Tutor turns handled so far; every event is stamped with it (Event.turn), so a
         # listener can group the stages of one turn. Nested entry points (handle_wav ->
         # handle_audio -> handle_utterance) count once: _turn_depth tracks the nesting.
@@ -132,7 +141,7 @@ class Agent:
         self._lock = threading.RLock()
 
     @classmethod
-    def open(cls, db=None, *, camera: str | None = None, speaker=None,
+    def open(cls, db=None, *, camera: str | None = None,
              engine_kind: str | None = "auto", events: EventCallback = ignore,
              settings: DialogueSettings = DialogueSettings(), **kwargs) -> "Agent":
         """An agent that opens (and will close) its store and camera itself.
@@ -140,18 +149,13 @@ class Agent:
         db: path (None: the default database); camera: a source spec such as "synthetic",
         "kinect" or "recorded:PATH" (None: scenes only through ``show``).
         """
-        from kille_voice.config import default_db_path
-        from kille_voice.knowledge.store import KnowledgeStore
-
         owned = ExitStack()
         try:
             store = owned.enter_context(KnowledgeStore(default_db_path(db)))
             source = None
             if camera:
-                from kille_voice.sources import open_source
-
                 source = owned.enter_context(open_source(camera))
-            agent = cls(store, camera=source, speaker=speaker, engine_kind=engine_kind,
+            agent = cls(store, camera=source, engine_kind=engine_kind,
                         events=events, settings=settings, **kwargs)
         except BaseException:
             owned.close()
@@ -281,30 +285,27 @@ class Agent:
         finally:
             self._turn_depth.n = depth
 
-    def handle_text(self, text: str) -> list[SystemTurn]:
+    def handle_text(self, text: str) -> TurnResult:
         """One typed tutor turn."""
         return self.handle_utterance(typed_utterance(text))
 
-    def handle_wav(self, path) -> list[SystemTurn]:
+    def handle_wav(self, path) -> TurnResult:
         """One spoken tutor turn from a WAV file (any common PCM form)."""
-        from kille_voice.audio.wavio import read_wav
-
         with self._turn():
-            return self._handle_wav(path, read_wav)
+            return self._handle_wav(path)
 
-    def _handle_wav(self, path, read_wav) -> list[SystemTurn]:
-
+    def _handle_wav(self, path) -> TurnResult:
         with stage_events(self.events, Stage.AUDIO, file=str(path)) as end:
             pcm = read_wav(path)
             end["seconds"] = round(len(pcm) / 16000.0, 3)
         return self.handle_audio(pcm)
 
-    def handle_audio(self, pcm16k: np.ndarray) -> list[SystemTurn]:
+    def handle_audio(self, pcm16k: np.ndarray) -> TurnResult:
         """One spoken tutor turn: 16 kHz mono int16 samples through the speech engine."""
         with self._turn():
             return self._handle_audio(pcm16k)
 
-    def _handle_audio(self, pcm16k: np.ndarray) -> list[SystemTurn]:
+    def _handle_audio(self, pcm16k: np.ndarray) -> TurnResult:
         engine = self.open_engine()
         with stage_events(self.events, Stage.ASR, engine=engine.name) as end:
             utterance = engine.transcribe(np.asarray(pcm16k, dtype=np.int16))
@@ -313,15 +314,15 @@ class Agent:
         return self.handle_utterance(utterance, rejection=rejection)
 
     def handle_utterance(self, utterance: Utterance,
-                         rejection: str | None = None) -> list[SystemTurn]:
-        """The tutor's turn as heard: parse, respond, speak.
+                         rejection: str | None = None) -> TurnResult:
+        """The tutor's turn as heard: parse and respond (the caller speaks the replies).
 
         ``rejection``: why the engine gave no text ("silence", "not_in_grammar", ...).
         """
         with self._lock, self._turn():
             return self._handle_utterance(utterance, rejection)
 
-    def _handle_utterance(self, utterance: Utterance, rejection: str | None) -> list[SystemTurn]:
+    def _handle_utterance(self, utterance: Utterance, rejection: str | None) -> TurnResult:
         intent = None
         if utterance.text.strip():
             with stage_events(self.events, Stage.NLU, text=utterance.text) as end:
@@ -336,7 +337,8 @@ class Agent:
         turn = self.policy.respond(intent, utterance, self.view,
                                    presentation=self.presentation.views,
                                    rejection=rejection, suggestion=suggestion)
-        return self._reply([self._with_names_left_out(turn, heard_before)])
+        replies = self._reply([self._with_names_left_out(turn, heard_before)])
+        return TurnResult(utterance, intent, tuple(replies))
 
     def _with_names_left_out(self, turn: SystemTurn,
                              heard_before: tuple[str, ...] | None) -> SystemTurn:
@@ -394,11 +396,8 @@ class Agent:
     # ------------------------------------------------------------------ parts
 
     def _reply(self, turns: Sequence[SystemTurn]) -> list[SystemTurn]:
-        for turn in turns:
-            self.history.append(turn)
-            if self.speaker is not None:
-                with stage_events(self.events, Stage.TTS, text=turn.text):
-                    self.speaker.say(turn.text)
+        """Record the agent's turns in the transcript; speaking them is the caller's."""
+        self.history.extend(turns)
         return list(turns)
 
     def _known_objects(self) -> tuple[str, ...]:
@@ -425,15 +424,11 @@ class Agent:
 
     def _get_parser(self):
         if self._parser is None:
-            from kille_voice.nlu.parse import IntentParser
-
             self._parser = IntentParser(self._base_grammar(), settings=self.stages.parser)
         return self._parser
 
     def _get_perceiver(self):
         if self._perceiver is None:
-            from kille_voice.perception.pipeline import Perceiver
-
             self._perceiver = Perceiver(segment_settings=self.stages.segment,
                                         feature_settings=self.stages.features)
         return self._perceiver
@@ -447,11 +442,7 @@ class Agent:
     def _get_engine(self):
         if self._engine is None:
             if self._engine_kind is None:
-                from kille_voice.errors import AudioError
-
                 raise AudioError("No speech engine is set up, so I can only take typed turns.")
-            from kille_voice.asr.factory import open_engine
-
             self._engine = open_engine(self._engine_kind, grammar=self.grammar(),
                                        **self.stages.engine_options(self._engine_kind))
             self._engine_vocabulary = self._vocabulary()

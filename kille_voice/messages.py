@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from enum import Enum
-from typing import Any, Mapping
+from typing import Any, Iterator, Mapping
 
 import numpy as np
 
@@ -240,6 +240,45 @@ class SystemTurn:
         return cls(act=DialogueAct(data["act"]), text=str(data["text"]),
                    objects=tuple(ObjectScore.from_dict(o) for o in data.get("objects", ())),
                    relation=data.get("relation"), reply=str(data.get("reply", "")))
+
+
+@dataclass(frozen=True)
+class TurnResult:
+    """One handled tutor turn: what was heard, what the parser made of it (None: not
+    understood, or nothing was heard) and the agent's replies.
+
+    A turn is read mostly for its replies, so it iterates over, indexes and counts them
+    (``[reply] = agent.handle_text("what is this")``, ``result[-1]``, ``len(result)``), and
+    is true when there is a reply.
+    """
+
+    utterance: Utterance
+    intent: Intent | None
+    replies: tuple[SystemTurn, ...] = ()
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "replies", tuple(self.replies))
+
+    def __iter__(self) -> Iterator[SystemTurn]:
+        return iter(self.replies)
+
+    def __len__(self) -> int:
+        return len(self.replies)
+
+    def __getitem__(self, index):
+        return self.replies[index]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"utterance": self.utterance.to_dict(),
+                "intent": self.intent.to_dict() if self.intent is not None else None,
+                "replies": [r.to_dict() for r in self.replies]}
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> "TurnResult":
+        intent = data.get("intent")
+        return cls(utterance=Utterance.from_dict(data["utterance"]),
+                   intent=Intent.from_dict(intent) if intent is not None else None,
+                   replies=tuple(SystemTurn.from_dict(r) for r in data.get("replies", ())))
 
 
 class EventType(str, Enum):

@@ -4,38 +4,36 @@ from __future__ import annotations
 
 import pytest
 
-from kille_voice.agent import Agent, UserTurn
+from kille_voice.agent import Agent, UserTurn, typed_utterance
 from kille_voice.events import EventRecorder
 from kille_voice.knowledge.store import KnowledgeStore
-from kille_voice.messages import DialogueAct as Act, Event, SystemTurn
-from kille_voice.tts.speaker import SilentSpeaker
+from kille_voice.messages import DialogueAct as Act, Event, Intent, SystemTurn, TurnResult
 from test_dialogue_scenes import scene_frame
 
 
 @pytest.fixture
 def agent(tmp_path):
     events = EventRecorder()
-    speaker = SilentSpeaker()
     with KnowledgeStore(tmp_path / "k.sqlite3") as store:
-        with Agent(store, speaker=speaker, events=events) as a:
-            yield a, events, speaker
+        with Agent(store, events=events) as a:
+            yield a, events
 
 
 def test_a_scripted_session_reports_the_expected_event_stream(agent):
-    a, events, speaker = agent
+    a, events = agent
     a.greet()
     a.show(scene_frame("book"))
     a.handle_text("this is a book")
     a.handle_text("what is this")
     dialogue = lambda *inner: [("dialogue", "start"), *inner, ("dialogue", "end")]
-    tts = [("tts", "start"), ("tts", "end")]
+    # No tts events: the agent speaks nothing; the live session speaks its replies.
     assert events.kinds() == [
-        *dialogue(), *tts,
+        *dialogue(),
         ("camera", "start"), ("camera", "end"), ("perception", "start"), ("perception", "end"),
         ("nlu", "start"), ("nlu", "end"),
-        *dialogue(("knowledge", "start"), ("knowledge", "end")), *tts,
+        *dialogue(("knowledge", "start"), ("knowledge", "end")),
         ("nlu", "start"), ("nlu", "end"),
-        *dialogue(("perception", "start"), ("perception", "end")), *tts,
+        *dialogue(("perception", "start"), ("perception", "end")),
     ]
     ends = {}
     for e in events.events:
@@ -48,11 +46,12 @@ def test_a_scripted_session_reports_the_expected_event_stream(agent):
     assert ends["perception"][1] == {"names": ["book"]}            # recognising it
     # Every event survives the JSON round trip the live stream uses.
     assert [Event.from_dict(e.to_dict()) for e in events.events] == events.events
-    assert speaker.spoken == ["Hello, I want to learn some objects!", "Ok, I learned book.",
-                              "The object is thought to be a book. Could you show me more of book?"]
+    assert [t.text for t in a.history if isinstance(t, SystemTurn)] == [
+        "Hello, I want to learn some objects!", "Ok, I learned book.",
+        "The object is thought to be a book. Could you show me more of book?"]
     # Each event carries the tutor turn it belongs to: 0 for the greeting and the first
-    # scene, then 1 and 2 for the two typed turns (eight events each).
-    assert [e.turn for e in events.events] == [0] * 8 + [1] * 8 + [2] * 8
+    # scene, then 1 and 2 for the two typed turns (six events each).
+    assert [e.turn for e in events.events] == [0] * 6 + [1] * 6 + [2] * 6
     # Each system turn names the reply it said; the dialogue's end event repeats it.
     replies = [t.reply for t in a.history if isinstance(t, SystemTurn)]
     assert replies == ["greet", "learned", "ask_more"]
@@ -60,21 +59,21 @@ def test_a_scripted_session_reports_the_expected_event_stream(agent):
 
 
 def test_history_keeps_user_and_system_turns_in_order(agent):
-    a, _, _ = agent
+    a, _ = agent
     a.greet()
     a.show(scene_frame("book"))
     a.handle_text("this is a book")
     a.show_nothing()
-    replies = a.handle_text("what is this")
+    result = a.handle_text("what is this")
     assert [type(t) for t in a.history] == [SystemTurn, UserTurn, SystemTurn, UserTurn, SystemTurn]
-    assert replies == [a.history[-1]] and replies[0].act is Act.ERROR
+    assert result.replies == (a.history[-1],) and result[0].act is Act.ERROR
     user = a.history[1].to_dict()
     assert user == {"speaker": "user", "text": "this is a book", "intent": "learn",
                     "slots": {"object": "book"}, "engine": "typed", "confidence": 1.0}
 
 
 def test_showing_two_known_objects_prompts_a_question(agent):
-    a, _, _ = agent
+    a, _ = agent
     for scene, name in (("bottle", "bottle"), ("book", "book")):
         a.show(scene_frame(scene))
         a.handle_text(f"this is a {name}")
@@ -88,7 +87,7 @@ def test_goodbye_finishes_and_spoken_turns_need_an_engine(agent):
     from kille_voice.errors import AudioError
     import numpy as np
 
-    a, _, _ = agent
+    a, _ = agent
     assert not a.finished
     a.handle_text("goodbye")
     assert a.finished
@@ -111,7 +110,7 @@ def test_agent_open_owns_its_store_and_camera(tmp_path):
 def test_a_camera_loop_asks_once_and_does_not_recognise_every_frame(agent):
     from kille_voice.perception.pipeline import Perceiver
 
-    a, events, _ = agent
+    a, events = agent
     for scene, name in (("bottle", "bottle"), ("book", "book")):
         a.show(scene_frame(scene))
         a.handle_text(f"this is a {name}")
@@ -127,7 +126,7 @@ def test_a_camera_loop_asks_once_and_does_not_recognise_every_frame(agent):
 def test_recognize_presented_is_what_what_is_this_answers(agent):
     # The live page labels with recognize_presented (issue 15): it must give the name the
     # spoken answer gives, averaged over the presentation's frames, without dialogue events.
-    agent, events, _ = agent
+    agent, events = agent
     agent.show([scene_frame("book"), scene_frame("book2")])
     agent.handle_text("this is a book")
     agent.show([scene_frame("book2"), scene_frame("book")])
@@ -140,3 +139,32 @@ def test_recognize_presented_is_what_what_is_this_answers(agent):
     agent.show(scene_frame("cup_book"))
     labels = agent.recognize_presented(agent.view)
     assert len(labels) == 2 and labels[1].name == "book" and labels[0].name is None
+
+
+def test_a_turn_result_carries_the_utterance_the_parsed_intent_and_the_replies(agent):
+    a, _ = agent
+    a.show(scene_frame("book"))
+    result = a.handle_text("this  is a   book")
+    assert isinstance(result, TurnResult)
+    assert result.utterance.text == "this is a book" and result.utterance.engine == "typed"
+    assert result.intent.name == "learn" and result.intent.slots == {"object": "book"}
+    assert [t.act for t in result.replies] == [Act.LEARNED]
+    # The transcript holds the same values the result hands back.
+    assert a.history[-2].utterance == result.utterance and a.history[-2].intent == result.intent
+    assert a.history[-1] is result.replies[0]
+    # Read as its replies: unpacked, indexed, counted, true when there is one.
+    [reply] = result
+    assert reply is result[0] is result[-1] and len(result) == 1 and result
+    # Not understood: no intent, and the reply says so.
+    unread = a.handle_text("purple monkey dishwasher")
+    assert unread.intent is None and unread.utterance.text == "purple monkey dishwasher"
+    assert [t.act for t in unread] == [Act.NOT_UNDERSTOOD]
+
+
+def test_a_turn_result_survives_the_json_round_trip():
+    reply = SystemTurn(Act.LEARNED, "Ok, I learned book.", reply="learned")
+    heard = TurnResult(typed_utterance("this is a book"),
+                       Intent("learn", {"object": "book"}, text="this is a book"), (reply,))
+    assert TurnResult.from_dict(heard.to_dict()) == heard
+    unread = TurnResult(typed_utterance("hm"), None, ())
+    assert TurnResult.from_dict(unread.to_dict()) == unread and not unread

@@ -30,8 +30,6 @@ PROJECT = "kille_voice"
 # (a *commands.py module keeping the CLI's start-up light), mark it "# lazy: heavy (why)"
 # as bench/commands.py does.
 PENDING_RESTRUCTURE: dict[str, str] = {
-    "kille_voice/agent.py":
-        "not moved yet; outside the files of the helper that wrote this test; 11 then",
 }
 
 

@@ -97,7 +97,7 @@ def soak(path: Path, settings: SoakSettings = SoakSettings(),
     cpu: list[float] = []     # CPU time per turn: what other processes' load cannot inflate
     turns = 0
     with KnowledgeStore(path) as store:
-        agent = Agent(store, parser=parser, engine_kind=None, speaker=None)
+        agent = Agent(store, parser=parser, engine_kind=None)
         agent.greet()
         # Load the parser's language model before the first reading, so that "start" is the
         # agent ready to talk (the recognisers' libraries are imported with this module).
@@ -110,9 +110,9 @@ def soak(path: Path, settings: SoakSettings = SoakSettings(),
                     break
                 agent.view = view
                 t0, c0 = time.perf_counter(), time.process_time()
-                replies = agent.handle_text(text)
+                replies = agent.handle_text(text).replies
                 if replies and replies[-1].act.value == "clarify":
-                    replies = agent.handle_text("yes")   # "Did you say ...?" -> yes
+                    replies = agent.handle_text("yes").replies   # "Did you say ...?" -> yes
                 latencies.append((time.perf_counter() - t0) * 1000)
                 cpu.append((time.process_time() - c0) * 1000)
                 for turn in replies:

@@ -112,7 +112,7 @@ def run_turn_bench(settings: TurnBenchSettings = TurnBenchSettings()) -> dict:
                 for i in range(settings.warmup + settings.turns):
                     recorder.events.clear()
                     t0 = time.perf_counter()
-                    turns = agent.handle_audio(pcm)
+                    result = agent.handle_audio(pcm)
                     elapsed = (time.perf_counter() - t0) * 1000.0
                     if i < settings.warmup:
                         continue
@@ -120,7 +120,7 @@ def run_turn_bench(settings: TurnBenchSettings = TurnBenchSettings()) -> dict:
                     texts.append(_asr_text(recorder))
                     for stage, ms in _stage_durations(recorder).items():
                         stages.setdefault(stage, []).append(ms)
-                    replies.append(turns[-1].text if turns else "")
+                    replies.append(result.replies[-1].text if result.replies else "")
                     agent.set_view(scene)
                 engine_name = getattr(engine, "name", settings.engine)
 

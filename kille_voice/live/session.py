@@ -48,9 +48,9 @@ import time
 from contextlib import ExitStack
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, TextIO
+from typing import Any, Iterable, TextIO
 
-from kille_voice.agent import Agent, UserTurn
+from kille_voice.agent import Agent
 from kille_voice.asr.factory import find_vosk_model, open_engine
 from kille_voice.audio.capture import NO_MICROPHONE, Microphone, PushToTalk
 from kille_voice.config import default_db_path
@@ -63,7 +63,7 @@ from kille_voice.language.names import terminal_text
 from kille_voice.live.camera import CameraWorker
 from kille_voice.live.demo import play_demo
 from kille_voice.live.inputs import Heard, TerminalKeys, listen, read_lines
-from kille_voice.messages import Event, Stage, SystemTurn, Utterance
+from kille_voice.messages import Event, Stage, SystemTurn, TurnResult
 from kille_voice.settings import AgentSettings
 from kille_voice.sources.choose import choose_camera
 from kille_voice.sources.synthetic import CATALOG, SceneControl, SceneObject, SyntheticSource
@@ -179,7 +179,9 @@ class LiveSession:
     def status(self, **values) -> None:
         self.hub.publish(Event(Stage.DIALOGUE, "status", values, time.time()))
 
-    def reply(self, turns: list[SystemTurn], latency_ms: float | None = None) -> None:
+    def reply(self, turns: Iterable[SystemTurn], latency_ms: float | None = None) -> None:
+        """Print, publish and speak the agent's turns: the one place replies are spoken
+        (the Agent speaks nothing), so listening is muted for each of them."""
         for turn in turns:
             self.say_line(f"kille: {turn.text}")
             payload = turn.to_dict()
@@ -205,7 +207,8 @@ class LiveSession:
         return now < self._mute_until
 
     def speak(self, text: str) -> None:
-        """Speak a reply (already printed); a speaker that fails is dropped with a notice."""
+        """Speak a reply (already printed; called by ``reply`` only); a speaker that fails
+        is dropped with a notice."""
         speaker = self._open_speaker()
         if speaker is None:
             return
@@ -530,34 +533,34 @@ class LiveSession:
         except queue.Empty:
             return None
 
-    def handle(self, item: Heard) -> list[SystemTurn]:
-        """One tutor turn: publish what was heard, let the agent answer, publish the reply."""
+    def handle(self, item: Heard) -> TurnResult | None:
+        """One tutor turn: publish what was heard, let the agent answer, publish and speak
+        the replies. None: the turn failed (said as a notice)."""
         started = item.end_of_speech or time.monotonic()
         if self.camera is not None:
             self.camera.turn_in_progress.set()
         try:
             if item.kind == "audio":
-                turns = self.agent.handle_audio(item.pcm16k)
+                result = self.agent.handle_audio(item.pcm16k)
             else:
-                turns = self.agent.handle_text(item.text)
+                result = self.agent.handle_text(item.text)
         except KilleError as exc:
             self.notice(str(exc))
-            return []
+            return None
         finally:
             if self.camera is not None:
                 self.camera.turn_in_progress.clear()
-        utterance = _last_utterance(self.agent)
-        if utterance is not None:
-            payload = utterance.to_dict()
-            payload["source"] = item.source
-            if item.kind == "audio" or item.source != "typed":
-                heard = utterance.text or "(nothing understood)"
-                self.say_line(f"you ({item.source}): {heard}")
-            self.hub.publish(Event(Stage.ASR, "utterance", payload, time.time()))
+        utterance = result.utterance
+        payload = utterance.to_dict()
+        payload["source"] = item.source
+        if item.kind == "audio" or item.source != "typed":
+            heard = utterance.text or "(nothing understood)"
+            self.say_line(f"you ({item.source}): {heard}")
+        self.hub.publish(Event(Stage.ASR, "utterance", payload, time.time()))
         latency = (time.monotonic() - started) * 1000.0
         self.turn_latencies_ms.append(latency)
-        self.reply(turns, latency_ms=latency)
-        return turns
+        self.reply(result.replies, latency_ms=latency)
+        return result
 
     def _shutdown(self) -> None:
         self.stop.set()
@@ -572,13 +575,6 @@ class LiveSession:
     def run_demo(self) -> int:
         """The scripted demo on rendered scenes, in a scratch database; returns 0."""
         return play_demo(self)
-
-
-def _last_utterance(agent) -> Utterance | None:
-    for turn in reversed(agent.history):
-        if isinstance(turn, UserTurn):
-            return turn.utterance
-    return None
 
 
 def _is_tty(stream) -> bool:
