@@ -22,17 +22,6 @@ import kille_voice
 PACKAGE_DIR = Path(kille_voice.__file__).resolve().parent
 PROJECT = "kille_voice"
 
-# Files that still had function-level project imports when this test was written, while
-# the issue 17 restructure was under way in other hands; each says whose work was to move
-# them, and how many there were then. Only these files may still have offenders; remove an
-# entry once its file is clean (the count only shrinks). Never add a file to let a new
-# inner import pass: move it to the top, or, when it loads a heavy third-party library
-# (a *commands.py module keeping the CLI's start-up light), mark it "# lazy: heavy (why)"
-# as bench/commands.py does.
-PENDING_RESTRUCTURE: dict[str, str] = {
-}
-
-
 def module_names() -> list[str]:
     """Every module of the package, dotted, in alphabetical order."""
     names = []
@@ -104,16 +93,12 @@ def test_the_static_check_finds_inner_imports_and_honours_the_lazy_mark():
 
 
 def test_no_function_level_imports_of_project_modules():
+    # Every module is clean now (the allow-list kept during the issue 17 restructure is
+    # gone). Move a new inner import to the top; only a heavy library may stay, marked
+    # "# lazy: heavy (why)" as the *commands.py modules do to keep the CLI's start-up light.
     found = offenders()
-    unexpected = {f: hits for f, hits in found.items() if f not in PENDING_RESTRUCTURE}
-    assert not unexpected, "function-level project imports (move them to the top):\n" + \
-        "\n".join(f"{f}:{line}: {text}" for f, hits in unexpected.items() for line, text in hits)
-
-
-def test_the_pending_list_names_real_files_with_reasons():
-    for name, reason in PENDING_RESTRUCTURE.items():
-        assert (PACKAGE_DIR.parent / name).is_file(), name
-        assert reason.strip(), name
+    assert not found, "function-level project imports (move them to the top):\n" + \
+        "\n".join(f"{f}:{line}: {text}" for f, hits in found.items() for line, text in hits)
 
 
 def test_every_module_imports_first_in_a_fresh_interpreter():

@@ -33,5 +33,9 @@ def test_a_typed_and_a_spoken_turn_speak_each_reply_exactly_once(tmp_path, monke
     assert speaker.spoken == printed
     # One tts stage per reply on the stream: nothing else spoke them a second time.
     events = [json.loads(data) for _, data in hub.events_since(0)]
-    tts = [e["payload"]["text"] for e in events if e["stage"] == "tts" and e["type"] == "start"]
-    assert tts == printed
+    starts = [e for e in events if e["stage"] == "tts" and e["type"] == "start"]
+    assert [e["payload"]["text"] for e in starts] == printed
+    # Each spoken reply carries the tutor turn it answers (the greeting answers none).
+    assert [e["turn"] for e in starts] == [0, 1, 2]
+    replies = [e for e in events if e["stage"] == "dialogue" and e["type"] == "reply"]
+    assert [e["turn"] for e in replies] == [0, 1, 2]

@@ -46,7 +46,7 @@ import sys
 import threading
 import time
 from contextlib import ExitStack
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, Iterable, TextIO
 
@@ -187,12 +187,18 @@ class LiveSession:
             payload = turn.to_dict()
             if latency_ms is not None:
                 payload["latency_ms"] = round(latency_ms, 1)
-            self.hub.publish(Event(Stage.DIALOGUE, "reply", payload, time.time()))
+            self._turn_events(Event(Stage.DIALOGUE, "reply", payload, time.time()))
             self.speak(turn.text)
             if self._loudspeaker:
                 # While the reply plays, the microphone would hear it: ~14 characters a second.
                 self._mute_until = time.monotonic() + len(turn.text) / 14.0
         self.publish_knowledge()
+
+    def _turn_events(self, event: Event) -> None:
+        """Publish ``event`` stamped with the tutor turn it answers, as the Agent stamps
+        its own (a greeting before any turn, or a session without an agent, gets 0)."""
+        self.hub.publish(replace(
+            event, turn=getattr(self.agent, "turn_id", 0) if self.agent is not None else 0))
 
     def _hearing_itself(self) -> bool:
         """Whether the microphone would now hear the agent's own reply: while it is queued
@@ -213,7 +219,7 @@ class LiveSession:
         if speaker is None:
             return
         try:
-            with stage_events(self.hub, Stage.TTS, text=text, speaker=speaker.name):
+            with stage_events(self._turn_events, Stage.TTS, text=text, speaker=speaker.name):
                 speaker.say(text)
         except KilleError as exc:
             self._speaker_opened = None
