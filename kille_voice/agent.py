@@ -137,6 +137,7 @@ class Agent:
         self._grammar = None
         # Said once a session: a lesson pushed a name out of the recogniser's grammar.
         self._told_names_left_out = False
+        self._listening_at = None      # (store revision, Listening) of the last choice
         self._owned = ExitStack()
         self._lock = threading.RLock()
 
@@ -412,15 +413,21 @@ class Agent:
         return self._grammar
 
     def _listening(self):
-        """Which taught names the recogniser's grammar holds and which it leaves out."""
-        return names_to_listen_for(self.store.names_newest_first(), self._base_grammar().objects)
+        """Which taught names the recogniser's grammar holds and which it leaves out
+        (``names_to_listen_for``), chosen once per store revision: a turn asks for it up to
+        three times, and at 1,000 names each choice queried and sorted them all again."""
+        revision = self.store.revision
+        if self._listening_at is None or self._listening_at[0] != revision:
+            self._listening_at = (revision, names_to_listen_for(
+                self.store.names_newest_first(), self._base_grammar().objects))
+        return self._listening_at[1]
 
     def grammar(self):
         """The speech recogniser's grammar: every relation learned so far, and the most
-        recently taught object names up to MAX_TAUGHT_NAMES (``Grammar.with_taught_names``).
-        The parser reads typed text with every known name."""
-        return self._base_grammar().with_taught_names(self.store.names_newest_first(),
-                                                      relations=self._known_relations())
+        recently taught object names up to MAX_TAUGHT_NAMES (the same choice as
+        ``Grammar.with_taught_names``). The parser reads typed text with every known name."""
+        return self._base_grammar().with_vocabulary(self._listening().heard,
+                                                    relations=self._known_relations())
 
     def _get_parser(self):
         if self._parser is None:
