@@ -229,8 +229,9 @@ class IntentParser:
         intent = grammar.match(" ".join(words))
         if intent is not None:
             return Reading(intent, "grammar")
+        fluent = _without_restarts(words)    # "this is uh this is a sieve"
         variants = list(dict.fromkeys(
-            tuple(_strip_fillers(words, hedges)) for hedges in (True, False)))
+            tuple(_strip_fillers(fluent, hedges)) for hedges in (True, False)))
         for stripped in variants:
             if list(stripped) != words:      # "okay, this is a book please"
                 intent = grammar.match(" ".join(stripped))
@@ -529,9 +530,8 @@ def _without_restarts(words: list[str]) -> list[str]:
 
 
 def _strip_fillers(words: list[str], hedges: bool = False) -> list[str]:
-    """``words`` without restarts and without the fillers around them (and the hedges
-    after them, with ``hedges``)."""
-    words = _without_restarts(words)
+    """``words`` without the fillers around them (and the hedges after them, with
+    ``hedges``)."""
     trailing = TRAILING_FILLERS + (TRAILING_HEDGES if hedges else ())
     changed = True
     while changed and len(words) > 1:
