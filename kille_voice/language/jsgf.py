@@ -542,24 +542,23 @@ def depth(node: Expansion, rules: Mapping[str, Rule], memo: dict[str, int]) -> i
     return 1 + depth(node.item, rules, memo)
 
 
-def references(node: Expansion) -> Iterator[RuleRef]:
-    if isinstance(node, RuleRef):
-        yield node
-    elif isinstance(node, (Sequence_, Alternatives)):
+def nodes(node: Expansion) -> Iterator[Expansion]:
+    """``node`` and every expansion inside it, parents before children, left to right
+    (rule references are not followed)."""
+    yield node
+    if isinstance(node, (Sequence_, Alternatives)):
         for child in (node.items if isinstance(node, Sequence_) else node.options):
-            yield from references(child)
+            yield from nodes(child)
     elif isinstance(node, (Optional_, Repeat, Tagged)):
-        yield from references(node.item)
+        yield from nodes(node.item)
+
+
+def references(node: Expansion) -> Iterator[RuleRef]:
+    return (n for n in nodes(node) if isinstance(n, RuleRef))
 
 
 def tagged_nodes(node: Expansion) -> Iterator[Tagged]:
-    if isinstance(node, Tagged):
-        yield node
-    if isinstance(node, (Sequence_, Alternatives)):
-        for child in (node.items if isinstance(node, Sequence_) else node.options):
-            yield from tagged_nodes(child)
-    elif isinstance(node, (Optional_, Repeat, Tagged)):
-        yield from tagged_nodes(node.item)
+    return (n for n in nodes(node) if isinstance(n, Tagged))
 
 
 def check_references(grammar: JsgfGrammar, provided: Sequence[str] = ()) -> None:
@@ -635,21 +634,14 @@ def words_of(node: Expansion, rules: RuleTable) -> set[str]:
     """Every word that can occur, without expanding the sentences."""
     out: set[str] = set()
     seen: set[str] = set()
-
-    def walk(n: Expansion) -> None:
-        if isinstance(n, Word):
-            out.add(n.text)
-        elif isinstance(n, RuleRef):
-            if n.name in rules and n.name not in seen:
+    pending = [node]
+    while pending:
+        for n in nodes(pending.pop()):
+            if isinstance(n, Word):
+                out.add(n.text)
+            elif isinstance(n, RuleRef) and n.name in rules and n.name not in seen:
                 seen.add(n.name)
-                walk(rules[n.name])
-        elif isinstance(n, (Sequence_, Alternatives)):
-            for child in (n.items if isinstance(n, Sequence_) else n.options):
-                walk(child)
-        else:
-            walk(n.item)
-
-    walk(node)
+                pending.append(rules[n.name])
     return out
 
 
