@@ -177,3 +177,25 @@ def test_a_name_outside_the_grammar_is_still_understood_when_typed(tmp_path):
             # still left out (two past the bound, one forgotten).
             assert phrase("names_left_out") not in turn.text
             assert fillers[1] not in agent.grammar().objects
+
+
+def test_knowledge_list_says_which_names_are_understood_only_when_typed(tmp_path, capsys):
+    """The listing marks the taught names the recogniser leaves out (the oldest past the
+    shipped bound), so a tutor can see why "where is the zorbaa" is not heard."""
+    db = tmp_path / "k.sqlite3"
+    fillers = filler_names(MAX_TAUGHT_NAMES + 2)
+    with KnowledgeStore(db) as store:
+        store.add_many([(name, make_features(i), {}, float(i)) for i, name in enumerate(fillers)],
+                       [])
+        store.learn("book", make_features(999))
+        left_out = set(names_to_listen_for(store.names_newest_first(),
+                                           Grammar.load().objects).unheard)
+    assert len(left_out) == 2
+    assert main(["knowledge", "list", "--json", "--db", str(db)]) == 0
+    listed = {o["name"]: o["heard_by_voice"] for o in json.loads(capsys.readouterr().out)["objects"]}
+    assert {name for name, heard in listed.items() if not heard} == left_out
+    assert listed["book"] is True        # objects.txt's names take no place and are heard
+    assert main(["knowledge", "list", "--db", str(db)]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    marked = [line.split(":")[0].strip() for line in lines if "typed, not spoken" in line]
+    assert set(marked) == left_out

@@ -40,9 +40,11 @@ def listing(capsys, db) -> dict:
 
 def test_list_json_has_objects_and_relations_with_counts(capsys, db):
     data = listing(capsys, db)
-    assert data["objects"] == [{"name": "book", "samples": 1}, {"name": "boss", "samples": 1},
-                               {"name": "cup", "samples": 2},
-                               {"name": "paint can", "samples": 1}]
+    heard = {"heard_by_voice": True}
+    assert data["objects"] == [{"name": "book", "samples": 1, **heard},
+                               {"name": "boss", "samples": 1, **heard},
+                               {"name": "cup", "samples": 2, **heard},
+                               {"name": "paint can", "samples": 1, **heard}]
     assert data["relations"] == [{"relation": "left of", "samples": 1},
                                  {"relation": "near", "samples": 2}]
 
@@ -74,7 +76,7 @@ def test_merge_and_rename(capsys, db):
     assert main(["knowledge", "rename", "--db", str(db), "cup", "mug"]) == 0
     assert capsys.readouterr().out == "Merged boss into cup.\nRenamed cup to mug.\n"
     data = listing(capsys, db)
-    assert {"name": "mug", "samples": 3} in data["objects"]
+    assert {"name": "mug", "samples": 3, "heard_by_voice": True} in data["objects"]
     assert [o["name"] for o in data["objects"]] == ["book", "mug", "paint can"]
     with KnowledgeStore(db) as store:
         assert {(r.target, r.landmark) for r in store.relation_samples()} == {

@@ -9,7 +9,8 @@ from pathlib import Path
 from kille_voice.config import default_db_path
 from kille_voice.knowledge.bundle import _check_destination, add_bundle, export_bundle, read_bundle
 from kille_voice.knowledge.store import KnowledgeStore, normalize_name
-from kille_voice.language.names import terminal_text
+from kille_voice.language.grammar import Grammar, names_to_listen_for
+from kille_voice.language.names import grammar_name, terminal_text
 
 
 def register(groups) -> None:
@@ -52,7 +53,10 @@ def _list(args) -> int:
     relations: list = []
     if path.exists():  # listing must not create a database as a side effect
         with KnowledgeStore(path) as store:
-            objects = [{"name": o.name, "samples": o.samples} for o in store.objects()]
+            heard = _heard_by_voice(store)
+            objects = [{"name": o.name, "samples": o.samples,
+                        "heard_by_voice": grammar_name(o.name) in heard}
+                       for o in store.objects()]
             relations = [{"relation": r, "samples": n} for r, n in store.relations()]
     if args.json:
         # json.dumps escapes every control character (ensure_ascii), so this is safe to print.
@@ -66,12 +70,22 @@ def _list(args) -> int:
     else:
         print(f"Objects ({len(objects)}):")
         for o in objects:
-            print(f"  {_shown(o['name'])}: {_count(o['samples'], 'sample')}")
+            typed_only = "" if o["heard_by_voice"] else " (understood when typed, not spoken)"
+            print(f"  {_shown(o['name'])}: {_count(o['samples'], 'sample')}{typed_only}")
     if relations:
         print(f"Relations ({len(relations)}):")
         for r in relations:
             print(f"  {_shown(r['relation'])}: {_count(r['samples'], 'sample')}")
     return 0
+
+
+def _heard_by_voice(store: KnowledgeStore) -> set[str]:
+    """The grammar words of the names the speech recogniser listens for: the grammar's own
+    and the most recently taught (``names_to_listen_for``, the agent's own choice); a name
+    left out is still seen and understood when typed."""
+    own = Grammar.load().objects
+    chosen = names_to_listen_for(store.names_newest_first(), own)
+    return set(filter(None, map(grammar_name, own))) | set(chosen.heard)
 
 
 def _names(*values: str) -> list[str]:
