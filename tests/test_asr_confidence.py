@@ -131,6 +131,11 @@ def test_bench_asr_reports_families_held_out_bands_and_new_names(tmp_path):
     assert sphinx["by_family"]["flite"]["in_grammar_files"] == 2
     assert sphinx["by_family"]["non-speech"]["non_speech_accepted"] == 0
     assert set(sphinx["gate_by_family"]["held_out_family"]) == {"espeak", "flite"}
+    versus = sphinx["gate_by_family"]["against_plain"]["flite"]
+    assert versus["plain_right"] == report["engines"]["sphinx-plain"]["by_family"]["flite"][
+        "intent_slot_right"]
+    assert versus["gate_right"] == (versus["gate_right_at_once"]
+                                    + versus["gate_right_after_confirmation"])
     new = sphinx["new_names"]
     assert new["files"] == 2
     assert sum(new[k] for k in ("detected_new", "asked_first", "refused",
@@ -139,6 +144,7 @@ def test_bench_asr_reports_families_held_out_bands_and_new_names(tmp_path):
     assert "gate_by_family" not in report["engines"]["sphinx-plain"]
     text = format_report(report)
     assert "per voice family" in text and "new names (2 clips)" in text
+    assert "plain decoder" in text and "after one \"Did you say\"" in text
 
 
 NEW_NAME_CLIPS = ["new_names/164-festival-kal_diphone-none-this_one_is_a_pear.wav",

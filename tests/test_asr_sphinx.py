@@ -131,7 +131,7 @@ def grammar_match(engine, text):
 def test_off_grammar_speech_scores_below_the_gate_and_grammar_speech_above(engine):
     # The confidence is the grammar path against the phone loop on the same audio: a
     # sentence of the grammar fits its path about as well as the loop, a forced one does not.
-    heard = engine.transcribe(read_wav(FIXTURES / "off-08-i_forgot_my_keys_at_the_office.wav"))
+    heard = engine.transcribe(read_wav(FIXTURES / "off-07-she_sells_sea_shells_by_the_sea_.wav"))
     forced = engine.last_scores["normalised"]
     assert heard.text == "" and engine.last_rejection in (LOW_CONFIDENCE, NOT_IN_GRAMMAR)
     assert grammar_match(engine, engine.last_candidate)      # the sentence it was forced onto
@@ -144,7 +144,7 @@ def test_off_grammar_speech_scores_below_the_gate_and_grammar_speech_above(engin
 
 
 def test_a_refused_sentence_is_kept_as_the_candidate_and_cleared_by_the_next_file(engine):
-    engine.transcribe(read_wav(FIXTURES / "off-08-i_forgot_my_keys_at_the_office.wav"))
+    engine.transcribe(read_wav(FIXTURES / "off-07-she_sells_sea_shells_by_the_sea_.wav"))
     assert engine.last_candidate and engine.last_scores["band"] == "low"
     engine.transcribe(read_wav(FIXTURES / "noise-noise-white.wav"))      # gated before decoding
     assert engine.last_candidate == "" and engine.last_scores == {}

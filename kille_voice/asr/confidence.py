@@ -119,8 +119,17 @@ def calibrate_bands(samples: Iterable[dict], max_off_grammar_rate: float = 0.10,
 
 
 def outcome(samples: Iterable[dict], refuse_below: float, sure_above: float) -> dict:
-    """What the bands do to ``samples``: correct sentences accepted (sure or unsure), wrong
-    decodes accepted, off-grammar and non-speech accepted."""
+    """What the bands do to ``samples``, counted as the dialogue acts on them.
+
+    A sentence at or over ``sure_above`` is acted on at once. One in the middle band is
+    unsure: when its sample's ``asks`` is true (the default) the dialogue asks "Did you say
+    ...?" first, so a right one is right after one confirmation (the tutor's "yes") and a
+    wrong one costs a turn ("no") but does nothing; when ``asks`` is false (a question, which
+    dialogue/confirm.py answers at once) it is acted on at once like a sure one.
+    ``correct_accepted`` counts every right sentence that passes, of which
+    ``correct_at_once`` without a question and ``correct_after_confirmation`` after one;
+    ``wrong_accepted`` every wrong decode that passes, of which ``wrong_acted`` is acted on
+    without a question."""
     samples = list(samples)
     ins = [s for s in samples if s["kind"] == "in_grammar"]
     off = [s for s in samples if s["kind"] == "off_grammar"]
@@ -129,12 +138,18 @@ def outcome(samples: Iterable[dict], refuse_below: float, sure_above: float) -> 
     def passes(s):
         return s.get("score") is not None and s["score"] >= refuse_below
 
+    def asked(s):
+        return s["score"] < sure_above and s.get("asks", True)
+
     right = [s for s in ins if s["correct"] and passes(s)]
+    wrong = [s for s in ins if not s["correct"] and passes(s)]
     return {"refuse_below": round(refuse_below, 3), "sure_above": round(sure_above, 3),
             "in_grammar_files": len(ins), "correct_accepted": len(right),
             "correct_unsure": sum(s["score"] < sure_above for s in right),
+            "correct_at_once": sum(not asked(s) for s in right),
+            "correct_after_confirmation": sum(asked(s) for s in right),
             "intent_slot_accuracy": round(len(right) / len(ins), 4) if ins else None,
-            "wrong_accepted": sum(not s["correct"] and passes(s) for s in ins),
+            "wrong_accepted": len(wrong), "wrong_acted": sum(not asked(s) for s in wrong),
             "off_grammar_accepted": sum(passes(s) for s in off), "off_grammar_files": len(off),
             "non_speech_accepted": sum(passes(s) for s in non), "non_speech_files": len(non)}
 

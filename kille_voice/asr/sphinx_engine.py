@@ -7,7 +7,8 @@ accepted when it passes four gates, each cheap:
 2. voicing: under 0.1 s of pitched frames is noise, a cough, clicks or hum (engine.py);
 3. completeness: PocketSphinx returns the best *partial* path when no sentence fits
    ("where is the"), so the text must be a whole sentence (``Grammar.match``); when it is
-   not, the lattice's 10 best paths are searched for a whole sentence first;
+   not, the lattice's 10 best paths are searched for a whole sentence first (on the first
+   decode only: the unpadded retry below takes its best path or nothing);
 4. confidence (confidence.py): the grammar path's score per frame minus the score per frame
    of PocketSphinx's all-phone loop on the same audio. Speech of the grammar fits its path
    nearly as well as the unconstrained loop; another sentence forced onto the grammar, or
@@ -46,7 +47,9 @@ on audio_fixtures/voices/ (new_names and known sets, nothing fitted but a grid s
 
 File audio is padded with a little quiet at both ends because PocketSphinx drops the last
 word when the audio stops inside it; a take that then yields no sentence is decoded once
-more without the padding, which a few takes need. Audio that starts inside its first word
+more without the padding, which a few takes need (its best path only: with its N-best
+alternative too, a whistle got through as a sentence, and refusing it cost right decodes of
+other voices; see _decode). Audio that starts inside its first word
 (a recording cut at the first sound) is also decoded as it is, and when that gives the
 padded sentence minus leading words it wins: there the padding had added a word ("ten of
 clubs" came out "five ten of clubs" on PocketSphinx's own test recording).
@@ -86,9 +89,12 @@ BASE_CONFIDENCE_CENTRE = -31.5
 # off-grammar sentences and 15 non-speech clips of audio_fixtures/ and audio_fixtures/voices/
 # (espeak-ng, flite and festival voices): the most right sentences with at most 1 in 10
 # off-grammar and no non-speech through; over sure_above at most 1 in 20 accepted decodes
-# was wrong. Fitted with any one family held out, refuse_below moved by under 0.1
-# (-14.95..-15.00); the absolute score's threshold moved by 2.5 (``bench asr``).
-NORMALISED_REFUSE_BELOW = -15.0
+# was wrong. Until the unpadded retry stopped taking N-best alternatives the refusal sat at
+# -15.0, pinned there by one whistle decoded as "the middle one" (-15.02): 195 of 279 right
+# then, 203 now. Fitted with one family held out, refuse_below lies between -16.44 and
+# -15.91 and each held-out family keeps at least as many right sentences as the plain
+# decoder (``bench asr``, ``gate_by_family``).
+NORMALISED_REFUSE_BELOW = -16.36
 NORMALISED_SURE_ABOVE = -7.2
 # A sentence that stores a name (confidence.STORING_INTENTS) is sure only over this: on the
 # same data at most 1 in 50 accepted decodes over it was wrong (calibrate_bands with
@@ -306,8 +312,15 @@ class SphinxEngine(EngineBase):
                 and self.last_rejection in (NOTHING_RECOGNISED, NOT_IN_GRAMMAR)):
             # The padding that saves the last word of most takes costs a few others
             # their path to the sentence's end; those get a second pass without it.
+            # The retry takes its best path only, never an N-best alternative: a second
+            # decode whose best path is not a sentence is a third guess. Through that
+            # double fallback a whistle (voices/nonspeech/451) came out as "the middle
+            # one" at -15.02, and as no non-speech may pass, that one clip set the
+            # refusal threshold of every held-out-family fold, refusing right decodes of
+            # espeak-ng and festival voices that the plain decoder gets (bench asr).
             first, kept = self.last_rejection, (self.last_candidate, self.last_scores)
-            retry = self._judge(self._run(GRAMMAR_SEARCH, pcm), pcm, seconds)
+            retry = self._judge(self._run(GRAMMAR_SEARCH, pcm), pcm, seconds,
+                                alternatives=False)
             if retry.text:
                 return retry
             self.last_rejection = first
@@ -326,7 +339,10 @@ class SphinxEngine(EngineBase):
             return seg.start_frame <= pad + _AUDIO_START_FRAMES
         return False
 
-    def _judge(self, hyp, padded: np.ndarray, seconds: float) -> Utterance:
+    def _judge(self, hyp, padded: np.ndarray, seconds: float,
+               alternatives: bool = True) -> Utterance:
+        """The Utterance for the decode ``hyp`` of ``padded``; with ``alternatives``, a best
+        path that is no whole sentence gives way to the first N-best path that is one."""
         text = hyp.hypstr.strip() if hyp is not None else ""
         words = self._words()
         self.last_scores = {}
@@ -337,7 +353,7 @@ class SphinxEngine(EngineBase):
         if self.match(text) is None:
             # The best path ended inside a sentence; the lattice's next best paths often
             # hold the whole sentence (the gate below still judges it).
-            hyp = self._complete_alternative()
+            hyp = self._complete_alternative() if alternatives else None
             if hyp is None:
                 self.last_rejection = NOT_IN_GRAMMAR
                 return Utterance("", words=words, engine=self.name, confidence=0.0,

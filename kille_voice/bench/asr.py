@@ -20,7 +20,12 @@ espeak-ng voices), each engine also runs over it: ``by_family`` is the per-famil
 (the fixtures count as the espeak family), ``voices`` the set's own figures under the
 usual keys, ``gate_by_family`` the normalised gate's bands as shipped, fitted on all
 families, and fitted with each family held out and scored on it (``held_out_family``;
-``absolute_held_out_family`` is the same for the old absolute score), and ``new_names``
+``absolute_held_out_family`` is the same for the old absolute score; ``against_plain`` that
+fold's right sentences beside the plain decoder's, and the files either one alone gets
+right). A right sentence in the middle band counts as right: the dialogue asks "Did you say
+...?" and acts on the tutor's "yes"; these are counted apart (``correct_after_confirmation``),
+and an unsure question is answered at once (``correct_at_once``), as the dialogue does. And
+``new_names``
 what becomes of the clips whose name the grammar lacks (asked first, refused, stored
 under a known name). The keys above stay the fixtures' own.
 """
@@ -117,6 +122,7 @@ def run_asr_bench(engines=DEFAULT_ENGINES, directory: Path | None = None, gramma
     if extra_dir is not None:
         report["voices"] = {"directory": str(extra_dir), "files": len(extra),
                             "families": sorted({f for f in map(family_of, extra) if f})}
+    gated_samples: dict[str, list[dict]] = {}
     for kind in engines:
         if kind == "sphinx-adapted":
             report["engines"][kind] = bench_adapted(grammar, rows, directory)
@@ -142,8 +148,50 @@ def run_asr_bench(engines=DEFAULT_ENGINES, directory: Path | None = None, gramma
                    else result.pop("band_samples", None))
         if samples and getattr(getattr(engine, "settings", None), "score_gate", False):
             result["gate_by_family"] = family_gate_report(samples, engine.settings)
+            gated_samples[kind] = samples
         report["engines"][kind] = result
+    plain = report["engines"].get("sphinx-plain")
+    if plain and "by_family" in plain:
+        for kind, samples in gated_samples.items():
+            gate = report["engines"][kind]["gate_by_family"]
+            gate["against_plain"] = against_plain(samples, gate["held_out_family"], plain)
     return report
+
+
+def against_plain(samples: list[dict], folds: dict, plain: dict) -> dict:
+    """Per held-out family: right sentences of the gate fitted without it (at once and
+    after one confirmation) beside the plain decoder's, and the files each gets right that
+    the other does not, with why the gate lost them (``refused``: a right sentence under
+    the fold's refuse_below; ``wrong``: another sentence; ``none``: no whole sentence)."""
+    plain_wrong = {e["file"] for e in plain.get("errors", [])}
+    plain_wrong |= {e["file"] for e in plain.get("voices", {}).get("errors", [])}
+    out = {}
+    for family, fold in folds.items():
+        refuse_below = fold["test"]["refuse_below"]
+        ins = [x for x in samples if x.get("family") == family and x["kind"] == "in_grammar"]
+        lost, gained = [], []
+        for x in ins:
+            gate_right = (x["correct"] and x["score"] is not None
+                          and x["score"] >= refuse_below)
+            plain_right = x["file"] not in plain_wrong
+            if plain_right and not gate_right:
+                why = ("none" if x["score"] is None else "refused" if x["correct"]
+                       else "wrong")
+                lost.append({"file": x["file"], "why": why, "score": x["score"]})
+            elif gate_right and not plain_right:
+                gained.append(x["file"])
+        counts = plain["by_family"].get(family, {})
+        test = fold["test"]
+        out[family] = {"gate_right": test["correct_accepted"],
+                       "gate_right_at_once": test["correct_at_once"],
+                       "gate_right_after_confirmation": test["correct_after_confirmation"],
+                       "plain_right": counts.get("intent_slot_right"),
+                       "in_grammar_files": test["in_grammar_files"],
+                       "gate_off_grammar_accepted": test["off_grammar_accepted"],
+                       "plain_off_grammar_accepted": counts.get("off_grammar_accepted"),
+                       "off_grammar_files": test["off_grammar_files"],
+                       "lost_to_plain": lost, "gained_over_plain": gained}
+    return out
 
 
 NAMING_INTENTS = ("learn", "relabel", "merge", "rename")
@@ -254,11 +302,17 @@ def format_report(report: dict) -> str:
         if gate:
             for family, fold in gate["held_out_family"].items():
                 t = fold["test"]
+                versus = gate.get("against_plain", {}).get(family)
+                beside = (f"; plain decoder {versus['plain_right']}/{t['in_grammar_files']}, "
+                          f"{len(versus['lost_to_plain'])} of its right ones lost, "
+                          f"{len(versus['gained_over_plain'])} gained" if versus else "")
                 lines.append(f"{n}: bands fitted without {family} and scored on it: "
                              f"{t['correct_accepted']}/{t['in_grammar_files']} right "
-                             f"({t['correct_unsure']} of them unsure), off-grammar accepted "
+                             f"({t['correct_at_once']} at once, "
+                             f"{t['correct_after_confirmation']} after one \"Did you say\"), "
+                             f"off-grammar accepted "
                              f"{t['off_grammar_accepted']}/{t['off_grammar_files']}, "
-                             f"non-speech accepted {t['non_speech_accepted']}")
+                             f"non-speech accepted {t['non_speech_accepted']}{beside}")
         new = report["engines"][n].get("new_names")
         if new:
             lines.append(f"{n}: new names ({new['files']} clips): guess right "

@@ -14,6 +14,7 @@ from pathlib import Path
 
 from kille_voice.audio.wavio import read_wav
 from kille_voice.bench.common import ratio
+from kille_voice.dialogue.confirm import QUESTIONS
 from kille_voice.language.grammar import normalize_words
 
 GOALS = {"intent_slot_accuracy_noisy": 0.95, "intent_slot_accuracy_varied": 0.95,
@@ -61,7 +62,8 @@ def bench_engine(engine, grammar, rows: list[dict], directory: Path, engine_for=
                              "family": family, "score": normalised if candidate else None,
                              "absolute": score if candidate else None,
                              "correct": kind == "in_grammar" and bool(candidate)
-                             and _same_intent(grammar, candidate, row)})
+                             and _same_intent(grammar, candidate, row),
+                             "asks": _asks_when_unsure(grammar, candidate)})
         tally_f = families.setdefault(family or "non-speech", dict.fromkeys(
             ("in_grammar_files", "intent_slot_right", "unsure", "in_grammar_rejected",
              "off_grammar_files", "off_grammar_accepted", "non_speech_files",
@@ -163,6 +165,14 @@ def _family_row(t: dict) -> dict:
     row["intent_slot_accuracy"] = ratio(t["intent_slot_right"], t["in_grammar_files"])
     row["off_grammar_accept_rate"] = ratio(t["off_grammar_accepted"], t["off_grammar_files"])
     return row
+
+
+def _asks_when_unsure(grammar, text: str) -> bool:
+    """Whether the dialogue asks "Did you say ...?" before acting on an unsure decode of
+    ``text`` (dialogue/confirm.py): it does for every request but a question, which it
+    answers at once (DialogueSettings.confirm_unsure_questions is off by default)."""
+    intent = grammar.match(text) if text else None
+    return intent is None or intent.name not in QUESTIONS
 
 
 def _same_intent(grammar, text: str, row: dict) -> bool:
