@@ -64,8 +64,12 @@ def test_the_middle_band_is_counted_as_the_dialogue_acts_on_it():
                sample("in_grammar", -9.0, False),                # unsure wrong: asked, "no"
                sample("in_grammar", -9.0, False, asks=False),    # unsure wrong question
                sample("in_grammar", -1.0, False),                # sure and wrong
-               sample("in_grammar", -20.0, True)]                # refused
+               sample("in_grammar", -20.0, True),                # refused
+               sample("off_grammar", -8.0),                      # unsure: asked, "no"
+               sample("off_grammar", -8.0, asks=False),          # an unsure question
+               sample("off_grammar", -12.0)]                     # refused
     result = outcome(samples, refuse_below=-10.0, sure_above=-5.0)
+    assert result["off_grammar_accepted"] == 2 and result["off_grammar_acted"] == 1
     assert result["correct_accepted"] == 3 and result["correct_unsure"] == 2
     assert result["correct_at_once"] == 2 and result["correct_after_confirmation"] == 1
     assert result["wrong_accepted"] == 3 and result["wrong_acted"] == 2
@@ -79,10 +83,12 @@ def test_against_plain_lists_what_each_decoder_alone_gets_right():
                sample("in_grammar", -4.0, True, file="gate-only"),
                sample("in_grammar", -5.0, False, family="b", file="elsewhere")]
     folds = {"a": {"test": outcome([s for s in samples if s["family"] == "a"], -10.0, -6.0)}}
-    plain = {"errors": [{"file": "gate-only"}], "voices": {"errors": []},
+    plain = {"errors": [{"file": "gate-only", "heard": "this is a cup"}],
+             "voices": {"errors": [{"file": "elsewhere", "heard": ""}]},
              "by_family": {"a": {"intent_slot_right": 4, "off_grammar_accepted": 0}}}
     versus = against_plain(samples, folds, plain)["a"]
     assert versus["gate_right"] == 2 and versus["plain_right"] == 4
     assert {x["file"]: x["why"] for x in versus["lost_to_plain"]} == {
         "refused": "refused", "other-sentence": "wrong", "no-sentence": "none"}
     assert versus["gained_over_plain"] == ["gate-only"]
+    assert versus["plain_wrong_acted"] == 1 and versus["gate_wrong_acted"] == 1

@@ -22,7 +22,8 @@ Measured (``kille-voice bench asr``; tuned and scored as said beside each figure
   before this one): fitted on all families, it keeps about as many right sentences as the
   normalised score (192 vs 195 of 279), but its threshold is not stable across families
   (fitted with one family held out it moves between -24.6 and -27.1, the normalised one
-  between -14.95 and -15.0), and scored on held-out families it keeps fewer right
+  between -14.95 and -15.0, held there by one whistle; -16.44..-15.91 since the retry
+  change below), and scored on held-out families it keeps fewer right
   sentences (espeak 74 vs 90 of 152, flite 47 vs 48 of 63, festival 56 vs 56 of 64);
   with its shipped centre it let 11 of 36 off-grammar sentences and 1 of 5 non-speech
   clips of the new voices through. Kept as ``normalised_gate=False``.
@@ -44,6 +45,21 @@ Measured (``kille-voice bench asr``; tuned and scored as said beside each figure
   (tests/test_capture.py keeps it as a strict xfail).
 - N-best agreement was not tried here; the engine already searches the 10 best paths for
   a whole sentence, and N-best voting on intents gained 1 of 88 earlier (sphinx_engine.py).
+- Why the gate fell below the plain decoder held out (espeak-ng 89 vs 94 of 152, festival
+  56 vs 57 of 64): every fold's refuse_below was pinned at -15.0 by one whistle that the
+  unpadded retry's N-best fallback made "the middle one" (-15.02); the sentences lost were
+  right decodes refused between -15.0 and -22 (``bench asr``: ``against_plain``). The retry
+  now takes no N-best path. Re-checked after that, on the same folds (fitted on the two
+  other families, scored on the third), and dropped because no variant kept every family
+  at or above the plain decoder within the off-grammar goal: the score per frame of speech
+  (espeak-ng 75 of 152; with a 100-frame allowance 94, but 3 of 24 off-grammar through);
+  a second term beside the score, its weight fitted on the training families (the speech
+  frames per phone of the sentence, the phone loop's edit distance to the sentence's
+  pronunciation, N-best agreement, the absolute score): weights chosen by an inner
+  leave-one-family-out fell to 0 or let 3 of 12 festival off-grammar through. One logistic
+  regression (this score and frames per phone) met every goal on the decodes before the
+  retry change and not after it (flite 46 of 63, plain 47); picked among 18 variants by
+  their held-out figures, it would be tuned on them.
 """
 
 from __future__ import annotations
@@ -129,7 +145,7 @@ def outcome(samples: Iterable[dict], refuse_below: float, sure_above: float) -> 
     ``correct_accepted`` counts every right sentence that passes, of which
     ``correct_at_once`` without a question and ``correct_after_confirmation`` after one;
     ``wrong_accepted`` every wrong decode that passes, of which ``wrong_acted`` is acted on
-    without a question."""
+    without a question; ``off_grammar_accepted`` likewise, of which ``off_grammar_acted``."""
     samples = list(samples)
     ins = [s for s in samples if s["kind"] == "in_grammar"]
     off = [s for s in samples if s["kind"] == "off_grammar"]
@@ -151,6 +167,7 @@ def outcome(samples: Iterable[dict], refuse_below: float, sure_above: float) -> 
             "intent_slot_accuracy": round(len(right) / len(ins), 4) if ins else None,
             "wrong_accepted": len(wrong), "wrong_acted": sum(not asked(s) for s in wrong),
             "off_grammar_accepted": sum(passes(s) for s in off), "off_grammar_files": len(off),
+            "off_grammar_acted": sum(passes(s) and not asked(s) for s in off),
             "non_speech_accepted": sum(passes(s) for s in non), "non_speech_files": len(non)}
 
 

@@ -31,6 +31,12 @@ would only reach 73), British-English espeak variants (they fix "apple" and brea
 and "cup", net -4), re-decoding the object word's span against the object names alone
 (much worse without its context), N-best voting on intent and slots (+1), wider beams.
 What did work is speaker adaptation of the acoustic model itself (adapt.py).
+The phone loop on a second decoder in a thread, beside the grammar decode: the binding
+releases the GIL in process_raw (Python ran on unimpeded meanwhile) and the results were
+identical, but on this shared 2-core machine (load 3.6-5.8) ``transcribe`` of 2 s clips took
+-6% to +3% less wall time (the process never got a second core: CPU/wall 0.5-0.9), against
+a 25% bar; the loop is about 40% of ``transcribe``'s CPU, the most it could save with a free
+core. Not in: one decoder, run in turn.
 
 New names (issue 12) are not detected here; besides the four ways in the README, measured
 on audio_fixtures/voices/ (new_names and known sets, nothing fitted but a grid searched):

@@ -163,8 +163,9 @@ def against_plain(samples: list[dict], folds: dict, plain: dict) -> dict:
     after one confirmation) beside the plain decoder's, and the files each gets right that
     the other does not, with why the gate lost them (``refused``: a right sentence under
     the fold's refuse_below; ``wrong``: another sentence; ``none``: no whole sentence)."""
-    plain_wrong = {e["file"] for e in plain.get("errors", [])}
-    plain_wrong |= {e["file"] for e in plain.get("voices", {}).get("errors", [])}
+    plain_errors = plain.get("errors", []) + plain.get("voices", {}).get("errors", [])
+    plain_wrong = {e["file"] for e in plain_errors}
+    plain_heard_wrong = {e["file"] for e in plain_errors if e.get("heard")}
     out = {}
     for family, fold in folds.items():
         refuse_below = fold["test"]["refuse_below"]
@@ -187,7 +188,10 @@ def against_plain(samples: list[dict], folds: dict, plain: dict) -> dict:
                        "gate_right_after_confirmation": test["correct_after_confirmation"],
                        "plain_right": counts.get("intent_slot_right"),
                        "in_grammar_files": test["in_grammar_files"],
+                       "gate_wrong_acted": test["wrong_acted"],
+                       "plain_wrong_acted": sum(x["file"] in plain_heard_wrong for x in ins),
                        "gate_off_grammar_accepted": test["off_grammar_accepted"],
+                       "gate_off_grammar_acted": test["off_grammar_acted"],
                        "plain_off_grammar_accepted": counts.get("off_grammar_accepted"),
                        "off_grammar_files": test["off_grammar_files"],
                        "lost_to_plain": lost, "gained_over_plain": gained}
