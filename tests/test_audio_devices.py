@@ -14,6 +14,8 @@ The comparisons are with the file path: ``kille-voice transcribe`` and ``chat --
 from __future__ import annotations
 
 import json
+import os
+import shutil
 import subprocess
 import sys
 import time
@@ -187,13 +189,35 @@ def test_push_to_talk_through_a_terminal_tap_play_tap(rig, tmp_path, book_camera
     assert heard == [transcribe(wav)[str(wav)]] * 2
 
 
+@pytest.fixture
+def late_speech_output(tmp_path, monkeypatch):
+    """Replies that start playing late, as on a loaded machine: an ``aplay`` first on PATH
+    that waits before it plays. pyttsx3's first reply of a session is then still to come
+    when pyttsx3 has already returned; the mute used to end by the text's length then, and
+    the greeting's tail was heard as the tutor (issue 18's flaky "(nothing understood)")."""
+    real = shutil.which("aplay")
+    if real is None:
+        pytest.skip("aplay (alsa-utils) is not installed")
+    folder = tmp_path / "late-bin"
+    folder.mkdir()
+    wrapper = folder / "aplay"
+    wrapper.write_text(f"#!/bin/sh\nsleep 1.2\nexec {real} \"$@\"\n")
+    wrapper.chmod(0o755)
+    monkeypatch.setenv("PATH", f"{folder}{os.pathsep}{os.environ.get('PATH', '')}")
+
+
+@pytest.mark.parametrize("start", ["at once", "late"])
 def test_replies_are_heard_on_the_speaker_and_the_agent_does_not_hear_itself(rig, tmp_path,
-                                                                           book_camera):
+                                                                           book_camera,
+                                                                           request, start):
     """``--speak speakers`` with the speaker's monitor routed into the microphone (a room):
     every turn's reply sounds on kille_speaker, about as long as its words, after the tutor
-    finished; and the agent hears only the tutor, never its own replies."""
+    finished; and the agent hears only the tutor, never its own replies, also when the
+    speech output starts late."""
     from kille_voice.bench.live import _first_sound_after, wait_until_quiet
 
+    if start == "late":
+        request.getfixturevalue("late_speech_output")
     lesson = [w for w in LESSON if not w.startswith("say ")][:2]
     speaker = rig.record()
     played_ends, sounds = [], []

@@ -77,6 +77,12 @@ QUIT_WORDS = {"quit", "exit", "/quit"}
 SPEAK_MODES = ("auto", "speakers", "print", "wav:DIR")
 DEFAULT_PORT = 8765
 CAMERA_PREFIX = ":"
+# How long after the speaker has played a reply the microphone stays muted: the blocks
+# captured before the end are still being read (tens of ms) and a room's echo dies away.
+# pyttsx3's espeak ends each reply with 0.24 s of silence, so the last word is 0.5 s back by
+# then. 0.5 s here, on top of a mute that ran on by the text's length, kept the microphone
+# muted up to a second after the reply and cut the next utterance's onset (issue 18).
+ECHO_AFTER_PLAYING_S = 0.25
 
 
 @dataclass(frozen=True)
@@ -189,8 +195,9 @@ class LiveSession:
                 payload["latency_ms"] = round(latency_ms, 1)
             self._turn_events(Event(Stage.DIALOGUE, "reply", payload, time.time()))
             self.speak(turn.text)
-            if self._loudspeaker:
-                # While the reply plays, the microphone would hear it: ~14 characters a second.
+            if self._loudspeaker and not hasattr(self._speaker_opened, "busy"):
+                # A loudspeaker that cannot say when it has played the reply: the microphone
+                # would hear it for about as long as its words, ~14 characters a second.
                 self._mute_until = time.monotonic() + len(turn.text) / 14.0
         self.publish_knowledge()
 
@@ -202,13 +209,19 @@ class LiveSession:
 
     def _hearing_itself(self) -> bool:
         """Whether the microphone would now hear the agent's own reply: while it is queued
-        or playing, for the estimated length of a reply whose speaker cannot say, and for
-        half a second after (the sound server's buffers play on). Timing by the text's
-        length alone let the end of a long reply through on a loaded machine."""
+        or playing and ``ECHO_AFTER_PLAYING_S`` after, or for
+        the estimated length of a reply whose speaker cannot say when it has finished.
+
+        Only the speaker's own account counts when it gives one. A length estimate on top
+        of it (the earlier rule, kept for every reply) was wrong both ways: it ended while
+        a reply that started late still played (the first reply of a session, 1.2 s late on
+        a loaded machine: its tail was heard as the tutor's speech), and it ran on for up
+        to a second after a reply that had finished, dropping the onset of what the tutor
+        said next (issue 18)."""
         now = time.monotonic()
         speaker = self._speaker_opened or None
-        if speaker is not None and (getattr(speaker, "busy", False)
-                                    or now - getattr(speaker, "finished_at", 0.0) < 0.5):
+        if speaker is not None and (getattr(speaker, "busy", False) or now - getattr(
+                speaker, "finished_at", 0.0) < ECHO_AFTER_PLAYING_S):
             return True
         return now < self._mute_until
 

@@ -1,8 +1,16 @@
 """Spoken replies through pyttsx3 (espeak-ng on Linux), on a thread of their own.
 
-pyttsx3's ``runAndWait`` blocks for as long as the reply plays; the engine lives on one
-worker thread fed by a queue, so ``say`` returns at once and the agent keeps listening.
-pyttsx3 engines are not thread-safe, which is why the engine is created on that thread too.
+The engine lives on one worker thread fed by a queue, so ``say`` returns at once and the
+agent keeps listening. pyttsx3 engines are not thread-safe, which is why the engine is
+created on that thread too.
+
+A reply counts as playing (``busy``) until pyttsx3 reports "finished-utterance", which its
+drivers send once the sound has been played to its end (espeak: after ``aplay`` returned).
+``runAndWait`` returning is not that: pyttsx3 2.99's espeak driver returns from the first
+``runAndWait`` of a session at once and plays that reply on espeak's own thread, started
+1.2-1.4 s later on a loaded machine. The live session mutes the microphone while ``busy``,
+so with ``runAndWait`` alone the greeting's tail was heard as the tutor's speech
+("(nothing understood)", issue 18; tests/test_live_speaker_playing.py).
 """
 
 from __future__ import annotations
@@ -30,6 +38,12 @@ def check_audio_output() -> None:
     # pyttsx3's espeak driver plays its synthesised WAV through ALSA's aplay on Linux.
     if platform.system() == "Linux" and shutil.which("aplay") is None:
         raise AudioError("aplay (alsa-utils) is not installed, so pyttsx3 cannot play speech.")
+
+
+def _longest_playing_s(text: str) -> float:
+    """How long a reply may take to start and play before it is taken as lost: a slow
+    start of several seconds and 5 characters a second (espeak speaks ~18)."""
+    return 10.0 + len(text) / 5.0
 
 
 class Pyttsx3Speaker(_SpeakerBase):
@@ -74,14 +88,19 @@ class Pyttsx3Speaker(_SpeakerBase):
             self.errors.append(str(exc) or type(exc).__name__)
             self._ready.set()
             return
+        played = threading.Event()
+        engine.connect("finished-utterance", lambda **_: played.set())
         self._ready.set()
         while True:
             text = self._queue.get()
             try:
                 if text is _STOP:
                     return
+                played.clear()
                 engine.say(text)
                 engine.runAndWait()
+                if not played.wait(timeout=_longest_playing_s(text)):
+                    self.errors.append("pyttsx3 did not say when the reply had been played")
                 self.spoken.append(text)
             except Exception as exc:
                 self.errors.append(str(exc) or type(exc).__name__)
@@ -91,7 +110,7 @@ class Pyttsx3Speaker(_SpeakerBase):
 
     @property
     def busy(self) -> bool:
-        """A reply is queued or playing."""
+        """A reply is queued, being synthesised or playing."""
         return self._queue.unfinished_tasks > 0
 
     def say(self, text: str) -> None:
