@@ -16,7 +16,7 @@ import pytest
 from kille_voice.audio import capture
 from kille_voice.audio.capture import (EndpointerSettings, Microphone, PushToTalk,
                                        PushToTalkRecorder, PushToTalkSettings, WavPlayback,
-                                       endpoint, utterances)
+                                       VoiceActivityEndpointer, endpoint, utterances)
 from kille_voice.audio.wavio import read_wav_native, resample
 from kille_voice.errors import AudioError
 
@@ -285,3 +285,39 @@ def test_an_endpointed_fixture_is_heard_as_the_whole_file_is():
             assert engine.transcribe(segment.pcm16k()).text == whole, row["file"]
             heard.append(whole)
     assert any(heard), "the recogniser heard none of the clean fixtures"
+
+
+def test_the_settled_audio_is_what_the_endpointer_returns_for_every_spoken_fixture():
+    # live.prehear decodes the settled audio while the endpointer waits out its closing
+    # silence, and uses that decode only for the same samples: the audio settled last is
+    # always the utterance (block sizes the microphone and WavPlayback use).
+    compared = 0
+    for row in _manifest():
+        if row["kind"] not in ("in_grammar", "off_grammar"):
+            continue
+        for block_ms in (20, 30):
+            settled = []
+            (segment,) = utterances(WavPlayback(f"{FIXTURES}/{row['file']}", block_ms=block_ms),
+                                    on_settled=settled.append)
+            assert settled, row["file"]          # more than one: a pause went on
+            assert settled[-1].rate == segment.rate and np.array_equal(settled[-1].samples,
+                                                                       segment.samples)
+            compared += 1
+    assert compared > 50
+
+
+def test_speech_that_resumes_after_a_pause_unsettles_the_utterance(speech):
+    (book, know), rate = speech
+    s = EndpointerSettings()
+    pause = np.zeros(int(rate * (s.settle_silence_ms + s.end_silence_ms) / 2000), np.float32)
+    stream = np.concatenate([_noise(1.0, rate, -60), book, pause, know, _noise(1.5, rate, -60)])
+    settled = []
+    (segment,) = utterances(WavPlayback(stream, rate=rate), on_settled=settled.append)
+    # The pause settled the first words, then speech went on: that audio is not the
+    # utterance; the audio settled last is.
+    assert len(settled) == 2
+    assert len(settled[0].samples) < len(segment.samples)
+    assert np.array_equal(settled[-1].samples, segment.samples)
+    vad = VoiceActivityEndpointer(rate, s)
+    vad.feed(stream[:int(rate * 1.0) + len(book) + len(pause)])
+    assert vad.take_settled() is not None and vad.take_settled() is None   # taken once

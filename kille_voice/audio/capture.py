@@ -226,6 +226,15 @@ class EndpointerSettings:
     # whole file on 6 of 8, the misses moving at random near PocketSphinx's refusal line,
     # so the earlier 150 ms stays.
     kept_silence_ms: int = 150
+    # Silence after which an utterance counts as settled (``take_settled``) and the live
+    # session decodes it while the endpointer waits on to ``end_silence_ms``. Its audio is
+    # fixed from ``kept_silence_ms`` on; waiting longer spares decodes of a sentence that
+    # goes on after a pause (a decode holds the CPU the rest of the sentence is captured
+    # with), and the decode has ``end_silence_ms - settle_silence_ms`` to finish unseen.
+    # Decodes of a sentence that then went on, at 150/240/300/420 ms: 11/2/1/1 in the 100
+    # spoken fixtures, 32/9/7/3 in the 185 voices/known clips (chosen on these two), and
+    # 5/1/1/0 in the 11 human recordings (audio_fixtures/human, not looked at to choose).
+    settle_silence_ms: int = 300
 
     def __post_init__(self) -> None:
         if not 0.2 <= self.floor_window_s <= 30:
@@ -237,9 +246,12 @@ class EndpointerSettings:
         if not -120 < self.min_dbfs < 0:
             raise ValueError("min_dbfs must be between -120 and 0")
         for name in ("start_ms", "end_silence_ms", "pre_roll_ms", "min_speech_ms",
-                     "kept_silence_ms"):
+                     "kept_silence_ms", "settle_silence_ms"):
             if getattr(self, name) < 0:
                 raise ValueError(f"{name} must not be negative")
+        if self.settle_silence_ms < self.kept_silence_ms:
+            raise ValueError("settle_silence_ms must be at least kept_silence_ms (before "
+                             "that the utterance's audio is not yet complete)")
         if self.max_utterance_s <= 0:
             raise ValueError("max_utterance_s must be positive")
 
@@ -263,6 +275,13 @@ class VoiceActivityEndpointer:
 
     ``feed`` returns the utterances that ended inside the block; ``flush`` ends the one in
     progress (end of stream). Times are seconds since the first sample fed.
+
+    ``take_settled()`` gives an utterance's audio once it is settled: from
+    ``kept_silence_ms`` of silence after the speech on, the samples ``feed`` will return
+    for it are fixed, though the endpointer waits ``end_silence_ms`` before it ends the
+    utterance; it is offered after ``settle_silence_ms``. A listener may start decoding
+    then; if speech resumes the utterance goes on and the settled audio is not what
+    ``feed`` returns (compare the samples).
     """
 
     def __init__(self, rate: int, settings: EndpointerSettings = EndpointerSettings()):
@@ -287,6 +306,7 @@ class VoiceActivityEndpointer:
         self._voiced = 0
         self._start_frame = 0
         self._last_voiced_frame = 0
+        self._settled: SpeechSegment | None = None
 
     @property
     def in_speech(self) -> bool:
@@ -311,8 +331,15 @@ class VoiceActivityEndpointer:
         self._pending = data[n * self.frame:]
         return done
 
+    def take_settled(self) -> SpeechSegment | None:
+        """The utterance in progress, once its audio is settled (see the class); None
+        before that, and after it was taken once."""
+        settled, self._settled = self._settled, None
+        return settled
+
     def discard(self) -> None:
         """Forget the utterance in progress (the agent's own voice); the noise floor stays."""
+        self._settled = None
         self._speech, self._energies, self._in_speech = [], [], False
         self._run, self._silence, self._voiced = 0, 0, 0
         self._run_energy.clear()
@@ -358,29 +385,42 @@ class VoiceActivityEndpointer:
             self._last_voiced_energy = len(self._energies)
             self._silence = 0
             self._last_voiced_frame = index
+            self._settled = None              # speech resumed: what was settled is not
         else:
             self._silence += 1
+            if self._silence == max(self._kept_frames(),
+                                    self.settings.settle_silence_ms // s.frame_ms):
+                self._settled = self._segment()
         too_long = len(self._speech) * s.frame_ms >= s.max_utterance_s * 1000
         if self._silence * s.frame_ms >= s.end_silence_ms or too_long:
             return self._close()
         return None
 
-    def _close(self) -> SpeechSegment | None:
+    def _kept_frames(self) -> int:
+        return max(1, self.settings.kept_silence_ms // self.settings.frame_ms)
+
+    def _segment(self) -> SpeechSegment | None:
+        """The utterance in progress as it would be returned now, or None if it would be
+        dropped (too little voicing, or steady noise)."""
         s = self.settings
-        frames, voiced = self._speech, self._voiced
         start, last = self._start_frame, self._last_voiced_frame
-        self._speech, self._in_speech, self._run, self._silence, self._voiced = [], False, 0, 0, 0
         spoken = self._energies[:self._last_voiced_energy]
         steady = len(spoken) > 2 and float(
             np.percentile(spoken, 90) - np.percentile(spoken, 10)) < s.min_variation_db
-        if voiced * s.frame_ms < s.min_speech_ms or steady:
+        if self._voiced * s.frame_ms < s.min_speech_ms or steady:
             return None
         # Keep the closing silence: recognisers want to hear the sentence end.
-        keep = (last - start + 1) + max(1, s.kept_silence_ms // s.frame_ms)
-        samples = np.concatenate(frames[:keep]).astype(np.float32)
+        keep = (last - start + 1) + self._kept_frames()
+        samples = np.concatenate(self._speech[:keep]).astype(np.float32)
         seconds = self.frame / self.rate
         return SpeechSegment(samples=samples, rate=self.rate, start_s=start * seconds,
                              end_s=(last + 1) * seconds)
+
+    def _close(self) -> SpeechSegment | None:
+        segment = self._segment()
+        self._settled = None
+        self._speech, self._in_speech, self._run, self._silence, self._voiced = [], False, 0, 0, 0
+        return segment
 
 
 def endpoint(samples: np.ndarray, rate: int, settings: EndpointerSettings = EndpointerSettings(),
@@ -526,6 +566,7 @@ def utterances(source: AudioInput, settings: EndpointerSettings = EndpointerSett
                stop: Callable[[], bool] = lambda: False, *, ptt: PushToTalk | None = None,
                muted: Callable[[], bool] = lambda: False,
                on_listening: Callable[[bool], None] = lambda active: None,
+               on_settled: Callable[[SpeechSegment], None] = lambda segment: None,
                clock: Callable[[], float] = time.monotonic) -> Iterator[SpeechSegment]:
     """Utterances from a live input until ``stop()`` or the input runs dry: THE listening loop.
 
@@ -536,7 +577,9 @@ def utterances(source: AudioInput, settings: EndpointerSettings = EndpointerSett
     ``muted()`` is true while the agent's own reply plays: those blocks are dropped, and
     an utterance the endpointer had opened is discarded, so a reply heard through the room
     is never taken, whole or in part, as the tutor's speech. ``on_listening`` hears when an
-    utterance starts and ends. Errors of the input (an unplugged device) propagate.
+    utterance starts and ends. ``on_settled`` gets a voice-activity utterance as soon as its
+    audio is settled (``VoiceActivityEndpointer.take_settled``), before it is yielded.
+    Errors of the input (an unplugged device) propagate.
     """
     vad = VoiceActivityEndpointer(source.rate, settings)
     recorder = PushToTalkRecorder(source.rate, ptt) if ptt is not None else None
@@ -555,6 +598,9 @@ def utterances(source: AudioInput, settings: EndpointerSettings = EndpointerSett
                 on_listening(False)
             continue
         found = recorder.feed(block, clock()) if recorder else vad.feed(block)
+        settled = vad.take_settled() if recorder is None else None
+        if settled is not None and not found:
+            on_settled(settled)
         active = recorder.ptt.talking if recorder else vad.in_speech
         if active != hearing:
             hearing = active

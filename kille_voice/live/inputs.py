@@ -48,20 +48,23 @@ def listen(audio_input, inputs: queue.Queue, stop: threading.Event, mode: str = 
            ptt=None, muted: Callable[[], bool] = lambda: False,
            notice: Callable[[str], None] = lambda text: None,
            on_listening: Callable[[bool], None] = lambda active: None,
-           endpointer: EndpointerSettings = EndpointerSettings()) -> None:
+           endpointer: EndpointerSettings = EndpointerSettings(),
+           on_settled: Callable[[Any], None] = lambda segment: None) -> None:
     """Microphone blocks -> utterances (voice activity, or push-to-talk) onto the queue.
 
     The loop itself is ``capture.utterances``, the one the device tests and ``bench live``
     run too; this only queues what it yields. A device that fails mid-session ends
     listening with a notice; typing goes on. ``on_listening`` hears when an utterance
-    starts and ends (the page shows it).
+    starts and ends (the page shows it); ``on_settled`` gets an utterance's audio as soon as
+    it is settled, before the endpointer has waited out its closing silence (the session
+    starts decoding it then: ``live.prehear``).
     """
     if mode == "ptt" and ptt is None:
         ptt = PushToTalk()
     try:
         for segment in utterances(audio_input, endpointer, stop=stop.is_set,
                                   ptt=ptt if mode == "ptt" else None, muted=muted,
-                                  on_listening=on_listening):
+                                  on_listening=on_listening, on_settled=on_settled):
             inputs.put(Heard("audio", pcm16k=segment.pcm16k(), source="microphone",
                              end_of_speech=time.monotonic()))
     except Exception as exc:          # PortAudio's own errors, an unplugged headset

@@ -63,6 +63,7 @@ from kille_voice.language.names import terminal_text
 from kille_voice.live.camera import CameraWorker
 from kille_voice.live.demo import play_demo
 from kille_voice.live.inputs import Heard, TerminalKeys, listen, read_lines
+from kille_voice.live.prehear import Prehearing
 from kille_voice.messages import Event, Stage, SystemTurn, TurnResult
 from kille_voice.settings import AgentSettings
 from kille_voice.sources.choose import choose_camera
@@ -160,6 +161,7 @@ class LiveSession:
         self._said: set[str] = set()
         self._print_lock = threading.Lock()
         self._audio = None
+        self._prehearing: Prehearing | None = None
         # The rendered camera's scene: shared by every (re)opened synthetic source and the
         # camera commands; None while the camera is a device or a recording.
         self.scene = None
@@ -206,6 +208,11 @@ class LiveSession:
         its own (a greeting before any turn, or a session without an agent, gets 0)."""
         self.hub.publish(replace(
             event, turn=getattr(self.agent, "turn_id", 0) if self.agent is not None else 0))
+
+    def _asr_events(self, event: Event) -> None:
+        """The ASR stage of a spoken turn, stamped with the turn it opens (the Agent counts
+        the turn when it is handed the utterance, just after)."""
+        self.hub.publish(replace(event, turn=getattr(self.agent, "turn_id", 0) + 1))
 
     def _hearing_itself(self) -> bool:
         """Whether the microphone would now hear the agent's own reply: while it is queued
@@ -443,11 +450,14 @@ class LiveSession:
                     else "none")
         if audio is not None:
             ptt = PushToTalk(self.stages.push_to_talk)
+            # Closed before the agent (and its engine) close: the stack unwinds LIFO.
+            prehearing = self._prehearing = self._stack.enter_context(
+                Prehearing(self.agent.open_engine, self._asr_events))
             self._thread(listen, audio, self.inputs, self.stop, mode, ptt,
                          self._hearing_itself, self.notice,
                          lambda active: self.hub.publish(
                              Event(Stage.AUDIO, "listening", {"active": active}, time.time())),
-                         self.stages.endpointer)
+                         self.stages.endpointer, prehearing.start)
             if interactive and mode == "ptt":
                 keys = self._stack.enter_context(TerminalKeys(self.stdin, self.inputs, ptt, self.out))
                 self._thread(keys.run, self.stop)
@@ -559,7 +569,12 @@ class LiveSession:
         if self.camera is not None:
             self.camera.turn_in_progress.set()
         try:
-            if item.kind == "audio":
+            if item.kind == "audio" and self._prehearing is not None:
+                # Decoded here or, with voice activity, already while the endpointer waited
+                # out the closing silence (live.prehear): the same text either way.
+                utterance, rejection = self._prehearing.hear(item.pcm16k)
+                result = self.agent.handle_utterance(utterance, rejection=rejection)
+            elif item.kind == "audio":
                 result = self.agent.handle_audio(item.pcm16k)
             else:
                 result = self.agent.handle_text(item.text)

@@ -1,0 +1,137 @@
+"""Decoding an utterance while the endpointer still waits for the tutor to go on.
+
+With voice activity, an utterance's audio is settled ``kept_silence_ms`` after its last
+voiced frame (the endpointer keeps that much closing silence), but it only ends the
+utterance after ``end_silence_ms``, in case the tutor was just pausing. ``Prehearing``
+decodes the settled audio in that wait, so the end silence and the decode overlap: when
+the utterance ends, its text is ready (or nearly). The final decode of a voice-activity
+utterance is the decode of exactly the samples the endpointer returns, on the grammar
+the engine has when the turn is handled, the same as ``transcribe`` on them; a decode
+made in advance is used only when both are what it decoded (the samples are compared,
+the grammar object is the engine's), otherwise the utterance is decoded again.
+
+PocketSphinx is not thread-safe (and holds the GIL while it decodes), so every decode of
+the session goes through ``hear``'s lock: one at a time, and the engine's grammar is
+brought up to date (``Agent.open_engine``) only between decodes.
+
+Measured with ``kille-voice bench live`` (see its docstring and the README's figures).
+"""
+
+from __future__ import annotations
+
+import threading
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+import numpy as np
+
+from kille_voice.events import stage_events
+from kille_voice.messages import Stage, Utterance
+
+
+@dataclass(eq=False)
+class _Decode:
+    """One decode made in advance: its samples and, once done, what it heard."""
+
+    pcm16k: np.ndarray
+    done: threading.Event = field(default_factory=threading.Event)
+    grammar: Any = None
+    utterance: Utterance | None = None
+    rejection: str | None = None
+
+
+_STOP = object()
+
+
+class Prehearing:
+    """``start(segment)`` decodes in advance on a worker thread; ``hear(pcm16k)`` gives the
+    utterance (the one decoded in advance when it applies) and why it is empty, if it is.
+
+    ``open_engine`` is ``Agent.open_engine`` (the engine, its grammar up to date);
+    ``events`` gets the ASR stage's start and end, as ``Agent.handle_audio`` reports them.
+    """
+
+    def __init__(self, open_engine: Callable[[], Any], events: Callable[[Any], None]):
+        self._open_engine = open_engine
+        self._events = events
+        self._decoding = threading.Lock()       # one decode at a time, on any thread
+        self._wake = threading.Condition()
+        self._next: Any = None                  # a _Decode to make, or _STOP
+        self._last: _Decode | None = None       # the latest decode started in advance
+        self.used = 0                           # decodes made in advance that were used
+        self._thread = threading.Thread(target=self._run, name="kille-prehear", daemon=True)
+        self._thread.start()
+
+    def start(self, segment) -> None:
+        """Decode ``segment`` (a settled ``SpeechSegment``) in advance; a decode asked for
+        earlier that has not begun is dropped (its speech went on)."""
+        job = _Decode(segment.pcm16k())
+        with self._wake:
+            if self._next is _STOP:
+                return
+            if isinstance(self._next, _Decode):
+                self._next.done.set()          # never made: whoever waits decodes itself
+            self._next = job
+            self._last = job
+            self._wake.notify()
+
+    def hear(self, pcm16k: np.ndarray) -> tuple[Utterance, str | None]:
+        """The utterance in ``pcm16k`` and, when its text is empty, the engine's reason."""
+        pcm = np.asarray(pcm16k, dtype=np.int16)
+        with self._wake:
+            job = self._last
+        if job is not None and not np.array_equal(job.pcm16k, pcm):
+            job = None
+        if job is not None and self._thread.is_alive():
+            job.done.wait()
+        with self._decoding:
+            engine = self._open_engine()
+            with stage_events(self._events, Stage.ASR, engine=engine.name) as end:
+                if (job is not None and job.utterance is not None
+                        and job.grammar is engine.grammar):
+                    utterance, rejection = job.utterance, job.rejection
+                    self.used += 1
+                    end["in_advance"] = True
+                else:
+                    utterance, rejection = self._decode(engine, pcm)
+                end.update(text=utterance.text, confidence=utterance.confidence,
+                           rejection=rejection)
+        return utterance, rejection
+
+    def close(self) -> None:
+        with self._wake:
+            self._next = _STOP
+            self._wake.notify()
+        self._thread.join(timeout=10)
+
+    def __enter__(self) -> "Prehearing":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    @staticmethod
+    def _decode(engine, pcm: np.ndarray) -> tuple[Utterance, str | None]:
+        utterance = engine.transcribe(pcm)
+        rejection = getattr(engine, "last_rejection", None) if not utterance.text else None
+        return utterance, rejection
+
+    def _run(self) -> None:
+        while True:
+            with self._wake:
+                while self._next is None:
+                    self._wake.wait()
+                job, self._next = self._next, None
+            if job is _STOP:
+                return
+            try:
+                with self._decoding:
+                    engine = self._open_engine()
+                    job.grammar = engine.grammar
+                    job.utterance, job.rejection = self._decode(engine, job.pcm16k)
+            except Exception:
+                # hear() decodes again, and its decode reports the error (a KilleError as
+                # a notice, anything else as the bug it is) on the dialogue thread.
+                job.utterance = None
+            finally:
+                job.done.set()
