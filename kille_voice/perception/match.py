@@ -135,21 +135,33 @@ class MatcherSettings:
 
     # Looser than the thesis's 0.75 because the second neighbour here is the nearest of a
     # *different* object (a stricter test than a second match inside the same sample) and
-    # RANSAC removes what slips through; 0.85 recognised more turned views at no cost in
-    # false "known" answers on rendered scenes.
-    ratio: float = 0.85
+    # the geometric checks remove what slips through. A view turned 30 degrees past the
+    # presentation shares few descriptors with it, and the studio renderer's printed
+    # objects share fonts, stripes and barcodes, so at 0.85 the nearest other object
+    # took most of such a view's true matches; 0.95 keeps them and the 3-D check below
+    # throws out the extra chance ones.
+    ratio: float = 0.95
     neighbours: int = 8
     trees: int = 4
     checks: int = 32
     ransac_px: float = 6.0
+    # After the affine fit, only matches that one 3-D similarity of the keypoints' camera
+    # positions also explains count (see rigid_inliers); 0 turns this check off. 8 mm is
+    # depth noise at 1 m plus a keypoint's drift between frames.
+    rigid_mm: float = 8.0
+    rigid_scale: tuple[float, float] = (0.75, 1.33)
     # Small objects (an apple) carry only 20-40 keypoints, so few inliers must do; the share
-    # keeps chance fits among many candidates out. Both chosen on rendered turned views
-    # (kille-voice eval objects --protocol rotation) with 30 never-taught objects at 0 known.
-    min_inliers: int = 6
+    # keeps chance fits among many candidates out. These, the ratio and the floor below were
+    # chosen together on rendered turned views (rotation protocol) of the synthetic seeds
+    # 0-1 and studio seeds 1-3, with each object also shown to a matcher that was never
+    # taught it: 0 of its 8 views answered with a name, for every object of all five sets.
+    min_inliers: int = 7
     min_inlier_share: float = 0.25
-    # With one object known there are no impostors to calibrate on; never-taught objects
-    # then scored up to 0.046 on rendered scenes, true (even turned) views rarely below 0.07.
-    unknown_below: float = 0.06
+    # With one object known there are no impostors to calibrate on. Taught one object,
+    # shown each of the 9 others at 8 angles (studio seed 1, synthetic seed 0), the matcher
+    # named 34 and 39 of 720 views at 0.06 before the 3-D check, 1 and 2 at 0.04 with it;
+    # views turned 30 degrees past the presentation often score 0.04-0.06.
+    unknown_below: float = 0.04
     calibration_samples: int = 24
     calibration_margin: float = 1.5
     unknown_ceiling: float = 0.12
@@ -174,6 +186,10 @@ class MatcherSettings:
             raise ValueError("neighbours must be >= 2, trees and checks >= 1")
         if self.ransac_px <= 0:
             raise ValueError("ransac_px must be positive")
+        if self.rigid_mm < 0:
+            raise ValueError("rigid_mm must not be negative (0 turns the 3-D check off)")
+        if len(self.rigid_scale) != 2 or not 0 < self.rigid_scale[0] <= 1 <= self.rigid_scale[1]:
+            raise ValueError("rigid_scale must be (low, high) with 0 < low <= 1 <= high")
         if self.min_inliers < 4:
             raise ValueError("min_inliers must be at least 4 (an affine fit alone needs 3 points)")
         if not 0 <= self.min_inlier_share <= 1:
@@ -209,6 +225,76 @@ def sample_problem(features) -> str | None:
     if not (np.isfinite(descriptors).all() and np.isfinite(points).all()):
         return "it holds values that are not finite"
     return None
+
+
+def _camera_points(points_mm, count: int) -> np.ndarray:
+    """A sample's keypoints in camera mm (N x 3); all NaN when it came without them."""
+    mm = np.asarray(points_mm, np.float32) if points_mm is not None else None
+    if mm is None or mm.shape != (count, 3):
+        return np.full((count, 3), np.nan, np.float32)
+    return np.ascontiguousarray(mm)
+
+
+def _cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    # np.cross costs more in argument handling than in arithmetic on rows of 3
+    return np.stack([u[:, 1] * v[:, 2] - u[:, 2] * v[:, 1], u[:, 2] * v[:, 0] - u[:, 0] * v[:, 2],
+                     u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0]], axis=1)
+
+
+def _frames(p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """An orthonormal frame (T x 3 x 3, axes as columns) and the perimeter of each of T
+    triangles p (T x 3 points x 3); degenerate triangles get a zero perimeter."""
+    e1, e2 = p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]
+    perimeter = (np.linalg.norm(e1, axis=1) + np.linalg.norm(e2, axis=1)
+                 + np.linalg.norm(e2 - e1, axis=1))
+    x = e1 / np.maximum(np.linalg.norm(e1, axis=1, keepdims=True), 1e-9)
+    z = _cross(x, e2)
+    size = np.linalg.norm(z, axis=1, keepdims=True)
+    perimeter = np.where(size[:, 0] > 1e-6 * perimeter ** 2, perimeter, 0.0)
+    z = z / np.maximum(size, 1e-9)
+    return np.stack([x, _cross(z, x), z], axis=2), perimeter
+
+
+def _similarities_3d(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Scale (T), rotation (T x 3 x 3) and translation (T x 3) with b ~ s R a + t carrying
+    each triangle a (T x 3 x 3) onto b: the triad method (frames of the two triangles, the
+    ratio of their perimeters), cheaper than a least-squares fit for RANSAC's samples."""
+    frame_a, size_a = _frames(a)
+    frame_b, size_b = _frames(b)
+    rotation = frame_b @ frame_a.transpose(0, 2, 1)
+    scale = np.where((size_a > 0) & (size_b > 0), size_b / np.maximum(size_a, 1e-9), 0.0)
+    shift = b.mean(axis=1) - scale[:, None] * (rotation @ a.mean(axis=1)[:, :, None])[:, :, 0]
+    return scale, rotation, shift
+
+
+def rigid_inliers(model_mm: np.ndarray, seen_mm: np.ndarray, tolerance_mm: float,
+                  scale_range: tuple[float, float], fallback: int, iterations: int = 64) -> int:
+    """How many of these matched keypoints one 3-D similarity (scale in ``scale_range``)
+    carries from the sample's camera positions to the perceived ones within
+    ``tolerance_mm``; ``fallback`` when fewer than half of them have depth on both sides.
+
+    Why: an affine map of pixels fits 5-8 chance matches of another object now and then, so
+    its threshold had to sit above the 5-10 inliers of a view turned 30 degrees past the
+    presentation. Chance matches scattered in depth rarely agree on one rigid motion, so the
+    3-D check lets fewer, real matches count. A scale is allowed so that a webcam's nominal
+    depth (every pixel at one distance) still verifies like the affine map did.
+    """
+    usable = np.isfinite(model_mm).all(axis=1) & np.isfinite(seen_mm).all(axis=1)
+    if 2 * usable.sum() < len(model_mm):
+        return fallback
+    a, b = model_mm[usable].astype(np.float64), seen_mm[usable].astype(np.float64)
+    if len(a) < 3:
+        return 0
+    rng = np.random.default_rng(len(a))          # the same matches always give the same count
+    picks = rng.integers(0, len(a), (iterations, 3))   # repeated points: degenerate, skipped
+    scale, rotation, shift = _similarities_3d(a[picks], b[picks])
+    low, high = scale_range
+    fits = (scale >= low) & (scale <= high)
+    if not fits.any():
+        return 0
+    moved = scale[fits, None, None] * (a @ rotation[fits].transpose(0, 2, 1)) + shift[fits, None]
+    near = ((moved - b) ** 2).sum(axis=2) < tolerance_mm ** 2
+    return int(near.sum(axis=1).max())
 
 
 class _Segment:
@@ -295,6 +381,7 @@ class ObjectMatcher(_FrameAveraging):
         self._slot_key: list[Hashable] = []
         self._slot_name: list[str | None] = []        # None once removed
         self._points: list[np.ndarray | None] = []
+        self._points_mm: list[np.ndarray | None] = []  # camera mm per keypoint, NaN: no depth
         self._descriptors: list[np.ndarray | None] = []
         self._sizes: list[int] = []
         self._described: list = []                  # describe.Description per slot, or None
@@ -317,12 +404,11 @@ class ObjectMatcher(_FrameAveraging):
         return [s for s, n in enumerate(self._slot_name) if n is not None]
 
     def live_samples(self) -> list[tuple[str, Features]]:
-        """(name, Features) of every sample in the index, oldest first (points_mm not kept)."""
+        """(name, Features) of every sample in the index, oldest first."""
         out = []
         for s in self._live_slots():
             d = self._descriptors[s].astype(np.float32)
-            out.append((self._slot_name[s], Features(
-                self._points[s], np.full((len(d), 3), np.nan, np.float32), d)))
+            out.append((self._slot_name[s], Features(self._points[s], self._points_mm[s], d)))
         return out
 
     @staticmethod
@@ -372,6 +458,7 @@ class ObjectMatcher(_FrameAveraging):
             self._slot_key.append(key)
             self._slot_name.append(str(name))
             self._points.append(np.ascontiguousarray(features.points, np.float32))
+            self._points_mm.append(_camera_points(features.points_mm, len(features)))
             self._descriptors.append(self._compact(features.descriptors))
             self._sizes.append(len(features))
             self._described.append(describe_points(features.points_mm, self.settings.describe)
@@ -432,7 +519,7 @@ class ObjectMatcher(_FrameAveraging):
             self._kinds = None
             for slot in gone:
                 self._slot_name[slot] = None
-                self._points[slot] = self._descriptors[slot] = None
+                self._points[slot] = self._points_mm[slot] = self._descriptors[slot] = None
             recent_slots = tuple(s for s in state.recent_slots if s not in gone)
             main_gone = sum(self._sizes[s] for s in gone if s not in state.recent_slots)
             recent = (state.recent if len(recent_slots) == len(state.recent_slots)
@@ -559,7 +646,7 @@ class ObjectMatcher(_FrameAveraging):
                     slot = slots[int(i)]
                     d = self._descriptors[slot].astype(np.float32)
                     probes.append((self._slot_name[slot], Features(
-                        self._points[slot], np.zeros((len(d), 3), np.float32), d)))
+                        self._points[slot], self._points_mm[slot], d)))
         if not probes:
             return s.unknown_below
         best = [max(self._scores(f, exclude=name, state=state)[0].values(), default=0.0)
@@ -631,14 +718,16 @@ class ObjectMatcher(_FrameAveraging):
         _, first_hit = np.unique(q_idx * (int(sample.max()) + 1) + sample, return_index=True)
         q_idx, row, sample = q_idx[first_hit], row[first_hit], sample[first_hit]
         seen = np.asarray(features.points, np.float32)
+        seen_mm = _camera_points(features.points_mm, len(features))
         for slot in np.unique(sample):
             pick = sample == slot
             if pick.sum() < s.min_inliers:
                 continue
-            model_pts = self._points[slot]
-            if model_pts is None:              # removed while this query ran
+            model_pts, model_mm = self._points[slot], self._points_mm[slot]
+            if model_pts is None or model_mm is None:      # removed while this query ran
                 continue
-            inliers = self._inliers(model_pts[row[pick]], seen[q_idx[pick]])
+            inliers = self._inliers(model_pts[row[pick]], seen[q_idx[pick]],
+                                    model_mm[row[pick]], seen_mm[q_idx[pick]])
             # Three points always fit an affine map, so a few "inliers" among many
             # candidates are chance; a real view explains a good share of its matches.
             if inliers < s.min_inliers or inliers < s.min_inlier_share * pick.sum():
@@ -650,13 +739,20 @@ class ObjectMatcher(_FrameAveraging):
                 inliers_by_name[name] = inliers
         return scores, inliers_by_name
 
-    def _inliers(self, model_pts: np.ndarray, seen_pts: np.ndarray) -> int:
+    def _inliers(self, model_pts: np.ndarray, seen_pts: np.ndarray,
+                 model_mm: np.ndarray, seen_mm: np.ndarray) -> int:
         # A full affine map absorbs the foreshortening of a turned face, which a similarity
         # cannot; RANSAC keeps the matches consistent with the dominant face.
         _, mask = cv2.estimateAffine2D(model_pts, seen_pts, method=cv2.RANSAC,
                                        ransacReprojThreshold=self.settings.ransac_px,
                                        maxIters=500, confidence=0.99, refineIters=0)
-        return int(mask.sum()) if mask is not None else 0
+        if mask is None:
+            return 0
+        mask = mask.ravel().astype(bool)
+        if self.settings.rigid_mm <= 0 or mask.sum() < self.settings.min_inliers:
+            return int(mask.sum())          # too few to count whatever the 3-D check says
+        return rigid_inliers(model_mm[mask], seen_mm[mask], self.settings.rigid_mm,
+                             self.settings.rigid_scale, int(mask.sum()))
 
     def kinds(self) -> dict:
         """Each known name's coarse description (describe.combine over its samples)."""
