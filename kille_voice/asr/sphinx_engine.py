@@ -50,6 +50,16 @@ on audio_fixtures/voices/ (new_names and known sets, nothing fitted but a grid s
   at most 1 of 84 right known-name sentences as new found at most 20 of 162 new names
   (flite, festival, espeak-ng); 34 of 162 cost 4 of 84. Dropped: too few found, and a
   tutor would be asked to type known names.
+- seven features of the grammar decode (the name word's lattice posterior, the share of the
+  30 best paths with the same name, name-minus-carrier fit in the grammar decode and in the
+  phone loop, the phone edit distance above, the name span's duration against its expected
+  one, the sentence's normalised score) in a logistic regression fitted on two voice families
+  and scored on the third (held-out AUC 0.85-0.97): at most 2 of 110 right known-name
+  sentences flagged, 58 of 222 new names found, and 17 of 48 off-grammar sentences would be
+  asked "Is it called ...?"; its cut moved from 0.85 to 3.16 between folds. Only 183 of the
+  222 decode to a sentence with a name slot at all, so no detector on this decode passes 82%.
+  Spelling the name from the 20,000 commonest dictionary words (by en-us.lm.bin's unigrams)
+  with the carrier fixed got 1 of 12 clips right, at 1.5-160 s of CPU a clip.
 
 File audio is padded with a little quiet at both ends because PocketSphinx drops the last
 word when the audio stops inside it; a take that then yields no sentence is decoded once
