@@ -348,7 +348,8 @@ class ObjectMatcher(_FrameAveraging):
     sample. Lowe's ratio test compares the nearest neighbour with the nearest one of a
     *different* object, so several views of one object do not cancel each other out. Each
     sample's matches are then checked geometrically: only the inliers of a RANSAC affine
-    fit between the sample's keypoints and the perceived ones count, which removes the
+    fit between the sample's keypoints and the perceived ones count, and of those only the
+    ones whose camera positions (from depth) one rigid motion explains, which removes the
     chance matches that make Algorithm 1's scores noisy.
 
     Learning without a refit (issue 14): ``add`` puts new samples in a small segment that
