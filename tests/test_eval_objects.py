@@ -75,7 +75,9 @@ def test_rotation_teaches_one_presentation_and_tests_eight_angles(dataset_dir):
     recognisers = [ProjectRecogniser(select_views=every_other), ThesisRecogniser("one"),
                    ThesisRecogniser("all")]
     result = run_protocol(ds, "rotation", recognisers)
-    assert chosen == [7, 7, 7]
+    # three presentations for the protocol, then the never-taught check's fresh copies
+    # (same selector): each object left out in turn (2 taught x 3), each taught alone (3)
+    assert chosen == [7] * (3 + 3 * 2 + 3)
     assert result.results["thesis"].samples == 3          # the middle frame of each
     assert result.results["thesis-all-frames"].samples == 21
     assert result.results["kille-voice"].samples == 12    # frames 0, 2, 4, 6 of each

@@ -22,7 +22,12 @@ def register(groups: Any) -> None:
         description="Score matrix (thesis Table 4 layout: rows shown, columns scored), "
                     "correct-next per object and accuracy, for kille-voice's recogniser and "
                     "the thesis's Algorithm 1 side by side, on a dataset directory or on "
-                    "rendered frames.")
+                    "rendered frames. The rotation protocol also counts never-taught "
+                    "objects named (JSON key \"unknown\", kille-voice's recogniser): each "
+                    "object left out of the taught set in turn, how many of its test views "
+                    "got a name instead of \"unknown\" (left_out); and only one object "
+                    "taught in turn, how many of the other objects' test views were named "
+                    "as it (one_taught).")
     source = objects.add_mutually_exclusive_group(required=True)
     source.add_argument("--dataset", metavar="DIR",
                         help="a directory DIR/<object>/<view>.rgb.png + .depth.png "
@@ -37,7 +42,8 @@ def register(groups: Any) -> None:
                         help="evaluate on --synthetic and on --studio and print them side by side")
     # Validated in the handler (not argparse choices) so a bad name gets our one sentence.
     objects.add_argument("--protocol", default="baseline", metavar="baseline|rotation|category",
-                         help="baseline (default), rotation or category")
+                         help="baseline (default), rotation (with the never-taught-objects "
+                              "counts) or category")
     objects.add_argument("--seed", type=int, default=0, help="seed of the synthetic dataset")
     objects.add_argument("--keep", metavar="DIR",
                          help="with --synthetic or --studio: write the rendered dataset here "
@@ -160,7 +166,32 @@ def side_by_side(generators: dict) -> dict:
         }
         if "goal" in data and "accuracy" in data["goal"]:
             out[generator]["goal_accuracy"] = data["goal"]["accuracy"]
+        if "unknown" in data:
+            out[generator]["unknown"] = {
+                variant: {"named": data["unknown"][variant]["named"],
+                          "views": data["unknown"][variant]["views"]}
+                for variant in UNKNOWN_VARIANTS}
     return out
+
+
+# never-taught variants of the rotation protocol, with what their count says
+UNKNOWN_VARIANTS = {
+    "left_out": "left out of the taught set in turn, its views named as a taught object",
+    "one_taught": "only one object taught in turn, the others' views named as it",
+}
+
+
+def _unknown_lines(unknown: dict) -> list[str]:
+    lines = [f"Never-taught objects ({unknown['recogniser']}; each should be answered "
+             f"\"unknown\"):"]
+    for variant, what in UNKNOWN_VARIANTS.items():
+        entry = unknown[variant]
+        answers = ", ".join(f"{n['object']} {n['view']} as {n['answered']}"
+                            for n in entry["named_as"][:5])
+        more = "; ..." if len(entry["named_as"]) > 5 else ""
+        lines.append(f"  {what}: {entry['named']} of {entry['views']}"
+                     + (f" ({answers}{more})" if answers else ""))
+    return lines
 
 
 def format_side_by_side(table: dict) -> str:
@@ -175,6 +206,11 @@ def format_side_by_side(table: dict) -> str:
     for c in conditions:
         lines.append(f"{'accuracy ' + c:<28}" + "".join(
             f"{table[g]['per_condition'].get(c, 0.0):12.1%}" for g in generators))
+    for variant in UNKNOWN_VARIANTS:
+        if any("unknown" in table[g] for g in generators):
+            lines.append(f"{'never-taught named, ' + variant.replace('_', ' '):<28}" + "".join(
+                (f"{table[g]['unknown'][variant]['named']}/{table[g]['unknown'][variant]['views']}"
+                 if "unknown" in table[g] else "-").rjust(12) for g in generators))
     return "\n".join(lines)
 
 
@@ -285,4 +321,6 @@ def format_objects(data: dict) -> str:
     elif goal:
         out.append(f"Goal: {goal['target']} of {goal['target']} correct: {goal['correct']} "
                    f"({'met' if goal['met'] else 'not met'})")
+    if "unknown" in data:
+        out.extend(_unknown_lines(data["unknown"]))
     return "\n".join(out)

@@ -151,6 +151,10 @@ class _TaughtRecogniser:
     def samples(self) -> int:
         return len(self._samples)
 
+    def fresh(self) -> "_TaughtRecogniser":
+        """A recogniser of the same kind and settings that has been taught nothing."""
+        raise NotImplementedError
+
     def recognise(self, observation: Observation):
         if not self._samples:
             return Recognition(ranked=(), verdict="unknown")
@@ -176,6 +180,9 @@ class ThesisRecogniser(_TaughtRecogniser):
 
     def _new_matcher(self):
         return ThesisMatcher()
+
+    def fresh(self) -> "ThesisRecogniser":
+        return ThesisRecogniser(self.frames)
 
     def teach(self, name: str, presentation: Sequence[Observation]) -> None:
         chosen = presentation if self.frames == "all" else [presentation[len(presentation) // 2]]
@@ -234,6 +241,82 @@ class RecogniserResult:
 
 
 @dataclass(frozen=True, eq=False)
+class NeverTaught:
+    """Views of objects a recogniser was never taught, and which of them it named anyway.
+
+    ``named`` lists (object shown, view, name answered) for every such view that got a name
+    instead of "unknown"; every name it can answer is wrong, since the object shown was not
+    among those taught.
+    """
+
+    views: int
+    named: tuple[tuple[str, str, str], ...]
+
+    def to_dict(self) -> dict:
+        return {"named": len(self.named), "views": self.views,
+                "named_as": [{"object": o, "view": v, "answered": a} for o, v, a in self.named]}
+
+
+@dataclass(frozen=True, eq=False)
+class UnknownResult:
+    """The rotation protocol's never-taught-objects check (issue 14: "unknown objects
+    still refused"), on the same presentations and test views as the protocol.
+
+    ``left_out``: each object in turn is left out of the taught set (the others are taught
+    their presentations); its test views should all be answered "unknown".
+    ``one_taught``: only one object is taught, in turn; the other objects' test views
+    should not be named as it (with no other taught object, the matcher has no impostors
+    to calibrate its threshold on, so only its floor stands between them and a name).
+    """
+
+    recogniser: str
+    left_out: NeverTaught
+    one_taught: NeverTaught
+
+    def to_dict(self) -> dict:
+        return {"recogniser": self.recogniser, "left_out": self.left_out.to_dict(),
+                "one_taught": self.one_taught.to_dict()}
+
+
+def never_taught(recogniser, presentations: Mapping[str, Sequence[Observation]],
+                 tests: Mapping[str, Mapping[str, Observation]]) -> UnknownResult:
+    """Both never-taught variants for fresh copies of ``recogniser`` (see UnknownResult).
+
+    ``presentations`` are the observations each object is taught from, ``tests`` each
+    object's test observations by view; both come from the protocol's own run, so nothing
+    is perceived again.
+    """
+    import cv2
+    names = tuple(presentations)
+
+    def named_views(taught: Sequence[str], shown: Sequence[str]) -> tuple[int, list]:
+        cv2.setRNGSeed(0)    # each taught set's FLANN trees as a run of its own would build
+        r = recogniser.fresh()
+        for name in taught:
+            r.teach(name, presentations[name])
+        views, named = 0, []
+        for name in shown:
+            for view, obs in tests[name].items():
+                answer = r.recognise(obs).name
+                views += 1
+                if answer is not None:
+                    named.append((name, view, answer))
+        return views, named
+
+    variants = {}
+    for variant, sets in (
+            ("left_out", [([n for n in names if n != left], [left]) for left in names]),
+            ("one_taught", [([only], [n for n in names if n != only]) for only in names])):
+        views, named = 0, []
+        for taught, shown in sets:
+            v, n = named_views(taught, shown)
+            views += v
+            named += n
+        variants[variant] = NeverTaught(views, tuple(named))
+    return UnknownResult(recogniser.label, **variants)
+
+
+@dataclass(frozen=True, eq=False)
 class ProtocolResult:
     """Everything one protocol run measured, for every recogniser side by side.
 
@@ -250,6 +333,7 @@ class ProtocolResult:
     results: Mapping[str, RecogniserResult]     # by label; the first is the project's
     primary: str
     baseline: str
+    unknown: UnknownResult | None = None        # rotation: never-taught objects (see there)
 
     def condition_key(self, condition: str) -> str:
         """JSON key of a condition: "45" for yaw045, the name itself otherwise."""
@@ -311,6 +395,8 @@ class ProtocolResult:
                            "met": primary.accuracy(goal) >= ROTATION_GOAL}
             for r in others:
                 out["goal"][f"{r.label.replace('-', '_')}_accuracy"] = r.accuracy(goal)
+        if self.unknown is not None:
+            out["unknown"] = self.unknown.to_dict()
         if self.protocol == "baseline":
             out["goal"] = {"target": total, "correct": hits, "met": hits == total}
         out["recognisers"] = {
@@ -337,8 +423,12 @@ def default_recognisers(protocol: str) -> list:
 
 
 def run_protocol(dataset, protocol: str, recognisers: Sequence | None = None,
-                 perceiver=None, progress=None) -> ProtocolResult:
-    """Run one protocol on an ``ObjectDataset``; ``progress(n)`` is told of every n views done."""
+                 perceiver=None, progress=None, unknown: bool = True) -> ProtocolResult:
+    """Run one protocol on an ``ObjectDataset``; ``progress(n)`` is told of every n views done.
+
+    With ``unknown`` the rotation protocol also runs the never-taught check
+    (``UnknownResult``) for the first recogniser, on the features it already perceived.
+    """
     import cv2
     check_protocol(protocol)
     dataset.check(protocol)
@@ -351,8 +441,12 @@ def run_protocol(dataset, protocol: str, recognisers: Sequence | None = None,
     answers: dict[str, dict[str, list]] = {r.label: {} for r in recognisers}
     hedges: dict[str, dict[str, list]] = {r.label: {} for r in recognisers}
 
+    # features of every view read, by (object, view): the never-taught check reuses them
+    observed: dict[tuple[str, str], Observation] = {}
+
     def look(name: str, view: str) -> Observation:
         obs = observe(dataset.frame(name, view), perceiver)
+        observed[(name, view)] = Observation(None, obs.features)
         step(1)
         return obs
 
@@ -398,6 +492,12 @@ def run_protocol(dataset, protocol: str, recognisers: Sequence | None = None,
         conditions = scored = tuple(f"yaw{a:03d}" for a in TEST_ANGLES)
         for c in conditions:
             test(c, {n: c for n in names})
+    never = None
+    if protocol == "rotation" and unknown:
+        never = never_taught(
+            recognisers[0],
+            {n: [observed[(n, v)] for v in dataset.series(n, "turn")] for n in names},
+            {n: {c: observed[(n, c)] for c in conditions} for n in names})
     results = {r.label: RecogniserResult(r.label, matrices[r.label], r.samples(),
                                          {c: tuple(a) for c, a in answers[r.label].items()},
                                          {c: tuple(h) for c, h in hedges[r.label].items()})
@@ -405,7 +505,8 @@ def run_protocol(dataset, protocol: str, recognisers: Sequence | None = None,
     return ProtocolResult(protocol=protocol, dataset=str(dataset.root), objects=tuple(names),
                           conditions=conditions, scored=scored, results=results,
                           primary=recognisers[0].label,
-                          baseline=recognisers[1].label if len(recognisers) > 1 else recognisers[0].label)
+                          baseline=recognisers[1].label if len(recognisers) > 1 else recognisers[0].label,
+                          unknown=never)
 
 
 def protocol_views(dataset, protocol: str) -> int:
@@ -441,6 +542,9 @@ class ProjectRecogniser(_TaughtRecogniser):
 
     def _new_matcher(self):
         return ObjectMatcher(self.matcher_settings or MatcherSettings())
+
+    def fresh(self) -> "ProjectRecogniser":
+        return ProjectRecogniser(self.matcher_settings, self._select)
 
     def teach(self, name: str, presentation: Sequence[Observation]) -> None:
         self._store(name, self._views(presentation))
