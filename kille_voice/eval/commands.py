@@ -198,7 +198,10 @@ def format_side_by_side(table: dict) -> str:
     generators = list(table)
     rows = [k for k in (*SIDE_KEYS, "goal_accuracy") if any(k in table[g] for g in generators)]
     conditions = list(next(iter(table.values()))["per_condition"])
-    lines = ["Side by side (each generator's frames; nothing tuned on the studio ones):",
+    # The matcher's settings were chosen on some seeds of both generators (MatcherSettings
+    # says which), so this header must not claim the studio frames are unseen.
+    lines = ["Side by side (each generator's own frames; MatcherSettings names the seeds "
+             "its settings were tuned on):",
              f"{'':<28}" + "".join(f"{g:>12}" for g in generators)]
     for k in rows:
         lines.append(f"{k:<28}" + "".join(
@@ -208,7 +211,7 @@ def format_side_by_side(table: dict) -> str:
             f"{table[g]['per_condition'].get(c, 0.0):12.1%}" for g in generators))
     for variant in UNKNOWN_VARIANTS:
         if any("unknown" in table[g] for g in generators):
-            lines.append(f"{'never-taught named, ' + variant.replace('_', ' '):<28}" + "".join(
+            lines.append(f"{'unknown named, ' + variant.replace('_', ' '):<28}" + "".join(
                 (f"{table[g]['unknown'][variant]['named']}/{table[g]['unknown'][variant]['views']}"
                  if "unknown" in table[g] else "-").rjust(12) for g in generators))
     return "\n".join(lines)
