@@ -227,7 +227,7 @@ def test_replies_are_heard_on_the_speaker_and_the_agent_does_not_hear_itself(rig
         try:
             run.wait_for(r"^kille: ", timeout=60)
             greeting = _first_sound_after(speaker, 0.0)
-            wait_until_quiet(speaker)
+            wait_until_quiet(speaker, since=greeting or 0.0)
             time.sleep(0.5)
             for wav in lesson:
                 after = len(run.lines)
@@ -236,7 +236,7 @@ def test_replies_are_heard_on_the_speaker_and_the_agent_does_not_hear_itself(rig
                 heard = run.wait_for(r"you \(microphone\): ", after)
                 run.wait_for(r"^kille: ", heard)
                 sounds.append(_first_sound_after(speaker, end))
-                wait_until_quiet(speaker)
+                wait_until_quiet(speaker, since=sounds[-1] or 0.0)
                 time.sleep(0.5)
             time.sleep(1.5)          # the last reply echoes through the room: not a turn
             run.settle()

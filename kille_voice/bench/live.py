@@ -189,14 +189,23 @@ def heard_and_replies(lines: list[str]) -> list[tuple[str, str]]:
     return out
 
 
-def wait_until_quiet(recording, quiet_s: float = 0.5, timeout: float = 20.0) -> None:
-    """Wait until the recorded loudspeaker has been silent for ``quiet_s`` seconds."""
+def wait_until_quiet(recording, quiet_s: float = 0.5, timeout: float = 20.0,
+                     since: float = 0.0) -> None:
+    """Wait until the recorded loudspeaker has been silent for ``quiet_s`` seconds.
 
+    ``since``: when a sound is known to have started (a reply's first sound, from
+    ``_first_sound_after``); the quiet is counted from then on only. Without it a reply
+    whose onset the whole recording's 20 ms frames did not yet show as loud counted as
+    quiet since the reply before, and the tutor's next clip was played over the agent's
+    reply (heard by nobody: the microphone is muted then), 1 run in 8 at load 8-10.
+    """
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         samples = recording.samples()
-        spans = sound_spans(samples)
-        heard_until = recording.started + (spans[-1][1] if spans else 0.0)
+        first = max(0, int((since - recording.started) * RECORD_RATE)) if since else 0
+        spans = sound_spans(samples[first:])
+        heard_until = max(since, recording.started + first / RECORD_RATE
+                          + (spans[-1][1] if spans else 0.0))
         recorded_until = recording.started + len(samples) / RECORD_RATE
         if recording.started and recorded_until - heard_until >= quiet_s:
             return
@@ -279,6 +288,7 @@ def measure_session(rig, db: Path, camera: Path, clip: Path, mode: str, turns: i
     """
     speaker, microphone = rig.record(), rig.record("kille_mic.monitor")
     latencies, printed, missed, heard = [], [], 0, []
+    replied = 0.0                             # the last reply's first sound
     try:
         with LiveRun(rig, db, camera, "--listen", mode, "--speak", "speakers",
                      tty=(mode == "ptt")) as run:
@@ -286,7 +296,7 @@ def measure_session(rig, db: Path, camera: Path, clip: Path, mode: str, turns: i
             for turn in range(warmup + turns):
                 counted = turn >= warmup
                 run.settle(0.3)
-                wait_until_quiet(speaker)
+                wait_until_quiet(speaker, since=replied)
                 time.sleep(0.3)               # the run's own mute after a reply
                 after = len(run.lines)
                 if mode == "ptt":
@@ -306,6 +316,7 @@ def measure_session(rig, db: Path, camera: Path, clip: Path, mode: str, turns: i
                 end_of_speech = (released if mode == "ptt"
                                  else _last_sound_before(microphone, time.monotonic()))
                 sounded = _first_sound_after(speaker, end_of_speech or played)
+                replied = sounded or replied
                 if not counted:
                     continue
                 heard.append(run.lines[you][1].split(": ", 1)[1])
@@ -328,6 +339,7 @@ def run_live_bench(settings: LiveBenchSettings = LiveBenchSettings(),
     # some device turns, which then timed a "say it again".
     wav, label = fixture_wav(settings.wav, text="do you know what this is")
     rows = []
+    load_before = os.getloadavg()[0]
     with tempfile.TemporaryDirectory(prefix="kille-bench-live-") as scratch:
         folder = Path(scratch)
         clip = Path(wav)
@@ -356,10 +368,13 @@ def run_live_bench(settings: LiveBenchSettings = LiveBenchSettings(),
                         "heard": max(set(got["heard"]), key=got["heard"].count)
                         if got["heard"] else "",
                     })
-    return {"wav": label, "clip_seconds": round(clip_seconds, 3),
+    # The machine's load, since the figures move with it (2 shared cores here).
+    load = {"before": round(load_before, 2), "after": round(os.getloadavg()[0], 2)}
+    return {"wav": label, "clip_seconds": round(clip_seconds, 3), "load_average_1min": load,
             "clock_starts_at": {"vad": "the last sound of the clip on the microphone's monitor",
                                 "ptt": "the key's release (after the clip, with its trailing silence)"},
             "vad_end_silence_ms": EndpointerSettings().end_silence_ms,
+            "vad_settle_silence_ms": EndpointerSettings().settle_silence_ms,
             "goal_p50_ms": {"vad": 600, "ptt": 300}, "rows": rows}
 
 
@@ -381,7 +396,11 @@ def format_report(report: dict) -> str:
                      f"{ms(row['p95_ms'])} {ms(row['max_ms'])} {ms(row['printed_p50_ms']):>11}  "
                      f"{row['heard']!r}" + (f" ({row['missed']} missed)" if row["missed"] else ""))
     lines.append(f"VAD figures include the endpointer's {report['vad_end_silence_ms']} ms closing "
-                 "silence; push-to-talk has none. Goals: p50 < 600 ms (VAD), < 300 ms (PTT).")
+                 f"silence (decoding starts after {report['vad_settle_silence_ms']} ms of it); "
+                 "push-to-talk has none. Goals: p50 < 600 ms (VAD), < 300 ms (PTT).")
+    load = report.get("load_average_1min")
+    if load:
+        lines.append(f"Load average (1 min): {load['before']} before, {load['after']} after.")
     return "\n".join(lines)
 
 
