@@ -216,3 +216,17 @@ def test_bench_asr_progress_moves_while_each_engine_runs(tmp_path):
     failing.write_text("import sys\nprint('no engines here', file=sys.stderr)\nsys.exit(2)\n")
     assert run_asr_benchmark(ReportSettings(), command=(sys.executable, str(failing)),
                              engines=("a",)) == {"error": "no engines here"}
+
+
+def test_the_rotation_section_reports_the_never_taught_check_from_its_json(report):
+    """The report's rotation section carries eval objects' never-taught counts, the same
+    numbers as objects_rotation.json (issue 14: unknown objects still refused)."""
+    out, _ = report
+    data = json.loads((out / "objects_rotation.json").read_text())
+    left, one = data["unknown"]["left_out"], data["unknown"]["one_taught"]
+    assert left["views"] > 0 and one["views"] == left["views"] * (len(OBJECTS) - 1)
+    text = (out / "objects_rotation.md").read_text()
+    assert (f"{left['named']} of its {left['views']} views named as a taught one" in text)
+    assert (f"{one['named']} of the others' {one['views']} views named as it" in text)
+    for named in left["named_as"] + one["named_as"]:
+        assert f"| {named['object']} | {named['view']} | {named['answered']} |" in text

@@ -12,6 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Mapping, Sequence
 
+import cv2
 import numpy as np
 
 from kille_voice.eval.dataset import TEST_ANGLES, check_protocol
@@ -286,7 +287,6 @@ def never_taught(recogniser, presentations: Mapping[str, Sequence[Observation]],
     object's test observations by view; both come from the protocol's own run, so nothing
     is perceived again.
     """
-    import cv2
     names = tuple(presentations)
 
     def named_views(taught: Sequence[str], shown: Sequence[str]) -> tuple[int, list]:
@@ -429,7 +429,6 @@ def run_protocol(dataset, protocol: str, recognisers: Sequence | None = None,
     With ``unknown`` the rotation protocol also runs the never-taught check
     (``UnknownResult``) for the first recogniser, on the features it already perceived.
     """
-    import cv2
     check_protocol(protocol)
     dataset.check(protocol)
     cv2.setRNGSeed(0)    # FLANN's randomised kd-trees: the same run gives the same numbers

@@ -178,6 +178,7 @@ def objects_section(data: dict, out: Path) -> str:
                f"{data['baseline_recogniser']} {_pct(goal['baseline_accuracy'])}"
                + "".join(f"; {n} {_pct(goal[k])}" for n, k in zip(acc_names[2:], acc_keys[2:]))
                + f"; {data['recogniser']}'s verdict right {_pct(goal['answered_accuracy'])}.", ""]
+        md += _never_taught_md(data.get("unknown"))
     elif protocol == "baseline":
         md += [f"Goal: {goal['target']} of {goal['target']} correct: {goal['correct']} "
                f"({'met' if goal['met'] else 'not met'}). The thesis reached 35 of 40 on its "
@@ -215,6 +216,24 @@ def objects_section(data: dict, out: Path) -> str:
           f"[{stem}_summary.csv]({stem}_summary.csv), " \
           f"[{stem}_correct_next.csv]({stem}_correct_next.csv), " \
           f"[{stem}_matrices.csv]({stem}_matrices.csv).\n"
+
+
+def _never_taught_md(unknown: dict | None) -> list[str]:
+    """The rotation protocol's never-taught check (eval objects' ``unknown``) as a paragraph
+    and its named views as a table; nothing when the run did not make the check."""
+    if not unknown:
+        return []
+    left, one = unknown["left_out"], unknown["one_taught"]
+    md = [f"Never-taught objects ({unknown['recogniser']}): each object left out of the taught "
+          f"set in turn, {left['named']} of its {left['views']} views named as a taught one; "
+          f"one object taught in turn, {one['named']} of the others' {one['views']} views "
+          "named as it. Each of these names is wrong; \"unknown\" is right.", ""]
+    rows = [[variant, n["object"], n["view"], n["answered"]]
+            for variant, block in (("left out", left), ("one taught", one))
+            for n in block["named_as"]]
+    if rows:
+        md += [md_table(["check", "object shown", "view", "named as"], rows), ""]
+    return md
 
 
 # --- thesis reference ---------------------------------------------------------------------
