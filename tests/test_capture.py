@@ -268,7 +268,8 @@ def test_every_spoken_fixture_is_one_utterance_and_steady_noise_is_none():
     "and 'this is an apple' is refused from the microphone but accepted from the file. "
     "Cutting every input as the endpointer does made both alike but refused more clean takes "
     "(bench asr: 174 instead of 194 of 279 known-name sentences right); so did a score per "
-    "frame of speech, which kept 91-136 of 279 (asr/confidence.py). "
+    "frame of speech, which kept 91-136 of 279 (asr/confidence.py), and after the unpadded "
+    "retry's change 75 instead of 96 of 152 held-out espeak-ng sentences. "
     "strict: this test fails CI the day it passes, so the marker cannot outlive the bug."))
 def test_an_endpointed_fixture_is_heard_as_the_whole_file_is():
     from kille_voice.asr.factory import open_engine
