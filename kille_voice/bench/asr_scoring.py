@@ -14,7 +14,8 @@ from pathlib import Path
 
 from kille_voice.audio.wavio import read_wav
 from kille_voice.bench.common import ratio
-from kille_voice.dialogue.confirm import QUESTIONS
+from kille_voice.dialogue.confirm import asks_when_unsure
+from kille_voice.dialogue.settings import DialogueSettings
 from kille_voice.language.grammar import normalize_words
 
 GOALS = {"intent_slot_accuracy_noisy": 0.95, "intent_slot_accuracy_varied": 0.95,
@@ -168,11 +169,11 @@ def _family_row(t: dict) -> dict:
 
 
 def _asks_when_unsure(grammar, text: str) -> bool:
-    """Whether the dialogue asks "Did you say ...?" before acting on an unsure decode of
-    ``text`` (dialogue/confirm.py): it does for every request but a question, which it
-    answers at once (DialogueSettings.confirm_unsure_questions is off by default)."""
+    """Whether the dialogue, with its default settings, asks "Did you say ...?" before
+    acting on an unsure decode of ``text`` (dialogue/confirm.asks_when_unsure)."""
     intent = grammar.match(text) if text else None
-    return intent is None or intent.name not in QUESTIONS
+    return intent is None or asks_when_unsure(
+        intent.name, DialogueSettings().confirm_unsure_questions)
 
 
 def _same_intent(grammar, text: str, row: dict) -> bool:

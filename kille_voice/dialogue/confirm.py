@@ -34,6 +34,14 @@ CHANGING = ("forget", "merge", "rename", "relabel")
 # DialogueSettings.confirm_unsure_questions): the answer itself shows what was heard, and
 # nothing is stored, so "Did you say 'what is this'?" would only cost the tutor a turn.
 QUESTIONS = ("recognize", "where_these", "where_is", "knowledge", "help", "check_relation")
+
+
+def asks_when_unsure(intent_name: str, confirm_unsure_questions: bool) -> bool:
+    """Whether an unsure decode of ``intent_name`` is asked about ("Did you say ...?")
+    before it is acted on: every request but a question, and questions too when
+    ``confirm_unsure_questions`` (DialogueSettings). ``bench asr`` counts by this."""
+    return intent_name not in QUESTIONS or confirm_unsure_questions
+
 # Words a typed answer may carry around the name: "no, a kettle", "it is called a kettle".
 _NAME_NOISE = re.compile(r"^(?:(?:no|nope|nah|not)\b[\s,.!]*)?(?:(?:it is|its|it's|this is|"
                          r"that is|i said|i meant|called|it is called|this is called)\s+)*"
@@ -124,8 +132,8 @@ class Confirmations:
                              "not_understood", phrase("confirm_similar", known=f"'{sentence}'"))
         if intent is None:
             return None
-        if utterance.unsure and (intent.name not in QUESTIONS
-                                 or self.settings.confirm_unsure_questions):
+        if utterance.unsure and asks_when_unsure(intent.name,
+                                                 self.settings.confirm_unsure_questions):
             said = utterance.text or intent.text
             previous, self._pending = self._pending, None
             slots = NAMING_SLOTS.get(intent.name, ())
