@@ -77,7 +77,6 @@ def _random_view(rng, keypoints: int, whole: bool = True):
 
 
 def test_matcher_bytes_count_what_the_matcher_keeps_per_keypoint():
-    from kille_voice.bench.recognition import matcher_bytes
     from kille_voice.perception.match import MatcherSettings, ObjectMatcher
     rng = np.random.default_rng(0)
     matcher = ObjectMatcher(MatcherSettings(calibration_samples=0, background_rebuild=False))
@@ -85,13 +84,13 @@ def test_matcher_bytes_count_what_the_matcher_keeps_per_keypoint():
     # uint8 SIFT 128 + image x, y 8 + camera mm x, y, z 12 + row bookkeeping 12 + FLANN's
     # float32 copy 512, for each of the 80 keypoints
     per_keypoint = 128 + 8 + 12 + 12 + 128 * 4
-    assert matcher_bytes(matcher) == 80 * per_keypoint
+    assert matcher.kept_bytes_ == 80 * per_keypoint
     # a sample added later sits in the exact segment and counts the same
     matcher.add([("c", _random_view(rng, 20))])
-    assert matcher_bytes(matcher) == 100 * per_keypoint
+    assert matcher.kept_bytes_ == 100 * per_keypoint
     # descriptors that are not whole numbers are kept as float32: four times the bytes
     matcher.add([("d", _random_view(rng, 10, whole=False))])
-    assert matcher_bytes(matcher) == 100 * per_keypoint + 10 * (per_keypoint + 3 * 128)
+    assert matcher.kept_bytes_ == 100 * per_keypoint + 10 * (per_keypoint + 3 * 128)
     matcher.remove_name("a")
     matcher.wait_for_rebuild()
-    assert matcher_bytes(matcher) == 70 * per_keypoint + 10 * (per_keypoint + 3 * 128)
+    assert matcher.kept_bytes_ == 70 * per_keypoint + 10 * (per_keypoint + 3 * 128)

@@ -5,7 +5,7 @@ presentation gives them); then F rendered frames, each showing one learned objec
 place and angle, are recognised by both matchers in the same run. Reported: median
 milliseconds per frame for matching alone and for the whole frame (segmentation + SIFT +
 matching), their ratio, the index build time, memory per stored sample (RSS growth, and
-the bytes of the arrays the matcher keeps: ``matcher_bytes``), and (issue 14)
+the bytes of the arrays the matcher keeps: ``ObjectMatcher.kept_bytes_``), and (issue 14)
 ``learn_ms``: from "this is X" (the view's features in hand) until that view can be
 recognised, i.e. the sample written to a real KnowledgeStore holding all N objects plus
 the matcher's ``add``; ``forget_ms`` likewise for "forget X" of an object learned long
@@ -127,34 +127,6 @@ def _learn_samples(names, samples, seed, perceiver, rendered: int | None = None)
     return learned
 
 
-def matcher_bytes(matcher: ObjectMatcher) -> int:
-    """Bytes of the arrays ``matcher`` keeps for its live samples and index segments.
-
-    Per keypoint: its descriptor as stored for rebuilds (uint8 SIFT, 128 bytes), its image
-    position (float32 x, y: 8) and camera position (float32 mm x, y, z: 12, for the 3-D
-    check), and per index row the row's sample and place in it (int64 + int32: 12) and
-    FLANN's own float32 copy of the descriptor (512; FLANN does not expose its buffer, so
-    that part is computed from the rows). Read from the matcher's own arrays, so a change
-    in what it keeps changes the figure. kd-tree nodes are not counted (the RSS figure,
-    ``index_bytes_per_sample``, includes them).
-    """
-    # ObjectMatcher has no public accounting beyond descriptor_bytes_; the arrays read here
-    # are the ones it searches and verifies with.
-    with matcher._lock:
-        live = matcher._live_slots()
-        total = matcher.descriptor_bytes_
-        total += sum(matcher._points[s].nbytes + matcher._points_mm[s].nbytes for s in live)
-        state = matcher._state
-        for segment in (state.main, state.recent):
-            if segment is None:
-                continue
-            width = next((matcher._descriptors[s].shape[1] for s in segment.slots
-                          if matcher._descriptors[s] is not None), 0)
-            total += (segment.row_slot.nbytes + segment.row_local.nbytes
-                      + segment.rows * width * np.dtype(np.float32).itemsize)
-    return int(total)
-
-
 def _learn_and_forget(project, store, perceiver, settings, count, names, say):
     """learn_ms / forget_ms / rebuild_ms on a matcher and store holding ``count`` objects."""
     learn_ms, recognised, forget_ms = [], 0, []
@@ -203,7 +175,7 @@ def run_recognition_bench(settings: BenchSettings = BenchSettings(), progress=No
         rss0 = resident_bytes()
         fit_ms, project = time_ms(ObjectMatcher().fit, samples)
         index_bytes = max(0, resident_bytes() - rss0)
-        kept_bytes = matcher_bytes(project)     # before learn/forget change the index
+        kept_bytes = project.kept_bytes_     # before learn/forget change the index
         with_thesis = count <= settings.thesis_max_objects
         thesis = ThesisMatcher().fit(samples) if with_thesis else None
         perceive_ms, thesis_ms, project_ms = [], [], []
@@ -261,7 +233,7 @@ def run_recognition_bench(settings: BenchSettings = BenchSettings(), progress=No
             "forgotten_hidden": hidden,
             "bytes_per_sample": int(descriptor_bytes / max(1, len(samples))),
             "index_bytes_per_sample": int(index_bytes / max(1, len(samples))),
-            # What the matcher itself keeps per view, read from its arrays (matcher_bytes)
+            # What the matcher itself keeps per view, read from its arrays (kept_bytes_)
             "matcher_bytes_per_sample": int(kept_bytes / max(1, len(project.keys()))),
             "thesis_correct": correct["thesis"] if with_thesis else None,
             "project_correct": correct["project"],

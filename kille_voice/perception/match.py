@@ -397,6 +397,29 @@ class ObjectMatcher(_FrameAveraging):
     def descriptor_bytes_(self) -> int:
         return int(sum(d.nbytes for d in self._descriptors if d is not None))
 
+    @property
+    def kept_bytes_(self) -> int:
+        """Bytes of the arrays kept for the live samples and the index segments.
+
+        Per keypoint: its descriptor as stored for rebuilds (uint8 SIFT, 128 bytes), its
+        image position (float32 x, y: 8) and camera position (float32 mm x, y, z: 12, for
+        the 3-D check), and per index row the row's sample and place in it (int64 + int32:
+        12) and FLANN's own float32 copy of the descriptor (512; FLANN does not expose its
+        buffer, so that part is computed from the rows). kd-tree nodes are not counted.
+        """
+        with self._lock:
+            live = self._live_slots()
+            total = self.descriptor_bytes_
+            total += sum(self._points[s].nbytes + self._points_mm[s].nbytes for s in live)
+            for segment in (self._state.main, self._state.recent):
+                if segment is None:
+                    continue
+                width = next((self._descriptors[s].shape[1] for s in segment.slots
+                              if self._descriptors[s] is not None), 0)
+                total += (segment.row_slot.nbytes + segment.row_local.nbytes
+                          + segment.rows * width * np.dtype(np.float32).itemsize)
+        return int(total)
+
     def keys(self) -> list[Hashable]:
         """Keys of the samples in the index, oldest first."""
         return [self._slot_key[s] for s in self._live_slots()]
