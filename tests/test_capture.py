@@ -7,6 +7,7 @@ synthesises, embedded in noise at known places.
 
 from __future__ import annotations
 
+import dataclasses
 import shutil
 import subprocess
 
@@ -266,6 +267,8 @@ def test_every_spoken_fixture_is_one_utterance_and_steady_noise_is_none():
     "known defect, not coverage: the normalised gate scores per frame over the whole input, "
     "silence included, so an endpointed take (less silence) scores 2-3 lower than its file "
     "and 'this is an apple' is refused from the microphone but accepted from the file. "
+    "Keeping 300 ms of closing silence instead of 150 made 26 instead of 21 of the 30 clean "
+    "fixtures come out as their file does; the first three still hold one that does not. "
     "Cutting every input as the endpointer does made both alike but refused more clean takes "
     "(bench asr: 174 instead of 194 of 279 known-name sentences right); so did a score per "
     "frame of speech, which kept 91-136 of 279 (asr/confidence.py), and after the unpadded "
@@ -322,3 +325,90 @@ def test_speech_that_resumes_after_a_pause_unsettles_the_utterance(speech):
     vad = VoiceActivityEndpointer(rate, s)
     vad.feed(stream[:int(rate * 1.0) + len(book) + len(pause)])
     assert vad.take_settled() is not None and vad.take_settled() is None   # taken once
+
+
+def test_an_utterance_asked_to_end_early_ends_with_its_settled_audio(speech):
+    (book, know), rate = speech
+    s = EndpointerSettings()
+    # A pause longer than the settling silence and shorter than the closing one.
+    pause = np.zeros(int(rate * (s.settle_silence_ms + s.end_silence_ms) / 2000), np.float32)
+    stream = np.concatenate([_noise(1.0, rate, -60), book, pause, know, _noise(1.5, rate, -60)])
+    (whole,) = utterances(WavPlayback(stream, rate=rate), s)
+    settled = []
+    early = list(utterances(WavPlayback(stream, rate=rate), s, on_settled=settled.append,
+                            ends_early=lambda segment: True))
+    # Ended at the pause: the first words alone, exactly the audio settled there; the
+    # words after the pause are the next utterance.
+    assert len(early) == 2
+    assert np.array_equal(early[0].samples, settled[0].samples) and early[0].ended_early
+    assert len(early[0].samples) < len(whole.samples) / 2 + rate and not whole.ended_early
+    assert np.array_equal(early[1].samples, settled[1].samples) and early[1].ended_early
+    assert early[1].end_s == pytest.approx(whole.end_s, abs=0.05)
+    # Switched off in the settings, the same answer changes nothing.
+    off = list(utterances(WavPlayback(stream, rate=rate),
+                          dataclasses.replace(s, end_on_final_sentence=False),
+                          ends_early=lambda segment: True))
+    assert len(off) == 1 and np.array_equal(off[0].samples, whole.samples)
+
+
+def test_an_utterance_whose_speech_went_on_is_not_ended_with_old_audio(speech):
+    (book, know), rate = speech
+    s = EndpointerSettings()
+    pause = np.zeros(int(rate * (s.settle_silence_ms + s.end_silence_ms) / 2000), np.float32)
+    vad = VoiceActivityEndpointer(rate, s)
+    vad.feed(np.concatenate([_noise(1.0, rate, -60), book, pause]))
+    settled = vad.take_settled()
+    assert settled is not None
+    vad.feed(know[:rate // 2])                 # the tutor goes on
+    assert vad.end_settled(settled) is None and vad.in_speech
+
+
+def _tap_at(recorder, audio, rate, taps):
+    """Feed ``audio`` in 20 ms blocks, tapping the key at the times in ``taps``: the
+    segments released, the settled audio offered on the way, and when each was released."""
+    block = rate // 50
+    segments, settled, times = [], [], []
+    pending = sorted(taps)
+    for i in range(0, len(audio), block):
+        t = i / rate
+        while pending and pending[0] <= t:
+            recorder.ptt.press(pending.pop(0))
+        released = recorder.feed(audio[i:i + block], t)
+        segments += released
+        times += [t] * len(released)
+        offered = recorder.take_settled()
+        if offered is not None:
+            settled.append(offered)
+    return segments, settled, times
+
+
+def test_push_to_talk_audio_settles_while_the_key_is_still_down(speech):
+    (book, _), rate = speech
+    audio = np.concatenate([_noise(1.0, rate, -60), book, _noise(2.0, rate, -60)])
+    spoken_end = 1.0 + len(book) / rate
+    kept = PushToTalkSettings().kept_silence_ms / 1000
+    recorder = PushToTalkRecorder(rate)
+    segments, settled, released_at = _tap_at(recorder, audio, rate, [0.5, spoken_end + 1.2])
+    # Offered once, kept_silence_ms after the voice, and the release (1.2 s after the
+    # voice) yields that same audio at once: the silence held down longer is not added,
+    # and no release tail is waited for.
+    assert len(settled) == 1 and len(segments) == 1 and segments[0] is settled[0]
+    assert released_at == [pytest.approx(spoken_end + 1.2, abs=0.03)]
+    end = segments[0].start_s + len(segments[0].samples) / rate
+    assert end == pytest.approx(spoken_end + kept, abs=0.06)
+    assert segments[0].start_s == pytest.approx(0.5, abs=0.03)
+
+
+def test_push_to_talk_speech_after_the_audio_settled_is_kept(speech):
+    (book, know), rate = speech
+    audio = np.concatenate([_noise(1.0, rate, -60), book, _noise(0.8, rate, -60), know,
+                            _noise(1.5, rate, -60)])
+    spoken_end = 1.0 + (len(book) + len(know)) / rate + 0.8
+    recorder = PushToTalkRecorder(rate)
+    segments, settled, _ = _tap_at(recorder, audio, rate, [0.5, spoken_end + 1.0])
+    assert len(settled) == 2 and len(segments) == 1
+    assert segments[0] is settled[-1]          # both sentences, settled after the second
+    end = segments[0].start_s + len(segments[0].samples) / rate
+    assert end > spoken_end
+    with pytest.raises(ValueError):
+        PushToTalkSettings(kept_silence_ms=-1)

@@ -304,3 +304,25 @@ def test_several_public_rules_become_one_search_for_pocketsphinx():
     decoder = pocketsphinx.Decoder(lm=None, logfn="/dev/null")
     decoder.add_jsgf_string("two", text)
     assert g.match("what is that").name == "recognize" and g.match("hello there").name == "bye"
+
+
+@pytest.mark.parametrize("text, goes_on", [
+    ("what is this", False), ("this is a book", False), ("forget the book", False),
+    ("the book is to the left of the cup", False), ("bye", False),
+    ("yes", True),                     # "yes it is", "yes that is correct"
+    ("this is a", True), ("the book is", True), ("the book", True),
+    ("what is the kettle", False),     # no sentence starts so: nothing to wait for
+    ("", False),
+])
+def test_a_sentence_goes_on_only_where_a_longer_sentence_starts_with_it(grammar, text,
+                                                                       goes_on):
+    assert grammar.continues(text) is goes_on
+
+
+def test_a_taught_name_that_another_name_starts_with_keeps_the_sentence_open():
+    grammar = Grammar.load().with_taught_names(["coffee", "coffee cup"])
+    assert grammar.match("this is a coffee") is not None
+    assert grammar.continues("this is a coffee")          # ... cup
+    assert not grammar.continues("this is a coffee cup")
+    alone = Grammar.load().with_taught_names(["coffee"])
+    assert alone.match("this is a coffee") is not None and not alone.continues("this is a coffee")

@@ -14,6 +14,7 @@ from kille_voice.audio.capture import EndpointerSettings, SpeechSegment, WavPlay
 from kille_voice.live.prehear import Prehearing
 from kille_voice.live.session import LiveSession, RunSettings
 from kille_voice.messages import Utterance
+from kille_voice.settings import AgentSettings
 from kille_voice.tts.speaker import SilentSpeaker
 from kille_voice.tts.wav_sink import render_speech
 from kille_voice.web.hub import LiveHub
@@ -114,8 +115,12 @@ def test_a_spoken_turn_is_decoded_in_advance_and_heard_as_before(tmp_path, monke
     hub = LiveHub()
     session = LiveSession(RunSettings(camera="synthetic", db=tmp_path / "k.sqlite3", web=False,
                                       demo="never", listen="vad"),
-                          audio_input=WavPlayback(wav), speaker=SilentSpeaker(),
-                          stdin=io.StringIO(""), out=out, hub=hub)
+                          # At the audio's own pace, as a microphone, with a closing silence
+                          # long enough for the decode in advance on a loaded machine.
+                          audio_input=WavPlayback(wav, realtime=True, trailing_silence_s=7.0),
+                          speaker=SilentSpeaker(), stdin=io.StringIO(""), out=out, hub=hub,
+                          stages=AgentSettings(endpointer=EndpointerSettings(
+                              end_silence_ms=6000)))
     assert session.run() == 0
     assert "you (microphone): what do you know" in out.getvalue().splitlines()
     events = [json.loads(data) for _, data in hub.events_since(0)]
@@ -123,6 +128,61 @@ def test_a_spoken_turn_is_decoded_in_advance_and_heard_as_before(tmp_path, monke
            and "text" in e["payload"]]
     assert [e["payload"]["text"] for e in asr] == ["what do you know"]
     assert asr[0]["payload"].get("in_advance") is True
+    # A sure sentence that cannot go on: the turn did not wait out the closing silence.
+    (heard,) = [e for e in events if e["stage"] == "asr" and e["type"] == "utterance"]
+    assert heard["payload"]["ended_early"] is True
     # Stamped with the turn it opens, as the agent stamps that turn's other events.
     reply = [e for e in events if e["stage"] == "dialogue" and e["type"] == "reply"]
     assert asr[0]["turn"] == reply[-1]["turn"] == 1
+
+
+class SentenceEngine:
+    """Hears every audio as one fixed sentence of the project's grammar."""
+
+    name = "sentence"
+
+    def __init__(self, text: str, unsure: bool = False):
+        from kille_voice.language.grammar import Grammar
+
+        self.grammar = Grammar.load()
+        self.text, self.unsure = text, unsure
+        self.last_rejection = None
+
+    def transcribe(self, pcm):
+        return Utterance(text=self.text, confidence=0.9, engine=self.name, in_grammar=True,
+                         unsure=self.unsure)
+
+
+def _completed(engine, acts_without_asking=lambda intent: False) -> tuple[bool, bool]:
+    """(complete for its own settled audio once decoded, complete for other audio)."""
+    with Prehearing(lambda: engine, lambda event: None, acts_without_asking) as prehearing:
+        segment = _segment(8000)
+        prehearing.start(segment)
+        prehearing.hear(segment.pcm16k())      # waits for the decode in advance
+        return prehearing.complete(segment), prehearing.complete(_segment(8000))
+
+
+def test_an_utterance_can_end_early_on_a_sure_sentence_that_cannot_go_on():
+    assert _completed(SentenceEngine("what is this")) == (True, False)
+    assert _completed(SentenceEngine("this is a book")) == (True, False)
+
+
+def test_an_unsure_sentence_ends_early_only_when_the_dialogue_acts_on_it_without_asking():
+    from kille_voice.dialogue.confirm import asks_when_unsure
+
+    def answers_at_once(intent):
+        return not asks_when_unsure(intent, False)
+
+    # A question is answered at once; a learn sentence is asked about first.
+    assert _completed(SentenceEngine("what is this", unsure=True), answers_at_once)[0]
+    assert not _completed(SentenceEngine("this is a book", unsure=True), answers_at_once)[0]
+
+
+@pytest.mark.parametrize("text, unsure", [
+    ("yes", False),                    # goes on: "yes it is"
+    ("what is this", True),            # the dialogue will ask "Did you say ...?"
+    ("", False),                       # nothing heard
+])
+def test_an_utterance_waits_out_its_silence_when_its_sentence_may_go_on_or_is_unsure(
+        text, unsure):
+    assert _completed(SentenceEngine(text, unsure)) == (False, False)

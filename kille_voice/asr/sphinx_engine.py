@@ -36,7 +36,16 @@ releases the GIL in process_raw (Python ran on unimpeded meanwhile) and the resu
 identical, but on this shared 2-core machine (load 3.6-5.8) ``transcribe`` of 2 s clips took
 -6% to +3% less wall time (the process never got a second core: CPU/wall 0.5-0.9), against
 a 25% bar; the loop is about 40% of ``transcribe``'s CPU, the most it could save with a free
-core. Not in: one decoder, run in turn.
+core. Re-measured unloaded (load 1.1-1.8, issue 18's latency): 39 voices clips gave
+identical results and took 523 instead of 496 ms a clip at 10 taught names, 1307 instead
+of 1275 at 100. Not in: one decoder, run in turn.
+Narrower word beams, to decode faster (issue 18; ``bench asr`` with the bands as shipped and
+refitted per held-out family): wbeam 1e-24..1e-18 cut the CPU of a decode by 20-45% at
+100 taught names, but the whistle of voices/nonspeech then came out of the unpadded retry
+as "the middle one" above every band, and bands refitted to refuse it kept 6-42 of the
+held-out families' right sentences instead of 96/47/57. A narrow first pass with the retry
+at the default beam (1e-26) kept 96/47/57 and no non-speech, for 15% less CPU, but let 3 of
+12 festival off-grammar sentences through (2 before). Not in: the default beam.
 
 New names (issue 12) are not detected here; besides the four ways in the README, measured
 on audio_fixtures/voices/ (new_names and known sets, nothing fitted but a grid searched):

@@ -16,7 +16,7 @@ from __future__ import annotations
 import queue
 import time
 from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Callable, Iterator, Protocol
 
@@ -221,11 +221,15 @@ class EndpointerSettings:
     floor_window_s: float = 1.5
     min_variation_db: float = 6.0
     # Closing silence handed to the recogniser with the utterance (recorded anyway while
-    # the endpointer waits for end_silence_ms, so more costs no waiting). Swept 150/300/
-    # 450/600 ms on the first 8 clean in-grammar fixtures (issue 18): each agreed with the
-    # whole file on 6 of 8, the misses moving at random near PocketSphinx's refusal line,
-    # so the earlier 150 ms stays.
-    kept_silence_ms: int = 150
+    # the endpointer waits for end_silence_ms; at most settle_silence_ms, so the decode in
+    # advance can start). The gate was fitted on files, which end about 0.5 s after the
+    # voice, and scores per frame, silence included: the 279 known-name sentences of
+    # audio_fixtures/ and voices/known played through ``utterances`` kept 180 right (intent
+    # and slots; 17 accepted wrong) at 150 ms and 188 (23 wrong) at 300 ms, against 203 (29)
+    # for the files; 2 of 48 off-grammar through at both; the 30 clean fixtures came out as
+    # their file's text 21 and 26 times. A first sweep on 8 fixtures (6 of 8 agreeing at
+    # each of 150/300/450/600 ms) had kept 150.
+    kept_silence_ms: int = 300
     # Silence after which an utterance counts as settled (``take_settled``) and the live
     # session decodes it while the endpointer waits on to ``end_silence_ms``. Its audio is
     # fixed from ``kept_silence_ms`` on; waiting longer spares decodes of a sentence that
@@ -235,6 +239,16 @@ class EndpointerSettings:
     # spoken fixtures, 32/9/7/3 in the 185 voices/known clips (chosen on these two), and
     # 5/1/1/0 in the 11 human recordings (audio_fixtures/human, not looked at to choose).
     settle_silence_ms: int = 300
+    # End a settled utterance at once when its decode in advance is a whole sentence that
+    # cannot go on and the turn acts on without asking (``utterances``' ``ends_early``,
+    # live.prehear), instead of after end_silence_ms. ``kille-voice bench endpoint``: it
+    # ended 14 of the 100 spoken fixtures and 59 of 191 voices/known clips early, and changed
+    # what was heard in none; 2 of 36 off-grammar clips, one of them then heard as a question
+    # ("is the car close to the cup"); on data nothing was written for: 18 of 72
+    # audio_fixtures/paused clips (a pause inside the sentence; seen before unsure
+    # questions were let in, so not fully held out), one changed ("what is ... this" heard
+    # as "what is it": the same question), and 2 of 6 human recordings, none changed.
+    end_on_final_sentence: bool = True
 
     def __post_init__(self) -> None:
         if not 0.2 <= self.floor_window_s <= 30:
@@ -264,6 +278,8 @@ class SpeechSegment:
     rate: int
     start_s: float
     end_s: float                 # end of speech (before the closing silence)
+    # Ended on the settled audio before the closing silence was over (``end_settled``).
+    ended_early: bool = False
 
     def pcm16k(self) -> np.ndarray:
         """The utterance as the recognisers take it: int16, 16 kHz, mono."""
@@ -307,6 +323,8 @@ class VoiceActivityEndpointer:
         self._start_frame = 0
         self._last_voiced_frame = 0
         self._settled: SpeechSegment | None = None
+        self._open_settled: SpeechSegment | None = None   # settled, taken or not
+        self._opened = 0         # utterances opened so far
 
     @property
     def in_speech(self) -> bool:
@@ -315,6 +333,12 @@ class VoiceActivityEndpointer:
     @property
     def noise_floor_dbfs(self) -> float | None:
         return self._floor_db
+
+    @property
+    def last_voiced_end(self) -> int | None:
+        """The sample (counted from the first one fed) just after the last voiced frame of
+        any utterance so far; None while no utterance has opened."""
+        return None if self._opened == 0 else (self._last_voiced_frame + 1) * self.frame
 
     def feed(self, block: np.ndarray) -> list[SpeechSegment]:
         x = np.asarray(block)
@@ -337,9 +361,18 @@ class VoiceActivityEndpointer:
         settled, self._settled = self._settled, None
         return settled
 
+    def end_settled(self, settled: SpeechSegment) -> SpeechSegment | None:
+        """End the utterance in progress now, without waiting out ``end_silence_ms``, if
+        ``settled`` (from ``take_settled``) is still its audio: no speech since. Returns the
+        utterance (``settled``'s samples, marked ``ended_early``), or None when speech went
+        on."""
+        if not self._in_speech or self._open_settled is not settled:
+            return None
+        return replace(self._close(), ended_early=True)
+
     def discard(self) -> None:
         """Forget the utterance in progress (the agent's own voice); the noise floor stays."""
-        self._settled = None
+        self._settled = self._open_settled = None
         self._speech, self._energies, self._in_speech = [], [], False
         self._run, self._silence, self._voiced = 0, 0, 0
         self._run_energy.clear()
@@ -369,6 +402,7 @@ class VoiceActivityEndpointer:
                 self._run_energy.clear()
             if self._run >= start_frames:
                 self._in_speech = True
+                self._opened += 1
                 self._speech = list(self._history)
                 self._start_frame = index - len(self._history) + 1
                 self._voiced = self._run
@@ -385,12 +419,12 @@ class VoiceActivityEndpointer:
             self._last_voiced_energy = len(self._energies)
             self._silence = 0
             self._last_voiced_frame = index
-            self._settled = None              # speech resumed: what was settled is not
+            self._settled = self._open_settled = None   # speech resumed: what was settled is not
         else:
             self._silence += 1
             if self._silence == max(self._kept_frames(),
                                     self.settings.settle_silence_ms // s.frame_ms):
-                self._settled = self._segment()
+                self._settled = self._open_settled = self._segment()
         too_long = len(self._speech) * s.frame_ms >= s.max_utterance_s * 1000
         if self._silence * s.frame_ms >= s.end_silence_ms or too_long:
             return self._close()
@@ -417,8 +451,8 @@ class VoiceActivityEndpointer:
                              end_s=(last + 1) * seconds)
 
     def _close(self) -> SpeechSegment | None:
-        segment = self._segment()
-        self._settled = None
+        segment = self._open_settled or self._segment()
+        self._settled = self._open_settled = None
         self._speech, self._in_speech, self._run, self._silence, self._voiced = [], False, 0, 0, 0
         return segment
 
@@ -446,10 +480,19 @@ class PushToTalkSettings:
     """
 
     repeat_window_s: float = 0.75   # longer than the slowest common auto-repeat delay
+    # Closing silence kept after the last voiced sound: a key let go later adds none, so
+    # the audio is settled (and decoded in advance, live.prehear) this long after the
+    # tutor stops speaking, while the key is still down. The recogniser's gate was fitted
+    # on files, which end 0.47-0.59 s after the voice: the 279 known-name sentences of
+    # audio_fixtures/ and voices/known cut this long after their last voiced frame kept
+    # 190 (300 ms), 200 (450 ms), 201 (600 ms) of the whole files' 203 right (intent and
+    # slots), with 4 of 48 off-grammar through as for the files (2 at 300 ms).
+    kept_silence_ms: int = 450
     # Audio kept after the release: what was said just before the key went up is still on
     # its way through the device (PulseAudio and PortAudio buffers). On the virtual
     # microphone (tests/test_audio_devices.py), a tap at the very end of a clip lost its last
-    # word in 1 of 3 turns without it; 150 ms is several device periods and costs 150 ms.
+    # word in 1 of 3 turns without it; 150 ms is several device periods and costs 150 ms,
+    # except after a tutor who had been quiet for kept_silence_ms: nothing is waited for.
     release_tail_ms: int = 150
 
     def __post_init__(self) -> None:
@@ -457,6 +500,8 @@ class PushToTalkSettings:
             raise ValueError("repeat_window_s must be between 0.05 and 5 seconds")
         if not 0 <= self.release_tail_ms <= 2000:
             raise ValueError("release_tail_ms must be between 0 and 2000")
+        if not 0 <= self.kept_silence_ms <= 5000:
+            raise ValueError("kept_silence_ms must be between 0 and 5000")
 
 
 class PushToTalk:
@@ -522,15 +567,34 @@ class PushToTalk:
 
 
 class PushToTalkRecorder:
-    """Collects audio while ``PushToTalk`` says talking; yields a segment on each release."""
+    """Collects audio while ``PushToTalk`` says talking; yields a segment on each release.
 
-    def __init__(self, rate: int, ptt: PushToTalk | None = None):
+    The segment runs from the press to ``kept_silence_ms`` after the last voiced sound
+    (the voice-activity endpointer's frames, fed the same audio), or to the end of the
+    release tail when that comes first or nothing was voiced. So its samples are fixed once
+    the tutor has been quiet that long with the key still down: ``take_settled`` then
+    offers them, the way ``VoiceActivityEndpointer.take_settled`` does, and unless speech
+    went on, the release yields that same object at once, without the release tail.
+    """
+
+    def __init__(self, rate: int, ptt: PushToTalk | None = None,
+                 endpointer: EndpointerSettings = EndpointerSettings()):
         self.rate = rate
         self.ptt = ptt or PushToTalk()
+        self._endpointer = endpointer
+        self._voice = VoiceActivityEndpointer(rate, endpointer)
         self._blocks: list[np.ndarray] = []
+        self._recorded = 0        # samples in _blocks
         self._elapsed = 0.0
         self._start = 0.0
         self._tail_left = 0       # samples still to keep after a release; 0: not closing
+        self._settled: SpeechSegment | None = None        # offered, not taken yet
+        self._open_settled: SpeechSegment | None = None   # the spell's settled audio
+        self._settled_at: int | None = None               # its last voiced sample
+
+    def take_settled(self) -> SpeechSegment | None:
+        settled, self._settled = self._settled, None
+        return settled
 
     def feed(self, block: np.ndarray, t: float) -> list[SpeechSegment]:
         self.ptt.tick(t)
@@ -539,10 +603,15 @@ class PushToTalkRecorder:
         at = self._elapsed
         self._elapsed += len(block) / self.rate
         if self.ptt.take_ended() and self._blocks and not self._tail_left:
-            self._tail_left = max(1, self.rate * self.ptt.settings.release_tail_ms // 1000)
+            if self._is_settled():
+                # Quiet for kept_silence_ms before the key went up: the audio still on its
+                # way is more of that quiet, and the segment is already complete.
+                out.append(self._segment())
+            else:
+                self._tail_left = max(1, self.rate * self.ptt.settings.release_tail_ms // 1000)
         if self._tail_left:
             keep = block[:self._tail_left]
-            self._blocks.append(keep)
+            self._record(keep)
             self._tail_left -= len(keep)
             if self._tail_left > 0:
                 return out
@@ -552,14 +621,46 @@ class PushToTalkRecorder:
         if self.ptt.talking and len(block):
             if not self._blocks:
                 self._start = at
-            self._blocks.append(block)
+            self._record(block)
         return out
 
-    def _segment(self) -> SpeechSegment:
-        samples = np.concatenate(self._blocks)
-        self._blocks = []
+    def _kept_end(self) -> int | None:
+        """Where the spell's audio ends once settled; None while nothing was voiced."""
+        voiced = self._voice.last_voiced_end
+        if voiced is None:
+            return None
+        return voiced + self.rate * self.ptt.settings.kept_silence_ms // 1000
+
+    def _record(self, block: np.ndarray) -> None:
+        self._blocks.append(block)
+        self._recorded += len(block)
+        self._voice.feed(block)
+        end = self._kept_end()
+        if end is None or end > self._recorded or self._settled_at == self._voice.last_voiced_end:
+            return
+        self._settled_at = self._voice.last_voiced_end
+        self._settled = self._open_settled = self._cut(end)
+
+    def _cut(self, end: int) -> SpeechSegment:
+        samples = np.concatenate(self._blocks)[:end]
         return SpeechSegment(samples=samples, rate=self.rate, start_s=self._start,
                              end_s=self._start + len(samples) / self.rate)
+
+    def _is_settled(self) -> bool:
+        """The spell's audio settled and nothing was voiced since."""
+        return (self._open_settled is not None
+                and self._settled_at == self._voice.last_voiced_end)
+
+    def _segment(self) -> SpeechSegment:
+        end = self._kept_end()
+        if self._is_settled():
+            segment = self._open_settled            # no speech since it settled
+        else:
+            segment = self._cut(self._recorded if end is None else min(end, self._recorded))
+        self._blocks, self._recorded = [], 0
+        self._voice = VoiceActivityEndpointer(self.rate, self._endpointer)
+        self._settled = self._open_settled = self._settled_at = None
+        return segment
 
 
 def utterances(source: AudioInput, settings: EndpointerSettings = EndpointerSettings(),
@@ -567,6 +668,7 @@ def utterances(source: AudioInput, settings: EndpointerSettings = EndpointerSett
                muted: Callable[[], bool] = lambda: False,
                on_listening: Callable[[bool], None] = lambda active: None,
                on_settled: Callable[[SpeechSegment], None] = lambda segment: None,
+               ends_early: Callable[[SpeechSegment], bool] = lambda segment: False,
                clock: Callable[[], float] = time.monotonic) -> Iterator[SpeechSegment]:
     """Utterances from a live input until ``stop()`` or the input runs dry: THE listening loop.
 
@@ -577,13 +679,18 @@ def utterances(source: AudioInput, settings: EndpointerSettings = EndpointerSett
     ``muted()`` is true while the agent's own reply plays: those blocks are dropped, and
     an utterance the endpointer had opened is discarded, so a reply heard through the room
     is never taken, whole or in part, as the tutor's speech. ``on_listening`` hears when an
-    utterance starts and ends. ``on_settled`` gets a voice-activity utterance as soon as its
-    audio is settled (``VoiceActivityEndpointer.take_settled``), before it is yielded.
-    Errors of the input (an unplugged device) propagate.
+    utterance starts and ends. ``on_settled`` gets an utterance as soon as its audio is
+    settled (``VoiceActivityEndpointer.take_settled``, ``PushToTalkRecorder.take_settled``),
+    before it is yielded. With voice activity, ``ends_early(settled)`` is asked after every
+    block until the utterance ends: true ends it then, with that audio, instead of after
+    ``end_silence_ms`` (the session says so when the decode in advance is a whole sentence
+    that cannot go on: ``live.prehear``). Errors of the input (an unplugged device)
+    propagate.
     """
     vad = VoiceActivityEndpointer(source.rate, settings)
-    recorder = PushToTalkRecorder(source.rate, ptt) if ptt is not None else None
+    recorder = PushToTalkRecorder(source.rate, ptt, settings) if ptt is not None else None
     hearing = False
+    waiting: SpeechSegment | None = None     # settled, while the endpointer waits on
     while not stop():
         block = source.read(0.1)
         if block is None:
@@ -598,9 +705,17 @@ def utterances(source: AudioInput, settings: EndpointerSettings = EndpointerSett
                 on_listening(False)
             continue
         found = recorder.feed(block, clock()) if recorder else vad.feed(block)
-        settled = vad.take_settled() if recorder is None else None
+        settled = (recorder or vad).take_settled()
         if settled is not None and not found:
             on_settled(settled)
+            waiting = settled if recorder is None else None
+        if found:
+            waiting = None
+        elif waiting is not None and settings.end_on_final_sentence and ends_early(waiting):
+            ended = vad.end_settled(waiting)
+            waiting = None
+            if ended is not None:
+                found = [ended]
         active = recorder.ptt.talking if recorder else vad.in_speech
         if active != hearing:
             hearing = active

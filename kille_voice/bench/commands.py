@@ -74,6 +74,14 @@ def register(groups) -> None:
     p.set_defaults(func=_vocabulary)
 
     p = groups.bench.add_parser(
+        "endpoint", help="ending an utterance on a sure, final sentence before its closing "
+                         "silence is over: how often, and which sentences it changes")
+    p.add_argument("--fixtures", metavar="DIR",
+                   help="fixture folder with manifest.json (default audio_fixtures/)")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.set_defaults(func=_endpoint)
+
+    p = groups.bench.add_parser(
         "live", help="end of speech to the reply's first sound, through virtual audio devices "
                      "(a private PulseAudio): VAD and push-to-talk at 10 and 100 objects")
     p.add_argument("--turns", type=_count, default=8, metavar="N",
@@ -88,6 +96,18 @@ def _nlu(args) -> int:
     from kille_voice.bench.nlu import format_report, run_nlu_bench  # lazy: heavy (spaCy)
 
     report = run_nlu_bench(args.heldout, nlp=args.nlp, keep_errors=args.errors)
+    print_report(report, args.json, format_report)
+    return 0
+
+
+def _endpoint(args) -> int:
+    from kille_voice.bench.endpoint import (  # lazy: heavy (PocketSphinx)
+        format_report, run_endpoint_bench)
+
+    fixtures = Path(args.fixtures) if args.fixtures else None
+    if fixtures is not None and not (fixtures / "manifest.json").is_file():
+        raise KilleError(f"{fixtures} has no manifest.json.")
+    report = run_endpoint_bench(fixtures)
     print_report(report, args.json, format_report)
     return 0
 

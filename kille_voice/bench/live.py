@@ -365,6 +365,11 @@ def run_live_bench(settings: LiveBenchSettings = LiveBenchSettings(),
                         # The reply's line printed: hearing and deciding; the rest is the
                         # speaker starting (pyttsx3 -> espeak -> aplay -> PulseAudio).
                         "printed_p50_ms": round(statistics.median(printed), 1) if printed else None,
+                        # Turns answered sooner than the closing silence lasts: the
+                        # endpointer ended them on a sure, final sentence (live.prehear).
+                        "under_end_silence": sum(
+                            bool(ms < EndpointerSettings().end_silence_ms) for ms in lat)
+                        if mode == "vad" else None,
                         "heard": max(set(got["heard"]), key=got["heard"].count)
                         if got["heard"] else "",
                     })
@@ -395,9 +400,14 @@ def format_report(report: dict) -> str:
         lines.append(f"{row['mode']:5} {row['objects']:7d} {row['measured']:3d} {ms(row['p50_ms'])} "
                      f"{ms(row['p95_ms'])} {ms(row['max_ms'])} {ms(row['printed_p50_ms']):>11}  "
                      f"{row['heard']!r}" + (f" ({row['missed']} missed)" if row["missed"] else ""))
-    lines.append(f"VAD figures include the endpointer's {report['vad_end_silence_ms']} ms closing "
-                 f"silence (decoding starts after {report['vad_settle_silence_ms']} ms of it); "
-                 "push-to-talk has none. Goals: p50 < 600 ms (VAD), < 300 ms (PTT).")
+    early = [f"{row['under_end_silence']} of {row['measured']} at {row['objects']} objects"
+             for row in report["rows"] if row.get("under_end_silence") is not None]
+    lines.append(f"VAD figures include the endpointer's closing silence: "
+                 f"{report['vad_settle_silence_ms']} ms when the decode in advance (made after "
+                 f"that much of it) is a sure sentence that cannot go on, else "
+                 f"{report['vad_end_silence_ms']} ms; answered before "
+                 f"{report['vad_end_silence_ms']} ms: " + (", ".join(early) or "-") + ". "
+                 "Push-to-talk has none. Goals: p50 < 600 ms (VAD), < 300 ms (PTT).")
     load = report.get("load_average_1min")
     if load:
         lines.append(f"Load average (1 min): {load['before']} before, {load['after']} after.")

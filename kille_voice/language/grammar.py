@@ -276,6 +276,21 @@ class Grammar:
                 return Transcript(" ".join(words))
         return None
 
+    def continues(self, text: str) -> bool:
+        """Whether a longer sentence of the grammar starts with ``text``'s words ("yes" goes
+        on as "yes it is", "this is a paint" as "this is a paint can"); False for words no
+        sentence starts with. The live endpointer ends an utterance early only on a whole
+        sentence that does not go on (``live.prehear``)."""
+        words = normalize_words(text)
+        if not words or len(words) >= self._max_words:
+            return False
+        if self._words is None:
+            self._words = frozenset(self.vocabulary())
+        if not self._words.issuperset(words):
+            return False
+        probe = words + [jsgf.MORE_WORDS]
+        return any(end == len(probe) for end, _ in jsgf.parses(self._top, self._rules, probe))
+
     def match(self, text: str) -> Intent | None:
         """The intent and slots of an in-grammar sentence; None when it is not one."""
         words = self._searchable(text)

@@ -662,14 +662,20 @@ def longest(node: Expansion, rules: RuleTable) -> float:
 
 # One tag passed on the way, with the span of words it covers: (tag, start, end).
 Capture = tuple[str, int, int]
+# Ends ``parses``' input as "and then at least one more word, whatever follows":
+# ``words + [MORE_WORDS]`` parses to its end exactly when some sentence starts with
+# ``words`` and goes on (``Grammar.continues``).
+MORE_WORDS = "\x00more words"
 
 
 def parses(node: Expansion, rules: RuleTable, words: Sequence[str],
            pos: int = 0) -> Iterator[tuple[int, tuple[Capture, ...]]]:
     """Every (end position, captured tags) for which ``words[pos:end]`` fits ``node``."""
     if isinstance(node, Word):
-        if pos < len(words) and words[pos] == node.text:
+        if pos < len(words) and (words[pos] == node.text or words[pos] is MORE_WORDS):
             yield pos + 1, ()
+        elif pos == len(words) and pos and words[-1] is MORE_WORDS:
+            yield pos, ()            # past MORE_WORDS, the sentence's rest fits anything
     elif isinstance(node, RuleRef):
         if node.name == "NULL":
             yield pos, ()

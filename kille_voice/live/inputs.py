@@ -26,6 +26,7 @@ class Heard:
     pcm16k: Any = None
     source: str = "typed"            # "typed", "web", "microphone", "demo"
     end_of_speech: float = 0.0       # time.monotonic() when the tutor stopped talking
+    ended_early: bool = False        # the endpointer did not wait out its closing silence
 
 
 
@@ -49,7 +50,8 @@ def listen(audio_input, inputs: queue.Queue, stop: threading.Event, mode: str = 
            notice: Callable[[str], None] = lambda text: None,
            on_listening: Callable[[bool], None] = lambda active: None,
            endpointer: EndpointerSettings = EndpointerSettings(),
-           on_settled: Callable[[Any], None] = lambda segment: None) -> None:
+           on_settled: Callable[[Any], None] = lambda segment: None,
+           ends_early: Callable[[Any], bool] = lambda segment: False) -> None:
     """Microphone blocks -> utterances (voice activity, or push-to-talk) onto the queue.
 
     The loop itself is ``capture.utterances``, the one the device tests and ``bench live``
@@ -57,16 +59,19 @@ def listen(audio_input, inputs: queue.Queue, stop: threading.Event, mode: str = 
     listening with a notice; typing goes on. ``on_listening`` hears when an utterance
     starts and ends (the page shows it); ``on_settled`` gets an utterance's audio as soon as
     it is settled, before the endpointer has waited out its closing silence (the session
-    starts decoding it then: ``live.prehear``).
+    starts decoding it then: ``live.prehear``); ``ends_early`` says when such an utterance
+    can end before its closing silence is over (``capture.utterances``).
     """
     if mode == "ptt" and ptt is None:
         ptt = PushToTalk()
     try:
         for segment in utterances(audio_input, endpointer, stop=stop.is_set,
                                   ptt=ptt if mode == "ptt" else None, muted=muted,
-                                  on_listening=on_listening, on_settled=on_settled):
+                                  on_listening=on_listening, on_settled=on_settled,
+                                  ends_early=ends_early):
             inputs.put(Heard("audio", pcm16k=segment.pcm16k(), source="microphone",
-                             end_of_speech=time.monotonic()))
+                             end_of_speech=time.monotonic(),
+                             ended_early=segment.ended_early))
     except Exception as exc:          # PortAudio's own errors, an unplugged headset
         notice(f"The microphone stopped working ({str(exc).rstrip('.') or type(exc).__name__}); "
                "type your sentences instead.")

@@ -10,6 +10,17 @@ the engine has when the turn is handled, the same as ``transcribe`` on them; a d
 made in advance is used only when both are what it decoded (the samples are compared,
 the grammar object is the engine's), otherwise the utterance is decoded again.
 
+Ending early: when the decode in advance is a whole sentence that no longer sentence of the
+grammar starts with ("what is this"; not "yes", which goes on as "yes it is"), and the
+turn would act on it without asking "Did you say ...?" (``is_final``), the endpointer ends
+the utterance then (``complete``, ``capture.utterances``' ``ends_early``)
+instead of waiting out the rest of its closing silence. The samples are the same either
+way; only a tutor who pauses inside a sentence, after words that decode as such a sentence,
+is heard differently: ``kille-voice bench endpoint`` counts those.
+
+With push-to-talk the audio settles while the key is still down (``PushToTalkRecorder``),
+and the release finds its decode made.
+
 PocketSphinx is not thread-safe (and holds the GIL while it decodes), so every decode of
 the session goes through ``hear``'s lock: one at a time, and the engine's grammar is
 brought up to date (``Agent.open_engine``) only between decodes.
@@ -33,11 +44,13 @@ from kille_voice.messages import Stage, Utterance
 class _Decode:
     """One decode made in advance: its samples and, once done, what it heard."""
 
+    segment: Any
     pcm16k: np.ndarray
     done: threading.Event = field(default_factory=threading.Event)
     grammar: Any = None
     utterance: Utterance | None = None
     rejection: str | None = None
+    final: bool = False        # a sure, whole sentence that cannot go on (``complete``)
 
 
 _STOP = object()
@@ -48,12 +61,16 @@ class Prehearing:
     utterance (the one decoded in advance when it applies) and why it is empty, if it is.
 
     ``open_engine`` is ``Agent.open_engine`` (the engine, its grammar up to date);
-    ``events`` gets the ASR stage's start and end, as ``Agent.handle_audio`` reports them.
+    ``events`` gets the ASR stage's start and end, as ``Agent.handle_audio`` reports them;
+    ``acts_without_asking(intent)`` says whether the dialogue acts on an unsure decode of
+    that intent without asking "Did you say ...?" first (``confirm.asks_when_unsure``).
     """
 
-    def __init__(self, open_engine: Callable[[], Any], events: Callable[[Any], None]):
+    def __init__(self, open_engine: Callable[[], Any], events: Callable[[Any], None],
+                 acts_without_asking: Callable[[str], bool] = lambda intent: False):
         self._open_engine = open_engine
         self._events = events
+        self._acts_without_asking = acts_without_asking
         self._decoding = threading.Lock()       # one decode at a time, on any thread
         self._wake = threading.Condition()
         self._next: Any = None                  # a _Decode to make, or _STOP
@@ -65,7 +82,7 @@ class Prehearing:
     def start(self, segment) -> None:
         """Decode ``segment`` (a settled ``SpeechSegment``) in advance; a decode asked for
         earlier that has not begun is dropped (its speech went on)."""
-        job = _Decode(segment.pcm16k())
+        job = _Decode(segment, segment.pcm16k())
         with self._wake:
             if self._next is _STOP:
                 return
@@ -74,6 +91,16 @@ class Prehearing:
             self._next = job
             self._last = job
             self._wake.notify()
+
+    def complete(self, segment) -> bool:
+        """Whether the utterance whose settled audio is ``segment`` can end now: its decode
+        in advance is done and heard a whole sentence, not unsure, that no longer sentence
+        of the grammar starts with ("what is this", not "yes", which goes on as "yes it
+        is"). The endpointer then ends it instead of waiting out its closing silence
+        (``capture.utterances``' ``ends_early``); ``hear`` gives that same decode."""
+        with self._wake:
+            job = self._last
+        return job is not None and job.segment is segment and job.done.is_set() and job.final
 
     def hear(self, pcm16k: np.ndarray) -> tuple[Utterance, str | None]:
         """The utterance in ``pcm16k`` and, when its text is empty, the engine's reason."""
@@ -129,9 +156,32 @@ class Prehearing:
                     engine = self._open_engine()
                     job.grammar = engine.grammar
                     job.utterance, job.rejection = self._decode(engine, job.pcm16k)
+                    job.final = is_final(job.utterance, job.grammar,
+                                         self._acts_without_asking)
             except Exception:
                 # hear() decodes again, and its decode reports the error (a KilleError as
                 # a notice, anything else as the bug it is) on the dialogue thread.
                 job.utterance = None
             finally:
                 job.done.set()
+
+
+def is_final(utterance: Utterance, grammar,
+             acts_without_asking: Callable[[str], bool] = lambda intent: False) -> bool:
+    """Whether the turn can go ahead on ``utterance`` without waiting for more speech: a
+    whole sentence of ``grammar`` that no longer sentence starts with, either sure or
+    unsure but of an intent the dialogue acts on without asking (a question: it is
+    answered at once anyway). An unsure request waits: it is asked about ("Did you say
+    ...?"), and that question must not meet the rest of a sentence the tutor was still
+    saying. Sure decodes alone were tried first: no clean espeak-ng fixture and not the
+    benchmark's clip is sure, so the endpointer would hardly ever end early (``kille-voice
+    bench endpoint``, README)."""
+    continues = getattr(grammar, "continues", None)
+    if not (utterance.text and utterance.in_grammar) or continues is None:
+        return False
+    if continues(utterance.text):
+        return False
+    if not utterance.unsure:
+        return True
+    intent = grammar.match(utterance.text)
+    return intent is not None and acts_without_asking(intent.name)

@@ -54,6 +54,7 @@ from kille_voice.agent import Agent
 from kille_voice.asr.factory import find_vosk_model, open_engine
 from kille_voice.audio.capture import NO_MICROPHONE, Microphone, PushToTalk
 from kille_voice.config import default_db_path
+from kille_voice.dialogue.confirm import asks_when_unsure
 from kille_voice.errors import AudioError, KilleError, ModelError
 from kille_voice.events import stage_events
 from kille_voice.knowledge.lock import take_run_lock
@@ -452,12 +453,14 @@ class LiveSession:
             ptt = PushToTalk(self.stages.push_to_talk)
             # Closed before the agent (and its engine) close: the stack unwinds LIFO.
             prehearing = self._prehearing = self._stack.enter_context(
-                Prehearing(self.agent.open_engine, self._asr_events))
+                Prehearing(self.agent.open_engine, self._asr_events,
+                           lambda intent: not asks_when_unsure(
+                               intent, self.agent.policy.settings.confirm_unsure_questions)))
             self._thread(listen, audio, self.inputs, self.stop, mode, ptt,
                          self._hearing_itself, self.notice,
                          lambda active: self.hub.publish(
                              Event(Stage.AUDIO, "listening", {"active": active}, time.time())),
-                         self.stages.endpointer, prehearing.start)
+                         self.stages.endpointer, prehearing.start, prehearing.complete)
             if interactive and mode == "ptt":
                 keys = self._stack.enter_context(TerminalKeys(self.stdin, self.inputs, ptt, self.out))
                 self._thread(keys.run, self.stop)
@@ -587,6 +590,8 @@ class LiveSession:
         utterance = result.utterance
         payload = utterance.to_dict()
         payload["source"] = item.source
+        if item.kind == "audio":
+            payload["ended_early"] = item.ended_early
         if item.kind == "audio" or item.source != "typed":
             heard = utterance.text or "(nothing understood)"
             self.say_line(f"you ({item.source}): {heard}")
