@@ -46,3 +46,26 @@ def test_a_folder_without_a_manifest_is_one_sentence(tmp_path, capsys):
     assert main(["bench", "endpoint", "--fixtures", str(tmp_path)]) != 0
     err = capsys.readouterr().err.strip().splitlines()
     assert err == [f"kille-voice: {tmp_path} has no manifest.json."]
+
+
+def test_a_tutor_pausing_after_words_that_are_a_sentence_that_goes_on_is_heard_whole():
+    """audio_fixtures/paused, written without the code: "yes ... it is", "no ... i said a
+    box", "the one on the right ... is a shoe": the words before the pause are a sentence,
+    a longer one starts with them, so the endpointer waits, and early ends change nothing."""
+    from dataclasses import replace
+
+    from kille_voice.asr.factory import open_engine
+    from kille_voice.audio.capture import EndpointerSettings
+    from kille_voice.bench.endpoint import heard
+    from kille_voice.language.grammar import Grammar
+
+    rows = json.loads(open(f"{FIXTURES}/paused/manifest.json").read())
+    clips = [r for r in rows if r["prefix_is_sentence"] and r["noise"] == "none"
+             and r["pause_ms"] >= 350]
+    assert len(clips) >= 6
+    on = EndpointerSettings()
+    off = replace(on, end_on_final_sentence=False)
+    with open_engine("sphinx", grammar=Grammar.load()) as engine:
+        for row in clips:
+            path = f"{FIXTURES}/paused/{row['file']}"
+            assert heard(engine, path, on)[0] == heard(engine, path, off)[0], row["file"]

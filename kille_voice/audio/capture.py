@@ -242,12 +242,12 @@ class EndpointerSettings:
     # End a settled utterance at once when its decode in advance is a whole sentence that
     # cannot go on and the turn acts on without asking (``utterances``' ``ends_early``,
     # live.prehear), instead of after end_silence_ms. ``kille-voice bench endpoint``: it
-    # ended 14 of the 100 spoken fixtures and 59 of 191 voices/known clips early, and changed
-    # what was heard in none; 2 of 36 off-grammar clips, one of them then heard as a question
-    # ("is the car close to the cup"); on data nothing was written for: 18 of 72
-    # audio_fixtures/paused clips (a pause inside the sentence; seen before unsure
-    # questions were let in, so not fully held out), one changed ("what is ... this" heard
-    # as "what is it": the same question), and 2 of 6 human recordings, none changed.
+    # ended 14 of the 100 spoken fixtures and 65 of 191 voices/known clips early, and changed
+    # what was heard in none; 1 of 36 off-grammar clips, unchanged (with 150 ms kept, one
+    # came out as the question "is the car close to the cup"); on data nothing was written
+    # for: 19 of 72 audio_fixtures/paused clips (a pause inside the sentence; seen before
+    # unsure questions were let in, so not fully held out), one changed ("what is ... this"
+    # heard as "what is it": the same question), and 2 of 6 human recordings, none changed.
     end_on_final_sentence: bool = True
 
     def __post_init__(self) -> None:
