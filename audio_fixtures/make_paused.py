@@ -383,17 +383,23 @@ def speech_span(segments: list[tuple[str, float]]) -> tuple[float, float]:
     return start, segments[last][1]
 
 
+def _samples_and_span(wav: Path, printed: str) -> tuple[np.ndarray, float, float]:
+    """The synthesised WAV at 16 kHz and the span of its phones, from printed
+    "phone:end" pairs (flite -psdur, or the festival script's Segment list)."""
+    segments = []
+    for pair in printed.split():
+        name, _, end = pair.rpartition(":")
+        segments.append((name, float(end)))
+    samples, rate = read_wav(wav)
+    return (to_16k(samples, rate), *speech_span(segments))
+
+
 def synth_flite(text: str, voice: str, stretch: float, tmp: Path) -> tuple[np.ndarray, float, float]:
     """16 kHz samples and the span of the phones, from flite -psdur ("phone:end" pairs)."""
     out = tmp / "flite.wav"
     printed = run(["flite", "-voice", voice, "--setf", f"duration_stretch={stretch}", "-psdur",
                    "-t", text, "-o", str(out)])
-    segments = []
-    for pair in printed.split():
-        name, _, end = pair.rpartition(":")
-        segments.append((name, float(end)))
-    samples, rate = read_wav(out)
-    return (to_16k(samples, rate), *speech_span(segments))
+    return _samples_and_span(out, printed)
 
 
 def synth_festival(text: str, voice: str, stretch: float, tmp: Path) -> tuple[np.ndarray, float, float]:
@@ -419,12 +425,7 @@ def synth_festival(text: str, voice: str, stretch: float, tmp: Path) -> tuple[np
         "(utt.relation.items paused_utt 'Segment))",
     ]) + "\n", encoding="utf-8")
     printed = run(["festival", "-b", str(script)])
-    segments = []
-    for pair in printed.split():
-        name, _, end = pair.rpartition(":")
-        segments.append((name, float(end)))
-    samples, rate = read_wav(out)
-    return (to_16k(samples, rate), *speech_span(segments))
+    return _samples_and_span(out, printed)
 
 
 def split_espeak_at_break(samples: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
