@@ -74,7 +74,7 @@ def register(groups) -> None:
     p.set_defaults(func=_vocabulary)
 
     p = groups.bench.add_parser(
-        "endpoint", help="ending an utterance on a sure, final sentence before its closing "
+        "endpoint", help="ending an utterance on a final sentence before its closing "
                          "silence is over: how often, and which sentences it changes")
     p.add_argument("--fixtures", metavar="DIR",
                    help="fixture folder with manifest.json (default audio_fixtures/)")

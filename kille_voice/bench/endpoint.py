@@ -2,11 +2,11 @@
 
 With voice activity the live session decodes an utterance once its audio is settled
 (``EndpointerSettings.settle_silence_ms`` of silence after the speech) and, when that
-decode is a sure, whole sentence that no longer sentence of the grammar starts with, ends
-the utterance there instead of after ``end_silence_ms`` (``live.prehear``,
-``capture.utterances``' ``ends_early``). The risk is a tutor who pauses inside a sentence:
-if the words before the pause decode as a sure, final sentence, the rest of it becomes a
-second utterance.
+decode is a whole sentence that no longer sentence of the grammar starts with and the turn
+acts on it without asking (``live.prehear.is_final``), ends the utterance there instead of
+after ``end_silence_ms`` (``capture.utterances``' ``ends_early``). The risk is a tutor who
+pauses inside a sentence: if the words before the pause decode as such a sentence, the
+rest of it becomes a second utterance.
 
 Each clip is played through ``capture.utterances`` twice (``WavPlayback``, 30 ms blocks, as
 the microphone delivers them), with early ends off and on, and every utterance is decoded

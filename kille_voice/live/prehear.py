@@ -50,7 +50,7 @@ class _Decode:
     grammar: Any = None
     utterance: Utterance | None = None
     rejection: str | None = None
-    final: bool = False        # a sure, whole sentence that cannot go on (``complete``)
+    final: bool = False        # the turn can go ahead on it at once (``is_final``)
 
 
 _STOP = object()
@@ -94,10 +94,9 @@ class Prehearing:
 
     def complete(self, segment) -> bool:
         """Whether the utterance whose settled audio is ``segment`` can end now: its decode
-        in advance is done and heard a whole sentence, not unsure, that no longer sentence
-        of the grammar starts with ("what is this", not "yes", which goes on as "yes it
-        is"). The endpointer then ends it instead of waiting out its closing silence
-        (``capture.utterances``' ``ends_early``); ``hear`` gives that same decode."""
+        in advance is done and ``is_final`` ("what is this", not "yes", which goes on as
+        "yes it is"). The endpointer then ends it instead of waiting out its closing
+        silence (``capture.utterances``' ``ends_early``); ``hear`` gives that same decode."""
         with self._wake:
             job = self._last
         return job is not None and job.segment is segment and job.done.is_set() and job.final
@@ -173,9 +172,9 @@ def is_final(utterance: Utterance, grammar,
     unsure but of an intent the dialogue acts on without asking (a question: it is
     answered at once anyway). An unsure request waits: it is asked about ("Did you say
     ...?"), and that question must not meet the rest of a sentence the tutor was still
-    saying. Sure decodes alone were tried first: no clean espeak-ng fixture and not the
-    benchmark's clip is sure, so the endpointer would hardly ever end early (``kille-voice
-    bench endpoint``, README)."""
+    saying. Sure decodes alone were tried first: none of the clean espeak-ng fixtures, nor
+    ``bench live``'s clip, decodes as sure, so the endpointer hardly ever ended early
+    (``kille-voice bench endpoint``: 1 of the 100 fixtures; README)."""
     continues = getattr(grammar, "continues", None)
     if not (utterance.text and utterance.in_grammar) or continues is None:
         return False
