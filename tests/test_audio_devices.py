@@ -24,6 +24,7 @@ from pathlib import Path
 import pytest
 
 from audio_rig import MISSING, AudioRig, RigError, missing_tools, rig, sound_spans  # noqa: F401
+from kille_voice.audio.capture import PushToTalkSettings
 from kille_voice.audio.wavio import read_wav_native
 from kille_voice.bench.live import LiveRun, heard_and_replies, kille_command
 
@@ -174,12 +175,18 @@ def test_push_to_talk_through_a_terminal_tap_play_tap(rig, tmp_path, book_camera
     try:
         run.wait_for(r"kille: ")
         run.settle()
+        stopped = 0.0
         for _ in range(2):
+            # A press this soon after the one that stopped talking is taken for that key's
+            # auto-repeat (PushToTalkSettings.repeat_window_s); a tutor's next tap is later.
+            time.sleep(max(0.0, stopped + PushToTalkSettings().repeat_window_s + 0.1
+                           - time.monotonic()))
             after = len(run.lines)
             run.write(" ")
             run.wait_for(r"\[listening", after, timeout=5)
             rig.play(wav)
             run.write(" ")
+            stopped = time.monotonic()
             heard = run.wait_for(r"you \(microphone\): ", after)
             run.wait_for(r"kille: ", heard)
             run.settle()
