@@ -123,8 +123,9 @@ def run_endpoint_bench(fixtures: Path | None = None,
 
 
 def format_report(report: dict) -> str:
-    lines = [f"Ending on a sure, final sentence after {report['settle_silence_ms']} ms of "
-             f"silence instead of {report['end_silence_ms']} ms:",
+    lines = [f"Ending on a final sentence acted on without asking, after "
+             f"{report['settle_silence_ms']} ms of silence instead of "
+             f"{report['end_silence_ms']} ms:",
              f"  {'set':<20} {'clips':>5} {'ended early':>11} {'changed':>7}"]
     for row in report["sets"]:
         lines.append(f"  {row['set']:<20} {row['clips']:>5} {row['ended_early']:>11} "
