@@ -69,3 +69,10 @@ def test_a_tutor_pausing_after_words_that_are_a_sentence_that_goes_on_is_heard_w
         for row in clips:
             path = f"{FIXTURES}/paused/{row['file']}"
             assert heard(engine, path, on)[0] == heard(engine, path, off)[0], row["file"]
+
+
+def test_a_manifest_that_is_not_json_is_one_sentence(tmp_path, capsys):
+    (tmp_path / "manifest.json").write_text("[{not json")
+    assert main(["bench", "endpoint", "--fixtures", str(tmp_path)]) != 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [f"kille-voice: {tmp_path / 'manifest.json'} is not valid JSON."]

@@ -26,9 +26,10 @@ from dataclasses import replace
 from pathlib import Path
 
 from kille_voice.audio.capture import EndpointerSettings, WavPlayback, utterances
-from kille_voice.bench.asr import fixtures_dir, voices_dir
+from kille_voice.bench.asr import fixtures_dir, load_manifest, voices_dir
 from kille_voice.dialogue.confirm import asks_when_unsure
 from kille_voice.dialogue.settings import DialogueSettings
+from kille_voice.errors import DataFileError
 from kille_voice.language.grammar import Grammar
 from kille_voice.live.prehear import is_final
 
@@ -46,10 +47,20 @@ def clip_sets(fixtures: Path | None = None) -> list[dict]:
     out: list[dict] = []
 
     def rows(manifest: Path) -> list[dict]:
-        return json.loads(manifest.read_text(encoding="utf-8")) if manifest.is_file() else []
+        """A further set's rows (none when it is not there): a list of objects with a file."""
+        if not manifest.is_file():
+            return []
+        try:
+            found = json.loads(manifest.read_text(encoding="utf-8"))
+        except (json.JSONDecodeError, UnicodeDecodeError):
+            raise DataFileError(f"{manifest} is not valid JSON.") from None
+        if not isinstance(found, list) or not all(isinstance(r, dict) and "file" in r
+                                                  for r in found):
+            raise DataFileError(f"{manifest} is not a list of objects with a 'file'.")
+        return found
 
-    spoken = [r for r in rows(base / "manifest.json") if r.get("kind") in ("in_grammar",
-                                                                          "off_grammar")]
+    spoken = [r for r in load_manifest(base) if r.get("kind") in ("in_grammar",
+                                                                 "off_grammar")]
     out.append({"name": "fixtures", "grammar": None,
                 "files": [base / r["file"] for r in spoken]})
     voices = voices_dir(base)

@@ -281,12 +281,8 @@ class Grammar:
         on as "yes it is", "this is a paint" as "this is a paint can"); False for words no
         sentence starts with. The live endpointer ends an utterance early only on a whole
         sentence that does not go on (``live.prehear``)."""
-        words = normalize_words(text)
-        if not words or len(words) >= self._max_words:
-            return False
-        if self._words is None:
-            self._words = frozenset(self.vocabulary())
-        if not self._words.issuperset(words):
+        words = self._searchable(text)
+        if words is None or len(words) >= self._max_words:
             return False
         probe = words + [jsgf.MORE_WORDS]
         return any(end == len(probe) for end, _ in jsgf.parses(self._top, self._rules, probe))
