@@ -10,7 +10,7 @@ rest of it becomes a second utterance.
 
 Each clip is played through ``capture.utterances`` twice (``WavPlayback``, 30 ms blocks, as
 the microphone delivers them), with early ends off and on, and every utterance is decoded
-with ``transcribe`` as the session does. The decode in advance is made at once here, before
+with ``transcribe`` as the session does (by its decode in advance when it is that audio). The decode in advance is made at once here, before
 the next block is read; live it takes 0.1-0.3 s of audio during which resumed speech
 still cancels the early end, so the figures here are an upper bound on the cuts.
 
@@ -24,6 +24,8 @@ from __future__ import annotations
 import json
 from dataclasses import replace
 from pathlib import Path
+
+import numpy as np
 
 from kille_voice.audio.capture import EndpointerSettings, WavPlayback, utterances
 from kille_voice.bench.asr import fixtures_dir, load_manifest, voices_dir
@@ -85,23 +87,28 @@ def clip_sets(fixtures: Path | None = None) -> list[dict]:
 
 
 def heard(engine, path: Path, settings: EndpointerSettings) -> tuple[list[str], int]:
-    """The sentences heard in ``path`` and how many utterances ended early."""
-    decoded: dict[int, object] = {}
+    """The sentences heard in ``path`` and how many utterances ended early.
+
+    As in the live session, an utterance whose samples are the settled audio takes the
+    decode made in advance (the same text as decoding it again); others are decoded."""
+    last: list = []            # [settled segment, its decode], the latest only
     early = 0
 
     def decode_in_advance(segment) -> None:
-        decoded[id(segment)] = (segment, engine.transcribe(segment.pcm16k()))
+        last[:] = [segment, engine.transcribe(segment.pcm16k())]
 
     def ends_early(segment) -> bool:
-        kept = decoded.get(id(segment))
-        return kept is not None and kept[0] is segment and is_final(kept[1], engine.grammar,
-                                                                     acts_without_asking)
+        return bool(last) and last[0] is segment and is_final(last[1], engine.grammar,
+                                                              acts_without_asking)
 
     texts = []
     for segment in utterances(WavPlayback(str(path), block_ms=BLOCK_MS), settings,
                               on_settled=decode_in_advance, ends_early=ends_early):
         early += segment.ended_early
-        texts.append(engine.transcribe(segment.pcm16k()).text)
+        if last and np.array_equal(last[0].samples, segment.samples):
+            texts.append(last[1].text)
+        else:
+            texts.append(engine.transcribe(segment.pcm16k()).text)
     return texts, early
 
 
