@@ -6,7 +6,9 @@ missing, extra or replaced (politeness words such as "please" and "kindly" less)
 costs nothing, except that a {relation} slot must be one known relation (collapsed into a
 single token beforehand) or a phrase that starts with a preposition (a relation not taught
 yet), and no other slot may swallow a known relation. The cheapest way through gives the
-slot spans; cost over the template's fixed words says how loosely the sentence fits.
+slot spans; cost over the template's fixed words says how loosely the sentence fits. The
+words the fit skipped or replaced are kept (``Fit.skipped``): a preposition skipped before
+a slot makes its name the object of another phrase ("i said to my daughter", see doubt.py).
 
 This is the slot half of hassil's fuzzy matching (templates with slot runs, closest
 template wins); the intent half is the classifier in ``model.py``. Tried and dropped:
@@ -48,6 +50,9 @@ class Fit:
                                       # words inside slots
     spans: dict                       # slot name -> (start, end) word indices
     fixed_words: int
+    # Indices of the sentence's words the fit skipped or replaced (not a template word's
+    # match, not in a slot): "to" in "i said to my daughter" fitted to "i said {object}".
+    skipped: frozenset = frozenset()
 
     @property
     def looseness(self) -> float:
@@ -152,6 +157,7 @@ def align(words: list[str], template: tuple[str, ...],
     if cost[n][m] == _INF:
         return None
     spans: dict[str, tuple[int, int]] = {}
+    skipped: set[int] = set()
     i, j = n, m
     while (i, j) != (0, 0):
         step = back[i][j]
@@ -161,6 +167,8 @@ def align(words: list[str], template: tuple[str, ...],
         if pj == j - 1 and template[j - 1] in MARKERS:
             # Walking backwards: a slot named twice keeps its first place in the sentence.
             spans[template[j - 1][1:-1]] = (pi, i)
+        elif pi == i - 1 and (pj == j or words[pi] != template[j - 1]):
+            skipped.add(pi)
         i, j = pi, pj
     fixed = sum(1 for t in template if t not in MARKERS)
-    return Fit(edits[n][m], spans, fixed)
+    return Fit(edits[n][m], spans, fixed, frozenset(skipped))

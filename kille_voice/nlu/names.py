@@ -6,7 +6,9 @@ noun plus its compounds, without determiners, adjectives, prepositional phrases 
 relative clauses. Without spaCy, word lists do a rougher job of the same.
 
 A name the agent already knows wins when the phrase ends with it, because the small spaCy
-model misreads some names ("paint can": "can" becomes a modal verb).
+model misreads some names ("paint can": "can" becomes a modal verb). A gerund right before
+the head is part of the name ("frying pan", "walking stick", "rolling pin"): the small model
+tags it as a verb, which left "pan", "stick" and "pin" (dev split, writers E and F).
 """
 
 from __future__ import annotations
@@ -56,9 +58,9 @@ def rules_name(words: Sequence[str], known: Sequence[str] = ()) -> str | None:
         kept.pop(0)
     # Describing words go; a last word after "a"/"the" is the noun even if it could be an
     # adjective ("an orange"), but "this is red" names nothing.
-    while kept and len(kept) > 1 and _describes(kept[0]):
+    while kept and len(kept) > 1 and describes(kept[0]):
         kept.pop(0)
-    if not kept or (not had_determiner and len(kept) == 1 and _describes(kept[0])):
+    if not kept or (not had_determiner and len(kept) == 1 and describes(kept[0])):
         return None
     if len(kept) > 3 or kept[-1] in PRONOUNS or any(w in PHRASE_ENDS for w in kept):
         return known_suffix(kept, known)
@@ -66,7 +68,7 @@ def rules_name(words: Sequence[str], known: Sequence[str] = ()) -> str | None:
     return grammar_name(" ".join(singular if singular is not None else kept))
 
 
-def _describes(word: str) -> bool:
+def describes(word: str) -> bool:
     return word in ADJECTIVES or word in ("very", "really", "quite") or word.endswith(
         ("ful", "ous", "ive", "ish", "less", "able", "ible", "ly"))
 
@@ -118,8 +120,11 @@ def spacy_name(doc: Any, start_char: int, end_char: int,
             tok = doc[first - 1]
             hyphen = (tok.text == "-" and not tok.whitespace_ and first - 2 >= 0
                       and not doc[first - 2].whitespace_)
+            # A gerund right before the head is part of an object's name ("frying pan",
+            # "walking stick", "rolling pin"), which the small model tags as a verb.
+            gerund = tok.tag_ == "VBG" and first == head.i
             if (tok.dep_ in ("compound", "nmod") or tok.pos_ in ("NOUN", "PROPN") or hyphen
-                    or (doc[first].text == "-" and not tok.whitespace_)):
+                    or gerund or (doc[first].text == "-" and not tok.whitespace_)):
                 first -= 1
             else:
                 break

@@ -15,7 +15,11 @@ read by ``Grammar.match``, so the tags in grammars/kille.jsgf decide its meaning
 
 The reading kept is the one with the best probability x fit; its confidence is that
 product. Out of domain (the "ood" class wins), a slot that holds no name, or a fit too
-loose for a reading that changes knowledge gives None: the dialogue asks again.
+loose for a reading that changes knowledge gives None: the dialogue asks again. So does a
+reading that changes knowledge whose sentence does not have the command's shape
+(``doubt.py``: a negated command, a name that is not one object noun phrase taking the rest
+of its slot, the listener's own thing, a person, a time or a place); ``Reading.refused``
+says which.
 
 Tried and dropped: the hand-written regular-expression table this replaced (56% on other
 people's paraphrases, issue 13), and parsing the whole sentence with spaCy before slot
@@ -39,6 +43,7 @@ from kille_voice.language.names import grammar_name, has_bad_characters, normali
 from kille_voice.messages import Intent
 from kille_voice.nlu import names
 from kille_voice.nlu import suggest as suggestion
+from kille_voice.nlu.doubt import VOCATIVES, doubt
 from kille_voice.nlu.align import PREPOSITIONS, RELATION_MARK, Fit, align
 from kille_voice.nlu.model import classifier_for
 from kille_voice.nlu.templates import (MARKERS, OOD, Template, grammar_templates,
@@ -131,6 +136,7 @@ class Reading:
     probabilities: dict = field(default_factory=dict)
     template: tuple[str, ...] = ()
     looseness: float | None = None
+    refused: str | None = None        # why a reading that changes knowledge was not taken
 
 
 class IntentParser:
@@ -188,10 +194,14 @@ class IntentParser:
                 if t.intent != OOD and (t.source == "grammar" or t.intent not in schema):
                     schema.setdefault(t.intent, set()).update(t.slots)
             self._schema = {i: frozenset(s) for i, s in schema.items()}
-            command = set()
+            # Each intent's fixed words (doubt.py: the command's own words in a slot), and
+            # all of them (less determiners) as the words that cost something in a slot.
+            intent_words: dict[str, set[str]] = {}
             for t in templates:
                 if t.intent != OOD:
-                    command.update(t.fixed)
+                    intent_words.setdefault(t.intent, set()).update(t.fixed)
+            self._intent_words = {i: frozenset(w) for i, w in intent_words.items()}
+            command = set().union(*intent_words.values())
             self._command_words = frozenset(command - names.DETERMINERS)
         return self._templates
 
@@ -309,6 +319,11 @@ class IntentParser:
             confidence *= UNKNOWN_NAME_FACTOR
         if best_name in CHANGING and confidence < self.settings.changing_floor:
             return Reading(None, "none", probabilities, template.words, fit.looseness)
+        if best_name in CHANGING:
+            why = doubt(best_name, marked, template.words, fit, slots, objects,
+                        self._intent_words[best_name], self._tags)
+            if why is not None:
+                return Reading(None, "none", probabilities, template.words, fit.looseness, why)
         intent = Intent(best_name, slots, round(min(MAX_FREE_CONFIDENCE, confidence), 4), text)
         return Reading(intent, "model", probabilities, template.words, fit.looseness)
 
@@ -394,6 +409,7 @@ class IntentParser:
             return None
         if any(w.startswith(RELATION_MARK) for w in span):
             return None
+        span = _before_address(span)     # "a shoebox, dear, not a shoe"
         text = " ".join(span)
         if text in objects:
             return text
@@ -405,6 +421,10 @@ class IntentParser:
             return known     # "my new paint can": the known name, no parse needed
         if len(rest) <= 1 or self.backend == "rules":
             return names.rules_name(span, objects)
+        doc = self._slot_doc(text)
+        return names.spacy_name(doc, len(CARRIER), len(CARRIER) + len(text), objects)
+
+    def _slot_doc(self, text: str) -> Any:
         # The slot's words are parsed in a carrier sentence: alone, the small model reads
         # "a red coffee mug" with "red" as a compound; after "it is" as an adjective.
         doc = self._doc_cache.get(text)
@@ -413,7 +433,21 @@ class IntentParser:
             if len(self._doc_cache) > 256:
                 self._doc_cache.clear()
             self._doc_cache[text] = doc
-        return names.spacy_name(doc, len(CARRIER), len(CARRIER) + len(text), objects)
+        return doc
+
+    def _tags(self, span: list[str]) -> list[str] | None:
+        """spaCy's coarse part of speech of each word of a slot (its first token's), or
+        None with the rules backend."""
+        if self.backend == "rules" or not span or any(
+                w.startswith(RELATION_MARK) for w in span):
+            return None
+        doc = self._slot_doc(" ".join(span))
+        tags, offset = [], len(CARRIER)
+        for word in span:
+            token = doc.char_span(offset, offset + len(word), alignment_mode="expand")
+            tags.append(token[0].pos_ if token is not None and len(token) else "")
+            offset += len(word) + 1
+        return tags
 
 
 class _TemplateGroup:
@@ -440,6 +474,15 @@ class _TemplateGroup:
         missing_less_shared = self.sizes - 3.0 * shared
         order = self._np.argsort(missing_less_shared, kind="stable")[:count]
         return [self.templates[k] for k in order]
+
+
+def _before_address(span: list[str]) -> list[str]:
+    """The slot's words up to a form of address ("dear", "sweetie") said after a word of the
+    name; a first word stays ("the honey" names honey)."""
+    for k, word in enumerate(span):
+        if word in VOCATIVES and any(w not in names.DETERMINERS for w in span[:k]):
+            return span[:k]
+    return span
 
 
 def _refers_to_known(intent: str, slots: dict, objects: Sequence[str]) -> bool:

@@ -1,0 +1,195 @@
+"""Free readings that would change knowledge but are not commands are refused (issue 13.1,
+``nlu/doubt.py``), while what a tutor types is still read; through the agent, such a
+sentence leaves the store as it was.
+
+The refused sentences are of the kinds the held-out writers' README lists as harmful, in
+new words (plus the five that `bench nlu` read as changes before the rules); real sklearn
+training and real spaCy where installed, the rules backend too.
+"""
+
+from __future__ import annotations
+
+import pytest
+
+from kille_voice.agent import Agent
+from kille_voice.language.grammar import Grammar
+from kille_voice.messages import DialogueAct as Act
+from kille_voice.nlu.align import align
+from kille_voice.nlu.parse import CHANGING, IntentParser
+from test_dialogue_scenes import scene_frame
+
+
+@pytest.fixture(scope="module")
+def parser() -> IntentParser:
+    return IntentParser(Grammar.load(), nlp="auto")
+
+
+@pytest.fixture(scope="module")
+def rules_parser() -> IntentParser:
+    return IntentParser(Grammar.load(), nlp="rules")
+
+
+def reading(intent):
+    return None if intent is None else (intent.name, dict(intent.slots))
+
+
+# (sentence, known names beyond the grammar's, the rule that refuses it)
+NOT_COMMANDS = [
+    # a negated command
+    ("don't forget the kettle", (), "negated"),
+    ("never forget the cup", (), "negated"),
+    ("do not forget your keys honey", (), "negated"),
+    # the name does not take the rest of its phrase: a clause or a phrase after it
+    ("this is the best tea i have had in years", (), ""),
+    ("this is a mug i bought in paris", (), "rest of the phrase"),
+    ("i said a prayer for the garden", (), "rest of the phrase"),
+    ("forget the mug that i bought", (), "rest of the phrase"),
+    ("this is a cup that you broke", (), "rest of the phrase"),
+    ("this is the best tea that i have had in years", (), "rest of the phrase"),
+    ("i said the bus leaves at noon", (), "rest of the phrase"),
+    ("forget the party on friday", (), ""),
+    # a verb, or a quantifier, where the name's phrase should start
+    ("i said wash the cup", (), "head of its phrase"),
+    ("i said eat the carrots", (), "head of its phrase"),
+    ("i said put your boots on not off", (), "listener's own"),
+    ("i said no more shouting", (), "quantifier"),
+    ("i said no more crisps before tea", (), ""),
+    # the listener's own thing
+    ("forget your homework honey", (), "listener's own"),
+    ("this is your fault", (), "listener's own"),
+    # the object of a preposition of its own
+    ("i said to my wife that the car was broken", (), ""),
+    ("i said please to the waiter", (), "phrase of its own"),
+    ("call the plumber about the sink", (), "person"),
+    ("call the plumber about the sink", ("plumber",), "phrase of its own"),
+    # a person, a time or an event, a place, a pronoun or a greeting
+    ("this is my son", (), "person"),
+    ("this is my friend tom", (), "person"),
+    ("this is my grandson's birthday party", (), "not a thing"),
+    ("this is the kitchen", (), "not a thing"),
+    ("rename yourself to bob", (), "no thing's name"),
+    ("when i said hello i meant goodbye", (), "no thing's name"),
+    # what `bench nlu` read as changes on writers E and F before these rules
+    ("I said to my daughter, um, that I'd ring her on Sunday.", (), ""),
+    ("This is my granddaughter's birthday week, you know.", (), ""),
+    ("don't forget your lunch box sweetie", (), ""),
+    ("i said put your shoes on not take them off", (), ""),
+    ("i said no more cookies before dinner", (), ""),
+]
+
+
+@pytest.mark.parametrize("text,known,why", NOT_COMMANDS, ids=[c[0] for c in NOT_COMMANDS])
+def test_a_sentence_that_is_not_a_command_changes_no_knowledge(parser, text, known, why):
+    explained = parser.explain(text, known)
+    assert explained.intent is None or explained.intent.name not in CHANGING, \
+        reading(explained.intent)
+    if why:
+        assert explained.refused is not None and why in explained.refused
+
+
+@pytest.mark.parametrize("text", ["don't forget the kettle", "i said no more shouting",
+                                  "i said wash the cup", "i said pick up the toys",
+                                  "forget your homework honey", "this is my son",
+                                  "i said please to the waiter",
+                                  "i said no more cookies before dinner"])
+def test_the_rules_hold_without_spacy(rules_parser, text):
+    intent = rules_parser.parse(text)
+    assert intent is None or intent.name not in CHANGING, reading(intent)
+
+
+TUTOR = [
+    ("this is my teddy bear", (), "learn", {"object": "teddy bear"}),
+    ("forget the kettle please", (), "forget", {"object": "kettle"}),
+    ("this is my grandmother's teapot", (), "learn", {"object": "teapot"}),
+    ("this is a toothbrush you know", (), "learn", {"object": "toothbrush"}),
+    ("that's a spatula dear", (), "learn", {"object": "spatula"}),
+    # a gerund before the head is part of the name, not a verb where the phrase starts
+    ("this is my frying pan", (), "learn", {"object": "frying pan"}),
+    ("this is my reading lamp", (), "learn", {"object": "reading lamp"}),
+    # a contrast, a place by something, the command's own words after the name
+    ("i said a shoebox not a shoe", (), "relabel", {"object": "shoebox"}),
+    ("forget the cup on the table please", (), "forget", {"object": "cup"}),
+    ("remove the apple from memory", (), "forget", {"object": "apple"}),
+    # what is in it, and in a lesson a short relative clause of the speaker's
+    ("this is a box of chocolates", (), "learn", {"object": "box"}),
+    ("this is a cup that i bought yesterday", (), "learn", {"object": "cup"}),
+    # a form of address after the name is not part of it
+    ("I said a shoebox, dear, not a shoe.", (), "relabel", {"object": "shoebox"}),
+    # a template that negates the same verb is the command
+    ("you do not need to remember the bear", (), "forget", {"object": "bear"}),
+    # a known name after an odd preposition is the tutor's, not someone else's
+    ("please forget to the gnome", (), "forget", {"object": "gnome"}),
+    ("call the car a truck", (), "rename", {"source": "car", "target": "truck"}),
+    ("when i said cop i meant cup", (), "merge", {"source": "cop", "target": "cup"}),
+]
+
+
+@pytest.mark.parametrize("text,known,name,slots", TUTOR, ids=[c[0] for c in TUTOR])
+def test_what_a_tutor_types_is_still_read(parser, text, known, name, slots):
+    explained = parser.explain(text, known)
+    assert reading(explained.intent) == (name, slots), explained.refused
+    assert explained.refused is None
+
+
+def test_an_unknown_name_after_a_skipped_preposition_is_refused_a_known_one_read(parser):
+    refused = parser.explain("i said to the kettle")
+    assert refused.intent is None and "phrase of its own" in refused.refused
+    assert reading(parser.parse("i said to the kettle", ["kettle"])) == (
+        "relabel", {"object": "kettle"})
+
+
+def test_the_fit_says_which_words_it_skipped():
+    fit = align(["please", "forget", "the", "cup"], ("forget", "the", "{object}"))
+    assert fit.spans == {"object": (3, 4)} and fit.skipped == {0}
+    replaced = align(["forgot", "the", "cup"], ("forget", "the", "{object}"))
+    assert replaced.skipped == {0}
+    exact = align(["forget", "the", "cup"], ("forget", "the", "{object}"))
+    assert exact.skipped == frozenset() and exact.cost < 0.01
+
+
+# ------------------------------------------------------------------ through the agent
+
+@pytest.fixture
+def agent(tmp_path):
+    with Agent.open(tmp_path / "k.sqlite3", engine_kind=None) as a:
+        a.show(scene_frame("book"))
+        (out,) = a.handle_text("this is a book")
+        assert out.act == Act.LEARNED
+        yield a
+
+
+CHANGED = (Act.LEARNED, Act.REINFORCED, Act.UNLEARNED, Act.FORGOT, Act.RELABELED,
+           Act.MERGED, Act.RENAMED)
+
+
+def snapshot(agent):
+    store = agent.store
+    return (store.revision, [(o.name, o.samples) for o in store.objects()],
+            len(store.relation_samples()))
+
+
+@pytest.mark.parametrize("text", [
+    "don't forget the book sweetie",
+    "i said to my daughter that the book was hers",
+    "i said no more books before dinner",
+    "this is my granddaughter's birthday week you know",
+    "i said put your book away",
+    "forget your book honey",
+])
+def test_such_a_sentence_leaves_the_store_as_it_was(agent, text):
+    before = snapshot(agent)
+    outs = agent.handle_text(text)
+    assert all(out.act not in CHANGED for out in outs)
+    assert snapshot(agent) == before
+    # No question about a change is left open either: a "yes" now stores nothing.
+    agent.handle_text("yes")
+    assert snapshot(agent) == before
+
+
+def test_a_tutor_forget_of_the_same_shape_still_forgets(agent):
+    outs = agent.handle_text("forget the book please")
+    if outs[-1].act != Act.FORGOT:               # a free reading may be confirmed first
+        assert outs[-1].act == Act.CLARIFY
+        outs = agent.handle_text("yes")
+    assert outs[-1].act == Act.FORGOT
+    assert [o.name for o in agent.store.objects()] == []
