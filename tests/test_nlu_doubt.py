@@ -60,8 +60,8 @@ NOT_COMMANDS = [
     # the object of a preposition of its own
     ("i said to my wife that the car was broken", (), ""),
     ("i said please to the waiter", (), "phrase of its own"),
-    ("call the plumber about the sink", (), "person"),
-    ("call the plumber about the sink", ("plumber",), "phrase of its own"),
+    ("call the plumber about the sink", (), ""),
+    ("call the plumber about the sink", ("plumber",), "phrase"),
     # a person, a time or an event, a place, a pronoun or a greeting
     ("this is my son", (), "person"),
     ("this is my friend tom", (), "person"),
@@ -69,6 +69,17 @@ NOT_COMMANDS = [
     ("this is the kitchen", (), "not a thing"),
     ("rename yourself to bob", (), "no thing's name"),
     ("when i said hello i meant goodbye", (), "no thing's name"),
+    # a word that is no noun, or a describing word, as the name
+    ("this is awesome", (), "not a noun"),
+    ("i said maybe", (), "not a noun"),
+    ("when i said five i meant fifteen", (), ""),
+    ("i said later", (), "not a noun"),
+    ("this is the worst", (), "describing word"),
+    ("i said its fine", (), "describing word"),
+    ("when i said monday i meant tuesday", (), "not a thing"),
+    # words the fit skipped after the name are part of its phrase; an interjection is not
+    ("this is my lunch, hands off", (), "rest of the phrase"),
+    ("this is a disaster lol", (), "not a thing"),
     # what `bench nlu` read as changes on writers E and F before these rules
     ("I said to my daughter, um, that I'd ring her on Sunday.", (), ""),
     ("This is my granddaughter's birthday week, you know.", (), ""),
@@ -88,6 +99,7 @@ def test_a_sentence_that_is_not_a_command_changes_no_knowledge(parser, text, kno
 
 
 @pytest.mark.parametrize("text", ["don't forget the kettle", "i said no more shouting",
+                                  "i said maybe", "this is the worst", "i said ten",
                                   "i said wash the cup", "i said pick up the toys",
                                   "forget your homework honey", "this is my son",
                                   "i said please to the waiter",
@@ -113,6 +125,13 @@ TUTOR = [
     # what is in it, and in a lesson a short relative clause of the speaker's
     ("this is a box of chocolates", (), "learn", {"object": "box"}),
     ("this is a cup that i bought yesterday", (), "learn", {"object": "cup"}),
+    ("this is the remote for the tv", (), "learn", {"object": "remote"}),
+    ("this is a mug with a lid", (), "learn", {"object": "mug"}),
+    # a misheard word need not be a noun; an apology after the name is not a phrase
+    ("when i said bare i meant bear", (), "merge", {"source": "bare", "target": "bear"}),
+    ("when i said shoe i meant the shoebox, sorry", (), "merge",
+     {"source": "shoe", "target": "shoebox"}),
+    ("when i said boss i meant box duh", (), "merge", {"source": "boss", "target": "box"}),
     # a form of address after the name is not part of it
     ("I said a shoebox, dear, not a shoe.", (), "relabel", {"object": "shoebox"}),
     # a template that negates the same verb is the command

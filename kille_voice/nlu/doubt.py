@@ -18,8 +18,15 @@ dialogue asks again) when its sentence does not have the shape of the command:
   know, the hat"), a place ("forget the cup on the table", "near the box"), what is in it
   ("a box of chocolates") or the command's own words ("remove the apple from memory"), not
   a clause or another phrase ("that i'd ring her on sunday", "before dinner"), except in a
-  lesson a short relative clause of the speaker's ("a water bottle that i found"); a
+  lesson what it is for or has ("the remote for the tv", "a mug with a lid") and a short
+  relative clause of the speaker's ("a water bottle that i found"); a
   self-correction ("the sippy cup no wait the lunchbox") starts the phrase anew;
+- a one-word name is no noun: spaCy tags it as no noun both in its phrase and where a noun
+  must stand ("it is the awesome", "i said maybe", "i said ten"; word lists without spaCy),
+  or it is a describing word after a determiner ("the worst", "its fine"); a merge's
+  misheard word is exempt ("when i said bare i meant bear");
+- words the fit skipped right after a slot belong to its phrase ("this is my lunch, hands
+  off");
 - the name is the listener's own thing ("your lunch box", "this is your fault");
 - the name is the object of a preposition of its own, inside the slot or just before it
   where the fit skipped the preposition ("i said to my daughter ...", "call the plumber
@@ -35,8 +42,8 @@ tutor one more sentence, a wrong one is kept. The rules were written from the ki
 sentence in the held-out writers' README (tests/data/nlu_heldout/README.md) and checked on
 tests/data/nlu_dev.tsv and writers A-F (so A-F are no longer a clean measure of them; the
 clean one is a writer written after). On those, 5 harmful readings became 0 and intent+slots
-went from 85.4% to 87.2%, because a wrong name is now refused too ("my frying pan" read as
-"pan": a verb where the phrase starts).
+went from 85.4% to 87.6%, because a wrong name is now refused too ("my frying pan" read as
+"pan": a verb where the phrase starts) and names.spacy_name keeps a gerund before the head.
 
 Tried and dropped (each on the dev split and writers A-F):
 - "robot" and "kille" among the forms of address that are persons refused the dev lesson
@@ -47,7 +54,12 @@ Tried and dropped (each on the dev split and writers A-F):
   {object}": the negated verb itself must be the template's;
 - the second-person rule for every intent but learn let "this is your fault" be a lesson;
 - the skipped preposition refused for every name refused C's "please forget to the gnome":
-  a name the agent knows is exempt.
+  a name the agent knows is exempt;
+- the noun check on the word's tag after "it is" (the carrier names.spacy_name uses) read
+  "teddy", "whisky", "racecar" as adjectives; after "it is the" they are nouns, and
+  "awesome", "maybe", "wow" are not. Alone it refused "the remote for the tv" ("remote" is
+  an adjective there too), so the tag in the phrase must say no noun as well; it refused
+  D's "when i said bare i meant bear" until a merge's source was exempt;
 - refusing every relative clause after the name failed the existing test "this is a plastic
   water bottle that I found" (tests/test_nlu.py): a short one of the speaker's is kept in
   a lesson, not in a forget, relabel, merge or rename.
@@ -75,14 +87,16 @@ SECOND_PERSON = frozenset({"your", "yours", "ur", "yer"})
 VOCATIVES = frozenset(
     "dear dearie darling sweetie sweetheart honey love hun buddy mate pal sir madam kiddo "
     "silly dummy".split())
+# Interjections typed after a sentence: "this is a disaster lol".
+INTERJECTIONS = frozenset("lol haha hahaha duh ugh lmao omg".split())
 # Words said to the agent or about the sentence itself, after the name: never its name.
-ADDRESS = VOCATIVES | frozenset("robot kille duh lol haha".split())
+ADDRESS = VOCATIVES | INTERJECTIONS | frozenset("robot kille".split())
 # Words about the speaker's own sureness or manners, after the name: "... you know",
 # "..., i think", "... thanks".
 TRAILING_PHRASES = tuple(sorted(
     ("please", "now", "then", "thanks", "thank you", "okay", "ok", "again", "too",
      "i think", "i suppose", "i guess", "i believe", "you know", "you see", "i mean",
-     "right", "yes", "yeah", "ok then", "for me", "for now",
+     "right", "yes", "yeah", "ok then", "for me", "for now", "sorry", "oops",
      # pointing at the thing again: "is a stapler, this"
      "this", "that", "here", "there", "this one", "that one", "this here", "over here",
      "right here"),
@@ -110,7 +124,16 @@ TIME_NOUNS = frozenset(
     "breakfast supper tea-time meal party meeting appointment trip visit walk game match "
     "weather news idea question problem story joke mess warning fun way lot fault surprise "
     "life stop turn chance pleasure shame pity relief disaster nightmare mistake job point "
-    "deal end plan dream lesson secret traffic song music noise".split())
+    "deal end plan dream lesson secret traffic song music noise number monday tuesday "
+    "wednesday thursday friday saturday sunday january february march april may june july "
+    "august september october november december".split())
+# spaCy's tags of a describing word: "the worst", "its fine" name nothing. A bare word is
+# tagged unreliably ("teddy", "whisky" come out as adjectives), so alone only a comparative
+# or a superlative counts.
+DESCRIBING_TAGS = frozenset({"JJ", "JJR", "JJS", "RB", "RBR", "RBS"})
+GRADED_TAGS = frozenset({"JJR", "JJS", "RBR", "RBS"})
+# Tags of a word that can name a thing: nouns, a foreign word, and what spaCy cannot tell.
+NOUN_TAGS = ("NN", "FW", "XX", "ADD")
 # Endings of nouns for a quality or a state, never a thing on the table: "happiness",
 # "electricity", "tourism".
 ABSTRACT_ENDINGS = ("ness", "ity", "ism")
@@ -118,6 +141,13 @@ ABSTRACT_ENDINGS = ("ness", "ity", "ism")
 NOT_THINGS = frozenset(
     "you yourself yourselves me myself us ourselves him himself her herself them themselves "
     "hello hi hey goodbye bye yes no thanks sorry".split())
+# One-word replies and evaluations that are no noun: the word-list side of the noun check
+# spaCy makes ("i said maybe", "this is awesome").
+NOT_NOUNS = frozenset(
+    "maybe perhaps whatever later soon now never always ok okay cool awesome amazing great "
+    "brilliant wow ouch yay nope yep yeah nah fine good bad best worst better worse crazy "
+    "even two three four five six seven eight nine ten eleven twelve twenty hundred "
+    "thousand".split())
 # Prepositions of place: "on the table" says where the thing is; "before dinner" does not.
 LOCATIVES = frozenset(
     "on in inside at near behind under beside by next underneath beneath over above below "
@@ -133,14 +163,14 @@ PLACE_NOUNS = frozenset(
 
 def doubt(intent: str, marked: Sequence[str], template: Sequence[str], fit: Fit,
           slots: dict, objects: Sequence[str], command_words: frozenset[str],
-          tags_of: Callable[[list[str]], list[str] | None]) -> str | None:
+          tags_of: Callable[[list[str]], list[tuple[str, str]] | None]) -> str | None:
     """Why the free reading ``intent`` with ``slots`` of the words ``marked`` (fitted to
     ``template`` by ``fit``) should not change knowledge, or None when it may.
 
     ``command_words``: the fixed words of the intent's templates; inside a slot they are the
     command's own words the fit left there ("remove the apple from memory"), not a clause.
-    ``tags_of(span)`` gives the coarse part of speech of each word of a slot's words (spaCy's
-    NOUN, VERB, ADJ, ...) or None without a parser.
+    ``tags_of(span)`` gives spaCy's coarse and fine part of speech of each word of a slot's
+    words (("ADJ", "JJS"), ...) or None without a parser.
     """
     if _negated(marked, template):
         return "the command is negated"
@@ -159,9 +189,14 @@ def doubt(intent: str, marked: Sequence[str], template: Sequence[str], fit: Fit,
             # "i said to my daughter"; a name the agent knows is the tutor's odd
             # preposition ("please forget to the gnome").
             return "the name belongs to a phrase of its own"
+        # Words the fit skipped right after the slot belong to its phrase ("this is my
+        # lunch, hands off": "off").
+        while end < len(marked) and end in fit.skipped:
+            end += 1
         span = list(marked[start:end])
         reason = _not_one_phrase(span, name, objects, command_words, tags_of,
-                                 lesson=intent == "learn")
+                                 lesson=intent == "learn",
+                                 checks_noun=not (intent == "merge" and slot == "source"))
         if reason is not None:
             return reason
         if name not in objects:
@@ -183,7 +218,7 @@ def _not_a_thing(words: list[str]) -> str | None:
     if head in TIME_NOUNS or head in PLACE_NOUNS or (
             len(head) > 6 and head.endswith(ABSTRACT_ENDINGS)):
         return "the name is not a thing to be shown"
-    if any(w in NOT_THINGS for w in words):
+    if any(w in NOT_THINGS for w in words) or (len(words) == 1 and words[0] in NOT_NOUNS):
         return "the name is no thing's name"
     return None
 
@@ -202,10 +237,11 @@ def _negated(words: Sequence[str], template: Sequence[str]) -> bool:
 
 def _not_one_phrase(span: list[str], name: str, objects: Sequence[str],
                     command_words: frozenset[str],
-                    tags_of: Callable[[list[str]], list[str] | None],
-                    lesson: bool = False) -> str | None:
+                    tags_of: Callable[[list[str]], list[tuple[str, str]] | None],
+                    lesson: bool = False, checks_noun: bool = True) -> str | None:
     """Why the slot's words ``span`` are not one noun phrase around ``name``, or None.
-    ``lesson``: the thing is being shown, so a short relative clause may describe it."""
+    ``lesson``: the thing is being shown, so a short relative clause may describe it.
+    ``checks_noun``: a one-word name must be a noun."""
     name_words = name.split()
     where = _locate(span, name_words)
     if where is None:
@@ -227,11 +263,27 @@ def _not_one_phrase(span: list[str], name: str, objects: Sequence[str],
                 or word.isdigit() or word in name_words or word in command_words):
             continue             # "radio, a radio": the name said twice
         if tags is None:
-            tags = tags_of(span) or [""] * len(span)
-        tag = tags[offset + k]
+            tags = tags_of(span) or [("", "")] * len(span)
+        tag = tags[offset + k][0]
         if tag in ("ADJ", "NUM", "DET") or (not tag and names.describes(word)):
             continue
         return "the name is not the head of its phrase"
+    if len(name_words) == 1 and name not in objects:
+        if tags is None:
+            tags = tags_of(span) or [("", "")] * len(span)
+        fine = tags[first][1]
+        if fine in GRADED_TAGS or (fine in DESCRIBING_TAGS and before
+                                   and before[-1] in names.DETERMINERS):
+            return "the name is a describing word"
+        # Where a noun must stand ("it is the ..."), spaCy still reads it as no noun:
+        # "awesome", "maybe", "wow", "ten", "later" (a bare word after "it is" is read as
+        # a predicate, so "teddy" and "whisky" would be adjectives there).
+        # Neither is a misheard word a merge starts from ("when i said bare i meant bear"),
+        # nor a word the phrase around it shows to be a noun ("the remote for the tv").
+        as_noun = tags_of(["the", name_words[0]]) if checks_noun else None
+        if as_noun is not None and not as_noun[1][1].startswith(NOUN_TAGS) and \
+                not fine.startswith(NOUN_TAGS):
+            return "the name is not a noun"
     rest = _without_trailing(after)
     if not rest or all(w in command_words for w in rest):
         return None              # "remove the apple from memory": the command's own words
@@ -246,10 +298,12 @@ def _not_one_phrase(span: list[str], name: str, objects: Sequence[str],
         return None              # "forget the cup near the box"
     if rest and _is_place(rest):
         return None              # "forget the cup on the table"
-    if len(rest) in (2, 3, 4) and rest[0] == "of" and not any(
-            w in names.PHRASE_ENDS or w in names.PRONOUNS or w in TIME_NOUNS
-            for w in rest[1:]):
-        return None              # what is in it: "a box of chocolates", "a bottle of water"
+    if len(rest) in (2, 3, 4) and (rest[0] == "of" or (lesson and rest[0] in ("for", "with"))) \
+            and not any(w in names.PHRASE_ENDS or w in names.PRONOUNS or w in TIME_NOUNS
+                        or w in SECOND_PERSON for w in rest[1:]):
+        # What is in it ("a box of chocolates"), and in a lesson what it is for or has
+        # ("the remote for the tv", "a mug with a lid").
+        return None
     if lesson and _short_relative_clause(rest):
         return None              # "this is a water bottle that i found"
     return "the name does not take the rest of the phrase"

@@ -43,7 +43,7 @@ from kille_voice.language.names import grammar_name, has_bad_characters, normali
 from kille_voice.messages import Intent
 from kille_voice.nlu import names
 from kille_voice.nlu import suggest as suggestion
-from kille_voice.nlu.doubt import VOCATIVES, doubt
+from kille_voice.nlu.doubt import INTERJECTIONS, VOCATIVES, doubt
 from kille_voice.nlu.align import PREPOSITIONS, RELATION_MARK, Fit, align
 from kille_voice.nlu.model import classifier_for
 from kille_voice.nlu.templates import (MARKERS, OOD, Template, grammar_templates,
@@ -435,9 +435,9 @@ class IntentParser:
             self._doc_cache[text] = doc
         return doc
 
-    def _tags(self, span: list[str]) -> list[str] | None:
-        """spaCy's coarse part of speech of each word of a slot (its first token's), or
-        None with the rules backend."""
+    def _tags(self, span: list[str]) -> list[tuple[str, str]] | None:
+        """spaCy's coarse and fine part of speech of each word of a slot (its first
+        token's), or None with the rules backend."""
         if self.backend == "rules" or not span or any(
                 w.startswith(RELATION_MARK) for w in span):
             return None
@@ -445,7 +445,8 @@ class IntentParser:
         tags, offset = [], len(CARRIER)
         for word in span:
             token = doc.char_span(offset, offset + len(word), alignment_mode="expand")
-            tags.append(token[0].pos_ if token is not None and len(token) else "")
+            tags.append((token[0].pos_, token[0].tag_) if token is not None and len(token)
+                        else ("", ""))
             offset += len(word) + 1
         return tags
 
@@ -477,10 +478,11 @@ class _TemplateGroup:
 
 
 def _before_address(span: list[str]) -> list[str]:
-    """The slot's words up to a form of address ("dear", "sweetie") said after a word of the
-    name; a first word stays ("the honey" names honey)."""
+    """The slot's words up to a form of address ("dear", "sweetie") or an interjection
+    ("lol") said after a word of the name; a first word stays ("the honey" names honey)."""
     for k, word in enumerate(span):
-        if word in VOCATIVES and any(w not in names.DETERMINERS for w in span[:k]):
+        if (word in VOCATIVES or word in INTERJECTIONS) and any(
+                w not in names.DETERMINERS for w in span[:k]):
             return span[:k]
     return span
 
