@@ -46,6 +46,25 @@ as "the middle one" above every band, and bands refitted to refuse it kept 6-42 
 held-out families' right sentences instead of 96/47/57. A narrow first pass with the retry
 at the default beam (1e-26) kept 96/47/57 and no non-speech, for 15% less CPU, but let 3 of
 12 festival off-grammar sentences through (2 before). Not in: the default beam.
+The compiled grammar with its equivalent states merged (PocketSphinx copies <object> into
+each of its 16 references: a bisimulation, refined until stable, that merged only states
+whose incoming words end in the same phones, so every word keeps its triphone contexts; the
+graph was rebuilt with FsgModel and ``add_fsg``): 2,350 → 482 states at 100 taught names,
+every best path and its score the same on 40 fixture clips, ``transcribe`` 14-17% less CPU
+(load 2.7). Merging without the phone condition (215 states) changed 5 of 20 scores and 2
+texts. Not in: the lattice lost its duplicate paths, so the word posteriors rose (a name's
+0.747 became 0.8, 0.2 became 0.294), and the dialogue's ``confirm_below`` was chosen on the
+posteriors as they are; one refused clip's N-best also changed. Some 40 ms at 100 names
+would not have brought issue 18's latency to its goals, and the confirmations that keep
+wrong names out of the store would have had to be fitted again.
+Where the time goes at 100 taught names (in-01b, CPU, load 2.3): the grammar pass's
+process_raw 111-118 ms, its ``hyp()`` 75-79 ms (the lattice, its best path and the word
+posteriors: ``bestpath=True``), the phone loop 72 ms. With ``bestpath=False`` a
+``transcribe`` took 194 instead of 475 ms on 12 fixture clips, but its scores are the
+Viterbi path's (without the lattice's rescoring: per frame up to 5 units apart, 3 of 12
+clips changed band) and its word probabilities were 0.87-0.97 on right and wrong names
+alike, so the bands and the name confidence that asks before storing would both have to be
+rebuilt. Not in (yet): the largest saving measured, for a later change that refits both.
 
 New names (issue 12) are not detected here; besides the four ways in the README, measured
 on audio_fixtures/voices/ (new_names and known sets, nothing fitted but a grid searched):
