@@ -77,6 +77,9 @@ NOT_COMMANDS = [
     ("this is the worst", (), "describing word"),
     ("i said its fine", (), "describing word"),
     ("when i said monday i meant tuesday", (), "not a thing"),
+    # a verb's particle ending the name, the progressive starting it
+    ("i said hurry up", (), "not one phrase"),
+    ("this is taking ages", (), "starts with a verb"),
     # words the fit skipped after the name are part of its phrase; an interjection is not
     ("this is my lunch, hands off", (), "rest of the phrase"),
     ("this is a disaster lol", (), "not a thing"),

@@ -26,7 +26,8 @@ dialogue asks again) when its sentence does not have the shape of the command:
   or it is a describing word after a determiner ("the worst", "its fine"); a merge's
   misheard word is exempt ("when i said bare i meant bear");
 - words the fit skipped right after a slot belong to its phrase ("this is my lunch, hands
-  off");
+  off"); a name ends with no verb's particle ("i said hurry up") and starts with no -ing
+  word right after "is" ("this is taking ages": the progressive);
 - the name is the listener's own thing ("your lunch box", "this is your fault");
 - the name is the object of a preposition of its own, inside the slot or just before it
   where the fit skipped the preposition ("i said to my daughter ...", "call the plumber
@@ -124,7 +125,8 @@ TIME_NOUNS = frozenset(
     "breakfast supper tea-time meal party meeting appointment trip visit walk game match "
     "weather news idea question problem story joke mess warning fun way lot fault surprise "
     "life stop turn chance pleasure shame pity relief disaster nightmare mistake job point "
-    "deal end plan dream lesson secret traffic song music noise number monday tuesday "
+    "deal end plan dream lesson secret traffic song music noise number emergency past "
+    "future ages bedtime playtime teatime monday tuesday "
     "wednesday thursday friday saturday sunday january february march april may june july "
     "august september october november december".split())
 # spaCy's tags of a describing word: "the worst", "its fine" name nothing. A bare word is
@@ -148,6 +150,11 @@ NOT_NOUNS = frozenset(
     "brilliant wow ouch yay nope yep yeah nah fine good bad best worst better worse crazy "
     "even two three four five six seven eight nine ten eleven twelve twenty hundred "
     "thousand".split())
+# A verb's particle, which no name ends with: "hurry up", "hands off".
+PARTICLES = frozenset("up down off out away back around".split())
+# Forms of "be": a bare -ing word right after one is the progressive ("this is taking
+# ages"), not the first word of a name ("i said rolling pin").
+BE = frozenset("is are was were be been am 's".split())
 # Prepositions of place: "on the table" says where the thing is; "before dinner" does not.
 LOCATIVES = frozenset(
     "on in inside at near behind under beside by next underneath beneath over above below "
@@ -194,6 +201,10 @@ def doubt(intent: str, marked: Sequence[str], template: Sequence[str], fit: Fit,
         while end < len(marked) and end in fit.skipped:
             end += 1
         span = list(marked[start:end])
+        if start > 0 and marked[start - 1] in BE and len(name.split()) > 1 \
+                and span[0] == name.split()[0] and span[0].endswith("ing") \
+                and name not in objects:
+            return "the name starts with a verb"
         reason = _not_one_phrase(span, name, objects, command_words, tags_of,
                                  lesson=intent == "learn",
                                  checks_noun=not (intent == "merge" and slot == "source"))
@@ -209,8 +220,9 @@ def doubt(intent: str, marked: Sequence[str], template: Sequence[str], fit: Fit,
 def _not_a_thing(words: list[str]) -> str | None:
     """Why a new name is no name of a thing to be shown, or None."""
     # Without spaCy the word lists may keep a whole verb phrase ("wash the cup").
-    if any(w in names.DETERMINERS or w in PHRASE_PREPOSITIONS for w in words[1:]):
-        return "the name is not one phrase"
+    if any(w in names.DETERMINERS or w in PHRASE_PREPOSITIONS for w in words[1:]) or (
+            len(words) > 1 and words[-1] in PARTICLES):
+        return "the name is not one phrase"         # "i said hurry up"
     # Any word: "my friend tom" is a person even where the head is a name.
     if any(w in PERSON_NOUNS for w in words):
         return "the name is a person"
