@@ -77,6 +77,11 @@ NOT_COMMANDS = [
     ("this is the worst", (), "describing word"),
     ("i said its fine", (), "describing word"),
     ("when i said monday i meant tuesday", (), "not a thing"),
+    # typed chat: shorthand replies, "ur" inside what was read as the name
+    ("i said brb", (), "no thing's name"),
+    ("i said lol", (), "no thing's name"),
+    ("forget ur password again?", (), "listener's own"),
+    ("this is my bff", (), "person"),
     # a verb's particle ending the name, the progressive starting it
     ("i said hurry up", (), "not one phrase"),
     ("this is taking ages", (), "starts with a verb"),

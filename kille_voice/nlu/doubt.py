@@ -113,7 +113,7 @@ PERSON_NOUNS = frozenset(
     "people family mister mr mrs ms miss plumber electrician driver waiter waitress postman "
     "postwoman mailman policeman policewoman officer vet chef builder gardener colleague "
     "manager student pupil headmaster headmistress headteacher coach priest vicar king queen "
-    "prince princess mayor".split()) | VOCATIVES
+    "prince princess mayor bff bestie bf gf bro sis".split()) | VOCATIVES
 # A self-correction: what stands before it was taken back ("the sippy cup no wait the
 # lunchbox"), so the phrase is judged from after it.
 CORRECTIONS = ("no wait", "wait", "no i mean", "i mean", "sorry", "or rather", "rather",
@@ -141,15 +141,17 @@ NOUN_TAGS = ("NN", "FW", "XX", "ADD")
 ABSTRACT_ENDINGS = ("ness", "ity", "ism")
 # Words that are no thing's name: the listener or the speaker, a greeting.
 NOT_THINGS = frozenset(
-    "you yourself yourselves me myself us ourselves him himself her herself them themselves "
-    "hello hi hey goodbye bye yes no thanks sorry".split())
+    "you u ya yourself yourselves me myself us ourselves him himself her herself them "
+    "themselves hello hi hey goodbye bye yes no thanks sorry".split())
 # One-word replies and evaluations that are no noun: the word-list side of the noun check
 # spaCy makes ("i said maybe", "this is awesome").
 NOT_NOUNS = frozenset(
     "maybe perhaps whatever later soon now never always ok okay cool awesome amazing great "
     "brilliant wow ouch yay nope yep yeah nah fine good bad best worst better worse crazy "
     "even two three four five six seven eight nine ten eleven twelve twenty hundred "
-    "thousand".split())
+    "thousand".split()) | frozenset(
+    # chat shorthand for a reply, typed where a name would stand: "i said brb"
+    "brb gtg ttyl omw nvm idk imo btw thx ty np gr8 l8r k kk".split())
 # A verb's particle, which no name ends with: "hurry up", "hands off".
 PARTICLES = frozenset("up down off out away back around".split())
 # Forms of "be": a bare -ing word right after one is the progressive ("this is taking
@@ -230,7 +232,10 @@ def _not_a_thing(words: list[str]) -> str | None:
     if head in TIME_NOUNS or head in PLACE_NOUNS or (
             len(head) > 6 and head.endswith(ABSTRACT_ENDINGS)):
         return "the name is not a thing to be shown"
-    if any(w in NOT_THINGS for w in words) or (len(words) == 1 and words[0] in NOT_NOUNS):
+    if any(w in SECOND_PERSON for w in words):
+        return "the name is the listener's own"       # "ur password", read as one name
+    if any(w in NOT_THINGS for w in words) or (len(words) == 1 and (
+            words[0] in NOT_NOUNS or words[0] in INTERJECTIONS)):
         return "the name is no thing's name"
     return None
 
