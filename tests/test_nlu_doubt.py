@@ -135,6 +135,7 @@ TUTOR = [
     ("this is a cup that i bought yesterday", (), "learn", {"object": "cup"}),
     ("this is the remote for the tv", (), "learn", {"object": "remote"}),
     ("this is a mug with a lid", (), "learn", {"object": "mug"}),
+    ("this is a ball, a red one", (), "learn", {"object": "ball"}),
     # a misheard word need not be a noun; an apology after the name is not a phrase
     ("when i said bare i meant bear", (), "merge", {"source": "bare", "target": "bear"}),
     ("when i said shoe i meant the shoebox, sorry", (), "merge",

@@ -307,8 +307,9 @@ def _not_one_phrase(span: list[str], name: str, objects: Sequence[str],
     if rest[0] == "not":
         rest = rest[1:]          # "i said a shoebox not a shoe"
     if rest and rest[0] in ("a", "an", "the") and len(rest) <= 4 and not any(
-            w in names.PHRASE_ENDS or w in names.PRONOUNS for w in rest[1:]):
-        return None              # the thing named again: "cap, you know, the hat"
+            w in names.PHRASE_ENDS or (w in names.PRONOUNS and (w, k) != ("one", len(rest) - 1))
+            for k, w in enumerate(rest[1:], start=1)):
+        return None              # the thing named again: "cap, you know, the hat", "a red one"
     if rest and (rest[0] in PREPOSITIONS or rest[0].startswith(RELATION_MARK)) and \
             names.known_suffix([w for w in rest[1:] if w not in names.DETERMINERS],
                                objects) is not None:
