@@ -118,11 +118,13 @@ PERSON_NOUNS = frozenset(
 # lunchbox"), so the phrase is judged from after it.
 CORRECTIONS = ("no wait", "wait", "no i mean", "i mean", "sorry", "or rather", "rather",
                "no sorry", "oops")
-TIME_NOUNS = frozenset(
+# Times, events, states and evaluations: nothing a tutor puts in front of the camera
+# ("my granddaughter's birthday week", "your fault").
+UNSHOWN_NOUNS = frozenset(
     "day days week weeks weekend month months year years time times morning afternoon "
     "evening night tonight today tomorrow yesterday birthday anniversary holiday holidays "
     "christmas easter minute minutes hour hours second seconds moment while dinner lunch "
-    "breakfast supper tea-time meal party meeting appointment trip visit walk game match "
+    "breakfast supper tea-time meal party meeting appointment trip visit walk "
     "weather news idea question problem story joke mess warning fun way lot fault surprise "
     "life stop turn chance pleasure shame pity relief disaster nightmare mistake job point "
     "deal end plan dream lesson secret traffic song music noise number emergency past "
@@ -229,7 +231,7 @@ def _not_a_thing(words: list[str]) -> str | None:
     if any(w in PERSON_NOUNS for w in words):
         return "the name is a person"
     head = words[-1]
-    if head in TIME_NOUNS or head in PLACE_NOUNS or (
+    if head in UNSHOWN_NOUNS or head in PLACE_NOUNS or (
             len(head) > 6 and head.endswith(ABSTRACT_ENDINGS)):
         return "the name is not a thing to be shown"
     if any(w in SECOND_PERSON for w in words):
@@ -317,7 +319,7 @@ def _not_one_phrase(span: list[str], name: str, objects: Sequence[str],
     if rest and _is_place(rest):
         return None              # "forget the cup on the table"
     if len(rest) in (2, 3, 4) and (rest[0] == "of" or (lesson and rest[0] in ("for", "with"))) \
-            and not any(w in names.PHRASE_ENDS or w in names.PRONOUNS or w in TIME_NOUNS
+            and not any(w in names.PHRASE_ENDS or w in names.PRONOUNS or w in UNSHOWN_NOUNS
                         or w in SECOND_PERSON for w in rest[1:]):
         # What is in it ("a box of chocolates"), and in a lesson what it is for or has
         # ("the remote for the tv", "a mug with a lid").
