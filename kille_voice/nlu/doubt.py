@@ -26,8 +26,11 @@ dialogue asks again) when its sentence does not have the shape of the command:
   or it is a describing word after a determiner ("the worst", "its fine"); a merge's
   misheard word is exempt ("when i said bare i meant bear");
 - words the fit skipped right after a slot belong to its phrase ("this is my lunch, hands
-  off"); a name ends with no verb's particle ("i said hurry up") and starts with no -ing
-  word right after "is" ("this is taking ages": the progressive);
+  off"); a name ends with no verb's particle ("i said hurry up", "hang on") and starts with
+  no -ing word right after "is" ("this is taking ages": the progressive), nor is one -ing
+  word there that spaCy tags as a verb ("the baby was crying");
+- the sentence judges the thing instead of naming it: "a proper cup of tea", "a right mess"
+  (also of a known name);
 - the name is the listener's own thing ("your lunch box", "this is your fault");
 - the name is the object of a preposition of its own, inside the slot or just before it
   where the fit skipped the preposition ("i said to my daughter ...", "call the plumber
@@ -36,7 +39,8 @@ dialogue asks again) when its sentence does not have the shape of the command:
   time or an event ("birthday week", "dinner"), a state or a quality ("your fault",
   "happiness"), a place ("kitchen"), a pronoun or a greeting ("yourself", "hello"): not
   something the agent is shown. These are word lists, so they only cover the common cases.
-  A name the agent already knows is never refused for its head noun.
+  A name the agent already knows is never refused for its head noun. ("retirement",
+  "sharing" and "manners" were added to the unshown nouns from writers G and H.)
 
 Where a reading is doubtful, refusing is better than storing: a refused lesson costs the
 tutor one more sentence, a wrong one is kept. The rules were written from the kinds of
@@ -102,6 +106,9 @@ TRAILING_PHRASES = tuple(sorted(
      "this", "that", "here", "there", "this one", "that one", "this here", "over here",
      "right here"),
     key=lambda p: -len(p.split())))
+# Judging words after "a": "a proper cup of tea", "a right mess", "a real treat" judge
+# the thing rather than name it.
+JUDGEMENTS = frozenset("proper right real total complete absolute utter".split())
 # Words a name may have before it inside its noun phrase.
 INTENSIFIERS = frozenset("very really quite so such pretty little like kind sort of".split())
 PERSON_NOUNS = frozenset(
@@ -128,7 +135,7 @@ UNSHOWN_NOUNS = frozenset(
     "weather news idea question problem story joke mess warning fun way lot fault surprise "
     "life stop turn chance pleasure shame pity relief disaster nightmare mistake job point "
     "deal end plan dream lesson secret traffic song music noise number emergency past "
-    "future ages bedtime playtime teatime monday tuesday "
+    "future ages bedtime playtime teatime retirement sharing manners monday tuesday "
     "wednesday thursday friday saturday sunday january february march april may june july "
     "august september october november december".split())
 # spaCy's tags of a describing word: "the worst", "its fine" name nothing. A bare word is
@@ -155,7 +162,7 @@ NOT_NOUNS = frozenset(
     # chat shorthand for a reply, typed where a name would stand: "i said brb"
     "brb gtg ttyl omw nvm idk imo btw thx ty np gr8 l8r k kk".split())
 # A verb's particle, which no name ends with: "hurry up", "hands off".
-PARTICLES = frozenset("up down off out away back around".split())
+PARTICLES = frozenset("up down off out away back around on".split())
 # Forms of "be": a bare -ing word right after one is the progressive ("this is taking
 # ages"), not the first word of a name ("i said rolling pin").
 BE = frozenset("is are was were be been am 's".split())
@@ -209,6 +216,14 @@ def doubt(intent: str, marked: Sequence[str], template: Sequence[str], fit: Fit,
                 and span[0] == name.split()[0] and span[0].endswith("ing") \
                 and name not in objects:
             return "the name starts with a verb"
+        if start > 0 and marked[start - 1] in BE and span == [name] \
+                and name.endswith("ing") and name not in objects and _progressive(name, tags_of):
+            # "sorry, the baby was crying": one -ing word right after "is", spaCy's VBG.
+            return "the name is a verb"
+        if len(span) > 2 and span[0] in ("a", "an") and span[1] in JUDGEMENTS:
+            # "this is a proper cup of tea", "that's a right mess": a judgement of it, also
+            # of a thing the agent knows.
+            return "the sentence judges the thing, it does not name it"
         reason = _not_one_phrase(span, name, objects, command_words, tags_of,
                                  lesson=intent == "learn",
                                  checks_noun=not (intent == "merge" and slot == "source"))
@@ -219,6 +234,16 @@ def doubt(intent: str, marked: Sequence[str], template: Sequence[str], fit: Fit,
             if reason is not None:
                 return reason
     return None
+
+
+def _progressive(word: str, tags_of: Callable[[list[str]], list[tuple[str, str]] | None]
+                 ) -> bool:
+    """``word`` after a form of "be" is the progressive: spaCy's VBG, or without spaCy an
+    -ing word longer than the nouns "string", "ceiling" and their like."""
+    tags = tags_of([word])
+    if tags is None:
+        return len(word) > 7
+    return tags[0][1] == "VBG"
 
 
 def _not_a_thing(words: list[str]) -> str | None:

@@ -21,6 +21,11 @@ reading that changes knowledge whose sentence does not have the command's shape
 of its slot, the listener's own thing, a person, a time or a place); ``Reading.refused``
 says which.
 
+Typed text with clause boundaries (sentence punctuation, dashes, brackets, commas) is read
+clause by clause where the whole text is no grammar sentence (``clauses.py``): the command
+is one clause, the rest a remark to someone else ("Forget the car. Leo took it in the
+bath."); two clauses that change knowledge differently are refused.
+
 Tried and dropped: the hand-written regular-expression table this replaced (56% on other
 people's paraphrases, issue 13), and parsing the whole sentence with spaCy before slot
 filling (2-6 ms a sentence; only the slot's words are parsed now, and only when they are
@@ -43,8 +48,9 @@ from kille_voice.language.names import grammar_name, has_bad_characters, normali
 from kille_voice.messages import Intent
 from kille_voice.nlu import names
 from kille_voice.nlu import suggest as suggestion
-from kille_voice.nlu.doubt import INTERJECTIONS, VOCATIVES, doubt
+from kille_voice.nlu.doubt import ADDRESS, INTERJECTIONS, PERSON_NOUNS, VOCATIVES, doubt
 from kille_voice.nlu.align import PREPOSITIONS, RELATION_MARK, Fit, align
+from kille_voice.nlu.clauses import combine, split_clauses, split_commas
 from kille_voice.nlu.model import classifier_for
 from kille_voice.nlu.templates import (MARKERS, OOD, Template, grammar_templates,
                                        read_paraphrases)
@@ -61,6 +67,7 @@ MAX_TEXT_CHARS = 40 * 32     # MAX_FREE_WORDS words of a generous 32 characters 
 CHANGING = frozenset({"learn", "relabel", "forget", "merge", "rename"})
 
 LEADING_FILLERS = ("okay", "ok", "well", "so", "um", "uh", "erm", "hmm", "hey", "oh", "please",
+                   "hang on", "now then", "ah",
                    "now", "and", "alright", "kille", "hey kille")
 TRAILING_FILLERS = ("please", "now", "then", "thanks", "thank you", "okay", "ok")
 # Hedges after a sentence ("call the box a crate i think"), dropped only where what is left
@@ -81,6 +88,11 @@ OOD_UNFIT = 0.25
 UNKNOWN_SOURCE_MATTERS = {"forget": "object", "rename": "source", "merge": "source"}
 UNKNOWN_NAME_FACTOR = 0.75
 CARRIER = "it is "
+# A part said to a person by name is read in this carrier: ``_addresses_someone``.
+ADDRESS_CARRIER = ", come here"
+ADDRESSED = "said to someone else"
+# Comma-separated parts read together at most (a clause rarely has more commas).
+MAX_COMMA_RUN = 4
 
 
 @dataclass(frozen=True)
@@ -106,6 +118,14 @@ class ParserSettings:
         A-D of tests/data/nlu_heldout/ had one harmful reading at 0.51; writer E, written
         after, is the clean check: 3 harmful readings at ``floor``, 1 at 0.55 (0.78,
         "this is my granddaughter's birthday week"), the same 71.1% right.
+    part_changing_floor: a reading that changes knowledge read from comma-separated parts
+        of a clause (clauses.py) is None under this: where the command ends is a guess
+        there. 0.8 is the dialogue's confirm_changes_below. Set on writers A-H (tuned on):
+        the ood "Forget the manual, I could have that boiler apart ..." (0.71, "manual"
+        unknown), "As I said to the chap ..., it's the alternator, ..." (0.78) and "This is
+        a proper cup of tea, cheers, love." (0.76) fall under it; so do the right forgets
+        of an unknown name ("Forget the torch, would you?", 0.72), which a known name
+        (x 1/0.75) lifts over it.
     """
 
     floor: float = 0.3
@@ -113,12 +133,15 @@ class ParserSettings:
     changing_floor: float = 0.55
     candidates: int = 3
     templates_per_intent: int = 4
+    part_changing_floor: float = 0.8
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.floor <= 1.0:
             raise ValueError("floor must lie between 0 and 1")
         if not self.floor <= self.changing_floor <= 1.0:
             raise ValueError("changing_floor must lie between floor and 1")
+        if not self.changing_floor <= self.part_changing_floor <= 1.0:
+            raise ValueError("part_changing_floor must lie between changing_floor and 1")
         if not self.max_looseness >= 0.0:
             raise ValueError("max_looseness must be 0 or more")
         for name in ("candidates", "templates_per_intent"):
@@ -162,6 +185,7 @@ class IntentParser:
         self._templates: list[Template] | None = None
         self._classifier: Any = None
         self._doc_cache: dict[str, Any] = {}
+        self._readings: dict[tuple[str, ...], Reading] = {}
 
     @property
     def backend(self) -> str:
@@ -203,6 +227,7 @@ class IntentParser:
             self._intent_words = {i: frozenset(w) for i, w in intent_words.items()}
             command = set().union(*intent_words.values())
             self._command_words = frozenset(command - names.DETERMINERS)
+            self._all_template_words = frozenset(w for t in templates for w in t.fixed)
         return self._templates
 
     @property
@@ -234,24 +259,147 @@ class IntentParser:
         objects = _clean_names(known_objects)
         relations = _clean_names(known_relations)
         grammar = self._grammar_with(objects, relations)
-        if words[0] == "its":            # "its a book": the apostrophe left out
+        self._readings: dict[tuple[str, ...], Reading] = {}    # of this text's pieces
+        exact = self._grammar_reading(words, grammar)
+        if exact is not None:
+            return exact
+        clauses = split_clauses(text)
+        if len(clauses) == 1 and len(split_commas(clauses[0])) == 1:
+            return self._read_words(words, grammar)
+        # A command and a remark to someone else in one line (clauses.py): each clause is
+        # read on its own, and the command clause's reading is kept.
+        readings = [self._read_clause(clause, grammar) for clause in clauses]
+        intent, refused = combine([r.intent for r in readings], CHANGING,
+                                  self.settings.part_changing_floor)
+        if refused is not None:
+            return Reading(None, "none", self._read_words(words, grammar).probabilities,
+                           refused=refused)
+        if intent is None and any(r.refused == ADDRESSED for r in readings):
+            # Said to someone else by name: the text read whole is no command either.
+            return Reading(None, "none", refused=ADDRESSED)
+        if intent is None or intent.name not in CHANGING:
+            whole = self._read_words(words, grammar)
+            if intent is None or (whole.intent is not None
+                                  and whole.intent.confidence > intent.confidence):
+                # No clause read, or none is a command that changes knowledge and the text
+                # read whole is surer ("Right, I'll leave you to it. Cheerio." is a goodbye).
+                return whole
+        chosen = next(r for r in readings if r.intent is not None and
+                      r.intent.name == intent.name and r.intent.slots == intent.slots)
+        return Reading(intent, chosen.how, chosen.probabilities, chosen.template,
+                       chosen.looseness)
+
+    def _read_clause(self, clause: str, grammar: Grammar) -> Reading:
+        """One clause's reading; its comma-separated parts are read only where the whole
+        clause reads nothing, or where a part reads the same intent more surely."""
+        reading = self._read_words(normalize_words(clause), grammar)
+        parts = split_commas(clause)
+        if len(parts) < 2 or reading.how == "grammar":
+            return reading
+        if any(self._addresses_someone(p, grammar.objects) for p in parts):
+            return Reading(None, "none", reading.probabilities, refused=ADDRESSED)
+        if reading.intent is None:
+            # Where the command ends is a guess: every run of neighbouring parts is read
+            # ("when I said level, I meant spirit level, to be precise": the merge, and
+            # "I meant spirit level" its echo).
+            # A one-word part alone is an interjection or a form of address ("right",
+            # "sorry", "love"), not read.
+            runs = [self._read_part(" ".join(parts[k:k + length]), grammar, alone=length == 1)
+                    for length in range(min(len(parts) - 1, MAX_COMMA_RUN), 0, -1)
+                    for k in range(len(parts) - length + 1)
+                    if length > 1 or len(normalize_words(parts[k])) > 1]
+            # A part with no name ("right", "you know", "forget it") is too short to be
+            # told from an interjection; a part that names something is a command.
+            intent, refused = combine([r.intent if r.intent is not None and r.intent.slots
+                                       else None for r in runs], CHANGING,
+                                      self.settings.part_changing_floor)
+            if refused is not None:
+                return Reading(None, "none", reading.probabilities, refused=refused)
+            if intent is not None:
+                return next(r for r in runs if r.intent is not None and
+                            r.intent.name == intent.name and r.intent.slots == intent.slots)
+            return reading
+        part_readings = [self._read_part(p, grammar) for p in parts]
+        surer = [r for r in part_readings if r.intent is not None and r.intent.slots
+                 and r.intent.name == reading.intent.name
+                 and r.intent.confidence > reading.intent.confidence]
+        return max(surer, key=lambda r: r.intent.confidence) if surer else reading
+
+    def _read_part(self, part: str, grammar: Grammar, alone: bool = True) -> Reading:
+        """A comma-separated part's reading; one that changes knowledge must be sure
+        (``ParserSettings.part_changing_floor``) where the part is ``alone``: parts read
+        together keep the clause's commas ("when I said level, I meant spirit level")."""
+        reading = self._read_words(normalize_words(part), grammar)
+        if alone and reading.intent is not None and reading.intent.name in CHANGING and \
+                reading.how == "model" and \
+                reading.intent.confidence < self.settings.part_changing_floor:
+            return Reading(None, "none", reading.probabilities, reading.template,
+                           reading.looseness, "a part of the sentence is not sure enough")
+        return reading
+
+    def _addresses_someone(self, part: str, objects: Sequence[str]) -> bool:
+        """A comma-separated part that is one word naming a person other than the agent:
+        a family word ("Daddy") or a capitalised personal name ("Mia", "Leo"; spaCy's
+        proper noun, or without spaCy a word none of the templates has). Forms of address
+        the tutor uses to the agent ("dear", "sweetie") and names it knows ("bob") are not."""
+        words = normalize_words(part)
+        if len(words) != 1 or words[0] in objects:
+            return False
+        word = words[0]
+        if word in ADDRESS or word in LEADING_FILLERS:     # "Kille, ...", "dear", "Okay, ..."
+            return False
+        if word in PERSON_NOUNS:
+            return True
+        raw = part.strip()
+        self.templates                                  # builds the look-up tables
+        if not raw[:1].isupper() or word in self._all_template_words:
+            return False
+        if self.backend == "rules":
+            return True
+        doc = self._nlp(raw + ADDRESS_CARRIER)
+        return len(doc) > 0 and doc[0].pos_ == "PROPN"
+
+    def _grammar_reading(self, words: list[str], grammar: Grammar) -> Reading | None:
+        """The grammar's reading of the words, also without fillers, or None."""
+        if words and words[0] == "its":            # "its a book": the apostrophe left out
             words = ["it", "is"] + words[1:]
         intent = grammar.match(" ".join(words))
         if intent is not None:
             return Reading(intent, "grammar")
-        fluent = _without_restarts(words)    # "this is uh this is a sieve"
-        variants = list(dict.fromkeys(
-            tuple(_strip_fillers(fluent, hedges)) for hedges in (True, False)))
-        for stripped in variants:
+        for stripped in self._variants(words):
             if list(stripped) != words:      # "okay, this is a book please"
                 intent = grammar.match(" ".join(stripped))
                 if intent is not None:
                     return Reading(intent, "grammar")
-        # With and without a trailing hedge the sentence may mean different things ("call
-        # the box a crate i think"; "tell me everything you know"): the surer reading wins.
-        readings = [self._free_text(list(v), grammar.objects, grammar.relations)
-                    for v in variants]
-        return max(readings, key=lambda r: r.intent.confidence if r.intent else -1.0)
+        return None
+
+    @staticmethod
+    def _variants(words: list[str]) -> list[tuple[str, ...]]:
+        fluent = _without_restarts(words)    # "this is uh this is a sieve"
+        return list(dict.fromkeys(
+            tuple(_strip_fillers(fluent, hedges)) for hedges in (True, False)))
+
+    def _read_words(self, words: list[str], grammar: Grammar) -> Reading:
+        """The reading of one sentence's words: the grammar, then free text (each piece of
+        a text is read once: a clause is often a run of parts too)."""
+        if not words or len(words) > MAX_FREE_WORDS:
+            return Reading(None, "none")
+        key = tuple(words)
+        reading = self._readings.get(key)
+        if reading is None:
+            reading = self._grammar_reading(words, grammar)
+            if reading is None:
+                if words[0] == "its":
+                    words = ["it", "is"] + words[1:]
+                # With and without a trailing hedge the sentence may mean different things
+                # ("call the box a crate i think"; "tell me everything you know"): the
+                # surer reading wins.
+                readings = [self._free_text(list(v), grammar.objects, grammar.relations)
+                            for v in self._variants(words)]
+                reading = max(readings,
+                              key=lambda r: r.intent.confidence if r.intent else -1.0)
+            self._readings[key] = reading
+        return reading
 
     def suggest(self, text: str, known_objects: Iterable[str] = (),
                 known_relations: Iterable[str] = ()) -> str | None:
