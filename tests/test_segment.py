@@ -7,7 +7,7 @@ import pytest
 
 from kille_voice.errors import ErrorCode, PerceptionError
 from kille_voice.frames import Frame
-from kille_voice.perception.segment import DepthBand, SegmentSettings, segment
+from kille_voice.perception.segment import DepthBand, SegmentSettings, band_mask, segment
 from kille_voice.sources.synthetic import SceneObject, render_scene
 
 
@@ -79,3 +79,14 @@ def test_settings_are_validated():
         DepthBand(1000, 700)
     with pytest.raises(ValueError):
         SegmentSettings(jump_mm=0)
+
+
+@pytest.mark.parametrize("near, far", [(700.0, 1000.0), (700.3, 999.7), (699.5, 700.5),
+                                       (0.1, 0.9), (1.0, 65535.0)])
+def test_band_mask_takes_whole_millimetres_at_both_ends(near, far):
+    depth = np.random.default_rng(1).integers(0, 65536, (48, 64)).astype(np.uint16)
+    depth[0, :6] = [0, 699, 700, 701, 1000, 65535]
+    frame = Frame(np.zeros((48, 64, 3), np.uint8), depth)
+    mask = band_mask(frame, DepthBand(near, far))
+    assert mask.dtype == bool
+    np.testing.assert_array_equal(mask, (depth >= near) & (depth <= far))

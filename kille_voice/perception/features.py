@@ -68,7 +68,9 @@ def extract_features(frame: Frame, mask: np.ndarray | None = None,
     keypoints, descriptors = sift.detectAndCompute(gray, crop_mask)
     if descriptors is None or not keypoints:
         return Features.empty()
-    points = np.array([kp.pt for kp in keypoints], np.float32) / np.float32(scale) \
+    # KeyPoint_convert: the same float32 positions as [kp.pt for kp in keypoints], without
+    # a Python loop over up to 600 keypoints (0.2 ms a frame)
+    points = cv2.KeyPoint_convert(keypoints).reshape(-1, 2) / np.float32(scale) \
         + np.float32([x0, y0])
     return Features(points=points, points_mm=points_mm(frame, points),
                     descriptors=descriptors.astype(np.float32))

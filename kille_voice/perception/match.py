@@ -7,9 +7,11 @@ thesis's evaluation mode used 10).
 
 from __future__ import annotations
 
+import functools
 import logging
 import threading
 from collections import defaultdict
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field, replace
 from typing import Hashable, Iterable, Sequence
 
@@ -34,10 +36,16 @@ def harmonic_score(good: int, model_size: int, perceived_size: int) -> float:
     return 2 * m1 * m2 / (m1 + m2)
 
 
+def _ranked(scores: dict[str, float]) -> tuple[ObjectScore, ...]:
+    """Names by falling score, ties in name order."""
+    return tuple(ObjectScore(n, float(s))
+                 for n, s in sorted(scores.items(), key=lambda kv: (-kv[1], kv[0])))
+
+
 def _recognition(scores: dict[str, float], matches: dict[str, int], threshold: float,
-                 min_matches: int) -> Recognition:
-    ranked = tuple(ObjectScore(n, float(s))
-                   for n, s in sorted(scores.items(), key=lambda kv: (-kv[1], kv[0])))
+                 min_matches: int, ranked: tuple[ObjectScore, ...] | None = None) -> Recognition:
+    """The verdict on ``scores``; ``ranked`` may be given when the caller has ranked them."""
+    ranked = _ranked(scores) if ranked is None else ranked
     if not ranked:
         return Recognition(ranked=(), verdict="unknown")
     best = ranked[0]
@@ -175,11 +183,17 @@ class MatcherSettings:
     exact: bool = False
     # False: rebuilds run in the calling thread (deterministic; for tests and benches).
     background_rebuild: bool = True
+    # The nearest-neighbour search is most of a recognition (15 of 19 ms at 1,000 objects);
+    # its query rows are split over this many threads (1: the calling thread only). Same
+    # neighbours either way, so the same recognitions.
+    search_threads: int = 2
     describe: DescribeSettings = field(default_factory=DescribeSettings)
 
     def __post_init__(self) -> None:
         if self.recent_rows < 1:
             raise ValueError("recent_rows must be at least 1")
+        if self.search_threads < 1:
+            raise ValueError("search_threads must be at least 1")
         if not 0 < self.ratio < 1:
             raise ValueError("ratio must be between 0 and 1")
         if self.neighbours < 2 or self.trees < 1 or self.checks < 1:
@@ -259,12 +273,24 @@ def _similarities_3d(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarr
     """Scale (T), rotation (T x 3 x 3) and translation (T x 3) with b ~ s R a + t carrying
     each triangle a (T x 3 x 3) onto b: the triad method (frames of the two triangles, the
     ratio of their perimeters), cheaper than a least-squares fit for RANSAC's samples."""
-    frame_a, size_a = _frames(a)
-    frame_b, size_b = _frames(b)
+    # Both sides' frames in one pass (the numpy calls, not the arithmetic, are the cost).
+    frames, sizes = _frames(np.concatenate([a, b]))
+    frame_a, frame_b = frames[:len(a)], frames[len(a):]
+    size_a, size_b = sizes[:len(a)], sizes[len(a):]
     rotation = frame_b @ frame_a.transpose(0, 2, 1)
     scale = np.where((size_a > 0) & (size_b > 0), size_b / np.maximum(size_a, 1e-9), 0.0)
     shift = b.mean(axis=1) - scale[:, None] * (rotation @ a.mean(axis=1)[:, :, None])[:, :, 0]
     return scale, rotation, shift
+
+
+@functools.lru_cache(maxsize=1024)
+def _triangle_picks(points: int, iterations: int) -> np.ndarray:
+    """RANSAC's triangles (iterations x 3 point indices) for ``points`` matched points:
+    seeded by the count, so the same matches always give the same count; kept, since
+    making a Generator cost more than the rest of a small check."""
+    picks = np.random.default_rng(points).integers(0, points, (iterations, 3))
+    picks.flags.writeable = False
+    return picks
 
 
 def rigid_inliers(model_mm: np.ndarray, seen_mm: np.ndarray, tolerance_mm: float,
@@ -279,22 +305,42 @@ def rigid_inliers(model_mm: np.ndarray, seen_mm: np.ndarray, tolerance_mm: float
     3-D check lets fewer, real matches count. A scale is allowed so that a webcam's nominal
     depth (every pixel at one distance) still verifies like the affine map did.
     """
-    usable = np.isfinite(model_mm).all(axis=1) & np.isfinite(seen_mm).all(axis=1)
-    if 2 * usable.sum() < len(model_mm):
-        return fallback
-    a, b = model_mm[usable].astype(np.float64), seen_mm[usable].astype(np.float64)
-    if len(a) < 3:
-        return 0
-    rng = np.random.default_rng(len(a))          # the same matches always give the same count
-    picks = rng.integers(0, len(a), (iterations, 3))   # repeated points: degenerate, skipped
-    scale, rotation, shift = _similarities_3d(a[picks], b[picks])
+    return rigid_inliers_many([(model_mm, seen_mm)], tolerance_mm, scale_range, [fallback],
+                              iterations)[0]
+
+
+def rigid_inliers_many(pairs: Sequence[tuple[np.ndarray, np.ndarray]], tolerance_mm: float,
+                       scale_range: tuple[float, float], fallbacks: Sequence[int],
+                       iterations: int = 64) -> list[int]:
+    """rigid_inliers of each (model_mm, seen_mm) pair, with the triangles of all pairs fitted
+    in one batch: a recognition checks 3-5 samples, and per pair the fixed cost of some 60
+    small numpy calls was most of the check's time. Each pair's count is what it alone gives
+    (the same triangles, the same per-row arithmetic)."""
+    counts = [0] * len(pairs)
+    jobs = []
+    for i, (model_mm, seen_mm) in enumerate(pairs):
+        usable = np.isfinite(model_mm).all(axis=1) & np.isfinite(seen_mm).all(axis=1)
+        if 2 * usable.sum() < len(model_mm):
+            counts[i] = fallbacks[i]
+            continue
+        a, b = model_mm[usable].astype(np.float64), seen_mm[usable].astype(np.float64)
+        if len(a) >= 3:          # repeated points in a triangle: degenerate, skipped below
+            jobs.append((i, a, b, _triangle_picks(len(a), iterations)))
+    if not jobs:
+        return counts
+    scale, rotation, shift = _similarities_3d(np.concatenate([a[p] for _, a, _, p in jobs]),
+                                              np.concatenate([b[p] for _, _, b, p in jobs]))
     low, high = scale_range
-    fits = (scale >= low) & (scale <= high)
-    if not fits.any():
-        return 0
-    moved = scale[fits, None, None] * (a @ rotation[fits].transpose(0, 2, 1)) + shift[fits, None]
-    near = ((moved - b) ** 2).sum(axis=2) < tolerance_mm ** 2
-    return int(near.sum(axis=1).max())
+    for j, (i, a, b, _) in enumerate(jobs):
+        block = slice(j * iterations, (j + 1) * iterations)
+        s, r, t = scale[block], rotation[block], shift[block]
+        fits = (s >= low) & (s <= high)
+        if not fits.any():
+            continue
+        moved = s[fits, None, None] * (a @ r[fits].transpose(0, 2, 1)) + t[fits, None]
+        near = ((moved - b) ** 2).sum(axis=2) < tolerance_mm ** 2
+        counts[i] = int(near.sum(axis=1).max())
+    return counts
 
 
 class _Segment:
@@ -316,15 +362,49 @@ class _Segment:
         # cv2.flann_Index keeps its own copy of the descriptors, so ``data`` can go.
         self.index = cv2.flann_Index(data, params)
 
-    def search(self, query: np.ndarray, k: int, checks: int):
+    def search(self, query: np.ndarray, k: int, checks: int, threads: int = 1):
+        """k nearest rows of each query row: (sample slot, row within it, squared L2).
+
+        With ``threads`` > 1 the query rows are split into that many blocks searched at
+        once (OpenCV releases the GIL; each row's search is independent of the others and
+        reads the index only, so the answer is the same as one call's).
+        """
         k = min(k, self.rows)
-        idx, d2 = self.index.knnSearch(query, k, params={"checks": checks})
-        idx = idx.astype(np.int64).reshape(len(query), k)
-        d2 = d2.astype(np.float64).reshape(len(query), k)
+        blocks = min(threads, len(query) // _MIN_BLOCK_ROWS)
+        if blocks > 1:
+            parts = np.array_split(query, blocks)
+            pending = [_search_pool(blocks - 1).submit(self._knn, part, k, checks)
+                       for part in parts[1:]]
+            found = [self._knn(parts[0], k, checks)] + [p.result() for p in pending]
+            idx = np.concatenate([i for i, _ in found])
+            d2 = np.concatenate([d for _, d in found])
+        else:
+            idx, d2 = self._knn(query, k, checks)
         missing = idx < 0                       # FLANN pads with -1 when it finds fewer
         idx = np.where(missing, 0, idx)
         return (self.row_slot[idx], self.row_local[idx].astype(np.int64),
                 np.where(missing, np.inf, d2))
+
+    def _knn(self, query: np.ndarray, k: int, checks: int) -> tuple[np.ndarray, np.ndarray]:
+        idx, d2 = self.index.knnSearch(query, k, params={"checks": checks})
+        return (idx.astype(np.int64).reshape(len(query), k),
+                d2.astype(np.float64).reshape(len(query), k))
+
+
+# A block smaller than this is not worth a thread's hand-off (about 0.1 ms).
+_MIN_BLOCK_ROWS = 32
+_pools: dict[int, ThreadPoolExecutor] = {}
+_pools_lock = threading.Lock()
+
+
+def _search_pool(workers: int) -> ThreadPoolExecutor:
+    """A process-wide pool of ``workers`` search threads (made on first use, kept)."""
+    with _pools_lock:
+        pool = _pools.get(workers)
+        if pool is None:
+            pool = _pools[workers] = ThreadPoolExecutor(workers,
+                                                        thread_name_prefix="kille-search")
+        return pool
 
 
 @dataclass(frozen=True)
@@ -339,6 +419,25 @@ class _IndexState:
     name_of_slot: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
     names: tuple[str, ...] = ()
     live_rows: int = 0
+
+    @functools.cached_property
+    def zero_scores(self) -> tuple[ObjectScore, ...]:
+        """Every name at score 0, in name order: the tail of most rankings (made once per
+        state; building 1,000 ObjectScores took 2-3 ms of every recognition)."""
+        return tuple(ObjectScore(n, 0.0) for n in self.names)
+
+    @functools.cached_property
+    def name_index(self) -> dict[str, int]:
+        return {n: i for i, n in enumerate(self.names)}
+
+    def zero_scores_without(self, scored: Iterable[str]) -> tuple[ObjectScore, ...]:
+        """zero_scores less the ``scored`` names (a few slices, not a pass over all)."""
+        cuts = sorted(self.name_index[n] for n in scored if n in self.name_index)
+        zeros, tail, start = self.zero_scores, (), 0
+        for cut in cuts:
+            tail += zeros[start:cut]
+            start = cut + 1
+        return tail + zeros[start:]
 
 
 class ObjectMatcher(_FrameAveraging):
@@ -364,6 +463,35 @@ class ObjectMatcher(_FrameAveraging):
     2 cores): faiss-cpu 1.16's IndexHNSWFlat took 544 s to build and 1.4 s to add one
     view; IndexIVFFlat (nlist 1024-4096) added a view in 30-50 ms but answered a 209-
     keypoint view in 70-300 ms against FLANN kd-trees' 35 ms at the same top-1 recall.
+
+    Speed of one recognition (issue 14: < 30 ms a 640x480 frame at 1,000 objects on 2
+    cores), profiled on the bench's own frames (1,000 objects x 4 views, 883,017 rows; 20
+    frames of 125-471 keypoints): of 16-19 ms of matching, 12-15 ms was the FLANN kd-tree
+    search and 2.6-5.3 ms the rest -- an ObjectScore made for each of the 1,000 names,
+    the 3-D checks (3-4 a frame, 0.4-0.7 ms each, nearly all fixed numpy cost, 0.07 ms of
+    it making the RANSAC Generator), a pass over the matches for each of ~100 samples hit.
+    Kept, each giving the same recognitions (same ranked names and scores, verdicts,
+    margins, matches, threshold; every ``eval objects`` JSON identical): the query rows
+    split over ``search_threads`` (15.1 -> 8.8 ms wall at load 2, same CPU; it needs the
+    second core free, and under others' load it gains nothing); the all-zero tail of the
+    ranking made once per index state; the 3-D checks of a recognition batched, their
+    triangles cached per match count; only samples with ``min_inliers`` matches visited.
+    The rest fell to 1.2-1.6 ms.
+
+    Tried and dropped: a uint8 FLANN index (SIFT components are whole numbers, so the
+    distances would be exact and the rows a quarter of the memory traffic) -- OpenCV 5.1's
+    flann_Index refuses 8-bit data for L2; FLANN's ``cores`` search parameter -- ignored
+    (15.3 ms); fewer neighbours -- k = 1, 2, 8 cost 14.4, 17.8, 13.8 ms (the cost is the
+    descents, not k); query rows sorted so that similar ones follow each other -- 12.3-12.8
+    against 12.7-12.9 ms, nothing. The search is memory-latency bound (about 2 us a check):
+    huge pages for FLANN's copy (``GLIBC_TUNABLES=glibc.malloc.hugetlb=1`` in the
+    environment of the process) took it from 12.4 to 10.7 ms with the same answers, but
+    that is the launcher's setting, not this module's. Fewer ``checks`` (1 / 16 / 32 / 64:
+    5.2 / 9.1 / 13.8 / 27.5 ms) change the neighbours: at 16, rotation 45-315 degrees
+    went from 87.5% to 85% on studio seed 0 and from 90% to 85% on held-out studio seed 4
+    (synthetic seed 0: 95% both), so 32 stays. Two fits of the same samples build
+    different kd-trees (FLANN draws from the C library's rand()), so "the same" is checked
+    within one sequence of fits, as the evaluations and tests/test_match_speed.py do.
     """
 
     def __init__(self, settings: MatcherSettings = MatcherSettings()):
@@ -693,7 +821,8 @@ class ObjectMatcher(_FrameAveraging):
                 continue
             # Removed rows are still in the kd-trees until the rebuild: ask for more
             # neighbours so that masking them leaves k.
-            slot, local, d2 = segment.search(query, k + min(extra, k), self.settings.checks)
+            slot, local, d2 = segment.search(query, k + min(extra, k), self.settings.checks,
+                                             self.settings.search_threads)
             d2 = np.where(state.alive[slot], d2, np.inf)
             parts.append((slot, local, d2))
         slot, local, d2 = (np.concatenate(p, axis=1) for p in zip(*parts))
@@ -703,9 +832,11 @@ class ObjectMatcher(_FrameAveraging):
 
     def _scores(self, features: Features, exclude: str | None = None,
                 state: _IndexState | None = None):
+        """(score by name, inliers by name) for the names that scored above 0; every other
+        name of ``state`` (but ``exclude``) scores 0."""
         s = self.settings
         state = state or self._state
-        scores = {n: 0.0 for n in state.names if n != exclude}
+        scores: dict[str, float] = {}
         inliers_by_name: dict[str, int] = {}
         if not state.names or len(features) < 2 or sample_problem(features) is not None:
             return scores, inliers_by_name
@@ -743,18 +874,22 @@ class ObjectMatcher(_FrameAveraging):
         q_idx, row, sample = q_idx[first_hit], row[first_hit], sample[first_hit]
         seen = np.asarray(features.points, np.float32)
         seen_mm = _camera_points(features.points_mm, len(features))
-        for slot in np.unique(sample):
+        checked, matched = [], []
+        # Most of the ~100 samples hit have a match or two; only those with enough are
+        # looked at (counted at once, not one pass over the matches per sample).
+        hit, hits = np.unique(sample, return_counts=True)
+        for slot in hit[hits >= s.min_inliers]:
             pick = sample == slot
-            if pick.sum() < s.min_inliers:
-                continue
             model_pts, model_mm = self._points[slot], self._points_mm[slot]
             if model_pts is None or model_mm is None:      # removed while this query ran
                 continue
-            inliers = self._inliers(model_pts[row[pick]], seen[q_idx[pick]],
-                                    model_mm[row[pick]], seen_mm[q_idx[pick]])
+            checked.append((slot, int(pick.sum())))
+            matched.append((model_pts[row[pick]], seen[q_idx[pick]],
+                            model_mm[row[pick]], seen_mm[q_idx[pick]]))
+        for (slot, candidates), inliers in zip(checked, self._inliers(matched)):
             # Three points always fit an affine map, so a few "inliers" among many
             # candidates are chance; a real view explains a good share of its matches.
-            if inliers < s.min_inliers or inliers < s.min_inlier_share * pick.sum():
+            if inliers < s.min_inliers or inliers < s.min_inlier_share * candidates:
                 continue
             name = state.names[state.name_of_slot[slot]]
             score = harmonic_score(inliers, int(self._sizes[slot]), len(features))
@@ -763,20 +898,30 @@ class ObjectMatcher(_FrameAveraging):
                 inliers_by_name[name] = inliers
         return scores, inliers_by_name
 
-    def _inliers(self, model_pts: np.ndarray, seen_pts: np.ndarray,
-                 model_mm: np.ndarray, seen_mm: np.ndarray) -> int:
-        # A full affine map absorbs the foreshortening of a turned face, which a similarity
-        # cannot; RANSAC keeps the matches consistent with the dominant face.
-        _, mask = cv2.estimateAffine2D(model_pts, seen_pts, method=cv2.RANSAC,
-                                       ransacReprojThreshold=self.settings.ransac_px,
-                                       maxIters=500, confidence=0.99, refineIters=0)
-        if mask is None:
-            return 0
-        mask = mask.ravel().astype(bool)
-        if self.settings.rigid_mm <= 0 or mask.sum() < self.settings.min_inliers:
-            return int(mask.sum())          # too few to count whatever the 3-D check says
-        return rigid_inliers(model_mm[mask], seen_mm[mask], self.settings.rigid_mm,
-                             self.settings.rigid_scale, int(mask.sum()))
+    def _inliers(self, matched: Sequence[tuple[np.ndarray, ...]]) -> list[int]:
+        """Verified matches of each (model_pts, seen_pts, model_mm, seen_mm) candidate set."""
+        counts, rigid, rigid_at = [], [], []
+        for model_pts, seen_pts, model_mm, seen_mm in matched:
+            # A full affine map absorbs the foreshortening of a turned face, which a
+            # similarity cannot; RANSAC keeps the matches consistent with the dominant face.
+            _, mask = cv2.estimateAffine2D(model_pts, seen_pts, method=cv2.RANSAC,
+                                           ransacReprojThreshold=self.settings.ransac_px,
+                                           maxIters=500, confidence=0.99, refineIters=0)
+            if mask is None:
+                counts.append(0)
+                continue
+            mask = mask.ravel().astype(bool)
+            counts.append(int(mask.sum()))
+            # Fewer than min_inliers are too few to count whatever the 3-D check says.
+            if self.settings.rigid_mm > 0 and mask.sum() >= self.settings.min_inliers:
+                rigid_at.append(len(counts) - 1)
+                rigid.append((model_mm[mask], seen_mm[mask]))
+        if rigid:
+            checked = rigid_inliers_many(rigid, self.settings.rigid_mm, self.settings.rigid_scale,
+                                         [counts[i] for i in rigid_at])
+            for i, count in zip(rigid_at, checked):
+                counts[i] = count
+        return counts
 
     def kinds(self) -> dict:
         """Each known name's coarse description (describe.combine over its samples)."""
@@ -797,8 +942,13 @@ class ObjectMatcher(_FrameAveraging):
                        self.kinds(), self.settings.describe)
 
     def predict(self, features: Features) -> Recognition:
-        scores, inliers = self._scores(features)
-        result = _recognition(scores, inliers, self.threshold_, self.settings.min_inliers)
+        state = self._state
+        scores, inliers = self._scores(features, state=state)
+        # What _ranked gives for every name with the zeros filled in: the scored names
+        # first, then the rest (all at 0) in name order, as state.names already is.
+        ranked = _ranked(scores) + state.zero_scores_without(scores)
+        result = _recognition(scores, inliers, self.threshold_, self.settings.min_inliers,
+                              ranked=ranked)
         if result.verdict == "unknown":
             # An instance match always wins; only a view no instance explains is hedged.
             return replace(result, looks_like=self.looks_like(features))

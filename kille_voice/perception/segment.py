@@ -7,6 +7,7 @@ split where depth jumps between neighbouring pixels as well as by connectivity.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import cv2
@@ -59,7 +60,13 @@ class Region:
 
 
 def band_mask(frame: Frame, band: DepthBand) -> np.ndarray:
+    """Pixels whose depth lies in the band (ends included)."""
     depth = frame.depth
+    if depth.dtype == np.uint16:
+        # Depth is whole millimetres, so the band's ends can be rounded inwards; inRange
+        # takes 0.06 ms a frame against 0.23 ms for numpy's comparisons (via float64).
+        low, high = math.ceil(band.near_mm), math.floor(band.far_mm)
+        return cv2.inRange(depth, low, high).astype(bool)
     return (depth >= band.near_mm) & (depth <= band.far_mm)
 
 
@@ -126,17 +133,30 @@ def _segment_crop(frame: Frame, raw: np.ndarray, settings: SegmentSettings) -> l
     keep = [i for i in range(1, count) if areas[i] >= settings.min_area_px]
     if not keep:
         return []
-    # Give the cut pixels (and crumbs too small to keep) to the nearest kept region.
-    kept = np.zeros_like(labels)
-    for new, old in enumerate(keep, start=1):
-        kept[labels == old] = new
-    _, (iy, ix) = ndimage.distance_transform_edt(kept == 0, return_indices=True)
-    filled = np.where(mask, kept[iy, ix], 0)
+    filled = _nearest_kept(mask, labels, keep)
     regions = []
     for index in range(1, len(keep) + 1):
         region_mask = filled == index
         regions.append(_region(frame, region_mask, valid))
     return [r for r in regions if r.area >= settings.min_area_px]
+
+
+def _nearest_kept(mask: np.ndarray, labels: np.ndarray, keep: list[int]) -> np.ndarray:
+    """Labels 1..len(keep) over ``mask``: the cut pixels (and crumbs too small to keep) go
+    to the nearest kept region. With one region kept, that region is the nearest for every
+    pixel, so its distance transform is skipped (0.5 of the 2.6 ms that segmenting a bench
+    frame took)."""
+    if len(keep) == 1:
+        return mask.astype(labels.dtype)
+    return _fill_by_distance(mask, labels, keep)
+
+
+def _fill_by_distance(mask: np.ndarray, labels: np.ndarray, keep: list[int]) -> np.ndarray:
+    kept = np.zeros_like(labels)
+    for new, old in enumerate(keep, start=1):
+        kept[labels == old] = new
+    _, (iy, ix) = ndimage.distance_transform_edt(kept == 0, return_indices=True)
+    return np.where(mask, kept[iy, ix], 0)
 
 
 def _region(frame: Frame, mask: np.ndarray, valid: np.ndarray) -> Region:
