@@ -227,3 +227,27 @@ def test_a_command_with_an_aside_changes_the_store(agent):
         outs = agent.handle_text("yes")
     assert outs[-1].act == Act.FORGOT
     assert [o.name for o in agent.store.objects()] == []
+
+
+def test_a_text_of_many_clauses_or_parts_is_read_whole(parser, monkeypatch):
+    from kille_voice.nlu import parse as parse_module
+    read = []
+    original = IntentParser._free_text
+
+    def counting(self, words, objects, relations):
+        read.append(tuple(words))
+        return original(self, words, objects, relations)
+
+    monkeypatch.setattr(IntentParser, "_free_text", counting)
+    many_parts = ", ".join(f"cup {name}" for name in "abcdefghijklmnopqrst")
+    parser.explain(many_parts)
+    # the whole text, with and without its fillers at most: no part is read on its own
+    assert all(len(words) > 30 for words in read) and 1 <= len(read) <= 2
+    read.clear()
+    many_clauses = ". ".join(["forget the cup"] + ["leo took it"] * parse_module.MAX_CLAUSES)
+    parser.explain(many_clauses)
+    assert read and ("forget", "the", "cup") not in read and ("leo", "took", "it") not in read
+    read.clear()
+    few_clauses = ". ".join(["forget the cup"] + ["leo took it"] * 2)
+    parser.explain(few_clauses)
+    assert ("leo", "took", "it") in read        # below the bound, each clause is read

@@ -93,6 +93,11 @@ ADDRESS_CARRIER = ", come here"
 ADDRESSED = "said to someone else"
 # Comma-separated parts read together at most (a clause rarely has more commas).
 MAX_COMMA_RUN = 4
+# A text of more clauses, or a clause of more comma-separated parts, is read whole: it is
+# no command with an aside (writers A-H and the dev split have at most 4 clauses and 6
+# parts), and reading each of 20 parts and their runs took 140 ms.
+MAX_CLAUSES = 6
+MAX_PARTS = 6
 
 
 @dataclass(frozen=True)
@@ -264,7 +269,8 @@ class IntentParser:
         if exact is not None:
             return exact
         clauses = split_clauses(text)
-        if len(clauses) == 1 and len(split_commas(clauses[0])) == 1:
+        if (len(clauses) == 1 and len(split_commas(clauses[0])) == 1) or \
+                len(clauses) > MAX_CLAUSES:
             return self._read_words(words, grammar)
         # A command and a remark to someone else in one line (clauses.py): each clause is
         # read on its own, and the command clause's reading is kept.
@@ -294,7 +300,7 @@ class IntentParser:
         clause reads nothing, or where a part reads the same intent more surely."""
         reading = self._read_words(normalize_words(clause), grammar)
         parts = split_commas(clause)
-        if len(parts) < 2 or reading.how == "grammar":
+        if len(parts) < 2 or len(parts) > MAX_PARTS or reading.how == "grammar":
             return reading
         if any(self._addresses_someone(p, grammar.objects) for p in parts):
             return Reading(None, "none", reading.probabilities, refused=ADDRESSED)
