@@ -251,3 +251,27 @@ def test_a_text_of_many_clauses_or_parts_is_read_whole(parser, monkeypatch):
     few_clauses = ". ".join(["forget the cup"] + ["leo took it"] * 2)
     parser.explain(few_clauses)
     assert ("leo", "took", "it") in read        # below the bound, each clause is read
+
+
+@pytest.mark.parametrize("nlp", ["auto", "rules"])
+@pytest.mark.parametrize("text, why", [
+    # the clause on its own is read, so these asides must not become names either
+    ("i meant i was a bit sleepy", "the name is in a clause about someone"),
+    ("sorry the baby was crying", None),
+    ("this is a proper cup of tea", "the sentence judges the thing, it does not name it"),
+    ("this is all very confusing", None),
+    ("It's called retirement, apparently", None),
+])
+def test_an_aside_read_alone_is_no_lesson(nlp, text, why):
+    explained = IntentParser(Grammar.load(), nlp=nlp).explain(text)
+    assert explained.intent is None or explained.intent.name not in CHANGING
+    if why is not None:
+        assert explained.refused == why
+
+
+@pytest.mark.parametrize("nlp", ["auto", "rules"])
+def test_the_same_shapes_with_a_name_still_teach(nlp):
+    rules = IntentParser(Grammar.load(), nlp=nlp)
+    assert reading(rules.parse("what i meant was the cup")) == ("relabel", {"object": "cup"})
+    assert reading(rules.parse("this is a very big ball")) == ("learn", {"object": "ball"})
+    assert reading(rules.parse("this is a cup of tea")) == ("learn", {"object": "cup"})

@@ -32,14 +32,17 @@ per clause.
 Also: a comma-separated part that is one word naming a person other than the agent ("Mia",
 "Leo", "Daddy") makes its clause a remark to that person ("It's called sharing, Mia, we've
 talked about this"); a change read from one comma part alone must reach
-``ParserSettings.part_changing_floor`` (0.8), since where the command ends is a guess there.
+``ParserSettings.part_changing_floor`` (0.8), since where the command ends is a guess there
+(a run of one part and one-word parts, "When I said I was tired, er", counts as alone).
+A text of more than 6 clauses, or a clause of more than 6 parts, is read whole.
 
 Measured with ``kille-voice bench nlu --heldout`` on a folder of links to writers A-H and on
 tests/data/nlu_dev.tsv, all of them tuned on (the rules were written from G and H's
 misses), so these are not generalisation figures: intent+slots G 52.2% -> 93.5%, H 61.7% ->
 78.7%, E 84.4% -> 91.1%, C 76.5% -> 79.4%, B 91.2% -> 94.1%, A, D, F and dev unchanged;
 harmful readings 1 -> 0 (H's "This is a proper cup of tea, cheers, love", now a judgement
-in doubt.py).
+in doubt.py). Without spaCy (``--nlp rules``): G 47.8% -> 93.5%, H 53.2% -> 78.7%, E 82.2%
+-> 91.1%, harmful 1 -> 0.
 
 Tried and dropped (on tests/data/nlu_dev.tsv and writers A-H of tests/data/nlu_heldout/):
 - reading every comma-separated part always: the parts "right", "you know", "sorry" became

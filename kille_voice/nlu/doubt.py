@@ -30,7 +30,11 @@ dialogue asks again) when its sentence does not have the shape of the command:
   no -ing word right after "is" ("this is taking ages": the progressive), nor is one -ing
   word there that spaCy tags as a verb ("the baby was crying");
 - the sentence judges the thing instead of naming it: "a proper cup of tea", "a right mess"
-  (also of a known name);
+  (also of a known name); a subject and "be" before the name make a clause about someone
+  ("i meant i was a bit sleepy"); "very" or "too" right before a one-word name make it a
+  describing word ("this is all very confusing"); a sentence adverb ends no name
+  ("retirement apparently"): these three were missed by the word lists without spaCy once
+  clauses were read on their own (writers E and H, --nlp rules);
 - the name is the listener's own thing ("your lunch box", "this is your fault");
 - the name is the object of a preposition of its own, inside the slot or just before it
   where the fit skipped the preposition ("i said to my daughter ...", "call the plumber
@@ -106,6 +110,15 @@ TRAILING_PHRASES = tuple(sorted(
      "this", "that", "here", "there", "this one", "that one", "this here", "over here",
      "right here"),
     key=lambda p: -len(p.split())))
+# A subject and a form of "be" before a name make a clause about someone ("i meant i was a
+# bit sleepy"); "very" or "too" right before one word make it a describing word.
+SUBJECTS = frozenset("i we he she they you".split())
+DEGREE = frozenset("very too".split())
+# Sentence adverbs: a remark about the sentence, never the end of a name (the word lists
+# without spaCy kept "retirement apparently").
+SENTENCE_ADVERBS = frozenset(
+    "apparently honestly actually obviously probably definitely basically seriously frankly "
+    "clearly surely".split())
 # Judging words after "a": "a proper cup of tea", "a right mess", "a real treat" judge
 # the thing rather than name it.
 JUDGEMENTS = frozenset("proper right real total complete absolute utter".split())
@@ -217,9 +230,15 @@ def doubt(intent: str, marked: Sequence[str], template: Sequence[str], fit: Fit,
                 and name not in objects:
             return "the name starts with a verb"
         if start > 0 and marked[start - 1] in BE and span == [name] \
-                and name.endswith("ing") and name not in objects and _progressive(name, tags_of):
+                and name.endswith("ing") and name not in objects \
+                and _progressive(name, marked[start - 1], tags_of):
             # "sorry, the baby was crying": one -ing word right after "is", spaCy's VBG.
             return "the name is a verb"
+        if start > 1 and marked[start - 1] in BE and start - 2 in fit.skipped \
+                and marked[start - 2] in SUBJECTS:
+            # "i meant i was a bit sleepy" fitted to "what i meant was {object}": the
+            # skipped "i" makes "was" the verb of a clause about someone.
+            return "the name is in a clause about someone"
         if len(span) > 2 and span[0] in ("a", "an") and span[1] in JUDGEMENTS:
             # "this is a proper cup of tea", "that's a right mess": a judgement of it, also
             # of a thing the agent knows.
@@ -236,13 +255,14 @@ def doubt(intent: str, marked: Sequence[str], template: Sequence[str], fit: Fit,
     return None
 
 
-def _progressive(word: str, tags_of: Callable[[list[str]], list[tuple[str, str]] | None]
-                 ) -> bool:
-    """``word`` after a form of "be" is the progressive: spaCy's VBG, or without spaCy an
-    -ing word longer than the nouns "string", "ceiling" and their like."""
+def _progressive(word: str, be: str,
+                 tags_of: Callable[[list[str]], list[tuple[str, str]] | None]) -> bool:
+    """``word`` after the form of "be" ``be`` is the progressive: spaCy's VBG, or without
+    spaCy any -ing word after "was" or "were" (no lesson is told in the past) and after
+    another form one longer than the nouns "string", "ceiling" and their like."""
     tags = tags_of([word])
     if tags is None:
-        return len(word) > 7
+        return be in ("was", "were") or len(word) > 7
     return tags[0][1] == "VBG"
 
 
@@ -264,6 +284,8 @@ def _not_a_thing(words: list[str]) -> str | None:
     if any(w in NOT_THINGS for w in words) or (len(words) == 1 and (
             words[0] in NOT_NOUNS or words[0] in INTERJECTIONS)):
         return "the name is no thing's name"
+    if len(words) > 1 and words[-1] in SENTENCE_ADVERBS:
+        return "the name ends with a remark"          # "retirement, apparently"
     return None
 
 
@@ -299,6 +321,10 @@ def _not_one_phrase(span: list[str], name: str, objects: Sequence[str],
         return "a quantifier names nothing"
     if any(w in PHRASE_PREPOSITIONS for w in before):
         return "the name belongs to a phrase of its own"
+    if any(a in SUBJECTS and b in BE for a, b in zip(before, before[1:])):
+        return "the name is in a clause about someone"    # "i meant i was a bit sleepy"
+    if len(name_words) == 1 and name not in objects and before and before[-1] in DEGREE:
+        return "the name is a describing word"            # "this is all very confusing"
     tags = None
     hedged = _in_phrases(before, TRAILING_PHRASES)
     for k, word in enumerate(before):

@@ -310,10 +310,14 @@ class IntentParser:
             # "I meant spirit level" its echo).
             # A one-word part alone is an interjection or a form of address ("right",
             # "sorry", "love"), not read.
-            runs = [self._read_part(" ".join(parts[k:k + length]), grammar, alone=length == 1)
+            # A run is one part alone where its other parts are single words
+            # ("When I said I was tired, er").
+            sizes = [len(normalize_words(part)) for part in parts]
+            runs = [self._read_part(" ".join(parts[k:k + length]), grammar,
+                                    alone=sum(n > 1 for n in sizes[k:k + length]) <= 1)
                     for length in range(min(len(parts) - 1, MAX_COMMA_RUN), 0, -1)
                     for k in range(len(parts) - length + 1)
-                    if length > 1 or len(normalize_words(parts[k])) > 1]
+                    if length > 1 or sizes[k] > 1]
             # A part with no name ("right", "you know", "forget it") is too short to be
             # told from an interjection; a part that names something is a command.
             intent, refused = combine([r.intent if r.intent is not None and r.intent.slots
