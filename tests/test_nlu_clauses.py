@@ -275,3 +275,11 @@ def test_the_same_shapes_with_a_name_still_teach(nlp):
     assert reading(rules.parse("what i meant was the cup")) == ("relabel", {"object": "cup"})
     assert reading(rules.parse("this is a very big ball")) == ("learn", {"object": "ball"})
     assert reading(rules.parse("this is a cup of tea")) == ("learn", {"object": "cup"})
+
+
+def test_a_nouns_s_before_a_preposition_is_is_and_a_possessive_stays(parser):
+    assert reading(parser.parse("Okay, the apple's in front of the shoebox — no, Mia, "
+                                "don't touch.")) == (
+        "relation", {"target": "apple", "relation": "in front of", "landmark": "shoebox"})
+    intent = parser.parse("this is my granddaughter's birthday week")
+    assert intent is None or intent.name not in CHANGING

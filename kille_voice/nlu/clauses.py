@@ -36,13 +36,17 @@ talked about this"); a change read from one comma part alone must reach
 (a run of one part and one-word parts, "When I said I was tired, er", counts as alone).
 A text of more than 6 clauses, or a clause of more than 6 parts, is read whole.
 
+A noun's "'s" before a preposition is read as "is" ("Okay, the apple's in front of the
+shoebox", ``parse._spelled_out``); a possessive ("the cup's handle") stays.
+
 Measured with ``kille-voice bench nlu --heldout`` on a folder of links to writers A-H and on
 tests/data/nlu_dev.tsv, all of them tuned on (the rules were written from G and H's
-misses), so these are not generalisation figures: intent+slots G 52.2% -> 93.5%, H 61.7% ->
-78.7%, E 84.4% -> 91.1%, C 76.5% -> 79.4%, B 91.2% -> 94.1%, A, D, F and dev unchanged;
+misses), so these are not generalisation figures: intent+slots G 52.2% -> 95.7%, H 61.7% ->
+78.7%, E 84.4% -> 93.3%, C 76.5% -> 79.4%, B 91.2% -> 94.1%, F 84.8% -> 87.0%, A, D and
+dev unchanged;
 harmful readings 1 -> 0 (H's "This is a proper cup of tea, cheers, love", now a judgement
-in doubt.py). Without spaCy (``--nlp rules``): G 47.8% -> 93.5%, H 53.2% -> 78.7%, E 82.2%
--> 91.1%, harmful 1 -> 0.
+in doubt.py). Without spaCy (``--nlp rules``): G 47.8% -> 95.7%, H 53.2% -> 78.7%, E 82.2%
+-> 93.3%, harmful 1 -> 0.
 
 Tried and dropped (on tests/data/nlu_dev.tsv and writers A-H of tests/data/nlu_heldout/):
 - reading every comma-separated part always: the parts "right", "you know", "sorry" became

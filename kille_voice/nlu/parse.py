@@ -258,7 +258,7 @@ class IntentParser:
         if not isinstance(text, str) or len(text) > MAX_TEXT_CHARS \
                 or has_bad_characters(text):
             return Reading(None, "none")
-        words = normalize_words(text)
+        words = _spelled_out(normalize_words(text))
         if not words or len(words) > MAX_FREE_WORDS:
             return Reading(None, "none")
         objects = _clean_names(known_objects)
@@ -298,7 +298,7 @@ class IntentParser:
     def _read_clause(self, clause: str, grammar: Grammar) -> Reading:
         """One clause's reading; its comma-separated parts are read only where the whole
         clause reads nothing, or where a part reads the same intent more surely."""
-        reading = self._read_words(normalize_words(clause), grammar)
+        reading = self._read_words(_spelled_out(normalize_words(clause)), grammar)
         parts = split_commas(clause)
         if len(parts) < 2 or len(parts) > MAX_PARTS or reading.how == "grammar":
             return reading
@@ -339,7 +339,7 @@ class IntentParser:
         """A comma-separated part's reading; one that changes knowledge must be sure
         (``ParserSettings.part_changing_floor``) where the part is ``alone``: parts read
         together keep the clause's commas ("when I said level, I meant spirit level")."""
-        reading = self._read_words(normalize_words(part), grammar)
+        reading = self._read_words(_spelled_out(normalize_words(part)), grammar)
         if alone and reading.intent is not None and reading.intent.name in CHANGING and \
                 reading.how == "model" and \
                 reading.intent.confidence < self.settings.part_changing_floor:
@@ -713,6 +713,19 @@ def relation_variants(relations: Sequence[str]) -> dict[str, str]:
         if relation == "near":
             variants.setdefault("near to", relation)
     return variants
+
+
+def _spelled_out(words: list[str]) -> list[str]:
+    """"the apple's in front of the box": a noun's "'s" before a preposition is "is" (a
+    possessive is followed by what is owned: "the cup's handle")."""
+    out: list[str] = []
+    for k, word in enumerate(words):
+        if word.endswith("'s") and len(word) > 2 and k + 1 < len(words) \
+                and words[k + 1] in PREPOSITIONS and (k == 0 or words[k - 1] in names.DETERMINERS):
+            out.extend((word[:-2], "is"))
+        else:
+            out.append(word)
+    return out
 
 
 def _without_restarts(words: list[str]) -> list[str]:
