@@ -190,7 +190,10 @@ def test_without_spacy_the_clause_step_reads_the_same_commands():
     rules = IntentParser(Grammar.load(), nlp="rules")
     assert reading(rules.parse("Forget the car. Leo took it in the bath.")) == (
         "forget", {"object": "car"})
-    assert rules.explain("Mia, this is a spoon").refused == "said to someone else"
+    assert rules.explain("This is a spoon, Mia, look").refused == "said to someone else"
+    # at the start any word is capitalised: without spaCy it is no name there
+    assert reading(rules.parse("Earlier, when I said cop, I meant cup.")) == (
+        "merge", {"source": "cop", "target": "cup"})
     intent = rules.parse("This is a kettle. Forget the cup.")
     assert intent is None
 

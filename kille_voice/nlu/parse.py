@@ -302,7 +302,7 @@ class IntentParser:
         parts = split_commas(clause)
         if len(parts) < 2 or len(parts) > MAX_PARTS or reading.how == "grammar":
             return reading
-        if any(self._addresses_someone(p, grammar.objects) for p in parts):
+        if any(self._addresses_someone(p, grammar.objects, k == 0) for k, p in enumerate(parts)):
             return Reading(None, "none", reading.probabilities, refused=ADDRESSED)
         if reading.intent is None:
             # Where the command ends is a guess: every run of neighbouring parts is read
@@ -347,10 +347,11 @@ class IntentParser:
                            reading.looseness, "a part of the sentence is not sure enough")
         return reading
 
-    def _addresses_someone(self, part: str, objects: Sequence[str]) -> bool:
+    def _addresses_someone(self, part: str, objects: Sequence[str], first: bool) -> bool:
         """A comma-separated part that is one word naming a person other than the agent:
         a family word ("Daddy") or a capitalised personal name ("Mia", "Leo"; spaCy's
-        proper noun, or without spaCy a word none of the templates has). Forms of address
+        proper noun, or without spaCy a word none of the templates has that is not the
+        clause's ``first`` part, where any word is capitalised: "Earlier, ..."). Forms of address
         the tutor uses to the agent ("dear", "sweetie") and names it knows ("bob") are not."""
         words = normalize_words(part)
         if len(words) != 1 or words[0] in objects:
@@ -365,7 +366,7 @@ class IntentParser:
         if not raw[:1].isupper() or word in self._all_template_words:
             return False
         if self.backend == "rules":
-            return True
+            return not first
         doc = self._nlp(raw + ADDRESS_CARRIER)
         return len(doc) > 0 and doc[0].pos_ == "PROPN"
 
