@@ -104,6 +104,26 @@ def test_every_decode_equals_a_fresh_decoders_on_the_same_audio(grammar):
     assert [(u.text, u.confidence) for u in in_a_row] == [(u.text, u.confidence) for u in fresh]
 
 
+
+def test_the_phone_loop_beside_the_grammar_pass_scores_as_the_loop_in_turn(grammar):
+    # The gate's phone loop runs on a decoder of its own in a thread while the grammar pass
+    # runs (a free core hides it): every band and score must be what the loop run after
+    # the grammar pass on the same decoder gives, accepted, unsure, refused or unpadded.
+    from dataclasses import replace
+
+    names = RECOGNISED[:4] + [take("this is a book"), "noise-music-chord.wav",
+                              take("the bottle is to the left of the book")]
+    heard = {}
+    for parallel in (True, False):
+        settings = replace(SphinxSettings(), parallel_phone_loop=parallel)
+        with SphinxEngine(grammar, settings) as e:
+            heard[parallel] = []
+            for n in names:
+                u = e.transcribe(read_wav(FIXTURES / n))
+                heard[parallel].append((u.text, u.unsure, u.confidence, e.last_rejection,
+                                        e.last_candidate, e.last_scores))
+    assert heard[True] == heard[False]
+    assert any(scores.get("phone_loop_per_frame") for *_, scores in heard[True])
 def test_silence_is_nothing_heard(engine):
     utterance = engine.transcribe(read_wav(FIXTURES / "noise-silence.wav"))
     assert utterance.text == "" and engine.last_rejection == SILENCE

@@ -31,14 +31,17 @@ would only reach 73), British-English espeak variants (they fix "apple" and brea
 and "cup", net -4), re-decoding the object word's span against the object names alone
 (much worse without its context), N-best voting on intent and slots (+1), wider beams.
 What did work is speaker adaptation of the acoustic model itself (adapt.py).
-The phone loop on a second decoder in a thread, beside the grammar decode: the binding
-releases the GIL in process_raw (Python ran on unimpeded meanwhile) and the results were
-identical, but on this shared 2-core machine (load 3.6-5.8) ``transcribe`` of 2 s clips took
--6% to +3% less wall time (the process never got a second core: CPU/wall 0.5-0.9), against
-a 25% bar; the loop is about 40% of ``transcribe``'s CPU, the most it could save with a free
-core. Re-measured unloaded (load 1.1-1.8, issue 18's latency): 39 voices clips gave
-identical results and took 523 instead of 496 ms a clip at 10 taught names, 1307 instead
-of 1275 at 100. Not in: one decoder, run in turn.
+The phone loop on a second decoder in a thread, beside the grammar decode
+(``parallel_phone_loop``, in): the binding releases the GIL in process_raw and the scores
+are identical (tests/test_asr_sphinx.py). Timed on ``transcribe`` it gained nothing: on this
+shared 2-core machine (load 1.1-5.8) the process never got a second core (39 voices clips
+took 523 instead of 496 ms at 10 taught names, 1307 instead of 1275 at 100). Where it
+counts, the reply through the devices (``bench live``, 8 turns a cell, two runs each way
+alternated, load 0.45-0.75), in turn → beside: voice activity p50 600/650 → 570/590 ms at 10
+objects and 820/810 → 700/760 at 100; push-to-talk 180/190 → 180/280 at 10 and 320/390 →
+440/420 at 100 (its decode starts while the key is still down, and both cores are busy when
+the key goes up). In: it brings voice activity's reply at 10 objects under 0.6 s; push-to-talk
+stays within its goal at 10 objects either way and misses it at 100 either way.
 Narrower word beams, to decode faster (issue 18; ``bench asr`` with the bands as shipped and
 refitted per held-out family): wbeam 1e-24..1e-18 cut the CPU of a decode by 20-45% at
 100 taught names, but the whistle of voices/nonspeech then came out of the unpadded retry
@@ -105,6 +108,7 @@ import warnings
 
 import itertools
 import math
+import threading
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -176,6 +180,9 @@ class SphinxSettings:
     sure_above: float = NORMALISED_SURE_ABOVE       # under it (and not refused): unsure
     sure_above_storing: float = NORMALISED_SURE_ABOVE_STORING   # the same, for learn & co.
     normalised_scale: float = 2.0                   # of the 0..1 confidence shown for it
+    # The phone loop on its own decoder in a thread, beside the grammar pass: the same
+    # scores, less wall time when a second core is free (issue 18; see the module's notes).
+    parallel_phone_loop: bool = True
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.pad_seconds <= 2.0:
@@ -213,10 +220,11 @@ class SphinxEngine(EngineBase):
             raise ModelError("pocketsphinx is not installed; pip install pocketsphinx.") from None
         self._ps = pocketsphinx
         self.adaptation, model, self.confidence_centre = _model_options(settings)
+        self._decoder_options = dict(samprate=TARGET_RATE, loglevel="FATAL", topn=settings.topn,
+                                     lw=settings.language_weight, bestpath=True, lm=None,
+                                     **model)
         try:
-            self._decoder = pocketsphinx.Decoder(samprate=TARGET_RATE, loglevel="FATAL",
-                                                 topn=settings.topn, lw=settings.language_weight,
-                                                 bestpath=True, lm=None, **model)
+            self._decoder = pocketsphinx.Decoder(**self._decoder_options)
         except (RuntimeError, ValueError) as exc:
             where = settings.acoustic_model or "its US-English model"
             raise ModelError(f"PocketSphinx could not load {where} ({exc}); "
@@ -229,6 +237,11 @@ class SphinxEngine(EngineBase):
         except RuntimeError as exc:
             raise ModelError(f"PocketSphinx cannot build its phone loop ({exc}).") from None
         self._variants_added: set[str] = set()
+        # The phone loop's own decoder, run on a second core while the grammar pass runs
+        # (made at the first decode that needs it); the lock keeps it to one decode at a time.
+        self._loop_decoder = None
+        self._loop_lock = threading.Lock()
+        self._early_loop: _EarlyLoop | None = None
         self.set_grammar(grammar)
         rng = np.random.default_rng(0)
         self._pad = (rng.standard_normal(int(settings.pad_seconds * TARGET_RATE))
@@ -307,7 +320,12 @@ class SphinxEngine(EngineBase):
 
     # --- decoding ------------------------------------------------------------------------
 
-    def _fresh_utterance(self) -> None:
+    def close(self) -> None:
+        early, self._early_loop = self._early_loop, None
+        if early is not None:
+            early.thread.join()
+
+    def _fresh_utterance(self, decoder=None) -> None:
         """Start an utterance that owes nothing to the ones before it.
 
         The model's feat.params turns on PocketSphinx's noise removal, whose noise estimate
@@ -319,17 +337,62 @@ class SphinxEngine(EngineBase):
         it is unnecessary, which these decodes disprove, so the warning is silenced. With
         it, every decode equals a fresh decoder's on the same audio.
         """
+        decoder = decoder or self._decoder
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", DeprecationWarning)
-            self._decoder.start_stream()
-        self._decoder.start_utt()
+            decoder.start_stream()
+        decoder.start_utt()
 
-    def _run(self, search: str, pcm: np.ndarray, full_utt: bool = True):
-        self._decoder.activate_search(search)
-        self._fresh_utterance()
-        self._decoder.process_raw(pcm.tobytes(), full_utt=full_utt)
-        self._decoder.end_utt()
-        return self._decoder.hyp()
+    def _run(self, search: str, pcm: np.ndarray, full_utt: bool = True, decoder=None):
+        decoder = decoder or self._decoder
+        decoder.activate_search(search)
+        self._fresh_utterance(decoder)
+        decoder.process_raw(pcm.tobytes(), full_utt=full_utt)
+        decoder.end_utt()
+        return decoder.hyp()
+
+    def _uses_phone_loop(self) -> bool:
+        s = self.settings
+        return s.score_gate and s.normalised_gate and self.adaptation is None
+
+    def _start_phone_loop(self, audio: np.ndarray) -> None:
+        """Start the phone loop on ``audio`` beside the grammar pass (issue 18's latency).
+
+        The binding releases the GIL in process_raw, so with a core free the loop costs no
+        wall time; its decoder is separate, so its result is the one the grammar decoder
+        would give (the same options, a fresh utterance each time).
+        """
+        if not (self.settings.parallel_phone_loop and self._uses_phone_loop()):
+            return
+        if self._loop_decoder is None:
+            self._loop_decoder = self._ps.Decoder(**self._decoder_options)
+            self._loop_decoder.add_allphone_file(PHONE_SEARCH, None)
+        early = _EarlyLoop(audio)
+
+        def run() -> None:
+            try:
+                with self._loop_lock:
+                    early.hyp = self._run(PHONE_SEARCH, audio, decoder=self._loop_decoder)
+            except RuntimeError as exc:         # read again in turn by _phone_loop
+                early.error = exc
+
+        early.thread = threading.Thread(target=run, name="kille-phone-loop", daemon=True)
+        early.thread.start()
+        self._early_loop = early
+
+    def _phone_loop(self, audio: np.ndarray):
+        """The phone loop's best hypothesis on ``audio``: the one started beside the grammar
+        pass when it was started on this very array, else decoded now."""
+        early = self._early_loop
+        if early is not None and early.audio is audio:
+            early.thread.join()
+            self._early_loop = None
+            if early.error is None:
+                return early.hyp
+        if self._loop_decoder is not None:
+            with self._loop_lock:
+                return self._run(PHONE_SEARCH, audio, decoder=self._loop_decoder)
+        return self._run(PHONE_SEARCH, audio)
 
     def _decode(self, pcm: np.ndarray) -> Utterance:
         padded = np.concatenate([self._pad, pcm, self._pad])
@@ -337,6 +400,7 @@ class SphinxEngine(EngineBase):
         if self.grammar is None:
             hyp = self._run(FREE_SEARCH, padded)
             return self._result(hyp, seconds, confidence=hyp.prob if hyp else 0.0)
+        self._start_phone_loop(padded)
         hyp = self._run(GRAMMAR_SEARCH, padded)
         if self._speech_at_start():
             # Audio that starts inside a word (a recording cut at the first sound): there
@@ -437,7 +501,7 @@ class SphinxEngine(EngineBase):
             confidence = 1.0 / (1.0 + math.exp(-(per_frame - self.confidence_centre)
                                                / s.confidence_scale))
             return confidence, (HIGH if confidence >= s.min_confidence else LOW)
-        loop = self._run(PHONE_SEARCH, audio)
+        loop = self._phone_loop(audio)
         loop_per_frame = _log_score(loop.best_score) / frames if loop is not None else 0.0
         score = normalised_score(per_frame, loop_per_frame)
         intent = self.match(text)
@@ -492,6 +556,16 @@ class SphinxEngine(EngineBase):
         # The live pass gave the partial results; the final answer comes from one pass over
         # the whole utterance (batch normalisation), the same as ``transcribe``.
         return self.transcribe(pcm)
+
+
+@dataclass
+class _EarlyLoop:
+    """A phone-loop decode started beside the grammar pass, on ``audio``."""
+
+    audio: np.ndarray
+    thread: threading.Thread | None = None
+    hyp: object = None
+    error: Exception | None = None
 
 
 def _model_options(settings: SphinxSettings) -> tuple[dict | None, dict, float]:
