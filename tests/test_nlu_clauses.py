@@ -1,7 +1,7 @@
 """Typed text in clauses (issue 13.1, ``nlu/clauses.py``): the command is one clause and the
 rest a remark to someone else; the command clause is read, an aside never becomes part of a
-name, and two different changes in one text are not guessed between. Through the agent, a
-two-command text leaves the store as it was.
+name, and two different changes in one text are not guessed between. Through the agent (the
+store after a two-command text, after a command with an aside): tests/test_nlu_doubt.py.
 
 Real sklearn training and real spaCy where installed (the rules backend for the parts that
 do not need it).
@@ -11,14 +11,10 @@ from __future__ import annotations
 
 import pytest
 
-from kille_voice.agent import Agent
 from kille_voice.language.grammar import Grammar
-from kille_voice.messages import DialogueAct as Act
 from kille_voice.messages import Intent
 from kille_voice.nlu.clauses import agrees, combine, split_clauses, split_commas
 from kille_voice.nlu.parse import CHANGING, IntentParser, ParserSettings
-from test_dialogue_scenes import scene_frame
-from test_nlu_doubt import CHANGED, snapshot
 
 
 @pytest.fixture(scope="module")
@@ -196,40 +192,6 @@ def test_without_spacy_the_clause_step_reads_the_same_commands():
         "merge", {"source": "cop", "target": "cup"})
     intent = rules.parse("This is a kettle. Forget the cup.")
     assert intent is None
-
-
-# ------------------------------------------------------------------ through the agent
-
-@pytest.fixture
-def agent(tmp_path):
-    with Agent.open(tmp_path / "k.sqlite3", engine_kind=None) as a:
-        a.show(scene_frame("book"))
-        (out,) = a.handle_text("this is a book")
-        assert out.act == Act.LEARNED
-        yield a
-
-
-@pytest.mark.parametrize("text", [
-    "Forget the book. Call the book a novel.",
-    "This is a kettle — no — forget the book.",
-    "That's a proper book, Leo, look.",
-])
-def test_such_a_text_leaves_the_store_as_it_was(agent, text):
-    before = snapshot(agent)
-    outs = agent.handle_text(text)
-    assert all(out.act not in CHANGED for out in outs)
-    assert snapshot(agent) == before
-    agent.handle_text("yes")
-    assert snapshot(agent) == before
-
-
-def test_a_command_with_an_aside_changes_the_store(agent):
-    outs = agent.handle_text("Forget the book. Leo took it in the bath.")
-    if outs[-1].act != Act.FORGOT:               # a free reading may be confirmed first
-        assert outs[-1].act == Act.CLARIFY
-        outs = agent.handle_text("yes")
-    assert outs[-1].act == Act.FORGOT
-    assert [o.name for o in agent.store.objects()] == []
 
 
 def test_a_text_of_many_clauses_or_parts_is_read_whole(parser, monkeypatch):

@@ -203,6 +203,11 @@ def snapshot(agent):
     "this is my granddaughter's birthday week you know",
     "i said put your book away",
     "forget your book honey",
+    # typed text of several clauses (nlu/clauses.py): two different changes are not guessed
+    # between, and a remark to someone else is no lesson
+    "Forget the book. Call the book a novel.",
+    "This is a kettle — no — forget the book.",
+    "That's a proper book, Leo, look.",
 ])
 def test_such_a_sentence_leaves_the_store_as_it_was(agent, text):
     before = snapshot(agent)
@@ -214,8 +219,10 @@ def test_such_a_sentence_leaves_the_store_as_it_was(agent, text):
     assert snapshot(agent) == before
 
 
-def test_a_tutor_forget_of_the_same_shape_still_forgets(agent):
-    outs = agent.handle_text("forget the book please")
+@pytest.mark.parametrize("text", ["forget the book please",
+                                  "Forget the book. Leo took it in the bath."])
+def test_a_tutor_forget_of_the_same_shape_still_forgets(agent, text):
+    outs = agent.handle_text(text)
     if outs[-1].act != Act.FORGOT:               # a free reading may be confirmed first
         assert outs[-1].act == Act.CLARIFY
         outs = agent.handle_text("yes")
