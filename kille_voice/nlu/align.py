@@ -19,6 +19,7 @@ cup on the table please" and for every two-name intent).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 from kille_voice.nlu.names import PHRASE_ENDS
 from kille_voice.nlu.templates import MARKERS
@@ -71,8 +72,9 @@ CLAUSE_STARTS = PHRASE_ENDS - frozenset("i you we he she they please now again t
 
 
 def _slot_cost(marker: str, words: list[str], start: int, end: int,
-               command_words: frozenset[str]) -> float:
-    has_relation = any(w.startswith(RELATION_MARK) for w in words[start:end])
+               command_words: frozenset[str], has_relation: bool | None = None) -> float:
+    if has_relation is None:
+        has_relation = any(w.startswith(RELATION_MARK) for w in words[start:end])
     if marker == "{relation}":
         if end - start == 1 and has_relation:
             return 0.0
@@ -94,6 +96,14 @@ def _slot_cost(marker: str, words: list[str], start: int, end: int,
     return 0.001 * (end - start) + penalty
 
 
+@lru_cache(maxsize=8192)
+def _template_shape(template: tuple[str, ...]) -> tuple[tuple[bool, ...], int]:
+    """Which tokens of ``template`` are slots, and how many are fixed words (worked out
+    once per template, not per fit)."""
+    is_slot = tuple(t in MARKERS for t in template)
+    return is_slot, is_slot.count(False)
+
+
 def align(words: list[str], template: tuple[str, ...],
           command_words: frozenset[str] = frozenset(),
           slot_cache: dict | None = None) -> Fit | None:
@@ -105,21 +115,30 @@ def align(words: list[str], template: tuple[str, ...],
     """
     n, m = len(words), len(template)
     # Per word, what skipping or replacing it costs (looked up, not recomputed per cell).
+    is_relation = [w.startswith(RELATION_MARK) for w in words]
     extra_cost = [EXTRA_POLITE if w in POLITE else SKIPPED_RELATION
-                  if w.startswith(RELATION_MARK) else EXTRA for w in words]
-    replace_cost = [SKIPPED_RELATION if w.startswith(RELATION_MARK) else SUBSTITUTE
-                    for w in words]
+                  if r else EXTRA for w, r in zip(words, is_relation)]
+    replace_cost = [SKIPPED_RELATION if r else SUBSTITUTE for r in is_relation]
+    # Relations among the first k words: whether a slot's words hold one, without a scan.
+    relations_before = [0]
+    for r in is_relation:
+        relations_before.append(relations_before[-1] + r)
+    if slot_cache is None:
+        slot_cache = {}
+    # The cheapest cost of each cell is also its edit cost (the same sums, in the same
+    # order), so one table serves both.
     cost = [[_INF] * (m + 1) for _ in range(n + 1)]
-    edits = [[0.0] * (m + 1) for _ in range(n + 1)]
     back: list[list[tuple[int, int] | None]] = [[None] * (m + 1) for _ in range(n + 1)]
     cost[0][0] = 0.0
-    is_slot = [t in MARKERS for t in template]
+    is_slot, fixed = _template_shape(template)
     for i in range(n + 1):
-        row, edit_row, back_row = cost[i], edits[i], back[i]
+        row, back_row = cost[i], back[i]
+        above = cost[i - 1] if i > 0 else None
+        word = words[i - 1] if i > 0 else None
         for j in range(m + 1):
             if i == 0 and j == 0:
                 continue
-            best, step, best_edit = _INF, None, 0.0
+            best, step = _INF, None
             if j > 0:
                 token = template[j - 1]
                 if is_slot[j - 1]:
@@ -128,31 +147,28 @@ def align(words: list[str], template: tuple[str, ...],
                         if before == _INF:
                             continue
                         key = (token, i - size, i)
-                        extra = slot_cache.get(key) if slot_cache is not None else None
+                        extra = slot_cache.get(key)
                         if extra is None:
-                            extra = _slot_cost(token, words, i - size, i, command_words)
-                            if slot_cache is not None:
-                                slot_cache[key] = extra
+                            extra = _slot_cost(token, words, i - size, i, command_words,
+                                               relations_before[i] > relations_before[i - size])
+                            slot_cache[key] = extra
                         c = before + extra
                         if c < best:
                             best, step = c, (i - size, j - 1)
-                            best_edit = edits[i - size][j - 1] + extra
                 else:
                     if i > 0:
-                        e = 0.0 if words[i - 1] == token else replace_cost[i - 1]
-                        c = cost[i - 1][j - 1] + e
+                        e = 0.0 if word == token else replace_cost[i - 1]
+                        c = above[j - 1] + e
                         if c < best:
-                            best, step, best_edit = c, (i - 1, j - 1), edits[i - 1][j - 1] + e
+                            best, step = c, (i - 1, j - 1)
                     c = row[j - 1] + MISSING
                     if c < best:
-                        best, step, best_edit = c, (i, j - 1), edit_row[j - 1] + MISSING
+                        best, step = c, (i, j - 1)
             if i > 0:
-                e = extra_cost[i - 1]
-                c = cost[i - 1][j] + e
+                c = above[j] + extra_cost[i - 1]
                 if c < best:
-                    best, step, best_edit = c, (i - 1, j), edits[i - 1][j] + e
+                    best, step = c, (i - 1, j)
             row[j] = best
-            edit_row[j] = best_edit
             back_row[j] = step
     if cost[n][m] == _INF:
         return None
@@ -170,5 +186,4 @@ def align(words: list[str], template: tuple[str, ...],
         elif pi == i - 1 and (pj == j or words[pi] != template[j - 1]):
             skipped.add(pi)
         i, j = pi, pj
-    fixed = sum(1 for t in template if t not in MARKERS)
-    return Fit(edits[n][m], spans, fixed, frozenset(skipped))
+    return Fit(cost[n][m], spans, fixed, frozenset(skipped))

@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import importlib
 import importlib.util
+from functools import lru_cache
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterable, Sequence
@@ -191,6 +192,7 @@ class IntentParser:
         self._classifier: Any = None
         self._doc_cache: dict[str, Any] = {}
         self._readings: dict[tuple[str, ...], Reading] = {}
+        self._free_readings: dict[tuple[str, ...], Reading] = {}
 
     @property
     def backend(self) -> str:
@@ -265,6 +267,9 @@ class IntentParser:
         relations = _clean_names(known_relations)
         grammar = self._grammar_with(objects, relations)
         self._readings: dict[tuple[str, ...], Reading] = {}    # of this text's pieces
+        # Free readings of this text's word sequences: a clause less its filler is often
+        # one of its comma parts too ("Okay, this is a kettle" and "this is a kettle").
+        self._free_readings: dict[tuple[str, ...], Reading] = {}
         exact = self._grammar_reading(words, grammar)
         if exact is not None:
             return exact
@@ -283,7 +288,10 @@ class IntentParser:
         if intent is None and any(r.refused == ADDRESSED for r in readings):
             # Said to someone else by name: the text read whole is no command either.
             return Reading(None, "none", refused=ADDRESSED)
-        if intent is None or intent.name not in CHANGING:
+        if intent is None or (intent.name not in CHANGING and
+                              self._free_could_beat(words, intent.confidence)):
+            # (The text is no grammar sentence, so read whole it is a paraphrase line at
+            # 0.95 or a model reading at 0.94 at most: a clause as sure is not re-read.)
             whole = self._read_words(words, grammar)
             if intent is None or (whole.intent is not None
                                   and whole.intent.confidence > intent.confidence):
@@ -329,11 +337,38 @@ class IntentParser:
                 return next(r for r in runs if r.intent is not None and
                             r.intent.name == intent.name and r.intent.slots == intent.slots)
             return reading
-        part_readings = [self._read_part(p, grammar) for p in parts]
+        if reading.intent.confidence >= MAX_FREE_CONFIDENCE:
+            # No free reading of a part is surer, and a paraphrase line names nothing: only
+            # a part that is a grammar sentence can be, so only the grammar reads them.
+            part_readings = [self._grammar_part(p, grammar) for p in parts]
+        else:
+            part_readings = [self._read_part(p, grammar) for p in parts]
         surer = [r for r in part_readings if r.intent is not None and r.intent.slots
                  and r.intent.name == reading.intent.name
                  and r.intent.confidence > reading.intent.confidence]
         return max(surer, key=lambda r: r.intent.confidence) if surer else reading
+
+    def _grammar_part(self, part: str, grammar: Grammar) -> Reading:
+        """A comma-separated part's reading where it is a grammar sentence (as
+        ``_read_part`` reads it), else no reading."""
+        words = _spelled_out(normalize_words(part))
+        if not words or len(words) > MAX_FREE_WORDS:
+            return Reading(None, "none")
+        cached = self._readings.get(tuple(words))
+        if cached is not None:
+            return cached if cached.how == "grammar" else Reading(None, "none")
+        return self._grammar_reading(words, grammar) or Reading(None, "none")
+
+    def _free_could_beat(self, words: list[str], confidence: float) -> bool:
+        """Whether a free reading of ``words`` (no grammar sentence) could be surer than
+        ``confidence``: only an exact paraphrase line beats MAX_FREE_CONFIDENCE."""
+        if confidence < MAX_FREE_CONFIDENCE:
+            return True
+        if confidence >= PARAPHRASE_CONFIDENCE:
+            return False
+        self.templates                                  # builds the look-up tables
+        return any(self._exact.get(tuple(v), OOD) != OOD
+                   for v in self._variants(_its_spelled(words)))
 
     def _read_part(self, part: str, grammar: Grammar, alone: bool = True) -> Reading:
         """A comma-separated part's reading; one that changes knowledge must be sure
@@ -367,7 +402,7 @@ class IntentParser:
             return False
         if self.backend == "rules":
             return not first
-        doc = self._nlp(raw + ADDRESS_CARRIER)
+        doc = self._doc(raw + ADDRESS_CARRIER)
         return len(doc) > 0 and doc[0].pos_ == "PROPN"
 
     def _grammar_reading(self, words: list[str], grammar: Grammar) -> Reading | None:
@@ -400,12 +435,11 @@ class IntentParser:
         if reading is None:
             reading = self._grammar_reading(words, grammar)
             if reading is None:
-                if words[0] == "its":
-                    words = ["it", "is"] + words[1:]
+                words = _its_spelled(words)
                 # With and without a trailing hedge the sentence may mean different things
                 # ("call the box a crate i think"; "tell me everything you know"): the
                 # surer reading wins.
-                readings = [self._free_text(list(v), grammar.objects, grammar.relations)
+                readings = [self._free_text_once(list(v), grammar)
                             for v in self._variants(words)]
                 reading = max(readings,
                               key=lambda r: r.intent.confidence if r.intent else -1.0)
@@ -426,6 +460,15 @@ class IntentParser:
         if self._grown is None or self._grown[0] != key:
             self._grown = (key, self.grammar.with_vocabulary(objects, relations))
         return self._grown[1]
+
+    def _free_text_once(self, words: list[str], grammar: Grammar) -> Reading:
+        """``_free_text`` of ``words``, worked out once per text."""
+        key = tuple(words)
+        reading = self._free_readings.get(key)
+        if reading is None:
+            reading = self._free_text(words, grammar.objects, grammar.relations)
+            self._free_readings[key] = reading
+        return reading
 
     def _free_text(self, words: list[str], objects: Sequence[str],
                    relations: Sequence[str]) -> Reading:
@@ -489,7 +532,13 @@ class IntentParser:
     def _best_ood_fit(self, marked: list[str]) -> Fit | None:
         best = None
         cache: dict = {}
+        present = set(marked)
         for template in self._ood.closest(marked, self.settings.templates_per_intent):
+            # Each fixed word the sentence lacks costs at least one edit: a template whose
+            # looseness cannot get under the best so far is not fitted.
+            if best is not None and sum(1 for w in template.fixed if w not in present) / (
+                    len(template.fixed) + 1) >= best.looseness:
+                continue
             fit = align(marked, template.words, slot_cache=cache)
             if fit is not None and (best is None or fit.looseness < best.looseness):
                 best = fit
@@ -586,9 +635,14 @@ class IntentParser:
     def _slot_doc(self, text: str) -> Any:
         # The slot's words are parsed in a carrier sentence: alone, the small model reads
         # "a red coffee mug" with "red" as a compound; after "it is" as an adjective.
+        return self._doc(CARRIER + text)
+
+    def _doc(self, text: str) -> Any:
+        """spaCy's parse of ``text``, worked out once (the same slot words are fitted to
+        several templates and read in several pieces of a text)."""
         doc = self._doc_cache.get(text)
         if doc is None:
-            doc = self._nlp(CARRIER + text)
+            doc = self._nlp(text)
             if len(self._doc_cache) > 256:
                 self._doc_cache.clear()
             self._doc_cache[text] = doc
@@ -659,17 +713,15 @@ def _fit_factor(fit: Fit) -> float:
 
 def _mark_relations(words: list[str], relations: Sequence[str]) -> tuple[list[str], dict]:
     """Each known relation (in any of its variants) becomes one token, longest first."""
-    variants = relation_variants(relations)
-    by_length = sorted(variants, key=lambda v: len(v.split()), reverse=True)
+    by_length = _relation_variants_longest_first(tuple(relations))
     out: list[str] = []
     relation_of: dict[str, str] = {}
     i = 0
     while i < len(words):
-        for variant in by_length:
-            parts = variant.split()
+        for parts, relation in by_length:
             if words[i:i + len(parts)] == parts:
-                token = RELATION_MARK + variants[variant]
-                relation_of[token] = variants[variant]
+                token = RELATION_MARK + relation
+                relation_of[token] = relation
                 out.append(token)
                 i += len(parts)
                 break
@@ -677,6 +729,15 @@ def _mark_relations(words: list[str], relations: Sequence[str]) -> tuple[list[st
             out.append(words[i])
             i += 1
     return out, relation_of
+
+
+@lru_cache(maxsize=64)
+def _relation_variants_longest_first(relations: tuple[str, ...]) -> tuple[tuple[list, str], ...]:
+    """(words of a variant, its relation) of each known relation's variants, longest first
+    (worked out once per set of relations, not per sentence)."""
+    variants = relation_variants(relations)
+    by_length = sorted(variants, key=lambda v: len(v.split()), reverse=True)
+    return tuple((v.split(), variants[v]) for v in by_length)
 
 
 def _new_relation(span: list[str]) -> str | None:
@@ -716,6 +777,11 @@ def relation_variants(relations: Sequence[str]) -> dict[str, str]:
     return variants
 
 
+def _its_spelled(words: list[str]) -> list[str]:
+    """"its a book": the apostrophe left out."""
+    return ["it", "is"] + words[1:] if words and words[0] == "its" else words
+
+
 def _spelled_out(words: list[str]) -> list[str]:
     """"the apple's in front of the box": a noun's "'s" before a preposition is "is" (a
     possessive is followed by what is owned: "the cup's handle")."""
@@ -746,20 +812,28 @@ def _without_restarts(words: list[str]) -> list[str]:
     return out
 
 
+def _fillers_longest_first(fillers: Sequence[str]) -> tuple[list[str], ...]:
+    return tuple(f.split() for f in sorted(fillers, key=len, reverse=True))
+
+
+# The fillers as word lists in the order they are tried (made once, not per sentence).
+_LEADING = _fillers_longest_first(LEADING_FILLERS)
+_TRAILING = _fillers_longest_first(TRAILING_FILLERS)
+_TRAILING_WITH_HEDGES = _fillers_longest_first(TRAILING_FILLERS + TRAILING_HEDGES)
+
+
 def _strip_fillers(words: list[str], hedges: bool = False) -> list[str]:
     """``words`` without the fillers around them (and the hedges after them, with
     ``hedges``)."""
-    trailing = TRAILING_FILLERS + (TRAILING_HEDGES if hedges else ())
+    trailing = _TRAILING_WITH_HEDGES if hedges else _TRAILING
     changed = True
     while changed and len(words) > 1:
         changed = False
-        for filler in sorted(LEADING_FILLERS, key=len, reverse=True):
-            f = filler.split()
+        for f in _LEADING:
             if words[:len(f)] == f and len(words) > len(f):
                 words, changed = words[len(f):], True
                 break
-        for filler in sorted(trailing, key=len, reverse=True):
-            f = filler.split()
+        for f in trailing:
             if words[-len(f):] == f and len(words) > len(f):
                 words, changed = words[:-len(f)], True
                 break

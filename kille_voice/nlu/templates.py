@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import re
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 
 from kille_voice import config
@@ -39,11 +40,12 @@ class Template:
     source: str                           # "grammar" or "paraphrases"
     line: int = 0                         # the paraphrase file's line (0 for the grammar)
 
-    @property
+    # Worked out once per template (each sentence asks many templates for them).
+    @cached_property
     def slots(self) -> tuple[str, ...]:
         return tuple(w[1:-1] for w in self.words if w in MARKERS and w != "{any}")
 
-    @property
+    @cached_property
     def fixed(self) -> tuple[str, ...]:
         return tuple(w for w in self.words if w not in MARKERS)
 
