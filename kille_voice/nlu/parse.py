@@ -26,6 +26,18 @@ clause by clause where the whole text is no grammar sentence (``clauses.py``): t
 is one clause, the rest a remark to someone else ("Forget the car. Leo took it in the
 bath."); two clauses that change knowledge differently are refused.
 
+Speed (issue 13.1, goal < 5 ms a sentence): a text's pieces share their work (each word
+sequence's free reading once, spaCy's parse of each slot once), a clause read as surely as
+any free reading (0.94) asks its comma parts only of the grammar and is not re-read whole,
+and a template fit that cannot beat the best so far is left out. Every reading (intent,
+slots, confidence, template, looseness, probabilities, refusal) of tests/data/nlu_dev.tsv
+and writers A-J was the same before and after, with spaCy and with rules. ``kille-voice
+bench nlu``, committed vs this code run alternately on 2 shared cores (load 2.1-2.2):
+E 4.5-6.1 -> 3.1-3.3 ms, G 5.0 -> 3.1-3.2, H 5.0-7.3 -> 4.1, I 7.7-7.8 -> 6.0, all
+3.6-3.8 -> 3.0-3.1. spaCy's parses are about half of what is left (1.9 ms each, 0.9 ms
+batched by ``nlp.pipe``; batching was not tried, as its floating-point results need not be
+the single parse's).
+
 Tried and dropped: the hand-written regular-expression table this replaced (56% on other
 people's paraphrases, issue 13), and parsing the whole sentence with spaCy before slot
 filling (2-6 ms a sentence; only the slot's words are parsed now, and only when they are
