@@ -65,13 +65,17 @@ class AgentSettings:
     def stages(cls) -> tuple[str, ...]:
         return tuple(f.name for f in dataclasses.fields(cls))
 
-    def engine_options(self, kind: str) -> dict[str, Any]:
+    def engine_options(self, kind: str, push_to_talk: bool = False) -> dict[str, Any]:
         """The keyword the engine factory takes for ``kind`` ("auto" resolved as it would
         be); nothing when that engine's settings are the defaults, so the factory's own
-        choice (an adapted model's thresholds, say) stands."""
+        choice (an adapted model's thresholds, say) stands. With ``push_to_talk``,
+        PocketSphinx runs its phone loop in turn (``SphinxSettings.parallel_phone_loop``:
+        beside the grammar pass it made push-to-talk's reply later, bench live)."""
         if kind == "auto":
             kind = "vosk" if find_vosk_model(None) is not None else "sphinx"
         chosen = self.vosk if kind == "vosk" else self.sphinx
+        if push_to_talk and kind == "sphinx" and chosen.parallel_phone_loop:
+            chosen = dataclasses.replace(chosen, parallel_phone_loop=False)
         return {} if chosen == type(chosen)() else {"settings": chosen}
 
     def items(self) -> Iterable[tuple[str, str, Any]]:

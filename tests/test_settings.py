@@ -122,3 +122,23 @@ def test_run_and_chat_build_their_stages_from_the_tree(tmp_path):
     done = run_cli("chat", "--db", str(tmp_path / "c.sqlite3"), "--set", "dialogue.nosuch=1")
     assert done.returncode == 2 and "no setting 'nosuch'" in done.stderr
     assert not (tmp_path / "c.sqlite3").exists()
+
+
+def test_push_to_talk_opens_pocketsphinx_with_its_phone_loop_in_turn(tmp_path):
+    # bench live: the loop beside the grammar pass made push-to-talk's reply later (both
+    # cores busy as the key goes up), so push-to-talk opens the engine with it in turn; a
+    # tutor's other settings stay, and voice activity keeps the defaults (and the factory's
+    # own choice of an adapted model).
+    from kille_voice.asr.factory import open_engine
+
+    defaults = AgentSettings()
+    assert defaults.sphinx.parallel_phone_loop
+    assert defaults.engine_options("sphinx") == {}
+    (ptt,) = defaults.engine_options("sphinx", push_to_talk=True).values()
+    assert not ptt.parallel_phone_loop and ptt.topn == defaults.sphinx.topn
+    tuned, _ = load_settings(None, ["sphinx.topn=4"])
+    (mine,) = tuned.engine_options("sphinx", push_to_talk=True).values()
+    assert mine.topn == 4 and not mine.parallel_phone_loop
+    assert defaults.engine_options("vosk", push_to_talk=True) == {}
+    with open_engine("sphinx", **defaults.engine_options("sphinx", push_to_talk=True)) as e:
+        assert not e.settings.parallel_phone_loop

@@ -40,8 +40,10 @@ counts, the reply through the devices (``bench live``, 8 turns a cell, two runs 
 alternated, load 0.45-0.75), in turn → beside: voice activity p50 600/650 → 570/590 ms at 10
 objects and 820/810 → 700/760 at 100; push-to-talk 180/190 → 180/280 at 10 and 320/390 →
 440/420 at 100 (its decode starts while the key is still down, and both cores are busy when
-the key goes up). In: it brings voice activity's reply at 10 objects under 0.6 s; push-to-talk
-stays within its goal at 10 objects either way and misses it at 100 either way.
+the key goes up). Two more runs, loop beside for voice activity and in turn for
+push-to-talk: VAD 600/650 and 790/790, push-to-talk 180/210 and 330/340: voice activity's
+gain is some 20-40 ms, within the runs' spread. In for voice activity; ``run`` opens the
+engine with it off for push-to-talk (``AgentSettings.engine_options``).
 Narrower word beams, to decode faster (issue 18; ``bench asr`` with the bands as shipped and
 refitted per held-out family): wbeam 1e-24..1e-18 cut the CPU of a decode by 20-45% at
 100 taught names, but the whistle of voices/nonspeech then came out of the unpadded retry
@@ -182,6 +184,7 @@ class SphinxSettings:
     normalised_scale: float = 2.0                   # of the 0..1 confidence shown for it
     # The phone loop on its own decoder in a thread, beside the grammar pass: the same
     # scores, less wall time when a second core is free (issue 18; see the module's notes).
+    # ``run`` turns it off for push-to-talk, whose reply it made later.
     parallel_phone_loop: bool = True
 
     def __post_init__(self) -> None:
@@ -237,12 +240,15 @@ class SphinxEngine(EngineBase):
         except RuntimeError as exc:
             raise ModelError(f"PocketSphinx cannot build its phone loop ({exc}).") from None
         self._variants_added: set[str] = set()
-        # The phone loop's own decoder, run on a second core while the grammar pass runs
-        # (made at the first decode that needs it); the lock keeps it to one decode at a time.
+        # The phone loop's own decoder, run on a second core while the grammar pass runs;
+        # the lock keeps it to one decode at a time. Made now for a grammar (0.15 s), so the
+        # tutor's first sentence does not wait for it; else at the first decode needing it.
         self._loop_decoder = None
         self._loop_lock = threading.Lock()
         self._early_loop: _EarlyLoop | None = None
         self.set_grammar(grammar)
+        if grammar is not None:
+            self._ensure_loop_decoder()
         rng = np.random.default_rng(0)
         self._pad = (rng.standard_normal(int(settings.pad_seconds * TARGET_RATE))
                      * 32768 * 10 ** (settings.pad_dbfs / 20)).astype(np.int16)
@@ -355,6 +361,19 @@ class SphinxEngine(EngineBase):
         s = self.settings
         return s.score_gate and s.normalised_gate and self.adaptation is None
 
+    def _ensure_loop_decoder(self) -> bool:
+        """Whether the phone loop runs beside the grammar pass; its decoder made if so."""
+        if not (self.settings.parallel_phone_loop and self._uses_phone_loop()):
+            return False
+        if self._loop_decoder is None:
+            try:
+                decoder = self._ps.Decoder(**self._decoder_options)
+                decoder.add_allphone_file(PHONE_SEARCH, None)
+            except RuntimeError as exc:
+                raise ModelError(f"PocketSphinx cannot build its phone loop ({exc}).") from None
+            self._loop_decoder = decoder
+        return True
+
     def _start_phone_loop(self, audio: np.ndarray) -> None:
         """Start the phone loop on ``audio`` beside the grammar pass (issue 18's latency).
 
@@ -362,11 +381,8 @@ class SphinxEngine(EngineBase):
         wall time; its decoder is separate, so its result is the one the grammar decoder
         would give (the same options, a fresh utterance each time).
         """
-        if not (self.settings.parallel_phone_loop and self._uses_phone_loop()):
+        if not self._ensure_loop_decoder():
             return
-        if self._loop_decoder is None:
-            self._loop_decoder = self._ps.Decoder(**self._decoder_options)
-            self._loop_decoder.add_allphone_file(PHONE_SEARCH, None)
         early = _EarlyLoop(audio)
 
         def run() -> None:

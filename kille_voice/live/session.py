@@ -309,7 +309,7 @@ class LiveSession:
             self.notice(f"{str(exc).rstrip('.')}, so my replies are printed only.")
             return None
 
-    def _open_engine(self, store):
+    def _open_engine(self, store, push_to_talk: bool = False):
         """The recogniser, opened now so the tutor hears which engine and grammar it uses."""
         if self.engine is not None:
             return self.engine
@@ -320,7 +320,7 @@ class LiveSession:
                 relations=tuple(name for name, _ in store.relations()))
             engine = self._stack.enter_context(open_engine(
                 self.settings.engine, grammar=grammar,
-                **self.stages.engine_options(self.settings.engine)))
+                **self.stages.engine_options(self.settings.engine, push_to_talk)))
         except KilleError as exc:
             if self.settings.engine != "auto":
                 raise                       # asked for by name: that engine or exit 2
@@ -425,7 +425,11 @@ class LiveSession:
         store = self._open_store(default_db_path(str(self.settings.db) if self.settings.db else None))
         speaker = self._open_speaker()
         audio = self._open_audio()
-        engine = self._open_engine(store) if audio is not None else None
+        mode = self.settings.listen
+        if mode == "auto":
+            mode = "ptt" if interactive else "vad"
+        engine = self._open_engine(store, push_to_talk=mode == "ptt") if audio is not None \
+            else None
         if engine is None:
             audio = None
         self._audio = audio
@@ -438,9 +442,6 @@ class LiveSession:
         # Stopped before the store and agent close (the stack unwinds last-in first-out).
         self._stack.callback(self.camera.stop)
         self.publish_scene()
-        mode = self.settings.listen
-        if mode == "auto":
-            mode = "ptt" if interactive else "vad"
         self.status(camera=camera_spec + (" (rendered; type :help to change it)"
                                           if self.scene is not None else ""),
                     database=str(store.path),
