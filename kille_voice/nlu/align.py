@@ -125,58 +125,66 @@ def align(words: list[str], template: tuple[str, ...],
         relations_before.append(relations_before[-1] + r)
     if slot_cache is None:
         slot_cache = {}
-    # The cheapest cost of each cell is also its edit cost (the same sums, in the same
-    # order), so one table serves both.
-    cost = [[_INF] * (m + 1) for _ in range(n + 1)]
-    back: list[list[tuple[int, int] | None]] = [[None] * (m + 1) for _ in range(n + 1)]
-    cost[0][0] = 0.0
+    # The table is filled column by column (template token by token; each cell needs only
+    # its own column and the one before, so the cells are the same as row by row); the
+    # cheapest cost of each cell is also its edit cost (the same sums, in the same order).
     is_slot, fixed = _template_shape(template)
-    for i in range(n + 1):
-        row, back_row = cost[i], back[i]
-        above = cost[i - 1] if i > 0 else None
-        word = words[i - 1] if i > 0 else None
-        for j in range(m + 1):
-            if i == 0 and j == 0:
-                continue
-            best, step = _INF, None
-            if j > 0:
-                token = template[j - 1]
-                if is_slot[j - 1]:
-                    for size in range(1, min(MAX_SLOT_WORDS, i) + 1):
-                        before = cost[i - size][j - 1]
-                        if before == _INF:
-                            continue
-                        key = (token, i - size, i)
-                        extra = slot_cache.get(key)
-                        if extra is None:
-                            extra = _slot_cost(token, words, i - size, i, command_words,
-                                               relations_before[i] > relations_before[i - size])
-                            slot_cache[key] = extra
-                        c = before + extra
-                        if c < best:
-                            best, step = c, (i - size, j - 1)
-                else:
-                    if i > 0:
-                        e = 0.0 if word == token else replace_cost[i - 1]
-                        c = above[j - 1] + e
-                        if c < best:
-                            best, step = c, (i - 1, j - 1)
-                    c = row[j - 1] + MISSING
+    first = [0.0]
+    for i in range(n):
+        first.append(first[-1] + extra_cost[i])
+    columns = [first]
+    steps: list[list[tuple[int, int] | None]] = [[None] + [(i, 0) for i in range(n)]]
+    for j in range(1, m + 1):
+        token = template[j - 1]
+        previous = columns[-1]
+        column = [_INF] * (n + 1)
+        step_of: list[tuple[int, int] | None] = [None] * (n + 1)
+        if is_slot[j - 1]:
+            # Slot costs of this sentence by (start, end), shared by every template tried.
+            costs = slot_cache.get(token)
+            if costs is None:
+                costs = slot_cache[token] = {}
+            for i in range(n + 1):
+                best, step = _INF, None
+                for start in range(i - 1, max(-1, i - MAX_SLOT_WORDS - 1), -1):
+                    before = previous[start]
+                    if before == _INF:
+                        continue
+                    extra = costs.get(start * 256 + i)
+                    if extra is None:
+                        extra = _slot_cost(token, words, start, i, command_words,
+                                           relations_before[i] > relations_before[start])
+                        costs[start * 256 + i] = extra
+                    c = before + extra
                     if c < best:
-                        best, step = c, (i, j - 1)
-            if i > 0:
-                c = above[j] + extra_cost[i - 1]
+                        best, step = c, (start, j - 1)
+                if i > 0:
+                    c = column[i - 1] + extra_cost[i - 1]
+                    if c < best:
+                        best, step = c, (i - 1, j)
+                column[i], step_of[i] = best, step
+        else:
+            if previous[0] < _INF:
+                column[0], step_of[0] = previous[0] + MISSING, (0, j - 1)
+            for i in range(1, n + 1):
+                c = previous[i - 1] + (0.0 if words[i - 1] == token else replace_cost[i - 1])
+                best, step = (c, (i - 1, j - 1)) if c < _INF else (_INF, None)
+                c = previous[i] + MISSING
+                if c < best:
+                    best, step = c, (i, j - 1)
+                c = column[i - 1] + extra_cost[i - 1]
                 if c < best:
                     best, step = c, (i - 1, j)
-            row[j] = best
-            back_row[j] = step
-    if cost[n][m] == _INF:
+                column[i], step_of[i] = best, step
+        columns.append(column)
+        steps.append(step_of)
+    if columns[m][n] == _INF:
         return None
     spans: dict[str, tuple[int, int]] = {}
     skipped: set[int] = set()
     i, j = n, m
     while (i, j) != (0, 0):
-        step = back[i][j]
+        step = steps[j][i]
         if step is None:
             return None
         pi, pj = step
@@ -186,4 +194,4 @@ def align(words: list[str], template: tuple[str, ...],
         elif pi == i - 1 and (pj == j or words[pi] != template[j - 1]):
             skipped.add(pi)
         i, j = pi, pj
-    return Fit(cost[n][m], spans, fixed, frozenset(skipped))
+    return Fit(columns[m][n], spans, fixed, frozenset(skipped))

@@ -194,14 +194,16 @@ PLACE_NOUNS = frozenset(
 
 def doubt(intent: str, marked: Sequence[str], template: Sequence[str], fit: Fit,
           slots: dict, objects: Sequence[str], command_words: frozenset[str],
-          tags_of: Callable[[list[str]], list[tuple[str, str]] | None]) -> str | None:
+          tags_of: Callable[..., list[tuple[str, str]] | None]) -> str | None:
     """Why the free reading ``intent`` with ``slots`` of the words ``marked`` (fitted to
     ``template`` by ``fit``) should not change knowledge, or None when it may.
 
     ``command_words``: the fixed words of the intent's templates; inside a slot they are the
     command's own words the fit left there ("remove the apple from memory"), not a clause.
     ``tags_of(span)`` gives spaCy's coarse and fine part of speech of each word of a slot's
-    words (("ADJ", "JJS"), ...) or None without a parser.
+    words (("ADJ", "JJS"), ...) or None without a parser; ``tags_of(span, fine_only=True)``
+    only the fine one right (the coarse one of a determiner or an auxiliary depends on the
+    dependency parse, which the fine tags do without: a third of spaCy's time).
     """
     if _negated(marked, template):
         return "the command is negated"
@@ -256,11 +258,11 @@ def doubt(intent: str, marked: Sequence[str], template: Sequence[str], fit: Fit,
 
 
 def _progressive(word: str, be: str,
-                 tags_of: Callable[[list[str]], list[tuple[str, str]] | None]) -> bool:
+                 tags_of: Callable[..., list[tuple[str, str]] | None]) -> bool:
     """``word`` after the form of "be" ``be`` is the progressive: spaCy's VBG, or without
     spaCy any -ing word after "was" or "were" (no lesson is told in the past) and after
     another form one longer than the nouns "string", "ceiling" and their like."""
-    tags = tags_of([word])
+    tags = tags_of([word], fine_only=True)
     if tags is None:
         return be in ("was", "were") or len(word) > 7
     return tags[0][1] == "VBG"
@@ -303,7 +305,7 @@ def _negated(words: Sequence[str], template: Sequence[str]) -> bool:
 
 def _not_one_phrase(span: list[str], name: str, objects: Sequence[str],
                     command_words: frozenset[str],
-                    tags_of: Callable[[list[str]], list[tuple[str, str]] | None],
+                    tags_of: Callable[..., list[tuple[str, str]] | None],
                     lesson: bool = False, checks_noun: bool = True) -> str | None:
     """Why the slot's words ``span`` are not one noun phrase around ``name``, or None.
     ``lesson``: the thing is being shown, so a short relative clause may describe it.
@@ -340,7 +342,7 @@ def _not_one_phrase(span: list[str], name: str, objects: Sequence[str],
         return "the name is not the head of its phrase"
     if len(name_words) == 1 and name not in objects:
         if tags is None:
-            tags = tags_of(span) or [("", "")] * len(span)
+            tags = tags_of(span, fine_only=True) or [("", "")] * len(span)
         fine = tags[first][1]
         if fine in GRADED_TAGS or (fine in DESCRIBING_TAGS and before
                                    and before[-1] in names.DETERMINERS):
@@ -350,7 +352,7 @@ def _not_one_phrase(span: list[str], name: str, objects: Sequence[str],
         # a predicate, so "teddy" and "whisky" would be adjectives there).
         # Neither is a misheard word a merge starts from ("when i said bare i meant bear"),
         # nor a word the phrase around it shows to be a noun ("the remote for the tv").
-        as_noun = tags_of(["the", name_words[0]]) if checks_noun else None
+        as_noun = tags_of(["the", name_words[0]], fine_only=True) if checks_noun else None
         if as_noun is not None and not as_noun[1][1].startswith(NOUN_TAGS) and \
                 not fine.startswith(NOUN_TAGS):
             return "the name is not a noun"

@@ -85,8 +85,10 @@ def _singular(words: Sequence[str], known: Sequence[str]) -> list[str] | None:
 
 
 def spacy_name(doc: Any, start_char: int, end_char: int,
-               known: Sequence[str] = ()) -> str | None:
-    """Object name from the characters [start_char, end_char) of a parsed spaCy Doc."""
+               known: Sequence[str] = (), lemmatized: Any = None) -> str | None:
+    """Object name from the characters [start_char, end_char) of a parsed spaCy Doc.
+    ``lemmatized(doc)``: the doc with its lemmas, where they were left out of the parse
+    (they are read only for a plural head)."""
     span = doc.char_span(start_char, end_char, alignment_mode="expand")
     if span is None or len(span) == 0:
         return None
@@ -131,6 +133,8 @@ def spacy_name(doc: Any, start_char: int, end_char: int,
         name = doc.text[doc[first].idx:head.idx + len(head.text)]
         parts = name.split()
         if head.tag_ in ("NNS", "NNPS"):
+            if lemmatized is not None:
+                head = lemmatized(doc)[head.i]
             singular = " ".join(parts[:-1] + [head.lemma_.lower()])
             if singular in known:
                 name = singular

@@ -38,6 +38,14 @@ E 4.5-6.1 -> 3.1-3.3 ms, G 5.0 -> 3.1-3.2, H 5.0-7.3 -> 4.1, I 7.7-7.8 -> 6.0, a
 batched by ``nlp.pipe``; batching was not tried, as its floating-point results need not be
 the single parse's).
 
+Then (the same readings again, dumped and diffed): a template's slots are read only once
+no template left can fit more cheaply, so a beaten fit's names are never parsed; a
+comma part of a clause is read only where the classifier puts the clause's intent (or,
+for a run of parts, any intent with slots) among those fitted, since only such a reading
+is kept; the fine tags doubt.py reads come from the pipeline up to its tagger, and the
+lemmatizer runs only where a plural's lemma is read; ``align`` fills its table column by
+column with the slot costs by (start, end).
+
 Tried and dropped: the hand-written regular-expression table this replaced (56% on other
 people's paraphrases, issue 13), and parsing the whole sentence with spaCy before slot
 filling (2-6 ms a sentence; only the slot's words are parsed now, and only when they are
@@ -46,12 +54,13 @@ more than one word after the article).
 
 from __future__ import annotations
 
+import heapq
 import importlib
 import importlib.util
 from functools import lru_cache
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Iterable, Sequence
+from typing import Any, Collection, Iterable, Sequence
 
 import numpy as np
 
@@ -95,6 +104,7 @@ REFERRING_INTENTS = frozenset({"forget", "where_is"})
 # The fit factor of an intent the classifier ranked too low to be fitted, and of "ood" when
 # no ood template fits at all.
 UNSEEN_FIT = 0.25
+_INFINITE = float("inf")
 UNREADABLE_FIT = 0.5
 OOD_UNFIT = 0.25
 # Intents that refer to a name already taught (source of rename and merge, forget's object).
@@ -111,6 +121,11 @@ MAX_COMMA_RUN = 4
 # parts), and reading each of 20 parts and their runs took 140 ms.
 MAX_CLAUSES = 6
 MAX_PARTS = 6
+# spaCy's parses kept (of slot words in their carrier); the component a look-up of fine
+# part-of-speech tags stops after, and the one run only where a lemma is read.
+DOC_CACHE_SIZE = 256
+TAGGER = "tagger"
+LEMMATIZER = "lemmatizer"
 
 
 @dataclass(frozen=True)
@@ -203,8 +218,10 @@ class IntentParser:
         self._templates: list[Template] | None = None
         self._classifier: Any = None
         self._doc_cache: dict[str, Any] = {}
+        self._tag_cache: dict[str, Any] = {}
         self._readings: dict[tuple[str, ...], Reading] = {}
         self._free_readings: dict[tuple[str, ...], Reading] = {}
+        self._probability_cache: dict[str, dict[str, float]] = {}
 
     @property
     def backend(self) -> str:
@@ -237,6 +254,7 @@ class IntentParser:
                 if t.intent != OOD and (t.source == "grammar" or t.intent not in schema):
                     schema.setdefault(t.intent, set()).update(t.slots)
             self._schema = {i: frozenset(s) for i, s in schema.items()}
+            self._naming_intents = frozenset(i for i, s in schema.items() if s)
             # Each intent's fixed words (doubt.py: the command's own words in a slot), and
             # all of them (less determiners) as the words that cost something in a slot.
             intent_words: dict[str, set[str]] = {}
@@ -282,6 +300,7 @@ class IntentParser:
         # Free readings of this text's word sequences: a clause less its filler is often
         # one of its comma parts too ("Okay, this is a kettle" and "this is a kettle").
         self._free_readings: dict[tuple[str, ...], Reading] = {}
+        self._probability_cache: dict[str, dict[str, float]] = {}
         exact = self._grammar_reading(words, grammar)
         if exact is not None:
             return exact
@@ -332,12 +351,16 @@ class IntentParser:
             # "sorry", "love"), not read.
             # A run is one part alone where its other parts are single words
             # ("When I said I was tired, er").
+            # Only a run that can name something is read (see below).
+            self.templates                              # builds the look-up tables
             sizes = [len(normalize_words(part)) for part in parts]
-            runs = [self._read_part(" ".join(parts[k:k + length]), grammar,
+            runs = [self._read_part(run, grammar,
                                     alone=sum(n > 1 for n in sizes[k:k + length]) <= 1)
                     for length in range(min(len(parts) - 1, MAX_COMMA_RUN), 0, -1)
                     for k in range(len(parts) - length + 1)
-                    if length > 1 or sizes[k] > 1]
+                    if length > 1 or sizes[k] > 1
+                    for run in (" ".join(parts[k:k + length]),)
+                    if self._could_read_as(run, self._naming_intents, grammar)]
             # A part with no name ("right", "you know", "forget it") is too short to be
             # told from an interjection; a part that names something is a command.
             intent, refused = combine([r.intent if r.intent is not None and r.intent.slots
@@ -354,11 +377,43 @@ class IntentParser:
             # a part that is a grammar sentence can be, so only the grammar reads them.
             part_readings = [self._grammar_part(p, grammar) for p in parts]
         else:
-            part_readings = [self._read_part(p, grammar) for p in parts]
+            # A part is read only where it can read the clause's intent: as a grammar
+            # sentence, or with that intent among the likeliest the classifier fits.
+            part_readings = [self._read_part(p, grammar) for p in parts
+                             if self._could_read_as(p, {reading.intent.name}, grammar)]
         surer = [r for r in part_readings if r.intent is not None and r.intent.slots
                  and r.intent.name == reading.intent.name
                  and r.intent.confidence > reading.intent.confidence]
         return max(surer, key=lambda r: r.intent.confidence) if surer else reading
+
+    def _could_read_as(self, part: str, intents: Collection[str], grammar: Grammar) -> bool:
+        """Whether ``_read_part`` could read ``part`` as one of ``intents`` with slots: it
+        is a grammar sentence, or one of its free variants (no exact paraphrase line, which
+        has no slots) has one of them among the intents ``_free_text`` fits."""
+        words = _spelled_out(normalize_words(part))
+        if not words or len(words) > MAX_FREE_WORDS:
+            return False
+        if tuple(words) in self._readings or self._grammar_reading(words, grammar):
+            return True
+        self.templates                                  # builds the look-up tables
+        for variant in self._variants(_its_spelled(words)):
+            if variant in self._free_readings:
+                return True
+            if variant in self._exact:
+                continue
+            ranked = sorted(((p, i) for i, p in self._probabilities(
+                " ".join(variant)).items()), reverse=True)
+            if any(i in intents for _, i in ranked[:self.settings.candidates]):
+                return True
+        return False
+
+    def _probabilities(self, text: str) -> dict[str, float]:
+        """The classifier's probabilities of ``text``, worked out once per text read."""
+        probabilities = self._probability_cache.get(text)
+        if probabilities is None:
+            probabilities = self.classifier.probabilities(text)
+            self._probability_cache[text] = probabilities
+        return probabilities
 
     def _grammar_part(self, part: str, grammar: Grammar) -> Reading:
         """A comma-separated part's reading where it is a grammar sentence (as
@@ -491,7 +546,7 @@ class IntentParser:
             if exact == OOD:
                 return Reading(None, "paraphrase", {OOD: 1.0})
             return Reading(Intent(exact, {}, PARAPHRASE_CONFIDENCE, text), "paraphrase")
-        probabilities = self.classifier.probabilities(text)
+        probabilities = self._probabilities(text)
         marked, relation_of = _mark_relations(words, relations)
         self._slot_cache: dict = {}             # slot costs of this sentence
         ranked = sorted(((p, i) for i, p in probabilities.items()), reverse=True)
@@ -563,25 +618,35 @@ class IntentParser:
         if not group:
             return None
         schema = self._schema.get(intent, frozenset())
-        best = None
         command_words = self._command_words_for(objects)
         cache = self._slot_cache
+        # The reading is the cheapest fit whose slots hold names (the first of the closest
+        # templates among equally cheap ones). The slots of a fit are read only once no
+        # template left can fit more cheaply (each fixed word the sentence lacks costs at
+        # least one edit), so the names (spaCy's parses) of a fit that a cheaper one beats
+        # are never read, and a template that cannot beat a fit read is never fitted.
         present = set(marked)
-        for template in group.closest(marked, self.settings.templates_per_intent):
-            # Each fixed word the sentence lacks costs at least one edit: a template that
-            # cannot beat the best fit so far is not fitted.
-            if best is not None and sum(1 for w in template.fixed if w not in present) >= \
-                    best[2].cost:
-                continue
+        waiting = sorted((sum(1 for w in template.fixed if w not in present), order, template)
+                         for order, template in enumerate(group.closest(
+                             marked, self.settings.templates_per_intent)))
+        fitted: list = []                    # heap of (cost, order, template, fit)
+        for k in range(len(waiting) + 1):
+            least_left = waiting[k][0] if k < len(waiting) else _INFINITE
+            while fitted and fitted[0][0] < least_left:
+                _, _, template, fit = heapq.heappop(fitted)
+                slots = self._slots(intent, schema, fit, marked, relation_of, objects,
+                                    template)
+                if slots is not None:
+                    return slots, template, fit
+            if k == len(waiting):
+                return None
+            _, order, template = waiting[k]
             fit = align(marked, template.words, command_words, cache)
-            if fit is None or (best is not None and fit.cost >= best[2].cost):
+            if fit is None or (intent in CHANGING
+                               and fit.looseness > self.settings.max_looseness):
                 continue
-            if intent in CHANGING and fit.looseness > self.settings.max_looseness:
-                continue
-            slots = self._slots(intent, schema, fit, marked, relation_of, objects, template)
-            if slots is not None:
-                best = (slots, template, fit)
-        return best
+            heapq.heappush(fitted, (fit.cost, order, template, fit))
+        return None
 
     def _command_words_for(self, objects: Sequence[str]) -> frozenset[str]:
         """Command words, less the words of known names ("can" of "paint can")."""
@@ -642,7 +707,8 @@ class IntentParser:
         if len(rest) <= 1 or self.backend == "rules":
             return names.rules_name(span, objects)
         doc = self._slot_doc(text)
-        return names.spacy_name(doc, len(CARRIER), len(CARRIER) + len(text), objects)
+        return names.spacy_name(doc, len(CARRIER), len(CARRIER) + len(text), objects,
+                                lemmatized=self._lemmatized)
 
     def _slot_doc(self, text: str) -> Any:
         # The slot's words are parsed in a carrier sentence: alone, the small model reads
@@ -654,24 +720,59 @@ class IntentParser:
         several templates and read in several pieces of a text)."""
         doc = self._doc_cache.get(text)
         if doc is None:
-            doc = self._nlp(text)
-            if len(self._doc_cache) > 256:
+            # The lemmatizer runs only where a lemma is read (``_lemmatized``).
+            doc = self._nlp.make_doc(text)
+            for name, component in self._nlp.pipeline:
+                if name != LEMMATIZER:
+                    doc = component(doc)
+            if len(self._doc_cache) > DOC_CACHE_SIZE:
                 self._doc_cache.clear()
             self._doc_cache[text] = doc
         return doc
 
-    def _tags(self, span: list[str]) -> list[tuple[str, str]] | None:
+    def _lemmatized(self, doc: Any) -> Any:
+        """``doc`` with its lemmas (the last component of the pipeline, run on a parse of
+        ``_doc`` only where a plural's lemma is read: ``names.spacy_name``)."""
+        if LEMMATIZER in self._nlp.pipe_names and not doc.user_data.get(LEMMATIZER):
+            doc = self._nlp.get_pipe(LEMMATIZER)(doc)
+            doc.user_data[LEMMATIZER] = True
+        return doc
+
+    def _tagged_doc(self, text: str) -> Any:
+        """``text`` with spaCy's fine parts of speech only (``_tags``): the pipeline up to
+        its tagger, half a parse's time. The fine tags are the same: what comes after the
+        tagger (the parser, the attribute ruler) writes no fine tag, except the attribute
+        ruler's "_SP" for a whitespace token, which words joined by single spaces never
+        have. (The coarse tags depend on the parse: a determiner that is no "det" becomes
+        a pronoun, so those come from ``_doc``.)"""
+        doc = self._doc_cache.get(text) or self._tag_cache.get(text)
+        if doc is None:
+            if TAGGER not in self._nlp.pipe_names:
+                return self._doc(text)
+            doc = self._nlp.make_doc(text)
+            for name, component in self._nlp.pipeline:
+                doc = component(doc)
+                if name == TAGGER:
+                    break
+            if len(self._tag_cache) > DOC_CACHE_SIZE:
+                self._tag_cache.clear()
+            self._tag_cache[text] = doc
+        return doc
+
+    def _tags(self, span: list[str], fine_only: bool = False) -> list[tuple[str, str]] | None:
         """spaCy's coarse and fine part of speech of each word of a slot (its first
-        token's), or None with the rules backend."""
+        token's), or None with the rules backend; with ``fine_only`` the coarse one is
+        left out ("") and the slot is not parsed for its dependencies."""
         if self.backend == "rules" or not span or any(
                 w.startswith(RELATION_MARK) for w in span):
             return None
-        doc = self._slot_doc(" ".join(span))
+        text = CARRIER + " ".join(span)
+        doc = self._tagged_doc(text) if fine_only else self._doc(text)
         tags, offset = [], len(CARRIER)
         for word in span:
             token = doc.char_span(offset, offset + len(word), alignment_mode="expand")
-            tags.append((token[0].pos_, token[0].tag_) if token is not None and len(token)
-                        else ("", ""))
+            tags.append(("" if fine_only else token[0].pos_, token[0].tag_)
+                        if token is not None and len(token) else ("", ""))
             offset += len(word) + 1
         return tags
 
