@@ -88,6 +88,16 @@ NOT_COMMANDS = [
     # words the fit skipped after the name are part of its phrase; an interjection is not
     ("this is my lunch, hands off", (), "rest of the phrase"),
     ("this is a disaster lol", (), "not a thing"),
+    # a bare noun after "called" names a practice or a kind, not the thing in view
+    ("it is called gardening", (), "bare noun after 'called'"),
+    ("this one is called patience", (), "bare noun after 'called'"),
+    ("it's called teamwork, and it takes practice", (), "bare noun after 'called'"),
+    # a number before the name counts things, of a known name too
+    ("i said 3 spoons not 2", (), "number"),
+    ("i said two sugars", (), "number"),
+    ("this is 4 plates", (), "number"),
+    ("i said 5 cups not 6", (), "number"),
+    ("i said 5 cups not 6 — ask the cook", (), ""),
     # what `bench nlu` read as changes on writers E and F before these rules
     ("I said to my daughter, um, that I'd ring her on Sunday.", (), ""),
     ("This is my granddaughter's birthday week, you know.", (), ""),
@@ -111,7 +121,10 @@ def test_a_sentence_that_is_not_a_command_changes_no_knowledge(parser, text, kno
                                   "i said wash the cup", "i said pick up the toys",
                                   "forget your homework honey", "this is my son",
                                   "i said please to the waiter",
-                                  "i said no more cookies before dinner"])
+                                  "i said no more cookies before dinner",
+                                  "it is called gardening", "i said 3 spoons not 2",
+                                  "i said 5 cups not 6 — ask the cook",
+                                  "this is a mess, 4 spills in a day"])
 def test_the_rules_hold_without_spacy(rules_parser, text):
     intent = rules_parser.parse(text)
     assert intent is None or intent.name not in CHANGING, reading(intent)
@@ -136,6 +149,9 @@ TUTOR = [
     ("this is the remote for the tv", (), "learn", {"object": "remote"}),
     ("this is a mug with a lid", (), "learn", {"object": "mug"}),
     ("this is a ball, a red one", (), "learn", {"object": "ball"}),
+    # a thing in view is "called a ..."
+    ("it's called a colander", (), "learn", {"object": "colander"}),
+    ("that thing is named a whisk", (), "learn", {"object": "whisk"}),
     # a misheard word need not be a noun; an apology after the name is not a phrase
     ("when i said bare i meant bear", (), "merge", {"source": "bare", "target": "bear"}),
     ("when i said shoe i meant the shoebox, sorry", (), "merge",
@@ -208,6 +224,9 @@ def snapshot(agent):
     "Forget the book. Call the book a novel.",
     "This is a kettle — no — forget the book.",
     "That's a proper book, Leo, look.",
+    # a bare noun after "called", a count
+    "It's called patience, and the book teaches it.",
+    "i said 2 books not 3 — tell the teacher",
 ])
 def test_such_a_sentence_leaves_the_store_as_it_was(agent, text):
     before = snapshot(agent)

@@ -35,6 +35,14 @@ dialogue asks again) when its sentence does not have the shape of the command:
   describing word ("this is all very confusing"); a sentence adverb ends no name
   ("retirement apparently"): these three were missed by the word lists without spaCy once
   clauses were read on their own (writers E and H, --nlp rules);
+- a lesson's name is a bare noun right after "called" or "named" ("it's called provenance
+  research", "it's called sharing"): a thing in view is "called a hairbrush", a bare noun
+  names a practice, a subject or a kind (writers G, H and I had three such remarks and no
+  such lesson; a bare proper name, "it's called bob", is asked again too, since typed text
+  is read in lower case);
+- a number before the name, or inside a new one, counts things: "i said 2 units not 4",
+  "i said two biscuits", "a nightmare, 3 admissions" (writer J; also of a known name: "i
+  said 5 cups not 6" corrects a count, not the last lesson);
 - the name is the listener's own thing ("your lunch box", "this is your fault");
 - the name is the object of a preposition of its own, inside the slot or just before it
   where the fit skipped the preposition ("i said to my daughter ...", "call the plumber
@@ -167,11 +175,16 @@ NOT_THINGS = frozenset(
     "themselves hello hi hey goodbye bye yes no thanks sorry".split())
 # One-word replies and evaluations that are no noun: the word-list side of the noun check
 # spaCy makes ("i said maybe", "this is awesome").
+# Numbers more than one ("one" also stands for the thing: "a red one", "this one").
+NUMBER_WORDS = frozenset(
+    "two three four five six seven eight nine ten eleven twelve twenty thirty forty fifty "
+    "hundred thousand dozen".split())
+# Verbs that give a name: "it's called a hairbrush".
+NAMING_VERBS = frozenset({"called", "named"})
 NOT_NOUNS = frozenset(
     "maybe perhaps whatever later soon now never always ok okay cool awesome amazing great "
     "brilliant wow ouch yay nope yep yeah nah fine good bad best worst better worse crazy "
-    "even two three four five six seven eight nine ten eleven twelve twenty hundred "
-    "thousand".split()) | frozenset(
+    "even".split()) | NUMBER_WORDS | frozenset(
     # chat shorthand for a reply, typed where a name would stand: "i said brb"
     "brb gtg ttyl omw nvm idk imo btw thx ty np gr8 l8r k kk".split())
 # A verb's particle, which no name ends with: "hurry up", "hands off".
@@ -241,6 +254,13 @@ def doubt(intent: str, marked: Sequence[str], template: Sequence[str], fit: Fit,
             # "i meant i was a bit sleepy" fitted to "what i meant was {object}": the
             # skipped "i" makes "was" the verb of a clause about someone.
             return "the name is in a clause about someone"
+        if intent == "learn" and start > 0 and marked[start - 1] in NAMING_VERBS and \
+                marked[start] not in names.DETERMINERS and \
+                not marked[start].endswith("'s") and name not in objects:
+            # "it's called provenance research", "it's called sharing": a thing shown is
+            # "called a hairbrush"; a bare noun after "called" names a practice, a subject
+            # or a kind, not the thing in view.
+            return "a bare noun after 'called' names no thing in view"
         if len(span) > 2 and span[0] in ("a", "an") and span[1] in JUDGEMENTS:
             # "this is a proper cup of tea", "that's a right mess": a judgement of it, also
             # of a thing the agent knows.
@@ -274,6 +294,8 @@ def _not_a_thing(words: list[str]) -> str | None:
     if any(w in names.DETERMINERS or w in PHRASE_PREPOSITIONS for w in words[1:]) or (
             len(words) > 1 and words[-1] in PARTICLES):
         return "the name is not one phrase"         # "i said hurry up"
+    if any(w.isdigit() or w in NUMBER_WORDS for w in words):
+        return "a number counts things, it names none"      # "2 units" (word lists)
     # Any word: "my friend tom" is a person even where the head is a name.
     if any(w in PERSON_NOUNS for w in words):
         return "the name is a person"
@@ -325,6 +347,10 @@ def _not_one_phrase(span: list[str], name: str, objects: Sequence[str],
         return "the name belongs to a phrase of its own"
     if any(a in SUBJECTS and b in BE for a, b in zip(before, before[1:])):
         return "the name is in a clause about someone"    # "i meant i was a bit sleepy"
+    if any(w.isdigit() or w in NUMBER_WORDS for w in before):
+        # "i said 2 units not 4", "i said two biscuits": how many, not what (of a known
+        # name too: "i said 5 cups not 6" corrects a count, not the last lesson).
+        return "a number counts things, it names none"
     if len(name_words) == 1 and name not in objects and before and before[-1] in DEGREE:
         return "the name is a describing word"            # "this is all very confusing"
     tags = None
