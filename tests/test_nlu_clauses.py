@@ -36,6 +36,10 @@ def test_clauses_split_at_sentence_punctuation_dashes_and_brackets():
     assert split_clauses("Where is it -- hang on -- where is it?") == [
         "Where is it", "hang on", "where is it"]
     assert split_clauses("this is a cup (the blue one)") == ["this is a cup", "the blue one"]
+    # a bracketed aside inside a clause: the words around it stay one clause
+    assert split_clauses("The jug (a tall one) is near the sink.") == [
+        "The jug   is near the sink", "a tall one"]
+    assert split_clauses("1) this is a cup") == ["1", "this is a cup"]
     assert split_clauses("Hang on, hang on... okay, this one's a rattle.") == [
         "Hang on, hang on", "okay, this one's a rattle"]
 
@@ -114,6 +118,11 @@ COMMAND_AND_ASIDE = [
      ("learn", {"object": "toy train"})),
     ("Can you call the rattle a shaker? Hang on, yeah, a shaker.",
      ("rename", {"source": "rattle", "target": "shaker"})),
+    # a bracketed aside inside the command is left out of it
+    ("The kettle (an old copper one, sadly dented) is behind the teapot.",
+     ("relation", {"target": "kettle", "relation": "behind", "landmark": "teapot"})),
+    ("the cup (blue, plastic) is near the box",
+     ("relation", {"target": "cup", "relation": "near", "landmark": "box"})),
 ]
 
 

@@ -8,7 +8,10 @@ therefore reads the whole text first (a grammar sentence is taken at once) and, 
 text has clause boundaries, reads each clause on its own:
 
 1. the text is split into clauses at sentence punctuation (. ! ? ; and an ellipsis), at
-   dashes (a spaced hyphen, an en or em dash, "--") and at brackets (``split_clauses``);
+   dashes (a spaced hyphen, an en or em dash, "--") and at brackets (``split_clauses``); a
+   bracketed aside is a clause of its own and the words around it stay one ("The apple
+   (wax, nineteenth-century) sits close to the banana": writer I), also where the text is
+   read whole;
 2. a clause with commas is read whole; only where that gives no reading, or where one of
    its comma-separated parts reads the same intent more surely ("the rattle is near the
    paint can" out of "..., don't worry, the lid's on"), are the parts read
@@ -85,14 +88,32 @@ from typing import Sequence
 # Sentence punctuation (not a decimal point), dashes with space around them or long dashes
 # anywhere, and brackets. A hyphen inside a word ("bye-bye") is no boundary.
 _BOUNDARY = re.compile(r"(?<!\d)\.(?!\d)|[!?;…]|\s-+\s|--+|[—–]|[()\[\]{}]")
+_BRACKETED = re.compile(r"\(([^()\[\]{}]*)\)|\[([^()\[\]{}]*)\]|\{([^()\[\]{}]*)\}")
 _COMMA = re.compile(r"[,:]")
 _HAS_WORD = re.compile(r"\w")
 
 
 def split_clauses(text: str) -> list[str]:
     """The clauses of ``text`` with words in them, split at sentence punctuation, dashes
-    and brackets; commas stay inside a clause."""
-    return [c.strip() for c in _BOUNDARY.split(text) if _HAS_WORD.search(c)]
+    and brackets; commas stay inside a clause. A bracketed aside is a clause of its own
+    after the others, and the words around it stay one clause: "The apple (wax) sits near
+    the box." is "The apple sits near the box." and "wax"."""
+    text, asides = without_asides(text)
+    return [c.strip() for piece in [text] + asides for c in _BOUNDARY.split(piece)
+            if _HAS_WORD.search(c)]
+
+
+def without_asides(text: str) -> tuple[str, list[str]]:
+    """``text`` without its bracketed asides, and the asides: "The apple (wax) sits near
+    the box." -> ("The apple   sits near the box.", ["wax"]). Innermost pairs first; an
+    unpaired bracket (a list's "1)") stays."""
+    asides: list[str] = []
+    while True:
+        found = _BRACKETED.search(text)
+        if found is None:
+            return text, asides
+        asides.append(next(g for g in found.groups() if g is not None))
+        text = text[:found.start()] + " " + text[found.end():]
 
 
 def split_commas(clause: str) -> list[str]:

@@ -72,7 +72,7 @@ from kille_voice.nlu import names
 from kille_voice.nlu import suggest as suggestion
 from kille_voice.nlu.doubt import ADDRESS, INTERJECTIONS, PERSON_NOUNS, VOCATIVES, doubt
 from kille_voice.nlu.align import PREPOSITIONS, RELATION_MARK, Fit, align
-from kille_voice.nlu.clauses import combine, split_clauses, split_commas
+from kille_voice.nlu.clauses import combine, split_clauses, split_commas, without_asides
 from kille_voice.nlu.model import classifier_for
 from kille_voice.nlu.templates import (MARKERS, OOD, Template, grammar_templates,
                                        read_paraphrases)
@@ -319,6 +319,11 @@ class IntentParser:
         if intent is None and any(r.refused == ADDRESSED for r in readings):
             # Said to someone else by name: the text read whole is no command either.
             return Reading(None, "none", refused=ADDRESSED)
+        # Read whole, the text is its words less any bracketed aside ("Please give me the
+        # arrangement of the objects now in view (left, right, front, behind).").
+        main, asides = without_asides(text)
+        if asides:
+            words = _spelled_out(normalize_words(main)) or words
         if intent is None or (intent.name not in CHANGING and
                               self._free_could_beat(words, intent.confidence)):
             # (The text is no grammar sentence, so read whole it is a paraphrase line at
