@@ -257,3 +257,20 @@ def test_a_nouns_s_before_a_preposition_is_is_and_a_possessive_stays(parser):
         "relation", {"target": "apple", "relation": "in front of", "landmark": "shoebox"})
     intent = parser.parse("this is my granddaughter's birthday week")
     assert intent is None or intent.name not in CHANGING
+
+
+def test_an_s_before_called_is_is_and_a_chat_please_is_please(parser):
+    lesson = parser.parse("this thing's named a ladle")
+    assert reading(lesson) == ("learn", {"object": "ladle"})
+    assert lesson.text == "this thing is named a ladle"
+    assert reading(parser.parse("forget the cup plz")) == ("forget", {"object": "cup"})
+    assert reading(parser.parse("rename the box to crate pls")) == (
+        "rename", {"source": "box", "target": "crate"})
+
+
+@pytest.mark.parametrize("text, relation", [
+    ("the cup is on the left-hand side of the box", "to the left of"),
+    ("the ball is to the right hand side of the bottle", "to the right of"),
+])
+def test_a_side_of_something_is_the_relation_to_it(parser, text, relation):
+    assert reading(parser.parse(text))[1]["relation"] == relation

@@ -40,7 +40,10 @@ talked about this"); a change read from one comma part alone must reach
 A text of more than 6 clauses, or a clause of more than 6 parts, is read whole.
 
 A noun's "'s" before a preposition is read as "is" ("Okay, the apple's in front of the
-shoebox", ``parse._spelled_out``); a possessive ("the cup's handle") stays.
+shoebox", ``parse._spelled_out``); a possessive ("the cup's handle") stays. So is any
+word's "'s" before "called" or "named" ("this one's called a drip stand"), and typed chat's
+"pls", "plz" and "abt" are "please" and "about" (writer J, tuned on: 77.1% -> 85.4% with
+the relation "on the right-hand side of", ``parse.relation_variants``).
 
 Measured with ``kille-voice bench nlu --heldout`` on a folder of links to writers A-H and on
 tests/data/nlu_dev.tsv, all of them tuned on (the rules were written from G and H's

@@ -111,6 +111,10 @@ OOD_UNFIT = 0.25
 UNKNOWN_SOURCE_MATTERS = {"forget": "object", "rename": "source", "merge": "source"}
 UNKNOWN_NAME_FACTOR = 0.75
 CARRIER = "it is "
+# Typed chat's spellings of small words (writer J's "rename bottle to water jug pls").
+CHAT_SPELLINGS = {"pls": "please", "plz": "please", "plx": "please", "abt": "about"}
+# A "'s" before these is "is": "this one's called a drip stand".
+NAMED_AFTER = frozenset({"called", "named"})
 # A part said to a person by name is read in this carrier: ``_addresses_someone``.
 ADDRESS_CARRIER = ", come here"
 ADDRESSED = "said to someone else"
@@ -888,6 +892,12 @@ def relation_variants(relations: Sequence[str]) -> dict[str, str]:
             rest = relation[len("to the "):]
             for form in (rest, "on the " + rest, "just " + relation, "directly " + relation):
                 variants.setdefault(form, relation)
+            side = rest[:-len(" of")] if rest.endswith(" of") else None
+            if side is not None and " " not in side:
+                # "on the right-hand side of the cup", "to the left side of"
+                for hand in (f"{side}-hand side of", f"{side} hand side of", f"{side} side of"):
+                    for lead in ("on the ", "to the ", "at the "):
+                        variants.setdefault(lead + hand, relation)
         if relation == "close to":
             variants.setdefault("closer to", relation)
         if relation == "near":
@@ -902,14 +912,18 @@ def _its_spelled(words: list[str]) -> list[str]:
 
 def _spelled_out(words: list[str]) -> list[str]:
     """"the apple's in front of the box": a noun's "'s" before a preposition is "is" (a
-    possessive is followed by what is owned: "the cup's handle")."""
+    possessive is followed by what is owned: "the cup's handle"), and so is one before
+    "called" or "named" ("this one's called a drip stand"); a chat spelling of a small word
+    is the word ("pls" is "please")."""
     out: list[str] = []
     for k, word in enumerate(words):
-        if word.endswith("'s") and len(word) > 2 and k + 1 < len(words) \
-                and words[k + 1] in PREPOSITIONS and (k == 0 or words[k - 1] in names.DETERMINERS):
+        following = words[k + 1] if k + 1 < len(words) else None
+        if word.endswith("'s") and len(word) > 2 and following is not None and (
+                following in NAMED_AFTER or (following in PREPOSITIONS and (
+                    k == 0 or words[k - 1] in names.DETERMINERS))):
             out.extend((word[:-2], "is"))
         else:
-            out.append(word)
+            out.append(CHAT_SPELLINGS.get(word, word))
     return out
 
 
