@@ -118,6 +118,7 @@ COMMAND_AND_ASIDE = [
      ("learn", {"object": "toy train"})),
     ("Can you call the rattle a shaker? Hang on, yeah, a shaker.",
      ("rename", {"source": "rattle", "target": "shaker"})),
+    ("You recorded something I did not say; please delete it.", ("wrong", {})),
     # a bracketed aside inside the command is left out of it
     ("The kettle (an old copper one, sadly dented) is behind the teapot.",
      ("relation", {"target": "kettle", "relation": "behind", "landmark": "teapot"})),

@@ -149,6 +149,9 @@ TUTOR = [
     ("this is the remote for the tv", (), "learn", {"object": "remote"}),
     ("this is a mug with a lid", (), "learn", {"object": "mug"}),
     ("this is a ball, a red one", (), "learn", {"object": "ball"}),
+    # an adverb in "-ly" after the name is said of the command
+    ("forget the bear entirely", (), "forget", {"object": "bear"}),
+    ("please forget the shoebox completely", (), "forget", {"object": "shoebox"}),
     # a thing in view is "called a ..."
     ("it's called a colander", (), "learn", {"object": "colander"}),
     ("that thing is named a whisk", (), "learn", {"object": "whisk"}),
@@ -173,6 +176,14 @@ def test_what_a_tutor_types_is_still_read(parser, text, known, name, slots):
     explained = parser.explain(text, known)
     assert reading(explained.intent) == (name, slots), explained.refused
     assert explained.refused is None
+
+
+@pytest.mark.parametrize("text, slots", [
+    ("forget the bear entirely", {"object": "bear"}),
+    ("please forget the shoebox completely", {"object": "shoebox"}),
+])
+def test_an_adverb_after_the_name_is_no_part_of_it_without_spacy(rules_parser, text, slots):
+    assert reading(rules_parser.parse(text)) == ("forget", slots)
 
 
 def test_an_unknown_name_after_a_skipped_preposition_is_refused_a_known_one_read(parser):

@@ -25,6 +25,9 @@ dialogue asks again) when its sentence does not have the shape of the command:
   must stand ("it is the awesome", "i said maybe", "i said ten"; word lists without spaCy),
   or it is a describing word after a determiner ("the worst", "its fine"); a merge's
   misheard word is exempt ("when i said bare i meant bear");
+- an adverb in "-ly" after the name is said of the command, not part of the phrase
+  ("Please forget the gnome entirely": writer I; without spaCy ``names.rules_name`` leaves
+  it out of the name);
 - words the fit skipped right after a slot belong to its phrase ("this is my lunch, hands
   off"); a name ends with no verb's particle ("i said hurry up", "hang on") and starts with
   no -ing word right after "is" ("this is taking ages": the progressive), nor is one -ing
@@ -383,6 +386,8 @@ def _not_one_phrase(span: list[str], name: str, objects: Sequence[str],
                 not fine.startswith(NOUN_TAGS):
             return "the name is not a noun"
     rest = _without_trailing(after)
+    if len(rest) == 1 and _manner_adverb(rest[0], span, tags_of):
+        return None              # "forget the gnome entirely": said of the command
     if not rest or all(w in command_words for w in rest):
         return None              # "remove the apple from memory": the command's own words
     if rest[0] == "not":
@@ -406,6 +411,17 @@ def _not_one_phrase(span: list[str], name: str, objects: Sequence[str],
     if lesson and _short_relative_clause(rest):
         return None              # "this is a water bottle that i found"
     return "the name does not take the rest of the phrase"
+
+
+def _manner_adverb(word: str, span: list[str],
+                   tags_of: Callable[..., list[tuple[str, str]] | None]) -> bool:
+    """``word``, after the name among the slot's words ``span``, is an adverb in "-ly"
+    ("entirely", "completely"): spaCy's RB there, or without spaCy any such word of more
+    than four letters (it stands after the name, so "jelly" or "family" would be in it)."""
+    if not (word.endswith("ly") and len(word) > 4) or word not in span:
+        return False
+    tags = tags_of(span, fine_only=True)
+    return tags is None or tags[len(span) - 1 - span[::-1].index(word)][1] == "RB"
 
 
 def _short_relative_clause(words: list[str]) -> bool:

@@ -60,12 +60,20 @@ def rules_name(words: Sequence[str], known: Sequence[str] = ()) -> str | None:
     # adjective ("an orange"), but "this is red" names nothing.
     while kept and len(kept) > 1 and describes(kept[0]):
         kept.pop(0)
+    # An adverb after the noun is said of the command ("forget the bear entirely"); a noun
+    # in "-ly" ends in "fly", "ply" or is short ("jelly", "lily", "butterfly").
+    while len(kept) > 1 and _adverb_after(kept[-1]):
+        kept.pop()
     if not kept or (not had_determiner and len(kept) == 1 and describes(kept[0])):
         return None
     if len(kept) > 3 or kept[-1] in PRONOUNS or any(w in PHRASE_ENDS for w in kept):
         return known_suffix(kept, known)
     singular = _singular(kept, known)
     return grammar_name(" ".join(singular if singular is not None else kept))
+
+
+def _adverb_after(word: str) -> bool:
+    return len(word) > 6 and word.endswith("ly") and not word.endswith(("fly", "ply"))
 
 
 def describes(word: str) -> bool:
