@@ -1,0 +1,199 @@
+"""Render spelled names ("K, E, double T, L, E") in three synthesizer families (issue 12 A).
+
+Rerun with ``python audio_fixtures/make_spelled.py`` (from the checkout); it rewrites
+audio_fixtures/voices/spelled/ (WAVs, manifest.json) deterministically. With ``--check`` it
+renders every clip again into memory and compares it byte for byte with the tree's.
+
+What is said. The 16 one-word new names of audio_fixtures/voices/new_names/ (none of them in
+grammars/objects.txt), each spelled once per family (flite, festival, espeak-ng), with the
+voices, rates, noise and level of make_voice_families.py (imported from it, not copied).
+A name is clean in some families and noisy (white 15 dB or babble 12 dB) in the others, so
+each family has 8 clean and 8 noisy clips. The way it is spelled rotates, as tutors differ:
+the letters alone, "spelled ..." or "it is spelled ..." before them, and a doubled letter
+said as "double t" or as the letter twice. The synthesizers read capital letters between
+commas as letter names (checked with ``flite -ps``, festival's Segment relation and
+``espeak-ng -x``); espeak-ng's English says "zed".
+
+Each row of the manifest names its ``learn_clip``: the new_names clip of the same name and
+family ("this is a kettle"), of the same noise when there is one, for ``bench spelling``'s
+whole lesson. Kept small: 48 clips of 16 kHz mono 16-bit.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+sys.path.insert(0, str(HERE.parent))
+
+import make_voice_families as voices  # noqa: E402
+from kille_voice.audio.wavio import write_wav  # noqa: E402
+
+OUT = voices.VOICES_DIR / "spelled"
+FAMILY_ORDER = ("flite", "festival", "espeak")
+# One-word names of make_voice_families.NEW_NAMES (a spelled name is one word here).
+NAMES = ("kettle", "stapler", "lamp", "spoon", "pencil", "wallet", "toaster", "candle",
+         "hammer", "umbrella", "headphones", "screwdriver", "laptop", "orange", "jar", "pear")
+# (carrier said before the letters, a doubled letter said as "double X")
+FORMS = (("", False), ("spelled", True), ("", True), ("it is spelled", False))
+NOISY = (voices.WHITE, voices.BABBLE)
+
+
+def spoken_letters(name: str, double: bool) -> list[str]:
+    """The letter names as said: ["K", "E", "double T", "L", "E"] (or T, T)."""
+    out: list[str] = []
+    i = 0
+    while i < len(name):
+        letter = name[i].upper()
+        if double and i + 1 < len(name) and name[i + 1] == name[i]:
+            out.append(f"double {letter}")
+            i += 2
+        else:
+            out.append(letter)
+            i += 1
+    return out
+
+
+def spelled_text(name: str, carrier: str, double: bool) -> str:
+    text = ", ".join(spoken_letters(name, double))
+    return f"{carrier} {text}" if carrier else text
+
+
+def _checked(text: str) -> str:
+    if not re.fullmatch(r"(?:(?:it is )?spelled )?(?:double )?[A-Z](?:, (?:double )?[A-Z])*",
+                        text):
+        raise ValueError(f"not a spelled name: {text!r}")
+    return text
+
+
+def plan() -> list[dict]:
+    rows = []
+    for i, name in enumerate(NAMES):
+        for j, family in enumerate(FAMILY_ORDER):
+            voice, speaker, stretch = voices._voice_cycle(family, i)
+            carrier, double = FORMS[(i + j) % len(FORMS)]
+            noise = voices.CLEAN if (i + j) % 2 == 0 else NOISY[(i // 2 + j) % 2]
+            text = spelled_text(name, carrier, double)
+            file = (f"spelled/{len(rows):03d}-{family}-{voices.slug(voice)}-{noise[0]}-"
+                    f"{name}.wav")
+            rows.append({"file": file, "set": "spelled", "family": family, "voice": voice,
+                         "speaker": speaker, "stretch": stretch, "text": text, "name": name,
+                         "letters": name, "carrier": carrier or None,
+                         "double_said": double and re.search(r"(.)\1", name) is not None,
+                         "noise": noise[0], "snr_db": noise[1]})
+    return rows
+
+
+def learn_clip(name: str, family: str, noise: str, manifest: list[dict]) -> str:
+    """The new_names clip teaching ``name`` in ``family``: same noise when there is one."""
+    ours = [r for r in manifest if r["set"] == "new_names" and r.get("name") == name
+            and r["family"] == family and r["intent"] == "learn"]
+    if not ours:
+        raise SystemExit(f"no learn clip of {name!r} in {family} in voices/manifest.json")
+    same = [r for r in ours if r["noise"] == noise]
+    return (same or ours)[0]["file"]
+
+
+def synthesize(rows: list[dict]) -> dict[str, "object"]:
+    """file -> speech at 16 kHz as float (make_voice_families' programs and reading)."""
+    out = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        tmpdir = Path(tmp)
+        scheme, festival_files = [], []
+        for n, row in enumerate(rows):
+            wav = tmpdir / f"{n}.wav"
+            text = _checked(row["text"])
+            if row["family"] == "espeak":
+                subprocess.run(["espeak-ng", "-v", row["voice"], "-s", str(row["stretch"]),
+                                "-w", str(wav), "--", text], check=True, capture_output=True)
+                out[row["file"]] = voices._read_mono(wav)
+            elif row["family"] == "flite":
+                subprocess.run(["flite", "-voice", row["voice"], "--setf",
+                                f"duration_stretch={row['stretch']}", "-t", text, "-o",
+                                str(wav)], check=True, capture_output=True)
+                out[row["file"]] = voices._read_mono(wav)
+            else:
+                scheme.append(f"(voice_{row['voice']})")
+                scheme.append(f"(Parameter.set 'Duration_Stretch {row['stretch'] or 1.0})")
+                scheme.append(f'(utt.save.wave (utt.synth (Utterance Text "{text}")) '
+                              f'"{wav}" \'riff)')
+                festival_files.append((row["file"], wav))
+        if scheme:
+            script = tmpdir / "render.scm"
+            script.write_text("\n".join(scheme) + "\n")
+            subprocess.run(["festival", "--batch", str(script)], check=True,
+                           capture_output=True)
+            for file, wav in festival_files:
+                out[file] = voices._read_mono(wav)
+    return out
+
+
+def render(rows: list[dict]) -> dict[str, "object"]:
+    speech = synthesize(rows)
+    out = {}
+    for row in rows:
+        clip = voices.Clip(row["file"], "spelled", row["family"], row["voice"], row["speaker"],
+                           row["stretch"], row["text"], row["noise"], row["snr_db"])
+        out[row["file"]] = voices.mix(speech[row["file"]], clip)
+    return out
+
+
+def generate(out: Path) -> int:
+    manifest = json.loads((voices.VOICES_DIR / "manifest.json").read_text())
+    rows = plan()
+    audio = render(rows)
+    out.mkdir(parents=True, exist_ok=True)
+    for old in out.glob("*.wav"):
+        old.unlink()
+    for row in rows:
+        samples = audio[row["file"]]
+        write_wav(out / Path(row["file"]).name, samples, voices.RATE, bits=16)
+        row["learn_clip"] = learn_clip(row["name"], row["family"], row["noise"], manifest)
+        row.update(rate=voices.RATE, bits=16, channels=1,
+                   duration_s=round(len(samples) / voices.RATE, 3))
+    (out / "manifest.json").write_text(json.dumps(rows, indent=1) + "\n")
+    size = sum(p.stat().st_size for p in out.glob("*.wav"))
+    print(f"wrote {len(rows)} clips ({size / 1e6:.1f} MB) to {out}")
+    return 0
+
+
+def check(out: Path) -> int:
+    rows = plan()
+    audio = render(rows)
+    differ = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for row in rows:
+            fresh = write_wav(Path(tmp) / "x.wav", audio[row["file"]], voices.RATE,
+                              bits=16).read_bytes()
+            committed = out / Path(row["file"]).name
+            if not committed.exists() or committed.read_bytes() != fresh:
+                differ.append(row["file"])
+    for f in differ:
+        print(f"differs: {f}", file=sys.stderr)
+    print(f"checked {len(rows)} clips: {len(rows) - len(differ)} identical")
+    return 1 if differ else 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", type=Path, default=OUT)
+    parser.add_argument("--check", action="store_true",
+                        help="render every clip again and compare it with the tree's")
+    args = parser.parse_args(argv)
+    missing = voices.missing_programs()
+    if missing:
+        print(f"{', '.join(missing)} not installed: apt-get install "
+              f"{' '.join(voices.DEBIAN_PACKAGES)}", file=sys.stderr)
+        return 2
+    return check(args.out) if args.check else generate(args.out)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
