@@ -60,11 +60,24 @@ Measured (``kille-voice bench asr``; tuned and scored as said beside each figure
   regression (this score and frames per phone) met every goal on the decodes before the
   retry change and not after it (flite 46 of 63, plain 47); picked among 18 variants by
   their held-out figures, it would be tuned on them.
+- Without PocketSphinx's lattice (issue 18's latency; ``SphinxSettings.lattice`` off): the
+  Viterbi path's score in place of the lattice's rescored one, and ``word_fit`` (a word's
+  acoustic score over its frames against the phone loop's over the same frames, per frame)
+  through ``fit_word_logistic`` in place of the lattice's word posteriors. The bands,
+  refitted with each family held out (``bench asr``), kept espeak-ng 93 instead of 96 of
+  152 right (the plain decoder 94) and acted on 2 instead of 1 flite wrong decodes; the
+  word fit tells right names from wrong ones far better than the posterior (fitted with a
+  family held out it let 0/0/3 of 37/66/63 wrong names (espeak-ng/festival/flite) through
+  unasked, the posterior 24/28/36 of 33/58/56) but asked about 28 of 30 right espeak-ng
+  names. Kept as an option; figures in sphinx_engine.py.
 """
 
 from __future__ import annotations
 
+import math
 from typing import Iterable, Sequence
+
+import numpy as np
 
 HIGH, MIDDLE, LOW = "high", "middle", "low"
 # Intents whose sentence writes a name into the store: they are sure only over a stricter
@@ -75,6 +88,26 @@ STORING_INTENTS = ("learn", "relabel", "merge", "rename")
 def normalised_score(grammar_per_frame: float, phone_loop_per_frame: float) -> float:
     """The grammar path's score against the phone loop's on the same frames (log ratio)."""
     return grammar_per_frame - phone_loop_per_frame
+
+
+def word_fit(acoustic: float, first: int, last: int,
+             loop_segments: Sequence[tuple[int, int, float]]) -> float | None:
+    """A word's acoustic log score over its frames ``first``..``last`` against the phone
+    loop's over the same frames, per frame (the normalised score of one word). A loop phone
+    that only overlaps the word counts with its share of frames; None when the loop covers
+    none of them."""
+    frames = last - first + 1
+    if frames <= 0:
+        return None
+    reference, covered = 0.0, 0
+    for start, end, score in loop_segments:
+        overlap = min(end, last) - max(start, first) + 1
+        if overlap > 0 and end >= start:
+            reference += score * overlap / (end - start + 1)
+            covered += overlap
+    if covered < frames:
+        return None
+    return (acoustic - reference) / frames
 
 
 def band(score: float, refuse_below: float, sure_above: float) -> str:
@@ -186,4 +219,67 @@ def cross_validate(samples: Sequence[dict], families: Sequence[str] | None = Non
         refuse_below, sure_above = calibrate_bands(fit)
         folds[held] = {"fitted_on": sorted({s["family"] for s in fit if s.get("family")}),
                        "test": outcome(test, refuse_below, sure_above)}
+    return folds
+
+
+def fit_word_logistic(fits: Sequence[float], right: Sequence[bool]) -> tuple[float, float]:
+    """(centre, scale) of the logistic regression P(right) = 1 / (1 + exp(-(fit - centre) /
+    scale)) of whether a heard name was the name said on its words' ``word_fit``, by
+    Newton's method (a tiny ridge keeps it finite when the classes do not overlap)."""
+    x = np.asarray(fits, dtype=float)
+    y = np.asarray(right, dtype=float)
+    if len(x) < 2 or y.min() == y.max():
+        raise ValueError("fitting a word confidence needs both right and wrong names")
+    design = np.column_stack([x, np.ones_like(x)])
+    w = np.zeros(2)
+    for _ in range(100):
+        p = 1.0 / (1.0 + np.exp(-design @ w))
+        gradient = design.T @ (y - p) - 1e-6 * w
+        hessian = -(design.T * (p * (1 - p))) @ design - 1e-6 * np.eye(2)
+        step = np.linalg.solve(hessian, gradient)
+        w = w - step
+        if np.abs(step).max() < 1e-9:
+            break
+    slope, intercept = w
+    if slope <= 0:
+        raise ValueError("right names do not fit better than wrong ones here")
+    return float(-intercept / slope), float(1.0 / slope)
+
+
+def word_confidence(fit: float | None, centre: float, scale: float) -> float:
+    """The 0..1 confidence of a word whose ``word_fit`` is ``fit`` (0.5 without one)."""
+    if fit is None:
+        return 0.5
+    return 1.0 / (1.0 + math.exp(-(fit - centre) / scale))
+
+
+def cross_validate_names(samples: Sequence[dict], confirm_below: float,
+                         families: Sequence[str] | None = None) -> dict:
+    """Leave one voice family out for the lattice-free name confidence: fit
+    ``fit_word_logistic`` on the other families' "this is a NAME" decodes (dicts with
+    ``family``, ``name_fit`` and ``correct``: the name heard was the one said; a new-name
+    clip is never correct) and count, on the held-out family, the right names the dialogue
+    would still ask about (confidence under ``confirm_below``) and the wrong names it would
+    not."""
+    usable = [s for s in samples if s.get("family") and s.get("name_fit") is not None]
+    if families is None:
+        families = sorted({s["family"] for s in usable})
+    folds = {}
+    for held in families:
+        fit = [s for s in usable if s["family"] != held]
+        test = [s for s in usable if s["family"] == held]
+        try:
+            centre, scale = fit_word_logistic([s["name_fit"] for s in fit],
+                                              [bool(s["correct"]) for s in fit])
+        except ValueError:
+            continue
+        right = [s for s in test if s["correct"]]
+        wrong = [s for s in test if not s["correct"]]
+        folds[held] = {
+            "centre": round(centre, 3), "scale": round(scale, 3),
+            "right": len(right), "wrong": len(wrong),
+            "right_asked": sum(word_confidence(s["name_fit"], centre, scale) < confirm_below
+                               for s in right),
+            "wrong_not_asked": sum(word_confidence(s["name_fit"], centre, scale)
+                                   >= confirm_below for s in wrong)}
     return folds

@@ -64,12 +64,31 @@ would not have brought issue 18's latency to its goals, and the confirmations th
 wrong names out of the store would have had to be fitted again.
 Where the time goes at 100 taught names (in-01b, CPU, load 2.3): the grammar pass's
 process_raw 111-118 ms, its ``hyp()`` 75-79 ms (the lattice, its best path and the word
-posteriors: ``bestpath=True``), the phone loop 72 ms. With ``bestpath=False`` a
-``transcribe`` took 194 instead of 475 ms on 12 fixture clips, but its scores are the
-Viterbi path's (without the lattice's rescoring: per frame up to 5 units apart, 3 of 12
-clips changed band) and its word probabilities were 0.87-0.97 on right and wrong names
-alike, so the bands and the name confidence that asks before storing would both have to be
-rebuilt. Not in (yet): the largest saving measured, for a later change that refits both.
+posteriors: ``bestpath=True``), the phone loop 72 ms. Without the lattice
+(``lattice=False``, an option, not the default): the Viterbi path's score against bands of
+its own (VITERBI_*), each word's confidence from its own frames against the phone loop's
+(confidence.word_fit, through a logistic fitted on right and wrong names), a best path with
+under 0.15 s of words refused (the Viterbi path put "bye" on a beep and a fan, where the
+lattice gave no path), and the lattice built only when the N best are searched
+(PocketSphinx builds it from the decode's history on demand; no decode of the 564 clips of
+``bench asr`` took an N-best alternative). ``kille-voice bench asr --json`` (load 5-8),
+bands refitted with each family held out, lattice on -> off: right sentences espeak-ng 96
+-> 93 of 152 (plain decoder 94), flite 47 -> 48 of 63 (47), festival 57 -> 58 of 64 (57);
+of them asked first 12/17/25 -> 5/6/9; wrong acted on without a question 18/1/1 -> 15/2/0;
+off-grammar 2/24, 1/12, 2/12 -> 2/24, 2/12, 1/12; non-speech 0 of 15 both. New names (222
+clips, bands fitted on all families): 0 -> 9 decoded sure as a known name's "this is a ..."
+(the name check asked about all 9 with the word confidence as shipped, fitted on all
+families). The word fit separates right from wrong names where the lattice's posterior does
+not (median right/wrong name: espeak-ng -12.7/-27.7 per frame, flite 0.6/-23.2, festival
+-3.4/-27.6; posteriors 1.0/0.8, 1.0/0.71, 1.0/0.57, and 88 of 147 wrong names at or over
+``confirm_below``), but fitted with one family held out it asked about 28 of 30 right
+espeak-ng names and let 3 of 63 wrong flite names through unasked (the lattice's posterior:
+5 of 29 and 36 of 56; ``name_check_by_family``). CPU per ``transcribe`` (both threads; 8
+clean clips of voices/ as ``bench vocabulary --clips 4`` picks them and names, each decoded
+3 times, median; load 8.5-10.7, so all inflated), lattice on -> off: 284 -> 197 ms at 0
+taught names, 336 -> 229 at 10, 394 -> 317 at 100. Not in: espeak-ng below the plain
+decoder and below today's 96, flite's wrong decodes acted on and its off-grammar sentences
+accepted up (2 of 12: over 1 in 10), and 9 new names sure.
 
 New names (issue 12) are not detected here; besides the four ways in the README, measured
 on audio_fixtures/voices/ (new_names and known sets, nothing fitted but a grid searched):
@@ -118,7 +137,7 @@ import numpy as np
 
 from kille_voice.asr.adapt import read_adaptation
 from kille_voice.asr.confidence import (HIGH, LOW, MIDDLE, STORING_INTENTS, band,
-                                        normalised_score)
+                                        normalised_score, word_confidence, word_fit)
 from kille_voice.asr.engine import (LOW_CONFIDENCE, NOT_IN_GRAMMAR, NOTHING_RECOGNISED,
                                     EngineBase)
 from kille_voice.audio.wavio import TARGET_RATE
@@ -151,6 +170,22 @@ NORMALISED_SURE_ABOVE = -7.2
 # max_sure_error_rate 0.02). Fitted on the known-name sentences only; the new-name clips
 # of audio_fixtures/voices/new_names/ were scored with it, not used to fit it.
 NORMALISED_SURE_ABOVE_STORING = -3.7
+# Without the lattice (``SphinxSettings.lattice`` off, an option; see the module's notes):
+# the same three bands for the Viterbi path's score, fitted by calibrate_bands on the same
+# 279 + 48 + 15 clips with the lattice off (the two limits as above; storing: 1 in 50).
+VITERBI_REFUSE_BELOW = -15.53
+VITERBI_SURE_ABOVE = -8.80
+VITERBI_SURE_ABOVE_STORING = -8.38
+# Its word confidence: logistic((word_fit - centre) / scale), a logistic regression of
+# right against wrong names on the name words' fit (confidence.fit_word_logistic) over the
+# 209 "this is a NAME" decodes of all three families, known names and new_names alike (43
+# right); fitted with one family held out the centre moved between -12.3 and -5.1.
+WORD_SCORE_CENTRE = -8.32
+WORD_SCORE_SCALE = 8.14
+# Without the lattice, a best path whose words cover less than the energy gate's 0.15 s of
+# speech (wavio.is_silent) is no sentence: the Viterbi path put "bye" on 6 and 10 frames of
+# a beep and a fan (through every band), where the lattice gave no path at all.
+_MIN_WORD_FRAMES = 15
 _MODEL_FILES = ("mdef", "means", "variances", "feat.params", "transition_matrices")
 
 
@@ -186,6 +221,20 @@ class SphinxSettings:
     # scores, less wall time when a second core is free (issue 18; see the module's notes).
     # ``run`` turns it off for push-to-talk, whose reply it made later.
     parallel_phone_loop: bool = True
+    # PocketSphinx's lattice after each grammar decode (its ``bestpath``): the sentence's
+    # score rescored over it and each word's posterior (``Word.confidence``). Off: the
+    # Viterbi path's score, the lattice built only when the best path is no whole sentence
+    # (for its N best), and each word's confidence acoustic, from its frames against the
+    # phone loop's on the same frames (``word_score_centre``/``word_score_scale``); the
+    # gate then uses the viterbi_* bands below (issue 18's latency; the module's notes).
+    lattice: bool = True
+    word_score_centre: float = WORD_SCORE_CENTRE
+    word_score_scale: float = WORD_SCORE_SCALE
+    # refuse_below, sure_above and sure_above_storing of the Viterbi path's score, in
+    # place of the three above when ``lattice`` is off (fitted apart: see VITERBI_*)
+    viterbi_refuse_below: float = VITERBI_REFUSE_BELOW
+    viterbi_sure_above: float = VITERBI_SURE_ABOVE
+    viterbi_sure_above_storing: float = VITERBI_SURE_ABOVE_STORING
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.pad_seconds <= 2.0:
@@ -206,6 +255,19 @@ class SphinxSettings:
             raise ValueError("sure_above and sure_above_storing must not be below refuse_below")
         if self.normalised_scale <= 0:
             raise ValueError("normalised_scale must be positive")
+        if self.word_score_scale <= 0:
+            raise ValueError("word_score_scale must be positive")
+        if min(self.viterbi_sure_above, self.viterbi_sure_above_storing) < \
+                self.viterbi_refuse_below:
+            raise ValueError("viterbi_sure_above and viterbi_sure_above_storing must not be "
+                             "below viterbi_refuse_below")
+
+    def bands(self) -> tuple[float, float, float]:
+        """(refuse_below, sure_above, sure_above_storing) of the score in use."""
+        if self.lattice:
+            return self.refuse_below, self.sure_above, self.sure_above_storing
+        return (self.viterbi_refuse_below, self.viterbi_sure_above,
+                self.viterbi_sure_above_storing)
 
 
 class SphinxEngine(EngineBase):
@@ -224,7 +286,8 @@ class SphinxEngine(EngineBase):
         self._ps = pocketsphinx
         self.adaptation, model, self.confidence_centre = _model_options(settings)
         self._decoder_options = dict(samprate=TARGET_RATE, loglevel="FATAL", topn=settings.topn,
-                                     lw=settings.language_weight, bestpath=True, lm=None,
+                                     lw=settings.language_weight, bestpath=settings.lattice,
+                                     lm=None,
                                      **model)
         try:
             self._decoder = pocketsphinx.Decoder(**self._decoder_options)
@@ -389,6 +452,7 @@ class SphinxEngine(EngineBase):
             try:
                 with self._loop_lock:
                     early.hyp = self._run(PHONE_SEARCH, audio, decoder=self._loop_decoder)
+                    early.segments = self._loop_segments(self._loop_decoder)
             except RuntimeError as exc:         # read again in turn by _phone_loop
                 early.error = exc
 
@@ -397,18 +461,27 @@ class SphinxEngine(EngineBase):
         self._early_loop = early
 
     def _phone_loop(self, audio: np.ndarray):
-        """The phone loop's best hypothesis on ``audio``: the one started beside the grammar
-        pass when it was started on this very array, else decoded now."""
+        """The phone loop's best hypothesis on ``audio`` and its segments (see
+        ``_loop_segments``): the one started beside the grammar pass when it was started on
+        this very array, else decoded now."""
         early = self._early_loop
         if early is not None and early.audio is audio:
             early.thread.join()
             self._early_loop = None
             if early.error is None:
-                return early.hyp
-        if self._loop_decoder is not None:
-            with self._loop_lock:
-                return self._run(PHONE_SEARCH, audio, decoder=self._loop_decoder)
-        return self._run(PHONE_SEARCH, audio)
+                return early.hyp, early.segments
+        decoder = self._loop_decoder or self._decoder
+        with self._loop_lock:
+            hyp = self._run(PHONE_SEARCH, audio, decoder=decoder)
+            return hyp, self._loop_segments(decoder)
+
+    def _loop_segments(self, decoder) -> tuple[tuple[int, int, float], ...]:
+        """(first frame, last frame, acoustic log score) of each phone of the loop's last
+        decode; only the lattice-free word confidence needs them (empty otherwise)."""
+        if self.settings.lattice:
+            return ()
+        return tuple((s.start_frame, s.end_frame, _log_score(s.ascore))
+                     for s in decoder.seg() or ())
 
     def _decode(self, pcm: np.ndarray) -> Utterance:
         padded = np.concatenate([self._pad, pcm, self._pad])
@@ -468,10 +541,13 @@ class SphinxEngine(EngineBase):
         """The Utterance for the decode ``hyp`` of ``padded``; with ``alternatives``, a best
         path that is no whole sentence gives way to the first N-best path that is one."""
         text = hyp.hypstr.strip() if hyp is not None else ""
-        words = self._words()
+        spans = self._word_spans()
+        words = tuple(Word(w, p) for w, p, _, _, _ in spans)
         self.last_scores = {}
         self.last_candidate = ""
-        if not text:
+        if not text or (not self.settings.lattice and spans
+                        and sum(last - first + 1 for *_, first, last, _ in spans)
+                        < _MIN_WORD_FRAMES):
             self.last_rejection = NOTHING_RECOGNISED
             return Utterance("", engine=self.name, confidence=0.0, seconds=seconds)
         if self.match(text) is None:
@@ -484,12 +560,16 @@ class SphinxEngine(EngineBase):
                                  seconds=seconds)
             text = hyp.hypstr.strip()
             words = tuple(Word(w, 0.5) for w in text.split())   # no segmentation for it
+            spans = ()
         frames = max(1.0, len(padded) / TARGET_RATE * _FRAMES_PER_SECOND)
         per_frame = _log_score(hyp.best_score) / frames
-        posterior = float(hyp.prob)
         self.last_candidate = text
-        self.last_scores = {"per_frame": round(per_frame, 3), "posterior": round(posterior, 4)}
-        confidence, which = self._confidence(text, per_frame, padded, frames)
+        self.last_scores = {"per_frame": round(per_frame, 3)}
+        if self.settings.lattice:           # without it, Hypothesis.prob is always 1
+            self.last_scores["posterior"] = round(float(hyp.prob), 4)
+        confidence, which, loop_segments = self._confidence(text, per_frame, padded, frames)
+        if not self.settings.lattice and spans:
+            words = self._acoustic_words(spans, loop_segments)
         if which == LOW:
             self.last_rejection = LOW_CONFIDENCE
             return Utterance("", words=words, engine=self.name, confidence=confidence,
@@ -504,29 +584,48 @@ class SphinxEngine(EngineBase):
             self._has_free = True
 
     def _confidence(self, text: str, per_frame: float, audio: np.ndarray, frames: float
-                    ) -> tuple[float, str]:
+                    ) -> tuple[float, str, tuple]:
         """The 0..1 confidence and band of the sentence ``text`` whose grammar path scored
-        ``per_frame`` on ``audio`` (confidence.py); the scores go to ``last_scores``."""
+        ``per_frame`` on ``audio`` (confidence.py), and the phone loop's segments when it
+        ran (``_loop_segments``); the scores go to ``last_scores``."""
         s = self.settings
         if not s.score_gate:
-            return 1.0, HIGH
+            return 1.0, HIGH, self._phone_loop(audio)[1] if not s.lattice else ()
         if not s.normalised_gate or self.adaptation is not None:
             # A model adapted to the tutor keeps the absolute gate with the centre its
             # adaptation was measured with (adapt.py); the bands were fitted on the
             # bundled model only.
             confidence = 1.0 / (1.0 + math.exp(-(per_frame - self.confidence_centre)
                                                / s.confidence_scale))
-            return confidence, (HIGH if confidence >= s.min_confidence else LOW)
-        loop = self._phone_loop(audio)
+            return (confidence, (HIGH if confidence >= s.min_confidence else LOW),
+                    self._phone_loop(audio)[1] if not s.lattice else ())
+        loop, segments = self._phone_loop(audio)
         loop_per_frame = _log_score(loop.best_score) / frames if loop is not None else 0.0
         score = normalised_score(per_frame, loop_per_frame)
         intent = self.match(text)
         storing = intent is not None and intent.name in STORING_INTENTS
-        which = band(score, s.refuse_below, s.sure_above_storing if storing else s.sure_above)
+        refuse_below, sure_above, sure_above_storing = s.bands()
+        which = band(score, refuse_below, sure_above_storing if storing else sure_above)
         self.last_scores.update(phone_loop_per_frame=round(loop_per_frame, 3),
                                 normalised=round(score, 3), band=which)
-        confidence = 1.0 / (1.0 + math.exp(-(score - s.refuse_below) / s.normalised_scale))
-        return confidence, which
+        confidence = 1.0 / (1.0 + math.exp(-(score - refuse_below) / s.normalised_scale))
+        return confidence, which, segments
+
+    def _acoustic_words(self, spans, loop_segments) -> tuple[Word, ...]:
+        """The words of ``spans`` (``_word_spans``), each with the confidence of its own
+        frames: its acoustic score against the phone loop's on the same frames, per frame
+        (confidence.word_fit), through the logistic of ``word_score_centre``/``_scale``
+        (confidence.word_confidence); [word, fit per frame, frames] go to
+        ``last_scores["word_fit"]``."""
+        s = self.settings
+        out, fits = [], []
+        for word, _, first, last, acoustic in spans:
+            fit = word_fit(acoustic, first, last, loop_segments)
+            fits.append([word, None if fit is None else round(fit, 3), last - first + 1])
+            out.append(Word(word, word_confidence(fit, s.word_score_centre,
+                                                  s.word_score_scale)))
+        self.last_scores["word_fit"] = fits
+        return tuple(out)
 
     def _complete_alternative(self):
         """The first of the N best hypotheses that is a whole grammar sentence, or None."""
@@ -536,14 +635,21 @@ class SphinxEngine(EngineBase):
                 return hyp
         return None
 
-    def _words(self) -> tuple[Word, ...]:
+    def _word_spans(self) -> tuple[tuple[str, float, int, int, float], ...]:
+        """(word, posterior, first frame, last frame, acoustic log score) of each word of
+        the last decode's best path, fillers left out; the posterior is the lattice's (with
+        ``lattice`` off, PocketSphinx gives the path's exp'd score there instead)."""
         out = []
         for seg in self._decoder.seg() or ():
             word = seg.word
             if word.startswith("<") or word.startswith("[") or word in ("(NULL)",):
                 continue
-            out.append(Word(word.split("(")[0], float(min(1.0, max(0.0, seg.prob)))))
+            out.append((word.split("(")[0], float(min(1.0, max(0.0, seg.prob))),
+                        seg.start_frame, seg.end_frame, _log_score(seg.ascore)))
         return tuple(out)
+
+    def _words(self) -> tuple[Word, ...]:
+        return tuple(Word(w, p) for w, p, _, _, _ in self._word_spans())
 
     def _result(self, hyp, seconds: float, confidence: float) -> Utterance:
         text = hyp.hypstr.strip() if hyp is not None else ""
@@ -581,6 +687,7 @@ class _EarlyLoop:
     audio: np.ndarray
     thread: threading.Thread | None = None
     hyp: object = None
+    segments: tuple = ()
     error: Exception | None = None
 
 

@@ -37,13 +37,16 @@ from dataclasses import replace
 from pathlib import Path
 
 from kille_voice import config
-from kille_voice.asr.confidence import calibrate_bands, cross_validate, outcome
+from kille_voice.asr.confidence import (calibrate_bands, cross_validate,
+                                        cross_validate_names, outcome)
 from kille_voice.asr.factory import find_vosk_model, open_engine
 from kille_voice.asr.sphinx_engine import SphinxEngine, SphinxSettings
 from kille_voice.audio.wavio import read_wav
 from kille_voice.bench.asr_adapted import bench_adapted
 from kille_voice.bench.asr_scoring import (  # noqa: F401  (calibrate_gate, gate_outcome:
-    GOALS, _family_row, bench_engine, calibrate_gate, family_of, gate_outcome)  # public here)
+    GOALS, _family_row, bench_engine, calibrate_gate, family_of, gate_outcome,  # public here)
+    heard_name)
+from kille_voice.dialogue.settings import DialogueSettings
 from kille_voice.bench.common import ratio
 from kille_voice.errors import DataFileError, KilleError
 from kille_voice.language.grammar import Grammar
@@ -71,10 +74,16 @@ def load_manifest(directory: Path) -> list[dict]:
     return rows
 
 
-def open_bench_engine(kind: str, grammar, vosk_model=None):
-    """The engine under test, or a sentence saying why it cannot run here."""
+def open_bench_engine(kind: str, grammar, vosk_model=None,
+                      sphinx_settings: SphinxSettings | None = None):
+    """The engine under test, or a sentence saying why it cannot run here. "sphinx" runs
+    with ``sphinx_settings``, by default those in effect (``[sphinx]`` of the settings file,
+    KILLE_CONFIG: kille_voice/settings.py), so a variant is measured as it would be run."""
     if kind == "sphinx":
-        return SphinxEngine(grammar), None
+        if sphinx_settings is None:
+            from kille_voice.settings import load_settings  # lazy: it gathers every stage
+            sphinx_settings = load_settings()[0].sphinx
+        return SphinxEngine(grammar, sphinx_settings), None
     if kind == "sphinx-plain":
         plain = replace(SphinxSettings(), pad_seconds=0.0, topn=4, language_weight=6.5,
                         score_gate=False, nbest=0,
@@ -102,14 +111,17 @@ def voices_dir(directory: Path) -> Path | None:
 
 def run_asr_bench(engines=DEFAULT_ENGINES, directory: Path | None = None, grammar=None,
                   vosk_model=None, voices: Path | None | bool = True,
-                  keep_samples: bool = False) -> dict:
+                  keep_samples: bool = False,
+                  sphinx_settings: SphinxSettings | None = None) -> dict:
     """The benchmark over ``directory`` (default audio_fixtures/) and, with ``voices``
     (True: ``directory``/voices when it exists; or a directory; False: none), over the
     voice-family set too: each engine's ``by_family`` table then covers both, the
     existing keys stay the fixtures' own, and ``voices`` holds the set's own figures.
     New-name clips (``set`` = new_names) are scored apart, in ``new_names``. With
     ``keep_samples`` each engine keeps its per-file ``band_samples`` (score, family, right
-    or not): what calibrating the bands needs."""
+    or not): what calibrating the bands needs, and ``new_names`` its ``samples``.
+    ``name_check_by_family``: what the dialogue's name check does to names heard.
+    ``sphinx_settings``: those of the "sphinx" engine (default: the settings in effect)."""
     directory = Path(directory) if directory is not None else fixtures_dir()
     rows = [r for r in load_manifest(directory) if r.get("set") != NEW_NAMES_SET]
     grammar = grammar if grammar is not None else Grammar.load()
@@ -127,7 +139,8 @@ def run_asr_bench(engines=DEFAULT_ENGINES, directory: Path | None = None, gramma
         if kind == "sphinx-adapted":
             report["engines"][kind] = bench_adapted(grammar, rows, directory)
             continue
-        engine, why_not = open_bench_engine(kind, grammar, vosk_model)
+        engine, why_not = open_bench_engine(kind, grammar, vosk_model,
+                                            sphinx_settings if kind == "sphinx" else None)
         if engine is None:
             report["engines"][kind] = {"skipped": why_not}
             continue
@@ -144,6 +157,14 @@ def run_asr_bench(engines=DEFAULT_ENGINES, directory: Path | None = None, gramma
                 new = [r for r in extra if r.get("set") == NEW_NAMES_SET]
                 if new:
                     result["new_names"] = bench_new_names(engine, grammar, new, extra_dir)
+                    result["name_check_by_family"] = name_check_by_family(
+                        result["band_samples"] + result["new_names"]["samples"])
+                    if not keep_samples:
+                        del result["new_names"]["samples"]
+            if kind == "sphinx":
+                result["settings_changed"] = {
+                    k: v for k, v in vars(engine.settings).items()
+                    if v != getattr(SphinxSettings(), k)}
         samples = (result.get("band_samples") if keep_samples
                    else result.pop("band_samples", None))
         if samples and getattr(getattr(engine, "settings", None), "score_gate", False):
@@ -201,15 +222,47 @@ def against_plain(samples: list[dict], folds: dict, plain: dict) -> dict:
 NAMING_INTENTS = ("learn", "relabel", "merge", "rename")
 
 
+def name_check_by_family(samples: list[dict]) -> dict:
+    """Per family, what the dialogue's name check (repair.check_name: a name whose word
+    confidence is under ``confirm_below`` is asked about first) does to the "this is a
+    NAME" decodes, accepted or not, of known names (``band_samples``) and of new names
+    (``new_names`` samples, never right): with the engine's own word confidences
+    (``as_run``), and, when the engine gave each word's fit (the lattice-free option),
+    with the fit's logistic fitted on the other families (``held_out_family``,
+    confidence.cross_validate_names)."""
+    confirm_below = DialogueSettings().confirm_below
+    named = [{**x, "correct": bool(x.get("correct"))} for x in samples
+             if x.get("name") and x.get("family")]
+    as_run = {}
+    for family in sorted({x["family"] for x in named}):
+        mine = [x for x in named if x["family"] == family]
+        as_run[family] = {
+            "right": sum(x["correct"] for x in mine),
+            "wrong": sum(not x["correct"] for x in mine),
+            "right_asked": sum(x["correct"] and x["name_confidence"] < confirm_below
+                               for x in mine),
+            "wrong_not_asked": sum(not x["correct"] and x["name_confidence"] >= confirm_below
+                                   for x in mine)}
+    out = {"confirm_below": confirm_below, "as_run": as_run}
+    if any(x.get("name_fit") is not None for x in named):
+        out["held_out_family"] = cross_validate_names(named, confirm_below)
+    return out
+
+
 def bench_new_names(engine, grammar, rows: list[dict], directory: Path) -> dict:
     """Clips of command frames holding a name the grammar lacks (``new_name`` rows):
     ``guess_right`` (the engine's ``new_names`` guess is the name), ``detected_new`` (any
     new_names), ``asked_first`` (accepted as unsure: the dialogue asks "Did you say ...?"
     before acting), ``refused`` (no text), ``confident_known`` (accepted, sure, as a known
     name) and, of those, ``wrong_known_stored`` (a naming intent: the agent would store a
-    known name for the new object without asking)."""
+    known name for the new object without asking); of those, ``name_asked`` the ones whose
+    name the dialogue would still confirm first, its word confidence being under
+    ``confirm_below`` (repair.check_name: "Did you say NAME?"); ``samples`` each clip's
+    outcome, candidate and name fields (as in bench_engine's band samples)."""
     tally = dict.fromkeys(("guess_right", "detected_new", "asked_first", "refused",
-                           "confident_known", "wrong_known_stored"), 0)
+                           "confident_known", "wrong_known_stored", "name_asked"), 0)
+    confirm_below = DialogueSettings().confirm_below
+    samples = []
     by_family: dict[str, dict[str, int]] = {}
     stored = []
     for row in rows:
@@ -222,15 +275,23 @@ def bench_new_names(engine, grammar, rows: list[dict], directory: Path) -> dict:
         for t in (tally, fam):
             t[outcome] += 1
             t["guess_right"] += name in guesses
+        candidate = getattr(engine, "last_candidate", "") or utterance.text
+        heard = heard_name(grammar, candidate, utterance, getattr(engine, "last_scores", {}))
+        samples.append({"file": row["file"], "family": family_of(row), "outcome": outcome,
+                        "candidate": candidate, "correct": False,
+                        "score": getattr(engine, "last_scores", {}).get("normalised"),
+                        **heard})
         if outcome == "confident_known":
             intent = grammar.match(utterance.text)
             if intent is not None and intent.name in NAMING_INTENTS:
+                asked = heard.get("name_confidence", 1.0) < confirm_below
                 for t in (tally, fam):
                     t["wrong_known_stored"] += 1
+                    t["name_asked"] += asked
                 stored.append({"file": row["file"], "said": row.get("text"),
-                               "heard": utterance.text})
+                               "heard": utterance.text, "name_asked": asked})
     return {"files": len(rows), **tally, "by_family": by_family,
-            "wrong_known_stored_files": stored,
+            "wrong_known_stored_files": stored, "samples": samples,
             "right_after_one_confirmation": ratio(tally["detected_new"], len(rows))}
 
 
@@ -248,7 +309,8 @@ def merge_families(a: dict, b: dict) -> dict:
 def family_gate_report(samples: list[dict], settings) -> dict:
     """The bands as shipped, fitted on all families, and fitted with each family held out
     and scored on it (confidence.cross_validate), for the normalised score."""
-    shipped = outcome(samples, settings.refuse_below, settings.sure_above)
+    refuse_below, sure_above, _ = settings.bands()
+    shipped = outcome(samples, refuse_below, sure_above)
     fitted = calibrate_bands(samples)
     folds = cross_validate(samples)
     held = [f["test"] for f in folds.values()]

@@ -15,6 +15,7 @@ from pathlib import Path
 from kille_voice.audio.wavio import read_wav
 from kille_voice.bench.common import ratio
 from kille_voice.dialogue.confirm import asks_when_unsure
+from kille_voice.dialogue.repair import name_confidence
 from kille_voice.dialogue.settings import DialogueSettings
 from kille_voice.language.grammar import normalize_words
 
@@ -64,7 +65,11 @@ def bench_engine(engine, grammar, rows: list[dict], directory: Path, engine_for=
                              "absolute": score if candidate else None,
                              "correct": kind == "in_grammar" and bool(candidate)
                              and _same_intent(grammar, candidate, row),
-                             "asks": _asks_when_unsure(grammar, candidate)})
+                             "asks": _asks_when_unsure(grammar, candidate),
+                             **heard_name(grammar, candidate, utterance,
+                                          getattr(used, "last_scores", {})),
+                             **({"word_fit": used.last_scores["word_fit"]}
+                                if "word_fit" in getattr(used, "last_scores", {}) else {})})
         tally_f = families.setdefault(family or "non-speech", dict.fromkeys(
             ("in_grammar_files", "intent_slot_right", "unsure", "in_grammar_rejected",
              "off_grammar_files", "off_grammar_accepted", "non_speech_files",
@@ -151,6 +156,21 @@ def bench_engine(engine, grammar, rows: list[dict], directory: Path, engine_for=
         "rtf": (result["rtf"] or 0) < GOALS["rtf"],
     }
     return result
+
+
+def heard_name(grammar, candidate: str, utterance, scores: dict) -> dict:
+    """For a candidate that teaches a name ("this is a NAME", the dialogue's check_name):
+    the name, its confidence as the dialogue reads it (repair.name_confidence; under
+    ``confirm_below`` it asks "Did you say NAME?" before storing) and the engine's
+    per-frame fit of its words (``word_fit``, the lattice-free engine's raw word score);
+    nothing for any other candidate."""
+    intent = grammar.match(candidate) if candidate else None
+    if intent is None or intent.name != "learn" or not intent.slots.get("object"):
+        return {}
+    name = str(intent.slots["object"])
+    fits = [f for w, f, *_ in scores.get("word_fit", ()) if w.lower() in name.lower().split()]
+    return {"name": name, "name_confidence": round(name_confidence(utterance, name), 4),
+            "name_fit": min(fits) if fits and None not in fits else None}
 
 
 def family_of(row: dict) -> str | None:
