@@ -88,7 +88,11 @@ clean clips of voices/ as ``bench vocabulary --clips 4`` picks them and names, e
 3 times, median; load 8.5-10.7, so all inflated), lattice on -> off: 284 -> 197 ms at 0
 taught names, 336 -> 229 at 10, 394 -> 317 at 100. Not in: espeak-ng below the plain
 decoder and below today's 96, flite's wrong decodes acted on and its off-grammar sentences
-accepted up (2 of 12: over 1 in 10), and 9 new names sure.
+accepted up (2 of 12: over 1 in 10), and 9 new names sure. The path's acoustic score alone
+(its segments' ascr without the grammar's and the fillers' language scores), against the
+phone loop, on the same decodes and folds: espeak-ng 95, flite 49, festival 58 right, wrong
+acted on 16/2/0, off-grammar 2/24, 1/12, 2/12, non-speech 0: still under 96 and over
+flite's 1, and picked by its held-out figures among 4 weights of the language score.
 
 New names (issue 12) are not detected here; besides the four ways in the README, measured
 on audio_fixtures/voices/ (new_names and known sets, nothing fitted but a grid searched):
