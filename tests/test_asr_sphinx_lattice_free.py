@@ -155,3 +155,20 @@ def test_the_bench_counts_what_the_name_check_does_per_family():
     assert report["as_run"]["a"] == {"right": 2, "wrong": 2, "right_asked": 1,
                                      "wrong_not_asked": 1}
     assert "held_out_family" not in report            # no word fits: the lattice's engine
+
+
+def test_the_word_fits_are_the_same_with_the_phone_loop_in_turn(grammar):
+    # Push-to-talk runs the loop after the grammar pass on the same decoder: the words'
+    # frames must still be read from the grammar decode, the loop's from the loop.
+    names = [take("what is this"), take("this is a book"),
+             take("forget everything about the gnome")]
+    heard = {}
+    for parallel in (True, False):
+        with SphinxEngine(grammar, replace(WITHOUT, parallel_phone_loop=parallel)) as e:
+            heard[parallel] = []
+            for n in names:
+                u = e.transcribe(read_wav(FIXTURES / n))
+                heard[parallel].append((u.text, u.words, e.last_scores))
+    assert heard[True] == heard[False]
+    fits = [scores.get("word_fit") for _, _, scores in heard[True] if scores]
+    assert len(fits) >= 2 and all(fits)
