@@ -140,22 +140,20 @@ def align(words: list[str], template: tuple[str, ...],
         column = [_INF] * (n + 1)
         step_of: list[tuple[int, int] | None] = [None] * (n + 1)
         if is_slot[j - 1]:
-            # Slot costs of this sentence by (start, end), shared by every template tried.
-            costs = slot_cache.get(token)
-            if costs is None:
-                costs = slot_cache[token] = {}
+            # Per end of the slot, its possible starts (nearest first) and finite costs:
+            # worked out once per sentence and slot kind, shared by every template tried.
+            choices = slot_cache.get(token)
+            if choices is None:
+                choices = slot_cache[token] = [
+                    [(start, extra) for start in range(i - 1, max(-1, i - MAX_SLOT_WORDS - 1), -1)
+                     for extra in (_slot_cost(token, words, start, i, command_words,
+                                              relations_before[i] > relations_before[start]),)
+                     if extra < _INF]
+                    for i in range(n + 1)]
             for i in range(n + 1):
                 best, step = _INF, None
-                for start in range(i - 1, max(-1, i - MAX_SLOT_WORDS - 1), -1):
-                    before = previous[start]
-                    if before == _INF:
-                        continue
-                    extra = costs.get(start * 256 + i)
-                    if extra is None:
-                        extra = _slot_cost(token, words, start, i, command_words,
-                                           relations_before[i] > relations_before[start])
-                        costs[start * 256 + i] = extra
-                    c = before + extra
+                for start, extra in choices[i]:
+                    c = previous[start] + extra
                     if c < best:
                         best, step = c, (start, j - 1)
                 if i > 0:
