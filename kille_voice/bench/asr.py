@@ -157,8 +157,9 @@ def run_asr_bench(engines=DEFAULT_ENGINES, directory: Path | None = None, gramma
                 new = [r for r in extra if r.get("set") == NEW_NAMES_SET]
                 if new:
                     result["new_names"] = bench_new_names(engine, grammar, new, extra_dir)
-                    result["name_check_by_family"] = name_check_by_family(
-                        result["band_samples"] + result["new_names"]["samples"])
+                    if result["band_samples"]:     # an engine with a score gate
+                        result["name_check_by_family"] = name_check_by_family(
+                            result["band_samples"] + result["new_names"]["samples"])
                     if not keep_samples:
                         del result["new_names"]["samples"]
             if kind == "sphinx":
@@ -379,6 +380,17 @@ def format_report(report: dict) -> str:
                              f"off-grammar accepted "
                              f"{t['off_grammar_accepted']}/{t['off_grammar_files']}, "
                              f"non-speech accepted {t['non_speech_accepted']}{beside}")
+        names = report["engines"][n].get("name_check_by_family")
+        if names:
+            for family, t in names["as_run"].items():
+                held = names.get("held_out_family", {}).get(family)
+                fitted = (f"; word logistic fitted without {family}: "
+                          f"{held['right_asked']} right asked, {held['wrong_not_asked']} "
+                          "wrong not asked" if held else "")
+                lines.append(f"{n}: name check (\"Did you say NAME?\" under "
+                             f"{names['confirm_below']}) on {family}: {t['right_asked']} of "
+                             f"{t['right']} right names asked, {t['wrong_not_asked']} of "
+                             f"{t['wrong']} wrong ones not asked{fitted}")
         new = report["engines"][n].get("new_names")
         if new:
             lines.append(f"{n}: new names ({new['files']} clips): guess right "
