@@ -43,6 +43,9 @@ PREPOSITIONS = frozenset(
     "underneath beneath outside around against across left right far close to before "
     "after among along amid beyond upon within atop by".split())
 _INF = float("inf")
+# How ``align`` reached a cell, besides a slot's start: a word matched or replaced, a
+# template word missing, a sentence word extra, or not at all.
+_DIAGONAL, _MISSING, _EXTRA, _NOWHERE = -1, -2, -3, -4
 
 
 @dataclass(frozen=True)
@@ -133,46 +136,48 @@ def align(words: list[str], template: tuple[str, ...],
     for i in range(n):
         first.append(first[-1] + extra_cost[i])
     columns = [first]
-    steps: list[list[tuple[int, int] | None]] = [[None] + [(i, 0) for i in range(n)]]
+    # How each cell was reached: a slot's start (0 or more) or one of the steps below.
+    steps: list[list[int]] = [[_NOWHERE] + [_EXTRA] * n]
     for j in range(1, m + 1):
         token = template[j - 1]
         previous = columns[-1]
         column = [_INF] * (n + 1)
-        step_of: list[tuple[int, int] | None] = [None] * (n + 1)
+        step_of = [_NOWHERE] * (n + 1)
         if is_slot[j - 1]:
             # Per end of the slot, its possible starts (nearest first) and finite costs:
             # worked out once per sentence and slot kind, shared by every template tried.
             choices = slot_cache.get(token)
             if choices is None:
                 choices = slot_cache[token] = [
-                    [(start, extra) for start in range(i - 1, max(-1, i - MAX_SLOT_WORDS - 1), -1)
+                    [(start, extra)
+                     for start in range(i - 1, max(-1, i - MAX_SLOT_WORDS - 1), -1)
                      for extra in (_slot_cost(token, words, start, i, command_words,
                                               relations_before[i] > relations_before[start]),)
                      if extra < _INF]
                     for i in range(n + 1)]
             for i in range(n + 1):
-                best, step = _INF, None
+                best, step = _INF, _NOWHERE
                 for start, extra in choices[i]:
                     c = previous[start] + extra
                     if c < best:
-                        best, step = c, (start, j - 1)
+                        best, step = c, start
                 if i > 0:
                     c = column[i - 1] + extra_cost[i - 1]
                     if c < best:
-                        best, step = c, (i - 1, j)
+                        best, step = c, _EXTRA
                 column[i], step_of[i] = best, step
         else:
             if previous[0] < _INF:
-                column[0], step_of[0] = previous[0] + MISSING, (0, j - 1)
+                column[0], step_of[0] = previous[0] + MISSING, _MISSING
             for i in range(1, n + 1):
-                c = previous[i - 1] + (0.0 if words[i - 1] == token else replace_cost[i - 1])
-                best, step = (c, (i - 1, j - 1)) if c < _INF else (_INF, None)
+                best = previous[i - 1] + (0.0 if words[i - 1] == token else replace_cost[i - 1])
+                step = _DIAGONAL if best < _INF else _NOWHERE
                 c = previous[i] + MISSING
                 if c < best:
-                    best, step = c, (i, j - 1)
+                    best, step = c, _MISSING
                 c = column[i - 1] + extra_cost[i - 1]
                 if c < best:
-                    best, step = c, (i - 1, j)
+                    best, step = c, _EXTRA
                 column[i], step_of[i] = best, step
         columns.append(column)
         steps.append(step_of)
@@ -183,13 +188,19 @@ def align(words: list[str], template: tuple[str, ...],
     i, j = n, m
     while (i, j) != (0, 0):
         step = steps[j][i]
-        if step is None:
-            return None
-        pi, pj = step
-        if pj == j - 1 and template[j - 1] in MARKERS:
+        if step >= 0:
             # Walking backwards: a slot named twice keeps its first place in the sentence.
-            spans[template[j - 1][1:-1]] = (pi, i)
-        elif pi == i - 1 and (pj == j or words[pi] != template[j - 1]):
-            skipped.add(pi)
-        i, j = pi, pj
+            spans[template[j - 1][1:-1]] = (step, i)
+            i, j = step, j - 1
+        elif step == _DIAGONAL:
+            if words[i - 1] != template[j - 1]:
+                skipped.add(i - 1)
+            i, j = i - 1, j - 1
+        elif step == _MISSING:
+            j -= 1
+        elif step == _EXTRA:
+            skipped.add(i - 1)
+            i -= 1
+        else:
+            return None
     return Fit(columns[m][n], spans, fixed, frozenset(skipped))

@@ -78,6 +78,19 @@ Tried and dropped (on tests/data/nlu_dev.tsv and writers A-H of tests/data/nlu_h
   alternator, not the battery" (0.78) were read as changes. At 0.8 the right "Forget the
   torch, would you?" and "You can forget all about the multimeter, ..." are lost too while
   the name is unknown (x 0.75); a known name reads them.
+Tried and dropped on writers I and J (tuned on, with A-H and dev kept where they were):
+- a name slot taking the command words the fit skipped at the end of the sentence where
+  spaCy's noun phrase has its head there ("a drip stand": "stand" is a word of "how do
+  these stand", so taking it costs as much as skipping it): J 85.4% -> 89.6%, but F lost
+  "call the cup a sippy cup" and "i said cap um cap", and without spaCy G's "When I said
+  tidy your room, I meant the floor as well" became a relabel ("floor as well");
+- paraphrase lines "said {object} not {any}" (J's "said kidney dish not cup") and
+  "(identify | name) the (object | thing | item) (in front of you | ...)" (I's "Kindly
+  identify the object in front of you"): each read its sentence, and each moved the
+  classifier enough to lose another ("Which objects do you know, at this point in the
+  cataloguing?" became a where_is, A's "its a remote control" went unread without spaCy);
+  only "you (have recorded | recorded | wrote down) something i (never said | did not
+  say)" was kept.
 Not done: a self-correction across clauses ("This is a kettle — no wait — this is a
 teapot.") is refused as two different changes, not read as the second; a merge split by an
 aside clause ("When I said box — hang on — I meant the juice box.") reads as the relabel.

@@ -83,6 +83,12 @@ Tried and dropped (each on the dev split and writers A-F):
 - refusing every relative clause after the name failed the existing test "this is a plastic
   water bottle that I found" (tests/test_nlu.py): a short one of the speaker's is kept in
   a lesson, not in a forget, relabel, merge or rename.
+Tried and dropped on writers I and J (tuned on): for "It's called provenance research, and it
+takes years", a comma part followed by a part that starts with "and" as no command of its
+own would also refuse a lesson with a remark after it ("This is a kettle, and it's hot"):
+the bare noun after "called" is the general shape, and all three such remarks in A-J have it.
+The number rule first exempted known names; "i said 5 cups not 6" then read as a relabel
+of cup.
 Not done: a lexicon of physical things (WordNet) would judge head nouns better than the
 lists here, but none is installed.
 """

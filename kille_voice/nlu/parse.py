@@ -44,7 +44,15 @@ comma part of a clause is read only where the classifier puts the clause's inten
 for a run of parts, any intent with slots) among those fitted, since only such a reading
 is kept; the fine tags doubt.py reads come from the pipeline up to its tagger, and the
 lemmatizer runs only where a plural's lemma is read; ``align`` fills its table column by
-column with the slot costs by (start, end).
+column, with each slot end's possible starts and costs worked out once per sentence and
+each cell's way in kept as a number, not a pair (its 2,101 fits on writer I: 68 -> 45 ms,
+min of 7 runs). Tried and dropped: parsing a text's
+slot words together (``nlp.pipe`` gives the same tags, parse and vectors to the last bit,
+checked on all 265 parses of dev and A-J), asked for up front as the cheapest fit of each
+intent fitted to each clause, run of parts and part: a text's parses fall in batches of two
+at most mostly (26 of writer I's 66), and working out what to ask for made I slower (6.7
+vs 6.1 ms cpu, same process, min of 8, load 7); taking spaCy's tags alone where a slot is
+determiner and nouns only (18% of the parses, and the parser may still label a noun "acl").
 
 Tried and dropped: the hand-written regular-expression table this replaced (56% on other
 people's paraphrases, issue 13), and parsing the whole sentence with spaCy before slot
