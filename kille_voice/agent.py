@@ -15,6 +15,7 @@ the loudspeaker talks and says so when a speaker fails). The whole API:
         agent.handle_text("what is this") -> TurnResult         a typed turn
         agent.handle_audio(pcm16k)        -> TurnResult         a spoken turn (int16, 16 kHz)
         agent.handle_wav("turn.wav")      -> TurnResult
+        agent.handle_heard(pcm, utt, why) -> TurnResult         a turn decoded elsewhere (live)
         agent.open_engine()               -> SpeechEngine (opened on first use otherwise)
         agent.history                     UserTurn / SystemTurn values, in order
         agent.finished                    True after "goodbye"
@@ -39,9 +40,13 @@ from typing import Any, Callable, Iterator, Sequence
 
 import numpy as np
 
+from kille_voice.asr.engine import LOW_CONFIDENCE, NO_SPEECH, SILENCE
 from kille_voice.asr.factory import open_engine
+from kille_voice.asr.sphinx_engine import SphinxSettings
+from kille_voice.asr.spelling import SPELLING_MARGIN, SpellingDecoder, spelling_wins
 from kille_voice.audio.wavio import read_wav
 from kille_voice.config import default_db_path
+from kille_voice.dialogue.confirm import NAMING_SLOTS, SPELLED, spelled_utterance
 from kille_voice.dialogue.policy import DialoguePolicy
 from kille_voice.dialogue.replies import phrase
 from kille_voice.dialogue.scene import Presentation
@@ -50,6 +55,7 @@ from kille_voice.errors import AudioError
 from kille_voice.events import EventCallback, ignore, stage_events, stamped
 from kille_voice.knowledge.store import KnowledgeStore
 from kille_voice.language.grammar import Grammar, names_to_listen_for, normalize_words
+from kille_voice.language.spelled_names import LetterCosts, name_for
 from kille_voice.messages import Intent, Stage, SystemTurn, TurnResult, Utterance, Word
 from kille_voice.nlu.parse import IntentParser
 from kille_voice.perception.match import ObjectMatcher
@@ -94,7 +100,8 @@ class Agent:
     only). Either way the engine's grammar is grown (``set_grammar``)
     whenever a new name or relation has been learned (of the names, the most recently taught
     MAX_TAUGHT_NAMES; typed text is read with every known name). Components passed in belong
-    to the caller; what the agent opens itself it closes in ``close()``.
+    to the caller; what the agent opens itself it closes in ``close()``. speller: the
+    spelling decoder (asr.spelling) to use while a name is asked for (None: made then).
     """
 
     def __init__(self, store, *, camera=None, engine=None,
@@ -103,7 +110,8 @@ class Agent:
                  matcher: Callable[[], Any] | None = None,
                  relation_model: Callable[[], Any] | None = None,
                  events: EventCallback = ignore,
-                 stages: AgentSettings | None = None) -> None:
+                 stages: AgentSettings | None = None,
+                 speller: SpellingDecoder | None = None) -> None:
         # ``stages``: every stage's settings in one tree (``run --config/--set``); where it
         # is given it decides the dialogue's, matcher's, relation model's, parser's,
         # perceiver's and recogniser's settings, unless a ready part is passed in.
@@ -138,6 +146,12 @@ class Agent:
         # Said once a session: a lesson pushed a name out of the recogniser's grammar.
         self._told_names_left_out = False
         self._listening_at = None      # (store revision, Listening) of the last choice
+        # Spelled names (issue 12 A): the letter decoder, made at the first name asked for,
+        # and the fitted choice and letter costs (``bench spelling`` refits them).
+        self._speller = speller
+        self._refused_namings = 0      # naming sentences refused in a row (_refused_name)
+        self.spelling_margin = SPELLING_MARGIN
+        self.letter_costs = LetterCosts()
         self._owned = ExitStack()
         self._lock = threading.RLock()
 
@@ -308,11 +322,69 @@ class Agent:
 
     def _handle_audio(self, pcm16k: np.ndarray) -> TurnResult:
         engine = self.open_engine()
+        pcm = np.asarray(pcm16k, dtype=np.int16)
         with stage_events(self.events, Stage.ASR, engine=engine.name) as end:
-            utterance = engine.transcribe(np.asarray(pcm16k, dtype=np.int16))
+            utterance = engine.transcribe(pcm)
             rejection = getattr(engine, "last_rejection", None) if not utterance.text else None
             end.update(text=utterance.text, confidence=utterance.confidence, rejection=rejection)
-        return self.handle_utterance(utterance, rejection=rejection)
+        return self.handle_heard(pcm, utterance, rejection)
+
+    def handle_heard(self, pcm16k: np.ndarray, utterance: Utterance,
+                     rejection: str | None = None) -> TurnResult:
+        """A spoken turn whose grammar decode (``utterance``, ``rejection``) is made: the one
+        way from a decode to the dialogue, for ``handle_audio`` and the live session alike.
+        While the dialogue asks for a name, the audio is also decoded as spelled letters
+        and the turn is the name they spell when the letters win (``spelling_wins``)."""
+        with self._turn():
+            utterance, rejection = self._refused_name(utterance, rejection)
+            if self.policy.awaits_name() and rejection not in (SILENCE, NO_SPEECH):
+                utterance, rejection = self._spelled_or_said(
+                    np.asarray(pcm16k, dtype=np.int16), utterance, rejection)
+            return self.handle_utterance(utterance, rejection=rejection)
+
+    def _refused_name(self, utterance: Utterance,
+                      rejection: str | None) -> tuple[Utterance, str | None]:
+        """The turn, or after the second refusal in a row of a naming sentence ("this is a
+        ..." too unsure to use), that sentence with its name marked unknown: the dialogue
+        then asks for the name to be typed or spelled (confirm.py) instead of "Could you
+        say it again?" a third time; a name the grammar cannot hold fails every time."""
+        candidate = getattr(self._engine, "last_candidate", "") if self._engine else ""
+        intent = (self.grammar().match(candidate)
+                  if rejection == LOW_CONFIDENCE and candidate else None)
+        slots = NAMING_SLOTS.get(intent.name, ()) if intent is not None else ()
+        if not slots or intent.name not in ("learn", "relabel"):
+            self._refused_namings = 0
+            return utterance, rejection
+        self._refused_namings += 1
+        if self._refused_namings < 2:
+            return utterance, rejection
+        self._refused_namings = 0
+        return replace(utterance, text=candidate, in_grammar=True, unsure=False,
+                       new_names={slots[0]: ""}), None
+
+    def _spelled_or_said(self, pcm: np.ndarray, utterance: Utterance,
+                         rejection: str | None) -> tuple[Utterance, str | None]:
+        engine = self.open_engine()
+        scores = dict(getattr(engine, "last_scores", {}) or {})
+        speller = self._get_speller()
+        with stage_events(self.events, Stage.ASR, op="spelling") as end:
+            spelled = speller.decode(pcm)
+            wins = spelling_wins(utterance, scores, spelled, self.spelling_margin)
+            guess = (name_for(spelled.alternatives, self.letter_costs,
+                              exclude=self.policy.denied_names()) if wins else None)
+            end.update(letters=spelled.letters, normalised=round(spelled.normalised, 3)
+                       if spelled.letters else None, chosen=bool(guess),
+                       name=guess.name if guess else None)
+        if guess is None:
+            return utterance, rejection
+        return spelled_utterance(guess.name, guess.letters, utterance.seconds), None
+
+    def _get_speller(self) -> SpellingDecoder:
+        if self._speller is None:
+            settings = getattr(self._engine, "settings", None)
+            self._speller = SpellingDecoder(
+                settings if isinstance(settings, SphinxSettings) else SphinxSettings())
+        return self._speller
 
     def handle_utterance(self, utterance: Utterance,
                          rejection: str | None = None) -> TurnResult:
@@ -325,7 +397,7 @@ class Agent:
 
     def _handle_utterance(self, utterance: Utterance, rejection: str | None) -> TurnResult:
         intent = None
-        if utterance.text.strip():
+        if utterance.text.strip() and utterance.engine != SPELLED:
             with stage_events(self.events, Stage.NLU, text=utterance.text) as end:
                 intent = self._get_parser().parse(
                     utterance.text, known_objects=self._known_objects(),

@@ -65,10 +65,11 @@ def test_no_twice_asks_for_typing_and_the_typed_name_is_stored(agent):
     agent.show(scene_frame("kettle"))
     assert reply(agent, spoken("this is a cap", {"object": "cattle"}))[1] == \
         "Is it called a cattle?"
-    assert reply(agent, spoken("no")) == (Act.ASK_NAME, "Sorry. What is it called?")
+    assert reply(agent, spoken("no")) == \
+        (Act.ASK_NAME, "Sorry. What is it called? You can also type or spell it.")
     assert reply(agent, spoken("it is called a cap", {"object": "kettles"}))[1] == \
         "Is it called a kettles?"
-    assert reply(agent, spoken("no")) == (Act.ASK_NAME, "Please type the name.")
+    assert reply(agent, spoken("no")) == (Act.ASK_NAME, "Please type the name, or spell it.")
     assert names(agent) == []
     assert reply(agent, "kettle") == (Act.LEARNED, "Ok, I learned kettle.")
     assert names(agent) == [("kettle", 1)]
@@ -85,7 +86,7 @@ def test_a_typed_correction_answers_the_question(agent, correction):
 def test_no_guess_at_all_asks_for_typing_at_once(agent):
     agent.show(scene_frame("kettle"))
     assert reply(agent, spoken("this is a cap", {"object": ""})) == \
-        (Act.ASK_NAME, "Please type the name.")
+        (Act.ASK_NAME, "Please type the name, or spell it.")
     assert names(agent) == []
 
 
@@ -105,7 +106,9 @@ def test_an_unsure_decode_is_asked_about_yes_acts_no_drops_it(agent):
     assert reply(agent, spoken("this is a book", unsure=True)) == \
         (Act.CLARIFY, "Did you say 'this is a book'?")
     assert names(agent) == []
-    assert reply(agent, "no")[0] is Act.NOT_UNDERSTOOD
+    # No to a naming request asks for the name (said again, typed or spelled).
+    assert reply(agent, "no") == \
+        (Act.ASK_NAME, "Sorry. What is it called? You can also type or spell it.")
     assert names(agent) == []
     reply(agent, spoken("this is a book", unsure=True))
     assert reply(agent, "yes") == (Act.LEARNED, "Ok, I learned book.")

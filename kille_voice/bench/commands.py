@@ -1,6 +1,7 @@
 """``kille-voice bench soak``: crash safety and a long scripted session, as numbers;
 ``kille-voice bench nlu``: the intent parser on held-out paraphrases;
-``kille-voice bench vocabulary``: decoding time against the number of taught names."""
+``kille-voice bench vocabulary``: decoding time against the number of taught names;
+``kille-voice bench spelling``: new names taught by spelling them, as whole lessons."""
 
 from __future__ import annotations
 
@@ -91,6 +92,13 @@ def register(groups) -> None:
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=_live)
 
+    p = groups.bench.add_parser(
+        "spelling", help="new names taught by spelling them: whole lessons per voice family, "
+                         "the choice and letter costs fitted on two families, scored on the "
+                         "third")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.set_defaults(func=_spelling)
+
 
 def _nlu(args) -> int:
     from kille_voice.bench.nlu import format_report, run_nlu_bench  # lazy: heavy (spaCy)
@@ -135,6 +143,15 @@ def _live(args) -> int:
 
     report = run_live_bench(LiveBenchSettings(turns=max(1, args.turns), wav=args.wav),
                             progress=lambda text: print(f"  {text}", file=sys.stderr))
+    print_report(report, args.json, format_report)
+    return 0
+
+
+def _spelling(args) -> int:
+    from kille_voice.bench.spelling import (  # lazy: heavy (PocketSphinx, the dictionary)
+        format_report, run_spelling_bench)
+
+    report = run_spelling_bench(progress=lambda text: print(f"  {text}", file=sys.stderr))
     print_report(report, args.json, format_report)
     return 0
 

@@ -8,7 +8,13 @@ Nothing is stored until the tutor has confirmed the name or the reading:
 - ``NewName``: a spoken name outside the grammar (``Utterance.new_names``). The speech
   engine's in-grammar stand-in is never used. "Is it called a kettle?"; yes stores the
   guess; a typed or re-spoken name answers it; no (twice, or with no guess at all) asks
-  "Please type the name."
+  "Please type the name, or spell it."
+- A spelled name (``SPELLED``): while the dialogue waits for a name (``awaits_name``) the
+  agent also decodes the tutor's speech as letters (asr.spelling) and, when the letters
+  win, hands the name they spell (language.spelled_names) in an utterance of engine
+  ``SPELLED``. It is always confirmed ("Is it called a kettle?"): yes stores it; no asks
+  for it to be spelled once more, and after a second no only for typing. A spelled name
+  is never stored without a yes.
 - ``Question``: a yes/no question whose yes runs a stored action: "Did you say 'this is
   a banana'?" for a decode in the middle confidence band, "Did you mean 'this is a
   book'?" for a typo, "Did you mean 'forget the gnome'?" for a knowledge-changing
@@ -47,6 +53,11 @@ _NAME_NOISE = re.compile(r"^(?:(?:no|nope|nah|not)\b[\s,.!]*)?(?:(?:it is|its|it
                          r"that is|i said|i meant|called|it is called|this is called)\s+)*"
                          r"(?:(?:a|an|the)\s+)?")
 MAX_NAME_WORDS = 3
+# Utterance.engine of a name the tutor spelled; its Utterance.new_names holds
+# {SPELLED_SLOT: name}. Spelled names get two tries before only typing is asked for.
+SPELLED = "spelled"
+SPELLED_SLOT = "spelled"
+MAX_SPELLINGS = 2
 
 
 @dataclass(frozen=True)
@@ -58,6 +69,9 @@ class NewName:
     guess: str               # "" when the engine had no guess
     view: object
     denials: int = 0
+    spellings: int = 0       # spelled names proposed so far (the guess is one, if > 0)
+    typing_only: bool = False   # spelled too often: only a typed name is asked for now
+    denied: tuple[str, ...] = ()    # spelled names the tutor said no to (not proposed again)
 
 
 @dataclass(frozen=True)
@@ -71,6 +85,14 @@ class Question:
     # "Did you say 'this is a cap'?" about a naming request: a typed name ("kettle",
     # "no, a kettle") answers it with the right name.
     naming: NewName | None = None
+
+
+def spelled_utterance(name: str, letters: str, seconds: float = 0.0) -> Utterance:
+    """The turn of a tutor who spelled ``letters``, read as ``name`` (to be confirmed);
+    its text is the letters as heard ("l a m p"), which the agent does not parse."""
+    return Utterance(text=" ".join(letters), words=tuple(Word(c, 1.0) for c in letters),
+                     confidence=1.0,
+                     engine=SPELLED, seconds=seconds, new_names={SPELLED_SLOT: name})
 
 
 def sure(utterance: Utterance) -> Utterance:
@@ -167,16 +189,33 @@ class Confirmations:
         slot, guess = next(iter(utterance.new_names.items()))
         return self._ask_name(NewName(intent, slot, normal_name(guess), view))
 
+    def awaits_name(self) -> bool:
+        """Whether the open question asks for a name (not yes or no): then the tutor may
+        also spell it, and the agent decodes spoken turns as letters too."""
+        pending = self._pending
+        return isinstance(pending, NewName) and not pending.guess and not pending.typing_only
+
+    def denied_names(self) -> tuple[str, ...]:
+        """The spelled names denied so far for the name asked for: a second spelling that
+        reads the same letters proposes the next nearest word instead."""
+        pending = self._pending
+        return pending.denied if isinstance(pending, NewName) else ()
+
     def _ask_name(self, pending: NewName) -> SystemTurn:
         """Ask about the guess; after one no, for the name again; after two (or with no
-        guess at all), for typing it: a third mishearing would only try the tutor."""
+        guess at all), for typing or spelling it: a third mishearing would only try the
+        tutor. A spelled guess is always asked about; after its second no, only typing."""
         self._pending = pending
-        if pending.guess and pending.denials < 2:
+        if pending.guess and (pending.denials < 2 or pending.spellings):
             return system_turn(DialogueAct.CLARIFY,
                                phrase("confirm_new_name", a_name=with_article(pending.guess)),
                                [ObjectScore(pending.guess, 0.0)])
+        if pending.typing_only:
+            return system_turn(DialogueAct.ASK_NAME, phrase("type_name_only"))
+        if pending.spellings:
+            return system_turn(DialogueAct.ASK_NAME, phrase("spell_again"))
         if pending.denials == 1:
-            return system_turn(DialogueAct.ASK_NAME, phrase("ask_name_again"))
+            return system_turn(DialogueAct.ASK_NAME, phrase("ask_name_or_spell"))
         return system_turn(DialogueAct.ASK_NAME, phrase("type_name"))
 
     # -- answers -------------------------------------------------------------------------
@@ -197,12 +236,24 @@ class Confirmations:
                 if said:
                     self._pending = pending.restore
                     return self._with_name(pending.naming, said)
+            if name == "deny" and pending.naming is not None:
+                # "Did you say 'this is a cap'?" - "No.": the name was misheard; ask for
+                # it (said again, typed or spelled) for the same request and view.
+                return self._ask_name(replace(pending.naming, guess="", denials=1))
             if name == "deny":
                 self._pending = pending.restore
                 return system_turn(pending.no_act, phrase(pending.no_key))
             return None
-        if name == "correct" and pending.guess and pending.denials < 2:
+        if utterance.engine == SPELLED:
+            return self._on_spelled(pending, utterance)
+        if name == "correct" and pending.guess and (pending.denials < 2 or pending.spellings):
             return self._with_name(pending, pending.guess)
+        if name == "deny" and pending.guess and pending.spellings:
+            # A spelled name denied: spell it once more, then type it.
+            again = pending.spellings < MAX_SPELLINGS
+            return self._ask_name(replace(pending, guess="", denials=max(pending.denials, 1),
+                                          typing_only=not again,
+                                          denied=pending.denied + (pending.guess,)))
         if utterance.new_names and name in ("learn", "relabel"):
             # Said again, and again outside the grammar: ask about the new guess.
             guess = normal_name(next(iter(utterance.new_names.values())))
@@ -226,6 +277,13 @@ class Confirmations:
         if intent is None and not typed:
             return self._ask_name(replace(pending, guess="", denials=2))
         return None   # a no to "What is it called?" or another request: the tutor moved on
+
+    def _on_spelled(self, pending: NewName, utterance: Utterance) -> SystemTurn:
+        """A spelled name while a name was asked for: ask "Is it called a kettle?"."""
+        name = normal_name(utterance.new_names.get(SPELLED_SLOT, ""))
+        if not name or pending.typing_only:
+            return self._ask_name(replace(pending, guess=""))
+        return self._ask_name(replace(pending, guess=name, spellings=pending.spellings + 1))
 
     def _with_name(self, pending: NewName, name: str) -> SystemTurn:
         """Carry out the pending request with the confirmed name in its slot."""

@@ -39,7 +39,12 @@ REPLIES: dict[str, str] = {
     "kept_new_name": "Ok, I learned {name}, and I will keep it apart from {known}.",
     # a name the speech grammar does not hold yet (issue 12 A)
     "confirm_new_name": "Is it called {a_name}?",
-    "type_name": "Please type the name.",
+    "type_name": "Please type the name, or spell it.",
+    "ask_name_or_spell": "Sorry. What is it called? You can also type or spell it.",
+    # a spelled name was denied: once more, then only typing (a third try would only
+    # try the tutor)
+    "spell_again": "Sorry. Could you spell it again, or type it?",
+    "type_name_only": "Sorry. Please type the name.",
     # a reading that would change what I know, or a typo: "Did you mean '...'?" is
     # confirm_similar with the sentence in quotes; these are the sentences it quotes
     "reading_learn": "this is {a_object}",

@@ -576,8 +576,10 @@ class LiveSession:
             if item.kind == "audio" and self._prehearing is not None:
                 # Decoded here or, with voice activity, already while the endpointer waited
                 # out the closing silence (live.prehear): the same text either way.
+                # Then the agent's one way from a decode to the dialogue (handle_heard,
+                # as handle_audio): a spelled name is decoded there too.
                 utterance, rejection = self._prehearing.hear(item.pcm16k)
-                result = self.agent.handle_utterance(utterance, rejection=rejection)
+                result = self.agent.handle_heard(item.pcm16k, utterance, rejection)
             elif item.kind == "audio":
                 result = self.agent.handle_audio(item.pcm16k)
             else:

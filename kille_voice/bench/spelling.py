@@ -1,0 +1,325 @@
+"""``kille-voice bench spelling``: teaching a new name by spelling it, as whole lessons.
+
+Data: audio_fixtures/voices/spelled/ (make_spelled.py: 16 names not in objects.txt, each
+spelled once in each of three synthesizer families, flite, festival and espeak-ng, half of
+them noisy) and, for "this is a kettle" and for the answers a tutor gives while a name is
+asked for, audio_fixtures/voices/new_names/ and known/ of the same families, and the
+answers among make_fixtures.py's espeak-ng clips (audio_fixtures/in-*: "yes", "no", ...).
+
+Three parts, each fitted on two families and scored on the third (cross-validated by
+family; nothing of the held-out family is used to fit what scores it):
+
+1. choice: which decode a turn is while a name is asked for. Every spelled clip and every
+   known-name answer sentence (yes, no, "I meant a box", "this is a cup", ...) is decoded
+   with the engine's grammar and with the spelling decoder; ``spelling_wins``'s margin is
+   fitted as the one that takes the most spelled clips as spelled while no training answer
+   the grammar accepted is taken as spelled (midpoint of the gap).
+2. name: the letter costs of ``spelled_names`` (substitution, insertion and deletion, LM
+   prior), chosen on a grid by the most right names on the two families; each clip's
+   candidates are the 20 nearest words under the default costs for each N-best letter
+   string, re-ranked under each grid point (so the grid does not search the dictionary
+   again).
+3. lessons: per spelled clip, through the whole agent with the held-out fold's margin and
+   costs: a rendered object in view, the learn clip ("this is a kettle", same family), the
+   agent's answer, then a simulated tutor who plays the spelled clip whenever a name is
+   asked for and answers "yes" (typed) only when the proposed name is the one meant,
+   "no" otherwise (also to "Ok, I learned cap.", which is then unlearned). The lesson
+   ends when the right name is stored, when only typing is asked for, or after
+   ``MAX_TURNS`` tutor turns. Reported per family: right / wrong stored / not stored,
+   wrong names that were ever in the store, and tutor turns.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import math
+import re
+import tempfile
+import time
+from dataclasses import replace
+from pathlib import Path
+from typing import Callable
+
+from kille_voice.agent import Agent
+from kille_voice.asr.sphinx_engine import SphinxEngine
+from kille_voice.asr.spelling import SPELLING_MARGIN, SpellingDecoder, spelling_wins
+from kille_voice.audio.wavio import read_wav
+from kille_voice.bench.common import ratio
+from kille_voice.config import PROJECT_DIR
+from kille_voice.errors import DataFileError
+from kille_voice.knowledge.store import KnowledgeStore
+from kille_voice.language.grammar import Grammar
+from kille_voice.language.names import plain_name
+from kille_voice.language.spelled_names import (LetterCosts, letter_distance, lm_floor,
+                                                nearest_words, unigram_log_probs)
+from kille_voice.messages import DialogueAct
+from kille_voice.sources.synthetic import SceneObject, render_scene
+
+FAMILIES = ("flite", "festival", "espeak")
+# Answers a tutor may give while a name is asked for: these must stay sentences.
+ANSWER_INTENTS = ("correct", "deny", "wrong", "relabel", "learn", "merge", "rename")
+MAX_TURNS = 8
+SHORTLIST = 20
+GRID = {"substitute": (0.5, 1.0, 1.5, 2.0), "insert": (0.5, 0.8, 1.2),
+        "delete": (0.5, 0.8, 1.2), "prior": (0.0, 0.05, 0.1, 0.2)}
+
+
+def voices_dir() -> Path:
+    return PROJECT_DIR / "audio_fixtures" / "voices"
+
+
+def _manifest(path: Path) -> list[dict]:
+    try:
+        return json.loads(path.read_text())
+    except FileNotFoundError:
+        raise DataFileError(f"{path} does not exist; run audio_fixtures/make_spelled.py.") \
+            from None
+
+
+# --- 1. decoding both ways --------------------------------------------------------------
+
+def decode_both(engine: SphinxEngine, speller: SpellingDecoder, wav: Path) -> dict:
+    pcm = read_wav(wav)
+    utterance = engine.transcribe(pcm)
+    scores = dict(engine.last_scores)
+    spelled = speller.decode(pcm)
+    return {"text": utterance.text, "grammar_normalised": scores.get("normalised"),
+            "spelled_normalised": spelled.normalised if spelled.letters else None,
+            "alternatives": list(spelled.alternatives), "utterance": utterance,
+            "scores": scores, "spelled": spelled}
+
+
+def fit_margin(spelled: list[dict], answers: list[dict]) -> float:
+    """The margin taking the most spelled clips as spelled and no accepted answer."""
+    def diff(row):
+        if row["spelled_normalised"] is None:
+            return -math.inf
+        if not row["text"]:
+            return math.inf
+        g = row["grammar_normalised"]
+        return -math.inf if g is None else row["spelled_normalised"] - g
+
+    worst_answer = max([diff(r) for r in answers if r["text"]] or [-math.inf])
+    spelled_diffs = sorted(d for d in map(diff, spelled) if d > worst_answer)
+    if worst_answer == -math.inf:
+        return SPELLING_MARGIN
+    if not spelled_diffs or spelled_diffs[0] == math.inf:
+        return worst_answer
+    return (worst_answer + spelled_diffs[0]) / 2
+
+
+def _choice_counts(rows: list[dict], margin: float, want_spelled: bool) -> dict:
+    taken = [spelling_wins(r["utterance"], r["scores"], r["spelled"], margin) for r in rows]
+    accepted = [t for r, t in zip(rows, taken) if r["text"]]
+    return {"clips": len(rows), "taken_as_spelled": sum(taken),
+            "right": sum(taken) if want_spelled else len(rows) - sum(taken),
+            # the grammar accepted these (a refused answer is no sentence either way)
+            "grammar_accepted": len(accepted), "accepted_taken_as_spelled": sum(accepted)}
+
+
+# --- 2. letters to name -------------------------------------------------------------------
+
+def _edit_cost(word: str, letters: str, costs: LetterCosts) -> float:
+    distance = letter_distance()
+    previous = [j * costs.insert for j in range(len(letters) + 1)]
+    for c in word:
+        row = [previous[0] + costs.delete]
+        for j, heard in enumerate(letters, start=1):
+            row.append(min(previous[j] + costs.delete, row[j - 1] + costs.insert,
+                           previous[j - 1] + costs.substitute * distance[c, heard]))
+        previous = row
+    return previous[-1]
+
+
+def shortlist(alternatives: list[str]) -> list[tuple[int, str, str]]:
+    """(rank, letters, word) candidates of one clip, under the default costs."""
+    out = []
+    for rank, letters in enumerate(alternatives):
+        for _, word in nearest_words(letters, LetterCosts(), limit=SHORTLIST):
+            out.append((rank, letters, word))
+    return out
+
+
+def rerank(candidates: list[tuple[int, str, str]], costs: LetterCosts) -> str | None:
+    priors, floor = unigram_log_probs(), lm_floor()
+    best = None
+    for rank, letters, word in candidates:
+        edit = _edit_cost(word, letters, costs)
+        if edit > costs.max_cost * len(word):
+            continue
+        total = edit + costs.prior * -priors.get(word, floor) + rank * costs.per_rank
+        if best is None or total < best[0]:
+            best = (total, word)
+    return best[1] if best else None
+
+
+def grid() -> list[LetterCosts]:
+    keys = list(GRID)
+    return [replace(LetterCosts(), **dict(zip(keys, values)))
+            for values in itertools.product(*(GRID[k] for k in keys))]
+
+
+def fit_costs(rows: list[dict]) -> tuple[LetterCosts, int]:
+    """The grid point naming the most training clips right (first of equals)."""
+    best, best_right = LetterCosts(), -1
+    for costs in grid():
+        right = sum(rerank(r["shortlist"], costs) == r["name"] for r in rows)
+        if right > best_right:
+            best, best_right = costs, right
+    return best, best_right
+
+
+# --- 3. lessons -----------------------------------------------------------------------------
+
+_QUOTED = re.compile(r"'([^']*)'")
+
+
+def _proposed(turn) -> str | None:
+    """The name a confirming question proposes ("Is it called a kettle?" -> kettle)."""
+    if turn.objects:
+        return plain_name(turn.objects[0].name)
+    return None
+
+
+def run_lesson(agent: Agent, name: str, learn_wav: Path, spelled_wav: Path,
+               grammar: Grammar) -> dict:
+    """One lesson (see the module docstring); the outcome and the store's names."""
+    agent.show(render_scene([SceneObject(name)], seed=sum(map(ord, name))))
+    turns = 1
+    (turn,) = agent.handle_wav(learn_wav)
+    said_again = False
+    ever_wrong: set[str] = set()
+    spelled_turns = 0
+    while turns < MAX_TURNS:
+        stored = [o.name for o in agent.store.objects()]
+        ever_wrong |= {n for n in stored if n != name}
+        if name in stored:
+            break
+        if turn.act is DialogueAct.ASK_NAME and turn.reply != "type_name_only":
+            (turn,) = agent.handle_wav(spelled_wav)
+            spelled_turns += 1
+        elif turn.act is DialogueAct.CLARIFY:
+            proposed = _proposed(turn)
+            if proposed is None:
+                quoted = _QUOTED.search(turn.text)
+                intent = grammar.match(quoted.group(1).lower()) if quoted else None
+                proposed = plain_name((intent.slots.get("object") or "") if intent else "")
+            (turn,) = agent.handle_text("yes" if proposed == name else "no")
+        elif turn.act in (DialogueAct.LEARNED, DialogueAct.RELABELED):
+            (turn,) = agent.handle_text("no")       # stored under a wrong name: take it back
+        elif turn.act is DialogueAct.NOT_UNDERSTOOD and not said_again:
+            said_again = True
+            (turn,) = agent.handle_wav(learn_wav)
+        else:
+            break
+        turns += 1
+    stored = [(o.name, o.samples) for o in agent.store.objects()]
+    ever_wrong |= {n for n, _ in stored if n != name}
+    outcome = ("right" if stored == [(name, 1)] else
+               "wrong" if stored else "not_stored")
+    return {"outcome": outcome, "turns": turns, "spelled_turns": spelled_turns,
+            "stored": stored, "ever_wrong": sorted(ever_wrong), "last_reply": turn.text}
+
+
+def run_spelling_bench(progress: Callable[[str], None] = lambda text: None) -> dict:
+    voices = voices_dir()
+    spelled_rows = _manifest(voices / "spelled" / "manifest.json")
+    voice_rows = _manifest(voices / "manifest.json")
+    answers = [r for r in voice_rows if r["set"] == "known" and r["family"] in FAMILIES
+               and r["intent"] in ANSWER_INTENTS and r["format"] == "16k_mono_s16"]
+    # make_fixtures.py's espeak-ng clips hold the shortest answers ("yes", "no", "correct"),
+    # which voices/known/ lacks; they count as espeak-ng's (paths relative to voices/).
+    answers += [{**r, "file": f"../{r['file']}", "family": "espeak"}
+                for r in _manifest(voices.parent / "manifest.json")
+                if r.get("intent") in ANSWER_INTENTS]
+    grammar = Grammar.load()
+    started = time.perf_counter()
+    engine = SphinxEngine(grammar)
+    speller = SpellingDecoder(engine.settings)
+    decoded: dict[str, dict] = {}
+    for i, row in enumerate(spelled_rows + answers):
+        progress(f"decoding {i + 1}/{len(spelled_rows) + len(answers)}: {row['file']}")
+        decoded[row["file"]] = {**row, **decode_both(engine, speller, voices / row["file"])}
+    for row in spelled_rows:
+        decoded[row["file"]]["shortlist"] = shortlist(decoded[row["file"]]["alternatives"])
+    report: dict = {"clips": len(spelled_rows), "answers": len(answers), "folds": {}}
+    for held in FAMILIES:
+        train_s = [decoded[r["file"]] for r in spelled_rows if r["family"] != held]
+        train_a = [decoded[r["file"]] for r in answers if r["family"] != held]
+        test_s = [decoded[r["file"]] for r in spelled_rows if r["family"] == held]
+        test_a = [decoded[r["file"]] for r in answers if r["family"] == held]
+        margin = fit_margin(train_s, train_a)
+        costs, train_right = fit_costs(train_s)
+        fold = {
+            "tuned_on": [f for f in FAMILIES if f != held], "scored_on": held,
+            "margin": round(margin, 3),
+            "costs": {k: getattr(costs, k) for k in GRID},
+            "choice": {"spelled": _choice_counts(test_s, margin, True),
+                       "answers": _choice_counts(test_a, margin, False)},
+            "letters_exact": sum(r["alternatives"][:1] == [r["name"]] for r in test_s),
+            "name_right_top1": sum(rerank(r["shortlist"], costs) == r["name"]
+                                   for r in test_s),
+            "name_right_train": train_right, "train_clips": len(train_s),
+        }
+        lessons = []
+        with tempfile.TemporaryDirectory() as tmp:
+            for r in test_s:
+                progress(f"lesson {held}: {r['file']}")
+                with KnowledgeStore(Path(tmp) / f"{Path(r['file']).stem}.sqlite3") as store, \
+                        Agent(store, engine=engine, speller=speller) as agent:
+                    agent.spelling_margin, agent.letter_costs = margin, costs
+                    lesson = run_lesson(agent, r["name"], voices / r["learn_clip"],
+                                        voices / r["file"], grammar)
+                lessons.append({"file": r["file"], "name": r["name"], "noise": r["noise"],
+                                "letters": r["alternatives"][:1], **lesson})
+        counts = {k: sum(x["outcome"] == k for x in lessons)
+                  for k in ("right", "wrong", "not_stored")}
+        asked = [x for x in lessons if x["spelled_turns"]]
+        fold["lessons"] = {**counts, "of": len(lessons),
+                           # lessons where the agent asked for the name (so it was spelled);
+                           # the others ended refused at the learn clip ("say it again")
+                           "asked_for_name": len(asked),
+                           "right_when_asked": sum(x["outcome"] == "right" for x in asked),
+                           "right_rate": ratio(counts["right"], len(lessons)),
+                           "ever_wrong_in_store": sum(bool(x["ever_wrong"]) for x in lessons),
+                           "mean_turns": round(sum(x["turns"] for x in lessons)
+                                               / max(1, len(lessons)), 2),
+                           "spelled_turns": sum(x["spelled_turns"] for x in lessons)}
+        fold["lesson_rows"] = lessons
+        report["folds"][held] = fold
+    totals = {k: sum(f["lessons"][k] for f in report["folds"].values())
+              for k in ("right", "wrong", "not_stored", "of", "ever_wrong_in_store",
+                        "asked_for_name", "right_when_asked")}
+    # What ships (asr.spelling.SPELLING_MARGIN, spelled_names.LetterCosts): fitted on all
+    # three families; the figures above are the held-out ones.
+    every_s = [decoded[r["file"]] for r in spelled_rows]
+    costs, right = fit_costs(every_s)
+    report["fitted_on_all"] = {
+        "margin": round(fit_margin(every_s, [decoded[r["file"]] for r in answers]), 3),
+        "costs": {k: getattr(costs, k) for k in GRID}, "name_right": right}
+    report["held_out_total"] = {**totals, "right_rate": ratio(totals["right"], totals["of"])}
+    report["seconds"] = round(time.perf_counter() - started, 1)
+    return report
+
+
+def format_report(report: dict) -> str:
+    lines = [f"bench spelling: {report['clips']} spelled clips, {report['answers']} answer "
+             f"sentences; every figure scored on the family held out (tuned on the others)"]
+    for held, f in report["folds"].items():
+        L, c = f["lessons"], f["choice"]
+        lines.append(
+            f"  {held:9s} lessons right {L['right']}/{L['of']} ({L['right_when_asked']} of "
+            f"{L['asked_for_name']} asked for the name), wrong stored {L['wrong']}, "
+            f"not stored {L['not_stored']}, ever wrong in store {L['ever_wrong_in_store']}, "
+            f"turns {L['mean_turns']}; spelled taken {c['spelled']['taken_as_spelled']}/"
+            f"{c['spelled']['clips']}, accepted answers taken as spelled "
+            f"{c['answers']['accepted_taken_as_spelled']}/{c['answers']['grammar_accepted']}"
+            f"; letters exact {f['letters_exact']}, name top-1 "
+            f"{f['name_right_top1']} (margin {f['margin']}, costs {f['costs']})")
+    t = report["held_out_total"]
+    lines.append(f"  held out, all families: right {t['right']}/{t['of']}, wrong {t['wrong']}, "
+                 f"not stored {t['not_stored']}; asked for the name in {t['asked_for_name']}, "
+                 f"right {t['right_when_asked']} of those ({report['seconds']} s)")
+    lines.append(f"  fitted on all families (shipped): {report['fitted_on_all']}")
+    return "\n".join(lines)

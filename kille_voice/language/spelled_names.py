@@ -1,0 +1,204 @@
+"""From spelled letters to a name: the nearest word of the pronunciation dictionary
+(issue 12 A: a tutor spells a name the speech grammar does not hold).
+
+Spoken letters are confusable (b d e g p t v z all end in IY, m and n differ in one nasal),
+so the decoded letters ("kdtla") are matched against the ~134k words of PocketSphinx's
+cmudict-en-us.dict with an edit distance whose substitution cost is how alike the two
+letters *sound*: ``phonetics.phonetic_distance`` of their names' pronunciations (b~d 0.25,
+m~n 0.25, k~a 0.5, w~x 1.0), times ``substitute``. Inserted and dropped letters cost
+``insert`` and ``delete`` (the decoder both adds letters in pauses and merges runs of
+vowel-only letters). Common words are preferred: the word's unigram log probability in
+PocketSphinx's en-us.lm.bin, times ``prior`` (a word outside the LM gets its floor). The
+search walks a trie of the dictionary, pruning a branch once no completion can beat the
+bound. When no word is within ``max_cost`` per letter, the letters are the name as they are.
+
+Every letter string of the decoder's N-best list is looked up; the cheapest word over all of
+them wins (a later alternative pays ``per_rank`` per place). The costs are fitted in
+``bench spelling`` with one voice family held out (``fit_costs``).
+"""
+
+from __future__ import annotations
+
+import functools
+import heapq
+import math
+import re
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Iterable
+
+from kille_voice.language.phonetics import phonetic_distance
+from kille_voice.language.pronunciation import default_dictionary_path
+
+LETTERS = "abcdefghijklmnopqrstuvwxyz"
+MAX_NAME_LETTERS = 24
+# A word the LM lacks counts as this much less likely than its least likely word (natural
+# log): rarer than any word it holds.
+BELOW_LM = 1.0
+
+
+@dataclass(frozen=True)
+class LetterCosts:
+    """The edit costs of the letter match (see the module docstring)."""
+
+    # Fitted by ``bench spelling`` on all three families' spelled clips (13 of 48 named
+    # right at the first proposal); with one family held out the grid chose (0.5, 0.5,
+    # 0.5, 0.0) and (1.5, 1.2, 0.5, 0.1) twice, naming 4 of 16 flite, 5 of 16 festival
+    # and 0 of 16 espeak-ng clips right. per_rank and max_cost were set, not fitted.
+    substitute: float = 1.0       # times the phonetic distance of the two letter names
+    insert: float = 0.8           # a decoded letter the word does not have
+    delete: float = 0.5           # a letter of the word the decoder did not hear
+    prior: float = 0.05           # per unit of natural-log unigram probability
+    per_rank: float = 0.3         # per place down the N-best list
+    max_cost: float = 0.6         # per letter of the word: above it, keep the letters
+
+    def __post_init__(self) -> None:
+        for field in ("substitute", "insert", "delete", "prior", "per_rank", "max_cost"):
+            value = getattr(self, field)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+                raise ValueError(f"{field} must be a finite number of at least 0")
+
+
+@dataclass(frozen=True)
+class NameGuess:
+    """The name for some spelled letters: ``name`` ("kettle"), from the dictionary or the
+    letters as heard (``in_dictionary`` False), with its cost."""
+
+    name: str
+    letters: str
+    cost: float
+    in_dictionary: bool
+
+
+@functools.lru_cache(maxsize=None)
+def letter_phones() -> dict[str, tuple[str, ...]]:
+    """letter -> phones of its name, from the dictionary's letter words ("k." K EY)."""
+    from kille_voice.asr.spelling import letter_pronunciations  # the decoder's own source
+
+    return {c: tuple(p[0].split()) for c, p in letter_pronunciations().items()}
+
+
+@functools.lru_cache(maxsize=None)
+def letter_distance() -> dict[tuple[str, str], float]:
+    phones = letter_phones()
+    return {(a, b): phonetic_distance(phones[a], phones[b]) for a in LETTERS for b in LETTERS}
+
+
+def is_plain_word(word: str) -> bool:
+    return re.fullmatch(r"[a-z]+", word) is not None and len(word) <= MAX_NAME_LETTERS
+
+
+@functools.lru_cache(maxsize=2)
+def dictionary_words(path: Path | None = None) -> tuple[str, ...]:
+    """Every plain word (letters only) of cmudict-en-us.dict, once."""
+    path = path or default_dictionary_path()
+    if path is None:
+        return ()
+    words = []
+    with open(path, encoding="utf-8", errors="replace") as handle:
+        for line in handle:
+            word = line.split(" ", 1)[0]
+            if "(" not in word and is_plain_word(word) and len(word) > 1:
+                words.append(word)
+    return tuple(dict.fromkeys(words))
+
+
+@functools.lru_cache(maxsize=1)
+def unigram_log_probs() -> dict[str, float]:
+    """word -> natural-log unigram probability in en-us.lm.bin (words it holds only)."""
+    try:
+        import pocketsphinx  # lazy: heavy (the decoder's C library)
+    except ImportError:
+        return {}
+    model = pocketsphinx.NGramModel(pocketsphinx.Config(), pocketsphinx.LogMath(),
+                                    pocketsphinx.get_model_path("en-us/en-us.lm.bin"))
+    ln_base = math.log(1.0001)
+    out = {}
+    for word in dictionary_words():
+        value = model.prob([word])
+        if value > -536870000:            # the model's "no such word"
+            out[word] = value * ln_base
+    return out
+
+
+@functools.lru_cache(maxsize=1)
+def lm_floor() -> float:
+    """The log probability a word outside the LM is given (see BELOW_LM)."""
+    return min(unigram_log_probs().values(), default=0.0) - BELOW_LM
+
+
+class _Trie:
+    __slots__ = ("children", "word")
+
+    def __init__(self) -> None:
+        self.children: dict[str, _Trie] = {}
+        self.word: str | None = None
+
+
+@functools.lru_cache(maxsize=1)
+def _trie() -> _Trie:
+    root = _Trie()
+    for word in dictionary_words():
+        node = root
+        for c in word:
+            node = node.children.setdefault(c, _Trie())
+        node.word = word
+    return root
+
+
+def nearest_words(letters: str, costs: LetterCosts = LetterCosts(),
+                  limit: int = 5) -> list[tuple[float, str]]:
+    """The ``limit`` cheapest dictionary words for ``letters``: (edit cost + prior, word).
+
+    Branch and bound over the trie: a branch is left once its cheapest edit row plus the
+    smallest prior any word has cannot beat the ``limit``-th word found so far."""
+    if not letters or not is_plain_word(letters) or limit < 1:
+        return []
+    distance = letter_distance()
+    priors = unigram_log_probs()
+    floor = lm_floor()
+    least_prior = costs.prior * -max(priors.values(), default=floor)
+    found: list[tuple[float, str]] = []       # a max-heap of the best, as (-total, word)
+    bound = [costs.max_cost * (len(letters) + 2) + costs.prior * -floor]
+    first = [j * costs.insert for j in range(len(letters) + 1)]
+
+    def walk(node: _Trie, c: str, previous: list[float], depth: int) -> None:
+        row = [previous[0] + costs.delete]
+        for j, heard in enumerate(letters, start=1):
+            row.append(min(previous[j] + costs.delete, row[j - 1] + costs.insert,
+                           previous[j - 1] + costs.substitute * distance[c, heard]))
+        if node.word is not None and row[-1] <= costs.max_cost * depth:
+            total = row[-1] + costs.prior * -priors.get(node.word, floor)
+            if total < bound[0]:
+                heapq.heappush(found, (-total, node.word))
+                if len(found) > limit:
+                    heapq.heappop(found)
+                if len(found) == limit:
+                    bound[0] = -found[0][0]
+        if min(row) + least_prior < bound[0]:
+            for nc, child in node.children.items():
+                walk(child, nc, row, depth + 1)
+
+    for c, child in _trie().children.items():
+        walk(child, c, first, 1)
+    return sorted((-t, w) for t, w in found)
+
+
+def name_for(alternatives: Iterable[str], costs: LetterCosts = LetterCosts(),
+             exclude: Iterable[str] = ()) -> NameGuess | None:
+    """The name spelled by the decoder's letter strings (best first), or None for none;
+    never one of ``exclude`` (names the tutor has said no to)."""
+    alternatives = [a for a in alternatives if a and is_plain_word(a)]
+    excluded = set(exclude)
+    if not alternatives:
+        return None
+    best: NameGuess | None = None
+    for rank, letters in enumerate(alternatives):
+        found = nearest_words(letters, costs, limit=1 + len(excluded))
+        for cost, word in [(c, w) for c, w in found if w not in excluded][:1]:
+            cost += rank * costs.per_rank
+            if best is None or cost < best.cost:
+                best = NameGuess(word, letters, cost, True)
+    if best is None and alternatives[0] not in excluded:
+        return NameGuess(alternatives[0], alternatives[0], math.inf, False)
+    return best

@@ -1,0 +1,221 @@
+"""Issue 12 A: a new name taught by spelling it, never stored without the tutor's yes.
+
+Real PocketSphinx (the engine's grammar decode and the spelling decoder) on real clips of
+audio_fixtures/voices/spelled/ (make_spelled.py), the agent's parser, dialogue, rendered
+scenes and SQLite store; every lesson is checked on the store afterwards.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from kille_voice.agent import Agent
+from kille_voice.asr.spelling import SpellingDecoder, letters_of, spelling_jsgf
+from kille_voice.audio.wavio import read_wav
+from kille_voice.dialogue.confirm import SPELLED, spelled_utterance
+from kille_voice.errors import AudioError
+from kille_voice.language.spelled_names import LetterCosts, name_for, nearest_words
+from kille_voice.messages import DialogueAct as Act, Utterance, Word
+from test_dialogue_scenes import scene_frame
+
+VOICES = Path(__file__).resolve().parent.parent / "audio_fixtures" / "voices"
+FIXTURES = VOICES.parent
+LAMP = "spelled/006-flite-rms-none-lamp.wav"            # decodes as l a m p
+KETTLE = "spelled/000-flite-kal16-none-kettle.wav"      # decodes as k d t l a: not kettle
+
+
+def manifest() -> dict[str, dict]:
+    return {r["file"]: r for r in json.loads((VOICES / "spelled" / "manifest.json").read_text())}
+
+
+def spoken(text: str, new_names=None) -> Utterance:
+    """A naming sentence as the engine returns one whose name the grammar lacks."""
+    return Utterance(text=text, words=tuple(Word(w, 0.9) for w in text.split()),
+                     confidence=0.9, engine="sphinx", in_grammar=True,
+                     new_names=new_names or {})
+
+
+def names(agent) -> list[tuple[str, int]]:
+    return [(o.name, o.samples) for o in agent.store.objects()]
+
+
+def reply(agent, turn) -> tuple[Act, str]:
+    if isinstance(turn, Path):
+        (out,) = agent.handle_wav(turn)
+    elif isinstance(turn, str):
+        (out,) = agent.handle_text(turn)
+    else:
+        (out,) = agent.handle_utterance(turn)
+    return out.act, out.text
+
+
+@pytest.fixture(scope="module")
+def speller():
+    return SpellingDecoder()
+
+
+@pytest.fixture
+def agent(tmp_path, speller):
+    with Agent.open(tmp_path / "k.sqlite3", engine_kind="sphinx", speller=speller) as a:
+        yield a
+
+
+def asked_for_a_name(agent, scene: str) -> None:
+    """A new name the engine could not guess: the agent asks for it."""
+    agent.show(scene_frame(scene))
+    assert reply(agent, spoken("this is a cap", {"object": ""})) == \
+        (Act.ASK_NAME, "Please type the name, or spell it.")
+    assert agent.policy.awaits_name()
+
+
+# ------------------------------------------------------------------ the parts
+
+def test_the_manifest_covers_16_names_in_three_families_clean_and_noisy():
+    rows = list(manifest().values())
+    assert len({r["name"] for r in rows}) >= 16
+    for family in ("flite", "festival", "espeak"):
+        ours = [r for r in rows if r["family"] == family]
+        assert {r["noise"] for r in ours} >= {"none", "white", "babble"}
+        assert all((VOICES / r["file"]).is_file() and (VOICES / r["learn_clip"]).is_file()
+                   for r in ours)
+        assert all(read_wav(VOICES / r["file"]).dtype == np.int16 for r in ours[:2])
+
+
+def test_decoded_paths_read_as_letters_with_double_and_the_carrier():
+    assert letters_of("spelled k. e. double t. l. e.") == "kettle"
+    assert letters_of("it's spelled l.(2) a. m. p.") == "lamp"
+    assert letters_of("") == ""
+    assert "double <letter>" in spelling_jsgf()
+
+
+def test_a_clean_spelled_clip_decodes_to_its_letters(speller):
+    heard = speller.decode(read_wav(VOICES / LAMP))
+    assert heard.letters == "lamp"
+    assert np.isfinite(heard.normalised)
+
+
+def test_silence_spells_nothing(speller):
+    heard = speller.decode(np.zeros(16000, dtype=np.int16))
+    assert heard.letters == "" and name_for(heard.alternatives) is None
+
+
+def test_confusable_letters_find_the_dictionary_word():
+    # The decoder's letters of voices/spelled/004 (festival ked): d for t, j for a.
+    assert name_for(["sdjplar"]).name == "stapler"
+    assert nearest_words("lamp", limit=1)[0][1] == "lamp"
+    guess = name_for(["zzqxjzqx"])
+    assert guess.name and guess.cost >= 0
+
+
+def test_bad_settings_are_refused():
+    with pytest.raises(ValueError):
+        LetterCosts(substitute=-1.0)
+    with pytest.raises(ValueError):
+        LetterCosts(prior=float("nan"))
+    with pytest.raises(ValueError):
+        SpellingDecoder(nbest=0)
+
+
+# ------------------------------------------------------------------ lessons
+
+def test_a_spelled_name_is_confirmed_then_stored_and_heard(agent):
+    asked_for_a_name(agent, "kettle")
+    assert reply(agent, VOICES / LAMP) == (Act.CLARIFY, "Is it called a lamp?")
+    assert agent.history[-2].utterance.engine == SPELLED
+    assert names(agent) == []                                # nothing before the yes
+    assert reply(agent, "yes") == (Act.LEARNED, "Ok, I learned lamp.")
+    assert names(agent) == [("lamp", 1)]
+    assert "lamp" in agent.grammar().objects                 # heard from now on
+
+
+def test_the_whole_lesson_by_voice_from_the_learn_clip(agent):
+    """As bench spelling plays it: "this is called a lamp" (misheard), no, the spelling."""
+    row = manifest()[LAMP]
+    agent.show(scene_frame("kettle"))
+    act, text = reply(agent, VOICES / row["learn_clip"])
+    assert names(agent) == [] and act is Act.CLARIFY, text  # "Did you say '... cup'?"
+    assert reply(agent, "no") == \
+        (Act.ASK_NAME, "Sorry. What is it called? You can also type or spell it.")
+    assert reply(agent, VOICES / LAMP) == (Act.CLARIFY, "Is it called a lamp?")
+    assert reply(agent, "yes") == (Act.LEARNED, "Ok, I learned lamp.")
+    assert names(agent) == [("lamp", 1)]
+
+
+def test_no_asks_to_spell_once_more_then_only_for_typing_and_stores_nothing(agent):
+    asked_for_a_name(agent, "kettle")
+    act, text = reply(agent, VOICES / KETTLE)
+    assert act is Act.CLARIFY and text.startswith("Is it called") and "kettle" not in text
+    assert reply(agent, "no") == (Act.ASK_NAME, "Sorry. Could you spell it again, or type it?")
+    assert names(agent) == []
+    assert reply(agent, VOICES / KETTLE)[0] is Act.CLARIFY
+    assert reply(agent, "no") == (Act.ASK_NAME, "Sorry. Please type the name.")
+    assert names(agent) == [] and not agent.policy.awaits_name()
+    # Spelled again after that: not read as letters, nothing stored.
+    agent.handle_wav(VOICES / KETTLE)
+    assert agent.history[-2].utterance.engine != SPELLED
+    assert names(agent) == []
+    assert "kettle" not in agent.grammar().objects
+
+
+def test_a_typed_name_still_answers_and_a_spoken_sentence_is_no_spelling(agent):
+    asked_for_a_name(agent, "kettle")
+    # A sentence of the grammar while a name is asked for stays that sentence.
+    agent.handle_wav(FIXTURES / "in-36a-yes.wav")
+    assert agent.history[-2].utterance.engine == "sphinx"
+    assert agent.history[-2].utterance.text == "yes"
+    assert names(agent) == []
+    asked_for_a_name(agent, "kettle")
+    act, text = reply(agent, "kettle")
+    assert act is Act.LEARNED and text.startswith("Ok, I learned kettle."), text
+    assert names(agent) == [("kettle", 1)]
+
+
+def test_bad_audio_while_a_name_is_asked_for_changes_nothing(agent, tmp_path):
+    asked_for_a_name(agent, "kettle")
+    broken = tmp_path / "broken.wav"
+    broken.write_bytes(b"RIFF\x00\x00\x00\x00WAVEjunk")
+    with pytest.raises(AudioError):
+        agent.handle_wav(broken)
+    with pytest.raises(AudioError):
+        agent.handle_wav(tmp_path / "missing.wav")
+    assert names(agent) == [] and agent.policy.awaits_name()
+    # A spelling that reads as no name at all asks again and stores nothing.
+    assert reply(agent, spelled_utterance("", "")) == \
+        (Act.ASK_NAME, "Please type the name, or spell it.")
+    assert names(agent) == [] and agent.policy.awaits_name()
+    assert reply(agent, VOICES / LAMP) == (Act.CLARIFY, "Is it called a lamp?")
+    assert reply(agent, "yes")[0] is Act.LEARNED
+    assert names(agent) == [("lamp", 1)]
+
+
+def test_the_live_path_decodes_a_spelling_through_the_same_function(agent):
+    """LiveSession.handle hands its decode to Agent.handle_heard, as handle_audio does."""
+    from kille_voice.live.prehear import Prehearing
+
+    asked_for_a_name(agent, "kettle")
+    pcm = read_wav(VOICES / LAMP)
+    with Prehearing(agent.open_engine, lambda event: None) as prehearing:
+        utterance, rejection = prehearing.hear(pcm)      # as LiveSession.handle decodes
+    (turn,) = agent.handle_heard(pcm, utterance, rejection)
+    assert (turn.act, turn.text) == (Act.CLARIFY, "Is it called a lamp?")
+    assert names(agent) == []
+    assert reply(agent, "yes") == (Act.LEARNED, "Ok, I learned lamp.")
+    assert names(agent) == [("lamp", 1)]
+
+
+def test_the_bench_fits_the_margin_between_answers_and_spellings():
+    from kille_voice.bench.spelling import fit_margin
+
+    def row(text, grammar, spelled):
+        return {"text": text, "grammar_normalised": grammar, "spelled_normalised": spelled}
+
+    spelled = [row("", None, -20.0), row("this is a cup", -10.0, -7.0),
+               row("yes", -6.0, -1.0), row("no", -5.0, -7.0)]
+    answers = [row("yes", -4.0, -5.0), row("this is a box", -8.0, -12.0),
+               row("", None, -3.0)]          # refused by the grammar: no sentence to keep
+    # The worst accepted answer is at -1, the nearest spelling above it at +3.
+    assert fit_margin(spelled, answers) == pytest.approx(1.0)
