@@ -44,8 +44,9 @@ NBEST = 1
 # Decoder options of the letter loop. bestpath=True (the lattice's best path, as the engine
 # uses) took 6-70 s a clip on a loop of 26 letters; the Viterbi path takes 0.2-0.4 s. The
 # default word insertion penalty (0.65) and silence probability (0.005) put letters in the
-# pauses between letters ("k e t t l e" as "quepettelobe"); these were chosen on the
-# first 12 clips of voices/spelled/ (4 names, all three families): see bench spelling.
+# pauses between letters ("k e t t l e" as "quepettelobe"); these were chosen by looking
+# at the first 12 clips of voices/spelled/ (4 names, all three families: tuned on every
+# family, not cross-validated like the margin and the letter costs of bench spelling).
 DECODER_OPTIONS = {"bestpath": False, "wip": 1e-4, "silprob": 0.5}
 _FRAMES_PER_SECOND = 100
 

@@ -16,9 +16,9 @@ family; nothing of the held-out family is used to fit what scores it):
    the grammar accepted is taken as spelled (midpoint of the gap).
 2. name: the letter costs of ``spelled_names`` (substitution, insertion and deletion, LM
    prior), chosen on a grid by the most right names on the two families; each clip's
-   candidates are the 20 nearest words under the default costs for each N-best letter
-   string, re-ranked under each grid point (so the grid does not search the dictionary
-   again).
+   candidates are the 20 nearest words under the default costs for its letter string (for
+   each N-best string when the decoder gives several; by default it gives one), re-ranked
+   under each grid point (so the grid does not search the dictionary again).
 3. lessons: per spelled clip, through the whole agent with the held-out fold's margin and
    costs: a rendered object in view, the learn clip ("this is a kettle", same family), the
    agent's answer, then a simulated tutor who plays the spelled clip whenever a name is
@@ -27,6 +27,18 @@ family; nothing of the held-out family is used to fit what scores it):
    ends when the right name is stored, when only typing is asked for, or after
    ``MAX_TURNS`` tutor turns. Reported per family: right / wrong stored / not stored,
    wrong names that were ever in the store, and tutor turns.
+
+Measured (2026-12-16, load 6-8 on the shared 2 cores, 445 s): held out by family, right
+5/16 flite, 3/16 festival, 0/16 espeak-ng (8/48), 0 wrong names stored and none ever in
+the store; the agent asked for the name in 33 lessons (the other 15 ended with the learn
+clip refused twice as "didn't catch that", which no spelling can mend), right in 8 of
+those. The letters are the weak part: 2 of 48 clips decode to exactly their letters
+(flite "lamp", festival "lamp"); the name lookup recovers a few more ("sdjplar" ->
+stapler, "umbrpllf" -> umbrella, "helapphomas" -> headphones), and the second spelling
+proposes the next nearest word ("hfmmar": hammar, then hammer). espeak-ng's letters are
+not recognised at all (its pauses fill with letters, its k and t vanish). Typing stays the
+way that always works; a spelling costs the tutor a turn or two at most and never a
+wrong name.
 """
 
 from __future__ import annotations
