@@ -152,6 +152,9 @@ TUTOR = [
     # an adverb in "-ly" after the name is said of the command
     ("forget the bear entirely", (), "forget", {"object": "bear"}),
     ("please forget the shoebox completely", (), "forget", {"object": "shoebox"}),
+    # a polite "if you would" after the command is no part of a name
+    ("call the bear a teddy if you would", (), "rename", {"source": "bear", "target": "teddy"}),
+    ("forget the box if you don't mind", (), "forget", {"object": "box"}),
     # a thing in view is "called a ..."
     ("it's called a colander", (), "learn", {"object": "colander"}),
     ("that thing is named a whisk", (), "learn", {"object": "whisk"}),

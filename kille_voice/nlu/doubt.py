@@ -25,6 +25,8 @@ dialogue asks again) when its sentence does not have the shape of the command:
   must stand ("it is the awesome", "i said maybe", "i said ten"; word lists without spaCy),
   or it is a describing word after a determiner ("the worst", "its fine"); a merge's
   misheard word is exempt ("when i said bare i meant bear");
+- "if you would", "if you please" and "if you don't mind" after the name are manners, as
+  "please" is (writers H and I);
 - an adverb in "-ly" after the name is said of the command, not part of the phrase
   ("Please forget the gnome entirely": writer I; without spaCy ``names.rules_name`` leaves
   it out of the name);
@@ -123,6 +125,7 @@ TRAILING_PHRASES = tuple(sorted(
     ("please", "now", "then", "thanks", "thank you", "okay", "ok", "again", "too",
      "i think", "i suppose", "i guess", "i believe", "you know", "you see", "i mean",
      "right", "yes", "yeah", "ok then", "for me", "for now", "sorry", "oops",
+     "if you would", "if you please", "if you do not mind",
      # pointing at the thing again: "is a stapler, this"
      "this", "that", "here", "there", "this one", "that one", "this here", "over here",
      "right here"),

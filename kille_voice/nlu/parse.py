@@ -104,7 +104,8 @@ CHANGING = frozenset({"learn", "relabel", "forget", "merge", "rename"})
 LEADING_FILLERS = ("okay", "ok", "well", "so", "um", "uh", "erm", "hmm", "hey", "oh", "please",
                    "hang on", "now then", "ah",
                    "now", "and", "alright", "kille", "hey kille")
-TRAILING_FILLERS = ("please", "now", "then", "thanks", "thank you", "okay", "ok")
+TRAILING_FILLERS = ("please", "now", "then", "thanks", "thank you", "okay", "ok",
+                    "if you would", "if you please", "if you do not mind")
 # Hedges after a sentence ("call the box a crate i think"), dropped only where what is left
 # is a grammar sentence: "tell me everything you know" must keep its "you know".
 TRAILING_HEDGES = ("i think", "i suppose", "i guess", "i believe", "you know", "you see")
