@@ -51,6 +51,18 @@ class LongWayParser(IntentParser):
     def _free_text_once(self, words, grammar):
         return self._free_text(words, grammar.objects, grammar.relations)
 
+    def _could_read_as(self, part, intents, grammar):
+        if not super()._could_read_as(part, intents, grammar):
+            self.shortcuts_skipped += 1
+        return True
+
+    def _doc(self, text):
+        # The whole pipeline, lemmatizer included, for every parse (no partial pipelines).
+        return self._nlp(text)
+
+    def _tagged_doc(self, text):
+        return self._doc(text)
+
 
 @pytest.fixture(scope="module")
 def texts() -> list[str]:

@@ -240,6 +240,7 @@ class IntentParser:
         self._readings: dict[tuple[str, ...], Reading] = {}
         self._free_readings: dict[tuple[str, ...], Reading] = {}
         self._probability_cache: dict[str, dict[str, float]] = {}
+        self._grammar_readings: dict[tuple[str, ...], Reading | None] = {}
 
     @property
     def backend(self) -> str:
@@ -319,6 +320,7 @@ class IntentParser:
         # one of its comma parts too ("Okay, this is a kettle" and "this is a kettle").
         self._free_readings: dict[tuple[str, ...], Reading] = {}
         self._probability_cache: dict[str, dict[str, float]] = {}
+        self._grammar_readings: dict[tuple[str, ...], Reading | None] = {}
         exact = self._grammar_reading(words, grammar)
         if exact is not None:
             return exact
@@ -496,7 +498,14 @@ class IntentParser:
         return len(doc) > 0 and doc[0].pos_ == "PROPN"
 
     def _grammar_reading(self, words: list[str], grammar: Grammar) -> Reading | None:
-        """The grammar's reading of the words, also without fillers, or None."""
+        """The grammar's reading of the words, also without fillers, or None (worked out
+        once per text: a part is also asked whether it could be read)."""
+        key = tuple(words)
+        if key not in self._grammar_readings:
+            self._grammar_readings[key] = self._grammar_match(words, grammar)
+        return self._grammar_readings[key]
+
+    def _grammar_match(self, words: list[str], grammar: Grammar) -> Reading | None:
         if words and words[0] == "its":            # "its a book": the apostrophe left out
             words = ["it", "is"] + words[1:]
         intent = grammar.match(" ".join(words))
@@ -510,10 +519,8 @@ class IntentParser:
         return None
 
     @staticmethod
-    def _variants(words: list[str]) -> list[tuple[str, ...]]:
-        fluent = _without_restarts(words)    # "this is uh this is a sieve"
-        return list(dict.fromkeys(
-            tuple(_strip_fillers(fluent, hedges)) for hedges in (True, False)))
+    def _variants(words: list[str]) -> tuple[tuple[str, ...], ...]:
+        return _variants_of(tuple(words))
 
     def _read_words(self, words: list[str], grammar: Grammar) -> Reading:
         """The reading of one sentence's words: the grammar, then free text (each piece of
@@ -956,6 +963,15 @@ def _without_restarts(words: list[str]) -> list[str]:
                 del out[-n:]
                 break
     return out
+
+
+@lru_cache(maxsize=1024)
+def _variants_of(words: tuple[str, ...]) -> tuple[tuple[str, ...], ...]:
+    """``words`` without restarts and fillers, with and without a trailing hedge (each
+    piece of a text is asked for them several times)."""
+    fluent = _without_restarts(list(words))    # "this is uh this is a sieve"
+    return tuple(dict.fromkeys(
+        tuple(_strip_fillers(fluent, hedges)) for hedges in (True, False)))
 
 
 def _fillers_longest_first(fillers: Sequence[str]) -> tuple[list[str], ...]:
