@@ -84,6 +84,9 @@ Tried and dropped on writers I and J (tuned on, with A-H and dev kept where they
   these stand", so taking it costs as much as skipping it): J 85.4% -> 89.6%, but F lost
   "call the cup a sippy cup" and "i said cap um cap", and without spaCy G's "When I said
   tidy your room, I meant the floor as well" became a relabel ("floor as well");
+- only the intent's own fixed words costing inside its slots (so "stand", a word of
+  where_these, may end a lesson's name): J 85.4% -> 89.6%, but B 94.1 -> 91.2%, E 93.3 ->
+  91.1%, I 85.1 -> 83.0%, and a harmful reading of G without spaCy;
 - paraphrase lines "said {object} not {any}" (J's "said kidney dish not cup") and
   "(identify | name) the (object | thing | item) (in front of you | ...)" (I's "Kindly
   identify the object in front of you"): each read its sentence, and each moved the
