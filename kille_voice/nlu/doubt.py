@@ -390,9 +390,10 @@ def _not_one_phrase(span: list[str], name: str, objects: Sequence[str],
         # a predicate, so "teddy" and "whisky" would be adjectives there).
         # Neither is a misheard word a merge starts from ("when i said bare i meant bear"),
         # nor a word the phrase around it shows to be a noun ("the remote for the tv").
-        as_noun = tags_of(["the", name_words[0]], fine_only=True) if checks_noun else None
-        if as_noun is not None and not as_noun[1][1].startswith(NOUN_TAGS) and \
-                not fine.startswith(NOUN_TAGS):
+        # (Asked only where the phrase does not show it to be one: a parse saved.)
+        as_noun = tags_of(["the", name_words[0]], fine_only=True) if checks_noun and \
+            not fine.startswith(NOUN_TAGS) else None
+        if as_noun is not None and not as_noun[1][1].startswith(NOUN_TAGS):
             return "the name is not a noun"
     rest = _without_trailing(after)
     if len(rest) == 1 and _manner_adverb(rest[0], span, tags_of):
