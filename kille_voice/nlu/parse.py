@@ -693,7 +693,10 @@ class IntentParser:
         if not schema <= set(fit.spans):
             return None
         slots: dict[str, str] = {}
-        for slot in sorted(schema):
+        # The cheap slots first (a relation, the shortest names): where one holds no name,
+        # the others' parses are not needed. The slots keep their order.
+        for slot in sorted(schema, key=lambda s: (s != "relation", fit.spans[s][1] -
+                                                  fit.spans[s][0], s)):
             start, end = fit.spans[slot]
             span = marked[start:end]
             if slot == "relation":
@@ -713,6 +716,7 @@ class IntentParser:
             if value is None:
                 return None
             slots[slot] = value
+        slots = {slot: slots[slot] for slot in sorted(slots)}
         if not _adjacent_slots_split_at_a_known_name(template.words, fit, marked, objects):
             return None
         if "target" in slots and slots["target"].split()[-1] in names.PRONOUNS:
