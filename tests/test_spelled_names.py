@@ -219,3 +219,123 @@ def test_the_bench_fits_the_margin_between_answers_and_spellings():
                row("", None, -3.0)]          # refused by the grammar: no sentence to keep
     # The worst accepted answer is at -1, the nearest spelling above it at +3.
     assert fit_margin(spelled, answers) == pytest.approx(1.0)
+
+
+# ------------------------------------------------------------------ refused twice: spell it
+
+# Its learn clip, "this is called a lamp" (festival ked, white noise), is no grammar sentence.
+LAMP_FESTIVAL = "spelled/007-festival-cmu_us_slt_arctic_hts-white-lamp.wav"
+REFUSED = "Sorry, I didn't catch that. Could you say it again?"
+OFFER = "Sorry, I didn't catch that. If it is a new name, you can type it or spell it."
+
+
+def refused() -> Utterance:
+    """A spoken turn the engine gave no text for (why: the turn's rejection)."""
+    return Utterance(text="", words=(), confidence=0.0, engine="sphinx")
+
+
+def reply_refused(agent, rejection: str) -> tuple[Act, str]:
+    (out,) = agent.handle_utterance(refused(), rejection=rejection)
+    return out.act, out.text
+
+
+def test_a_learn_clip_refused_twice_offers_spelling_and_the_spelling_is_stored(agent):
+    """Bench spelling's lessons that never reached a spelling: "this is called a lamp"
+    (festival, noisy) is no grammar sentence, said twice; the offer, then the spelling
+    (flite's: festival's own loses to a grammar sentence under the shipped margin)."""
+    row = manifest()[LAMP_FESTIVAL]
+    agent.show(scene_frame("kettle"))
+    assert reply(agent, VOICES / row["learn_clip"]) == (Act.NOT_UNDERSTOOD, REFUSED)
+    assert agent.history[-2].utterance.text == ""           # refused: not in the grammar
+    assert not agent.policy.awaits_name()
+    assert reply(agent, VOICES / row["learn_clip"]) == (Act.ASK_NAME, OFFER)
+    assert agent.policy.awaits_name() and names(agent) == []
+    assert reply(agent, VOICES / LAMP) == (Act.CLARIFY, "Is it called a lamp?")
+    assert agent.history[-2].utterance.engine == SPELLED
+    assert names(agent) == []                                # nothing before the yes
+    assert reply(agent, "yes") == (Act.LEARNED, "Ok, I learned lamp.")
+    assert names(agent) == [("lamp", 1)]
+    assert "lamp" in agent.grammar().objects
+
+
+def test_the_offer_is_said_once_and_a_no_stores_nothing(agent):
+    agent.show(scene_frame("kettle"))
+    assert reply_refused(agent, "not_in_grammar") == (Act.NOT_UNDERSTOOD, REFUSED)
+    assert reply_refused(agent, "low_confidence") == (Act.ASK_NAME, OFFER)
+    # Refused a third time: the name is asked for (typing or spelling), not offered again.
+    act, text = reply_refused(agent, "not_in_grammar")
+    assert (act, text) != (Act.ASK_NAME, OFFER) and act is Act.ASK_NAME
+    assert agent.policy.awaits_name()
+    assert reply(agent, VOICES / LAMP) == (Act.CLARIFY, "Is it called a lamp?")
+    assert reply(agent, "no") == (Act.ASK_NAME, "Sorry. Could you spell it again, or type it?")
+    assert names(agent) == []
+    assert reply(agent, "a kettle")[0] is Act.LEARNED       # typed: stored as typed
+    assert names(agent) == [("kettle", 1)]
+
+
+def test_after_the_offer_ordinary_sentences_stay_sentences_and_store_nothing(agent):
+    agent.show(scene_frame("kettle"))
+    reply_refused(agent, "not_in_grammar")
+    assert reply_refused(agent, "not_in_grammar") == (Act.ASK_NAME, OFFER)
+    agent.handle_wav(FIXTURES / "in-36a-yes.wav")
+    assert agent.history[-2].utterance.engine == "sphinx"
+    assert agent.history[-2].utterance.text == "yes"
+    assert names(agent) == []
+    reply_refused(agent, "not_in_grammar")
+    assert reply_refused(agent, "not_in_grammar") == (Act.ASK_NAME, OFFER)
+    act, _ = reply(agent, FIXTURES / "in-00a-what_is_this.wav")
+    assert agent.history[-2].utterance.engine == "sphinx"
+    assert agent.history[-2].utterance.text == "what is this"
+    assert act is Act.UNKNOWN and names(agent) == []        # answered, nothing stored
+
+
+@pytest.mark.parametrize("rejection", ["silence", "no_speech"])
+def test_silence_and_noise_are_no_refused_speech(agent, rejection):
+    agent.show(scene_frame("kettle"))
+    for _ in range(3):
+        act, text = reply_refused(agent, rejection)
+        assert act is Act.NOT_UNDERSTOOD and text != OFFER
+    assert not agent.policy.awaits_name()
+    # Nor do they join two refusals into a row.
+    reply_refused(agent, "not_in_grammar")
+    reply_refused(agent, rejection)
+    assert reply_refused(agent, "not_in_grammar") == (Act.NOT_UNDERSTOOD, REFUSED)
+    assert names(agent) == []
+
+
+def test_nothing_in_view_is_no_name_to_offer(agent):
+    reply_refused(agent, "low_confidence")
+    assert reply_refused(agent, "nothing") == (Act.NOT_UNDERSTOOD, REFUSED)
+    assert not agent.policy.awaits_name()
+
+
+
+# ------------------------------------------------------------------ asked again: spell it
+
+def test_no_to_what_it_is_thought_to_be_asks_for_the_name_spelled_too(agent):
+    agent.show(scene_frame("kettle"))
+    assert reply(agent, "this is a mug")[0] is Act.LEARNED
+    act, text = reply(agent, "what is this")       # (and perhaps "Could you show me more")
+    assert text.startswith("The object is thought to be a mug."), text
+    assert reply(agent, "no") == \
+        (Act.ASK_NAME, "Sorry. What is it then? You can also type or spell it.")
+    assert agent.policy.awaits_name()
+    assert reply(agent, VOICES / LAMP) == (Act.CLARIFY, "Is it called a lamp?")
+    assert names(agent) == [("mug", 1)]                      # nothing before the yes
+    assert reply(agent, "yes") == (Act.LEARNED, "Ok, I learned lamp.")
+    assert sorted(names(agent)) == [("lamp", 1), ("mug", 1)]
+
+
+def test_no_to_did_you_mean_asks_for_the_name_spelled_too(agent):
+    agent.show(scene_frame("kettle"))
+    assert reply(agent, "this is a box")[0] is Act.LEARNED
+    agent.show(scene_frame("kettle", seed=7))
+    assert reply(agent, "this is a boox") == (Act.CLARIFY, "Did you mean box?")
+    assert reply(agent, "no") == \
+        (Act.ASK_NAME, "Sorry. What is it called? You can also type or spell it.")
+    assert agent.policy.awaits_name()
+    assert reply(agent, VOICES / LAMP) == (Act.CLARIFY, "Is it called a lamp?")
+    assert names(agent) == [("box", 1)]
+    act, text = reply(agent, "yes")
+    assert act is Act.LEARNED and text.startswith("Ok, I learned lamp."), text
+    assert sorted(names(agent)) == [("box", 1), ("lamp", 1)]

@@ -14,7 +14,10 @@ Nothing is stored until the tutor has confirmed the name or the reading:
   win, hands the name they spell (language.spelled_names) in an utterance of engine
   ``SPELLED``. It is always confirmed ("Is it called a kettle?"): yes stores it; no asks
   for it to be spelled once more, and after a second no only for typing. A spelled name
-  is never stored without a yes.
+  is never stored without a yes. The dialogue waits for a name (a ``NewName`` with no
+  guess) also after "Did you mean box?" / "The object is thought to be a cup." - "No."
+  ("... You can also type or spell it.") and, with something in view, after two spoken
+  turns in a row were refused (silence and noise aside: policy ``_offer_spelling``).
 - ``Question``: a yes/no question whose yes runs a stored action: "Did you say 'this is
   a banana'?" for a decode in the middle confidence band, "Did you mean 'this is a
   book'?" for a typo, "Did you mean 'forget the gnome'?" for a knowledge-changing

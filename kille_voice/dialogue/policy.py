@@ -11,6 +11,8 @@ State kept between turns (all of it small and in memory; knowledge itself is in 
     the view it was said about, "Which one do you mean?" with the view and the candidate
     regions (dialogue.reference), a name outside the grammar ("Is it called a kettle?"),
     or a yes/no whose yes carries out a request (dialogue.confirm),
+  - how many spoken turns in a row the engine refused (after two, with something in
+    view, the agent says once that a new name can be typed or spelled),
   - which region got which name in the current scene (never two names without asking),
   - what "that is not what I said" took back, so "I said a gnome" relearns that view,
   - when the agent last took the initiative (at most one unsolicited question every
@@ -39,6 +41,13 @@ from kille_voice.messages import (DialogueAct, Features, Intent, ObjectScore, St
                                   SystemTurn, Utterance)
 from kille_voice.perception.describe import describe_region
 from kille_voice.perception.views import ViewSettings, select_views, side_coverage
+
+# Rejections (asr.engine's SpeechEngine.last_rejection) of no speech at all: silence and
+# voiceless noise. Every other rejection is speech the grammar could not use.
+_NOT_SPEECH = ("silence", "no_speech")
+# Spoken turns refused in a row after which a name the grammar cannot hold is suspected:
+# the agent says once that it may be typed or spelled, and listens for letters next.
+REFUSALS_BEFORE_SPELLING = 2
 
 
 @dataclass(frozen=True)
@@ -111,6 +120,7 @@ class DialoguePolicy(SpatialRequests, Confirmations):
         self._learned: _Learned | None = None
         self._presentation: list = []
         self._rejection: str | None = None
+        self._refusals = 0             # spoken turns refused in a row (_NOT_SPEECH aside)
         self._last_act: DialogueAct | None = None
         self.finished = False
 
@@ -138,6 +148,9 @@ class DialoguePolicy(SpatialRequests, Confirmations):
         self._turns += 1
         self._presentation = list(presentation)
         self._rejection = rejection
+        refused = (rejection is not None and rejection not in _NOT_SPEECH
+                   and not utterance.text.strip())
+        self._refusals = self._refusals + 1 if refused else 0
         self._suggestion = suggestion
         self._scene_names.follow(view)
         with stage_events(self._events, Stage.DIALOGUE,
@@ -207,6 +220,8 @@ class DialoguePolicy(SpatialRequests, Confirmations):
                 key = "not_understood"
             elif self._rejection in (None, "silence"):
                 key = "not_heard"
+            elif self._refusals >= REFUSALS_BEFORE_SPELLING and view_regions(view):
+                return self._offer_spelling(view)
             else:
                 key = "not_caught"
             return system_turn(DialogueAct.NOT_UNDERSTOOD, phrase(key))
@@ -214,6 +229,15 @@ class DialoguePolicy(SpatialRequests, Confirmations):
         return handler(intent, utterance, view)
 
     # ------------------------------------------------------------------ objects
+
+    def _offer_spelling(self, view) -> SystemTurn:
+        """Speech refused twice in a row with something in view: perhaps "this is a kettle"
+        with a name the grammar cannot hold, which no repetition mends. Said once; the next
+        turn may then name what is in view, said, typed or spelled (``awaits_name``), and is
+        confirmed before anything is stored; any other request simply goes ahead."""
+        self._refusals = 0
+        self._pending = NewName(Intent("learn", {}, 1.0, ""), "object", "", view, denials=1)
+        return system_turn(DialogueAct.ASK_NAME, phrase("offer_spelling"))
 
     def _on_learn(self, intent: Intent, utterance: Utterance, view) -> SystemTurn:
         name = normal_name(intent.slots.get("object"))
@@ -420,6 +444,10 @@ class DialoguePolicy(SpatialRequests, Confirmations):
             return turn
         if self._recognized is not None:
             self._recognized = None
+            # "The object is thought to be a cup." - "No.": the answer names this view,
+            # said, typed or spelled (awaits_name), as after "Did you say box?" - "No.".
+            self._pending = NewName(Intent("learn", {}, 1.0, ""), "object", "", view,
+                                    denials=1)
             return system_turn(DialogueAct.ASK_NAME, phrase("ask_name_after_no"))
         if self._described is not None:
             self._described = None
@@ -553,13 +581,13 @@ class DialoguePolicy(SpatialRequests, Confirmations):
                                    DialogueAct.LEARNED, "learned")
                 return system_turn(turn.act, phrase("kept_new_name", name=check.name,
                                    known=check.suggestion), turn.objects)
-            # Misheard or mistyped: the next name the tutor types or says is for this view.
+        if name in ("deny", "wrong"):
+            # Misheard or mistyped: the next name the tutor says, types or spells is for
+            # this view.
             region = pending.view_meta.get("region")
             slots = {"which": f"#{region}"} if region is not None else {}
             self._pending = NewName(Intent("learn", slots, 1.0, ""), "object", "",
                                     pending.view, denials=1)
-            return system_turn(DialogueAct.ASK_NAME, phrase("ask_name_again"))
-        if name == "wrong":
             return system_turn(DialogueAct.ASK_NAME, phrase("ask_name_again"))
         if name in ("relabel", "learn"):
             said = normal_name(intent.slots.get("object"))

@@ -31,8 +31,9 @@ REPLIES: dict[str, str] = {
     "merged": "Ok, everything I knew as {source} is now {target}.",
     "ask_more": "Could you show me more of {name}?",
     "ask_other_side": "Could you show me the back of the {name} too?",
-    "ask_name_after_no": "Sorry. What is it then?",
-    "ask_name_again": "Sorry. What is it called?",
+    # a name is asked for again: it may be said, typed or spelled (issue 12 A)
+    "ask_name_after_no": "Sorry. What is it then? You can also type or spell it.",
+    "ask_name_again": "Sorry. What is it called? You can also type or spell it.",
     # confirmation before storing
     "confirm_heard": "Did you say {name}?",
     "confirm_similar": "Did you mean {known}?",
@@ -45,6 +46,9 @@ REPLIES: dict[str, str] = {
     # try the tutor)
     "spell_again": "Sorry. Could you spell it again, or type it?",
     "type_name_only": "Sorry. Please type the name.",
+    # two spoken turns in a row refused: perhaps a name the grammar cannot hold (said once)
+    "offer_spelling": "Sorry, I didn't catch that. If it is a new name, you can type it "
+                      "or spell it.",
     # a reading that would change what I know, or a typo: "Did you mean '...'?" is
     # confirm_similar with the sentence in quotes; these are the sentences it quotes
     "reading_learn": "this is {a_object}",
