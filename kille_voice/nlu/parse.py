@@ -46,12 +46,14 @@ is kept; the fine tags doubt.py reads come from the pipeline up to its tagger, a
 lemmatizer runs only where a plural's lemma is read; ``align`` fills its table column by
 column, with each slot end's possible starts and costs worked out once per sentence and
 each cell's way in kept as a number, not a pair (its 2,101 fits on writer I: 68 -> 45 ms,
-min of 7 runs). With the I/J rules added since (brackets, "called", numbers, "-ly"),
-``kille-voice bench nlu`` on writers A-J, the code before issue 13.1's second round
-(1f507ed) and this one run alternately on 2 shared cores (load 6.0): I 6.3 and 9.9 -> 5.7
-and 4.9 ms, H 4.1 and 6.6 -> 3.8 and 3.5, G 3.5 and 5.4 -> 3.0 and 3.2; cpu ms a sentence
-(min of 4 passes, parses not kept between sentences, load 5.5-6.1): I 5.8-6.2 -> 5.1-5.4,
-H 3.9-4.3 -> 3.6-3.8, dev 1.2-1.4 -> 1.0-1.1. Tried and dropped: parsing a text's
+min of 7 runs); the tag after "the" of a one-word name is asked only where its phrase
+does not tag it a noun, and a fit's cheap slots are read first. With the I/J rules added
+since (brackets, "called", numbers, "-ly", "if you would"), the code before issue 13.1's
+second round (1f507ed) and this one run alternately on 2 shared cores: cpu ms a sentence
+(min of 4 passes, parses not kept between sentences, load 6.9-7.5) I 6.5-6.7 -> 4.6-5.4,
+H 4.3-4.6 -> 3.5-3.8, G 3.6-4.1 -> 3.1-3.5, E 3.2-3.4 -> 2.5-2.8, dev 1.3 -> 0.9; ``kille-voice
+bench nlu`` wall (load 6.0-6.8, so mostly the neighbours) I 9.8-18.7 -> 7.7-11.6 ms. Writer I
+was 5.85 ms in the bench at load 0.3 before. Tried and dropped: parsing a text's
 slot words together (``nlp.pipe`` gives the same tags, parse and vectors to the last bit,
 checked on all 265 parses of dev and A-J), asked for up front as the cheapest fit of each
 intent fitted to each clause, run of parts and part: a text's parses fall in batches of two
