@@ -31,8 +31,13 @@ family; nothing of the held-out family is used to fit what scores it):
 Measured (2026-12-16, load 6-8 on the shared 2 cores, 445 s): held out by family, right
 5/16 flite, 3/16 festival, 0/16 espeak-ng (8/48), 0 wrong names stored and none ever in
 the store; the agent asked for the name in 33 lessons (the other 15 ended with the learn
-clip refused twice as "didn't catch that", which no spelling can mend), right in 8 of
-those. The letters are the weak part: 2 of 48 clips decode to exactly their letters
+clip refused twice as "didn't catch that"), right in 8 of those. Since two refused spoken
+turns in a row offer spelling (dialogue.policy ``_offer_spelling``; load 4.9-5.2, 714 s,
+other tests running alongside): right 5/16 flite, 3/16 festival, 1/16 espeak-ng (9/48),
+0 wrong stored, none ever in the store; the name is asked for in all 48 lessons (mean
+tutor turns 5.6 / 6.6 / 6.1). The rescued lessons mostly end at "Please type the name"
+because their spelling is read wrong or, under the margin, as a grammar sentence (flite
+"orange" as "what is this": answered, nothing stored). The letters are the weak part: 2 of 48 clips decode to exactly their letters
 (flite "lamp", festival "lamp"); the name lookup recovers a few more ("sdjplar" ->
 stapler, "umbrpllf" -> umbrella, "helapphomas" -> headphones), and the second spelling
 proposes the next nearest word ("hfmmar": hammar, then hammer). espeak-ng's letters are
@@ -289,8 +294,8 @@ def run_spelling_bench(progress: Callable[[str], None] = lambda text: None) -> d
                   for k in ("right", "wrong", "not_stored")}
         asked = [x for x in lessons if x["spelled_turns"]]
         fold["lessons"] = {**counts, "of": len(lessons),
-                           # lessons where the agent asked for the name (so it was spelled);
-                           # the others ended refused at the learn clip ("say it again")
+                           # lessons where the agent asked for the name (so it was spelled),
+                           # also after two refused learn clips (policy._offer_spelling)
                            "asked_for_name": len(asked),
                            "right_when_asked": sum(x["outcome"] == "right" for x in asked),
                            "right_rate": ratio(counts["right"], len(lessons)),
