@@ -25,6 +25,8 @@ def test_small_run_reports_both_matchers_side_by_side():
         assert run["project_correct"] == 2 and run["thesis_correct"] == 2
         assert run["project_frame_ms"] >= run["perception_ms"]
         assert set(run["cpu_ms"]) == {"perception", "thesis", "project"}
+        # a few thousand rows are far under MatcherSettings.huge_pages_rows: left alone
+        assert run["index_huge_pages_mb"] == 0
         # learning went through a real store and the matcher's add, and was recognised
         assert run["learn_ms"] > 0 and run["forget_ms"] > 0 and run["rebuild_ms"] > 0
         assert run["learns"] == 2 and run["learned_recognised"] == 2

@@ -2,7 +2,8 @@
 
 N objects are learned with K samples each (K views turned across -45..45 degrees, as a
 presentation gives them); then F rendered frames, each showing one learned object at a new
-place and angle, are recognised by both matchers in the same run. Reported: median
+place and angle, are recognised by both matchers in the same run (the project's frames
+back to back, then the thesis's loop on the same features). Reported: median
 milliseconds per frame for matching alone and for the whole frame (segmentation + SIFT +
 matching), their ratio, the index build time, memory per stored sample (RSS growth, and
 the bytes of the arrays the matcher keeps: ``ObjectMatcher.kept_bytes_``), and (issue 14)
@@ -176,11 +177,18 @@ def run_recognition_bench(settings: BenchSettings = BenchSettings(), progress=No
         fit_ms, project = time_ms(ObjectMatcher().fit, samples)
         index_bytes = max(0, resident_bytes() - rss0)
         kept_bytes = project.kept_bytes_     # before learn/forget change the index
+        huge_page_bytes = project.huge_page_bytes_
         with_thesis = count <= settings.thesis_max_objects
         thesis = ThesisMatcher().fit(samples) if with_thesis else None
         perceive_ms, thesis_ms, project_ms = [], [], []
         cpu = {"perception": [], "thesis": [], "project": []}
         correct = {"thesis": 0, "project": 0}
+        # The project's frames run back to back, as a live stream's do, and the thesis's
+        # loop afterwards on the same features: between two frames its 4,000 index
+        # builds a frame (20 s at 1,000 objects) left the caches and TLB of the project's
+        # next frame cold: its matching took 20.7 and 22.2 ms of CPU (load 9.2, 4.9) in
+        # that order, 18.8 and 17.1 (load 6.1, 2.8) in this one, with the same code.
+        shown = []
         for f in range(settings.frames):
             name = names[int(rng.integers(0, min(count, settings.rendered)))]
             scene = [SceneObject(name, (float(rng.uniform(-120, 120)), float(rng.uniform(-60, 60)),
@@ -193,11 +201,13 @@ def run_recognition_bench(settings: BenchSettings = BenchSettings(), progress=No
             ms, result = time_ms(project.predict, features, cpu=cpu["project"])
             project_ms.append(ms)
             correct["project"] += result.name == name
-            if thesis is not None:
-                ms, result = time_ms(thesis.predict, features, cpu=cpu["thesis"])
-                thesis_ms.append(ms)
-                correct["thesis"] += result.ranked[0].name == name if result.ranked else 0
+            shown.append((name, features))
             say(f"{count} objects: frame {f + 1}/{settings.frames}")
+        for f, (name, features) in enumerate(shown if thesis is not None else ()):
+            ms, result = time_ms(thesis.predict, features, cpu=cpu["thesis"])
+            thesis_ms.append(ms)
+            correct["thesis"] += result.ranked[0].name == name if result.ranked else 0
+            say(f"{count} objects: thesis frame {f + 1}/{settings.frames}")
         with tempfile.TemporaryDirectory(prefix="kille-bench-") as tmp:
             with KnowledgeStore(Path(tmp) / "knowledge.db") as store:
                 # One transaction for the whole store (seconds, not one commit per view).
@@ -235,6 +245,9 @@ def run_recognition_bench(settings: BenchSettings = BenchSettings(), progress=No
             "index_bytes_per_sample": int(index_bytes / max(1, len(samples))),
             # What the matcher itself keeps per view, read from its arrays (kept_bytes_)
             "matcher_bytes_per_sample": int(kept_bytes / max(1, len(project.keys()))),
+            # How much of the fitted index was moved to huge pages (MatcherSettings.
+            # huge_pages_rows): the search's speed depends on it
+            "index_huge_pages_mb": round(huge_page_bytes / 2**20, 1),
             "thesis_correct": correct["thesis"] if with_thesis else None,
             "project_correct": correct["project"],
             "frames": settings.frames,

@@ -1,4 +1,14 @@
-"""SIFT features of the masked colour image, with each keypoint's camera position in mm."""
+"""SIFT features of the masked colour image, with each keypoint's camera position in mm.
+
+Cost (issue 14, the bench's 640x480 frames of one object at 78-90 cm, load 5-8): SIFT runs
+on the region's bounding box plus ``margin_px`` only (about 120 x 125 px; 7 of 20 regions
+narrower than ``small_region_px`` are enlarged 2x first), 170-220 keypoints, 9-10 ms of
+CPU: 3 ms the scale space and extrema, the rest the descriptors. That is the whole cost;
+the crop, blanking and camera positions are under 0.3 ms. OpenCV's threads cost no extra
+CPU here (``cv2.setNumThreads`` 1: 12.78, 2: 12.75 ms a perceived frame, alternated), so
+they are left to OpenCV. A tighter crop would change the descriptors near the outline
+(the blurred margin of zeros is part of them), so it was not tried.
+"""
 
 from __future__ import annotations
 

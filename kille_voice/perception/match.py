@@ -12,6 +12,7 @@ import logging
 import threading
 from collections import defaultdict
 from concurrent.futures import ThreadPoolExecutor
+from contextlib import nullcontext
 from dataclasses import dataclass, field, replace
 from typing import Hashable, Iterable, Sequence
 
@@ -20,6 +21,7 @@ import numpy as np
 
 from kille_voice.messages import Features, ObjectScore, Recognition
 from kille_voice.perception.describe import DescribeSettings, closest, combine, describe_points
+from kille_voice.perception.hugepages import huge_pages_for_new_memory
 
 FLANN_LINEAR = 0
 FLANN_KDTREE = 1
@@ -187,6 +189,10 @@ class MatcherSettings:
     # its query rows are split over this many threads (1: the calling thread only). Same
     # neighbours either way, so the same recognitions.
     search_threads: int = 2
+    # A kd-tree segment of at least this many rows is moved to huge pages once built
+    # (hugepages.py): at 1,000 objects (880k rows) the search took 10.4 instead of 13.1 ms
+    # of CPU a frame, same neighbours, for 2-7 s more per build. 0: never.
+    huge_pages_rows: int = 100_000
     describe: DescribeSettings = field(default_factory=DescribeSettings)
 
     def __post_init__(self) -> None:
@@ -194,6 +200,8 @@ class MatcherSettings:
             raise ValueError("recent_rows must be at least 1")
         if self.search_threads < 1:
             raise ValueError("search_threads must be at least 1")
+        if self.huge_pages_rows < 0:
+            raise ValueError("huge_pages_rows must not be negative (0 turns huge pages off)")
         if not 0 < self.ratio < 1:
             raise ValueError("ratio must be between 0 and 1")
         if self.neighbours < 2 or self.trees < 1 or self.checks < 1:
@@ -347,7 +355,7 @@ class _Segment:
     """One FLANN index over the descriptors of some samples, with each row's sample."""
 
     def __init__(self, slots: Sequence[int], descriptors: Sequence[np.ndarray], algorithm: int,
-                 trees: int):
+                 trees: int, huge_pages_rows: int = 0):
         sizes = np.array([len(d) for d in descriptors], np.int64)
         self.slots = np.asarray(slots, np.int64)
         self.rows = int(sizes.sum())
@@ -359,8 +367,12 @@ class _Segment:
         params = {"algorithm": algorithm}
         if algorithm == FLANN_KDTREE:
             params["trees"] = trees
-        # cv2.flann_Index keeps its own copy of the descriptors, so ``data`` can go.
-        self.index = cv2.flann_Index(data, params)
+        # cv2.flann_Index keeps its own copy of the descriptors, so ``data`` can go; that
+        # copy and the trees' nodes are what a large index moves to huge pages.
+        huge = 0 < huge_pages_rows <= self.rows
+        with huge_pages_for_new_memory() if huge else nullcontext({"bytes": 0}) as paged:
+            self.index = cv2.flann_Index(data, params)
+        self.huge_page_bytes = paged["bytes"]
 
     def search(self, query: np.ndarray, k: int, checks: int, threads: int = 1):
         """k nearest rows of each query row: (sample slot, row within it, squared L2).
@@ -483,10 +495,20 @@ class ObjectMatcher(_FrameAveraging):
     flann_Index refuses 8-bit data for L2; FLANN's ``cores`` search parameter -- ignored
     (15.3 ms); fewer neighbours -- k = 1, 2, 8 cost 14.4, 17.8, 13.8 ms (the cost is the
     descents, not k); query rows sorted so that similar ones follow each other -- 12.3-12.8
-    against 12.7-12.9 ms, nothing. The search is memory-latency bound (about 2 us a check):
-    huge pages for FLANN's copy (``GLIBC_TUNABLES=glibc.malloc.hugetlb=1`` in the
-    environment of the process) took it from 12.4 to 10.7 ms with the same answers, but
-    that is the launcher's setting, not this module's. Fewer ``checks`` (1 / 16 / 32 / 64:
+    against 12.7-12.9 ms, nothing. The search is memory-latency bound (about 2 us a check),
+    mostly TLB misses: ``GLIBC_TUNABLES=glibc.malloc.hugetlb=1`` in the process's
+    environment took it from 12.4 to 10.7 ms with the same answers. Kept instead, since
+    that is the launcher's setting: a segment of ``huge_pages_rows`` rows or more has the
+    memory its build mapped (FLANN's float32 copy, 431 MB at 1,000 objects, and the trees'
+    nodes, 220 MB) collapsed into 2 MiB pages once built (hugepages.py). One process, the
+    same queries, search_threads=1, load 5-8: 12.8-13.3 -> 10.1-10.7 ms of search CPU a
+    frame (the nodes alone gave 1.5 ms of it, the rows 0.6); it held over four background
+    rebuilds (10.1-11.1 ms). It costs 2-11 s more per build at 1,000 objects (the VM's first
+    touch of fresh memory is slow), in ``fit`` and in the background rebuild; the exact
+    segment of recent samples (``add``) is far under the limit, so learning is not slowed.
+    OpenCV's own threads (``cv2.setNumThreads`` 1 against 2) cost the same CPU in
+    perception (12.78 against 12.75 ms, alternated, load 7), and the search split over two
+    threads as much as one (13.18 against 13.25 ms), so both stay. Fewer ``checks`` (1 / 16 / 32 / 64:
     5.2 / 9.1 / 13.8 / 27.5 ms) change the neighbours: at 16, rotation 45-315 degrees
     went from 87.5% to 85% on studio seed 0 and from 90% to 85% on held-out studio seed 4
     (synthetic seed 0: 95% both), so 32 stays. Two fits of the same samples build
@@ -547,6 +569,14 @@ class ObjectMatcher(_FrameAveraging):
                 total += (segment.row_slot.nbytes + segment.row_local.nbytes
                           + segment.rows * width * np.dtype(np.float32).itemsize)
         return int(total)
+
+    @property
+    def huge_page_bytes_(self) -> int:
+        """Bytes of the index segments' memory moved to huge pages when they were built
+        (0 when none was: a small index, or a system without MADV_COLLAPSE)."""
+        state = self._state
+        return int(sum(segment.huge_page_bytes for segment in (state.main, state.recent)
+                       if segment is not None))
 
     def keys(self) -> list[Hashable]:
         """Keys of the samples in the index, oldest first."""
@@ -624,7 +654,7 @@ class ObjectMatcher(_FrameAveraging):
             return None
         algorithm = FLANN_LINEAR if exact or self.settings.exact else FLANN_KDTREE
         return _Segment(slots, [self._descriptors[s] for s in slots], algorithm,
-                        self.settings.trees)
+                        self.settings.trees, self.settings.huge_pages_rows)
 
     # -- learning --------------------------------------------------------------------------
 
@@ -762,7 +792,8 @@ class ObjectMatcher(_FrameAveraging):
             algorithm = FLANN_LINEAR if self.settings.exact else FLANN_KDTREE
             # The slow part (seconds at 1,000 objects) runs without the lock; OpenCV
             # releases the GIL while it builds, so recognition goes on meanwhile.
-            main = _Segment(slots, descriptors, algorithm, self.settings.trees)
+            main = _Segment(slots, descriptors, algorithm, self.settings.trees,
+                            self.settings.huge_pages_rows)
         with self._lock:
             covered = set(slots)
             live = set(self._live_slots())
