@@ -86,13 +86,16 @@ espeak-ng names and let 3 of 63 wrong flite names through unasked (the lattice's
 5 of 29 and 36 of 56; ``name_check_by_family``). CPU per ``transcribe`` (both threads; 8
 clean clips of voices/ as ``bench vocabulary --clips 4`` picks them and names, each decoded
 3 times, median; load 8.5-10.7, so all inflated), lattice on -> off: 284 -> 197 ms at 0
-taught names, 336 -> 229 at 10, 394 -> 317 at 100. Not in: espeak-ng below the plain
-decoder and below today's 96, flite's wrong decodes acted on and its off-grammar sentences
-accepted up (2 of 12: over 1 in 10), and 9 new names sure. The path's acoustic score alone
-(its segments' ascr without the grammar's and the fillers' language scores), against the
-phone loop, on the same decodes and folds: espeak-ng 95, flite 49, festival 58 right, wrong
-acted on 16/2/0, off-grammar 2/24, 1/12, 2/12, non-speech 0: still under 96 and over
-flite's 1, and picked by its held-out figures among 4 weights of the language score.
+taught names, 336 -> 229 at 10, 394 -> 317 at 100. ``bench live --turns 8``, one run each
+(off at load 0.5-3.0, then on at 3.0-2.9), p50/p95 ms, on -> off: voice activity 640/680 ->
+540/573 at 10 objects and 750/840 -> 660/732 at 100; push-to-talk 230/260 -> 170/226 and
+410/781 -> 250/439. Not in: espeak-ng below the plain decoder and below today's 96, flite's
+wrong decodes acted on and its off-grammar sentences accepted up (2 of 12: over 1 in 10),
+and 9 new names sure. The path's acoustic score alone (its segments' ascr without the
+grammar's and the fillers' language scores), against the phone loop, on the same decodes
+and folds: espeak-ng 95, flite 49, festival 58 right, wrong acted on 16/2/0, off-grammar
+2/24, 1/12, 2/12, non-speech 0: still under 96 and over flite's 1, and picked by its
+held-out figures among 4 weights of the language score.
 
 New names (issue 12) are not detected here; besides the four ways in the README, measured
 on audio_fixtures/voices/ (new_names and known sets, nothing fitted but a grid searched):
