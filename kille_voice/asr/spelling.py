@@ -22,7 +22,6 @@ import re
 import threading
 import warnings
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
@@ -30,14 +29,10 @@ from kille_voice.asr.confidence import normalised_score
 from kille_voice.asr.sphinx_engine import SphinxSettings, _log_score, _model_options
 from kille_voice.audio.wavio import TARGET_RATE
 from kille_voice.errors import ModelError
-from kille_voice.language.pronunciation import default_dictionary_path
+from kille_voice.language.spelled_names import LETTERS, letter_pronunciations, letter_token
 
 SPELLING_SEARCH = "kille_spelling"
 PHONE_SEARCH = "kille_spelling_phones"
-LETTERS = "abcdefghijklmnopqrstuvwxyz"
-# Said letter names outside the dictionary's single-letter entries: (letter, word whose
-# dictionary pronunciation it is said as).
-EXTRA_NAMES = (("z", "zed"), ("h", "aitch"))
 # Letter strings of the lattice's N best paths. Off (1) by default: building the N-best
 # list took 3.5-4 s of CPU on noisy clips (0.2 s for the decode itself), too slow for a turn.
 NBEST = 1
@@ -63,39 +58,6 @@ class SpelledLetters:
     @property
     def letters(self) -> str:
         return self.alternatives[0] if self.alternatives else ""
-
-
-def letter_token(letter: str) -> str:
-    """The grammar's word for a letter name: cmudict's letter word ("k."), not "k"."""
-    return f"{letter}."
-
-
-def letter_pronunciations(dictionary: Path | None = None) -> dict[str, tuple[str, ...]]:
-    """letter -> its pronunciations as said when spelling: cmudict-en-us.dict's entries of
-    its letter word ("k." K EY), then those of EXTRA_NAMES ("zed")."""
-    path = dictionary or default_dictionary_path()
-    if path is None:
-        raise ModelError("PocketSphinx's dictionary (cmudict-en-us.dict) is missing; "
-                         "pip install pocketsphinx.")
-    extra = dict((word, letter) for letter, word in EXTRA_NAMES)
-    found: dict[str, list[str]] = {c: [] for c in LETTERS}
-    spoken: dict[str, list[str]] = {c: [] for c in LETTERS}
-    with open(path, encoding="utf-8", errors="replace") as handle:
-        for line in handle:
-            parts = line.split()
-            if len(parts) < 2:
-                continue
-            word = re.sub(r"\(\d+\)$", "", parts[0])
-            if len(word) == 2 and word[1] == "." and word[0] in found:
-                found[word[0]].append(" ".join(parts[1:]))
-            elif word in extra:
-                spoken[extra[word]].append(" ".join(parts[1:]))
-    out = {}
-    for letter in LETTERS:
-        if not found[letter]:
-            raise ModelError(f"cmudict-en-us.dict has no entry {letter_token(letter)!r}.")
-        out[letter] = tuple(dict.fromkeys(found[letter] + spoken[letter]))
-    return out
 
 
 def spelling_jsgf() -> str:

@@ -27,10 +27,14 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterable
 
+from kille_voice.errors import ModelError
 from kille_voice.language.phonetics import phonetic_distance
 from kille_voice.language.pronunciation import default_dictionary_path
 
 LETTERS = "abcdefghijklmnopqrstuvwxyz"
+# Said letter names outside the dictionary's single-letter entries: (letter, word whose
+# dictionary pronunciation it is said as).
+EXTRA_NAMES = (("z", "zed"), ("h", "aitch"))
 MAX_NAME_LETTERS = 24
 # A word the LM lacks counts as this much less likely than its least likely word (natural
 # log): rarer than any word it holds.
@@ -70,11 +74,42 @@ class NameGuess:
     in_dictionary: bool
 
 
+def letter_token(letter: str) -> str:
+    """The grammar's word for a letter name: cmudict's letter word ("k."), not "k"."""
+    return f"{letter}."
+
+
+def letter_pronunciations(dictionary: Path | None = None) -> dict[str, tuple[str, ...]]:
+    """letter -> its pronunciations as said when spelling: cmudict-en-us.dict's entries of
+    its letter word ("k." K EY), then those of EXTRA_NAMES ("zed")."""
+    path = dictionary or default_dictionary_path()
+    if path is None:
+        raise ModelError("PocketSphinx's dictionary (cmudict-en-us.dict) is missing; "
+                         "pip install pocketsphinx.")
+    extra = dict((word, letter) for letter, word in EXTRA_NAMES)
+    found: dict[str, list[str]] = {c: [] for c in LETTERS}
+    spoken: dict[str, list[str]] = {c: [] for c in LETTERS}
+    with open(path, encoding="utf-8", errors="replace") as handle:
+        for line in handle:
+            parts = line.split()
+            if len(parts) < 2:
+                continue
+            word = re.sub(r"\(\d+\)$", "", parts[0])
+            if len(word) == 2 and word[1] == "." and word[0] in found:
+                found[word[0]].append(" ".join(parts[1:]))
+            elif word in extra:
+                spoken[extra[word]].append(" ".join(parts[1:]))
+    out = {}
+    for letter in LETTERS:
+        if not found[letter]:
+            raise ModelError(f"cmudict-en-us.dict has no entry {letter_token(letter)!r}.")
+        out[letter] = tuple(dict.fromkeys(found[letter] + spoken[letter]))
+    return out
+
+
 @functools.lru_cache(maxsize=None)
 def letter_phones() -> dict[str, tuple[str, ...]]:
     """letter -> phones of its name, from the dictionary's letter words ("k." K EY)."""
-    from kille_voice.asr.spelling import letter_pronunciations  # the decoder's own source
-
     return {c: tuple(p[0].split()) for c, p in letter_pronunciations().items()}
 
 
