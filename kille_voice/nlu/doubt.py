@@ -91,6 +91,14 @@ own would also refuse a lesson with a remark after it ("This is a kettle, and it
 the bare noun after "called" is the general shape, and all three such remarks in A-J have it.
 The number rule first exempted known names; "i said 5 cups not 6" then read as a relabel
 of cup.
+Tried and dropped in paraphrases.txt (data, not these rules; on dev and A-J): a 130-line
+batch of other registers (label-style lessons, chat-like questions, slang yes/no/bye, work
+and family remarks as ood) reached A-J 90.8% and dev 98.5% but read H's "..., it's the
+alternator, not the battery." as a lesson at 0.84-0.89 (over the 0.8 floor for a comma
+part); a 116-line cut (A-J 91.6%, 0 harmful) changed the refusal reasons the tests here pin
+on borderline sentences and the readings of "these are scissors" and "Is this a book?"
+(lessons and questions share the classifier's samples per intent). 17 lines (yes, no, bye
+and two ood) went in: A-J 89.1 -> 89.9%.
 Not done: a lexicon of physical things (WordNet) would judge head nouns better than the
 lists here, but none is installed.
 """
