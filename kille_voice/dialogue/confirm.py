@@ -218,7 +218,7 @@ class Confirmations:
         if pending.spellings:
             return system_turn(DialogueAct.ASK_NAME, phrase("spell_again"))
         if pending.denials == 1:
-            return system_turn(DialogueAct.ASK_NAME, phrase("ask_name_or_spell"))
+            return system_turn(DialogueAct.ASK_NAME, phrase("ask_name_again"))
         return system_turn(DialogueAct.ASK_NAME, phrase("type_name"))
 
     # -- answers -------------------------------------------------------------------------

@@ -41,7 +41,6 @@ REPLIES: dict[str, str] = {
     # a name the speech grammar does not hold yet (issue 12 A)
     "confirm_new_name": "Is it called {a_name}?",
     "type_name": "Please type the name, or spell it.",
-    "ask_name_or_spell": "Sorry. What is it called? You can also type or spell it.",
     # a spelled name was denied: once more, then only typing (a third try would only
     # try the tutor)
     "spell_again": "Sorry. Could you spell it again, or type it?",
