@@ -35,7 +35,9 @@ with KnowledgeStore(path) as store:
         if i % 4 == 0:
             store.add_relation_sample("near", name, name, (1.0, 2.0, 3.0))
         if i % 10 == 9:
-            store.unlearn_last()
+            # its own sample, by id, as the agent's repairs do: "the last sample" of the
+            # store may be another writer's, whose relation would then name nothing
+            store.unlearn(sid)
         print(sid, flush=True)
 """
 

@@ -147,6 +147,28 @@ class KnowledgeStore:
 
     # -- opening -------------------------------------------------------------------------
 
+    def _wal_mode(self) -> str:
+        """Put the file in WAL mode (it stays so) and return the mode it is in.
+
+        Switching needs the file to itself, and SQLite answers "database is locked" at once
+        rather than through the busy timeout while another process opens or writes it: three
+        writers started together on a new file failed so about once in a few hundred runs
+        (tests/test_reliability_concurrency.py under load). The mode is read first (a file
+        already in WAL needs no switch), and a switch that finds the file busy is tried
+        again until the store's timeout."""
+        mode = str(self._db.execute("PRAGMA journal_mode").fetchone()[0]).lower()
+        if mode == "wal":
+            return mode
+        deadline = time.monotonic() + self._timeout_s
+        while True:
+            try:
+                return str(self._db.execute("PRAGMA journal_mode = WAL").fetchone()[0]).lower()
+            except sqlite3.OperationalError as exc:
+                busy = "locked" in str(exc) or "busy" in str(exc)
+                if not busy or time.monotonic() >= deadline:
+                    raise
+                time.sleep(0.05)
+
     def _check_file(self) -> None:
         """Refuse a file that is not SQLite before SQLite touches it (nothing gets changed)."""
         if self.path.is_dir():
@@ -179,7 +201,7 @@ class KnowledgeStore:
             raise StoreError(f"{self.path} is not a kille-voice database ({exc}).") from None
         self._check_version(version, tables)
         try:
-            mode = self._db.execute("PRAGMA journal_mode = WAL").fetchone()[0]
+            mode = self._wal_mode()
             self._db.execute("PRAGMA foreign_keys = ON")
             # FULL: a committed sample is on disk before learn() returns, even on power loss.
             self._db.execute("PRAGMA synchronous = FULL")
