@@ -47,10 +47,24 @@ def header(path: Path) -> tuple[int, int, int, int]:
         return w.getframerate(), w.getnchannels(), 8 * w.getsampwidth(), w.getnframes()
 
 
+def own_manifest_folders() -> set[Path]:
+    """Sub-folders of voices/ that list their clips in a manifest of their own (spelled/)."""
+    return {m.parent for m in VOICES.glob("*/manifest.json")}
+
+
 def test_the_manifest_lists_exactly_the_files_there_are():
     listed = [r["file"] for r in ROWS]
     assert len(listed) == len(set(listed))
-    assert set(listed) == {p.relative_to(VOICES).as_posix() for p in VOICES.rglob("*.wav")}
+    own = own_manifest_folders()
+    assert set(listed) == {p.relative_to(VOICES).as_posix() for p in VOICES.rglob("*.wav")
+                           if p.parent not in own}
+
+
+def test_a_folder_with_its_own_manifest_lists_exactly_its_files():
+    for folder in own_manifest_folders():
+        listed = [r["file"] for r in json.loads((folder / "manifest.json").read_text())]
+        assert len(listed) == len(set(listed))
+        assert set(listed) == {p.relative_to(VOICES).as_posix() for p in folder.glob("*.wav")}
 
 
 def test_every_file_is_16k_mono_16_bit_unless_marked_and_lasts_what_the_manifest_says():
