@@ -24,7 +24,6 @@ from __future__ import annotations
 import argparse
 import json
 import re
-import subprocess
 import sys
 import tempfile
 from pathlib import Path
@@ -103,36 +102,10 @@ def learn_clip(name: str, family: str, noise: str, manifest: list[dict]) -> str:
 
 def synthesize(rows: list[dict]) -> dict[str, "object"]:
     """file -> speech at 16 kHz as float (make_voice_families' programs and reading)."""
-    out = {}
-    with tempfile.TemporaryDirectory() as tmp:
-        tmpdir = Path(tmp)
-        scheme, festival_files = [], []
-        for n, row in enumerate(rows):
-            wav = tmpdir / f"{n}.wav"
-            text = _checked(row["text"])
-            if row["family"] == "espeak":
-                subprocess.run(["espeak-ng", "-v", row["voice"], "-s", str(row["stretch"]),
-                                "-w", str(wav), "--", text], check=True, capture_output=True)
-                out[row["file"]] = voices._read_mono(wav)
-            elif row["family"] == "flite":
-                subprocess.run(["flite", "-voice", row["voice"], "--setf",
-                                f"duration_stretch={row['stretch']}", "-t", text, "-o",
-                                str(wav)], check=True, capture_output=True)
-                out[row["file"]] = voices._read_mono(wav)
-            else:
-                scheme.append(f"(voice_{row['voice']})")
-                scheme.append(f"(Parameter.set 'Duration_Stretch {row['stretch'] or 1.0})")
-                scheme.append(f'(utt.save.wave (utt.synth (Utterance Text "{text}")) '
-                              f'"{wav}" \'riff)')
-                festival_files.append((row["file"], wav))
-        if scheme:
-            script = tmpdir / "render.scm"
-            script.write_text("\n".join(scheme) + "\n")
-            subprocess.run(["festival", "--batch", str(script)], check=True,
-                           capture_output=True)
-            for file, wav in festival_files:
-                out[file] = voices._read_mono(wav)
-    return out
+    request = {row["file"]: (row["family"], row["voice"], row["stretch"], row["text"])
+               for row in rows}
+    speech = voices.synthesize(list(request.values()), checked_text=_checked)
+    return {file: speech[req] for file, req in request.items()}
 
 
 def render(rows: list[dict]) -> dict[str, "object"]:

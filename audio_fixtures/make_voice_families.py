@@ -244,10 +244,13 @@ def _checked_text(text: str) -> str:
     return text
 
 
-def synthesize(requests: list[tuple[str, str, float | int | None, str]]) -> dict:
+def synthesize(requests: list[tuple[str, str, float | int | None, str]],
+               checked_text=_checked_text) -> dict:
     """Speech for (family, voice, stretch, text) requests at 16 kHz, as float in [-1, 1].
 
     Festival starts slowly (about 1 s), so its requests are rendered in one batch per run.
+    ``checked_text`` refuses a text the set does not allow (make_spelled.py passes its own:
+    letters with commas and capitals).
     """
     out: dict = {}
     with tempfile.TemporaryDirectory() as tmp:
@@ -257,7 +260,7 @@ def synthesize(requests: list[tuple[str, str, float | int | None, str]]) -> dict
         for n, req in enumerate(dict.fromkeys(requests)):
             family, voice, stretch, text = req
             wav = tmpdir / f"{n}.wav"
-            text = _checked_text(text)
+            text = checked_text(text)
             if family == "espeak":
                 subprocess.run(["espeak-ng", "-v", voice, "-s", str(stretch), "-w", str(wav),
                                 "--", text], check=True, capture_output=True)
