@@ -40,13 +40,12 @@ from typing import Any, Callable, Iterator, Sequence
 
 import numpy as np
 
-from kille_voice.asr.engine import LOW_CONFIDENCE, NO_SPEECH, SILENCE
 from kille_voice.asr.factory import open_engine
 from kille_voice.asr.sphinx_engine import SphinxSettings
 from kille_voice.asr.spelling import SPELLING_MARGIN, SpellingDecoder, spelling_wins
 from kille_voice.audio.wavio import read_wav
 from kille_voice.config import default_db_path
-from kille_voice.dialogue.confirm import NAMING_SLOTS, SPELLED, spelled_utterance
+from kille_voice.dialogue.confirm import SPELLED, spelled_utterance
 from kille_voice.dialogue.policy import DialoguePolicy
 from kille_voice.dialogue.replies import phrase
 from kille_voice.dialogue.scene import Presentation
@@ -56,7 +55,8 @@ from kille_voice.events import EventCallback, ignore, stage_events, stamped
 from kille_voice.knowledge.store import KnowledgeStore
 from kille_voice.language.grammar import Grammar, names_to_listen_for, normalize_words
 from kille_voice.language.spelled_names import LetterCosts, name_for
-from kille_voice.messages import Intent, Stage, SystemTurn, TurnResult, Utterance, Word
+from kille_voice.messages import (LOW_CONFIDENCE, NOT_SPEECH, Intent, Stage, SystemTurn,
+                                  TurnResult, Utterance, Word)
 from kille_voice.nlu.parse import IntentParser
 from kille_voice.perception.match import ObjectMatcher
 from kille_voice.perception.pipeline import Perceiver
@@ -149,7 +149,6 @@ class Agent:
         # Spelled names (issue 12 A): the letter decoder, made at the first name asked for,
         # and the fitted choice and letter costs (``bench spelling`` refits them).
         self._speller = speller
-        self._refused_namings = 0      # naming sentences refused in a row (_refused_name)
         self.spelling_margin = SPELLING_MARGIN
         self.letter_costs = LetterCosts()
         self._owned = ExitStack()
@@ -336,31 +335,21 @@ class Agent:
         While the dialogue asks for a name, the audio is also decoded as spelled letters
         and the turn is the name they spell when the letters win (``spelling_wins``)."""
         with self._turn():
-            utterance, rejection = self._refused_name(utterance, rejection)
-            if self.policy.awaits_name() and rejection not in (SILENCE, NO_SPEECH):
+            utterance, rejection = self.policy.take_refusal(
+                utterance, rejection, self._refused_candidate(rejection))
+            if self.policy.awaits_name() and rejection not in NOT_SPEECH:
                 utterance, rejection = self._spelled_or_said(
                     np.asarray(pcm16k, dtype=np.int16), utterance, rejection)
             return self.handle_utterance(utterance, rejection=rejection)
 
-    def _refused_name(self, utterance: Utterance,
-                      rejection: str | None) -> tuple[Utterance, str | None]:
-        """The turn, or after the second refusal in a row of a naming sentence ("this is a
-        ..." too unsure to use), that sentence with its name marked unknown: the dialogue
-        then asks for the name to be typed or spelled (confirm.py) instead of "Could you
-        say it again?" a third time; a name the grammar cannot hold fails every time."""
-        candidate = getattr(self._engine, "last_candidate", "") if self._engine else ""
-        intent = (self.grammar().match(candidate)
-                  if rejection == LOW_CONFIDENCE and candidate else None)
-        slots = NAMING_SLOTS.get(intent.name, ()) if intent is not None else ()
-        if not slots or intent.name not in ("learn", "relabel"):
-            self._refused_namings = 0
-            return utterance, rejection
-        self._refused_namings += 1
-        if self._refused_namings < 2:
-            return utterance, rejection
-        self._refused_namings = 0
-        return replace(utterance, text=candidate, in_grammar=True, unsure=False,
-                       new_names={slots[0]: ""}), None
+    def _refused_candidate(self, rejection: str | None) -> tuple[str, Intent] | None:
+        """The sentence the engine refused as too unsure, and its grammar reading: what
+        the policy counts refused naming sentences by (``DialoguePolicy.take_refusal``)."""
+        if rejection != LOW_CONFIDENCE or self._engine is None:
+            return None
+        candidate = getattr(self._engine, "last_candidate", "")
+        intent = self.grammar().match(candidate) if candidate else None
+        return (candidate, intent) if intent is not None else None
 
     def _spelled_or_said(self, pcm: np.ndarray, utterance: Utterance,
                          rejection: str | None) -> tuple[Utterance, str | None]:

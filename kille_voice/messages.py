@@ -52,6 +52,18 @@ class DialogueAct(str, Enum):
     GOODBYE = "goodbye"
 
 
+# Why a recogniser gave no sentence (``SpeechEngine.last_rejection``): the asr stage's
+# error codes. The asr stage sets them and the dialogue words them (replies.py), so they
+# live here, between the two.
+SILENCE = "silence"                  # nothing loud enough: "I didn't hear anything"
+NOT_IN_GRAMMAR = "not_in_grammar"    # heard words, but not a sentence of the grammar
+LOW_CONFIDENCE = "low_confidence"    # a sentence, but the engine was too unsure of it
+NOTHING_RECOGNISED = "nothing"       # the engine returned no words
+NO_SPEECH = "no_speech"              # loud, but no voiced (pitched) frames: noise, a cough
+# Rejections of no speech at all. Every other rejection is speech the grammar could not use.
+NOT_SPEECH = (SILENCE, NO_SPEECH)
+
+
 # Intent names the parser produces and the policy understands.
 INTENTS = (
     "learn",        # this is a <object>            slots: object

@@ -16,14 +16,10 @@ import numpy as np
 from kille_voice.asr.display import as_shown
 from kille_voice.audio.wavio import TARGET_RATE, is_silent, periodic_seconds
 from kille_voice.errors import AudioError
-from kille_voice.messages import Utterance
+# Why a text came back empty (``SpeechEngine.last_rejection``): the codes are messages'.
+from kille_voice.messages import (LOW_CONFIDENCE, NO_SPEECH, NOT_IN_GRAMMAR,  # noqa: F401
+                                  NOTHING_RECOGNISED, SILENCE, Utterance)
 
-# Why a text came back empty (``SpeechEngine.last_rejection``).
-SILENCE = "silence"                  # nothing loud enough: "I didn't hear anything"
-NOT_IN_GRAMMAR = "not_in_grammar"    # heard words, but not a sentence of the grammar
-LOW_CONFIDENCE = "low_confidence"    # a sentence, but the engine was too unsure of it
-NOTHING_RECOGNISED = "nothing"       # the engine returned no words
-NO_SPEECH = "no_speech"              # loud, but no voiced (pitched) frames: noise, a cough
 MIN_VOICED_SECONDS = 0.1             # the shortest fixture word has 0.16 s of voicing
 
 

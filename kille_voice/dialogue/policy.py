@@ -22,12 +22,12 @@ State kept between turns (all of it small and in memory; knowledge itself is in 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, Callable, Sequence
 
 from kille_voice.dialogue import reference, replies
 from kille_voice.dialogue.acts import error, normal_name, not_understood, system_turn
-from kille_voice.dialogue.confirm import Confirmations, NewName, Question
+from kille_voice.dialogue.confirm import NAMING_SLOTS, Confirmations, NewName, Question
 from kille_voice.dialogue.repair import NameCheck, check_name
 from kille_voice.dialogue.replies import error_reply, listing, phrase, plural, with_article
 from kille_voice.dialogue.scene import (SeenObject, StoreRecognizer, StoreRelations,
@@ -37,17 +37,25 @@ from kille_voice.dialogue.settings import DialogueSettings
 from kille_voice.dialogue.spatial import Described, SpatialRequests
 from kille_voice.errors import KilleError
 from kille_voice.events import EventCallback, ignore, stage_events
-from kille_voice.messages import (DialogueAct, Features, Intent, ObjectScore, Stage,
-                                  SystemTurn, Utterance)
+from kille_voice.messages import (LOW_CONFIDENCE, NOT_SPEECH, SILENCE, DialogueAct, Features,
+                                  Intent, ObjectScore, Stage, SystemTurn, Utterance)
 from kille_voice.perception.describe import describe_region
 from kille_voice.perception.views import ViewSettings, select_views, side_coverage
 
-# Rejections (asr.engine's SpeechEngine.last_rejection) of no speech at all: silence and
-# voiceless noise. Every other rejection is speech the grammar could not use.
-_NOT_SPEECH = ("silence", "no_speech")
 # Spoken turns refused in a row after which a name the grammar cannot hold is suspected:
 # the agent says once that it may be typed or spelled, and listens for letters next.
 REFUSALS_BEFORE_SPELLING = 2
+# Naming sentences ("this is a ...", "i said a ...") refused in a row as too unsure, after
+# which the last one is taken with its name unknown: the dialogue asks for the name itself
+# (typed or spelled) instead of "Could you say it again?" once more, since a name the
+# grammar cannot hold fails every repetition.
+REFUSED_NAMINGS_BEFORE_ASKING = 2
+
+
+def _refused_speech(utterance: Utterance, rejection: str | None) -> bool:
+    """A spoken turn the engine refused that was speech (not silence or voiceless noise)."""
+    return (rejection is not None and rejection not in NOT_SPEECH
+            and not utterance.text.strip())
 
 
 @dataclass(frozen=True)
@@ -120,7 +128,8 @@ class DialoguePolicy(SpatialRequests, Confirmations):
         self._learned: _Learned | None = None
         self._presentation: list = []
         self._rejection: str | None = None
-        self._refusals = 0             # spoken turns refused in a row (_NOT_SPEECH aside)
+        self._refusals = 0             # spoken turns refused in a row (NOT_SPEECH aside)
+        self._refused_namings = 0      # of them, naming sentences too unsure (take_refusal)
         self._last_act: DialogueAct | None = None
         self.finished = False
 
@@ -148,9 +157,10 @@ class DialoguePolicy(SpatialRequests, Confirmations):
         self._turns += 1
         self._presentation = list(presentation)
         self._rejection = rejection
-        refused = (rejection is not None and rejection not in _NOT_SPEECH
-                   and not utterance.text.strip())
+        refused = _refused_speech(utterance, rejection)
         self._refusals = self._refusals + 1 if refused else 0
+        if not refused:
+            self._refused_namings = 0
         self._suggestion = suggestion
         self._scene_names.follow(view)
         with stage_events(self._events, Stage.DIALOGUE,
@@ -166,6 +176,27 @@ class DialoguePolicy(SpatialRequests, Confirmations):
             end.update(act=turn.act.value, text=turn.text, reply=turn.reply)
         self._last_act = turn.act
         return turn
+
+    def take_refusal(self, utterance: Utterance, rejection: str | None,
+                     candidate: tuple[str, Intent] | None = None
+                     ) -> tuple[Utterance, str | None]:
+        """A spoken turn before it is parsed: as it came, or, at the second naming sentence
+        in a row refused as too unsure (``candidate``: the refused sentence and its grammar
+        reading, the engine's ``last_candidate``), that sentence with its name unknown
+        (``Utterance.new_names``), so that the dialogue asks for the name to be typed or
+        spelled (confirm.py) and stores nothing yet. The count is the policy's, beside
+        ``_refusals``: ``respond`` clears it at any turn that is not a refused one."""
+        naming = (rejection == LOW_CONFIDENCE and candidate is not None
+                  and candidate[1].name in ("learn", "relabel")
+                  and bool(NAMING_SLOTS.get(candidate[1].name))
+                  and _refused_speech(utterance, rejection))
+        self._refused_namings = self._refused_namings + 1 if naming else 0
+        if self._refused_namings < REFUSED_NAMINGS_BEFORE_ASKING:
+            return utterance, rejection
+        self._refused_namings = 0
+        text, reading = candidate
+        return replace(utterance, text=text, in_grammar=True, unsure=False,
+                       new_names={NAMING_SLOTS[reading.name][0]: ""}), None
 
     def notice(self, view) -> SystemTurn | None:
         """An unsolicited question when a new scene of known objects appears (Table 1).
@@ -218,7 +249,7 @@ class DialoguePolicy(SpatialRequests, Confirmations):
         if intent is None:
             if utterance.text.strip():
                 key = "not_understood"
-            elif self._rejection in (None, "silence"):
+            elif self._rejection in (None, SILENCE):
                 key = "not_heard"
             elif self._refusals >= REFUSALS_BEFORE_SPELLING and view_regions(view):
                 return self._offer_spelling(view)
