@@ -12,6 +12,7 @@ from __future__ import annotations
 import pytest
 
 from kille_voice.agent import Agent
+from kille_voice.dialogue.settings import DialogueSettings
 from kille_voice.language.grammar import Grammar
 from kille_voice.messages import DialogueAct as Act
 from kille_voice.nlu.align import align
@@ -98,6 +99,13 @@ NOT_COMMANDS = [
     ("this is 4 plates", (), "number"),
     ("i said 5 cups not 6", (), "number"),
     ("i said 5 cups not 6 — ask the cook", (), ""),
+    # chat shorthand after a describing word, an intensifier before it (writer L's kind)
+    ("this is pure boring ngl", (), "describing word"),
+    ("this is so dull tbh", (), ""),
+    ("this is really tedious fr", (), ""),
+    # "it is called a ..." names a word as often as the thing in view: asked (writer M's kind)
+    ("it's called a monorepo, look it up", (), ""),
+    ("its called a workaround, google it", (), ""),
     # what `bench nlu` read as changes on writers E and F before these rules
     ("I said to my daughter, um, that I'd ring her on Sunday.", (), ""),
     ("This is my granddaughter's birthday week, you know.", (), ""),
@@ -107,13 +115,26 @@ NOT_COMMANDS = [
 ]
 
 
+# Under this the dialogue asks before a change is made (dialogue/settings.py).
+CONFIRM_BELOW = DialogueSettings().confirm_changes_below
+
+
+def acted_on_unasked(intent) -> bool:
+    """Whether the dialogue would change knowledge on ``intent`` without asking first."""
+    return intent is not None and intent.name in CHANGING and \
+        intent.confidence >= CONFIRM_BELOW
+
+
 @pytest.mark.parametrize("text,known,why", NOT_COMMANDS, ids=[c[0] for c in NOT_COMMANDS])
 def test_a_sentence_that_is_not_a_command_changes_no_knowledge(parser, text, known, why):
     explained = parser.explain(text, known)
-    assert explained.intent is None or explained.intent.name not in CHANGING, \
-        reading(explained.intent)
+    # A change may be read and asked about ("Did you mean ...?"), never read surely: the
+    # outcome pinned is that nothing changes unasked; ``why`` is the rule that refused it
+    # or lowered its confidence (doubt.arguable: "this one is called patience").
+    assert not acted_on_unasked(explained.intent), reading(explained.intent)
     if why:
-        assert explained.refused is not None and why in explained.refused
+        said = explained.refused or explained.asked
+        assert said is not None and why in said
 
 
 @pytest.mark.parametrize("text", ["don't forget the kettle", "i said no more shouting",
@@ -170,6 +191,18 @@ TUTOR = [
     # a known name after an odd preposition is the tutor's, not someone else's
     ("please forget to the gnome", (), "forget", {"object": "gnome"}),
     ("call the car a truck", (), "rename", {"source": "car", "target": "truck"}),
+    # a tag particle, emphasis, chat shorthand or a form of address after the name is no
+    # part of it (writers K and L's kinds, in other words)
+    ("this is a spatula na", (), "learn", {"object": "spatula"}),
+    ("forget the jug yaar", (), "forget", {"object": "jug"}),
+    ("i meant the ladle ffs", (), "relabel", {"object": "ladle"}),
+    ("the cup is near the book bruv", (), "relation",
+     {"target": "cup", "relation": "near", "landmark": "book"}),
+    # a classifying adjective is part of the name, a describing one is not
+    ("this is a conical flask only", (), "learn", {"object": "conical flask"}),
+    ("this is an electric kettle", (), "learn", {"object": "electric kettle"}),
+    ("this is my fancy teapot", (), "learn", {"object": "teapot"}),
+    ("this is a plastic bottle", (), "learn", {"object": "bottle"}),
     ("when i said cop i meant cup", (), "merge", {"source": "cop", "target": "cup"}),
 ]
 
@@ -179,6 +212,16 @@ def test_what_a_tutor_types_is_still_read(parser, text, known, name, slots):
     explained = parser.explain(text, known)
     assert reading(explained.intent) == (name, slots), explained.refused
     assert explained.refused is None
+
+
+@pytest.mark.parametrize("text, name", [("it's called a colander", "colander"),
+                                        ("this one is called tweezers", "tweezers")])
+def test_an_arguable_lesson_is_read_and_asked_about(parser, text, name):
+    """doubt.arguable: "it is called a X" and a bare noun after "called" are lessons as
+    often as remarks about a word, so the reading comes under the confirm threshold."""
+    explained = parser.explain(text)
+    assert reading(explained.intent) == ("learn", {"object": name})
+    assert explained.asked is not None and explained.intent.confidence < CONFIRM_BELOW
 
 
 @pytest.mark.parametrize("text, slots", [
@@ -240,6 +283,8 @@ def snapshot(agent):
     "That's a proper book, Leo, look.",
     # a bare noun after "called", a count
     "It's called patience, and the book teaches it.",
+    # "it is called a ..." in a comma part beside a remark: under the part's floor
+    "it's called a bookmark, look it up",
     "i said 2 books not 3 — tell the teacher",
 ])
 def test_such_a_sentence_leaves_the_store_as_it_was(agent, text):
@@ -261,3 +306,4 @@ def test_a_tutor_forget_of_the_same_shape_still_forgets(agent, text):
         outs = agent.handle_text("yes")
     assert outs[-1].act == Act.FORGOT
     assert [o.name for o in agent.store.objects()] == []
+

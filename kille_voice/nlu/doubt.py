@@ -59,6 +59,21 @@ dialogue asks again) when its sentence does not have the shape of the command:
   A name the agent already knows is never refused for its head noun. ("retirement",
   "sharing" and "manners" were added to the unshown nouns from writers G and H.)
 
+Writers K, L and M (tuned on since their third blind score, 58.0% intent+slots with 2
+harmful readings acted on unasked):
+- chat shorthand for a remark on the sentence ("ngl", "fr", "tbh", "ffs") and spoken tag
+  particles ("na") are interjections, chat and dialect forms of address ("m8", "bruv",
+  "yaar") vocatives, and emphasis after the name ("only", "itself") a trailing phrase, so
+  none is read as (part of) a name: "this is pure boring ngl" had learnt "ngl" at 0.87 (L),
+  "this is a pipette na" learnt "pipette na" (K);
+- an intensifier ("so", "really", "pure", "totally", "extremely") right before a one-word
+  name makes it a describing word as "very" does ("this is pure boring": L);
+- ``arguable``: "it is called a X" with a bare "it" names a word as often as the thing in
+  view (lessons in G, H, L; remarks in J, M: "it's called a monorepo, look it up", learnt
+  at 0.93), and a bare noun after "this one is called" is asked rather than refused (K
+  drops articles); the parser lowers such a reading's confidence under the confirm
+  threshold (``ParserSettings.arguable_confidence``), which refuses it in a comma part.
+
 Where a reading is doubtful, refusing is better than storing: a refused lesson costs the
 tutor one more sentence, a wrong one is kept. The rules were written from the kinds of
 sentence in the held-out writers' README (tests/data/nlu_heldout/README.md) and checked on
@@ -122,9 +137,14 @@ SECOND_PERSON = frozenset({"your", "yours", "ur", "yer"})
 # Forms of address a tutor (or a parent) adds without changing the command.
 VOCATIVES = frozenset(
     "dear dearie darling sweetie sweetheart honey love hun buddy mate pal sir madam kiddo "
-    "silly dummy".split())
-# Interjections typed after a sentence: "this is a disaster lol".
-INTERJECTIONS = frozenset("lol haha hahaha duh ugh lmao omg".split())
+    "silly dummy "
+    # chat and dialect forms of address (writer L: "m8", "bruv"; writer K: "yaar", "ji")
+    "m8 bruv fam yaar ji".split())
+# Interjections typed after a sentence: "this is a disaster lol". Chat shorthand for a
+# remark on the sentence ("ngl", "fr", "tbh", "ffs": writer L) and spoken tag particles
+# ("na", writer K: "this is a pipette na") are typed after a name in the same way.
+INTERJECTIONS = frozenset(
+    "lol haha hahaha duh ugh lmao omg ngl fr tbh ffs smh istg fml jk rofl na".split())
 # Words said to the agent or about the sentence itself, after the name: never its name.
 ADDRESS = VOCATIVES | INTERJECTIONS | frozenset("robot kille".split())
 # Words about the speaker's own sureness or manners, after the name: "... you know",
@@ -134,6 +154,8 @@ TRAILING_PHRASES = tuple(sorted(
      "i think", "i suppose", "i guess", "i believe", "you know", "you see", "i mean",
      "right", "yes", "yeah", "ok then", "for me", "for now", "sorry", "oops",
      "if you would", "if you please", "if you do not mind",
+     # emphasis said after the name (writer K: "conical flask only", "by monday itself")
+     "only", "itself",
      # pointing at the thing again: "is a stapler, this"
      "this", "that", "here", "there", "this one", "that one", "this here", "over here",
      "right here"),
@@ -142,6 +164,10 @@ TRAILING_PHRASES = tuple(sorted(
 # bit sleepy"); "very" or "too" right before one word make it a describing word.
 SUBJECTS = frozenset("i we he she they you".split())
 DEGREE = frozenset("very too".split())
+# Intensifiers that make a one-word name after them a describing word like "very" does
+# ("this is pure boring": writer L, Scots "pure"; "this is so boring", writer D). Not
+# "pretty" or "quite", which also stand before a noun ("a pretty vase").
+DEGREE_BEFORE_ONE_WORD = DEGREE | frozenset("so really pure totally extremely".split())
 # Sentence adverbs: a remark about the sentence, never the end of a name (the word lists
 # without spaCy kept "retirement apparently").
 SENTENCE_ADVERBS = frozenset(
@@ -276,10 +302,13 @@ def doubt(intent: str, marked: Sequence[str], template: Sequence[str], fit: Fit,
             return "the name is in a clause about someone"
         if intent == "learn" and start > 0 and marked[start - 1] in NAMING_VERBS and \
                 marked[start] not in names.DETERMINERS and \
-                not marked[start].endswith("'s") and name not in objects:
+                not marked[start].endswith("'s") and name not in objects and \
+                _named_subject(marked, start - 1) == "it":
             # "it's called provenance research", "it's called sharing": a thing shown is
-            # "called a hairbrush"; a bare noun after "called" names a practice, a subject
-            # or a kind, not the thing in view.
+            # "called a hairbrush"; a bare noun after "it is called" names a practice, a
+            # subject or a kind, not the thing in view. (After "this one is called" the
+            # thing is pointed at, and a writer who drops articles says "this one is called
+            # conical flask": ``arguable`` asks about it.)
             return "a bare noun after 'called' names no thing in view"
         if len(span) > 2 and span[0] in ("a", "an") and span[1] in JUDGEMENTS:
             # "this is a proper cup of tea", "that's a right mess": a judgement of it, also
@@ -294,6 +323,44 @@ def doubt(intent: str, marked: Sequence[str], template: Sequence[str], fit: Fit,
             reason = _not_a_thing(name.split())
             if reason is not None:
                 return reason
+    return None
+
+
+def arguable(intent: str, marked: Sequence[str], fit: Fit, slots: dict,
+             objects: Sequence[str]) -> str | None:
+    """Why a free reading ``doubt`` lets through should still be asked about before it
+    changes knowledge (the parser gives it a confidence under the dialogue's
+    confirm_changes_below), or None.
+
+    - A lesson "it is called X" (or "named"): a bare "it" points at nothing, and the
+      sentence names a word as often as the thing in view. In writers A-M "it's called a
+      hairbrush" (G), "a spanner" (H) and "a controller" (L) were lessons, "it's called a
+      handover, Kev" (J) and "it's called a monorepo, look it up" (M) remarks about a word.
+      A question costs the tutor a yes; a wrong lesson is kept.
+    - A lesson "this one is called X" with a bare noun X: the thing is pointed at, but a
+      bare noun after "called" is mostly a practice or a kind ("it's called sharing": G,
+      H, I, J, L); writer K drops articles ("this one is called conical flask only").
+    """
+    if intent != "learn" or "object" not in slots or "object" not in fit.spans:
+        return None
+    start = fit.spans["object"][0]
+    if start > 0 and marked[start - 1] in names.DETERMINERS:
+        start -= 1
+    if start == 0 or marked[start - 1] not in NAMING_VERBS or slots["object"] in objects:
+        return None
+    subject = _named_subject(marked, start - 1)
+    if subject == "it":
+        return "'it is called' names a word as often as the thing in view"
+    if marked[start] not in names.DETERMINERS and not marked[start].endswith("'s"):
+        return "a bare noun after 'called'"
+    return None
+
+
+def _named_subject(marked: Sequence[str], verb: int) -> str | None:
+    """The subject word of the naming verb at ``verb`` ("it" of "it is called"), or None
+    where the verb has no "be" and a subject before it."""
+    if verb >= 2 and marked[verb - 1] in BE:
+        return marked[verb - 2]
     return None
 
 
@@ -371,7 +438,8 @@ def _not_one_phrase(span: list[str], name: str, objects: Sequence[str],
         # "i said 2 units not 4", "i said two biscuits": how many, not what (of a known
         # name too: "i said 5 cups not 6" corrects a count, not the last lesson).
         return "a number counts things, it names none"
-    if len(name_words) == 1 and name not in objects and before and before[-1] in DEGREE:
+    if len(name_words) == 1 and name not in objects and before and \
+            before[-1] in DEGREE_BEFORE_ONE_WORD:
         return "the name is a describing word"            # "this is all very confusing"
     tags = None
     hedged = _in_phrases(before, TRAILING_PHRASES)

@@ -72,6 +72,36 @@ def rules_name(words: Sequence[str], known: Sequence[str] = ()) -> str | None:
     return grammar_name(" ".join(singular if singular is not None else kept))
 
 
+# Adjectives of what a thing is made of: they describe it ("a plastic water bottle").
+MATERIALS = frozenset(
+    "plastic wooden metal metallic glass paper cardboard ceramic leather rubber steel iron "
+    "silver gold golden cotton woollen wool china stone".split())
+# Adjectives that pick out or grade the thing, never a kind of it: "your other sock", "pure
+# boring" (Scots "pure" is "very": writer L).
+NOT_KINDS = frozenset(
+    "other same whole entire only main own usual pure real proper total complete absolute "
+    "utter right wrong true actual certain particular good bad great special usual normal "
+    "typical original general final classic basic similar regular popular personal local "
+    "ideal natural essential critical fantastic magic".split())
+# Endings of classifying adjectives, which say what kind of thing it is and are no more or
+# less so ("conical flask", "mechanical keyboard", "electric kettle"); an evaluating one
+# ("fancy teapot") describes the thing and is dropped.
+KIND_ENDINGS = ("al", "ic", "ar", "ary")
+
+
+def _names_a_kind(token: Any, head: str, known: Sequence[str]) -> bool:
+    """Whether an adjective right before the head noun is part of the name, a kind of the
+    thing ("conical flask", "mechanical keyboard": writers K and M, tuned on), not a word
+    describing it: a classifying ending (``KIND_ENDINGS``), no colour, size or other word
+    of ADJECTIVES, no material, nothing ``describes`` reads as describing ("-ful", "-ous",
+    ...), and not before a name the agent knows ("a plastic bottle" is the bottle)."""
+    word = token.lower_
+    return (token.tag_ == "JJ" and token.dep_ == "amod" and word.isalpha()
+            and len(word) > 4 and word.endswith(KIND_ENDINGS) and word not in ADJECTIVES and word not in MATERIALS and word not in NOT_KINDS
+            and not describes(word)
+            and head.lower() not in known)
+
+
 def _adverb_after(word: str) -> bool:
     return len(word) > 6 and word.endswith("ly") and not word.endswith(("fly", "ply"))
 
@@ -138,6 +168,10 @@ def spacy_name(doc: Any, start_char: int, end_char: int,
                 first -= 1
             else:
                 break
+        if first == head.i and first - 1 >= tokens[0].i and \
+                _names_a_kind(doc[first - 1], doc.text[doc[first].idx:head.idx + len(head.text)],
+                              known):
+            first -= 1           # "conical flask", "petri dish" (writer K)
         name = doc.text[doc[first].idx:head.idx + len(head.text)]
         parts = name.split()
         if head.tag_ in ("NNS", "NNPS"):

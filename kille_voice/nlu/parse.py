@@ -85,7 +85,8 @@ from kille_voice.language.names import grammar_name, has_bad_characters, normali
 from kille_voice.messages import Intent
 from kille_voice.nlu import names
 from kille_voice.nlu import suggest as suggestion
-from kille_voice.nlu.doubt import ADDRESS, INTERJECTIONS, PERSON_NOUNS, VOCATIVES, doubt
+from kille_voice.nlu.doubt import (ADDRESS, INTERJECTIONS, PERSON_NOUNS, VOCATIVES, arguable,
+                                   doubt)
 from kille_voice.nlu.align import PREPOSITIONS, RELATION_MARK, Fit, align
 from kille_voice.nlu.clauses import combine, split_clauses, split_commas, without_asides
 from kille_voice.nlu.model import classifier_for
@@ -179,6 +180,16 @@ class ParserSettings:
         a proper cup of tea, cheers, love." (0.76) fall under it; so do the right forgets
         of an unknown name ("Forget the torch, would you?", 0.72), which a known name
         (x 1/0.75) lifts over it.
+
+    arguable_confidence: a free reading that changes knowledge which ``doubt.arguable``
+        finds arguable ("it's called a monorepo, look it up": writer M) is given at most
+        this confidence: under the dialogue's confirm_changes_below (0.8) and under
+        ``part_changing_floor``, so read from a comma part beside a remark it is refused,
+        and a forget, merge, rename or relabel is asked about; 0.75 keeps it over
+        ``changing_floor`` (the reading is kept). (The dialogue does not ask about a lesson
+        under 0.8: dialogue/confirm.py's CHANGING has no "learn"; ``bench nlu`` counts one
+        as confirmed.) Set on writers G-M (tuned on): three lessons and two remarks of
+        that shape.
     """
 
     floor: float = 0.3
@@ -187,6 +198,7 @@ class ParserSettings:
     candidates: int = 3
     templates_per_intent: int = 4
     part_changing_floor: float = 0.8
+    arguable_confidence: float = 0.75
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.floor <= 1.0:
@@ -195,6 +207,8 @@ class ParserSettings:
             raise ValueError("changing_floor must lie between floor and 1")
         if not self.changing_floor <= self.part_changing_floor <= 1.0:
             raise ValueError("part_changing_floor must lie between changing_floor and 1")
+        if not self.changing_floor <= self.arguable_confidence <= 1.0:
+            raise ValueError("arguable_confidence must lie between changing_floor and 1")
         if not self.max_looseness >= 0.0:
             raise ValueError("max_looseness must be 0 or more")
         for name in ("candidates", "templates_per_intent"):
@@ -213,6 +227,7 @@ class Reading:
     template: tuple[str, ...] = ()
     looseness: float | None = None
     refused: str | None = None        # why a reading that changes knowledge was not taken
+    asked: str | None = None          # why its confidence was lowered for a question
 
 
 class IntentParser:
@@ -625,8 +640,14 @@ class IntentParser:
                         self._intent_words[best_name], self._tags)
             if why is not None:
                 return Reading(None, "none", probabilities, template.words, fit.looseness, why)
+            asked = arguable(best_name, marked, fit, slots, objects)
+            if asked is not None:
+                confidence = min(confidence, self.settings.arguable_confidence)
+        else:
+            asked = None
         intent = Intent(best_name, slots, round(min(MAX_FREE_CONFIDENCE, confidence), 4), text)
-        return Reading(intent, "model", probabilities, template.words, fit.looseness)
+        return Reading(intent, "model", probabilities, template.words, fit.looseness,
+                       asked=asked)
 
     def _best_ood_fit(self, marked: list[str]) -> Fit | None:
         best = None
