@@ -45,3 +45,22 @@ def test_hesitations_alone_are_not_a_request(parser):
 def test_you_know_as_the_object_of_a_request_is_not_a_hedge(parser):
     got = parser.parse("could you tell me everything you know")
     assert got is not None and got.name == "knowledge"
+
+
+@pytest.mark.parametrize("text,intent,slots", [
+    # Scots and chat spellings (parse.CHAT_SPELLINGS, writer L's kind, in other words)
+    ("ma mug is tae the left o the book", "relation",
+     {"target": "mug", "relation": "to the left of", "landmark": "book"}),
+    ("forget aboot the gnome", "forget", {"object": "gnome"}),
+    ("wheres ma cup", "where_is", {"object": "cup"}),
+    # letters typed three times or more for stress are read once
+    ("nooo", "deny", {}),
+    ("byeeee", "bye", {}),
+    # "back side of" is "behind" (writer K's kind)
+    ("the cup is back side of the box", "relation",
+     {"target": "cup", "relation": "behind", "landmark": "box"}),
+])
+def test_dialect_and_chat_spellings_are_read_as_the_words_they_spell(parser, text, intent,
+                                                                     slots):
+    got = parser.parse(text)
+    assert got is not None and (got.name, dict(got.slots)) == (intent, slots)

@@ -144,7 +144,9 @@ VOCATIVES = frozenset(
 # remark on the sentence ("ngl", "fr", "tbh", "ffs": writer L) and spoken tag particles
 # ("na", writer K: "this is a pipette na") are typed after a name in the same way.
 INTERJECTIONS = frozenset(
-    "lol haha hahaha duh ugh lmao omg ngl fr tbh ffs smh istg fml jk rofl na".split())
+    "lol haha hahaha duh ugh lmao omg ngl fr tbh ffs smh istg fml jk rofl na "
+    # Scots "ken" after a sentence is "you know" (writer L: "i meant shoebox ken")
+    "ken".split())
 # Words said to the agent or about the sentence itself, after the name: never its name.
 ADDRESS = VOCATIVES | INTERJECTIONS | frozenset("robot kille".split())
 # Words about the speaker's own sureness or manners, after the name: "... you know",

@@ -71,6 +71,7 @@ from __future__ import annotations
 
 import heapq
 import importlib
+import re
 import importlib.util
 from functools import lru_cache
 from dataclasses import dataclass, field
@@ -129,7 +130,19 @@ UNKNOWN_SOURCE_MATTERS = {"forget": "object", "rename": "source", "merge": "sour
 UNKNOWN_NAME_FACTOR = 0.75
 CARRIER = "it is "
 # Typed chat's spellings of small words (writer J's "rename bottle to water jug pls").
-CHAT_SPELLINGS = {"pls": "please", "plz": "please", "plx": "please", "abt": "about"}
+CHAT_SPELLINGS = {"pls": "please", "plz": "please", "plx": "please", "abt": "about",
+                  # Scots as typed (writer L, tuned on): "tae the left o the book", "aboot",
+                  # "ma airpods", "whit dae ye think", "isnae", "this yin"
+                  "tae": "to", "o": "of", "aboot": "about", "ma": "my", "whit": "what",
+                  "whits": "what is", "dae": "do", "ye": "you", "yin": "one", "wen": "when",
+                  "fur": "for", "oot": "out", "naw": "no", "nae": "no", "isnae": "is not",
+                  "dinnae": "do not", "didnae": "did not", "cannae": "cannot",
+                  "wasnae": "was not", "aw": "all", "everythin": "everything",
+                  # other chat spellings (writers A, D, K: "wat", "u")
+                  "wat": "what", "u": "you", "remembr": "remember"}
+# A run of three or more of one letter is typed for stress ("naaaw", "SOOO", "byeee":
+# writers D and L): it is read as one.
+STRESS_RUN = re.compile(r"(\w)\1{2,}")
 # A "'s" before these is "is": "this one's called a drip stand".
 NAMED_AFTER = frozenset({"called", "named"})
 # A part said to a person by name is read in this carrier: ``_addresses_someone``.
@@ -946,6 +959,11 @@ def relation_variants(relations: Sequence[str]) -> dict[str, str]:
                 for hand in (f"{side}-hand side of", f"{side} hand side of", f"{side} side of"):
                     for lead in ("on the ", "to the ", "at the "):
                         variants.setdefault(lead + hand, relation)
+        if relation == "behind":
+            # Indian English "back side of" (writer K, tuned on), and "at the back of"
+            for form in ("back side of", "at the back side of", "on the back side of",
+                         "at the back of", "in back of"):
+                variants.setdefault(form, relation)
         if relation == "close to":
             variants.setdefault("closer to", relation)
         if relation == "near":
@@ -971,7 +989,8 @@ def _spelled_out(words: list[str]) -> list[str]:
                     k == 0 or words[k - 1] in names.DETERMINERS))):
             out.extend((word[:-2], "is"))
         else:
-            out.append(CHAT_SPELLINGS.get(word, word))
+            word = STRESS_RUN.sub(r"\1", word) if not word.isdigit() else word
+            out.extend(CHAT_SPELLINGS.get(word, word).split())
     return out
 
 
