@@ -169,3 +169,21 @@ def test_storing_sentences_need_the_stricter_threshold_to_be_sure():
     strict = SphinxSettings()
     assert strict.sure_above <= score < strict.sure_above_storing
     assert heard.text == "this one is a bear" and not heard.unsure
+
+
+def test_the_new_name_samples_say_whether_the_sentence_itself_was_asked_about(engine):
+    # name_check_by_family's wrong_stored_unasked counts only what passed as sure: each
+    # sample must say whether the decode was accepted and whether it was unsure, as the
+    # clip's outcome does.
+    from kille_voice.bench.asr import bench_new_names, name_check_by_family
+
+    rows = [r for r in MANIFEST if r["file"] in NEW_NAME_CLIPS]
+    result = bench_new_names(engine, Grammar.load(), rows, VOICES)
+    assert len(result["samples"]) == len(NEW_NAME_CLIPS)
+    for s in result["samples"]:
+        assert s["unsure"] == (s["outcome"] == "asked_first") or s["outcome"] == "detected_new"
+        assert s["accepted"] == (s["outcome"] != "refused") or s["outcome"] == "detected_new"
+    # a new name is never right: none of them was stored under a known name unasked
+    checked = name_check_by_family(result["samples"])["as_run"]
+    assert all(t["right"] == 0 and t["wrong_stored_unasked"] == 0 for t in checked.values())
+    assert result["wrong_known_stored"] == 0

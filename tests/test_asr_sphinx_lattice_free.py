@@ -144,16 +144,24 @@ def test_the_word_logistic_is_fitted_to_right_and_wrong_names():
 def test_the_bench_counts_what_the_name_check_does_per_family():
     from kille_voice.bench.asr import name_check_by_family
 
+    sure = {"accepted": True, "unsure": False}
     samples = [
-        {"family": "a", "name": "book", "correct": True, "name_confidence": 0.9},
-        {"family": "a", "name": "box", "correct": True, "name_confidence": 0.3},   # asked
-        {"family": "a", "name": "cup", "correct": False, "name_confidence": 0.95},  # through
-        {"family": "a", "name": "cap", "correct": False, "name_confidence": 0.1},
+        {"family": "a", "name": "book", "correct": True, "name_confidence": 0.9, **sure},
+        {"family": "a", "name": "box", "correct": True, "name_confidence": 0.3, **sure},
+        {"family": "a", "name": "cup", "correct": False, "name_confidence": 0.95,
+         **sure},                                         # stored with no question at all
+        {"family": "a", "name": "cap", "correct": False, "name_confidence": 0.1, **sure},
+        # not asked about the name, but the sentence is ("Did you say 'this is a cop'?")
+        {"family": "a", "name": "cop", "correct": False, "name_confidence": 0.8,
+         "accepted": True, "unsure": True},
+        # refused: nothing stored
+        {"family": "a", "name": "cat", "correct": False, "name_confidence": 0.9,
+         "accepted": False, "unsure": False},
         {"family": "a", "kind": "off_grammar", "correct": False},                 # no name
     ]
     report = name_check_by_family(samples)
-    assert report["as_run"]["a"] == {"right": 2, "wrong": 2, "right_asked": 1,
-                                     "wrong_not_asked": 1}
+    assert report["as_run"]["a"] == {"right": 2, "wrong": 4, "right_asked": 1,
+                                     "wrong_not_asked": 3, "wrong_stored_unasked": 1}
     assert "held_out_family" not in report            # no word fits: the lattice's engine
 
 

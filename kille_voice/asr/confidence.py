@@ -70,6 +70,36 @@ Measured (``kille-voice bench asr``; tuned and scored as said beside each figure
   family held out it let 0/0/3 of 37/66/63 wrong names (espeak-ng/festival/flite) through
   unasked, the posterior 24/28/36 of 33/58/56) but asked about 28 of 30 right espeak-ng
   names. Kept as an option; figures in sphinx_engine.py.
+- A name confidence for the engine with its lattice (rule 1, issues 12/13.2/18), tried on
+  the "this is a NAME" decodes of ``bench asr``'s clips (fixtures, voices, new_names; 176
+  with word fits: right/wrong espeak-ng 27/30, festival 8/56, flite 5/50), every logistic
+  fitted on two families and scored on the third, as right names asked / wrong names not
+  asked under ``confirm_below`` (goal: at most 1 wrong, at most 1 in 5 right):
+  the posterior as run 3/27, 24/30 | 0/8, 28/56 | 0/5, 35/50; the word fit 25/27, 0/30 |
+  3/8, 0/56 | 0/5, 4/50; the name's fit minus the other words' of the same sentence
+  ("this is a": frame-weighted) 27/27, 0/30 | 8/8, 2/56 | 5/5, 0/50; with the posterior as
+  a second feature 24/27, 1/30 | 7/8, 2/56 | 5/5, 1/50. Of 23 variants (the other words'
+  median, best, longer-than-0.1 s words, the sentence's normalised score; each alone, with
+  the posterior, or beside the fit with free weights; classes weighted or not), the one an
+  inner leave-one-family-out on the two training families chose scored 20/27, 1/30
+  (espeak-ng), 8/8, 1/56 (festival), 5/5, 2/50 (flite). The same voice's other accepted
+  decodes as the reference (the median fit of their words: a session's history) moved the
+  medians most (right/wrong -2.2/-15.7, -2.5/-22.2, 4.9/-22.0) and scored 19/27, 0/30 |
+  4/8, 3/56 | 0/5, 1/50. No feature meets the goal even with its cut tuned on the scored
+  family itself (at most 1 wrong through: espeak-ng asks 12 of 27 right names at best):
+  right espeak-ng names fit as badly as wrong ones of the other voices, and the carrier's
+  few short words ("a" 6-12 frames, -20..-88 per frame) fit too unevenly to say what the
+  voice can do. The same on the lattice-free decodes (pure acoustic fits): the fit 28/30,
+  0/37 | 3/8, 0/66 | 0/5, 3/63, name minus carrier 30/30, 0/37 | 8/8, 2/66 | 5/5, 0/63.
+  The lattice's segments are no acoustic score either: their ``ascore`` is the link's
+  acoustic plus language score, the next filler's penalty folded in, shifted by
+  SENSCR_SHIFT ("book": -1178 = -893 acoustic - 26 language - 259 for the silence after
+  it), so the last word fits 7-11 per frame worse than on the Viterbi path, by a language
+  score that grows with the names taught. What keeps rule 1 with the lattice is the
+  sentence's band: of these decodes 0 / 0 / 1 (right) were sure for a storing intent, the
+  rest asked "Did you say 'this is a ...'?" or refused, so no wrong name was stored without
+  a question (``name_check_by_family``'s ``wrong_stored_unasked``; new_names:
+  ``wrong_known_stored`` 0 of 222). Nothing changed in the engine.
 """
 
 from __future__ import annotations

@@ -228,9 +228,10 @@ def name_check_by_family(samples: list[dict]) -> dict:
     confidence is under ``confirm_below`` is asked about first) does to the "this is a
     NAME" decodes, accepted or not, of known names (``band_samples``) and of new names
     (``new_names`` samples, never right): with the engine's own word confidences
-    (``as_run``), and, when the engine gave each word's fit (the lattice-free option),
-    with the fit's logistic fitted on the other families (``held_out_family``,
-    confidence.cross_validate_names)."""
+    (``as_run``; of its wrong names not asked, ``wrong_stored_unasked`` were also accepted
+    as sure, so no "Did you say ...?" about the sentence catches them either), and, when
+    the engine gave each word's fit (the lattice-free option), with the fit's logistic
+    fitted on the other families (``held_out_family``, confidence.cross_validate_names)."""
     confirm_below = DialogueSettings().confirm_below
     named = [{**x, "correct": bool(x.get("correct"))} for x in samples
              if x.get("name") and x.get("family")]
@@ -243,7 +244,13 @@ def name_check_by_family(samples: list[dict]) -> dict:
             "right_asked": sum(x["correct"] and x["name_confidence"] < confirm_below
                                for x in mine),
             "wrong_not_asked": sum(not x["correct"] and x["name_confidence"] >= confirm_below
-                                   for x in mine)}
+                                   for x in mine),
+            # What rule 1 is about: a wrong name acted on with no question at all, neither
+            # the sentence's (an unsure decode: "Did you say 'this is a cap'?") nor the
+            # name's; a refused decode stores nothing either.
+            "wrong_stored_unasked": sum(
+                not x["correct"] and x.get("accepted", True) and not x.get("unsure")
+                and x["name_confidence"] >= confirm_below for x in mine)}
     out = {"confirm_below": confirm_below, "as_run": as_run}
     if any(x.get("name_fit") is not None for x in named):
         out["held_out_family"] = cross_validate_names(named, confirm_below)
@@ -280,8 +287,12 @@ def bench_new_names(engine, grammar, rows: list[dict], directory: Path) -> dict:
         heard = heard_name(grammar, candidate, utterance, getattr(engine, "last_scores", {}))
         samples.append({"file": row["file"], "family": family_of(row), "outcome": outcome,
                         "candidate": candidate, "correct": False,
+                        "accepted": bool(utterance.text),
+                        "unsure": bool(utterance.text) and utterance.unsure,
                         "score": getattr(engine, "last_scores", {}).get("normalised"),
-                        **heard})
+                        **heard,
+                        **({"word_fit": engine.last_scores["word_fit"]}
+                           if "word_fit" in getattr(engine, "last_scores", {}) else {})})
         if outcome == "confident_known":
             intent = grammar.match(utterance.text)
             if intent is not None and intent.name in NAMING_INTENTS:
@@ -390,7 +401,8 @@ def format_report(report: dict) -> str:
                 lines.append(f"{n}: name check (\"Did you say NAME?\" under "
                              f"{names['confirm_below']}) on {family}: {t['right_asked']} of "
                              f"{t['right']} right names asked, {t['wrong_not_asked']} of "
-                             f"{t['wrong']} wrong ones not asked{fitted}")
+                             f"{t['wrong']} wrong ones not asked, of them "
+                             f"{t['wrong_stored_unasked']} sure as a sentence too{fitted}")
         new = report["engines"][n].get("new_names")
         if new:
             lines.append(f"{n}: new names ({new['files']} clips): guess right "

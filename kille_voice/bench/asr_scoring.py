@@ -66,6 +66,7 @@ def bench_engine(engine, grammar, rows: list[dict], directory: Path, engine_for=
                              "correct": kind == "in_grammar" and bool(candidate)
                              and _same_intent(grammar, candidate, row),
                              "asks": _asks_when_unsure(grammar, candidate),
+                             "accepted": bool(text), "unsure": bool(text) and utterance.unsure,
                              **heard_name(grammar, candidate, utterance,
                                           getattr(used, "last_scores", {})),
                              **({"word_fit": used.last_scores["word_fit"]}
