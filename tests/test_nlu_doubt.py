@@ -106,6 +106,11 @@ NOT_COMMANDS = [
     # "it is called a ..." names a word as often as the thing in view: asked (writer M's kind)
     ("it's called a monorepo, look it up", (), ""),
     ("its called a workaround, google it", (), ""),
+    # a state or a fault of work is nothing shown (writer M's kind)
+    ("this is a memory leak issue", (), "not a thing"),
+    ("this is a timing bug, not a typo", (), ""),
+    # "it is the X" beside a remark names something spoken of (writer H's kind)
+    ("As I told the plumber, it's the boiler, not the pipes.", (), ""),
     # what `bench nlu` read as changes on writers E and F before these rules
     ("I said to my daughter, um, that I'd ring her on Sunday.", (), ""),
     ("This is my granddaughter's birthday week, you know.", (), ""),
@@ -215,7 +220,8 @@ def test_what_a_tutor_types_is_still_read(parser, text, known, name, slots):
 
 
 @pytest.mark.parametrize("text, name", [("it's called a colander", "colander"),
-                                        ("this one is called tweezers", "tweezers")])
+                                        ("this one is called tweezers", "tweezers"),
+                                        ("it's the kettle", "kettle")])
 def test_an_arguable_lesson_is_read_and_asked_about(parser, text, name):
     """doubt.arguable: "it is called a X" and a bare noun after "called" are lessons as
     often as remarks about a word, so the reading comes under the confirm threshold."""

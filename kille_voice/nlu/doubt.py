@@ -72,7 +72,13 @@ harmful readings acted on unasked):
   view (lessons in G, H, L; remarks in J, M: "it's called a monorepo, look it up", learnt
   at 0.93), and a bare noun after "this one is called" is asked rather than refused (K
   drops articles); the parser lowers such a reading's confidence under the confirm
-  threshold (``ParserSettings.arguable_confidence``), which refuses it in a comma part.
+  threshold (``ParserSettings.arguable_confidence``), which refuses it in a comma part;
+  so is a lesson "it is the X" (H's "As I said to the chap at the garage, it's the
+  alternator, not the battery." had come within 0.02 of the part floor and crossed it,
+  0.82-0.88, when any of several paraphrase lines were tried);
+- states and faults of work ("condition", "bug", "issue", "error", ...) are unshown nouns
+  ("this is a race condition, not a parser bug", M: learnt at 0.94 when paraphrase lines
+  were tried).
 
 Where a reading is doubtful, refusing is better than storing: a refused lesson costs the
 tutor one more sentence, a wrong one is kept. The rules were written from the kinds of
@@ -204,7 +210,10 @@ UNSHOWN_NOUNS = frozenset(
     "weather news idea question problem story joke mess warning fun way lot fault surprise "
     "life stop turn chance pleasure shame pity relief disaster nightmare mistake job point "
     "deal end plan dream lesson secret traffic song music noise number emergency past "
-    "future ages bedtime playtime teatime retirement sharing manners monday tuesday "
+    "future ages bedtime playtime teatime retirement sharing manners "
+    # states and faults of work (writer M: "this is a race condition, not a parser bug")
+    "condition situation issue bug error failure crash outage regression glitch risk "
+    "monday tuesday "
     "wednesday thursday friday saturday sunday january february march april may june july "
     "august september october november december".split())
 # spaCy's tags of a describing word: "the worst", "its fine" name nothing. A bare word is
@@ -339,6 +348,7 @@ def arguable(intent: str, marked: Sequence[str], fit: Fit, slots: dict,
       hairbrush" (G), "a spanner" (H) and "a controller" (L) were lessons, "it's called a
       handover, Kev" (J) and "it's called a monorepo, look it up" (M) remarks about a word.
       A question costs the tutor a yes; a wrong lesson is kept.
+    - A lesson "it is the X": see below (writer H).
     - A lesson "this one is called X" with a bare noun X: the thing is pointed at, but a
       bare noun after "called" is mostly a practice or a kind ("it's called sharing": G,
       H, I, J, L); writer K drops articles ("this one is called conical flask only").
@@ -348,6 +358,12 @@ def arguable(intent: str, marked: Sequence[str], fit: Fit, slots: dict,
     start = fit.spans["object"][0]
     if start > 0 and marked[start - 1] in names.DETERMINERS:
         start -= 1
+    if start >= 2 and marked[start] == "the" and marked[start - 1] in BE and \
+            marked[start - 2] == "it":
+        # "..., it's the alternator, not the battery" (writer H): "it is the X" names
+        # something already spoken of; no lesson in writers A-M or the dev split has it
+        # (they say "it's a shoebox", "this is the remote for the tv").
+        return "'it is the X' names something spoken of, not the thing in view"
     if start == 0 or marked[start - 1] not in NAMING_VERBS or slots["object"] in objects:
         return None
     subject = _named_subject(marked, start - 1)
