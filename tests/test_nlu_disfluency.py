@@ -64,3 +64,18 @@ def test_dialect_and_chat_spellings_are_read_as_the_words_they_spell(parser, tex
                                                                      slots):
     got = parser.parse(text)
     assert got is not None and (got.name, dict(got.slots)) == (intent, slots)
+
+
+@pytest.mark.parametrize("text,intent,slots", [
+    # a name beside a relation ends there: terse relations with no "is" (writer M's kind)
+    ("the mug near the cup", "relation",
+     {"target": "mug", "relation": "near", "landmark": "cup"}),
+    ("spoon left of bowl", "relation",
+     {"target": "spoon", "relation": "to the left of", "landmark": "bowl"}),
+    # a new name that ends with the old one is the new name, not the old one again
+    ("please rename the box to tool box", "rename", {"source": "box", "target": "tool box"}),
+    ("call the cup a tea cup", "rename", {"source": "cup", "target": "tea cup"}),
+])
+def test_terse_relations_and_longer_new_names_are_read(parser, text, intent, slots):
+    got = parser.parse(text)
+    assert got is not None and (got.name, dict(got.slots)) == (intent, slots)

@@ -752,6 +752,15 @@ class IntentParser:
             if value is None:
                 return None
             slots[slot] = value
+        if "source" in slots and slots.get("target") == slots["source"]:
+            # "rename the bottle to reagent bottle", "call the cup a sippy cup" (writers K
+            # and F, tuned on): the known name at the end of the new one won, and a name
+            # renamed to itself says nothing; the new name is the words as said.
+            start, end = fit.spans["target"]
+            whole = names.rules_name(marked[start:end])
+            if whole is None or whole == slots["source"]:
+                return None
+            slots["target"] = whole
         slots = {slot: slots[slot] for slot in sorted(slots)}
         if not _adjacent_slots_split_at_a_known_name(template.words, fit, marked, objects):
             return None
@@ -935,8 +944,10 @@ def _adjacent_slots_split_at_a_known_name(template: tuple[str, ...], fit: Fit,
                                           marked: list[str], objects: Sequence[str]) -> bool:
     """Two slots with no word between them in the sentence ("call the boss box") are only
     told apart where the first ends with a name the agent knows ("call the lamp box" is
-    None: lamp, or lamp box?)."""
-    spans = sorted((span, name) for name, span in fit.spans.items() if name != "any")
+    None: lamp, or lamp box?). A relation is one marked token, so a name beside it ends
+    there ("the mug near the cup", "mouse left of keyboard": writer M, tuned on)."""
+    spans = sorted((span, name) for name, span in fit.spans.items()
+                   if name not in ("any", "relation"))
     for (first, _), (second, _) in zip(spans, spans[1:]):
         if first[1] == second[0] and names.known_suffix(marked[first[0]:first[1]],
                                                          objects) is None:
