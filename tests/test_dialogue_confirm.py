@@ -9,6 +9,8 @@ rendered scenes, segmentation, SIFT, the matcher, the SQLite store, the relation
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import pytest
 
 from kille_voice.agent import Agent
@@ -112,6 +114,26 @@ def test_an_unsure_decode_is_asked_about_yes_acts_no_drops_it(agent):
     assert names(agent) == []
     reply(agent, spoken("this is a book", unsure=True))
     assert reply(agent, "yes") == (Act.LEARNED, "Ok, I learned book.")
+    assert names(agent) == [("book", 1)]
+
+
+def test_yes_to_the_whole_sentence_confirms_its_name_too(agent):
+    """One question per lesson: a name heard with a low word confidence inside an unsure
+    sentence is asked about once, as the sentence ("Did you say 'this is a book'?"), not a
+    second time as the name ("Did you say book?") after the tutor said yes."""
+    agent.show(scene_frame("book"))
+    unsure_name = Utterance(text="this is a book",
+                            words=(Word("this", 0.9), Word("is", 0.9), Word("a", 0.9),
+                                   Word("book", 0.4)),
+                            confidence=0.7, engine="sphinx", in_grammar=True, unsure=True)
+    assert reply(agent, unsure_name) == (Act.CLARIFY, "Did you say 'this is a book'?")
+    assert reply(agent, spoken("yes")) == (Act.LEARNED, "Ok, I learned book.")
+    assert names(agent) == [("book", 1)]
+    # A sure sentence with the same unsure name still has its name checked.
+    agent.show(scene_frame("box"))
+    assert reply(agent, replace(unsure_name, text="this is a box", unsure=False,
+                                words=unsure_name.words[:3] + (Word("box", 0.4),))) == \
+        (Act.CLARIFY, "Did you say box?")
     assert names(agent) == [("book", 1)]
 
 

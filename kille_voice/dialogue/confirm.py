@@ -99,7 +99,12 @@ def spelled_utterance(name: str, letters: str, seconds: float = 0.0) -> Utteranc
 
 
 def sure(utterance: Utterance) -> Utterance:
-    return replace(utterance, unsure=False)
+    """``utterance`` once the tutor said yes to "Did you say '...'?": the sentence and every
+    word of it confirmed, so that its name is not asked about again ("Did you say book?"
+    after yes to "this is a book"). Whether the name sounds like a known one is still
+    checked: that question is about the name, not about the hearing."""
+    return replace(utterance, unsure=False,
+                   words=tuple(replace(w, confidence=1.0) for w in utterance.words))
 
 
 def typed_name_utterance(name: str) -> Utterance:
