@@ -79,3 +79,10 @@ def test_dialect_and_chat_spellings_are_read_as_the_words_they_spell(parser, tex
 def test_terse_relations_and_longer_new_names_are_read(parser, text, intent, slots):
     got = parser.parse(text)
     assert got is not None and (got.name, dict(got.slots)) == (intent, slots)
+
+
+@pytest.mark.parametrize("text,intent", [("thats no right", "deny"),
+                                         ("naw thats no whit i said", "wrong")])
+def test_scots_no_after_is_not(parser, text, intent):
+    got = parser.parse(text)
+    assert got is not None and got.name == intent

@@ -140,6 +140,8 @@ CHAT_SPELLINGS = {"pls": "please", "plz": "please", "plx": "please", "abt": "abo
                   "wasnae": "was not", "aw": "all", "everythin": "everything",
                   # other chat spellings (writers A, D, K: "wat", "u")
                   "wat": "what", "u": "you", "remembr": "remember"}
+# After these, Scots "no" is "not" (writer L: "thats no right", "thats no whit i said").
+SCOTS_NO_AFTER = frozenset({"is", "was", "are", "were", "am"})
 # A run of three or more of one letter is typed for stress ("naaaw", "SOOO", "byeee":
 # writers D and L): it is read as one.
 STRESS_RUN = re.compile(r"(\w)\1{2,}")
@@ -1001,6 +1003,9 @@ def _spelled_out(words: list[str]) -> list[str]:
             out.extend((word[:-2], "is"))
         else:
             word = STRESS_RUN.sub(r"\1", word) if not word.isdigit() else word
+            if word in ("no", "naw", "nae") and out and out[-1] in SCOTS_NO_AFTER and \
+                    out[-2:-1] != ["there"]:                 # "there is no cup" stays
+                word = "not"     # Scots "that's no right", "that's no whit i said" (L)
             out.extend(CHAT_SPELLINGS.get(word, word).split())
     return out
 
