@@ -86,3 +86,16 @@ def test_terse_relations_and_longer_new_names_are_read(parser, text, intent, slo
 def test_scots_no_after_is_not(parser, text, intent):
     got = parser.parse(text)
     assert got is not None and got.name == intent
+
+
+@pytest.mark.parametrize("text,intent,slots", [
+    # openers of Indian English and Scots are fillers, not a person addressed
+    ("Arre, that is not what I said!", "wrong", {}),
+    ("Chalo, bye bye.", "bye", {}),
+    ("Do the needful and forget the box.", "forget", {"object": "box"}),
+    # "from now onwards" after a new name says when it holds
+    ("call the bear a teddy from now onwards", "rename", {"source": "bear", "target": "teddy"}),
+])
+def test_openers_and_when_a_name_holds_are_read_through(parser, text, intent, slots):
+    got = parser.parse(text)
+    assert got is not None and (got.name, dict(got.slots)) == (intent, slots)

@@ -164,6 +164,8 @@ TRAILING_PHRASES = tuple(sorted(
      "if you would", "if you please", "if you do not mind",
      # emphasis said after the name (writer K: "conical flask only", "by monday itself")
      "only", "itself",
+     # when a new name holds (writer K: "call the cup a beaker from now onwards")
+     "from now on", "from now onwards", "onwards", "henceforth",
      # pointing at the thing again: "is a stapler, this"
      "this", "that", "here", "there", "this one", "that one", "this here", "over here",
      "right here"),

@@ -107,7 +107,12 @@ CHANGING = frozenset({"learn", "relabel", "forget", "merge", "rename"})
 
 LEADING_FILLERS = ("okay", "ok", "well", "so", "um", "uh", "erm", "hmm", "hey", "oh", "please",
                    "hang on", "now then", "ah",
-                   "now", "and", "alright", "kille", "hey kille")
+                   "now", "and", "alright", "kille", "hey kille",
+                   # openers of Indian English and Scots (writers K and L, tuned on): "Arre,
+                   # I never said that", "Chalo, good bye", "Do the needful and change the
+                   # name ...", "haw call the gnome gary"; a capitalised one is no person
+                   "arre", "chalo", "achha", "acha", "haw", "och", "oi", "do one thing",
+                   "do the needful and")
 TRAILING_FILLERS = ("please", "now", "then", "thanks", "thank you", "okay", "ok",
                     "if you would", "if you please", "if you do not mind")
 # Hedges after a sentence ("call the box a crate i think"), dropped only where what is left
