@@ -195,7 +195,16 @@ def test_a_typed_typo_is_offered_the_sentence_it_was_meant_to_be(agent, typed, m
 
 def test_a_new_name_in_a_well_typed_sentence_is_no_typo(agent):
     agent.show(scene_frame("kettle"))
-    assert reply(agent, "it is called a kettle") == (Act.LEARNED, "Ok, I learned kettle.")
+    assert reply(agent, "this is a kettle") == (Act.LEARNED, "Ok, I learned kettle.")
+    # "it is called a X" names a word as often as the thing in view ("it's called a
+    # monorepo, look it up"): the lesson is asked about once, never as a typo of a known
+    # name, and stored on yes.
+    agent.show(scene_frame("book"))
+    assert reply(agent, "it is called a teapot") == \
+        (Act.CLARIFY, "Did you mean 'this is a teapot'?")
+    assert names(agent) == [("kettle", 1)]
+    assert reply(agent, "yes") == (Act.LEARNED, "Ok, I learned teapot.")
+    assert names(agent) == [("kettle", 1), ("teapot", 1)]
 
 
 def test_an_unsure_reading_that_changes_knowledge_is_confirmed(agent):

@@ -38,7 +38,11 @@ from kille_voice.messages import DialogueAct, Intent, ObjectScore, SystemTurn, U
 NAMING_SLOTS = {"learn": ("object",), "relabel": ("object",), "merge": ("target",),
                 "rename": ("target",)}
 # Intents whose reading changes the store, confirmed when the parser is not sure of them.
-CHANGING = ("forget", "merge", "rename", "relabel")
+# A lesson is one: a free reading of "its a remote control" as "control" (0.64, writer A)
+# was stored unasked while the parser's own figures counted it as confirmed. Asking costs
+# the tutor a yes on 12 of the 59 right free-text lessons of writers A-M and the dev split
+# (the rest read at 0.8 or more; ``kille-voice bench nlu``, parser at 66e3962).
+CHANGING = ("learn", "forget", "merge", "rename", "relabel")
 # Requests that only ask: an unsure decode of one of these is answered at once (unless
 # DialogueSettings.confirm_unsure_questions): the answer itself shows what was heard, and
 # nothing is stored, so "Did you say 'what is this'?" would only cost the tutor a turn.

@@ -25,8 +25,9 @@ class DialogueSettings:
         of its presentation (the thesis's evaluation mode used 10).
     ask_when_shown: when a new scene with two or more known objects appears, ask where
         they are (Table 1), subject to the same initiative budget.
-    confirm_changes_below: a reading that would change what the agent knows (forget,
-        merge, rename, relabel) is confirmed first ("Did you mean 'forget the gnome'?")
+    confirm_changes_below: a reading that would change what the agent knows (learn,
+        forget, merge, rename, relabel; learn since writer A's "its a remote control" was
+        stored as "control" at 0.64 without a question) is confirmed first ("Did you mean 'forget the gnome'?")
         when the parser's ``Intent.confidence`` is below this. 0.8 was chosen on the NLU
         dev split (tests/data/nlu_dev.tsv: free readings >= 0.8 right 63 of 65) and scored
         on the held-out split (tests/data/nlu_heldout/, four authors: >= 0.8 right 64 of
