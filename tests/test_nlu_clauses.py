@@ -275,3 +275,10 @@ def test_an_s_before_called_is_is_and_a_chat_please_is_please(parser):
 ])
 def test_a_side_of_something_is_the_relation_to_it(parser, text, relation):
     assert reading(parser.parse(text))[1]["relation"] == relation
+
+
+def test_a_new_name_in_a_clause_that_echoes_a_fuller_change_read_whole_is_that_change(parser):
+    """"when i said pods... i meant airpods" (writer L's kind): the second clause alone is
+    a relabel, the text read whole the merge it echoes."""
+    assert reading(parser.parse("when i said cop... i meant cup")) == (
+        "merge", {"source": "cop", "target": "cup"})

@@ -89,7 +89,8 @@ from kille_voice.nlu import suggest as suggestion
 from kille_voice.nlu.doubt import (ADDRESS, INTERJECTIONS, PERSON_NOUNS, VOCATIVES, arguable,
                                    doubt)
 from kille_voice.nlu.align import PREPOSITIONS, RELATION_MARK, Fit, align
-from kille_voice.nlu.clauses import combine, split_clauses, split_commas, without_asides
+from kille_voice.nlu.clauses import (NAMING, agrees, combine, split_clauses, split_commas,
+                                     without_asides)
 from kille_voice.nlu.model import classifier_for
 from kille_voice.nlu.templates import (MARKERS, OOD, Template, grammar_templates,
                                        read_paraphrases)
@@ -373,6 +374,13 @@ class IntentParser:
         if refused is not None:
             return Reading(None, "none", self._read_words(words, grammar).probabilities,
                            refused=refused)
+        if intent is not None and intent.name in NAMING:
+            # "when i said pods... i meant airpods" (writer L, tuned on): a clause's new
+            # name may be the echo of a fuller change the text makes read whole (a merge).
+            whole = self._read_words(words, grammar)
+            if whole.intent is not None and whole.intent.name in CHANGING and \
+                    whole.intent.slots != intent.slots and agrees(intent, whole.intent):
+                return whole     # (a merge of a name never taught is asked about: < 0.8)
         if intent is None and any(r.refused == ADDRESSED for r in readings):
             # Said to someone else by name: the text read whole is no command either.
             return Reading(None, "none", refused=ADDRESSED)
