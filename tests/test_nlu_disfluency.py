@@ -99,3 +99,21 @@ def test_scots_no_after_is_not(parser, text, intent):
 def test_openers_and_when_a_name_holds_are_read_through(parser, text, intent, slots):
     got = parser.parse(text)
     assert got is not None and (got.name, dict(got.slots)) == (intent, slots)
+
+
+@pytest.mark.parametrize("text,intent,slots", [
+    # Indian English "told" for "said", emphasis "only" after a name (writer K's kind)
+    ("I told ladle, not spoon.", "relabel", {"object": "ladle"}),
+    ("What I said was thimble only.", "relabel", {"object": "thimble"}),
+])
+def test_told_for_said_and_emphasis_after_a_name(parser, text, intent, slots):
+    got = parser.parse(text)
+    assert got is not None and (got.name, dict(got.slots)) == (intent, slots)
+
+
+@pytest.mark.parametrize("text", ["I told the plumber we need the taps by Monday itself.",
+                                  "i told him the cup was broken"])
+def test_told_to_someone_is_no_relabel(parser, text):
+    got = parser.parse(text)
+    assert got is None or got.name not in ("learn", "relabel", "forget", "merge", "rename") \
+        or got.confidence < 0.8

@@ -203,6 +203,8 @@ TUTOR = [
     ("i meant the ladle ffs", (), "relabel", {"object": "ladle"}),
     ("the cup is near the book bruv", (), "relation",
      {"target": "cup", "relation": "near", "landmark": "book"}),
+    # a noun the word lists would take for a describing word by its ending ("-ible")
+    ("what i said was crucible", (), "relabel", {"object": "crucible"}),
     # a classifying adjective is part of the name, a describing one is not
     ("this is a conical flask only", (), "learn", {"object": "conical flask"}),
     ("this is an electric kettle", (), "learn", {"object": "electric kettle"}),

@@ -146,11 +146,16 @@ CHAT_SPELLINGS = {"pls": "please", "plz": "please", "plx": "please", "abt": "abo
                   "wasnae": "was not", "aw": "all", "everythin": "everything",
                   # other chat spellings (writers A, D, K: "wat", "u")
                   "wat": "what", "u": "you", "remembr": "remember"}
+# After "i told", words that make it "tell someone": "i told you", "i told him".
+TOLD_TO = frozenset("you u ya him her them us me everyone everybody somebody someone "
+                    "nobody".split())
 # After these, Scots "no" is "not" (writer L: "thats no right", "thats no whit i said").
 SCOTS_NO_AFTER = frozenset({"is", "was", "are", "were", "am"})
 # A run of three or more of one letter is typed for stress ("naaaw", "SOOO", "byeee":
 # writers D and L): it is read as one.
 STRESS_RUN = re.compile(r"(\w)\1{2,}")
+# Emphasis after a name (Indian English "only", "itself": writer K): no part of it.
+EMPHASIS = frozenset({"only", "itself"})
 # A "'s" before these is "is": "this one's called a drip stand".
 NAMED_AFTER = frozenset({"called", "named"})
 # A part said to a person by name is read in this carrier: ``_addresses_someone``.
@@ -799,7 +804,16 @@ class IntentParser:
         if known is not None and names.rules_name(span, objects) == known:
             return known     # "my new paint can": the known name, no parse needed
         if len(rest) <= 1 or self.backend == "rules":
-            return names.rules_name(span, objects)
+            value = names.rules_name(span, objects)
+            if value is None and len(rest) == 1 and self.backend != "rules" and \
+                    names.describes(rest[0]) and rest[0] not in names.ADJECTIVES:
+                # The word lists guess a describing word from its ending ("-ible", "-able",
+                # "-ive"), which nouns have too: "what i said was crucible" (writer K,
+                # tuned on); spaCy's tag after "the" decides where it is installed.
+                tags = self._tags(["the", rest[0]], fine_only=True)
+                if tags is not None and tags[1][1].startswith("NN"):
+                    value = grammar_name(rest[0])
+            return value
         doc = self._slot_doc(text)
         return names.spacy_name(doc, len(CARRIER), len(CARRIER) + len(text), objects,
                                 lemmatized=self._lemmatized)
@@ -898,10 +912,11 @@ class _TemplateGroup:
 
 
 def _before_address(span: list[str]) -> list[str]:
-    """The slot's words up to a form of address ("dear", "sweetie") or an interjection
-    ("lol") said after a word of the name; a first word stays ("the honey" names honey)."""
+    """The slot's words up to a form of address ("dear", "sweetie"), an interjection
+    ("lol") or emphasis ("crucible only": writer K) said after a word of the name; a first
+    word stays ("the honey" names honey)."""
     for k, word in enumerate(span):
-        if (word in VOCATIVES or word in INTERJECTIONS) and any(
+        if (word in VOCATIVES or word in INTERJECTIONS or word in EMPHASIS) and any(
                 w not in names.DETERMINERS for w in span[:k]):
             return span[:k]
     return span
@@ -1016,6 +1031,12 @@ def _spelled_out(words: list[str]) -> list[str]:
             out.extend((word[:-2], "is"))
         else:
             word = STRESS_RUN.sub(r"\1", word) if not word.isdigit() else word
+            if word == "told" and out[-1:] == ["i"] and following is not None and \
+                    following not in names.DETERMINERS and following not in names.PRONOUNS \
+                    and following not in PERSON_NOUNS and following not in TOLD_TO:
+                # Indian English "I told funnel, not cup" is "I said" (writer K, tuned on);
+                # "I told the supplier", "I told him" tell someone, and stay.
+                word = "said"
             if word in ("no", "naw", "nae") and out and out[-1] in SCOTS_NO_AFTER and \
                     out[-2:-1] != ["there"]:                 # "there is no cup" stays
                 word = "not"     # Scots "that's no right", "that's no whit i said" (L)
