@@ -150,7 +150,8 @@ def test_a_sentence_that_is_not_a_command_changes_no_knowledge(parser, text, kno
                                   "i said no more cookies before dinner",
                                   "it is called gardening", "i said 3 spoons not 2",
                                   "i said 5 cups not 6 — ask the cook",
-                                  "this is a mess, 4 spills in a day"])
+                                  "this is a mess, 4 spills in a day",
+                                  "this is pure boring ngl", "this is so dull tbh"])
 def test_the_rules_hold_without_spacy(rules_parser, text):
     intent = rules_parser.parse(text)
     assert intent is None or intent.name not in CHANGING, reading(intent)

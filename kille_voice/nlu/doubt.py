@@ -403,6 +403,10 @@ def _not_a_thing(words: list[str]) -> str | None:
         return "the name is not one phrase"         # "i said hurry up"
     if any(w.isdigit() or w in NUMBER_WORDS for w in words):
         return "a number counts things, it names none"      # "2 units" (word lists)
+    if len(words) > 1 and words[0] in DEGREE_BEFORE_ONE_WORD:
+        # "pure boring": the word lists keep the intensifier in the name (writer L,
+        # --nlp rules); no name of a thing starts with one
+        return "the name is a describing word"
     # Any word: "my friend tom" is a person even where the head is a name.
     if any(w in PERSON_NOUNS for w in words):
         return "the name is a person"
