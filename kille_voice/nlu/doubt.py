@@ -299,6 +299,11 @@ def doubt(intent: str, marked: Sequence[str], template: Sequence[str], fit: Fit,
         while end < len(marked) and end in fit.skipped:
             end += 1
         span = list(marked[start:end])
+        if start > 0 and marked[start - 1] in DEGREE_BEFORE_ONE_WORD and \
+                len(name.split()) == 1 and marked[start] == name and name not in objects:
+            # "this is so dull tbh": the fit skipped "so" (a polite word to it), which
+            # makes the one word after it a describing word (writer L's kind, --nlp rules)
+            return "the name is a describing word"
         if start > 0 and marked[start - 1] in BE and len(name.split()) > 1 \
                 and span[0] == name.split()[0] and span[0].endswith("ing") \
                 and name not in objects:
