@@ -120,6 +120,14 @@ part); a 116-line cut (A-J 91.6%, 0 harmful) changed the refusal reasons the tes
 on borderline sentences and the readings of "these are scissors" and "Is this a book?"
 (lessons and questions share the classifier's samples per intent). 17 lines (yes, no, bye
 and two ood) went in: A-J 89.1 -> 89.9%.
+Tried and dropped on writers K-M (tuned on; after the rules above): six paraphrase lines
+of M's shell and chat register (a relation with no verb, "rm {object}", "dump memory",
+"brb", "nack", "lgtm") reached K-M 79.0% but A-J 89.6% (from 90.3%), as each new line
+changes every other line's training sample (the shared random fill and the quota per
+intent, model.py); the four slot-free ones alone 76.2% vs 73.4% and A-J 90.1%. Costing a
+replaced template word more than a missing one (align.SUBSTITUTE 1.005: "where is my test
+tube" read "test", the replaced word being "tube") refused C's "when i have said cop i was
+meaning cup" and read two more ood sentences as relations.
 Not done: a lexicon of physical things (WordNet) would judge head nouns better than the
 lists here, but none is installed.
 """

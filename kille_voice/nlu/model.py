@@ -15,6 +15,13 @@ Tried and dropped: a LinearSVC (no probabilities; Platt scaling on this little d
 overfits), and per-intent n-gram language models scored hassil-style (close to the
 classifier on the dev split but no out-of-domain class, so "switch off the radio" needed a
 hand-set threshold per intent).
+Tried and dropped on writers K-M (issue 13.1, third round; figures with the parser of
+that round): a fixed number of samples per line instead of MAX_SAMPLES_PER_INTENT split
+among an intent's lines (12 and 20 a line: A-J 89.9 -> 89.1 and 88.7%, one more harmful
+reading at 12), and a random fill seeded per line, so a new line changes no other line's
+samples (A-J 89.9 -> 89.4% with the same lines: the readings at the edges move with the
+samples). Both would make paraphrase lines cheaper to add; neither was kept as it lowered
+A-J.
 """
 
 from __future__ import annotations

@@ -61,6 +61,14 @@ at most mostly (26 of writer I's 66), and working out what to ask for made I slo
 vs 6.1 ms cpu, same process, min of 8, load 7); taking spaCy's tags alone where a slot is
 determiner and nouns only (18% of the parses, and the parser may still label a noun "acl").
 
+Writers K, L and M (issue 13.1, third round; tuned on after three blind scores, 58.0%):
+dialect and chat spellings (``CHAT_SPELLINGS``, letters typed 3+ times, Scots "no" after
+"is"), openers ("arre", "chalo", "haw", "do the needful and"), "back side of", Indian
+English "i told X" as "i said X", emphasis "only" after a name, a name beside a relation
+(no "is": "mouse left of keyboard"), a new name that ends with the old one, a clause that
+echoes a fuller change read whole, a bare "-ible" noun tagged by spaCy. K-M 58.0 -> 78.3%,
+A-J 89.9 -> 90.3%, dev 97.7%; the clean check is writers N-P.
+
 Tried and dropped: the hand-written regular-expression table this replaced (56% on other
 people's paraphrases, issue 13), and parsing the whole sentence with spaCy before slot
 filling (2-6 ms a sentence; only the slot's words are parsed now, and only when they are
