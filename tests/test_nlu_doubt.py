@@ -316,3 +316,15 @@ def test_a_tutor_forget_of_the_same_shape_still_forgets(agent, text):
     assert outs[-1].act == Act.FORGOT
     assert [o.name for o in agent.store.objects()] == []
 
+
+
+@pytest.mark.parametrize("text", ["it's called a bookmark", "this one is called bookmark"])
+def test_an_arguable_lesson_is_asked_and_stored_only_after_yes(agent, text):
+    """doubt.arguable lowers the confidence under the dialogue's confirm threshold: the
+    agent asks, and nothing is stored before the tutor's yes."""
+    before = snapshot(agent)
+    outs = agent.handle_text(text)
+    assert outs[-1].act == Act.CLARIFY
+    assert snapshot(agent) == before
+    agent.handle_text("no")
+    assert snapshot(agent) == before

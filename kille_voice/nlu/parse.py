@@ -219,11 +219,10 @@ class ParserSettings:
         finds arguable ("it's called a monorepo, look it up": writer M) is given at most
         this confidence: under the dialogue's confirm_changes_below (0.8) and under
         ``part_changing_floor``, so read from a comma part beside a remark it is refused,
-        and a forget, merge, rename or relabel is asked about; 0.75 keeps it over
-        ``changing_floor`` (the reading is kept). (The dialogue does not ask about a lesson
-        under 0.8: dialogue/confirm.py's CHANGING has no "learn"; ``bench nlu`` counts one
-        as confirmed.) Set on writers G-M (tuned on): three lessons and two remarks of
-        that shape.
+        and otherwise the dialogue asks before it acts; 0.75 keeps it over
+        ``changing_floor`` (the reading is kept), and a lesson is asked about as well
+        (dialogue/confirm.py since 5b9b847). Set on writers G-M (tuned on): three lessons
+        and two remarks of that shape.
     """
 
     floor: float = 0.3
