@@ -27,8 +27,8 @@ class DialogueSettings:
         they are (Table 1), subject to the same initiative budget.
     confirm_changes_below: a reading that would change what the agent knows (learn,
         forget, merge, rename, relabel; learn since writer A's "its a remote control" was
-        stored as "control" at 0.64 without a question) is confirmed first ("Did you mean 'forget the gnome'?")
-        when the parser's ``Intent.confidence`` is below this. 0.8 was chosen on the NLU
+        stored as "control" at 0.64 without a question) is confirmed first ("Did you mean
+        'forget the gnome'?") when the parser's ``Intent.confidence`` is below this. 0.8 was chosen on the NLU
         dev split (tests/data/nlu_dev.tsv: free readings >= 0.8 right 63 of 65) and scored
         on the held-out split (tests/data/nlu_heldout/, four authors: >= 0.8 right 64 of
         65; the one knowledge-changing reading of 43 out-of-domain rows scored 0.51, so it

@@ -80,7 +80,7 @@ MATERIALS = frozenset(
 # boring" (Scots "pure" is "very": writer L).
 NOT_KINDS = frozenset(
     "other same whole entire only main own usual pure real proper total complete absolute "
-    "utter right wrong true actual certain particular good bad great special usual normal "
+    "utter right wrong true actual certain particular good bad great special normal "
     "typical original general final classic basic similar regular popular personal local "
     "ideal natural essential critical fantastic magic".split())
 # Endings of classifying adjectives, which say what kind of thing it is and are no more or
@@ -97,7 +97,8 @@ def _names_a_kind(token: Any, head: str, known: Sequence[str]) -> bool:
     ...), and not before a name the agent knows ("a plastic bottle" is the bottle)."""
     word = token.lower_
     return (token.tag_ == "JJ" and token.dep_ == "amod" and word.isalpha()
-            and len(word) > 4 and word.endswith(KIND_ENDINGS) and word not in ADJECTIVES and word not in MATERIALS and word not in NOT_KINDS
+            and len(word) > 4 and word.endswith(KIND_ENDINGS)
+            and word not in ADJECTIVES and word not in MATERIALS and word not in NOT_KINDS
             and not describes(word)
             and head.lower() not in known)
 
