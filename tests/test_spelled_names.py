@@ -25,7 +25,7 @@ from test_dialogue_scenes import scene_frame
 VOICES = Path(__file__).resolve().parent.parent / "audio_fixtures" / "voices"
 FIXTURES = VOICES.parent
 LAMP = "spelled/006-flite-rms-none-lamp.wav"            # decodes as l a m p
-KETTLE = "spelled/000-flite-kal16-none-kettle.wav"      # decodes as k d t l a: not kettle
+KETTLE = "spelled/000-flite-kal16-none-kettle.wav"      # the loop hears k d t l a, the trie kettle
 
 
 def manifest() -> dict[str, dict]:
@@ -146,12 +146,14 @@ def test_the_whole_lesson_by_voice_from_the_learn_clip(agent):
 
 
 def test_no_asks_to_spell_once_more_then_only_for_typing_and_stores_nothing(agent):
+    # The tutor meant another name than the one heard: no to each proposal.
     asked_for_a_name(agent, "kettle")
-    act, text = reply(agent, VOICES / KETTLE)
-    assert act is Act.CLARIFY and text.startswith("Is it called") and "kettle" not in text
+    act, first = reply(agent, VOICES / KETTLE)
+    assert act is Act.CLARIFY and first.startswith("Is it called")
     assert reply(agent, "no") == (Act.ASK_NAME, "Sorry. Could you spell it again, or type it?")
     assert names(agent) == []
-    assert reply(agent, VOICES / KETTLE)[0] is Act.CLARIFY
+    act, second = reply(agent, VOICES / KETTLE)
+    assert act is Act.CLARIFY and second != first           # a denied name is not proposed
     assert reply(agent, "no") == (Act.ASK_NAME, "Sorry. Please type the name.")
     assert names(agent) == [] and not agent.policy.awaits_name()
     # Spelled again after that: not read as letters, nothing stored.

@@ -8,6 +8,14 @@ each optionally "double". Letter pronunciations are cmudict-en-us.dict's own let
 ("a." EY, "k." K EY, "x." EH K S), plus "zed" and "aitch" as British voices say z and h. The engine's grammar decode is not touched; the
 dialogue asks for this decode only while it waits for a name (``Agent``).
 
+Before the free loop, the audio is decoded against a letter trie (``letter_trie_fsg``,
+TRIE_VOCABULARY words of the LM): a grammar that can only spell real words, so a pause
+cannot become a letter and a confusable letter must fit a word. Its word comes first among
+the alternatives, the loop's letters second: ``name_for`` weighs both (the trie's word
+costs only its prior, so it wins unless the tutor has said no to it), and a name the
+vocabulary lacks is still heard through the loop's letters. The trie is built on the first
+spelling decode, not at start-up (TRIE_VOCABULARY's figures).
+
 ``decode`` gives the letter string of the best path (and of the lattice's next best paths
 when ``nbest`` > 1: letters are confusable, and the name is looked up for each; off by
 default, see NBEST) and the best path's score per frame minus
@@ -20,7 +28,9 @@ from __future__ import annotations
 import math
 import re
 import threading
+import time
 import warnings
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -29,7 +39,8 @@ from kille_voice.asr.confidence import normalised_score
 from kille_voice.asr.sphinx_engine import SphinxSettings, _log_score, _model_options
 from kille_voice.audio.wavio import TARGET_RATE
 from kille_voice.errors import ModelError
-from kille_voice.language.spelled_names import LETTERS, letter_pronunciations, letter_token
+from kille_voice.language.spelled_names import (LETTERS, letter_pronunciations, letter_token,
+                                                spelling_vocabulary)
 
 SPELLING_SEARCH = "kille_spelling"
 PHONE_SEARCH = "kille_spelling_phones"
@@ -44,6 +55,23 @@ NBEST = 1
 # family, not cross-validated like the margin and the letter costs of bench spelling).
 DECODER_OPTIONS = {"bestpath": False, "wip": 1e-4, "silprob": 0.5}
 _FRAMES_PER_SECOND = 100
+# The letter trie (``letter_trie_fsg``): a grammar that can only spell the TRIE_VOCABULARY
+# likeliest words of the LM (``spelled_names.spelling_vocabulary``), decoded before the free
+# loop, whose letters stay the fallback for names the vocabulary lacks. Measured on the 48
+# clips of voices/spelled/ (load 2-3 on the shared 2 cores, trie decode alone, word right
+# when it is the name): 5k words (12.7k states) 0.75 s a clip, 5-7 of 48 right (most
+# names are not among the 5k); 20k words (48k states, 390 MB peak) 2.8-3.5 s a clip, 25-26
+# of 48; all 65k words: over 10 s a clip, dropped as too slow for a turn. Chosen per
+# fold by the two training families: 20k over 5k and weighted (TRIE_WEIGHT 0.5: flite 8,
+# festival 11, espeak-ng 7) over uniform (8, 11, 6) in each fold (a tie in one). Wider beams
+# (1e-80) gave 27 of 48 but 4.7 s a clip; maxhmmpf 2000 saved nothing. The trie's word
+# insertion penalty (0.01, its own decoder) beat the loop's 1e-4 (3/3/4 against 3/2/2 of
+# 5k words) and 0.65 (3/3/3): the lexicon, not the penalty, keeps pauses from turning into
+# letters. Building the trie: about 0.5 s of CPU on the first spelling turn.
+TRIE_SEARCH = "kille_spelling_trie"
+TRIE_VOCABULARY = 20_000
+TRIE_WEIGHT = 0.5
+TRIE_DECODER_OPTIONS = {"bestpath": False, "wip": 0.01, "silprob": 0.5}
 
 
 @dataclass(frozen=True)
@@ -54,6 +82,7 @@ class SpelledLetters:
     alternatives: tuple[str, ...]
     normalised: float
     text: str = ""                   # the best path as decoded ("spelled k e double t ...")
+    lexicon_word: str = ""           # the letter trie's word ("" when off or none)
 
     @property
     def letters(self) -> str:
@@ -88,81 +117,203 @@ class SpellingDecoder:
     One decode at a time (PocketSphinx is not thread-safe): a lock keeps them in turn.
     """
 
-    def __init__(self, settings: SphinxSettings = SphinxSettings(), nbest: int = NBEST):
+    def __init__(self, settings: SphinxSettings = SphinxSettings(), nbest: int = NBEST,
+                 vocabulary_size: int = TRIE_VOCABULARY):
         if not 1 <= nbest <= 50:
             raise ValueError("nbest must be between 1 and 50")
-        try:
-            import pocketsphinx  # lazy: heavy (the decoder's C library)
-        except ImportError:
-            raise ModelError("pocketsphinx is not installed; pip install pocketsphinx.") from None
+        if not (isinstance(vocabulary_size, int) and 0 <= vocabulary_size <= 200_000):
+            raise ValueError("vocabulary_size must be a whole number from 0 (no letter trie) "
+                             "to 200000")
         self.nbest = nbest
-        _, model, _ = _model_options(settings)
-        try:
-            self._decoder = pocketsphinx.Decoder(
-                samprate=TARGET_RATE, loglevel="FATAL", topn=settings.topn,
-                lw=settings.language_weight, lm=None, **DECODER_OPTIONS, **model)
-        except (RuntimeError, ValueError) as exc:
-            raise ModelError(f"PocketSphinx could not load its model for spelling ({exc}).") \
-                from None
-        try:
-            # A search must exist before words can be added to the dictionary.
-            self._decoder.add_allphone_file(PHONE_SEARCH, None)
-        except RuntimeError as exc:
-            raise ModelError(f"PocketSphinx cannot build its phone loop ({exc}).") from None
-        # The letter words are the dictionary's own ("k."); the extra names are added as
-        # their further pronunciations ("z.(2)" Z EH D).
-        additions = []
-        for letter, phones in letter_pronunciations().items():
-            token = letter_token(letter)
-            for n, said in enumerate(phones[1:], start=2):
-                if self._decoder.lookup_word(f"{token}({n})") is None:
-                    additions.append((f"{token}({n})", said))
-        for i, (word, phones) in enumerate(additions):
-            self._decoder.add_word(word, phones, update=i == len(additions) - 1)
+        self.vocabulary_size = vocabulary_size
+        self._settings = settings
+        self._decoder = _letter_decoder(settings, DECODER_OPTIONS)
         try:
             self._decoder.add_jsgf_string(SPELLING_SEARCH, spelling_jsgf())
         except RuntimeError as exc:
             raise ModelError(f"PocketSphinx cannot build the spelling grammar ({exc}).") \
                 from None
+        # The letter trie's decoder is made on the first decode (``_trie_decoder``).
+        self._trie = None
+        self.trie_build_seconds: float | None = None
         # The engine's padding: the same quiet at both ends, so scores compare.
         rng = np.random.default_rng(0)
         self._pad = (rng.standard_normal(int(settings.pad_seconds * TARGET_RATE))
                      * 32768 * 10 ** (settings.pad_dbfs / 20)).astype(np.int16)
         self._lock = threading.Lock()
 
-    def _run(self, search: str, pcm: np.ndarray):
-        self._decoder.activate_search(search)
+    def _trie_decoder(self):
+        """The decoder of the letter trie, built on first use (about 0.5 s of CPU for
+        20k words, see TRIE_VOCABULARY) so that start-up never waits for it."""
+        if self._trie is None:
+            started = time.process_time()
+            decoder = _letter_decoder(self._settings, TRIE_DECODER_OPTIONS)
+            fsg = letter_trie_fsg(decoder.get_logmath(), self._settings.language_weight,
+                                  spelling_vocabulary(self.vocabulary_size), TRIE_WEIGHT)
+            try:
+                decoder.add_fsg(TRIE_SEARCH, fsg)
+            except RuntimeError as exc:
+                raise ModelError(f"PocketSphinx cannot build the letter trie ({exc}).") \
+                    from None
+            self._trie = decoder
+            self.trie_build_seconds = time.process_time() - started
+        return self._trie
+
+    def _run(self, search: str, pcm: np.ndarray, decoder=None):
+        decoder = decoder or self._decoder
+        decoder.activate_search(search)
         with warnings.catch_warnings():
             # start_stream resets the noise estimate (see SphinxEngine._fresh_utterance).
             warnings.simplefilter("ignore", DeprecationWarning)
-            self._decoder.start_stream()
-        self._decoder.start_utt()
-        self._decoder.process_raw(pcm.tobytes(), full_utt=True)
-        self._decoder.end_utt()
-        return self._decoder.hyp()
+            decoder.start_stream()
+        decoder.start_utt()
+        decoder.process_raw(pcm.tobytes(), full_utt=True)
+        decoder.end_utt()
+        return decoder.hyp()
 
     def decode(self, pcm16k: np.ndarray) -> SpelledLetters:
-        """The letters spelled in ``pcm16k`` (16 kHz mono int16); empty when none."""
+        """The letters spelled in ``pcm16k`` (16 kHz mono int16); empty when none.
+
+        The letter trie's word (when the trie is on and its path reaches a word's end)
+        comes first, then the free loop's letters: a name the vocabulary lacks is still
+        heard, and the lookup (``name_for``) weighs both."""
         pcm = np.asarray(pcm16k, dtype=np.int16)
         padded = np.concatenate([self._pad, pcm, self._pad])
         frames = max(1.0, len(padded) / TARGET_RATE * _FRAMES_PER_SECOND)
         with self._lock:
+            word = ""
+            trie_per_frame = -math.inf
+            if self.vocabulary_size:
+                trie = self._trie_decoder()
+                found = self._run(TRIE_SEARCH, padded, trie)
+                if found is not None and letters_of(found.hypstr):
+                    word = letters_of(found.hypstr)
+                    trie_per_frame = _log_score(found.best_score) / frames
+                    trie_text = found.hypstr
             hyp = self._run(SPELLING_SEARCH, padded)
-            if hyp is None or not letters_of(hyp.hypstr):
+            alternatives = [word] if word else []
+            text, per_frame = "", -math.inf
+            if hyp is not None and letters_of(hyp.hypstr):
+                text = hyp.hypstr
+                per_frame = _log_score(hyp.best_score) / frames
+                alternatives.append(letters_of(text))
+                for other in (self._decoder.nbest() or ()) if self.nbest > 1 else ():
+                    if len(alternatives) >= self.nbest + bool(word):
+                        break
+                    letters = letters_of(other.hypstr) if other is not None else ""
+                    if letters:
+                        alternatives.append(letters)
+            if not alternatives:
                 return SpelledLetters((), -math.inf)
-            text = hyp.hypstr
-            per_frame = _log_score(hyp.best_score) / frames
-            alternatives = [letters_of(text)]
-            for other in (self._decoder.nbest() or ()) if self.nbest > 1 else ():
-                if len(alternatives) >= self.nbest:
-                    break
-                letters = letters_of(other.hypstr) if other is not None else ""
-                if letters and letters not in alternatives:
-                    alternatives.append(letters)
+            if not text:
+                text, per_frame = trie_text, trie_per_frame
             loop = self._run(PHONE_SEARCH, padded)
         loop_per_frame = _log_score(loop.best_score) / frames if loop is not None else 0.0
-        return SpelledLetters(tuple(alternatives), normalised_score(per_frame, loop_per_frame),
-                              text)
+        # The free loop's score is the one weighed against the grammar's (the margin was
+        # fitted on it); the trie's only when the loop heard no letters.
+        return SpelledLetters(tuple(dict.fromkeys(alternatives)),
+                              normalised_score(per_frame, loop_per_frame), text, word)
+
+
+def _letter_decoder(settings: SphinxSettings, options: dict):
+    """A decoder of the acoustic model ``settings`` names, whose dictionary holds the
+    letter names as said when spelling (``letter_pronunciations``)."""
+    try:
+        import pocketsphinx  # lazy: heavy (the decoder's C library)
+    except ImportError:
+        raise ModelError("pocketsphinx is not installed; pip install pocketsphinx.") from None
+    _, model, _ = _model_options(settings)
+    try:
+        decoder = pocketsphinx.Decoder(
+            samprate=TARGET_RATE, loglevel="FATAL", topn=settings.topn,
+            lw=settings.language_weight, lm=None, **options, **model)
+    except (RuntimeError, ValueError) as exc:
+        raise ModelError(f"PocketSphinx could not load its model for spelling ({exc}).") \
+            from None
+    try:
+        # A search must exist before words can be added to the dictionary.
+        decoder.add_allphone_file(PHONE_SEARCH, None)
+    except RuntimeError as exc:
+        raise ModelError(f"PocketSphinx cannot build its phone loop ({exc}).") from None
+    # The letter words are the dictionary's own ("k."); the extra names are added as
+    # their further pronunciations ("z.(2)" Z EH D).
+    additions = []
+    for letter, phones in letter_pronunciations().items():
+        token = letter_token(letter)
+        for n, said in enumerate(phones[1:], start=2):
+            if decoder.lookup_word(f"{token}({n})") is None:
+                additions.append((f"{token}({n})", said))
+    for i, (word, phones) in enumerate(additions):
+        decoder.add_word(word, phones, update=i == len(additions) - 1)
+    return decoder
+
+
+def letter_trie_fsg(logmath, language_weight: float,
+                    vocabulary: Sequence[tuple[str, float]], weight: float):
+    """A PocketSphinx grammar that can only spell the words of ``vocabulary`` ((word,
+    natural-log unigram probability) pairs): a prefix trie whose states are the prefixes
+    and whose arcs are letter words ("k."); a doubled letter may also be said "double k.";
+    an optional carrier ("spelled", "it is spelled", "it's spelled") comes first, and
+    every word's end has an empty arc to the one final state.
+
+    An arc's log probability is ``weight`` times log(subtree mass / parent's mass) (the
+    end arc: the word's own mass over its node's), so a path's total is ``weight`` times
+    its word's unigram log probability; weight 0 makes every arc free."""
+    import pocketsphinx  # lazy: heavy (the decoder's C library); the caller has loaded it
+
+    children: list[dict[str, int]] = [{}]
+    own = [0.0]              # probability of the word ending at a node
+    mass = [0.0]             # probability of every word below a node, its own included
+    for word, logp in vocabulary:
+        p = math.exp(logp)
+        node = 0
+        mass[0] += p
+        for c in word:
+            nxt = children[node].get(c)
+            if nxt is None:
+                nxt = len(children)
+                children[node][c] = nxt
+                children.append({})
+                own.append(0.0)
+                mass.append(0.0)
+            node = nxt
+            mass[node] += p
+        own[node] += p
+    nodes = len(children)
+    doubles = [(n, c) for n in range(nodes) for c, k in children[n].items()
+               if c in children[k]]
+    start, final, it_state, is_state = nodes, nodes + 1, nodes + 2, nodes + 3
+    fsg = pocketsphinx.FsgModel("kille_letter_trie", logmath, language_weight,
+                                nodes + 4 + len(doubles))
+    word_ids: dict[str, int] = {}
+
+    def wid(token: str) -> int:
+        if token not in word_ids:
+            word_ids[token] = fsg.word_add(token)
+        return word_ids[token]
+
+    def logp(ratio: float) -> int:
+        return int(logmath.ln_to_log(math.log(ratio)) * language_weight * weight) \
+            if weight else 0
+
+    fsg.set_start_state(start)
+    fsg.set_final_state(final)
+    fsg.null_trans_add(start, 0, 0)
+    fsg.trans_add(start, it_state, 0, wid("it"))
+    fsg.trans_add(it_state, is_state, 0, wid("is"))
+    fsg.trans_add(is_state, 0, 0, wid("spelled"))
+    fsg.trans_add(start, is_state, 0, wid("it's"))
+    fsg.trans_add(start, 0, 0, wid("spelled"))
+    for n in range(nodes):
+        for c, k in children[n].items():
+            fsg.trans_add(n, k, logp(mass[k] / mass[n]), wid(letter_token(c)))
+        if own[n] > 0:
+            fsg.null_trans_add(n, final, logp(own[n] / mass[n]))
+    for i, (n, c) in enumerate(doubles):
+        said_double, twice = nodes + 4 + i, children[children[n][c]][c]
+        fsg.trans_add(n, said_double, logp(mass[twice] / mass[n]), wid("double"))
+        fsg.trans_add(said_double, twice, 0, wid(letter_token(c)))
+    return fsg
 
 
 # The rule between the grammar decode and the spelling decode of one turn while a name is

@@ -100,8 +100,11 @@ def decode_both(engine: SphinxEngine, speller: SpellingDecoder, wav: Path) -> di
     pcm = read_wav(wav)
     utterance = engine.transcribe(pcm)
     scores = dict(engine.last_scores)
+    cpu = time.process_time()
     spelled = speller.decode(pcm)
-    return {"text": utterance.text, "grammar_normalised": scores.get("normalised"),
+    cpu = time.process_time() - cpu
+    return {"spelling_cpu_seconds": cpu, "text": utterance.text,
+            "grammar_normalised": scores.get("normalised"),
             "spelled_normalised": spelled.normalised if spelled.letters else None,
             "alternatives": list(spelled.alternatives), "utterance": utterance,
             "scores": scores, "spelled": spelled}
@@ -317,6 +320,13 @@ def run_spelling_bench(progress: Callable[[str], None] = lambda text: None) -> d
         "costs": {k: getattr(costs, k) for k in GRID}, "name_right": right}
     report["held_out_total"] = {**totals, "right_rate": ratio(totals["right"], totals["of"])}
     report["seconds"] = round(time.perf_counter() - started, 1)
+    # CPU of one spelling decode (trie, loop and phone loop); the first decode of the
+    # process also builds the letter trie, whose CPU is reported apart.
+    spelled_cpu = [decoded[r["file"]]["spelling_cpu_seconds"] for r in spelled_rows]
+    report["spelling_cpu"] = {
+        "trie_build_seconds": round(speller.trie_build_seconds or 0.0, 2),
+        "mean_seconds": round(sum(spelled_cpu) / max(1, len(spelled_cpu)), 2),
+        "max_seconds": round(max(spelled_cpu, default=0.0), 2)}
     return report
 
 
@@ -338,5 +348,6 @@ def format_report(report: dict) -> str:
     lines.append(f"  held out, all families: right {t['right']}/{t['of']}, wrong {t['wrong']}, "
                  f"not stored {t['not_stored']}; asked for the name in {t['asked_for_name']}, "
                  f"right {t['right_when_asked']} of those ({report['seconds']} s)")
+    lines.append(f"  spelling decode CPU: {report['spelling_cpu']}")
     lines.append(f"  fitted on all families (shipped): {report['fitted_on_all']}")
     return "\n".join(lines)

@@ -156,6 +156,24 @@ def unigram_log_probs() -> dict[str, float]:
     return out
 
 
+# The words a spelling may be decoded as (asr.spelling's letter trie): plain words of this
+# many letters, which the LM holds.
+VOCABULARY_LETTERS = (3, 12)
+
+
+@functools.lru_cache(maxsize=4)
+def spelling_vocabulary(size: int) -> tuple[tuple[str, float], ...]:
+    """The ``size`` likeliest words of the LM's unigrams (word, natural-log probability),
+    likeliest first, among the dictionary's plain words of VOCABULARY_LETTERS letters.
+    Ranked by the LM alone: nothing of the spelled test names picks or filters them."""
+    if not (isinstance(size, int) and not isinstance(size, bool) and size >= 1):
+        raise ValueError("the spelling vocabulary size must be a whole number of at least 1")
+    low, high = VOCABULARY_LETTERS
+    ranked = sorted(((p, w) for w, p in unigram_log_probs().items()
+                     if low <= len(w) <= high), key=lambda pw: (-pw[0], pw[1]))
+    return tuple((w, p) for p, w in ranked[:size])
+
+
 @functools.lru_cache(maxsize=1)
 def lm_floor() -> float:
     """The log probability a word outside the LM is given (see BELOW_LM)."""
