@@ -67,7 +67,10 @@ _FRAMES_PER_SECOND = 100
 # (1e-80) gave 27 of 48 but 4.7 s a clip; maxhmmpf 2000 saved nothing. The trie's word
 # insertion penalty (0.01, its own decoder) beat the loop's 1e-4 (3/3/4 against 3/2/2 of
 # 5k words) and 0.65 (3/3/3): the lexicon, not the penalty, keeps pauses from turning into
-# letters. Building the trie: about 0.5 s of CPU on the first spelling turn.
+# letters. Building it (its decoder, the vocabulary and the grammar): 0.9 s of CPU on the
+# first spelling turn. Through bench spelling's lessons, held out by family: 21 of 48 right
+# (9 before), 0 wrong stored; a spelling decode takes 2.7 s of CPU on average (0.26 s for
+# the loop alone), which is the price: see the bench's docstring.
 TRIE_SEARCH = "kille_spelling_trie"
 TRIE_VOCABULARY = 20_000
 TRIE_WEIGHT = 0.5
@@ -143,8 +146,8 @@ class SpellingDecoder:
         self._lock = threading.Lock()
 
     def _trie_decoder(self):
-        """The decoder of the letter trie, built on first use (about 0.5 s of CPU for
-        20k words, see TRIE_VOCABULARY) so that start-up never waits for it."""
+        """The decoder of the letter trie, built on first use (0.9 s of CPU for 20k
+        words, see TRIE_VOCABULARY) so that start-up never waits for it."""
         if self._trie is None:
             started = time.process_time()
             decoder = _letter_decoder(self._settings, TRIE_DECODER_OPTIONS)

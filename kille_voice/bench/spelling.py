@@ -44,6 +44,17 @@ proposes the next nearest word ("hfmmar": hammar, then hammer). espeak-ng's lett
 not recognised at all (its pauses fill with letters, its k and t vanish). Typing stays the
 way that always works; a spelling costs the tutor a turn or two at most and never a
 wrong name.
+
+With the letter trie (asr.spelling TRIE_VOCABULARY: 20k words of the LM, weighted 0.5,
+its word before the loop's letters; 2026-12-16, load 1.0-1.9, 881 s): right 8/16 flite,
+8/16 festival, 5/16 espeak-ng (21/48, 44%), 0 wrong stored, none ever in the store, the
+name asked for in all 48 lessons (mean tutor turns 4.9 / 5.5 / 5.3); the first proposal is
+the name in 8 / 11 / 7 clips (letters exact). Of the 27 lessons not stored, 5 had the word
+right ("lamp", "toaster", "screwdriver" of festival; "screwdriver", "orange" of espeak-ng)
+but the turn was taken as a grammar sentence or refused under the held-out margin, which
+weighs the free loop's score, not the trie's. CPU per spelling decode (trie, loop and phone
+loop): mean 2.66 s, max 4.91 s, against 0.26 s (max 0.49) for the loop alone (load 0.9);
+the trie is built on the first decode, 0.93 s of CPU.
 """
 
 from __future__ import annotations

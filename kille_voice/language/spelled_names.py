@@ -15,6 +15,10 @@ bound. When no word is within ``max_cost`` per letter, the letters are the name 
 Every letter string of the decoder's N-best list is looked up; the cheapest word over all of
 them wins (a later alternative pays ``per_rank`` per place). The costs are fitted in
 ``bench spelling`` with one voice family held out (``fit_costs``).
+
+``spelling_vocabulary`` gives the words asr.spelling's letter trie can spell (the LM's
+likeliest plain words of 3 to 12 letters); its word comes first among the alternatives and
+is a dictionary word, so it costs only its prior here.
 """
 
 from __future__ import annotations
