@@ -94,6 +94,33 @@ Tried and dropped on writers I and J (tuned on, with A-H and dev kept where they
   cataloguing?" became a where_is, A's "its a remote control" went unread without spaCy);
   only "you (have recorded | recorded | wrote down) something i (never said | did not
   say)" was kept.
+A change read from one comma part beside a remark (issue 13.1, rule 1;
+``IntentParser._remark_beside``): where the chosen reading came from some comma parts of its
+clause and a later part of that clause reads as nothing, the change is asked about, not
+acted on: its confidence is capped at ``ParserSettings.arguable_confidence`` (0.75, under
+the dialogue's 0.8) and ``Reading.asked`` says why ("this is a monorepo, look it up", "call
+the box a crate, the boss wants it"). No remark: a part of filler, politeness, hesitation or
+address words, one word, a part the reading used, the thing named again ("I said radio, a
+radio"), a description of it (a part starting "which"/"whose", or with spaCy a past
+participle: "..., a daguerreotype, mounted in its original case"), a part read as a command
+or said to someone by name. Tuned on writers A-M and the dev split (the rule's shapes from
+I, J and M: "It's called provenance research, and it takes years, I'm afraid.", "it's
+called a monorepo, look it up", which doubt.py already refuses). Cost, right changes moved
+under 0.8 (they still count right in the bench): 2 of A-M (G "Here's the toy train, hang
+on, let me hold it still.", J "forget abt the gnome, its the kids ward's"), 0 of dev; K's
+wrong "petri dish yaar, remembr it" reading ("dish") is asked too; without spaCy also I's
+daguerreotype and K's right "petri dish". It catches no A-M or dev sentence, since the
+harmful ones there were already 0: intent+slots A-J 90.34%, K-M 78.32%, dev 97.67%, before
+and after; CPU per sentence the same (1.06-1.09 ms on A-J, load 1.5).
+Tried and dropped (A-M and dev): the rule over every other clause of the text and every
+part, with no exemptions, asked 28 right changes ("Forget the car. Leo took it in the
+bath.", "Pardon me, I said a bottle.", "the, er, the banana"); within the chosen clause
+with the filler words exempt, 14 (openers: "For the record, this is a snuff box", "No sir,
+I said test tube"); later parts only, 4 (I's "mounted in its original case" and "which is
+the term our catalogue uses", now descriptions). Refusing instead of asking would lose
+these right changes, so the reading is only asked about. A remark in a clause of its own
+("Forget the car. Leo took it in the bath.") is not covered: most of the 28 were such.
+
 Not done: a self-correction across clauses ("This is a kettle — no wait — this is a
 teapot.") is refused as two different changes, not read as the second; a merge split by an
 aside clause ("When I said box — hang on — I meant the juice box.") reads as the relabel.
@@ -175,11 +202,11 @@ def combine(intents: Sequence, changing: frozenset[str], sure: float | None = No
             return None, "two clauses change knowledge differently"
         surest = max(i.confidence for i in changes if i.name == command.name
                      and i.slots == command.slots)
-        return command if surest == command.confidence else _with_confidence(
+        return command if surest == command.confidence else with_confidence(
             command, surest), None
     # A command that names something says more than a bare "right" or "no" beside it.
     return max(read, key=lambda i: (bool(i.slots), i.confidence)), None
 
 
-def _with_confidence(intent, confidence: float):
+def with_confidence(intent, confidence: float):
     return type(intent)(intent.name, dict(intent.slots), confidence, intent.text)

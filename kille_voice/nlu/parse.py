@@ -96,9 +96,9 @@ from kille_voice.nlu import names
 from kille_voice.nlu import suggest as suggestion
 from kille_voice.nlu.doubt import (ADDRESS, INTERJECTIONS, PERSON_NOUNS, VOCATIVES, arguable,
                                    doubt)
-from kille_voice.nlu.align import PREPOSITIONS, RELATION_MARK, Fit, align
+from kille_voice.nlu.align import POLITE, PREPOSITIONS, RELATION_MARK, Fit, align
 from kille_voice.nlu.clauses import (NAMING, agrees, combine, split_clauses, split_commas,
-                                     without_asides)
+                                     with_confidence, without_asides)
 from kille_voice.nlu.model import classifier_for
 from kille_voice.nlu.templates import (MARKERS, OOD, Template, grammar_templates,
                                        read_paraphrases)
@@ -169,6 +169,13 @@ NAMED_AFTER = frozenset({"called", "named"})
 # A part said to a person by name is read in this carrier: ``_addresses_someone``.
 ADDRESS_CARRIER = ", come here"
 ADDRESSED = "said to someone else"
+# Why a change is asked about: another part of the text is a remark it does not cover.
+REMARK_BESIDE = "another part of the text is a remark the change does not cover"
+# Words of a comma part that is no remark: politeness, hesitation, address, hedges.
+HARMLESS_WORDS = POLITE | ADDRESS | HESITATIONS | frozenset(
+    w for f in LEADING_FILLERS + TRAILING_FILLERS + TRAILING_HEDGES for w in f.split())
+# A comma part starting so describes the thing named before it (writer I, tuned on).
+DESCRIBING_STARTS = frozenset({"which", "whose"})
 # Comma-separated parts read together at most (a clause rarely has more commas).
 MAX_COMMA_RUN = 4
 # A text of more clauses, or a clause of more comma-separated parts, is read whole: it is
@@ -222,7 +229,8 @@ class ParserSettings:
         and otherwise the dialogue asks before it acts; 0.75 keeps it over
         ``changing_floor`` (the reading is kept), and a lesson is asked about as well
         (dialogue/confirm.py since 5b9b847). Set on writers G-M (tuned on): three lessons
-        and two remarks of that shape.
+        and two remarks of that shape. A change read from a comma part beside a remark it
+        does not cover is capped at it too (clauses.py, ``_remark_beside``).
     """
 
     floor: float = 0.3
@@ -413,8 +421,38 @@ class IntentParser:
                 return whole
         chosen = next(r for r in readings if r.intent is not None and
                       r.intent.name == intent.name and r.intent.slots == intent.slots)
+        if intent.name in CHANGING and intent.confidence >= self.settings.arguable_confidence \
+                and self._remark_beside(clauses[readings.index(chosen)], intent, grammar):
+            # A change read from one clause or comma part beside a remark it does not cover
+            # ("it's called a monorepo, look it up"): asked about, not acted on (clauses.py).
+            return Reading(with_confidence(intent, self.settings.arguable_confidence),
+                           chosen.how, chosen.probabilities, chosen.template,
+                           chosen.looseness, asked=REMARK_BESIDE)
         return Reading(intent, chosen.how, chosen.probabilities, chosen.template,
                        chosen.looseness)
+
+    def _remark_beside(self, clause: str, intent: Intent, grammar: Grammar) -> bool:
+        """Whether a comma part of the ``clause`` that ``intent`` was read from, after the
+        first part the intent was read from, is a remark the intent does not cover: words
+        the reading did not use other than fillers, politeness or address, no name of the
+        intent's said again ("I said radio, a radio"), no description of the thing, and
+        read as nothing (not as a command, nor as an aside to someone else by name)."""
+        used = set(intent.text.split())
+        named = [value.split() for value in intent.slots.values()]
+        started = False
+        for part in split_commas(clause):
+            words = _spelled_out(normalize_words(part))
+            left = [w for w in words if w not in used and w not in HARMLESS_WORDS]
+            if not started:
+                started = len(left) < len(words)  # the reading used words of this part
+                continue
+            if len(left) < 1 or len(_strip_fillers(words, hedges=True)) < 2 or \
+                    any(_contains(words, name) for name in named) or self._describes(words):
+                continue    # the command, filler, address, the thing named again, a description
+            reading = self._read_words(words, grammar)
+            if reading.intent is None and reading.refused != ADDRESSED:
+                return True
+        return False
 
     def _read_clause(self, clause: str, grammar: Grammar) -> Reading:
         """One clause's reading; its comma-separated parts are read only where the whole
@@ -530,6 +568,15 @@ class IntentParser:
             return Reading(None, "none", reading.probabilities, reading.template,
                            reading.looseness, "a part of the sentence is not sure enough")
         return reading
+
+    def _describes(self, words: list[str]) -> bool:
+        """Whether a comma part describes the thing just named: a relative clause ("...,
+        which is the term our catalogue uses") or a past participle's phrase ("..., mounted
+        in its original case"; spaCy's tag, so not without it)."""
+        if words[0] in DESCRIBING_STARTS:
+            return True
+        tags = self._tags(words[:1], fine_only=True)
+        return tags is not None and tags[0][1] == "VBN"
 
     def _addresses_someone(self, part: str, objects: Sequence[str], first: bool) -> bool:
         """A comma-separated part that is one word naming a person other than the agent:
@@ -1103,6 +1150,12 @@ def _strip_fillers(words: list[str], hedges: bool = False) -> list[str]:
                 words, changed = words[:-len(f)], True
                 break
     return words
+
+
+def _contains(words: Sequence[str], run: Sequence[str]) -> bool:
+    """Whether ``run`` stands in ``words`` word for word."""
+    return any(list(words[k:k + len(run)]) == list(run)
+               for k in range(len(words) - len(run) + 1))
 
 
 def _clean_names(values: Iterable[str]) -> tuple[str, ...]:
