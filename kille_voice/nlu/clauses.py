@@ -119,7 +119,10 @@ with the filler words exempt, 14 (openers: "For the record, this is a snuff box"
 I said test tube"); later parts only, 4 (I's "mounted in its original case" and "which is
 the term our catalogue uses", now descriptions). Refusing instead of asking would lose
 these right changes, so the reading is only asked about. A remark in a clause of its own
-("Forget the car. Leo took it in the bath.") is not covered: most of the 28 were such.
+("Forget the car. Leo took it in the bath.") is not covered: most of the 28 were such, and
+the later clauses checked as well for free (model) readings only asked 10 right changes of
+A-M (H's "..., I meant teacup. My mistake.", I's "...; the spelling matters for the
+index.", J's "thats a sharps bin. bed 4 — two mins! — ..."), catching none.
 
 Not done: a self-correction across clauses ("This is a kettle — no wait — this is a
 teapot.") is refused as two different changes, not read as the second; a merge split by an
