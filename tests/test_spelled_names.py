@@ -223,6 +223,29 @@ def test_the_bench_fits_the_margin_between_answers_and_spellings():
     assert fit_margin(spelled, answers) == pytest.approx(1.0)
 
 
+def test_the_choice_weighs_the_tries_score_when_it_found_a_word():
+    from types import SimpleNamespace
+
+    from kille_voice.asr.spelling import SpelledLetters, spelling_wins
+
+    said = SimpleNamespace(text="yes")
+    grammar = {"normalised": -10.0}
+    # The trie's word scores 4 above the grammar sentence, the loop's letters 4 below.
+    word = SpelledLetters(("kettle", "kettde"), -14.0, "k. e. t. t. l. e.", "kettle", -6.0)
+    assert word.choice_normalised == -6.0
+    assert spelling_wins(said, grammar, word, margin=0.0)
+    assert not spelling_wins(said, grammar, word, margin=5.0)
+    # No trie word: the loop's score is weighed, whatever the trie's field holds.
+    letters = SpelledLetters(("kettde",), -14.0, "k. e. t. d. e.", "", -6.0)
+    assert letters.choice_normalised == -14.0
+    assert not spelling_wins(said, grammar, letters, margin=0.0)
+    assert spelling_wins(said, grammar, letters, margin=-5.0)
+    # Too few letters stay no spelling, even with the trie's word.
+    short = SpelledLetters(("ye",), 0.0, "y. e.", "ye", 0.0)
+    assert not spelling_wins(said, grammar, short, margin=-100.0)
+    assert spelling_wins(SimpleNamespace(text=""), {}, word)      # no sentence to keep
+
+
 # ------------------------------------------------------------------ refused twice: spell it
 
 # Its learn clip, "this is called a lamp" (festival ked, white noise), is no grammar sentence.

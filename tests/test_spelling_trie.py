@@ -105,3 +105,15 @@ def test_a_clean_spelled_clip_decodes_to_its_word_through_the_trie():
     speller = SpellingDecoder()
     heard = speller.decode(read_wav(LAMP))
     assert heard.lexicon_word == "lamp" and heard.letters == "lamp"
+    # The trie's path has its own normalised score, the one the choice weighs; the free
+    # loop's stays in ``normalised``.
+    assert np.isfinite(heard.lexicon_normalised) and np.isfinite(heard.normalised)
+    assert heard.lexicon_normalised != heard.normalised
+    assert heard.choice_normalised == heard.lexicon_normalised
+
+
+def test_without_the_trie_the_choice_weighs_the_loops_score():
+    heard = SpellingDecoder(vocabulary_size=0).decode(read_wav(LAMP))
+    assert heard.lexicon_word == "" and heard.lexicon_normalised == -math.inf
+    assert heard.letters == "lamp"
+    assert np.isfinite(heard.normalised) and heard.choice_normalised == heard.normalised

@@ -20,7 +20,8 @@ spelling decode, not at start-up (TRIE_VOCABULARY's figures).
 when ``nbest`` > 1: letters are confusable, and the name is looked up for each; off by
 default, see NBEST) and the best path's score per frame minus
 the all-phone loop's on the same audio: the normalised score of confidence.py, so that it
-can be weighed against the grammar decode's (``choose_spelling``).
+can be weighed against the grammar decode's (``spelling_wins``); the trie's path gets its
+own (``lexicon_normalised``), and that is the one weighed when the trie found a word.
 """
 
 from __future__ import annotations
@@ -69,8 +70,9 @@ _FRAMES_PER_SECOND = 100
 # 5k words) and 0.65 (3/3/3): the lexicon, not the penalty, keeps pauses from turning into
 # letters. Building it (its decoder, the vocabulary and the grammar): 0.9 s of CPU on the
 # first spelling turn. Through bench spelling's lessons, held out by family: 21 of 48 right
-# (9 before), 0 wrong stored; a spelling decode takes 2.7 s of CPU on average (0.26 s for
-# the loop alone), which is the price: see the bench's docstring.
+# (9 before), 0 wrong stored; 24 of 48 since the choice weighs the trie's own score
+# (SPELLING_MARGIN); a spelling decode takes 2.7-2.9 s of CPU on average (0.26 s for the
+# loop alone), which is the price: see the bench's docstring.
 TRIE_SEARCH = "kille_spelling_trie"
 TRIE_VOCABULARY = 20_000
 TRIE_WEIGHT = 0.5
@@ -80,16 +82,27 @@ TRIE_DECODER_OPTIONS = {"bestpath": False, "wip": 0.01, "silprob": 0.5}
 @dataclass(frozen=True)
 class SpelledLetters:
     """What the spelling decoder heard: letter strings best first ("kettle", "kettde"),
-    and the best path's normalised score (grammar path minus phone loop, per frame)."""
+    the free loop's normalised score (its path minus the phone loop, per frame; the trie's
+    when the loop heard no letters) and the letter trie's word with its own normalised
+    score (against the same phone loop)."""
 
     alternatives: tuple[str, ...]
     normalised: float
     text: str = ""                   # the best path as decoded ("spelled k e double t ...")
     lexicon_word: str = ""           # the letter trie's word ("" when off or none)
+    lexicon_normalised: float = -math.inf   # the trie path's normalised score (-inf: none)
 
     @property
     def letters(self) -> str:
         return self.alternatives[0] if self.alternatives else ""
+
+    @property
+    def choice_normalised(self) -> float:
+        """The score ``spelling_wins`` weighs against the grammar's: the trie's when it
+        found a word (it spells only real words, so it tells a spelling from a spoken
+        answer better than the loop, which fits letters to anything: SPELLING_MARGIN's
+        figures), else the free loop's."""
+        return self.lexicon_normalised if self.lexicon_word else self.normalised
 
 
 def spelling_jsgf() -> str:
@@ -212,10 +225,12 @@ class SpellingDecoder:
                 text, per_frame = trie_text, trie_per_frame
             loop = self._run(PHONE_SEARCH, padded)
         loop_per_frame = _log_score(loop.best_score) / frames if loop is not None else 0.0
-        # The free loop's score is the one weighed against the grammar's (the margin was
-        # fitted on it); the trie's only when the loop heard no letters.
+        # One phone loop for both paths: the trie's decoder scores it the same (its own
+        # options change neither the phone loop's penalty nor its silence).
         return SpelledLetters(tuple(dict.fromkeys(alternatives)),
-                              normalised_score(per_frame, loop_per_frame), text, word)
+                              normalised_score(per_frame, loop_per_frame), text, word,
+                              normalised_score(trie_per_frame, loop_per_frame) if word
+                              else -math.inf)
 
 
 def _letter_decoder(settings: SphinxSettings, options: dict):
@@ -321,17 +336,20 @@ def letter_trie_fsg(logmath, language_weight: float,
 
 # The rule between the grammar decode and the spelling decode of one turn while a name is
 # asked for: the letters win when the grammar decode gave no sentence, or when their
-# normalised score beats the grammar sentence's by more than this (per frame; negative: the
-# letter loop's path carries its word insertion penalty, so it scores lower than a grammar
-# sentence on the same audio). Fitted by ``bench spelling`` as the midpoint between the
-# highest answer sentence the grammar accepted (yes, no, "I meant a box", ... of
+# normalised score (``SpelledLetters.choice_normalised``: the letter trie's path when it
+# found a word, else the free loop's) beats the grammar sentence's by more than this (per
+# frame; negative: a letter path carries its word insertion penalties, so it scores lower
+# than a grammar sentence on the same audio). Fitted by ``bench spelling`` as the midpoint
+# between the highest answer sentence the grammar accepted (yes, no, "I meant a box", ... of
 # voices/known/ and make_fixtures.py's espeak-ng clips) and the next spelled clip above it:
-# -2.874 on all three families (this value). With one family held out: -2.874 (tuned on
-# festival + espeak-ng) took 0 of 25 accepted flite answers and 14 of 16 flite spellings;
-# -5.323 (flite + espeak-ng) 0 of 29 festival answers, 12 of 16 spellings; -10.645 (flite +
-# festival) 8 of 63 espeak-ng answers, 11 of 16 spellings: espeak-ng's short answers ("yes",
-# "no") score close to letters, and a rule fitted without them lets some through.
-SPELLING_MARGIN = -2.874
+# -0.36 on all three families (this value; 2026-12-16). With one family held out: -0.36
+# (tuned on festival + espeak-ng) took 0 of 25 accepted flite answers and 14 of 16 flite
+# spellings; -0.36 (flite + espeak-ng) 0 of 29 festival answers, 14 of 16 spellings; -7.688
+# (flite + festival) 10 of 63 espeak-ng answers, 14 of 16 spellings: espeak-ng's short
+# answers ("yes", "no") score close to letters, and a rule fitted without them lets some
+# through. Weighing the free loop's score instead (-2.874 on all families) took 15 of those
+# 63 and gave 21 right lessons of 48 held out, against 24 (bench spelling's docstring).
+SPELLING_MARGIN = -0.36
 # Fewer letters than this are no spelled name: a short answer ("yes") fits a letter or two
 # ("u", "p s") nearly as well as its sentence, and names of one or two letters are rare.
 MIN_LETTERS = 3
@@ -348,4 +366,4 @@ def spelling_wins(utterance, engine_scores: dict, spelled: SpelledLetters,
     grammar = engine_scores.get("normalised")
     if not isinstance(grammar, (int, float)):
         return False        # a sentence without a comparable score: keep the sentence
-    return spelled.normalised - grammar > margin
+    return spelled.choice_normalised - grammar > margin

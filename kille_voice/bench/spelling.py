@@ -11,7 +11,8 @@ family; nothing of the held-out family is used to fit what scores it):
 
 1. choice: which decode a turn is while a name is asked for. Every spelled clip and every
    known-name answer sentence (yes, no, "I meant a box", "this is a cup", ...) is decoded
-   with the engine's grammar and with the spelling decoder; ``spelling_wins``'s margin is
+   with the engine's grammar and with the spelling decoder (whose score weighed is the
+   letter trie's when it found a word, else the loop's); ``spelling_wins``'s margin is
    fitted as the one that takes the most spelled clips as spelled while no training answer
    the grammar accepted is taken as spelled (midpoint of the gap).
 2. name: the letter costs of ``spelled_names`` (substitution, insertion and deletion, LM
@@ -55,6 +56,15 @@ but the turn was taken as a grammar sentence or refused under the held-out margi
 weighs the free loop's score, not the trie's. CPU per spelling decode (trie, loop and phone
 loop): mean 2.66 s, max 4.91 s, against 0.26 s (max 0.49) for the loop alone (load 0.9);
 the trie is built on the first decode, 0.93 s of CPU.
+
+With the choice weighing the trie's normalised score when it found a word
+(``SpelledLetters.choice_normalised``; 2026-12-16, load 1.0-1.2, 858 s): right 8/16 flite,
+10/16 festival, 6/16 espeak-ng (24/48, 50%), 0 wrong stored, none ever in the store; held-out
+margins -0.36 / -0.36 / -7.688 (the loop's: -2.874 / -5.323 / -10.645); spellings taken 14 /
+14 / 14 of 16 (14 / 12 / 12); accepted answers taken as spelled 0/25, 0/29, 10/63 (0, 0,
+15/63); mean tutor turns 4.9 / 5.0 / 5.2. Festival's "toaster" and "screwdriver" and
+espeak-ng's "orange" are now taken. CPU per spelling decode: mean 2.94 s, max 5.57 s (the
+same three decodes; load 1.0-1.2 against 0.9).
 """
 
 from __future__ import annotations
@@ -116,7 +126,9 @@ def decode_both(engine: SphinxEngine, speller: SpellingDecoder, wav: Path) -> di
     cpu = time.process_time() - cpu
     return {"spelling_cpu_seconds": cpu, "text": utterance.text,
             "grammar_normalised": scores.get("normalised"),
-            "spelled_normalised": spelled.normalised if spelled.letters else None,
+            # the score spelling_wins weighs (the trie's when it found a word)
+            "spelled_normalised": spelled.choice_normalised if spelled.letters else None,
+            "loop_normalised": spelled.normalised if spelled.letters else None,
             "alternatives": list(spelled.alternatives), "utterance": utterance,
             "scores": scores, "spelled": spelled}
 
