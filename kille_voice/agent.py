@@ -361,7 +361,7 @@ class Agent:
             wins = spelling_wins(utterance, scores, spelled, self.spelling_margin)
             guess = (name_for(spelled.alternatives, self.letter_costs,
                               exclude=self.policy.denied_names()) if wins else None)
-            end.update(letters=spelled.letters, normalised=round(spelled.normalised, 3)
+            end.update(letters=spelled.letters, normalised=round(spelled.choice_normalised, 3)
                        if spelled.letters else None, chosen=bool(guess),
                        name=guess.name if guess else None)
         if guess is None:
