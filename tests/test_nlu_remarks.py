@@ -9,12 +9,12 @@ from __future__ import annotations
 
 import pytest
 
-from kille_voice.agent import Agent
 from kille_voice.dialogue.settings import DialogueSettings
 from kille_voice.language.grammar import Grammar
 from kille_voice.messages import DialogueAct as Act
 from kille_voice.nlu.parse import REMARK_BESIDE, IntentParser, ParserSettings
-from test_dialogue_scenes import scene_frame
+# The agent with a book learned, and what its store holds: the doubt tests' own.
+from test_nlu_doubt import agent, snapshot  # noqa: F401 (agent is a fixture)
 
 CONFIRM_BELOW = DialogueSettings().confirm_changes_below
 
@@ -79,21 +79,6 @@ def test_the_cap_is_the_settings_arguable_confidence():
     intent = lower.parse("this is a monorepo, look it up")
     assert reading(intent) == ("learn", {"object": "monorepo"})
     assert intent.confidence == 0.7
-
-
-@pytest.fixture
-def agent(tmp_path):
-    with Agent.open(tmp_path / "k.sqlite3", engine_kind=None) as a:
-        a.show(scene_frame("book"))
-        (out,) = a.handle_text("this is a book")
-        assert out.act == Act.LEARNED
-        yield a
-
-
-def snapshot(agent):
-    store = agent.store
-    return (store.revision, [(o.name, o.samples) for o in store.objects()],
-            len(store.relation_samples()))
 
 
 def test_the_agent_asks_and_stores_nothing_before_yes(agent):
