@@ -172,10 +172,11 @@ def test_the_same_clip_is_heard_as_the_file_is_at_the_start_and_later(rig, tmp_p
     "known intermittent defect, not coverage (issue 18): through the virtual microphone the "
     "session's first push-to-talk take of this flite clip is sometimes heard as the unsure "
     "'that is called the book' instead of what transcribe hears in the file (4 of 8 runs at "
-    "2b90e8e on an idle machine, 1 of 4 at 6c2f9bc); every later take in those runs was heard "
-    "as the file is, and 7 of 7 runs passed after this marker was set. Always the first take and "
-    "always the same text: a first-utterance state of the live decoder (its cepstral mean?) "
-    "rather than chance; the test's own timing was also mended (the next tap waits for '[done]')."))
+    "2b90e8e on an idle machine, 1 of 4 at 6c2f9bc; the test's next tap then fell in the key's "
+    "repeat window, so no later take was heard in those runs), and 7 of 7 runs passed after the "
+    "timing was mended (the next tap waits for '[done]'). Always the first take and always the "
+    "same text: perhaps a first-utterance state of the live decoder (its cepstral mean), not "
+    "chance; not yet found."))
 def test_push_to_talk_through_a_terminal_tap_play_tap(rig, tmp_path, book_camera):
     wav = FIXTURES / FLITE_BOOK
     run = LiveRun(rig, tmp_path / "run.sqlite3", book_camera, "--listen", "ptt",
