@@ -197,22 +197,21 @@ class SpellingDecoder:
         padded = np.concatenate([self._pad, pcm, self._pad])
         frames = max(1.0, len(padded) / TARGET_RATE * _FRAMES_PER_SECOND)
         with self._lock:
-            word = ""
-            trie_per_frame = -math.inf
+            word, trie_text, trie_per_frame = "", "", -math.inf
             if self.vocabulary_size:
-                trie = self._trie_decoder()
-                found = self._run(TRIE_SEARCH, padded, trie)
-                if found is not None and letters_of(found.hypstr):
-                    word = letters_of(found.hypstr)
-                    trie_per_frame = _log_score(found.best_score) / frames
+                found = self._run(TRIE_SEARCH, padded, self._trie_decoder())
+                word = letters_of(found.hypstr) if found is not None else ""
+                if word:
                     trie_text = found.hypstr
+                    trie_per_frame = _log_score(found.best_score) / frames
             hyp = self._run(SPELLING_SEARCH, padded)
             alternatives = [word] if word else []
             text, per_frame = "", -math.inf
-            if hyp is not None and letters_of(hyp.hypstr):
+            loop_letters = letters_of(hyp.hypstr) if hyp is not None else ""
+            if loop_letters:
                 text = hyp.hypstr
                 per_frame = _log_score(hyp.best_score) / frames
-                alternatives.append(letters_of(text))
+                alternatives.append(loop_letters)
                 for other in (self._decoder.nbest() or ()) if self.nbest > 1 else ():
                     if len(alternatives) >= self.nbest + bool(word):
                         break

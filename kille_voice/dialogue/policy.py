@@ -188,7 +188,6 @@ class DialoguePolicy(SpatialRequests, Confirmations):
         ``_refusals``: ``respond`` clears it at any turn that is not a refused one."""
         naming = (rejection == LOW_CONFIDENCE and candidate is not None
                   and candidate[1].name in ("learn", "relabel")
-                  and bool(NAMING_SLOTS.get(candidate[1].name))
                   and _refused_speech(utterance, rejection))
         self._refused_namings = self._refused_namings + 1 if naming else 0
         if self._refused_namings < REFUSED_NAMINGS_BEFORE_ASKING:
