@@ -80,7 +80,7 @@ NOT_COMMANDS = [
     ("when i said monday i meant tuesday", (), "not a thing"),
     # typed chat: shorthand replies, "ur" inside what was read as the name
     ("i said brb", (), "no thing's name"),
-    ("i said lol", (), "no thing's name"),
+    ("i said lol", (), ""),            # the "lol" goes, and "i said" names nothing
     ("forget ur password again?", (), "listener's own"),
     ("this is my bff", (), "person"),
     # a verb's particle ending the name, the progressive starting it
@@ -209,7 +209,7 @@ TUTOR = [
     # a classifying adjective is part of the name, a describing one is not
     ("this is a conical flask only", (), "learn", {"object": "conical flask"}),
     ("this is an electric kettle", (), "learn", {"object": "electric kettle"}),
-    ("this is my fancy teapot", (), "learn", {"object": "teapot"}),
+    ("this is my lovely teapot", (), "learn", {"object": "teapot"}),
     ("this is a plastic bottle", (), "learn", {"object": "bottle"}),
     ("when i said cop i meant cup", (), "merge", {"source": "cop", "target": "cup"}),
 ]

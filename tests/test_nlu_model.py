@@ -179,7 +179,11 @@ def test_bench_nlu_scores_per_author_with_ood(tmp_path, capsys):
     assert (ann["in_domain"], ann["out_of_domain"]) == (3, 1)
     assert ann["intent_slot_accuracy"] == pytest.approx(2 / 3, abs=1e-4)
     assert ann["intent_accuracy"] == 1.0
+    # "forget the gnome" is a grammar sentence (acted on at once) and not what ann meant:
+    # a change she did not mean, made without asking
+    assert ann["wrong_changes_unasked"] == 1
     assert bob["intent_slot_accuracy"] == 1.0 and bob["ood_false_accepts"] == 0
+    assert bob["wrong_changes_unasked"] == 0
     assert report["overall"]["sentences"] == 6
     assert report["overall"]["ms_per_sentence"] > 0
     assert report["tuned_on"].endswith("nlu_dev.tsv")

@@ -89,7 +89,7 @@ def score(parser, rows: Sequence[Row], keep_errors: int = 0) -> dict:
     """Accuracy, out-of-domain accepts and time per sentence of ``parser`` on ``rows``."""
     in_domain = [r for r in rows if r.intent is not None]
     ood = [r for r in rows if r.intent is None]
-    right = intent_right = accepted = harmful = 0
+    right = intent_right = accepted = harmful = wrong_changes_unasked = 0
     harmful_confidences: list[float] = []
     confirm_below = _confirm_threshold()
     bands = {"above": [0, 0], "below": [0, 0]}       # free readings: [count, right]
@@ -116,7 +116,12 @@ def score(parser, rows: Sequence[Row], keep_errors: int = 0) -> dict:
             bands[band][1] += got == (row.intent, row.slots)
         if got == (row.intent, row.slots):
             right += 1
-        elif len(errors) < keep_errors:
+            continue
+        # Rule 1: a change the tutor did not mean (a wrong name, a wrong intent) that the
+        # dialogue would carry out without asking writes a guess into the store.
+        if intent is not None and intent.name in HARMFUL and intent.confidence >= confirm_below:
+            wrong_changes_unasked += 1
+        if len(errors) < keep_errors:
             errors.append({"row": row.source, "text": row.text,
                            "expected": {"name": row.intent, "slots": row.slots},
                            "got": intent.to_dict() if intent is not None else None})
@@ -130,6 +135,9 @@ def score(parser, rows: Sequence[Row], keep_errors: int = 0) -> dict:
         "confirm_changes_below": confirm_below,
         "ood_harmful_unconfirmed": sum(c >= confirm_below for c in harmful_confidences),
         "ood_harmful_max_confidence": max(harmful_confidences, default=None),
+        # In-domain sentences read as a change they did not mean (wrong intent or slots) at a
+        # confidence the dialogue acts on without asking: guesses that reach the store.
+        "wrong_changes_unasked": wrong_changes_unasked,
         # Is the confidence meaningful? Free-text readings of in-domain rows (not grammar
         # sentences or exact paraphrase lines) at or above the threshold, and below it.
         "free_readings_at_or_above_threshold": {"count": bands["above"][0],
@@ -183,7 +191,7 @@ def run_nlu_bench(heldout: str | Path | None = None, nlp: str = "auto",
         "cpus": os.cpu_count(),
         "authors": by_author, "overall": overall,
         "goals": {"intent_slot_accuracy": ">= 0.85", "ood_harmful_readings": "0",
-                  "ms_per_sentence": "< 5"},
+                  "wrong_changes_unasked": "0", "ms_per_sentence": "< 5"},
     }
 
 
@@ -213,6 +221,8 @@ def format_report(report: dict) -> str:
                  f"(confidence >= {o['confirm_changes_below']}): {o['ood_harmful_unconfirmed']}"
                  + (f" (highest harmful confidence {o['ood_harmful_max_confidence']})"
                     if o["ood_harmful_max_confidence"] is not None else ""))
+    lines.append(f"  in-domain sentences read as a change they did not mean, acted on without "
+                 f"asking: {o['wrong_changes_unasked']}")
     hi, lo = o["free_readings_at_or_above_threshold"], o["free_readings_below_threshold"]
     lines.append(f"  free-text readings at or above {o['confirm_changes_below']}: "
                  f"{hi['right']} of {hi['count']} right; below: {lo['right']} of {lo['count']}")

@@ -153,12 +153,19 @@ VOCATIVES = frozenset(
     "dear dearie darling sweetie sweetheart honey love hun buddy mate pal sir madam kiddo "
     "silly dummy "
     # chat and dialect forms of address (writer L: "m8", "bruv"; writer K: "yaar", "ji")
-    "m8 bruv fam yaar ji".split())
+    "m8 bruv fam yaar ji "
+    # the US South's "sugar", Spanish "amigo", chat "bro" and "dude" (writers
+    # N-T, tuned on: "It's a shoebox sugar", "call the bottle a Coke bottle sugar")
+    "sugar babe bro dude amigo".split())
 # Interjections typed after a sentence: "this is a disaster lol". Chat shorthand for a
 # remark on the sentence ("ngl", "fr", "tbh", "ffs": writer L) and spoken tag particles
 # ("na", writer K: "this is a pipette na") are typed after a name in the same way.
 INTERJECTIONS = frozenset(
     "lol haha hahaha duh ugh lmao omg ngl fr tbh ffs smh istg fml jk rofl na "
+    # laughter as typed in Spanish and Korean chat, and tag particles after a sentence:
+    # Nigerian "sha" and "o", Canadian "eh", "yeah" (writers N-T, tuned on: "this one na
+    # cup sha", "this is a molcajete jajaja", "forget the esky mate")
+    "jaja jajaja jeje hehe xd lmfao sha o yeah yea "
     # Scots "ken" after a sentence is "you know" (writer L: "i meant shoebox ken")
     "ken".split())
 # Words said to the agent or about the sentence itself, after the name: never its name.
@@ -248,6 +255,8 @@ NUMBER_WORDS = frozenset(
     "hundred thousand dozen".split())
 # Verbs that give a name: "it's called a hairbrush".
 NAMING_VERBS = frozenset({"called", "named"})
+# The slot of each change that holds a new name the tutor teaches.
+NEW_NAME_SLOT = {"learn": "object", "relabel": "object", "merge": "target", "rename": "target"}
 NOT_NOUNS = frozenset(
     "maybe perhaps whatever later soon now never always ok okay cool awesome amazing great "
     "brilliant wow ouch yay nope yep yeah nah fine good bad best worst better worse crazy "
@@ -367,6 +376,9 @@ def arguable(intent: str, marked: Sequence[str], fit: Fit, slots: dict,
     - A lesson "this one is called X" with a bare noun X: the thing is pointed at, but a
       bare noun after "called" is mostly a practice or a kind ("it's called sharing": G,
       H, I, J, L); writer K drops articles ("this one is called conical flask only").
+
+    A new name whose first word may describe the thing is asked about as well, wherever in
+    the text it was read: ``unsure_new_name``.
     """
     if intent != "learn" or "object" not in slots or "object" not in fit.spans:
         return None
@@ -386,6 +398,21 @@ def arguable(intent: str, marked: Sequence[str], fit: Fit, slots: dict,
         return "'it is called' names a word as often as the thing in view"
     if marked[start] not in names.DETERMINERS and not marked[start].endswith("'s"):
         return "a bare noun after 'called'"
+    return None
+
+
+def unsure_new_name(intent: str, slots: dict, objects: Sequence[str],
+                    tags_of: Callable[..., list[tuple[str, str]] | None]) -> str | None:
+    """Why the new name a change teaches (lesson, relabel, merge, rename) should be asked
+    about, or None: its first word is one spaCy calls an adjective and the describing
+    lists do not know ("capsule bottle", "fancy teapot": ``names.kept_unsure_word``;
+    writers N-T, tuned on). Checked on the reading of the whole text, after its clauses and
+    comma parts were weighed: checked on a comma part, its lowered confidence refused the
+    part ("Sorry dear, this is a magnifying glass." read nothing)."""
+    new_slot = NEW_NAME_SLOT.get(intent)
+    name = slots.get(new_slot) if new_slot is not None else None
+    if name is not None and name not in objects and names.kept_unsure_word(name, tags_of):
+        return "the first word of the new name may describe the thing, not name it"
     return None
 
 

@@ -103,6 +103,47 @@ def _names_a_kind(token: Any, head: str, known: Sequence[str]) -> bool:
             and head.lower() not in known)
 
 
+# Adjectives in "-ing" that judge the thing ("an amazing cup"), unlike the gerunds that
+# name a kind of it ("a magnifying glass", which the small model also tags JJ).
+JUDGING_ING = frozenset(
+    "amazing interesting boring charming stunning annoying exciting surprising disgusting "
+    "shocking frightening relaxing inspiring loving caring matching missing working amusing "
+    "confusing terrifying fascinating pleasing promising refreshing striking tempting "
+    "thrilling appealing depressing embarrassing entertaining smashing cracking ripping "
+    "freezing boiling".split())
+
+
+def may_name_a_kind(word: str) -> bool:
+    """Whether an adjective before the head noun, as spaCy's small model tags it, may be
+    part of the thing's name rather than a word describing it: no word of the closed
+    describing lists (colour, size, age, judgement, material, ``NOT_KINDS``, ``JUDGING_ING``),
+    no describing ending (``describes``).
+
+    The small model tags a modifier it does not know as an adjective: "a magnifying glass",
+    "a capsule bottle", "a vegemite jar", "a stubby holder" lost their first word, and the
+    lesson was stored under "glass", "bottle", "jar" and "holder" without a question
+    (writers N, R, S and T: 8 of the 17 changes they did not mean that the dialogue would
+    have made unasked). Such a word is as often a judgement the lists lack ("a fancy
+    teapot", writer K), so a name that keeps it is asked about (``kept_unsure_word``).
+    """
+    return (len(word) > 2 and all(part.isalpha() for part in word.split("-"))
+            and word not in ADJECTIVES and word not in MATERIALS and word not in NOT_KINDS
+            and word not in JUDGING_ING and word not in DETERMINERS and not describes(word))
+
+
+def kept_unsure_word(name: str, tags_of: Any) -> bool:
+    """Whether the first word of a new ``name`` of several words is one that may describe
+    the thing instead of naming it: an adjective to spaCy (after "it is a") that
+    ``may_name_a_kind`` kept, other than a classifying one ("conical flask": certain
+    enough, writers K and M). ``tags_of(words, fine_only=True)``: the parser's tagger, None
+    without spaCy (the word lists cannot tell, and keep the word)."""
+    words = name.split()
+    if len(words) < 2 or words[0].endswith(KIND_ENDINGS):
+        return False
+    tags = tags_of(["a"] + words, fine_only=True)
+    return tags is not None and tags[1][1] == "JJ" and may_name_a_kind(words[0])
+
+
 def _adverb_after(word: str) -> bool:
     return len(word) > 6 and word.endswith("ly") and not word.endswith(("fly", "ply"))
 
@@ -173,6 +214,9 @@ def spacy_name(doc: Any, start_char: int, end_char: int,
                 _names_a_kind(doc[first - 1], doc.text[doc[first].idx:head.idx + len(head.text)],
                               known):
             first -= 1           # "conical flask", "petri dish" (writer K)
+        elif first - 1 >= tokens[0].i and doc[first - 1].tag_ == "JJ" and \
+                doc[first - 1].dep_ == "amod" and may_name_a_kind(doc[first - 1].lower_):
+            first -= 1           # "magnifying glass", "hot water bottle": asked about
         name = doc.text[doc[first].idx:head.idx + len(head.text)]
         parts = name.split()
         if head.tag_ in ("NNS", "NNPS"):

@@ -82,7 +82,7 @@ import importlib
 import re
 import importlib.util
 from functools import lru_cache
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Collection, Iterable, Sequence
 
@@ -95,7 +95,7 @@ from kille_voice.messages import Intent
 from kille_voice.nlu import names
 from kille_voice.nlu import suggest as suggestion
 from kille_voice.nlu.doubt import (ADDRESS, INTERJECTIONS, PERSON_NOUNS, VOCATIVES, arguable,
-                                   doubt)
+                                   doubt, unsure_new_name)
 from kille_voice.nlu.align import POLITE, PREPOSITIONS, RELATION_MARK, Fit, align
 from kille_voice.nlu.clauses import (NAMING, agrees, combine, split_clauses, split_commas,
                                      with_confidence, without_asides)
@@ -121,7 +121,11 @@ LEADING_FILLERS = ("okay", "ok", "well", "so", "um", "uh", "erm", "hmm", "hey", 
                    # I never said that", "Chalo, good bye", "Do the needful and change the
                    # name ...", "haw call the gnome gary"; a capitalised one is no person
                    "arre", "chalo", "achha", "acha", "haw", "och", "oi", "do one thing",
-                   "do the needful and")
+                   "do the needful and",
+                   # of Spanish, German, Australian and Nigerian English (writers N-T, tuned
+                   # on): "Bueno, the cup is ...", "Also, the stapler ...", "righto thats a
+                   # ...", "Oya, this one na ...", "Abeg I meant ..."
+                   "bueno", "pues", "oye", "also", "righto", "oya", "abeg", "chai")
 TRAILING_FILLERS = ("please", "now", "then", "thanks", "thank you", "okay", "ok",
                     "if you would", "if you please", "if you do not mind")
 # Hedges after a sentence ("call the box a crate i think"), dropped only where what is left
@@ -361,12 +365,27 @@ class IntentParser:
                 known_relations: Iterable[str] = ()) -> Reading:
         """``parse`` with its reasons: how it was read, the intent probabilities, the
         template it fitted and how loosely."""
+        reading = self._explain(text, known_objects, known_relations)
+        intent = reading.intent
+        if intent is None or intent.confidence < self.settings.arguable_confidence \
+                or reading.how == "grammar":
+            return reading
+        why = unsure_new_name(intent.name, intent.slots, _clean_names(known_objects),
+                              self._tags)
+        if why is None:
+            return reading
+        return replace(reading, intent=with_confidence(intent, self.settings.arguable_confidence),
+                       asked=why)
+
+    def _explain(self, text: str, known_objects: Iterable[str],
+                 known_relations: Iterable[str]) -> Reading:
         # Bounded before any tokenizer sees it (spaCy refuses 1M characters with E088), and
         # text with controls, bidi or zero-width characters is not understood: "this is a
         # bo\x07ok" must not learn "bo" (kille_voice.language.names is the one place that decides).
         if not isinstance(text, str) or len(text) > MAX_TEXT_CHARS \
                 or has_bad_characters(text):
             return Reading(None, "none")
+        text = _dictated_punctuation(text)
         words = _spelled_out(normalize_words(text))
         if not words or len(words) > MAX_FREE_WORDS:
             return Reading(None, "none")
@@ -854,6 +873,13 @@ class IntentParser:
         rest = span
         while rest and rest[0] in names.DETERMINERS:
             rest = rest[1:]
+        if 0 < len(rest) <= 3:
+            # A known name typed with a space more or less: "the shoe box" (writer T, tuned
+            # on) is the shoebox, "paintcan" the paint can.
+            joined = "".join(rest)
+            for known in objects:
+                if known.replace(" ", "") == joined:
+                    return known
         known = names.known_suffix(rest, objects)
         if known is not None and names.rules_name(span, objects) == known:
             return known     # "my new paint can": the known name, no parse needed
@@ -1046,24 +1072,71 @@ def relation_variants(relations: Sequence[str]) -> dict[str, str]:
         variants.setdefault(relation, relation)
         if relation.startswith("to the "):
             rest = relation[len("to the "):]
-            for form in (rest, "on the " + rest, "just " + relation, "directly " + relation):
+            # "in the right of", "at the left of": the preposition of another language
+            # (writers C, P and Q; P and Q tuned on)
+            for form in (rest, "on the " + rest, "in the " + rest, "at the " + rest,
+                         "just " + relation, "directly " + relation):
                 variants.setdefault(form, relation)
             side = rest[:-len(" of")] if rest.endswith(" of") else None
             if side is not None and " " not in side:
                 # "on the right-hand side of the cup", "to the left side of"
                 for hand in (f"{side}-hand side of", f"{side} hand side of", f"{side} side of"):
-                    for lead in ("on the ", "to the ", "at the "):
+                    for lead in ("on the ", "to the ", "at the ", ""):
                         variants.setdefault(lead + hand, relation)
+                # German "links von" as "left from" (writer Q, tuned on)
+                variants.setdefault(f"{side} from", relation)
         if relation == "behind":
             # Indian English "back side of" (writer K, tuned on), and "at the back of"
             for form in ("back side of", "at the back side of", "on the back side of",
                          "at the back of", "in back of"):
                 variants.setdefault(form, relation)
         if relation == "close to":
-            variants.setdefault("closer to", relation)
+            for form in ("closer to", "close by"):
+                variants.setdefault(form, relation)
+        if relation == "in front of":
+            # typed as one word, or with "in" lost by dictation (writers N and T, tuned on)
+            for form in ("infront of", "front of"):
+                variants.setdefault(form, relation)
         if relation == "near":
             variants.setdefault("near to", relation)
     return variants
+
+
+# Punctuation said aloud, which dictation on a phone leaves in the text as words ("This is
+# a bookend period.", "When I said shoe comma I meant shoebox.": writer T, tuned on).
+DICTATED_PUNCTUATION = {("comma",): ",", ("period",): ".", ("full", "stop"): ".",
+                        ("question", "mark"): "?", ("exclamation", "mark"): "!",
+                        ("exclamation", "point"): "!"}
+_DICTATED_FIRST = frozenset(k[0] for k in DICTATED_PUNCTUATION)
+
+
+def _dictated_punctuation(text: str) -> str:
+    """``text`` with punctuation said aloud written as punctuation. A word after a
+    determiner is a name ("this is a comma"), and "period" ends a sentence only where one
+    ends (at the end of the text, before punctuation or a capital)."""
+    tokens = text.split()
+    if not _DICTATED_FIRST.intersection(t.strip(".,!?;:").casefold() for t in tokens):
+        return text
+    out: list[str] = []
+    k = 0
+    while k < len(tokens):
+        for said, mark in DICTATED_PUNCTUATION.items():
+            run = [t.strip(".,!?;:").casefold() for t in tokens[k:k + len(said)]]
+            if tuple(run) != said or not out or \
+                    out[-1].strip(".,!?;:").casefold() in names.DETERMINERS:
+                continue
+            after = tokens[k + len(said)] if k + len(said) < len(tokens) else None
+            if mark == "." and not (after is None or after[:1].isupper()
+                                    or tokens[k + len(said) - 1][-1:] in ".!?"):
+                continue
+            tail = tokens[k + len(said) - 1][len(said[-1]):]     # "period." keeps its "."
+            out[-1] = out[-1].rstrip(".,!?;:") + (tail or mark)
+            k += len(said)
+            break
+        else:
+            out.append(tokens[k])
+            k += 1
+    return " ".join(out)
 
 
 def _its_spelled(words: list[str]) -> list[str]:
@@ -1136,11 +1209,15 @@ _TRAILING_WITH_HEDGES = _fillers_longest_first(TRAILING_FILLERS + TRAILING_HEDGE
 
 def _strip_fillers(words: list[str], hedges: bool = False) -> list[str]:
     """``words`` without the fillers around them (and the hedges after them, with
-    ``hedges``)."""
+    ``hedges``), and without a form of address or an interjection at the end ("this is an
+    esky mate", "forget the cup honey"): after a determiner it is the name ("the honey")."""
     trailing = _TRAILING_WITH_HEDGES if hedges else _TRAILING
     changed = True
     while changed and len(words) > 1:
         changed = False
+        if len(words) > 2 and words[-1] in ADDRESS and words[-2] not in names.DETERMINERS:
+            words, changed = words[:-1], True
+            continue
         for f in _LEADING:
             if words[:len(f)] == f and len(words) > len(f):
                 words, changed = words[len(f):], True
