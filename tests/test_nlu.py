@@ -157,6 +157,18 @@ def test_a_word_before_the_name_that_may_name_a_kind_is_kept_and_asked_about(
      {"target": "stapler", "relation": "close to", "landmark": "paint can"}),
     ("the thongs r infront of the shoebox", "relation",
      {"target": "thongs", "relation": "in front of", "landmark": "shoebox"}),
+    # "where" and "know" as typed or dictated, and what comes in pairs
+    ("were is the magnet", "where_is", {"object": "magnet"}),
+    ("Wear is the cup?", "where_is", {"object": "cup"}),
+    ("What do you no?", "knowledge", {}),
+    ("righto thats a pair of thongs", "learn", {"object": "thongs"}),
+    # the merge with a word, an aside or a remark between or after its halves: split at
+    # the comma, "i meant the cup" alone had relabelled the last lesson
+    ("As I said cap, I meant the cup.", "merge", {"source": "cap", "target": "cup"}),
+    ("When I said bottle earlier, I meant the box. Sorry, my diction.", "merge",
+     {"source": "bottle", "target": "box"}),
+    ("when i said cub i meant cup, these old fingers hit the wrong keys", "merge",
+     {"source": "cub", "target": "cup"}),
 ])
 def test_writers_n_to_t_wordings(spacy_parser, text, name, slots):
     """Wordings of writers N-T (tests/data/nlu_heldout), tuned on after they were scored."""

@@ -490,6 +490,8 @@ def _not_one_phrase(span: list[str], name: str, objects: Sequence[str],
     first, last = where
     offset = _after_correction(span[:first])
     before, after = span[offset:first], span[last:]
+    if before[-2:] == ["pair", "of"] or before[-2:] == ["pairs", "of"]:
+        before = before[:-2]     # "a pair of scissors" names the scissors (parse._name)
     if any(w in SECOND_PERSON for w in before):
         return "the name is the listener's own"
     if any(w in NOT_NAMING for w in before):

@@ -158,6 +158,17 @@ CHAT_SPELLINGS = {"pls": "please", "plz": "please", "plx": "please", "abt": "abo
                   "wasnae": "was not", "aw": "all", "everythin": "everything",
                   # other chat spellings (writers A, D, K: "wat", "u")
                   "wat": "what", "u": "you", "remembr": "remember"}
+# "when I said X ..., I meant Y": the merge's halves with a word, an aside or punctuation
+# between them (``IntentParser._said_then_meant``); each name is a few words of its own.
+_NAME_RUN = r"[^\W\d_](?:[\w'-]*)(?:\s+[^\W\d_][\w'-]*){0,3}?"
+SAID_THEN_MEANT = re.compile(
+    r"\b(?:when|as)\s+i\s+(?:have\s+)?said\s+(?!(?:it|that|this|i|you|we|he|she|they|"
+    r"there)\b)['\"‘“]?(?P<said>" + _NAME_RUN + r")['\"’”]?"
+    r"(?:\s+(?:earlier|before|just now|a moment ago|then))?"
+    r"\s*(?:[,;:.!?—–-]+\s*(?:(?:hang on|wait|sorry|um|uh|er|oops)\s*[,;:.!?—–-]*\s*)?)?"
+    r"i\s+(?:have\s+)?meant\s+(?P<meant>[^,.;!?—–]+)", re.IGNORECASE)
+# Typed or dictated for "where" at the start of a question: "were is", "wear is".
+WHERE_SLIPS = frozenset({"were", "wear", "wer", "whre", "wehre"})
 # After "i told", words that make it "tell someone": "i told you", "i told him".
 TOLD_TO = frozenset("you u ya him her them us me everyone everybody somebody someone "
                     "nobody".split())
@@ -401,6 +412,9 @@ class IntentParser:
         exact = self._grammar_reading(words, grammar)
         if exact is not None:
             return exact
+        merge = self._said_then_meant(text, grammar)
+        if merge is not None:
+            return merge
         clauses = split_clauses(text)
         if (len(clauses) == 1 and len(split_commas(clauses[0])) == 1) or \
                 len(clauses) > MAX_CLAUSES:
@@ -449,6 +463,26 @@ class IntentParser:
                            chosen.looseness, asked=REMARK_BESIDE)
         return Reading(intent, chosen.how, chosen.probabilities, chosen.template,
                        chosen.looseness)
+
+    def _said_then_meant(self, text: str, grammar: Grammar) -> Reading | None:
+        """The merge "when I said X ... I meant Y" read alone, where a word, an aside or
+        punctuation stands between its halves or a remark follows it ("When I said bottle earlier, I meant the box.", "When I
+        said box — hang on — I meant the juice box.", German "As I said cap, I meant the
+        cup.", "when i said cub i meant cup, these old fingers ..."), read as the sentence
+        without them; or None. Split at its comma, the second
+        half alone is a grammar sentence, "i meant the box", and relabelled the last lesson
+        instead of merging the name (writers G, H and Q; Q tuned on)."""
+        found = SAID_THEN_MEANT.search(text)
+        if found is None:
+            return None
+        words = _spelled_out(normalize_words(
+            f"when i said {found.group('said')} i meant {found.group('meant')}"))
+        reading = self._read_words(words, grammar)
+        # A remark after it is mostly the excuse ("sorry, the baby was crying", "my
+        # diction"): asking about such a merge, as beside other changes (clauses.py), cost
+        # a yes on 6 right merges of writers E-J. A name never taught is asked about anyway.
+        return reading if reading.intent is not None and reading.intent.name == "merge" \
+            else None
 
     def _remark_beside(self, clause: str, intent: Intent, grammar: Grammar) -> bool:
         """Whether a comma part of the ``clause`` that ``intent`` was read from, after the
@@ -873,6 +907,9 @@ class IntentParser:
         rest = span
         while rest and rest[0] in names.DETERMINERS:
             rest = rest[1:]
+        if len(rest) > 2 and rest[0] in ("pair", "pairs") and rest[1] == "of":
+            # "a pair of thongs", "a pair of scissors": the thing is what comes in pairs
+            return self._name(rest[2:], objects)
         if 0 < len(rest) <= 3:
             # A known name typed with a space more or less: "the shoe box" (writer T, tuned
             # on) is the shoebox, "paintcan" the paint can.
@@ -1167,6 +1204,10 @@ def _spelled_out(words: list[str]) -> list[str]:
             if word in ("no", "naw", "nae") and out and out[-1] in SCOTS_NO_AFTER and \
                     out[-2:-1] != ["there"]:                 # "there is no cup" stays
                 word = "not"     # Scots "that's no right", "that's no whit i said" (L)
+            if word in WHERE_SLIPS and not out and following in ("is", "are", "r"):
+                word = "where"   # "were is the magnet", "Wear is the cup?" (writers R, T)
+            if word == "no" and out[-2:] == ["do", "you"]:
+                word = "know"    # dictation's "Do you no what this is?" (writer T)
             out.extend(CHAT_SPELLINGS.get(word, word).split())
     return out
 
