@@ -132,7 +132,8 @@ class Agent:
         self._turn_lock = threading.Lock()
         self.events = stamped(events, lambda: self.turn_id)
         self.policy = DialoguePolicy(store, settings, matcher=matcher,
-                                     relation_model=relation_model, events=self.events)
+                                     relation_model=relation_model, events=self.events,
+                                     vocabulary=lambda: self._base_grammar().objects)
         self.history: list[UserTurn | SystemTurn] = []
         self.view = None
         self.presentation = Presentation()

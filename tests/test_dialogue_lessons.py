@@ -114,6 +114,16 @@ def test_no_to_did_you_mean_after_a_typo_asks_for_the_name_again(stage, capsys, 
         assert shoebox.view["centroid_mm"][0] < 0      # box2 stands at x = -30 mm
 
 
+def test_a_typed_typo_of_a_grammar_name_is_asked_about_in_an_empty_store(
+        stage, capsys, monkeypatch, tmp_path, perceiver):
+    db = run_lesson(stage, capsys, monkeypatch, tmp_path, "typo_of_a_grammar_name.txt")
+    with KnowledgeStore(db) as store:
+        assert [(o.name, o.samples) for o in store.objects()] == [
+            ("boss", 1), ("cup", 1), ("shoebox", 1)]
+        assert "cuo" not in store and "banan" not in store and "banana" not in store
+        assert recognised_alone(store, perceiver, "book") == "cup"   # the view "cuo" named
+
+
 def test_a_name_whose_last_view_is_unlearned_leaves_every_listing(stage, capsys, monkeypatch,
                                                                   tmp_path):
     # "that is not what I said" after the only view of a name that relation samples still

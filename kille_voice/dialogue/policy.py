@@ -99,15 +99,19 @@ class DialoguePolicy(SpatialRequests, Confirmations):
     store: a KnowledgeStore. matcher: a factory for the object recogniser (default
     perception.match.ObjectMatcher); relation_model: a factory for the relation model
     (default perception.relations.RelationModel). events: one callback for start/end/error
-    events of the dialogue, perception and knowledge stages.
+    events of the dialogue, perception and knowledge stages. vocabulary: a callable giving
+    the names the grammar starts with (typed typos of them are asked about).
     """
 
     def __init__(self, store, settings: DialogueSettings = DialogueSettings(), *,
                  matcher: Callable[[], Any] | None = None,
                  relation_model: Callable[[], Any] | None = None,
-                 events: EventCallback = ignore) -> None:
+                 events: EventCallback = ignore,
+                 vocabulary: Callable[[], Sequence[str]] = tuple) -> None:
         self.store = store
         self.settings = settings
+        # The names the grammar starts with, read when a typed name is checked for typos.
+        self._vocabulary = vocabulary
         self._events = events
         self._recognizer = StoreRecognizer(store, matcher)
         self._relations = StoreRelations(store, relation_model)
@@ -283,7 +287,8 @@ class DialoguePolicy(SpatialRequests, Confirmations):
         if isinstance(presented, SystemTurn):
             return presented
         features, meta = presented
-        check = check_name(name, utterance, self._known(), self.settings)
+        check = check_name(name, utterance, self._known(), self.settings,
+                           self._vocabulary() if utterance.engine == "typed" else ())
         if check is not None:
             self._pending = _Pending(check, features, meta, view)
             key = "confirm_heard" if check.kind == "heard" else "confirm_similar"

@@ -50,8 +50,14 @@ def name_confidence(utterance: Utterance, name: str) -> float:
 
 
 def check_name(name: str, utterance: Utterance, known: Sequence[str],
-               settings: DialogueSettings) -> NameCheck | None:
-    """A reason to confirm ``name`` before storing it, or None when it can be stored."""
+               settings: DialogueSettings, vocabulary: Sequence[str] = ()) -> NameCheck | None:
+    """A reason to confirm ``name`` before storing it, or None when it can be stored.
+
+    ``vocabulary``: the names the grammar starts with (grammars/objects.txt), taught or
+    not. A typed name that is a typo of one of them is asked about too: "thats a cuo" was
+    learned as "cuo" in an empty store (writer R of tests/data/nlu_heldout). Only a typo,
+    not a sound-alike: "boss" is a word, and the tutor may have a boss to show.
+    """
     confidence = name_confidence(utterance, name)
     if confidence < settings.confirm_below:
         return NameCheck("heard", name, name, confidence)
@@ -61,6 +67,13 @@ def check_name(name: str, utterance: Utterance, known: Sequence[str],
         if similar:
             kind = "typo" if utterance.engine == "typed" and is_typo(name, similar) else "similar"
             return NameCheck(kind, name, similar, confidence)
+        if utterance.engine == "typed" and name not in vocabulary:
+            # By spelling, not by sound: "cuo" sounds nothing like "cup".
+            untaught = [v for v in vocabulary if v not in known]
+            meant = min(untaught, key=lambda v: _edits(name, v), default=None)
+            if meant is not None and 2 * _edits(name, meant) < len(name) and \
+                    is_typo(name, meant):
+                return NameCheck("typo", name, meant, confidence)
     return None
 
 
