@@ -9,7 +9,7 @@ import json
 import pytest
 
 from kille_voice.language.grammar import Grammar
-from kille_voice.bench.nlu import read_rows, run_nlu_bench, score
+from kille_voice.bench.nlu import read_rows, run_nlu_bench, score, session_names
 from kille_voice.cli import main
 from kille_voice.errors import DataFileError, GrammarError
 from kille_voice.nlu.align import RELATION_MARK, align
@@ -195,6 +195,29 @@ def test_bench_nlu_scores_per_author_with_ood(tmp_path, capsys):
     (folder / "bad.tsv").write_text("this is a book\tlearn\tobject\n", encoding="utf-8")
     with pytest.raises(DataFileError, match="bad.tsv:1"):
         read_rows(folder / "bad.tsv")
+
+
+def test_bench_nlu_session_knows_the_names_a_tutor_refers_to(tmp_path):
+    """--session: a file is one tutor's session; the names its sentences forget, place or
+    look for were taught before and are known, the name a lesson teaches is not."""
+    folder = tmp_path / "heldout"
+    folder.mkdir()
+    (folder / "cy.tsv").write_text(
+        "text\tintent\tslots\n"
+        "this is a thermos\tlearn\tobject=thermos\n"
+        "forget the thermos, is not mine is from my roommate\tforget\tobject=thermos\n"
+        "forget the quiz, I study tomorrow\tood\t\n", encoding="utf-8")
+    rows = read_rows(folder / "cy.tsv")
+    assert session_names(rows) == ("thermos",)
+    alone = run_nlu_bench(folder, nlp="rules")
+    session = run_nlu_bench(folder, nlp="rules", session=True)
+    assert alone["session"] is False and session["session"] is True
+    # A forget of a name never taught is likelier a remark: refused beside one
+    assert alone["authors"]["cy"]["intent_slot_accuracy"] == 0.5
+    assert session["authors"]["cy"]["intent_slot_accuracy"] == 1.0
+    assert session["overall"]["intent_slot_accuracy"] == 1.0
+    # the quiz was never taught, so its forget is still no change made unasked
+    assert session["overall"]["ood_harmful_unconfirmed"] == 0
 
 
 def test_dev_split_is_read_well_and_no_changing_reading_of_ood_is_sure(parser):

@@ -44,6 +44,10 @@ def register(groups) -> None:
                    help="noun-phrase reader (default auto: spaCy when installed)")
     n.add_argument("--errors", type=_count, default=0, metavar="N",
                    help="list up to N misread sentences per author (JSON only)")
+    n.add_argument("--session", action="store_true",
+                   help="read each author's sentences as in one session: the names they "
+                        "refer to (forgotten, renamed, merged, placed, looked for) are "
+                        "known, as taught earlier")
     n.add_argument("--json", action="store_true", help="print JSON")
     n.set_defaults(func=_nlu)
 
@@ -103,7 +107,8 @@ def register(groups) -> None:
 def _nlu(args) -> int:
     from kille_voice.bench.nlu import format_report, run_nlu_bench  # lazy: heavy (spaCy)
 
-    report = run_nlu_bench(args.heldout, nlp=args.nlp, keep_errors=args.errors)
+    report = run_nlu_bench(args.heldout, nlp=args.nlp, keep_errors=args.errors,
+                           session=args.session)
     print_report(report, args.json, format_report)
     return 0
 

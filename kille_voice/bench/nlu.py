@@ -85,8 +85,28 @@ def read_rows(path: str | Path) -> list[Row]:
     return rows
 
 
-def score(parser, rows: Sequence[Row], keep_errors: int = 0) -> dict:
-    """Accuracy, out-of-domain accepts and time per sentence of ``parser`` on ``rows``."""
+# The slots that name something taught before the sentence is said: in a session the
+# agent knows these names (``--session``). New names (a lesson's, a rename's or merge's
+# target, a relabel's) are not known before.
+REFERRING_SLOTS = {"forget": ("object",), "where_is": ("object",), "merge": ("source",),
+                   "rename": ("source",), "relation": ("target", "landmark")}
+
+
+TEACHING_SLOTS = {"learn": ("object",), "relabel": ("object",), "merge": ("target",),
+                  "rename": ("target",)}
+
+
+def session_names(rows: Sequence[Row]) -> tuple[str, ...]:
+    """The names ``rows`` refer to as already taught, in first-seen order."""
+    names = [row.slots[slot] for row in rows if row.intent in REFERRING_SLOTS
+             for slot in REFERRING_SLOTS[row.intent] if slot in row.slots]
+    return tuple(dict.fromkeys(names))
+
+
+def score(parser, rows: Sequence[Row], keep_errors: int = 0,
+          known: Sequence[str] = ()) -> dict:
+    """Accuracy, out-of-domain accepts and time per sentence of ``parser`` on ``rows``;
+    ``known``: names the agent knows beside the grammar's."""
     in_domain = [r for r in rows if r.intent is not None]
     ood = [r for r in rows if r.intent is None]
     right = intent_right = accepted = harmful = wrong_changes_unasked = 0
@@ -96,7 +116,10 @@ def score(parser, rows: Sequence[Row], keep_errors: int = 0) -> dict:
     millis = []
     errors = []
     for row in rows:
-        ms, intent = time_ms(parser.parse, row.text)
+        # The name a sentence teaches is not known while it is being taught.
+        taught = {row.slots.get(slot) for slot in TEACHING_SLOTS.get(row.intent, ())}
+        ms, intent = time_ms(parser.parse, row.text,
+                             [name for name in known if name not in taught] if taught else known)
         millis.append(ms)
         if row.intent is None:
             if intent is not None:
@@ -152,13 +175,51 @@ def score(parser, rows: Sequence[Row], keep_errors: int = 0) -> dict:
     return report
 
 
+def _summed(reports: list[dict]) -> dict:
+    """The overall figures of per-author reports (each read with its own known names)."""
+    def total(key):
+        return sum(r[key] for r in reports)
+    in_domain = total("in_domain")
+    harmful = [r["ood_harmful_max_confidence"] for r in reports
+               if r["ood_harmful_max_confidence"] is not None]
+    return {
+        "sentences": total("sentences"), "in_domain": in_domain,
+        "out_of_domain": total("out_of_domain"),
+        "intent_slot_accuracy": round(sum(r["intent_slot_accuracy"] * r["in_domain"]
+                                          for r in reports if r["in_domain"]) / in_domain, 4)
+        if in_domain else None,
+        "intent_accuracy": round(sum(r["intent_accuracy"] * r["in_domain"]
+                                     for r in reports if r["in_domain"]) / in_domain, 4)
+        if in_domain else None,
+        "ood_false_accepts": total("ood_false_accepts"),
+        "ood_harmful_readings": total("ood_harmful_readings"),
+        "confirm_changes_below": reports[0]["confirm_changes_below"],
+        "ood_harmful_unconfirmed": total("ood_harmful_unconfirmed"),
+        "ood_harmful_max_confidence": max(harmful, default=None),
+        "wrong_changes_unasked": total("wrong_changes_unasked"),
+        "free_readings_at_or_above_threshold": {
+            k: sum(r["free_readings_at_or_above_threshold"][k] for r in reports)
+            for k in ("count", "right")},
+        "free_readings_below_threshold": {
+            k: sum(r["free_readings_below_threshold"][k] for r in reports)
+            for k in ("count", "right")},
+        "ms_per_sentence": round(sum(r["ms_per_sentence"] * r["sentences"] for r in reports)
+                                 / total("sentences"), 3),
+        "ms_p95": max(r["ms_p95"] for r in reports),
+    }
+
+
 def _confirm_threshold() -> float:
     # Settings without the field (an older dialogue package): every change is confirmed.
     return float(getattr(DialogueSettings(), "confirm_changes_below", 1.0))
 
 
 def run_nlu_bench(heldout: str | Path | None = None, nlp: str = "auto",
-                  keep_errors: int = 0) -> dict:
+                  keep_errors: int = 0, session: bool = False) -> dict:
+    """``session``: each file is one tutor's session, whose sentences that refer to a name
+    taught before (``REFERRING_SLOTS``) find it known, as the agent would after the
+    lessons; without it only the grammar's names are known (the figures before
+    2026-12-16 were measured so)."""
     folder = Path(heldout) if heldout is not None else default_heldout_dir()
     if folder.is_file():
         files = [folder]
@@ -170,9 +231,13 @@ def run_nlu_bench(heldout: str | Path | None = None, nlp: str = "auto",
     started = time.perf_counter()
     parser.parse("this is a kettle and more")           # trains the model, loads spaCy
     warm_up = time.perf_counter() - started
-    by_author = {f.stem: score(parser, read_rows(f), keep_errors) for f in files}
-    everything = [row for f in files for row in read_rows(f)]
-    overall = score(parser, everything)
+    by_author = {}
+    for f in files:
+        rows = read_rows(f)
+        by_author[f.stem] = score(parser, rows, keep_errors,
+                                  session_names(rows) if session else ())
+    overall = _summed(list(by_author.values())) if session else \
+        score(parser, [row for f in files for row in read_rows(f)])
     templates = parser.templates
     return {
         "heldout": str(folder), "backend": parser.backend,
@@ -184,6 +249,7 @@ def run_nlu_bench(heldout: str | Path | None = None, nlp: str = "auto",
             "classifier_samples": parser.classifier.samples,
         },
         "tuned_on": str(default_dev_file()),
+        "session": session,
         "scored_on": [str(f) for f in files],
         "warm_up_seconds": round(warm_up, 2),
         # Timings depend on what else the machine runs: the 1-minute load average beside them.
@@ -201,7 +267,10 @@ def format_report(report: dict) -> str:
              f"({report['trained_on']['grammar_templates']} templates) and "
              f"{report['trained_on']['paraphrases']} "
              f"({report['trained_on']['paraphrase_templates']} templates); "
-             f"tuned on {report['tuned_on']}; warm-up {report['warm_up_seconds']} s; "
+             f"tuned on {report['tuned_on']}; "
+             + ("each author's referred-to names known (--session); "
+                if report.get("session") else "") +
+             f"warm-up {report['warm_up_seconds']} s; "
              f"load average {report['load_average']} on {report['cpus']} CPUs",
              f"  {'split':12s} {'rows':>5s} {'intent+slots':>13s} {'intent':>7s} "
              f"{'ood':>4s} {'ood accepted':>13s} {'harmful':>8s} {'ms/sent':>8s}"]
