@@ -181,16 +181,20 @@ def write_wav(path: str | Path, samples: np.ndarray, rate: int = TARGET_RATE,
     """Write samples (int16, or float in [-1, 1]; shape (n,) or (n, channels)) as a WAV file.
 
     ``bits`` 8/16/24/32 for integer PCM; ``float_format`` writes 32-bit IEEE float.
+    int16 written as 16-bit PCM is written as it is, sample for sample (through floats it
+    came back up to 1 LSB off, and a take written for comparison with its file must not).
     The file is written to a temporary name and renamed, so a reader never sees half a file.
     """
     p = Path(path)
-    x = np.asarray(samples)
-    x = x.astype(np.float64) / 32768.0 if x.dtype == np.int16 else x.astype(np.float64)
+    given = np.asarray(samples)
+    x = given.astype(np.float64) / 32768.0 if given.dtype == np.int16 else given.astype(np.float64)
     if x.ndim == 1:
         x = x[:, None]
     channels = x.shape[1]
     x = np.clip(x, -1.0, 1.0)
-    if float_format:
+    if given.dtype == np.int16 and bits == 16 and not float_format:
+        raw, tag = given.reshape(len(x), channels).astype("<i2").tobytes(), _PCM
+    elif float_format:
         raw, tag, bits = x.astype("<f4").tobytes(), _FLOAT, 32
     elif bits == 8:
         raw, tag = np.clip(np.round(x * 127.0 + 128.0), 0, 255).astype(np.uint8).tobytes(), _PCM
