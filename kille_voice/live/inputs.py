@@ -3,6 +3,11 @@
 Each puts ``Heard`` items on the dialogue thread's queue. ``listen`` is only a queue feeder
 over ``audio.capture.utterances``, the loop the device tests and ``bench live`` run too, so
 the code that listens in a session is the code that is tested.
+
+``KILLE_DUMP_TAKES=DIR`` (a diagnostic, off unless set) makes ``listen`` write every take
+it queues to ``DIR/take-01.wav``, ``take-02.wav``, ...: 16 kHz int16, exactly the samples the
+recogniser is given, so a take heard differently from its file can be compared with the file
+(``kille-voice transcribe``, cross-correlation). The device tests check the takes with it.
 """
 
 from __future__ import annotations
@@ -12,9 +17,13 @@ import queue
 import threading
 import time
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, Callable, TextIO
 
 from kille_voice.audio.capture import EndpointerSettings, PushToTalk, utterances
+from kille_voice.audio.wavio import write_wav
+
+DUMP_TAKES_ENV = "KILLE_DUMP_TAKES"
 
 
 @dataclass(frozen=True)
@@ -64,17 +73,52 @@ def listen(audio_input, inputs: queue.Queue, stop: threading.Event, mode: str = 
     """
     if mode == "ptt" and ptt is None:
         ptt = PushToTalk()
+    dump = TakeDump.from_environment(notice)
     try:
         for segment in utterances(audio_input, endpointer, stop=stop.is_set,
                                   ptt=ptt if mode == "ptt" else None, muted=muted,
                                   on_listening=on_listening, on_settled=on_settled,
                                   ends_early=ends_early):
-            inputs.put(Heard("audio", pcm16k=segment.pcm16k(), source="microphone",
+            pcm16k = segment.pcm16k()
+            if dump is not None:
+                dump = dump.write(pcm16k)
+            inputs.put(Heard("audio", pcm16k=pcm16k, source="microphone",
                              end_of_speech=time.monotonic(),
                              ended_early=segment.ended_early))
     except Exception as exc:          # PortAudio's own errors, an unplugged headset
         notice(f"The microphone stopped working ({str(exc).rstrip('.') or type(exc).__name__}); "
                "type your sentences instead.")
+
+
+class TakeDump:
+    """``KILLE_DUMP_TAKES``: each take written as the next ``take-NN.wav`` in a folder."""
+
+    def __init__(self, folder: Path, notice: Callable[[str], None]):
+        self.folder = folder
+        self.notice = notice
+        self.written = 0
+
+    @classmethod
+    def from_environment(cls, notice: Callable[[str], None]) -> "TakeDump | None":
+        value = os.environ.get(DUMP_TAKES_ENV, "").strip()
+        if not value:
+            return None
+        folder = Path(value)
+        if not folder.is_dir():
+            notice(f"{DUMP_TAKES_ENV}={value} is not a folder, so no takes are written.")
+            return None
+        return cls(folder, notice)
+
+    def write(self, pcm16k) -> "TakeDump | None":
+        """Write one take; itself, or None once writing failed (said once; listening goes on)."""
+        try:
+            write_wav(self.folder / f"take-{self.written + 1:02d}.wav", pcm16k)
+        except OSError as exc:
+            self.notice(f"Takes cannot be written to {self.folder} any more "
+                        f"({exc.strerror or exc}); listening goes on.")
+            return None
+        self.written += 1
+        return self
 
 
 class TerminalKeys:
