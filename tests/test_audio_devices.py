@@ -21,12 +21,14 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from audio_rig import MISSING, AudioRig, RigError, missing_tools, rig, sound_spans  # noqa: F401
 from kille_voice.audio.capture import PushToTalkSettings
 from kille_voice.audio.wavio import read_wav_native
 from kille_voice.bench.live import LiveRun, heard_and_replies, kille_command
+from kille_voice.live.inputs import DUMP_TAKES_ENV
 
 ROOT = Path(__file__).resolve().parents[1]
 FIXTURES = ROOT / "audio_fixtures"
@@ -168,17 +170,48 @@ def test_the_same_clip_is_heard_as_the_file_is_at_the_start_and_later(rig, tmp_p
     assert heard == [expected[str(p)] for p in plays]
 
 
-@pytest.mark.xfail(strict=False, reason=(
-    "known intermittent defect, not coverage (issue 18): through the virtual microphone the "
-    "session's first push-to-talk take of this flite clip is sometimes heard as the unsure "
-    "'that is called the book' instead of what transcribe hears in the file (4 of 8 runs at "
-    "2b90e8e on an idle machine, 1 of 4 at 6c2f9bc; the test's next tap then fell in the key's "
-    "repeat window, so no later take was heard in those runs), and 7 of 7 runs passed after the "
-    "timing was mended (the next tap waits for '[done]'). Always the first take and always the "
-    "same text: perhaps a first-utterance state of the live decoder (its cepstral mean), not "
-    "chance; not yet found."))
-def test_push_to_talk_through_a_terminal_tap_play_tap(rig, tmp_path, book_camera):
+def clip_in_take(take: np.ndarray, clip: np.ndarray) -> tuple[int, int]:
+    """Where ``clip`` sits in ``take`` (its first sample's index there; negative: the take
+    starts inside the clip), by cross-correlation, and how many samples of the clip's sound
+    (its frames above -50 dBFS, first to last) the take does not hold exactly as they are
+    in the file (the rig's microphone runs at the file's 16 kHz: nothing is resampled)."""
+    from scipy.signal import correlate
+
+    lag = int(np.argmax(correlate(take.astype(float), clip.astype(float), mode="full",
+                                  method="fft"))) - (len(clip) - 1)
+    frame = 160
+    loud = [i for i in range(0, len(clip) - frame + 1, frame)
+            if 20 * np.log10(np.sqrt(np.mean((clip[i:i + frame] / 32768.0) ** 2)) + 1e-12) > -50]
+    first, last = loud[0], loud[-1] + frame
+    held = np.zeros(last - first, bool)
+    inside = np.arange(first, last)
+    within = (inside + lag >= 0) & (inside + lag < len(take))
+    held[within] = take[inside[within] + lag].astype(int) == clip[inside[within]].astype(int)
+    return lag, int(np.sum(~held))
+
+
+def test_push_to_talk_through_a_terminal_tap_play_tap(rig, tmp_path, book_camera, monkeypatch):
+    """Tap, play, tap, twice in a session: each take holds the clip's sound sample for sample
+    and is heard as ``transcribe`` hears the file.
+
+    This was a non-strict xfail (issue 18): "the session's first take is sometimes heard as
+    'that is called the book' instead of the file's text". That was a misreading. The file
+    itself is heard as that unsure sentence (``transcribe``, at 2b90e8e and since), and the
+    failing runs had failed on the test's own timing: the stopping tap, read by the session
+    140 ms after it was written while the take's decode in advance ran, started the key's
+    repeat window late, so the next tap 0.71 s later was taken for auto-repeat, no second
+    take came, and the timeout's printout showed the first take's text (reproduced with the
+    test as it was at a9b639c; the next tap now waits for '[done]'). The takes, written with
+    KILLE_DUMP_TAKES, hold the clip's sound whole. A take starts at most 30 ms into the clip's
+    390 ms of lead-in noise: exactly 30 ms when the first tap comes before the rig's
+    microphone has delivered anything (its stream's first 30 ms block is never delivered),
+    else 23 ms into it to 26 ms before it, as the rig drops or alters (by up to 35 LSB,
+    -60 dBFS) the first samples of each new stream played into the microphone (27 takes of
+    15 runs)."""
     wav = FIXTURES / FLITE_BOOK
+    takes = tmp_path / "takes"
+    takes.mkdir()
+    monkeypatch.setenv(DUMP_TAKES_ENV, str(takes))
     run = LiveRun(rig, tmp_path / "run.sqlite3", book_camera, "--listen", "ptt",
                   "--speak", "print", tty=True)
     try:
@@ -206,6 +239,10 @@ def test_push_to_talk_through_a_terminal_tap_play_tap(rig, tmp_path, book_camera
         run.finish()
     heard = [text for who, text in heard_and_replies(run.text()) if who == "you"]
     assert heard == [transcribe(wav)[str(wav)]] * 2
+    clip = np.round(read_wav_native(wav)[0].mean(axis=1) * 32768).astype(np.int16)
+    placed = [clip_in_take(read_wav_native(take)[0].mean(axis=1) * 32768, clip)
+              for take in sorted(takes.glob("take-*.wav"))]
+    assert len(placed) == 2 and all(missing == 0 for _, missing in placed), placed
 
 
 @pytest.fixture
