@@ -162,6 +162,12 @@ def test_a_word_before_the_name_that_may_name_a_kind_is_kept_and_asked_about(
     ("Wear is the cup?", "where_is", {"object": "cup"}),
     ("What do you no?", "knowledge", {}),
     ("righto thats a pair of thongs", "learn", {"object": "thongs"}),
+    # a title starts a name given to a thing; a form of address that names things too
+    ("rename the bear to mr fluffles", "rename", {"source": "bear", "target": "mr fluffles"}),
+    ("this is sugar", "learn", {"object": "sugar"}),
+    ("this is a sugar bowl", "learn", {"object": "sugar bowl"}),
+    ("It's a shoebox sugar, I keep all Mama's recipe cards in it", "learn",
+     {"object": "shoebox"}),
     # the merge with a word, an aside or a remark between or after its halves: split at
     # the comma, "i meant the cup" alone had relabelled the last lesson
     ("As I said cap, I meant the cup.", "merge", {"source": "cap", "target": "cup"}),

@@ -117,6 +117,8 @@ NOT_COMMANDS = [
     ("don't forget your lunch box sweetie", (), ""),
     ("i said put your shoes on not take them off", (), ""),
     ("i said no more cookies before dinner", (), ""),
+    # a title with no name after it is a person
+    ("call the new pharmacist a doctor", (), "person"),
     # "when i said it was ..." is about what was said, not a name
     ("maya when i said it was easy i meant the first part", (), ""),
 ]

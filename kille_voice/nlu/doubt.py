@@ -153,10 +153,12 @@ VOCATIVES = frozenset(
     "dear dearie darling sweetie sweetheart honey love hun buddy mate pal sir madam kiddo "
     "silly dummy "
     # chat and dialect forms of address (writer L: "m8", "bruv"; writer K: "yaar", "ji")
-    "m8 bruv fam yaar ji "
-    # the US South's "sugar", Spanish "amigo", chat "bro" and "dude" (writers
-    # N-T, tuned on: "It's a shoebox sugar", "call the bottle a Coke bottle sugar")
-    "sugar babe bro dude amigo".split())
+    "m8 bruv fam yaar ji".split())
+# Forms of address that are names of things too ("a sugar bowl", "forget the sugar"), so
+# no person: dropped only at the end of a sentence, after a name (parse._strip_fillers).
+# The US South's "sugar", Spanish "amigo", chat "bro", "dude" and "babe" (writers N-T,
+# tuned on: "It's a shoebox sugar", "call the bottle a Coke bottle sugar").
+TRAILING_ADDRESS = frozenset("sugar babe bro dude amigo".split())
 # Interjections typed after a sentence: "this is a disaster lol". Chat shorthand for a
 # remark on the sentence ("ngl", "fr", "tbh", "ffs": writer L) and spoken tag particles
 # ("na", writer K: "this is a pipette na") are typed after a name in the same way.
@@ -354,7 +356,7 @@ def doubt(intent: str, marked: Sequence[str], template: Sequence[str], fit: Fit,
                                  checks_noun=not (intent == "merge" and slot == "source"))
         if reason is not None:
             return reason
-        if name not in objects:
+        if name not in objects and not titled_name(intent, slot, name):
             reason = _not_a_thing(name.split())
             if reason is not None:
                 return reason
@@ -399,6 +401,20 @@ def arguable(intent: str, marked: Sequence[str], fit: Fit, slots: dict,
     if marked[start] not in names.DETERMINERS and not marked[start].endswith("'s"):
         return "a bare noun after 'called'"
     return None
+
+
+# Titles that start a thing's proper name: "rename the bear to mr fluffles" (writer R).
+TITLES = frozenset("mr mrs ms miss sir dame lady lord dr captain professor king queen prince "
+                   "princess".split())
+
+
+def titled_name(intent: str, slot: str, name: str) -> bool:
+    """Whether ``name`` is a title and a name given to a thing by a rename or a merge
+    ("sir gnomes-a-lot"): a person's title, but no person ("call the cat a doctor" has no
+    name after the title, and stays refused)."""
+    words = name.split()
+    return intent in ("rename", "merge") and slot == "target" and len(words) > 1 \
+        and words[0] in TITLES
 
 
 def unsure_new_name(intent: str, slots: dict, objects: Sequence[str],

@@ -94,8 +94,8 @@ from kille_voice.language.names import grammar_name, has_bad_characters, normali
 from kille_voice.messages import Intent
 from kille_voice.nlu import names
 from kille_voice.nlu import suggest as suggestion
-from kille_voice.nlu.doubt import (ADDRESS, INTERJECTIONS, PERSON_NOUNS, VOCATIVES, arguable,
-                                   doubt, unsure_new_name)
+from kille_voice.nlu.doubt import (ADDRESS, INTERJECTIONS, PERSON_NOUNS, TRAILING_ADDRESS,
+                                   VOCATIVES, arguable, doubt, titled_name, unsure_new_name)
 from kille_voice.nlu.align import POLITE, PREPOSITIONS, RELATION_MARK, Fit, align
 from kille_voice.nlu.clauses import (NAMING, agrees, combine, split_clauses, split_commas,
                                      with_confidence, without_asides)
@@ -872,6 +872,12 @@ class IntentParser:
                 if start > 0 and marked[start - 1] in names.DETERMINERS:
                     span = [marked[start - 1]] + span
                 value = self._name(span, objects)
+                if intent in ("rename", "merge") and slot == "target":
+                    # A title is part of the new name ("rename the bear to mr fluffles":
+                    # writer R, tuned on), which spaCy may leave out of the noun phrase.
+                    said = names.rules_name(span)
+                    if said is not None and titled_name(intent, slot, said):
+                        value = said
                 if value is None and intent in REFERRING_INTENTS:
                     # These name something already taught, whatever spaCy makes of a bare
                     # word ("forget unicorn" tags it as an adjective): take the words as said.
@@ -1248,15 +1254,22 @@ _TRAILING = _fillers_longest_first(TRAILING_FILLERS)
 _TRAILING_WITH_HEDGES = _fillers_longest_first(TRAILING_FILLERS + TRAILING_HEDGES)
 
 
+# Words a name follows: a form of address after one of them is the name ("this is sugar").
+TAKES_A_NAME = frozenset("is are was were be am called named call forget rename "
+                         "to about of where".split())
+
+
 def _strip_fillers(words: list[str], hedges: bool = False) -> list[str]:
     """``words`` without the fillers around them (and the hedges after them, with
     ``hedges``), and without a form of address or an interjection at the end ("this is an
-    esky mate", "forget the cup honey"): after a determiner it is the name ("the honey")."""
+    esky mate", "forget the cup honey"): after a determiner it is the name ("the honey"), and
+    after a word a name follows ("this is sugar")."""
     trailing = _TRAILING_WITH_HEDGES if hedges else _TRAILING
     changed = True
     while changed and len(words) > 1:
         changed = False
-        if len(words) > 2 and words[-1] in ADDRESS and words[-2] not in names.DETERMINERS:
+        if len(words) > 2 and (words[-1] in ADDRESS or words[-1] in TRAILING_ADDRESS) and \
+                words[-2] not in names.DETERMINERS and words[-2] not in TAKES_A_NAME:
             words, changed = words[:-1], True
             continue
         for f in _LEADING:
