@@ -125,7 +125,9 @@ LEADING_FILLERS = ("okay", "ok", "well", "so", "um", "uh", "erm", "hmm", "hey", 
                    # of Spanish, German, Australian and Nigerian English (writers N-T, tuned
                    # on): "Bueno, the cup is ...", "Also, the stapler ...", "righto thats a
                    # ...", "Oya, this one na ...", "Abeg I meant ..."
-                   "bueno", "pues", "oye", "also", "righto", "oya", "abeg", "chai")
+                   "bueno", "pues", "oye", "also", "righto", "oya", "abeg", "chai",
+                   # "Go on and forget the cup honey", "just forget bout the gnome yeah"
+                   "go on and", "just")
 TRAILING_FILLERS = ("please", "now", "then", "thanks", "thank you", "okay", "ok",
                     "if you would", "if you please", "if you do not mind")
 # Hedges after a sentence ("call the box a crate i think"), dropped only where what is left
@@ -157,7 +159,9 @@ CHAT_SPELLINGS = {"pls": "please", "plz": "please", "plx": "please", "abt": "abo
                   "dinnae": "do not", "didnae": "did not", "cannae": "cannot",
                   "wasnae": "was not", "aw": "all", "everythin": "everything",
                   # other chat spellings (writers A, D, K: "wat", "u")
-                  "wat": "what", "u": "you", "remembr": "remember"}
+                  "wat": "what", "u": "you", "remembr": "remember",
+                  # (writer N, tuned on: "just forget bout the gnome yeah")
+                  "bout": "about"}
 # "when I said X ..., I meant Y": the merge's halves with a word, an aside or punctuation
 # between them (``IntentParser._said_then_meant``); each name is a few words of its own.
 _NAME_RUN = r"[^\W\d_](?:[\w'-]*)(?:\s+[^\W\d_][\w'-]*){0,3}?"
