@@ -22,6 +22,13 @@ reading at 12), and a random fill seeded per line, so a new line changes no othe
 samples (A-J 89.9 -> 89.4% with the same lines: the readings at the edges move with the
 samples). Both would make paraphrase lines cheaper to add; neither was kept as it lowered
 A-J.
+Tried and dropped on writers N-T (2026-12-16, parser at 956303c's rules): every labelled
+sentence of writers A-M and the dev split turned into a paraphrase line (its slot values
+replaced by their markers: 779 lines, or 446 from one-clause sentences only). Scored on
+N-T, which none of them came from: 81.4% -> 82.0% either way (out-of-domain accepts 31 ->
+26), while A-M, now read from their own lines, rose to 95.0% and read 6 changes they did
+not mean at 0.95 instead of 2. What a writer says does not carry over to the next writer
+as lines, any more than as rules.
 """
 
 from __future__ import annotations
