@@ -124,6 +124,15 @@ def test_a_typed_typo_of_a_grammar_name_is_asked_about_in_an_empty_store(
         assert recognised_alone(store, perceiver, "book") == "cup"   # the view "cuo" named
 
 
+def test_one_object_named_twice_in_one_scene_is_asked_about(stage, capsys, monkeypatch,
+                                                            tmp_path, perceiver):
+    db = run_lesson(stage, capsys, monkeypatch, tmp_path, "one_object_two_names.txt")
+    with KnowledgeStore(db) as store:
+        assert [(o.name, o.samples) for o in store.objects()] == [("bottle", 2)]
+        assert "cup" not in store and "box" not in store
+        assert recognised_alone(store, perceiver, "book") == "bottle"
+
+
 def test_a_name_whose_last_view_is_unlearned_leaves_every_listing(stage, capsys, monkeypatch,
                                                                   tmp_path):
     # "that is not what I said" after the only view of a name that relation samples still

@@ -60,6 +60,10 @@ _NAME_NOISE = re.compile(r"^(?:(?:no|nope|nah|not)\b[\s,.!]*)?(?:(?:it is|its|it
                          r"that is|i said|i meant|called|it is called|this is called)\s+)*"
                          r"(?:(?:a|an|the)\s+)?")
 MAX_NAME_WORDS = 3
+# Intent.slots["which"] of a lesson whose name answered a question about this view ("What
+# is it called?", "I just learned it as a cup. Is it really a bottle?"): the name is not
+# checked against the names given in this scene again.
+ANSWERED = "#answered"
 # Utterance.engine of a name the tutor spelled; its Utterance.new_names holds
 # {SPELLED_SLOT: name}. Spelled names get two tries before only typing is asked for.
 SPELLED = "spelled"
@@ -277,7 +281,8 @@ class Confirmations:
             # Re-spoken with a name the grammar holds: the usual checks (a low confidence
             # still asks "Did you say box?") before it is stored.
             self._pending = None
-            retry = Intent(pending.intent.name, {**pending.intent.slots, pending.slot: said},
+            retry = Intent(pending.intent.name, _answered(pending.intent.name, {
+                **pending.intent.slots, pending.slot: said}),
                            intent.confidence, intent.text)
             return self._act(retry, utterance, pending.view)
         if typed and loose:
@@ -300,6 +305,14 @@ class Confirmations:
     def _with_name(self, pending: NewName, name: str) -> SystemTurn:
         """Carry out the pending request with the confirmed name in its slot."""
         self._pending = None
-        intent = Intent(pending.intent.name, {**pending.intent.slots, pending.slot: name},
+        intent = Intent(pending.intent.name, _answered(pending.intent.name, {
+            **pending.intent.slots, pending.slot: name}),
                         1.0, pending.intent.text)
         return self._act(intent, typed_name_utterance(name), pending.view)
+
+
+def _answered(intent_name: str, slots: dict) -> dict:
+    """A lesson's slots marked as a name given in answer (``ANSWERED``), unless the region
+    meant is already picked ("#2")."""
+    return {**slots, "which": ANSWERED} if intent_name == "learn" and "which" not in slots \
+        else slots

@@ -27,7 +27,8 @@ from typing import Any, Callable, Sequence
 
 from kille_voice.dialogue import reference, replies
 from kille_voice.dialogue.acts import error, normal_name, not_understood, system_turn
-from kille_voice.dialogue.confirm import NAMING_SLOTS, Confirmations, NewName, Question
+from kille_voice.dialogue.confirm import (ANSWERED, NAMING_SLOTS, Confirmations, NewName,
+                                          Question)
 from kille_voice.dialogue.repair import NameCheck, check_name
 from kille_voice.dialogue.replies import error_reply, listing, phrase, plural, with_article
 from kille_voice.dialogue.scene import (SeenObject, StoreRecognizer, StoreRelations,
@@ -286,6 +287,39 @@ class DialoguePolicy(SpatialRequests, Confirmations):
             presented = self._presented(view)
         if isinstance(presented, SystemTurn):
             return presented
+        return self._learn_checked(name, presented, intent, utterance, view)
+
+    def _named_otherwise_here(self, name: str, intent: Intent, utterance: Utterance,
+                              view) -> SystemTurn | None:
+        """With one object in view that was given another name in this scene ("this is a
+        cup", then "this is a bottle" without a new object shown): ask before the view is
+        stored under a second name (issue 12 B: never two names for one region in one
+        scene unasked; both were stored). Yes moves the views the last lesson stored to the
+        new name when that lesson named it, as "I said a bottle" would, so the old name
+        keeps no wrong sample; no changes nothing."""
+        index = central_index(view)
+        old = self._scene_names.name_of(view.regions[index], view.features[index])
+        if old is None or old == name:
+            return None
+        learned = self._learned
+        relearn = Intent("learn", {"object": name, "which": ANSWERED}, 1.0, intent.text)
+
+        def rename_the_view() -> SystemTurn:
+            if learned is not None and learned is self._learned and learned.name == old:
+                return self._on_relabel(Intent("relabel", {"object": name}, 1.0, intent.text),
+                                        utterance, view)
+            return self._on_learn(relearn, utterance, view)
+
+        return self._ask(rename_the_view, "change_declined",
+                         phrase("region_named_other", side="it", a_old=with_article(old),
+                                a_name=with_article(name)), no_act=DialogueAct.ERROR)
+
+    def _learn_checked(self, name: str, presented: tuple, intent: Intent,
+                       utterance: Utterance, view) -> SystemTurn:
+        """Store ``presented`` (features, meta) as ``name`` unless the name needs a question
+        first: heard unsurely, sounding like a known one or a typo of one, and then, with one
+        object in view, given another name in this scene already (``_named_otherwise_here``;
+        after the name's own question, so "boox" is asked "Did you mean box?" first)."""
         features, meta = presented
         check = check_name(name, utterance, self._known(), self.settings,
                            self._vocabulary() if utterance.engine == "typed" else ())
@@ -295,6 +329,10 @@ class DialoguePolicy(SpatialRequests, Confirmations):
             return system_turn(DialogueAct.CLARIFY,
                                phrase(key, name=check.suggestion, known=check.suggestion),
                                [ObjectScore(check.suggestion, check.confidence)])
+        if len(view_regions(view)) < 2 and intent.slots.get("which") != ANSWERED:
+            asked = self._named_otherwise_here(name, intent, utterance, view)
+            if asked is not None:
+                return asked
         return self._learn(name, features, meta, DialogueAct.LEARNED, "learned")
 
     # ------------------------------------------------------------------ which object
@@ -313,6 +351,8 @@ class DialoguePolicy(SpatialRequests, Confirmations):
         if not candidates:
             return error("too_little_detail")
         which = normal_name(intent.slots.get("which"))
+        if which == ANSWERED:
+            which = ""           # a name given in answer; the region is still to be found
         if which.startswith("#") and which[1:].isdigit():      # picked earlier this turn
             return int(which[1:]) if int(which[1:]) in candidates else error("too_little_detail")
         if which:
