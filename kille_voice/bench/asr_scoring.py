@@ -52,7 +52,7 @@ def bench_engine(engine, grammar, rows: list[dict], directory: Path, engine_for=
         if score is not None and candidate:
             gate_samples.append({"file": row["file"], "kind": kind, "score": score,
                                  "fold": _fold(row["file"]),
-                                 "correct": kind == "in_grammar" and _same_intent(
+                                 "correct": kind == "in_grammar" and same_intent_and_slots(
                                      grammar, candidate, row)})
         elif kind in ("in_grammar", "off_grammar"):
             gate_samples.append({"file": row["file"], "kind": kind, "score": None,
@@ -64,7 +64,7 @@ def bench_engine(engine, grammar, rows: list[dict], directory: Path, engine_for=
                              "family": family, "score": normalised if candidate else None,
                              "absolute": score if candidate else None,
                              "correct": kind == "in_grammar" and bool(candidate)
-                             and _same_intent(grammar, candidate, row),
+                             and same_intent_and_slots(grammar, candidate, row),
                              "asks": _asks_when_unsure(grammar, candidate),
                              "accepted": bool(text), "unsure": bool(text) and utterance.unsure,
                              **heard_name(grammar, candidate, utterance,
@@ -83,7 +83,7 @@ def bench_engine(engine, grammar, rows: list[dict], directory: Path, engine_for=
             tally_f["off_grammar_accepted"] += bool(text)
         else:
             tally_f["in_grammar_files"] += 1
-            tally_f["intent_slot_right"] += _same_intent(grammar, text, row)
+            tally_f["intent_slot_right"] += same_intent_and_slots(grammar, text, row)
             tally_f["unsure"] += bool(text) and utterance.unsure
             tally_f["in_grammar_rejected"] += not text
             unsure += bool(text) and utterance.unsure
@@ -96,7 +96,7 @@ def bench_engine(engine, grammar, rows: list[dict], directory: Path, engine_for=
             accepted["off_grammar"][1] += 1
             continue
         same_words = normalize_words(text) == normalize_words(row["text"])
-        same_intent = _same_intent(grammar, text, row)
+        same_intent = same_intent_and_slots(grammar, text, row)
         rejected_in_grammar += not text
         noisy = row.get("snr_db") is not None
         varied = row.get("voice") != "en-us" or row.get("wpm") != 175
@@ -197,7 +197,8 @@ def _asks_when_unsure(grammar, text: str) -> bool:
         intent.name, DialogueSettings().confirm_unsure_questions)
 
 
-def _same_intent(grammar, text: str, row: dict) -> bool:
+def same_intent_and_slots(grammar, text: str, row: dict) -> bool:
+    """Whether ``text`` reads as the manifest ``row``'s intent with its slots."""
     intent = grammar.match(text) if text else None
     return (intent is not None and intent.name == row["intent"]
             and dict(intent.slots) == dict(row["slots"]))
