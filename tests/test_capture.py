@@ -272,7 +272,10 @@ def test_every_spoken_fixture_is_one_utterance_and_steady_noise_is_none():
     "Cutting every input as the endpointer does made both alike but refused more clean takes "
     "(bench asr: 174 instead of 194 of 279 known-name sentences right); so did a score per "
     "frame of speech, which kept 91-136 of 279 (asr/confidence.py), and after the unpadded "
-    "retry's change 75 instead of 96 of 152 held-out espeak-ng sentences. "
+    "retry's change 75 instead of 96 of 152 held-out espeak-ng sentences. Per frame of the "
+    "grammar path's speech plus 60 frames (bench asr and bench endpoint: 207 of 279 files and "
+    "212 takes right instead of 203 and 188) a third held-out espeak-ng off-grammar sentence "
+    "got through, and in-03a's take still differs: it decodes as 'it is an apple'. "
     "strict: this test fails CI the day it passes, so the marker cannot outlive the bug."))
 def test_an_endpointed_fixture_is_heard_as_the_whole_file_is():
     from kille_voice.asr.factory import open_engine

@@ -60,6 +60,31 @@ Measured (``kille-voice bench asr``; tuned and scored as said beside each figure
   regression (this score and frames per phone) met every goal on the decodes before the
   retry change and not after it (flite 46 of 63, plain 47); picked among 18 variants by
   their held-out figures, it would be tuned on them.
+- The score per frame of speech once more (issue 18's file/microphone gap), the speech now
+  the grammar path's own (its first word's first frame to its last word's last frame)
+  plus a fixed allowance of K frames: (grammar path - phone loop, over the whole input) /
+  (speech + K). Over the silence the two paths differ by next to nothing (both put it on
+  the silence model: a file's total difference minus its take's, same sentence, median 5
+  for clean clips and 82 for noisy ones, on totals near -3,000), so only the denominator
+  depended on how much silence there was. On the same decodes, bands refitted by
+  calibrate_bands each time, files against the same 279 + 48 + 15 clips played through
+  capture.utterances (``bench endpoint``'s takes): K=0 keeps 185 of 279 files right (per
+  frame of input 203); K=60, the engine's own padding and also the best K fitted on all
+  families, keeps 207 files and 212 takes right (203 and 188), and 27 of the 30 clean
+  fixtures come out as their file does (26); 0 of 15 non-speech either way. Held out by
+  family (``bench asr``, K=60, bands fitted on the two other families), against the shipped
+  gate's: right espeak-ng 100 of 152 (96), festival 58 of 64 (57), flite 47 of 63 (47), but
+  asked about first 37 / 23 / 20 (12 / 25 / 17); wrong acted on unasked 14 / 1 / 1 (18 / 1 /
+  1); off-grammar 3 of 24 (2), 0 of 12 (2), 1 of 12 (1); non-speech 0; no wrong name stored
+  unasked and none of the 222 new names stored as a known one. With K fitted beside the
+  bands on the two other families (K 140 / 50 / 60): 103 / 58 / 47 right, 15 / 1 / 1 acted
+  on wrongly, off-grammar 3 / 0 / 1. Every K from 60 to 200 lets a third espeak-ng
+  off-grammar sentence through ("this soup is too hot" as "this is the book", at K=60 0.06
+  over its fold's refusal); only K=50 keeps every fold at or under the shipped gate, and
+  choosing it by these held-out figures would tune on them. Not in: off-grammar through
+  rises in the espeak-ng fold, over the 1-in-10 goal. Nor would it make
+  tests/test_capture.py pass: in-03a's take decodes as "it is an apple" (its file as "this
+  is an apple"), so that gap is the decode's as well as the score's.
 - Without PocketSphinx's lattice (issue 18's latency; ``SphinxSettings.lattice`` off): the
   Viterbi path's score in place of the lattice's rescored one, and ``word_fit`` (a word's
   acoustic score over its frames against the phone loop's over the same frames, per frame)
