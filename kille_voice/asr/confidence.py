@@ -81,10 +81,13 @@ Measured (``kille-voice bench asr``; tuned and scored as said beside each figure
   on wrongly, off-grammar 3 / 0 / 1. Every K from 60 to 200 lets a third espeak-ng
   off-grammar sentence through ("this soup is too hot" as "this is the book", at K=60 0.06
   over its fold's refusal); only K=50 keeps every fold at or under the shipped gate, and
-  choosing it by these held-out figures would tune on them. Not in: off-grammar through
-  rises in the espeak-ng fold, over the 1-in-10 goal. Nor would it make
-  tests/test_capture.py pass: in-03a's take decodes as "it is an apple" (its file as "this
-  is an apple"), so that gap is the decode's as well as the score's.
+  choosing it by these held-out figures would tune on them. The words' own frames alone
+  (the pauses between them left out) do the same: K=60 100 / 58 / 47 right, off-grammar 3
+  / 0 / 1; K fitted beside the bands 106 / 58 / 47, off-grammar 3 / 0 / 1 (K=40 and 50
+  keep every fold, 60 to 200 do not). Not in: off-grammar through rises in the espeak-ng
+  fold, over the 1-in-10 goal. Nor would it make tests/test_capture.py pass: in-03a's take
+  decodes as "it is an apple" (its file as "this is an apple"), so that gap is the
+  decode's as well as the score's.
 - Without PocketSphinx's lattice (issue 18's latency; ``SphinxSettings.lattice`` off): the
   Viterbi path's score in place of the lattice's rescored one, and ``word_fit`` (a word's
   acoustic score over its frames against the phone loop's over the same frames, per frame)
