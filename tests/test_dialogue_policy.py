@@ -198,6 +198,36 @@ def test_a_name_heard_with_low_confidence_is_confirmed_before_storing(store, vie
     assert turn.act is Act.LEARNED and [o.name for o in store.objects()] == ["box"]
 
 
+def heard(text: str) -> Utterance:
+    """A sure decode of ``text`` whose words (the name's too) were all heard clearly."""
+    return Utterance(text, words=tuple(Word(w, 0.95) for w in text.split()), confidence=0.95,
+                     engine="sphinx", in_grammar=True)
+
+
+def test_a_spoken_new_name_for_an_object_recognised_surely_is_asked_about(store, views):
+    """Rule 1: a new name heard for the book the recogniser is sure of is asked about; a
+    typed one is the tutor's word and stored, as the thesis's dialogues do."""
+    policy = DialoguePolicy(store, DialogueSettings(min_samples=1, small_margin=0.0))
+    say(policy, views, "book", "learn", object="book")
+    say(policy, views, "box", "learn", object="box")
+    policy = DialoguePolicy(store, DialogueSettings(min_samples=1, small_margin=0.0))
+    turn = say(policy, views, "book2", "learn", utterance=heard("this is a gnome"),
+               object="gnome")
+    assert (turn.act, turn.text) == (Act.CLARIFY,
+                                     "I know this as the book. Is it really a gnome?")
+    assert say(policy, views, "book2", "deny").act is Act.ERROR
+    assert [(o.name, o.samples) for o in store.objects()] == [("book", 1), ("box", 1)]
+    say(policy, views, "book2", "learn", utterance=heard("this is a gnome"),
+        object="gnome")
+    turn = say(policy, views, "book2", "correct")
+    assert (turn.act, turn.text) == (Act.LEARNED, "Ok, I learned gnome.")
+    assert [(o.name, o.samples) for o in store.objects()] == [
+        ("book", 1), ("box", 1), ("gnome", 1)]
+    policy = DialoguePolicy(store, DialogueSettings(min_samples=1, small_margin=0.0))
+    turn = say(policy, views, "book2", "learn", object="cup")
+    assert (turn.act, turn.text) == (Act.LEARNED, "Ok, I learned cup.")
+
+
 def test_rename_and_merge_into_a_known_name(store, views):
     policy = DialoguePolicy(store)
     say(policy, views, "box", "learn", object="boss")

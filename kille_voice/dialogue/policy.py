@@ -330,10 +330,29 @@ class DialoguePolicy(SpatialRequests, Confirmations):
                                phrase(key, name=check.suggestion, known=check.suggestion),
                                [ObjectScore(check.suggestion, check.confidence)])
         if len(view_regions(view)) < 2 and intent.slots.get("which") != ANSWERED:
-            asked = self._named_otherwise_here(name, intent, utterance, view)
+            asked = self._named_otherwise_here(name, intent, utterance, view) or \
+                self._recognised_otherwise(name, intent, utterance, view)
             if asked is not None:
                 return asked
         return self._learn(name, features, meta, DialogueAct.LEARNED, "learned")
+
+    def _recognised_otherwise(self, name: str, intent: Intent, utterance: Utterance,
+                              view) -> SystemTurn | None:
+        """With one object in view that the recogniser is sure of as another known object
+        (enough views, a clear margin: no "Could you show me more?"), a spoken new name is
+        asked about before the view is stored under it: a name heard wrong and a sure
+        recognition disagree, and one of the two names would be wrong knowledge (rule 1).
+        Yes learns it; no changes nothing. A typed name is the tutor's own word and is
+        stored as the thesis's dialogues do (section 3.3 names a book "gnome" on purpose)."""
+        if utterance.engine == "typed" or name in self._known():
+            return None
+        seen = next((s for s in self._see(view) if s.index == central_index(view)), None)
+        if seen is None or seen.name is None or seen.name == name or self._unsure(seen):
+            return None
+        relearn = Intent("learn", {"object": name, "which": ANSWERED}, 1.0, intent.text)
+        return self._ask(lambda: self._on_learn(relearn, utterance, view), "change_declined",
+                         phrase("recognised_other", old=seen.name, a_name=with_article(name)),
+                         no_act=DialogueAct.ERROR)
 
     # ------------------------------------------------------------------ which object
 

@@ -62,6 +62,7 @@ REPLIES: dict[str, str] = {
     "nothing_to_choose": "I wasn't asking which object you mean. You can say for example "
                          "'the left one is a cup'.",
     "region_named_other": "I just learned {side} as {a_old}. Is it really {a_name}?",
+    "recognised_other": "I know this as the {old}. Is it really {a_name}?",
     "position_left": "the left one",
     "position_right": "the right one",
     "position_middle": "the middle one",
