@@ -79,8 +79,8 @@ from __future__ import annotations
 
 import heapq
 import importlib
-import re
 import importlib.util
+import re
 from functools import lru_cache
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -923,10 +923,9 @@ class IntentParser:
         if 0 < len(rest) <= 3:
             # A known name typed with a space more or less: "the shoe box" (writer T, tuned
             # on) is the shoebox, "paintcan" the paint can.
-            joined = "".join(rest)
-            for known in objects:
-                if known.replace(" ", "") == joined:
-                    return known
+            known = _names_without_spaces(tuple(objects)).get("".join(rest))
+            if known is not None:
+                return known
         known = names.known_suffix(rest, objects)
         if known is not None and names.rules_name(span, objects) == known:
             return known     # "my new paint can": the known name, no parse needed
@@ -1036,6 +1035,13 @@ class _TemplateGroup:
         missing_less_shared = self.sizes - 3.0 * shared
         order = self._np.argsort(missing_less_shared, kind="stable")[:count]
         return [self.templates[k] for k in order]
+
+
+@lru_cache(maxsize=8)
+def _names_without_spaces(objects: tuple[str, ...]) -> dict[str, str]:
+    """Each known name by its letters without spaces ("paintcan" -> "paint can"), worked out
+    once per set of names (a store of a thousand names is asked for it at every slot)."""
+    return {name.replace(" ", ""): name for name in reversed(objects)}
 
 
 def _before_address(span: list[str]) -> list[str]:
