@@ -14,6 +14,7 @@ from kille_voice.language.grammar import Grammar
 from kille_voice.messages import DialogueAct as Act
 from kille_voice.nlu.parse import REMARK_BESIDE, IntentParser, ParserSettings
 # The agent with a book learned, and what its store holds: the doubt tests' own.
+from test_dialogue_scenes import scene_frame
 from test_nlu_doubt import agent, snapshot  # noqa: F401 (agent is a fixture)
 
 CONFIRM_BELOW = DialogueSettings().confirm_changes_below
@@ -82,6 +83,9 @@ def test_the_cap_is_the_settings_arguable_confidence():
 
 
 def test_the_agent_asks_and_stores_nothing_before_yes(agent):
+    # Another object than the book the fixture named: a second name for the book's view in
+    # the same scene would be asked about first ("I just learned it as a book. ...").
+    agent.show(scene_frame("bottle"))
     before = snapshot(agent)
     outs = agent.handle_text("this is a monorepo, look it up")
     assert outs[-1].act == Act.CLARIFY
