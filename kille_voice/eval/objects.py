@@ -368,7 +368,10 @@ class ProtocolResult:
             # the verdict (a name or "I don't know") was the right name
             "answered_accuracy": primary.answered_correctly(self.scored),
             "baseline_answered_accuracy": baseline.answered_correctly(self.scored),
-            # right name, or "I don't know this one; it looks like a <right name>"
+            # right name, or "I don't know this one; it looks like a <right name>". In the
+            # rotation protocol this is no figure for the backs: the same size-and-shape
+            # hedge is given to most never-taught objects' views too (65 of 80 left out,
+            # studio seed 0; perception/describe.py has the instance guess that was tried).
             "hedged_accuracy": primary.hedged_correctly(self.scored),
         }
         for r in others:

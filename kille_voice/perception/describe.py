@@ -20,6 +20,38 @@ wraps round (a mean of 2 and 178 is cyan).
 Tried and dropped: the visible depth extent as a third size (it follows the yaw, not the
 object: a box's depth is 0 face-on and its diagonal turned); the region's outline width
 (the mask includes the hand in live frames).
+
+Also tried and dropped (issue 14.1, the backs): a description naming the *instance* seen
+from a side never shown ("perhaps the book, from a side I haven't seen"), for a view the
+matcher calls unknown. A box or cylinder turned 180 degrees fills the same space, so the
+view at yaw + 180 matches the stored view at yaw in width, height, depth extent and shape;
+the rule compared the view with each stored view (not the combined description) and
+guessed the nearest name within a distance. Set on synthetic seeds 0-1 and studio seeds 1-3
+(most backs with never-taught views guessed at most 3 per 80 and per 720): shapes equal,
+0.5 |log width ratio| + |log height ratio| + 0.25 |log ratio of depth + 30 mm| <= 0.05.
+Held out, the backs (135-225 degrees) rose from 5 to 16 of 30 on studio seed 0, 4 to 14 on
+studio seed 4 and 7 to 18 on synthetic seed 2, but never-taught objects got a name far more
+often: left out of the taught set, 0 -> 2, 1 -> 5 and 0 -> 1 of 80 views; as the only object
+taught, 2 -> 4, 3 -> 7 and 1 -> 2 of 720. Ten objects of a few sizes leave little room
+between "the same object turned" (log distance under 0.05) and "another object of about
+its size and shape" (0.05-0.1: a juice carton read as the bottle, a mug as the soup can),
+and every object taught adds sizes a stranger can fall near. On the tuning sets a margin
+over the second nearest name and a profile of depth across the width cost more backs than
+strangers' guesses, and a veto by the matcher's best sub-threshold name changed nothing.
+
+Colour separates them where size cannot, but the store keeps no colour of a sample, so it
+was measured only with the stored views' colours taken from the presentation's frames, and
+both renderers paint every face of an object from one hue (synthetic: the name's base hue;
+studio: the kind's colour family), which real packaging need not do. A stored view counts
+when its hue x saturation histogram (18 x 4, the region shrunk as for the colour name)
+shares at least 0.3 with the view's, and width and height within 0.25 (|log| ratios summed,
+shapes equal). Set on the same tuning sets, held out: backs 23, 24 and 25 of 30 (studio
+seeds 0 and 4, synthetic seed 2); never-taught views named, left out 3, 2 and 2 of 80 (0,
+1, 0 today), the only object taught 5, 4 and 3 of 720 (2, 3, 1 today). Not built: it needs
+each sample's colour kept at learning time, the perceived region's colour passed with the
+query, and a Recognition that tells the dialogue a guess at an instance from a kind's
+hedge. ``tests/measure_back_guess.py`` reproduces these figures (both rules, ``--tune``
+picks them again).
 """
 
 from __future__ import annotations

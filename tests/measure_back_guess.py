@@ -1,0 +1,268 @@
+"""Would a size-and-shape guess name the backs of taught objects (issue 14.1, 135-225 degrees)?
+
+The rotation protocol teaches each object one presentation (-60..+60 degrees); at 135-225
+degrees the instance matcher mostly answers "unknown", since the backs share no texture
+with the front. A box or cylinder turned 180 degrees fills the same space, so its view at
+yaw + 180 has the width, height, depth extent and shape of the stored view at yaw. The
+rule measured here, for a view the matcher calls unknown: the taught name whose nearest
+*stored view* (not its combined description) is within a distance of the view, by
+
+    width_weight * |log width ratio| + |log height ratio|
+        + depth_weight * |log ratio of (depth + 30 mm)|,
+
+the shapes equal (box / cylinder / other), guessed as "perhaps the X, seen from a side I
+have not been shown". Its second form also asks the stored view's colours to overlap the
+view's (hue x saturation histograms of the region, intersection at least a share). The
+agent cannot do that today, since the store keeps no images and no colour of a sample;
+here the colour of the stored views is measured on the presentation's own frames. Both
+renderers paint every face of an object from one hue (synthetic: the name's base hue;
+studio: the kind's colour family), so this form is checked against that, not against
+real packaging.
+
+A guess counts right when its name is the object shown, as the category protocol counts
+its hedged answers; a guess for a never-taught object counts as naming it (the protocol's
+``unknown.left_out`` and ``unknown.one_taught`` variants, the same taught sets).
+
+    python tests/measure_back_guess.py [--tune] [--keep DIR]
+
+renders the held-out rotation datasets (studio seeds 0 and 4, synthetic seed 2; with
+``--tune`` the tuning ones too; 1-2 minutes each on 2 cores; ``--keep DIR`` keeps them and
+reuses what is there), then prints, per dataset and rule, the backs, 45/90/270/315 and
+never-taught figures without and with the guess. ``--tune`` picks each form's rule on
+synthetic seeds 0-1 and studio seeds 1-3 (the matcher's own tuning sets): the most backs
+(mean share over the two renderers) with never-taught views guessed or named at most 3 per
+80 (left_out) and 3 per 720 (one_taught) on average per set; without it, the rules it
+picked (``PICKED``) are scored.
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import math
+import sys
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+import cv2  # noqa: E402
+import numpy as np  # noqa: E402
+
+from kille_voice.eval.dataset import (TEST_ANGLES, ObjectDataset,  # noqa: E402
+                                      SyntheticSettings, write_synthetic_dataset)
+from kille_voice.eval.objects import Observation, ProjectRecogniser  # noqa: E402
+from kille_voice.messages import Features  # noqa: E402
+from kille_voice.perception.describe import Description, describe_points  # noqa: E402
+from kille_voice.perception.pipeline import Perceiver  # noqa: E402
+from kille_voice.perception.views import select_view_indices  # noqa: E402
+from kille_voice.sources.studio import write_dataset  # noqa: E402
+
+TUNING = (("synthetic", 0), ("synthetic", 1), ("studio", 1), ("studio", 2), ("studio", 3))
+HELD_OUT = (("studio", 0), ("studio", 4), ("synthetic", 2))
+BACKS, GOAL = (135, 180, 225), (45, 90, 270, 315)
+
+
+@dataclass(frozen=True)
+class Rule:
+    """Guess the nearest stored view's name within ``max_distance`` (shapes equal); with
+    ``min_colour_overlap``, only stored views whose colour histogram shares at least that
+    much with the view's count."""
+
+    max_distance: float
+    width_weight: float
+    depth_weight: float
+    min_colour_overlap: float | None = None
+
+    def distance(self, a: Description, b: Description) -> float:
+        def ratio(p: float, q: float) -> float:
+            return abs(math.log(max(p, 1.0) / max(q, 1.0)))
+        if a.shape != b.shape:
+            return math.inf
+        return (self.width_weight * ratio(a.width_mm, b.width_mm)
+                + ratio(a.height_mm, b.height_mm)
+                + self.depth_weight * ratio(a.depth_mm + 30.0, b.depth_mm + 30.0))
+
+    def guess(self, view: "Seen", stored: dict[str, list["Seen"]]) -> str | None:
+        if view.description is None:
+            return None
+        near = []
+        for name, views in stored.items():
+            for s in views:
+                if (self.min_colour_overlap is not None
+                        and colour_overlap(view.colour, s.colour) < self.min_colour_overlap):
+                    continue
+                d = self.distance(view.description, s.description)
+                if d <= self.max_distance:
+                    near.append((d, name))
+        return min(near)[1] if near else None
+
+
+@dataclass(frozen=True, eq=False)
+class Seen:
+    """What one view gives the rule: its description and its colour histogram."""
+
+    features: object
+    description: Description | None
+    colour: np.ndarray | None
+
+
+def colour_histogram(frame, mask: np.ndarray, erode_px: int = 3) -> np.ndarray | None:
+    """Hue (18 bins) x saturation (4 bins) of the mask's pixels, shrunk by ``erode_px``
+    as ``describe.region_colour`` does, as shares summing to 1 (None for no pixels)."""
+    mask = np.asarray(mask, bool)
+    size = 2 * erode_px + 1
+    inner = cv2.erode(mask.astype(np.uint8), np.ones((size, size), np.uint8)).astype(bool)
+    inner = inner if inner.any() else mask
+    if not inner.any():
+        return None
+    hsv = cv2.cvtColor(frame.rgb[inner].reshape(-1, 1, 3), cv2.COLOR_BGR2HSV).reshape(-1, 3)
+    counts, _, _ = np.histogram2d(hsv[:, 0], hsv[:, 1], bins=(18, 4),
+                                  range=((0, 180), (0, 256)))
+    return counts.ravel() / counts.sum()
+
+
+def colour_overlap(a: np.ndarray | None, b: np.ndarray | None) -> float:
+    """Histogram intersection (1: the same colours); 1 when either is unknown, so a view
+    without colour is judged by size and shape alone."""
+    if a is None or b is None:
+        return 1.0
+    return float(np.minimum(a, b).sum())
+
+
+@dataclass(frozen=True)
+class Answer:
+    shown: str
+    angle: int
+    named: str | None                 # the matcher's verdict (None: unknown)
+    view: Seen
+    stored: dict                      # taught name -> its stored views (Seen)
+
+
+def record(dataset: ObjectDataset) -> dict[str, list[Answer]]:
+    """The matcher's verdicts on the protocol's test views, and on the never-taught
+    variants' (each object left out in turn; one object taught in turn)."""
+    perceiver = Perceiver()
+    names = dataset.objects
+
+    def look(name: str, view: str) -> Seen:      # the frame itself is not kept
+        frame = dataset.frame(name, view)
+        scene = perceiver.perceive(frame)
+        index = scene.focus()
+        if index is None:
+            return Seen(Features.empty(), None, None)
+        features = scene.features[index]
+        return Seen(features, describe_points(features.points_mm) if len(features) else None,
+                    colour_histogram(frame, scene.regions[index].mask))
+    turns = {n: [look(n, v) for v in dataset.series(n, "turn")] for n in names}
+    tests = {(n, a): look(n, f"yaw{a:03d}") for n in names for a in TEST_ANGLES}
+
+    def run(taught, shown) -> list[Answer]:
+        cv2.setRNGSeed(0)          # the protocol's own FLANN trees
+        recogniser = ProjectRecogniser()
+        stored = {}
+        for n in taught:
+            presentation = [Observation(None, s.features) for s in turns[n]]
+            recogniser.teach(n, presentation)     # stores select_views(presentation)
+            stored[n] = [turns[n][i] for i in select_view_indices(presentation)
+                         if turns[n][i].description is not None]
+        return [Answer(n, a, recogniser.recognise(Observation(None, tests[(n, a)].features)).name,
+                       tests[(n, a)], stored)
+                for n in shown for a in TEST_ANGLES]
+
+    return {"protocol": run(names, names),
+            "left_out": [x for left in names
+                         for x in run([n for n in names if n != left], [left])],
+            "one_taught": [x for only in names
+                           for x in run([only], [n for n in names if n != only])]}
+
+
+def score(answers: dict[str, list[Answer]], rule: Rule | None) -> dict[str, tuple[int, int]]:
+    def said(a: Answer) -> str | None:
+        if a.named is not None or rule is None:
+            return a.named
+        return rule.guess(a.view, a.stored)
+    out = {}
+    for label, angles in (("backs", BACKS), ("goal", GOAL)):
+        views = [a for a in answers["protocol"] if a.angle in angles]
+        out[label] = (sum(said(a) == a.shown for a in views), len(views))
+    for variant in ("left_out", "one_taught"):
+        out[variant] = (sum(said(a) is not None for a in answers[variant]),
+                        len(answers[variant]))
+    return out
+
+
+def _line(figures: dict[str, tuple[int, int]]) -> str:
+    return ", ".join(f"{k} {h}/{n}" for k, (h, n) in figures.items())
+
+
+def load(generator: str, seed: int, keep: Path) -> ObjectDataset:
+    root = keep / f"{generator}{seed}"
+    if any(root.glob("*/yaw000.rgb.png")):      # kept from an earlier run
+        return ObjectDataset.open(root)
+    if generator == "studio":
+        return ObjectDataset.open(write_dataset(root, "rotation", seed=seed))
+    return write_synthetic_dataset(root, SyntheticSettings(protocols=("rotation",), seed=seed))
+
+
+SIZE_ONLY_GRID = [Rule(limit, width, depth) for width, depth, limit in itertools.product(
+    (0.5, 1.0), (0.0, 0.25, 0.5),
+    (0.03, 0.035, 0.04, 0.045, 0.05, 0.055, 0.06, 0.065, 0.07, 0.075, 0.08))]
+COLOUR_GRID = [Rule(limit, width, depth, overlap)
+               for width, depth, limit, overlap in itertools.product(
+                   (0.5, 1.0), (0.0, 0.25), (0.1, 0.15, 0.2, 0.25, 0.3), (0.2, 0.3, 0.4, 0.5))]
+# What --tune picks from each grid (the defaults, so that a run without it scores them).
+PICKED = (Rule(0.05, 0.5, 0.25), Rule(0.25, 1.0, 0.0, 0.3))
+
+
+def tune(recorded: dict, grid: list[Rule]) -> Rule:
+    """The rule of ``grid`` with the most backs (mean share of the two renderers) that
+    guesses or names at most 3 never-taught views per set in both variants."""
+    best = None
+    for rule in grid:
+        by_generator: dict[str, list] = {}
+        for (generator, _), answers in recorded.items():
+            by_generator.setdefault(generator, []).append(score(answers, rule))
+        shares, allowed = [], True
+        for figures in by_generator.values():
+            sets = len(figures)
+            backs = sum(f["backs"][0] for f in figures) / sum(f["backs"][1] for f in figures)
+            shares.append(backs)
+            allowed &= sum(f["left_out"][0] for f in figures) <= 3 * sets
+            allowed &= sum(f["one_taught"][0] for f in figures) <= 3 * sets
+        mean = sum(shares) / len(shares)
+        if allowed and (best is None or mean > best[0]):
+            best = (mean, rule)
+    if best is None:
+        raise SystemExit("no rule keeps never-taught views at 3 per set on the tuning sets")
+    return best[1]
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--tune", action="store_true")
+    parser.add_argument("--keep", type=Path)
+    args = parser.parse_args()
+    with tempfile.TemporaryDirectory(prefix="kille-back-guess-") as tmp:
+        keep = args.keep or Path(tmp)
+        sets = (TUNING + HELD_OUT) if args.tune else HELD_OUT
+        recorded = {}
+        for generator, seed in sets:
+            recorded[(generator, seed)] = record(load(generator, seed, keep))
+            print(f"recorded {generator} seed {seed}", file=sys.stderr, flush=True)
+    rules = list(PICKED)
+    if args.tune:
+        tuning = {k: v for k, v in recorded.items() if k in TUNING}
+        rules = [tune(tuning, SIZE_ONLY_GRID), tune(tuning, COLOUR_GRID)]
+    for rule in rules:
+        print(f"rule: {rule}")
+        for (generator, seed), answers in recorded.items():
+            role = "tuning" if (generator, seed) in TUNING else "held out"
+            print(f"  {generator} seed {seed} ({role}): today {_line(score(answers, None))}; "
+                  f"with the guess {_line(score(answers, rule))}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
