@@ -246,6 +246,53 @@ def test_the_choice_weighs_the_tries_score_when_it_found_a_word():
     assert spelling_wins(SimpleNamespace(text=""), {}, word)      # no sentence to keep
 
 
+def test_the_bench_names_why_a_lesson_missed():
+    from types import SimpleNamespace
+
+    from kille_voice.asr.spelling import SpelledLetters
+    from kille_voice.bench.spelling import MISS_CAUSES, _miss
+
+    vocabulary = frozenset({"kettle", "apple", "lamp"})
+    said = SimpleNamespace(text="it is the gnome")
+
+    def row(name, spelled):
+        return {"name": name, "spelled": spelled, "utterance": said,
+                "scores": {"normalised": -10.0}}
+
+    heard = SpelledLetters(("kettle", "kdtla"), -14.0, "", "kettle", -6.0)
+    other = SpelledLetters(("apple", "auqqle"), -14.0, "", "apple", -6.0)
+    loop_only = SpelledLetters(("amlu",), -14.0, "", "", -np.inf)
+    missed = {"outcome": "not_stored"}
+    # First cause that holds, in MISS_CAUSES' order.
+    assert _miss(row("stapler", heard), missed, 0.0, vocabulary)["miss"] == "outside_vocabulary"
+    assert _miss(row("lamp", loop_only), missed, 0.0, vocabulary)["miss"] == "trie_no_word"
+    assert _miss(row("kettle", other), missed, 0.0, vocabulary)["miss"] == "trie_other_word"
+    # The trie heard the name; a margin above its lead over the sentence (4) keeps the
+    # sentence: the choice lost it. Under the margin it was taken: it went wrong later.
+    assert _miss(row("kettle", heard), missed, 5.0, vocabulary) == {
+        "trie_word": "kettle", "taken_as_spelled": False, "miss": "choice"}
+    assert _miss(row("kettle", heard), missed, 0.0, vocabulary)["miss"] == "later"
+    right = _miss(row("kettle", heard), {"outcome": "right"}, 0.0, vocabulary)
+    assert "miss" not in right and right["taken_as_spelled"]
+    assert set(MISS_CAUSES) == {"outside_vocabulary", "trie_no_word", "trie_other_word",
+                                "choice", "later"}
+
+
+def test_a_bench_lesson_counts_the_proposals_of_its_spellings(agent):
+    """A whole bench lesson through the agent: the flite kettle ("this is a kettle", then
+    its spelling read as kettle by the trie) is right after one "Is it called ...?"; the
+    store afterwards holds kettle once."""
+    from kille_voice.bench.spelling import run_lesson
+    from kille_voice.language.grammar import Grammar
+
+    row = manifest()[KETTLE]
+    lesson = run_lesson(agent, "kettle", VOICES / row["learn_clip"], VOICES / KETTLE,
+                        Grammar.load())
+    assert lesson["outcome"] == "right" and lesson["stored"] == [("kettle", 1)]
+    assert lesson["confirmations"] == 1 and lesson["spelled_turns"] == 1
+    assert names(agent) == [("kettle", 1)]
+
+
 # ------------------------------------------------------------------ refused twice: spell it
 
 # Its learn clip, "this is called a lamp" (festival ked, white noise), is no grammar sentence.

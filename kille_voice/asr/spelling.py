@@ -77,6 +77,21 @@ TRIE_SEARCH = "kille_spelling_trie"
 TRIE_VOCABULARY = 20_000
 TRIE_WEIGHT = 0.5
 TRIE_DECODER_OPTIONS = {"bestpath": False, "wip": 0.01, "silprob": 0.5}
+# Tried on the trie and dropped (2026-12-16, load 5-8 on the shared 2 cores):
+# - its lattice's N best paths as further words (the vocabulary words among the first 30
+#   paths, up to 4): cheap to list, but through bench spelling's lessons (simulated from
+#   the same decodes, which reproduce the bench's 8/10/6 per fold) 24 of 48 right as
+#   without, none at a second proposal: the next path's word is another wrong one
+#   ("hummer", "eller", then "hammer"; "par", "bar", "dar" for "pear"), and the denied
+#   word's nearest spelling ("summer") still comes first. A decode took about 1 s more
+#   CPU (2.5 -> 3.7 s, at load 8 against 5: partly the load).
+# - fillprob 0.1 (fillers between letters) on the 24 noisy clips: 10 right, as without;
+#   remove_noise or cmn "batch" on flite's 8 noisy clips: the same words, 0 of 8 right.
+# The misses are the letters as heard: flite's noisy clips said again clean (with the
+# same voices and carriers, rendered by make_spelled.py's code for the check only) give 6
+# of 8 right (stapler is outside the vocabulary, pear is heard as "pair"), and without the
+# carrier but still noisy 1 of 8: the noise, not the voice or "spelled", makes the model
+# hear f for s and w, n for m (bench spelling's docstring has the breakdown).
 
 
 @dataclass(frozen=True)

@@ -65,6 +65,31 @@ margins -0.36 / -0.36 / -7.688 (the loop's: -2.874 / -5.323 / -10.645); spelling
 15/63); mean tutor turns 4.9 / 5.0 / 5.2. Festival's "toaster" and "screwdriver" and
 espeak-ng's "orange" are now taken. CPU per spelling decode: mean 2.94 s, max 5.57 s (the
 same three decodes; load 1.0-1.2 against 0.9).
+
+Where the 24 misses come from (2026-12-16; each lesson row has ``miss``, each fold
+``misses``; counted first from one decode of every clip, simulating the lessons with the
+bench's own fits, which gives its 8 / 10 / 6 and margins exactly): stapler outside the
+trie's vocabulary 3 (all families); the trie heard no word 2 (flite candle, espeak-ng
+spoon, both babble); the trie heard the name but the turn was taken as the grammar's
+sentence 2 (festival lamp as "it is the gnome", espeak-ng screwdriver as "when i said a
+shoebox ..."; espeak-ng's held-out margin, -7.688, is set by flite and festival answers);
+the trie heard another word 17: flite 6 (spoon, wallet, umbrella, screwdriver, orange, pear
+as insomnia, flower, flynn, spinning, feet, nazi: every noisy flite clip), festival 4
+(kettle, pencil, hammer as apple, eviction, annoy in babble; pear as "par" clean), espeak-ng
+7 (kettle, lamp, toaster, hammer, laptop, jar as quebec, arab, bother, hummer, lived, der:
+its two clean voices, en_gb_x_rp and en_029_m2, 2 of 8 right; pear as nails in babble). 13
+of those 17 words start with a wrong letter (w heard as f, p as e or n, j as d, k as a or
+q). Every lesson right was right at the first "Is it called ...?": no second spelling has
+found the name. The carrier is not the cause: every noisy clip has one, but flite's 8
+noisy clips rendered clean with the same carrier and voice give 6 of 8 (stapler outside
+the vocabulary; pear as "pair"), and noisy without the carrier 1 of 8. What was tried on
+the decode and dropped: asr.spelling's comment under TRIE_DECODER_OPTIONS. Second
+proposals: the trie lattice's next words are other wrong words, and the nearest spelling
+of the denied word is mostly its plural ("apples", "evictions"); proposing instead the
+nearest word to the loop's letters alone reaches only festival's stapler ("sdjplar"),
+whose turn the choice already gives to the grammar ("that is a paint can"), so 0 more
+lessons: not adopted. The goal (36 of 48) needs the letters themselves heard right in
+noise and in espeak-ng's clean voices.
 """
 
 from __future__ import annotations
@@ -90,7 +115,8 @@ from kille_voice.knowledge.store import KnowledgeStore
 from kille_voice.language.grammar import Grammar
 from kille_voice.language.names import plain_name
 from kille_voice.language.spelled_names import (LetterCosts, letter_distance, lm_floor,
-                                                nearest_words, unigram_log_probs)
+                                                nearest_words, spelling_vocabulary,
+                                                unigram_log_probs)
 from kille_voice.messages import DialogueAct
 from kille_voice.sources.synthetic import SceneObject, render_scene
 
@@ -234,15 +260,22 @@ def run_lesson(agent: Agent, name: str, learn_wav: Path, spelled_wav: Path,
     said_again = False
     ever_wrong: set[str] = set()
     spelled_turns = 0
+    # "Is it called a kettle?" asked of a spelling (a "Did you say ...?" about the learn
+    # clip is not counted: it comes before the name is asked for)
+    confirmations = 0
+    after_spelling = False
     while turns < MAX_TURNS:
         stored = [o.name for o in agent.store.objects()]
         ever_wrong |= {n for n in stored if n != name}
         if name in stored:
             break
+        answers_spelling, after_spelling = after_spelling, False
         if turn.act is DialogueAct.ASK_NAME and turn.reply != "type_name_only":
             (turn,) = agent.handle_wav(spelled_wav)
             spelled_turns += 1
+            after_spelling = True
         elif turn.act is DialogueAct.CLARIFY:
+            confirmations += answers_spelling
             proposed = _proposed(turn)
             if proposed is None:
                 quoted = _QUOTED.search(turn.text)
@@ -262,7 +295,29 @@ def run_lesson(agent: Agent, name: str, learn_wav: Path, spelled_wav: Path,
     outcome = ("right" if stored == [(name, 1)] else
                "wrong" if stored else "not_stored")
     return {"outcome": outcome, "turns": turns, "spelled_turns": spelled_turns,
+            "confirmations": confirmations,
             "stored": stored, "ever_wrong": sorted(ever_wrong), "last_reply": turn.text}
+
+
+# Why a lesson was not right, from its spelled clip's decode (first cause that holds):
+# the name is not among the letter trie's words; the trie heard no word; it heard another
+# word; it heard the name but the turn was taken as the grammar's sentence (the choice);
+# else the lesson went wrong later (the lookup or the dialogue).
+MISS_CAUSES = ("outside_vocabulary", "trie_no_word", "trie_other_word", "choice", "later")
+
+
+def _miss(row: dict, lesson: dict, margin: float, vocabulary: frozenset[str]) -> dict:
+    spelled = row["spelled"]
+    out = {"trie_word": spelled.lexicon_word,
+           "taken_as_spelled": spelling_wins(row["utterance"], row["scores"], spelled,
+                                             margin)}
+    if lesson["outcome"] == "right":
+        return out
+    cause = ("outside_vocabulary" if row["name"] not in vocabulary else
+             "trie_no_word" if not spelled.lexicon_word else
+             "trie_other_word" if spelled.lexicon_word != row["name"] else
+             "choice" if not out["taken_as_spelled"] else "later")
+    return {**out, "miss": cause}
 
 
 def run_spelling_bench(progress: Callable[[str], None] = lambda text: None) -> dict:
@@ -287,6 +342,8 @@ def run_spelling_bench(progress: Callable[[str], None] = lambda text: None) -> d
     for row in spelled_rows:
         decoded[row["file"]]["shortlist"] = shortlist(decoded[row["file"]]["alternatives"])
     report: dict = {"clips": len(spelled_rows), "answers": len(answers), "folds": {}}
+    vocabulary = frozenset(w for w, _ in spelling_vocabulary(speller.vocabulary_size)) \
+        if speller.vocabulary_size else frozenset()
     for held in FAMILIES:
         train_s = [decoded[r["file"]] for r in spelled_rows if r["family"] != held]
         train_a = [decoded[r["file"]] for r in answers if r["family"] != held]
@@ -315,7 +372,8 @@ def run_spelling_bench(progress: Callable[[str], None] = lambda text: None) -> d
                     lesson = run_lesson(agent, r["name"], voices / r["learn_clip"],
                                         voices / r["file"], grammar)
                 lessons.append({"file": r["file"], "name": r["name"], "noise": r["noise"],
-                                "letters": r["alternatives"][:1], **lesson})
+                                "letters": r["alternatives"][:1], **lesson,
+                                **_miss(r, lesson, margin, vocabulary)})
         counts = {k: sum(x["outcome"] == k for x in lessons)
                   for k in ("right", "wrong", "not_stored")}
         asked = [x for x in lessons if x["spelled_turns"]]
@@ -325,15 +383,22 @@ def run_spelling_bench(progress: Callable[[str], None] = lambda text: None) -> d
                            "asked_for_name": len(asked),
                            "right_when_asked": sum(x["outcome"] == "right" for x in asked),
                            "right_rate": ratio(counts["right"], len(lessons)),
+                           # issue 12's goal counts a lesson right after at most one
+                           # confirming question; a second spelling asks a second one
+                           "right_after_one_confirmation": sum(
+                               x["outcome"] == "right" and x["confirmations"] <= 1
+                               for x in lessons),
                            "ever_wrong_in_store": sum(bool(x["ever_wrong"]) for x in lessons),
                            "mean_turns": round(sum(x["turns"] for x in lessons)
                                                / max(1, len(lessons)), 2),
                            "spelled_turns": sum(x["spelled_turns"] for x in lessons)}
+        fold["misses"] = {cause: sum(x.get("miss") == cause for x in lessons)
+                          for cause in MISS_CAUSES}
         fold["lesson_rows"] = lessons
         report["folds"][held] = fold
     totals = {k: sum(f["lessons"][k] for f in report["folds"].values())
               for k in ("right", "wrong", "not_stored", "of", "ever_wrong_in_store",
-                        "asked_for_name", "right_when_asked")}
+                        "asked_for_name", "right_when_asked", "right_after_one_confirmation")}
     # What ships (asr.spelling.SPELLING_MARGIN, spelled_names.LetterCosts): fitted on all
     # three families; the figures above are the held-out ones.
     every_s = [decoded[r["file"]] for r in spelled_rows]
@@ -359,16 +424,21 @@ def format_report(report: dict) -> str:
     for held, f in report["folds"].items():
         L, c = f["lessons"], f["choice"]
         lines.append(
-            f"  {held:9s} lessons right {L['right']}/{L['of']} ({L['right_when_asked']} of "
+            f"  {held:9s} lessons right {L['right']}/{L['of']} "
+            f"({L['right_after_one_confirmation']} after one confirmation; "
+            f"{L['right_when_asked']} of "
             f"{L['asked_for_name']} asked for the name), wrong stored {L['wrong']}, "
             f"not stored {L['not_stored']}, ever wrong in store {L['ever_wrong_in_store']}, "
             f"turns {L['mean_turns']}; spelled taken {c['spelled']['taken_as_spelled']}/"
             f"{c['spelled']['clips']}, accepted answers taken as spelled "
             f"{c['answers']['accepted_taken_as_spelled']}/{c['answers']['grammar_accepted']}"
             f"; letters exact {f['letters_exact']}, name top-1 "
-            f"{f['name_right_top1']} (margin {f['margin']}, costs {f['costs']})")
+            f"{f['name_right_top1']} (margin {f['margin']}, costs {f['costs']}); misses "
+            f"{f['misses']}")
     t = report["held_out_total"]
-    lines.append(f"  held out, all families: right {t['right']}/{t['of']}, wrong {t['wrong']}, "
+    lines.append(f"  held out, all families: right {t['right']}/{t['of']} "
+                 f"({t['right_after_one_confirmation']} after one confirmation), "
+                 f"wrong {t['wrong']}, "
                  f"not stored {t['not_stored']}; asked for the name in {t['asked_for_name']}, "
                  f"right {t['right_when_asked']} of those ({report['seconds']} s)")
     lines.append(f"  spelling decode CPU: {report['spelling_cpu']}")
