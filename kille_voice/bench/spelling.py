@@ -74,7 +74,8 @@ spoon, both babble); the trie heard the name but the turn was taken as the gramm
 sentence 2 (festival lamp as "it is the gnome", espeak-ng screwdriver as "when i said a
 shoebox ..."; espeak-ng's held-out margin, -7.688, is set by flite and festival answers);
 the trie heard another word 17: flite 6 (spoon, wallet, umbrella, screwdriver, orange, pear
-as insomnia, flower, flynn, spinning, feet, nazi: every noisy flite clip), festival 4
+as insomnia, flower, flynn, spinning, feet, nazi; flite's 8 misses are its 8 noisy clips,
+its 8 clean ones are right), festival 4
 (kettle, pencil, hammer as apple, eviction, annoy in babble; pear as "par" clean), espeak-ng
 7 (kettle, lamp, toaster, hammer, laptop, jar as quebec, arab, bother, hummer, lived, der:
 its two clean voices, en_gb_x_rp and en_029_m2, 2 of 8 right; pear as nails in babble). 13
