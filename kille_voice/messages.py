@@ -209,6 +209,11 @@ class Recognition:
     # the dialogue hedges with it ("I don't know this one; it looks like a cup"). An
     # instance match always wins over it, so it is None whenever the verdict is known.
     looks_like: str | None = None
+    # A taught object this view may be, seen from a side never shown (issue 14.1: the same
+    # size, shape and colours as one of its stored views; perception.describe.BackGuesser):
+    # "I'm not sure; perhaps it is the book, from a side I haven't seen". A guess, never an
+    # instance match: it is None whenever the verdict is known, and ``name`` ignores it.
+    back_guess: str | None = None
 
     @property
     def name(self) -> str | None:
@@ -219,7 +224,8 @@ class Recognition:
 
     def to_dict(self) -> dict[str, Any]:
         return {"ranked": [s.to_dict() for s in self.ranked], "verdict": self.verdict,
-                "margin": self.margin, "matches": self.matches, "looks_like": self.looks_like}
+                "margin": self.margin, "matches": self.matches, "looks_like": self.looks_like,
+                "back_guess": self.back_guess}
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> "Recognition":
@@ -227,7 +233,9 @@ class Recognition:
                    verdict=str(data["verdict"]), margin=float(data.get("margin", 0.0)),
                    matches=int(data.get("matches", 0)),
                    looks_like=(None if data.get("looks_like") is None
-                               else str(data["looks_like"])))
+                               else str(data["looks_like"])),
+                   back_guess=(None if data.get("back_guess") is None
+                               else str(data["back_guess"])))
 
 
 @dataclass(frozen=True)

@@ -12,9 +12,11 @@ rule measured here, for a view the matcher calls unknown: the taught name whose 
 
 the shapes equal (box / cylinder / other), guessed as "perhaps the X, seen from a side I
 have not been shown". Its second form also asks the stored view's colours to overlap the
-view's (hue x saturation histograms of the region, intersection at least a share). The
-agent cannot do that today, since the store keeps no images and no colour of a sample;
-here the colour of the stored views is measured on the presentation's own frames. Both
+view's (hue x saturation histograms of the region, intersection at least a share). Here
+the colour of the stored views is measured on the presentation's own frames; the agent
+now keeps it in each sample's view metadata (``perception.describe.Appearance``) and
+applies the colour form with the settings picked here (``BackGuessSettings``), and
+``eval objects --protocol rotation`` counts it (``backs``, ``unknown.*.back_guessed``). Both
 renderers paint every face of an object from one hue (synthetic: the name's base hue;
 studio: the kind's colour family), so this form is checked against that, not against
 real packaging.
@@ -54,7 +56,8 @@ from kille_voice.eval.dataset import (TEST_ANGLES, ObjectDataset,  # noqa: E402
                                       SyntheticSettings, write_synthetic_dataset)
 from kille_voice.eval.objects import Observation, ProjectRecogniser  # noqa: E402
 from kille_voice.messages import Features  # noqa: E402
-from kille_voice.perception.describe import Description, describe_points  # noqa: E402
+from kille_voice.perception.describe import (Description, colour_histogram as  # noqa: E402
+                                             region_colour_counts, describe_points)
 from kille_voice.perception.pipeline import Perceiver  # noqa: E402
 from kille_voice.perception.views import select_view_indices  # noqa: E402
 from kille_voice.sources.studio import write_dataset  # noqa: E402
@@ -108,19 +111,12 @@ class Seen:
     colour: np.ndarray | None
 
 
-def colour_histogram(frame, mask: np.ndarray, erode_px: int = 3) -> np.ndarray | None:
-    """Hue (18 bins) x saturation (4 bins) of the mask's pixels, shrunk by ``erode_px``
-    as ``describe.region_colour`` does, as shares summing to 1 (None for no pixels)."""
-    mask = np.asarray(mask, bool)
-    size = 2 * erode_px + 1
-    inner = cv2.erode(mask.astype(np.uint8), np.ones((size, size), np.uint8)).astype(bool)
-    inner = inner if inner.any() else mask
-    if not inner.any():
-        return None
-    hsv = cv2.cvtColor(frame.rgb[inner].reshape(-1, 1, 3), cv2.COLOR_BGR2HSV).reshape(-1, 3)
-    counts, _, _ = np.histogram2d(hsv[:, 0], hsv[:, 1], bins=(18, 4),
-                                  range=((0, 180), (0, 256)))
-    return counts.ravel() / counts.sum()
+def colour_histogram(frame, mask: np.ndarray) -> np.ndarray | None:
+    """Hue (18 bins) x saturation (4 bins) of the mask's pixels, shrunk by 3 pixels as
+    ``describe.region_colour`` does, as shares summing to 1 (None for no pixels): the
+    agent's own ``describe.colour_histogram`` counts, as shares."""
+    counts = region_colour_counts(frame, mask)
+    return None if counts is None else counts / counts.sum()
 
 
 def colour_overlap(a: np.ndarray | None, b: np.ndarray | None) -> float:
@@ -212,7 +208,8 @@ SIZE_ONLY_GRID = [Rule(limit, width, depth) for width, depth, limit in itertools
 COLOUR_GRID = [Rule(limit, width, depth, overlap)
                for width, depth, limit, overlap in itertools.product(
                    (0.5, 1.0), (0.0, 0.25), (0.1, 0.15, 0.2, 0.25, 0.3), (0.2, 0.3, 0.4, 0.5))]
-# What --tune picks from each grid (the defaults, so that a run without it scores them).
+# What --tune picks from each grid (the defaults, so that a run without it scores them);
+# the second is the agent's describe.BackGuessSettings.
 PICKED = (Rule(0.05, 0.5, 0.25), Rule(0.25, 1.0, 0.0, 0.3))
 
 

@@ -32,8 +32,8 @@ from kille_voice.dialogue.confirm import (ANSWERED, NAMING_SLOTS, Confirmations,
 from kille_voice.dialogue.repair import NameCheck, check_name
 from kille_voice.dialogue.replies import error_reply, listing, phrase, plural, with_article
 from kille_voice.dialogue.scene import (SeenObject, StoreRecognizer, StoreRelations,
-                                        central_features, central_index, min_keypoints,
-                                        view_regions)
+                                        appearance_meta, central_features, central_index,
+                                        central_views, min_keypoints, view_regions)
 from kille_voice.dialogue.settings import DialogueSettings
 from kille_voice.dialogue.spatial import Described, SpatialRequests
 from kille_voice.errors import KilleError
@@ -41,7 +41,7 @@ from kille_voice.events import EventCallback, ignore, stage_events
 from kille_voice.messages import (LOW_CONFIDENCE, NOT_SPEECH, SILENCE, DialogueAct, Features,
                                   Intent, ObjectScore, Stage, SystemTurn, Utterance)
 from kille_voice.perception.describe import describe_region
-from kille_voice.perception.views import ViewSettings, select_views, side_coverage
+from kille_voice.perception.views import ViewSettings, select_view_indices, side_coverage
 
 # Spoken turns refused in a row after which a name the grammar cannot hold is suspected:
 # the agent says once that it may be typed or spelled, and listens for letters next.
@@ -88,6 +88,16 @@ class _Learned:
     ids: tuple[int, ...]
     features: tuple[Features, ...]
     view_meta: dict
+
+
+def _view_metas(meta: dict, count: int) -> list[dict]:
+    """Each stored view's metadata: ``meta`` itself, but a presentation's ``appearances``
+    (one per view, perception.describe.Appearance) go one to each view's own metadata."""
+    appearances = meta.get("appearances")
+    if not isinstance(appearances, list) or len(appearances) != count:
+        return [{k: v for k, v in meta.items() if k != "appearances"}] * count
+    shared = {k: v for k, v in meta.items() if k not in ("appearances", "appearance")}
+    return [{**shared, **own} for own in appearances]
 
 
 # Turns after which "no" means "what you just stored is wrong".
@@ -459,7 +469,8 @@ class DialoguePolicy(SpatialRequests, Confirmations):
             return error("too_little_detail")
         meta = {"bbox": [int(v) for v in region.bbox],
                 "centroid_mm": [float(v) for v in region.centroid_mm],
-                "regions": len(view.regions), "region": int(index)}
+                "regions": len(view.regions), "region": int(index),
+                **appearance_meta(view.frame, region, features)}
         return (features,), meta
 
     def _on_recognize(self, intent: Intent, utterance: Utterance, view) -> SystemTurn:
@@ -472,6 +483,13 @@ class DialoguePolicy(SpatialRequests, Confirmations):
         if only.recognition is None:
             return error("too_little_detail")
         ranked = only.recognition.ranked[:3]
+        if only.name is None and only.back_guess is not None:
+            # Not an instance match, so said as a guess; "correct" stores this view under
+            # the guessed name (as after a recognition), "no" asks for the name.
+            self._recognized = only
+            return system_turn(DialogueAct.UNKNOWN,
+                               phrase("back_guess", name=only.back_guess), ranked,
+                               reply="back_guess")
         if only.name is None:
             self._recognized = None
             kind = only.recognition.looks_like
@@ -522,9 +540,10 @@ class DialoguePolicy(SpatialRequests, Confirmations):
             return error("nothing_to_confirm")
         seen, self._recognized = self._recognized, None
         meta = {"bbox": list(map(int, seen.region.bbox)), "centroid_mm": list(seen.centre),
-                "how": "reinforced"}
-        return self._learn(seen.name, (seen.features,), meta, DialogueAct.REINFORCED,
-                           "learned")
+                "how": "reinforced", **appearance_meta(seen.frame, seen.region, seen.features)}
+        # the name recognised, or the back guess the tutor has just confirmed
+        return self._learn(seen.name or seen.back_guess, (seen.features,), meta,
+                           DialogueAct.REINFORCED, "learned")
 
     def _on_deny(self, intent: Intent, utterance: Utterance, view) -> SystemTurn:
         if self._last_act in _STORING_ACTS and self._learned is not None:
@@ -708,12 +727,18 @@ class DialoguePolicy(SpatialRequests, Confirmations):
                 "regions": len(view.regions)}
         views = self._presentation if view in self._presentation else []
         if len(views) > 1:
-            chosen = select_views(central_features(views, floor),
-                                  ViewSettings(max_views=self.settings.views_per_presentation))
+            presented = central_views(views, floor)
+            picks = select_view_indices(
+                [v.features[i] for v, i in presented],
+                ViewSettings(max_views=self.settings.views_per_presentation))
+            chosen = [presented[k] for k in picks]
             if chosen:
                 meta["presentation"] = {"frames": len(views), "kept": len(chosen)}
-                return tuple(chosen), meta
-        return (features,), meta
+                # one appearance per chosen view (_learn gives each sample its own)
+                meta["appearances"] = [appearance_meta(v.frame, v.regions[i], v.features[i])
+                                       for v, i in chosen]
+                return tuple(v.features[i] for v, i in chosen), meta
+        return (features,), {**meta, **appearance_meta(view.frame, region, features)}
 
     def _last_stored(self) -> _Learned | None:
         """The newest sample in the store, as what a session learned (for a new session's
@@ -730,20 +755,22 @@ class DialoguePolicy(SpatialRequests, Confirmations):
         noise, at the price of one match per frame."""
         frames = self._presented_frames(view, self._presentation)
         if len(frames) < 2:
-            return self._see(view)[0]
+            return self._see(view, back_guess=True)[0]
         region, features = view.regions[0], view.features[0]
         with stage_events(self._events, Stage.PERCEPTION, op="recognize",
                           regions=1, frames=len(frames)) as end:
-            recognition = self._recognizer.predict_frames(frames)
+            recognition = self._recognizer.predict_frames(frames, (view.frame, region, features))
             end["names"] = [recognition.name]
         x, y, z = region.centroid_mm
-        return SeenObject(0, region, features, recognition, (float(x), float(y), float(z)))
+        return SeenObject(0, region, features, recognition, (float(x), float(y), float(z)),
+                          view.frame)
 
     def _learn(self, name: str, features: Sequence[Features], meta: dict, act: DialogueAct,
                key: str) -> SystemTurn:
         with stage_events(self._events, Stage.KNOWLEDGE, op="learn", name=name) as end:
             # One presentation is one transaction: a crash keeps all of its views or none.
-            ids = tuple(self.store.learn_many(name, list(features), [meta] * len(features)))
+            ids = tuple(self.store.learn_many(name, list(features),
+                                              _view_metas(meta, len(features))))
             end["sample"] = ids[-1]
             if len(ids) > 1:
                 end["samples"] = list(ids)
@@ -795,7 +822,9 @@ class DialoguePolicy(SpatialRequests, Confirmations):
         if len(view_regions(view)) == 1:
             frames = self._presented_frames(view, presentation)
             if len(frames) >= 2:
-                return [self._recognizer.predict_frames(frames)]
+                return [self._recognizer.predict_frames(
+                    frames, (view.frame, view.regions[0], view.features[0]))]
+            return [s.recognition for s in self._recognizer.see(view, back_guess=True)]
         return [s.recognition for s in self.recognize(view)]
 
     def recognize(self, view) -> list[SeenObject]:
@@ -803,10 +832,10 @@ class DialoguePolicy(SpatialRequests, Confirmations):
         camera frames, which come several times a second and are not dialogue turns."""
         return self._recognizer.see(view) if view_regions(view) else []
 
-    def _see(self, view) -> list[SeenObject]:
+    def _see(self, view, back_guess: bool = False) -> list[SeenObject]:
         with stage_events(self._events, Stage.PERCEPTION, op="recognize",
                           regions=len(view_regions(view))) as end:
-            seen = self._recognizer.see(view)
+            seen = self._recognizer.see(view, back_guess)
             end["names"] = [s.name for s in seen]
         return seen
 
@@ -831,7 +860,8 @@ class DialoguePolicy(SpatialRequests, Confirmations):
         self._sides_settled.discard(name)      # forgotten or renamed: its views are gone
         if self._learned is not None and self._learned.name == name:
             self._learned = None
-        if self._recognized is not None and self._recognized.name == name:
+        if self._recognized is not None and name in (self._recognized.name,
+                                                     self._recognized.back_guess):
             self._recognized = None
         if self._described is not None and name in (self._described.target,
                                                     self._described.landmark):

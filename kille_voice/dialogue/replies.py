@@ -24,6 +24,9 @@ REPLIES: dict[str, str] = {
     "unknown_described": "I don't know this one; it is {a_thing}.",
     "unknown_coloured_looks_like": "I don't know this one; it is {colour} and looks like "
                                    "{a_kind}.",
+    # no instance matched, but one taught object's stored view has this view's size, shape
+    # and colours: a guess that it is that object turned (issue 14.1, the backs)
+    "back_guess": "I'm not sure; perhaps it is the {name}, from a side I haven't seen.",
     "unlearned": "Ok, sorry. I forgot about it.",
     "unlearned_ask": "Ok, sorry. I forgot about it. What is it called?",
     "forgot": "Ok, I forgot all {names}.",

@@ -9,10 +9,11 @@ only decides *when* to refit and which region the tutor means.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, Callable, Sequence
 
 from kille_voice.messages import Features, Recognition
+from kille_voice.perception.describe import Appearance, BackGuesser, appearance
 from kille_voice.perception.match import ObjectMatcher
 from kille_voice.perception.pipeline import MIN_KEYPOINTS
 from kille_voice.perception.relations import RelationModel, samples_with_counterparts
@@ -34,12 +35,29 @@ class SeenObject:
         return self.recognition.name if self.recognition is not None else None
 
     @property
+    def back_guess(self) -> str | None:
+        """The taught object an unrecognised view may be from a side never shown (never
+        an instance match: None whenever ``name`` is given)."""
+        if self.recognition is None or self.name is not None:
+            return None
+        return self.recognition.back_guess
+
+    @property
     def score(self) -> float:
         if self.recognition is None or not self.recognition.ranked:
             return 0.0
         return float(self.recognition.ranked[0].score)
 
     centre: tuple[float, float, float] = (0.0, 0.0, 0.0)  # mm, for relation vectors
+    # the frame the region is of: a view stored from it ("correct") keeps its appearance
+    frame: Any = None
+
+
+def appearance_meta(frame, region, features) -> dict:
+    """``{"appearance": ...}`` for a view's metadata (empty when it cannot be described):
+    what the back guess compares a later view with (perception.describe.Appearance)."""
+    seen = appearance(frame, region, features)
+    return {"appearance": seen.to_dict()} if seen is not None else {}
 
 
 def view_regions(view) -> list[tuple[Any, Features]]:
@@ -87,17 +105,25 @@ class StoreRecognizer:
         self._factory = matcher_factory
         self._matcher = None
         self._revision: int | None = None
+        # Each sample's appearance from its view metadata, by sample id (None: stored
+        # without one, so it takes no part in the back guess), read once per sample.
+        self._appearances: dict[int, Appearance | None] = {}
+        self._guesser = BackGuesser()
 
     def _fitted(self):
         revision = self._store.revision
         if revision == self._revision:
             return self._matcher
+        listing = self._store.sample_names()
         if self._matcher is not None and hasattr(self._matcher, "sync"):
             # Learning without a refit (issue 14.3): only new samples are read and added,
             # gone ones removed, relabelled ones renamed; a refit of 1,000 objects took 17 s.
-            self._matcher.sync(self._store.sample_names(), self._load)
+            self._matcher.sync(listing, self._load)
         else:
-            samples = [(s.id, s.name, s.features) for s in self._store.samples()]
+            stored = self._store.samples()
+            self._appearances = {s.id: Appearance.from_dict(s.view.get("appearance"))
+                                 for s in stored}
+            samples = [(s.id, s.name, s.features) for s in stored]
             if samples:
                 factory = ObjectMatcher if self._factory is None else self._factory
                 matcher = factory()
@@ -109,38 +135,71 @@ class StoreRecognizer:
                 self._matcher = matcher
             else:
                 self._matcher = None
+        missing = [i for i, _ in listing if i not in self._appearances]
+        if missing:                     # samples the matcher did not read (it skipped them)
+            self._read_samples(missing)
+        present = {i for i, _ in listing}
+        self._appearances = {i: a for i, a in self._appearances.items() if i in present}
+        self._guesser = BackGuesser([(n, self._appearances.get(i)) for i, n in listing])
         self._revision = revision
         return self._matcher
 
     def _load(self, ids):
         """(name, Features) for the sample ``ids`` (the new ones, read once)."""
-        wanted = set(ids)
-        if not wanted:
+        ids = list(ids)
+        if not ids:
             return []
-        got = {s.id: s for s in self._store.samples(since=min(wanted) - 1) if s.id in wanted}
+        got = self._read_samples(ids)
         return [(got[i].name, got[i].features) for i in ids]
 
-    def predict(self, features: Features) -> Recognition:
+    def _read_samples(self, ids) -> dict:
+        """The samples ``ids`` by id, each one's appearance remembered (None: none kept,
+        or the sample is gone), so that no sample is read for it twice."""
+        wanted = set(ids)
+        got = {s.id: s for s in self._store.samples(since=min(wanted) - 1) if s.id in wanted}
+        for i in wanted:
+            sample = got.get(i)
+            self._appearances[i] = (Appearance.from_dict(sample.view.get("appearance"))
+                                    if sample is not None else None)
+        return got
+
+    def _with_back_guess(self, recognition: Recognition, looked_at) -> Recognition:
+        """``recognition`` with the back guess for a view no instance matched;
+        ``looked_at``: (frame, region, features) of the view, or None (no guess)."""
+        if recognition.name is not None or looked_at is None or not len(self._guesser):
+            return recognition
+        guess = self._guesser.guess(appearance(*looked_at))
+        return replace(recognition, back_guess=guess) if guess is not None else recognition
+
+    def predict(self, features: Features, looked_at=None) -> Recognition:
+        """The recognition of one region's features; with ``looked_at`` (frame, region,
+        features) an unknown verdict also gets the back guess."""
         matcher = self._fitted()
         if matcher is None:
             return Recognition(ranked=(), verdict="unknown")
-        return matcher.predict(features)
+        return self._with_back_guess(matcher.predict(features), looked_at)
 
-    def predict_frames(self, frames: Sequence[Features]) -> Recognition:
-        """One recognition from several frames of the same object (mean score per name)."""
+    def predict_frames(self, frames: Sequence[Features], looked_at=None) -> Recognition:
+        """One recognition from several frames of the same object (mean score per name);
+        ``looked_at`` as for ``predict`` (the latest frame's region)."""
         matcher = self._fitted()
         if matcher is None:
             return Recognition(ranked=(), verdict="unknown")
-        return matcher.predict_frames(list(frames))
+        return self._with_back_guess(matcher.predict_frames(list(frames)), looked_at)
 
-    def see(self, view) -> list[SeenObject]:
-        """Every region of ``view`` with its recognition, left to right."""
+    def see(self, view, back_guess: bool = False) -> list[SeenObject]:
+        """Every region of ``view`` with its recognition, left to right; with
+        ``back_guess`` an unknown region also gets the back guess (6-12 ms a region, so
+        only where an answer says it: "what is this" about one object)."""
         seen = []
         floor = min_keypoints()
+        frame = getattr(view, "frame", None)
         for i, (region, features) in enumerate(view_regions(view)):
-            recognition = self.predict(features) if len(features) >= floor else None
+            looked_at = (frame, region, features) if back_guess else None
+            recognition = (self.predict(features, looked_at)
+                           if len(features) >= floor else None)
             seen.append(SeenObject(i, region, features, recognition,
-                                   _centre(region)))
+                                   _centre(region), frame))
         return seen
 
 
@@ -239,11 +298,17 @@ class Presentation:
         return similarity(last.features[last_index], view.features[index]) >= self.continues_above
 
 
-def central_features(views: Sequence, floor: int) -> list[Features]:
-    """Features of the central region of every view with enough detail, in order."""
+def central_views(views: Sequence, floor: int) -> list[tuple[Any, int]]:
+    """(view, index of its central region) of every view whose central region has enough
+    detail, in order (``central_features`` are their features)."""
     out = []
     for view in views:
         index = central_index(view)
         if index is not None and len(view.features[index]) >= floor:
-            out.append(view.features[index])
+            out.append((view, index))
     return out
+
+
+def central_features(views: Sequence, floor: int) -> list[Features]:
+    """Features of the central region of every view with enough detail, in order."""
+    return [view.features[index] for view, index in central_views(views, floor)]

@@ -9,7 +9,7 @@ recognition was right. The same two functions compute the thesis's own published
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Mapping, Sequence
 
 import cv2
@@ -17,6 +17,7 @@ import numpy as np
 
 from kille_voice.eval.dataset import TEST_ANGLES, check_protocol
 from kille_voice.messages import Features, Recognition
+from kille_voice.perception.describe import BackGuesser, appearance
 from kille_voice.perception.match import MatcherSettings, ObjectMatcher, ThesisMatcher
 from kille_voice.perception.pipeline import Perceiver
 from kille_voice.perception.views import select_views
@@ -125,10 +126,12 @@ class ScoreMatrix:
 
 @dataclass(frozen=True, eq=False)
 class Observation:
-    """One view of an object as the recognisers see it: the frame and the object's features."""
+    """One view of an object as the recognisers see it: the frame and the object's features
+    (and its appearance, what the back guess compares: kept when the frame is let go)."""
 
     frame: object          # kille_voice.frames.Frame
     features: object       # kille_voice.messages.Features of the object's region
+    appearance: object = None   # perception.describe.Appearance, or None
 
 
 def _scores(recognition) -> dict[str, float]:
@@ -194,6 +197,8 @@ class ThesisRecogniser(_TaughtRecogniser):
 
 GOAL_ANGLES = (45, 90, 270, 315)     # the issue's rotation goal: these four views together
 ROTATION_GOAL = 0.85
+BACK_ANGLES = (135, 180, 225)        # the backs: the issue's second goal, >= 50% of them
+BACKS_GOAL = 0.5
 
 
 @dataclass(frozen=True, eq=False)
@@ -208,6 +213,38 @@ class RecogniserResult:
     answers: Mapping[str, tuple] = field(default_factory=dict)
     # per condition, what the recogniser said an unknown view looks like (None: nothing)
     hedges: Mapping[str, tuple] = field(default_factory=dict)
+    # per condition, the taught object it guessed an unknown view is, seen from a side it
+    # was never shown (Recognition.back_guess; None: no guess)
+    back_guesses: Mapping[str, tuple] = field(default_factory=dict)
+
+    def _quads(self, conditions: Sequence[str]) -> list[tuple]:
+        """(verdict, hedge, back guess, shown) of every view of ``conditions``."""
+        out = []
+        for c in conditions:
+            answers = self.answers.get(c, ())
+            hedges = self.hedges.get(c, ()) or (None,) * len(answers)
+            guesses = self.back_guesses.get(c, ()) or (None,) * len(answers)
+            out.extend(zip(answers, hedges, guesses, self.matrices[c].shown))
+        return out
+
+    def back_guessed_correctly(self, conditions: Sequence[str]) -> float:
+        """Share of views named right, or called unknown with a back guess naming the
+        right object (tests/measure_back_guess.py's count)."""
+        quads = self._quads(conditions)
+        return (sum(a == s or (a is None and g == s) for a, _, g, s in quads) / len(quads)
+                if quads else 0.0)
+
+    def back_guessed(self, conditions: Sequence[str]) -> tuple[int, int]:
+        """(views called unknown with a back guess, of them the right object)."""
+        quads = [q for q in self._quads(conditions) if q[0] is None and q[2] is not None]
+        return len(quads), sum(g == s for _, _, g, s in quads)
+
+    def said_correctly(self, conditions: Sequence[str]) -> float:
+        """Share of views where what the dialogue says names the right object: the name;
+        for an unknown view the back guess, or when there is none the kind's hedge."""
+        quads = self._quads(conditions)
+        return (sum(a == s or (a is None and (g if g is not None else h) == s)
+                    for a, h, g, s in quads) / len(quads) if quads else 0.0)
 
     def hedged_correctly(self, conditions: Sequence[str]) -> float:
         """Share of views named right, or called unknown but "looks like" the right one
@@ -252,10 +289,17 @@ class NeverTaught:
 
     views: int
     named: tuple[tuple[str, str, str], ...]
+    # (object shown, view, name guessed) for every such view called unknown but given a
+    # back guess ("perhaps it is the book, from a side I haven't seen"): a name too
+    back_guessed: tuple[tuple[str, str, str], ...] = ()
 
     def to_dict(self) -> dict:
         return {"named": len(self.named), "views": self.views,
-                "named_as": [{"object": o, "view": v, "answered": a} for o, v, a in self.named]}
+                "named_as": [{"object": o, "view": v, "answered": a} for o, v, a in self.named],
+                "back_guessed": len(self.back_guessed),
+                "named_or_back_guessed": len(self.named) + len(self.back_guessed),
+                "back_guessed_as": [{"object": o, "view": v, "guessed": g}
+                                    for o, v, g in self.back_guessed]}
 
 
 @dataclass(frozen=True, eq=False)
@@ -294,25 +338,29 @@ def never_taught(recogniser, presentations: Mapping[str, Sequence[Observation]],
         r = recogniser.fresh()
         for name in taught:
             r.teach(name, presentations[name])
-        views, named = 0, []
+        views, named, guessed = 0, [], []
         for name in shown:
             for view, obs in tests[name].items():
-                answer = r.recognise(obs).name
+                recognition = r.recognise(obs)
+                answer = recognition.name
                 views += 1
                 if answer is not None:
                     named.append((name, view, answer))
-        return views, named
+                elif getattr(recognition, "back_guess", None) is not None:
+                    guessed.append((name, view, recognition.back_guess))
+        return views, named, guessed
 
     variants = {}
     for variant, sets in (
             ("left_out", [([n for n in names if n != left], [left]) for left in names]),
             ("one_taught", [([only], [n for n in names if n != only]) for only in names])):
-        views, named = 0, []
+        views, named, guessed = 0, [], []
         for taught, shown in sets:
-            v, n = named_views(taught, shown)
+            v, n, g = named_views(taught, shown)
             views += v
             named += n
-        variants[variant] = NeverTaught(views, tuple(named))
+            guessed += g
+        variants[variant] = NeverTaught(views, tuple(named), tuple(guessed))
     return UnknownResult(recogniser.label, **variants)
 
 
@@ -334,6 +382,10 @@ class ProtocolResult:
     primary: str
     baseline: str
     unknown: UnknownResult | None = None        # rotation: never-taught objects (see there)
+
+    def shown_in(self, condition: str) -> tuple[str, ...]:
+        """The objects shown in ``condition`` (one per view)."""
+        return self.results[self.primary].matrices[condition].shown
 
     def condition_key(self, condition: str) -> str:
         """JSON key of a condition: "45" for yaw045, the name itself otherwise."""
@@ -371,8 +423,16 @@ class ProtocolResult:
             # right name, or "I don't know this one; it looks like a <right name>". In the
             # rotation protocol this is no figure for the backs: the same size-and-shape
             # hedge is given to most never-taught objects' views too (65 of 80 left out,
-            # studio seed 0; perception/describe.py has the instance guess that was tried).
+            # studio seed 0); the backs' figure is the back guess's (``backs``,
+            # ``back_guess_accuracy``: perception/describe.py's BackGuesser).
             "hedged_accuracy": primary.hedged_correctly(self.scored),
+            # right name, or "unknown" with a back guess naming the right object ("perhaps
+            # it is the book, from a side I haven't seen"); what the dialogue says (the
+            # name, else the back guess, else the kind's hedge) named the right object
+            "back_guess_accuracy": primary.back_guessed_correctly(self.scored),
+            "back_guessed": primary.back_guessed(self.scored)[0],
+            "back_guessed_right": primary.back_guessed(self.scored)[1],
+            "said_accuracy": primary.said_correctly(self.scored),
         }
         for r in others:
             out[f"{r.label.replace('-', '_')}_accuracy"] = r.accuracy(self.scored)
@@ -383,7 +443,10 @@ class ProtocolResult:
                      "correct_next": primary.mean_correct_next([c]),
                      "baseline_correct_next": baseline.mean_correct_next([c]),
                      "answered_accuracy": primary.answered_correctly([c]),
-                     "hedged_accuracy": primary.hedged_correctly([c])}
+                     "hedged_accuracy": primary.hedged_correctly([c]),
+                     "back_guess_accuracy": primary.back_guessed_correctly([c]),
+                     "back_guessed": primary.back_guessed([c])[0],
+                     "said_accuracy": primary.said_correctly([c])}
             for r in others:
                 entry[f"{r.label.replace('-', '_')}_accuracy"] = r.accuracy([c])
             per[self.condition_key(c)] = entry
@@ -398,6 +461,15 @@ class ProtocolResult:
                            "met": primary.accuracy(goal) >= ROTATION_GOAL}
             for r in others:
                 out["goal"][f"{r.label.replace('-', '_')}_accuracy"] = r.accuracy(goal)
+            backs = [c for c in self.conditions if int(self.condition_key(c)) in BACK_ANGLES]
+            views = sum(len(self.shown_in(c)) for c in backs)
+            answered = round(primary.answered_correctly(backs) * views)
+            with_guess = round(primary.back_guessed_correctly(backs) * views)
+            out["backs"] = {"angles": list(BACK_ANGLES), "target": BACKS_GOAL, "views": views,
+                            "accuracy": primary.accuracy(backs),
+                            "answered": answered, "back_guess_answered": with_guess,
+                            "back_guess_accuracy": primary.back_guessed_correctly(backs),
+                            "met": primary.back_guessed_correctly(backs) >= BACKS_GOAL}
         if self.unknown is not None:
             out["unknown"] = self.unknown.to_dict()
         if self.protocol == "baseline":
@@ -411,10 +483,14 @@ class ProtocolResult:
 
 
 def observe(frame, perceiver) -> Observation:
-    """The features of the largest object in ``frame`` (empty when nothing is in the band)."""
+    """The features of the object in focus in ``frame`` (empty when nothing is in the band)
+    and its appearance (sizes, shape, colours: what the back guess compares)."""
     view = perceiver.perceive(frame)
     index = view.focus()
-    return Observation(frame, Features.empty() if index is None else view.features[index])
+    if index is None:
+        return Observation(frame, Features.empty())
+    features = view.features[index]
+    return Observation(frame, features, appearance(frame, view.regions[index], features))
 
 
 def default_recognisers(protocol: str) -> list:
@@ -442,20 +518,22 @@ def run_protocol(dataset, protocol: str, recognisers: Sequence | None = None,
     matrices: dict[str, dict[str, ScoreMatrix]] = {r.label: {} for r in recognisers}
     answers: dict[str, dict[str, list]] = {r.label: {} for r in recognisers}
     hedges: dict[str, dict[str, list]] = {r.label: {} for r in recognisers}
+    guesses: dict[str, dict[str, list]] = {r.label: {} for r in recognisers}
 
     # features of every view read, by (object, view): the never-taught check reuses them
     observed: dict[tuple[str, str], Observation] = {}
 
     def look(name: str, view: str) -> Observation:
         obs = observe(dataset.frame(name, view), perceiver)
-        observed[(name, view)] = Observation(None, obs.features)
+        observed[(name, view)] = Observation(None, obs.features, obs.appearance)
         step(1)
         return obs
 
     def test(condition: str, views: Mapping[str, str]) -> None:
         rows: dict[str, list] = {r.label: [] for r in recognisers}
         for name in names:
-            obs = Observation(None, look(name, views[name]).features)   # frame no longer needed
+            seen = look(name, views[name])
+            obs = Observation(None, seen.features, seen.appearance)   # frame no longer needed
             for r in recognisers:
                 recognition = r.recognise(obs)
                 rows[r.label].append((name, _scores(recognition)))
@@ -463,6 +541,8 @@ def run_protocol(dataset, protocol: str, recognisers: Sequence | None = None,
                 answers[r.label].setdefault(condition, []).append(recognition.name)
                 hedges[r.label].setdefault(condition, []).append(
                     getattr(recognition, "looks_like", None))
+                guesses[r.label].setdefault(condition, []).append(
+                    getattr(recognition, "back_guess", None))
         for r in recognisers:
             matrices[r.label][condition] = ScoreMatrix.from_rows(rows[r.label], names)
 
@@ -502,7 +582,8 @@ def run_protocol(dataset, protocol: str, recognisers: Sequence | None = None,
             {n: {c: observed[(n, c)] for c in conditions} for n in names})
     results = {r.label: RecogniserResult(r.label, matrices[r.label], r.samples(),
                                          {c: tuple(a) for c, a in answers[r.label].items()},
-                                         {c: tuple(h) for c, h in hedges[r.label].items()})
+                                         {c: tuple(h) for c, h in hedges[r.label].items()},
+                                         {c: tuple(g) for c, g in guesses[r.label].items()})
                for r in recognisers}
     return ProtocolResult(protocol=protocol, dataset=str(dataset.root), objects=tuple(names),
                           conditions=conditions, scored=scored, results=results,
@@ -534,6 +615,10 @@ class ProjectRecogniser(_TaughtRecogniser):
         super().__init__()
         self.matcher_settings = matcher_settings
         self._select = select_views
+        # the stored views' appearances, as the agent keeps them in each sample's view
+        # metadata; a view without one (no frame, no depth) takes no part in the guess
+        self._appearances: list[tuple[str, object]] = []
+        self._guesser: BackGuesser | None = None
 
     def _views(self, presentation: Sequence[Observation]) -> list:
         if len(presentation) == 1:
@@ -549,4 +634,21 @@ class ProjectRecogniser(_TaughtRecogniser):
         return ProjectRecogniser(self.matcher_settings, self._select)
 
     def teach(self, name: str, presentation: Sequence[Observation]) -> None:
-        self._store(name, self._views(presentation))
+        chosen = self._views(presentation)
+        self._store(name, chosen)
+        for features in chosen:
+            if not len(features):
+                continue
+            seen = next((o for o in presentation if o.features is features), None)
+            if seen is not None and seen.appearance is not None:
+                self._appearances.append((name, seen.appearance))
+        self._guesser = None
+
+    def recognise(self, observation: Observation):
+        recognition = super().recognise(observation)
+        if recognition.name is not None or observation.appearance is None:
+            return recognition
+        if self._guesser is None:
+            self._guesser = BackGuesser(self._appearances)
+        guess = self._guesser.guess(observation.appearance)
+        return replace(recognition, back_guess=guess) if guess is not None else recognition

@@ -119,7 +119,8 @@ def objects_section(data: dict, out: Path) -> str:
     acc_keys = ["accuracy", "baseline_accuracy"] + [k for k in per[conditions[0]]
                                                     if k.endswith("_accuracy") and k not in
                                                     ("accuracy", "baseline_accuracy",
-                                                     "answered_accuracy", "hedged_accuracy")]
+                                                     "answered_accuracy", "hedged_accuracy",
+                                                     "back_guess_accuracy", "said_accuracy")]
     acc_names = [data["recogniser"], data["baseline_recogniser"]] + [
         k[:-len("_accuracy")].replace("_", "-") for k in acc_keys[2:]]
     summary_rows = [[c] + [per[c][k] for k in acc_keys] + [per[c]["answered_accuracy"]]
@@ -178,6 +179,14 @@ def objects_section(data: dict, out: Path) -> str:
                f"{data['baseline_recogniser']} {_pct(goal['baseline_accuracy'])}"
                + "".join(f"; {n} {_pct(goal[k])}" for n, k in zip(acc_names[2:], acc_keys[2:]))
                + f"; {data['recogniser']}'s verdict right {_pct(goal['answered_accuracy'])}.", ""]
+        backs = data.get("backs")
+        if backs:
+            md += [f"The backs ({', '.join(map(str, backs['angles']))}°, goal at least "
+                   f"{_pct(backs['target'])}): {data['recogniser']}'s verdict right "
+                   f"{backs['answered']} of {backs['views']}; with \"perhaps it is the …, from a "
+                   f"side I haven't seen\" naming the right object counted right "
+                   f"{backs['back_guess_answered']} of {backs['views']} "
+                   f"({'met' if backs['met'] else 'not met'}).", ""]
         md += _never_taught_md(data.get("unknown"))
     elif protocol == "baseline":
         md += [f"Goal: {goal['target']} of {goal['target']} correct: {goal['correct']} "
@@ -228,6 +237,12 @@ def _never_taught_md(unknown: dict | None) -> list[str]:
           f"set in turn, {left['named']} of its {left['views']} views named as a taught one; "
           f"one object taught in turn, {one['named']} of the others' {one['views']} views "
           "named as it. Each of these names is wrong; \"unknown\" is right.", ""]
+    if "back_guessed" in left:
+        md += [f"Given a back guess (\"perhaps it is the …\") as well: left out "
+               f"{left['back_guessed']} more, one taught {one['back_guessed']} more "
+               f"({left['named_or_back_guessed']} of {left['views']} and "
+               f"{one['named_or_back_guessed']} of {one['views']} views given a name in all).",
+               ""]
     rows = [[variant, n["object"], n["view"], n["answered"]]
             for variant, block in (("left out", left), ("one taught", one))
             for n in block["named_as"]]

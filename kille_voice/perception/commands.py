@@ -19,6 +19,7 @@ from kille_voice.config import default_db_path
 from kille_voice.errors import ErrorCode, KilleError, PerceptionError
 from kille_voice.frames import MAX_FRAMES, iter_frames, shown_path, write_frame
 from kille_voice.knowledge.store import KnowledgeStore, normalize_name
+from kille_voice.perception.describe import appearance
 from kille_voice.perception.match import ObjectMatcher, ThesisMatcher
 from kille_voice.sources import studio
 from kille_voice.sources.synthetic import CATALOG, SceneObject, render_scene
@@ -119,6 +120,9 @@ class _Seen:
     regions: list[dict]              # Region.to_dict(): bbox, centroid_mm, area
     features: list
     focus: int | None
+    # the focus region's appearance (describe.Appearance.to_dict: sizes, shape, colours),
+    # taken before the pixels go; a learned view keeps it for the back guess
+    focus_appearance: dict | None = None
 
 
 def _views_of(arg: str, perceiver) -> list[_Seen]:
@@ -127,8 +131,11 @@ def _views_of(arg: str, perceiver) -> list[_Seen]:
     seen = []
     for prefix, frame in iter_frames(arg):
         view = perceiver.perceive(frame)
+        index = view.focus()
+        described = (appearance(frame, view.regions[index], view.features[index])
+                     if index is not None else None)
         seen.append(_Seen(prefix, [r.to_dict() for r in view.regions], list(view.features),
-                          view.focus()))
+                          index, described.to_dict() if described is not None else None))
         del frame, view
     return seen
 
@@ -164,7 +171,8 @@ def _learn(args) -> int:
                         code=ErrorCode.PERCEPTION_TOO_LITTLE_DETAIL,
                         keypoints=len(features), needed=perceiver.min_keypoints)
                 continue
-            usable.append((prefix, view.regions[index], features, len(view.regions)))
+            usable.append((prefix, view.regions[index], features, len(view.regions),
+                           view.focus_appearance))
         if not usable:
             raise PerceptionError(f"I can't see enough detail on an object in any frame of "
                                   f"{shown_path(arg)}.",
@@ -176,12 +184,14 @@ def _learn(args) -> int:
             chosen = select_view_indices([u[2] for u in usable],
                                          ViewSettings(max_views=args.max_views))
         for i in chosen:
-            prefix, region, features, seen = usable[i]
-            planned.append((features, {"source": str(prefix), "bbox": list(region["bbox"]),
-                                       "objects_in_view": seen,
-                                       "centroid_mm": list(region["centroid_mm"]),
-                                       "presentation": str(arg) if len(views) > 1 else None,
-                                       "frames_in_presentation": len(views)}))
+            prefix, region, features, seen, described = usable[i]
+            meta = {"source": str(prefix), "bbox": list(region["bbox"]),
+                    "objects_in_view": seen, "centroid_mm": list(region["centroid_mm"]),
+                    "presentation": str(arg) if len(views) > 1 else None,
+                    "frames_in_presentation": len(views)}
+            if described is not None:
+                meta["appearance"] = described
+            planned.append((features, meta))
     # Every view of every FRAME argument in ONE transaction (learn_many): a learn killed
     # half-way leaves none of its views, never the first one or two (issue 16).
     with KnowledgeStore(default_db_path(args.db)) as store:

@@ -47,11 +47,14 @@ when its hue x saturation histogram (18 x 4, the region shrunk as for the colour
 shares at least 0.3 with the view's, and width and height within 0.25 (|log| ratios summed,
 shapes equal). Set on the same tuning sets, held out: backs 23, 24 and 25 of 30 (studio
 seeds 0 and 4, synthetic seed 2); never-taught views named, left out 3, 2 and 2 of 80 (0,
-1, 0 today), the only object taught 5, 4 and 3 of 720 (2, 3, 1 today). Not built: it needs
-each sample's colour kept at learning time, the perceived region's colour passed with the
-query, and a Recognition that tells the dialogue a guess at an instance from a kind's
-hedge. ``tests/measure_back_guess.py`` reproduces these figures (both rules, ``--tune``
-picks them again).
+1, 0 today), the only object taught 5, 4 and 3 of 720 (2, 3, 1 today). Built with
+these settings (``BackGuessSettings``, not tuned again): each learned sample keeps its
+``Appearance`` (sizes, shape and the histogram's pixel counts) in its view metadata, the
+region a "what is this" is about is described the same way, and a view the matcher calls
+unknown gets ``Recognition.back_guess`` from ``BackGuesser`` ("I'm not sure; perhaps it is
+the book, from a side I haven't seen"); a sample stored before has no appearance and takes
+no part. ``tests/measure_back_guess.py`` reproduces these figures (both rules, ``--tune``
+picks them again); ``eval objects --protocol rotation`` counts the guesses too.
 """
 
 from __future__ import annotations
@@ -268,3 +271,163 @@ def closest(view: Description | None, known: dict[str, Description],
     name, d = min(((n, distance(view, k, settings)) for n, k in known.items()),
                   key=lambda item: (item[1], item[0]))
     return name if d <= settings.max_distance else None
+
+
+# --- the instance guess for a side never shown (issue 14.1, the backs) ---------------------
+
+HUE_BINS, SATURATION_BINS = 18, 4
+
+
+def colour_histogram(frame, mask: np.ndarray,
+                     settings: DescribeSettings = DescribeSettings()) -> np.ndarray | None:
+    """Pixel counts of the mask's hue (18 bins of OpenCV's 0..180) x saturation (4 bins of
+    0..255), flattened hue-major; the mask shrunk by ``colour_erode_px`` first, as for the
+    colour name (the whole mask when shrinking leaves nothing). None for an empty mask."""
+    mask = np.asarray(mask, bool)
+    inner = mask
+    if settings.colour_erode_px:
+        size = 2 * settings.colour_erode_px + 1
+        inner = cv2.erode(mask.astype(np.uint8), np.ones((size, size), np.uint8)).astype(bool)
+        if not inner.any():
+            inner = mask
+    if not inner.any():
+        return None
+    pixels = np.ascontiguousarray(frame.rgb[inner], np.uint8).reshape(-1, 1, 3)
+    hsv = cv2.cvtColor(pixels, cv2.COLOR_BGR2HSV).reshape(-1, 3).astype(np.int64)
+    hue_bin = np.minimum(hsv[:, 0] * HUE_BINS // 180, HUE_BINS - 1)
+    saturation_bin = np.minimum(hsv[:, 1] * SATURATION_BINS // 256, SATURATION_BINS - 1)
+    return np.bincount(hue_bin * SATURATION_BINS + saturation_bin,
+                       minlength=HUE_BINS * SATURATION_BINS).astype(np.int64)
+
+
+@dataclass(frozen=True, eq=False)
+class Appearance:
+    """What the back guess compares of one view: its description (sizes and shape from the
+    keypoints' depth) and its hue x saturation pixel counts. Kept in a sample's view
+    metadata as JSON (``to_dict``), sizes unrounded so that a stored view compares as it
+    did when it was seen."""
+
+    description: Description
+    hue_saturation: np.ndarray          # HUE_BINS * SATURATION_BINS pixel counts
+
+    def shares(self) -> np.ndarray:
+        counts = np.asarray(self.hue_saturation, np.float64)
+        return counts / counts.sum()
+
+    def to_dict(self) -> dict:
+        d = self.description
+        return {"size_mm": [float(d.width_mm), float(d.height_mm), float(d.depth_mm)],
+                "shape": d.shape, "hue_saturation_bins": [HUE_BINS, SATURATION_BINS],
+                "hue_saturation": [int(c) for c in self.hue_saturation]}
+
+    @classmethod
+    def from_dict(cls, data) -> "Appearance | None":
+        """The appearance a view metadata entry holds; None for anything else (an older
+        sample's, or a damaged one: such a sample takes no part in the guess)."""
+        if not isinstance(data, dict):
+            return None
+        size, shape = data.get("size_mm"), data.get("shape")
+        counts = data.get("hue_saturation")
+        if (data.get("hue_saturation_bins") != [HUE_BINS, SATURATION_BINS]
+                or shape not in SHAPES or not isinstance(size, list) or len(size) != 3
+                or not isinstance(counts, list) or len(counts) != HUE_BINS * SATURATION_BINS):
+            return None
+        if not all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                   and math.isfinite(v) and v >= 0 for v in size):
+            return None
+        if not all(isinstance(c, int) and not isinstance(c, bool) and c >= 0 for c in counts):
+            return None
+        if sum(counts) <= 0:
+            return None
+        return cls(Description(float(size[0]), float(size[1]), float(size[2]), shape),
+                   np.asarray(counts, np.int64))
+
+
+def appearance(frame, region, features,
+               settings: DescribeSettings = DescribeSettings()) -> Appearance | None:
+    """The Appearance of a perceived region: sizes and shape from its keypoints' camera
+    positions (``describe_points``, as the stored samples are described), colours from its
+    pixels. None without a frame, with too few depth readings, or with no pixels."""
+    if frame is None or region is None or features is None:
+        return None
+    points_mm = np.asarray(features.points_mm)
+    if len(features) == 0 or points_mm.shape != (len(features), 3):
+        return None
+    described = describe_points(points_mm, settings)
+    if described is None:
+        return None
+    counts = colour_histogram(frame, region.mask, settings)
+    if counts is None:
+        return None
+    return Appearance(described, counts)
+
+
+@dataclass(frozen=True)
+class BackGuessSettings:
+    """The rule of ``tests/measure_back_guess.py`` (its ``PICKED`` colour form): a stored
+    view counts when its colours share at least ``min_colour_overlap`` (histogram
+    intersection of shares) with the view's, its shape is the same, and
+
+        width_weight |log width ratio| + |log height ratio|
+            + depth_weight |log ratio of (depth + 30 mm)|  <=  max_distance;
+
+    the nearest such view's name is the guess. Chosen on synthetic seeds 0-1 and studio
+    seeds 1-3 (the matcher's tuning sets); scored on studio seeds 0 and 4 and synthetic
+    seed 2 (module docstring)."""
+
+    max_distance: float = 0.25
+    width_weight: float = 1.0
+    depth_weight: float = 0.0
+    min_colour_overlap: float = 0.3
+
+    def __post_init__(self) -> None:
+        if not self.max_distance > 0:
+            raise ValueError("max_distance must be positive")
+        if self.width_weight < 0 or self.depth_weight < 0:
+            raise ValueError("width_weight and depth_weight must not be negative")
+        if not 0 <= self.min_colour_overlap <= 1:
+            raise ValueError("min_colour_overlap must lie between 0 and 1")
+
+
+class BackGuesser:
+    """The stored views' appearances, by name; ``guess`` names the taught object a view no
+    instance matched may be, seen from a side never shown (None: none is near enough).
+
+    A guess is never an instance match: the recogniser gives it as
+    ``Recognition.back_guess`` beside an "unknown" verdict.
+    """
+
+    def __init__(self, views: Sequence[tuple[str, Appearance]] = (),
+                 settings: BackGuessSettings = BackGuessSettings()) -> None:
+        self.settings = settings
+        views = [(str(n), a) for n, a in views if a is not None]
+        self.names = tuple(n for n, _ in views)
+        self._shapes = np.array([a.description.shape for _, a in views], dtype=object)
+        self._sizes = np.array([[a.description.width_mm, a.description.height_mm,
+                                 a.description.depth_mm] for _, a in views],
+                               np.float64).reshape(-1, 3)
+        self._shares = np.array([a.shares() for _, a in views],
+                                np.float64).reshape(-1, HUE_BINS * SATURATION_BINS)
+
+    def __len__(self) -> int:
+        return len(self.names)
+
+    def guess(self, view: Appearance | None) -> str | None:
+        if view is None or not self.names:
+            return None
+        s = self.settings
+        d = view.description
+        same_shape = self._shapes == d.shape
+        overlap = np.minimum(self._shares, view.shares()[None, :]).sum(axis=1)
+
+        def ratio(seen: float, stored: np.ndarray) -> np.ndarray:
+            return np.abs(np.log(max(seen, 1.0) / np.maximum(stored, 1.0)))
+        distance = (s.width_weight * ratio(d.width_mm, self._sizes[:, 0])
+                    + ratio(d.height_mm, self._sizes[:, 1])
+                    + s.depth_weight * ratio(d.depth_mm + 30.0, self._sizes[:, 2] + 30.0))
+        near = np.nonzero(same_shape & (overlap >= s.min_colour_overlap)
+                          & (distance <= s.max_distance))[0]
+        if not len(near):
+            return None
+        # the nearest; on a tie the first name in order, as min over (distance, name)
+        return min((float(distance[i]), self.names[i]) for i in near)[1]
