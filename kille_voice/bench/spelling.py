@@ -91,6 +91,13 @@ nearest word to the loop's letters alone reaches only festival's stapler ("sdjpl
 whose turn the choice already gives to the grammar ("that is a paint can"), so 0 more
 lessons: not adopted. The goal (36 of 48) needs the letters themselves heard right in
 noise and in espeak-ng's clean voices.
+
+The bench run with that breakdown (2026-12-16, load 3-8 with other benches and tests on the
+2 cores, 1375 s, 14.3 min of CPU): right 8/16 flite, 10/16 festival, 6/16 espeak-ng (24/48),
+each right after one confirmation; 0 wrong stored, none ever in the store; misses: outside
+the vocabulary 1/1/1, no trie word 1/0/1, another trie word 6/4/7, the choice 0/1/1, later
+0/0/0; margins -0.36 / -0.36 / -7.688; accepted answers taken as spelled 0/25, 0/29, 10/63.
+CPU per spelling decode: mean 2.99 s, max 5.74 s; the trie's build 0.94 s.
 """
 
 from __future__ import annotations
@@ -261,8 +268,9 @@ def run_lesson(agent: Agent, name: str, learn_wav: Path, spelled_wav: Path,
     said_again = False
     ever_wrong: set[str] = set()
     spelled_turns = 0
-    # "Is it called a kettle?" asked of a spelling (a "Did you say ...?" about the learn
-    # clip is not counted: it comes before the name is asked for)
+    # questions answering a spelled turn ("Is it called a kettle?", or "Did you say ...?"
+    # when the turn was read as a sentence); one about the learn clip is not counted: it
+    # comes before the name is asked for
     confirmations = 0
     after_spelling = False
     while turns < MAX_TURNS:
