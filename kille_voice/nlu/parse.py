@@ -470,12 +470,12 @@ class IntentParser:
 
     def _said_then_meant(self, text: str, grammar: Grammar) -> Reading | None:
         """The merge "when I said X ... I meant Y" read alone, where a word, an aside or
-        punctuation stands between its halves or a remark follows it ("When I said bottle earlier, I meant the box.", "When I
-        said box — hang on — I meant the juice box.", German "As I said cap, I meant the
-        cup.", "when i said cub i meant cup, these old fingers ..."), read as the sentence
-        without them; or None. Split at its comma, the second
-        half alone is a grammar sentence, "i meant the box", and relabelled the last lesson
-        instead of merging the name (writers G, H and Q; Q tuned on)."""
+        punctuation stands between its halves or a remark follows it ("When I said bottle
+        earlier, I meant the box.", "When I said box — hang on — I meant the juice box.",
+        German "As I said cap, I meant the cup.", "when i said cub i meant cup, these old
+        fingers ..."), read as the sentence without them; or None. Split at its comma, the
+        second half alone is a grammar sentence, "i meant the box", and relabelled the last
+        lesson instead of merging the name (writers G, H and Q; Q tuned on)."""
         found = SAID_THEN_MEANT.search(text)
         if found is None:
             return None
