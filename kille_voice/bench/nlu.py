@@ -23,6 +23,7 @@ from kille_voice import config
 from kille_voice.bench.common import time_ms
 from kille_voice.dialogue.settings import DialogueSettings
 from kille_voice.errors import DataFileError
+from kille_voice.nlu.doubt import NEW_NAME_SLOT
 from kille_voice.nlu.parse import IntentParser
 from kille_voice.nlu.templates import default_paraphrases_path
 
@@ -92,10 +93,6 @@ REFERRING_SLOTS = {"forget": ("object",), "where_is": ("object",), "merge": ("so
                    "rename": ("source",), "relation": ("target", "landmark")}
 
 
-TEACHING_SLOTS = {"learn": ("object",), "relabel": ("object",), "merge": ("target",),
-                  "rename": ("target",)}
-
-
 def session_names(rows: Sequence[Row]) -> tuple[str, ...]:
     """The names ``rows`` refer to as already taught, in first-seen order."""
     names = [row.slots[slot] for row in rows if row.intent in REFERRING_SLOTS
@@ -117,7 +114,8 @@ def score(parser, rows: Sequence[Row], keep_errors: int = 0,
     errors = []
     for row in rows:
         # The name a sentence teaches is not known while it is being taught.
-        taught = {row.slots.get(slot) for slot in TEACHING_SLOTS.get(row.intent, ())}
+        taught = {row.slots.get(NEW_NAME_SLOT[row.intent])} if row.intent in NEW_NAME_SLOT \
+            else set()
         ms, intent = time_ms(parser.parse, row.text,
                              [name for name in known if name not in taught] if taught else known)
         millis.append(ms)
