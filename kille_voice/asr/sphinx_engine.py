@@ -96,6 +96,38 @@ grammar's and the fillers' language scores), against the phone loop, on the same
 and folds: espeak-ng 95, flite 49, festival 58 right, wrong acted on 16/2/0, off-grammar
 2/24, 1/12, 2/12, non-speech 0: still under 96 and over flite's 1, and picked by its
 held-out figures among 4 weights of the language score.
+Finishing from a live pass instead of decoding the take again (issue 18 part 4; not in). The
+work left after the end of speech at 100 taught names is mostly the lattice, not the search:
+on sentences with a name in them (the first 8 clean ``known`` clips of voices/, "call it an
+apple" and the like; CPU medians, load 1.7-7) the grammar pass searched for 143-178 ms and
+its ``hyp()`` took 246-267 more, 218-230 of them building the lattice (``get_lattice`` on a
+lattice-free decoder); on in-01b, which has no name, 120-137 and 68-69; the phone loop
+72-87. Fed in 0.1 s blocks while the audio arrives, what is left after the speech (the
+take's closing silence and the padding, ``end_utt``, ``hyp()``) is 218-266 ms of the grammar
+pass's 337-464 and 20-26 of the loop's 72-87: some 40% less CPU, and what remains is the
+lattice, which PocketSphinx builds only at the end. The blocks change what is heard, though:
+the model's feat.params asks for batch CMN, which PocketSphinx applies only to a whole
+utterance (``process_raw(full_utt=True)``); in blocks it is live CMN from a prior
+(``set_cmn``, read back with ``get_cmn``; ``cmninit`` 40,3,-1 by default) that it updates as
+it goes, so even the utterance's own batch mean as the prior does not give the batch scores.
+Measured with the prior taken as the batch mean of the pass's own first 0.6 s (the padding
+and the take's first 0.3 s: no history, so the same clip is heard the same way in any
+session), both passes in blocks, ``bench asr --json`` (load 5-9), bands refitted with each
+family held out, batch -> blocks: right espeak-ng 96 -> 92, festival 57 -> 52, flite 47 ->
+42; wrong acted on unasked 18/1/1 -> 10/0/1; off-grammar 2/24, 2/12, 1/12 -> 4/24, 0/12,
+1/12; non-speech 0 both; 203 -> 185 of 279 right with the shipped bands. Through the
+endpointer (``bench endpoint --json``, load 2-8), the take heard as its whole file: fixtures
+89 -> 79 of 100, voices/known 171 -> 155 of 191; grammar sentences right from the take 56 ->
+47 and 132 -> 120; off-grammar takes accepted 2 -> 5 of 36 (a take's first 0.3 s is
+not its file's, so neither is its prior). The phone loop alone in blocks (the grammar pass batch): right
+102/57/47, but espeak-ng's off-grammar 2 -> 3 of 24 (over 1 in 10), asked first 12/34/21 ->
+27/51/47, and one wrong festival name stored without a question (0 before;
+``name_check_by_family``). The model's own prior (40,3,-1) is the live CMN dropped above; a
+prior carried over from the session's earlier takes makes a clip's decode depend on what
+came before it, the fault ``_fresh_utterance`` removes. So the take is decoded once more as
+a whole, and the remaining saving would be in the lattice's construction (PocketSphinx's C
+code), which no setting of PocketSphinx 5 bounds (its configuration has no maxedge-like
+option).
 
 New names (issue 12) are not detected here; besides the four ways in the README, measured
 on audio_fixtures/voices/ (new_names and known sets, nothing fitted but a grid searched):
@@ -683,7 +715,8 @@ class SphinxEngine(EngineBase):
         self._decoder.process_raw(self._pad.tobytes())
         self._decoder.end_utt()
         # The live pass gave the partial results; the final answer comes from one pass over
-        # the whole utterance (batch normalisation), the same as ``transcribe``.
+        # the whole utterance (batch normalisation), the same as ``transcribe``: finished
+        # from the live pass, it heard less right held out (the module's notes, issue 18).
         return self.transcribe(pcm)
 
 
