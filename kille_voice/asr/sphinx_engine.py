@@ -118,10 +118,10 @@ family held out, batch -> blocks: right espeak-ng 96 -> 92, festival 57 -> 52, f
 1/12; non-speech 0 both; 203 -> 185 of 279 right with the shipped bands. Through the
 endpointer (``bench endpoint --json``, load 2-8), the take heard as its whole file: fixtures
 89 -> 79 of 100, voices/known 171 -> 155 of 191; grammar sentences right from the take 56 ->
-47 and 132 -> 120; off-grammar takes accepted 2 -> 5 of 36 (a take's first 0.3 s is
-not its file's, so neither is its prior). The phone loop alone in blocks (the grammar pass batch): right
-102/57/47, but espeak-ng's off-grammar 2 -> 3 of 24 (over 1 in 10), asked first 12/34/21 ->
-27/51/47, and one wrong festival name stored without a question (0 before;
+47 and 132 -> 120; off-grammar takes accepted 2 -> 5 of 36 (a take's first 0.3 s is not its
+file's, so neither is its prior). The phone loop alone in blocks (the grammar pass batch):
+right 102/57/47, but espeak-ng's off-grammar 2 -> 3 of 24 (over 1 in 10), asked first
+12/34/21 -> 27/51/47, and one wrong festival name stored without a question (0 before;
 ``name_check_by_family``). The model's own prior (40,3,-1) is the live CMN dropped above; a
 prior carried over from the session's earlier takes makes a clip's decode depend on what
 came before it, the fault ``_fresh_utterance`` removes. So the take is decoded once more as
