@@ -141,3 +141,38 @@ def test_many_stored_views_are_judged_on_a_bounded_spread_of_them():
     assert not side_coverage([front] * 9 + [back], settings).needs_other_side
     with pytest.raises(ValueError):
         SideSettings(max_views=1)
+
+
+def test_a_view_turned_past_every_stored_one_is_asked_to_be_turned_back(tmp_path):
+    """Issue 14.1: with a small margin, a view turned 40 degrees past every stored view of
+    the book is asked to be turned back ("a bit to the left" after a turn to the right,
+    clockwise seen from above); within the stored views, "show me more" as before."""
+    from kille_voice.dialogue.settings import DialogueSettings
+
+    # Every recognition between two known names counts as won by a small margin, and a
+    # question may come every turn.
+    settings = DialogueSettings(min_samples=1, small_margin=1.0, initiative_every=1)
+    with KnowledgeStore(tmp_path / "k.sqlite3") as store:
+        with Agent(store, camera=camera(SceneObject("box")), settings=settings) as other:
+            lesson(other, "this is a box")
+        with Agent(store, camera=camera(SceneObject("book")), settings=settings) as agent:
+            lesson(agent, "this is a book")
+            stored = len(store.samples("book"))
+
+            def asked_after_turning(degrees: float):
+                agent.camera.scene.apply(f":turn book {degrees:g}")
+                for _ in range(3):
+                    agent.look()
+                [turn] = agent.handle_text("what is this")
+                return turn
+
+            turned_right = asked_after_turning(40)
+            assert (turned_right.act, turned_right.reply) == (Act.ASK_MORE_SAMPLES, "ask_turn")
+            assert turned_right.text.endswith(
+                phrase("ask_turn", name="book", direction="left")), turned_right.text
+            turned_left = asked_after_turning(-80)
+            assert turned_left.text.endswith(
+                phrase("ask_turn", name="book", direction="right")), turned_left.text
+            facing = asked_after_turning(40)
+            assert (facing.act, facing.reply) == (Act.ASK_MORE_SAMPLES, "ask_more")
+            assert len(store.samples("book")) == stored       # a question stores nothing

@@ -41,7 +41,8 @@ from kille_voice.events import EventCallback, ignore, stage_events
 from kille_voice.messages import (LOW_CONFIDENCE, NOT_SPEECH, SILENCE, DialogueAct, Features,
                                   Intent, ObjectScore, Stage, SystemTurn, Utterance)
 from kille_voice.perception.describe import describe_region
-from kille_voice.perception.views import ViewSettings, select_view_indices, side_coverage
+from kille_voice.perception.views import (ViewSettings, relative_turn, select_view_indices,
+                                          side_coverage)
 
 # Spoken turns refused in a row after which a name the grammar cannot hold is suspected:
 # the agent says once that it may be typed or spelled, and listens for letters next.
@@ -99,6 +100,13 @@ def _view_metas(meta: dict, count: int) -> list[dict]:
     shared = {k: v for k, v in meta.items() if k not in ("appearances", "appearance")}
     return [{**shared, **own} for own in appearances]
 
+
+# "A bit": a view this far beyond every stored view of its object is asked to be turned
+# back ("Could you turn the book a bit to the left?"). The rotation protocol's views 30
+# degrees past the last one shown are where the matcher starts to miss (README, Perception).
+TURN_BACK_DEGREES = 15.0
+# The newest stored views of a name compared for it (a relative turn costs ~1 ms a view).
+MAX_TURN_VIEWS = 12
 
 # Turns after which "no" means "what you just stored is wrong".
 _STORING_ACTS = (DialogueAct.LEARNED, DialogueAct.REINFORCED, DialogueAct.RELABELED)
@@ -510,10 +518,38 @@ class DialoguePolicy(SpatialRequests, Confirmations):
         text = phrase("recognized", a_name=with_article(only.name))
         if self._unsure(only) and self._may_take_initiative():
             self._took_initiative()
+            direction = self._turn_back(only)
+            if direction is not None:
+                ask = phrase("ask_turn", name=only.name, direction=direction)
+                return system_turn(DialogueAct.ASK_MORE_SAMPLES, f"{text} {ask}", ranked,
+                                   reply="ask_turn")
             return system_turn(DialogueAct.ASK_MORE_SAMPLES,
                                f"{text} {phrase('ask_more', name=only.name)}", ranked,
                                reply="ask_more")
         return system_turn(DialogueAct.RECOGNIZED, text, ranked)
+
+    def _turn_back(self, seen: SeenObject) -> str | None:
+        """"left" or "right": which way to turn the object so the view comes nearer its
+        stored views, when it is known well enough but wins by a small margin and lies
+        ``TURN_BACK_DEGREES`` or more beyond every stored view on one side (issue 14.1:
+        "turn it a bit to the left"); None otherwise ("Could you show me more of ...?").
+
+        ``perception.views.relative_turn`` measures the turn about the vertical axis from a
+        stored view to this one; positive is clockwise seen from above, the side facing the
+        camera moving to the tutor's right (the tutor faces the camera): an object turned
+        right since its stored views is asked to turn a bit to the left."""
+        counts = {o.name: o.samples for o in self.store.objects()}
+        if seen.name is None or counts.get(seen.name, 0) < self.settings.min_samples:
+            return None
+        stored = [s.features for s in self.store.samples(seen.name)][-MAX_TURN_VIEWS:]
+        turns = [t for t in (relative_turn(f, seen.features) for f in stored) if t is not None]
+        if not turns:
+            return None
+        if min(turns) >= TURN_BACK_DEGREES:
+            return "left"
+        if max(turns) <= -TURN_BACK_DEGREES:
+            return "right"
+        return None
 
     def _described_unknown(self, view, seen: SeenObject) -> tuple[str, str] | None:
         """(colour name, shape) of an object the agent does not know, from the pixels in

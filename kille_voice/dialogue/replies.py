@@ -33,6 +33,7 @@ REPLIES: dict[str, str] = {
     "renamed": "Ok, from now on I call the {old} {a_name}.",
     "merged": "Ok, everything I knew as {source} is now {target}.",
     "ask_more": "Could you show me more of {name}?",
+    "ask_turn": "Could you turn the {name} a bit to the {direction}?",
     "ask_other_side": "Could you show me the back of the {name} too?",
     # a name is asked for again: it may be said, typed or spelled (issue 12 A)
     "ask_name_after_no": "Sorry. What is it then? You can also type or spell it.",
