@@ -159,14 +159,19 @@ def region_colour(frame, mask: np.ndarray,
     """The dominant colour of the frame's pixels inside ``mask``, shrunk by
     ``colour_erode_px`` first (the outline's pixels blend object and wall); the whole mask
     when shrinking would leave nothing."""
-    mask = np.asarray(mask, bool)
-    inner = mask
-    if settings.colour_erode_px:
-        size = 2 * settings.colour_erode_px + 1
-        inner = cv2.erode(mask.astype(np.uint8), np.ones((size, size), np.uint8)).astype(bool)
-        if not inner.any():
-            inner = mask
+    inner = _inner(mask, settings)
     return dominant_colour(frame.rgb[inner], settings) if inner.any() else None
+
+
+def _inner(mask: np.ndarray, settings: DescribeSettings) -> np.ndarray:
+    """``mask`` shrunk by ``colour_erode_px`` (the outline's pixels blend object and wall),
+    or the whole mask when shrinking leaves nothing."""
+    mask = np.asarray(mask, bool)
+    if not settings.colour_erode_px:
+        return mask
+    size = 2 * settings.colour_erode_px + 1
+    inner = cv2.erode(mask.astype(np.uint8), np.ones((size, size), np.uint8)).astype(bool)
+    return inner if inner.any() else mask
 
 
 def _surface_shape(xyz: np.ndarray, settings: DescribeSettings) -> str:
@@ -283,13 +288,7 @@ def colour_histogram(frame, mask: np.ndarray,
     """Pixel counts of the mask's hue (18 bins of OpenCV's 0..180) x saturation (4 bins of
     0..255), flattened hue-major; the mask shrunk by ``colour_erode_px`` first, as for the
     colour name (the whole mask when shrinking leaves nothing). None for an empty mask."""
-    mask = np.asarray(mask, bool)
-    inner = mask
-    if settings.colour_erode_px:
-        size = 2 * settings.colour_erode_px + 1
-        inner = cv2.erode(mask.astype(np.uint8), np.ones((size, size), np.uint8)).astype(bool)
-        if not inner.any():
-            inner = mask
+    inner = _inner(mask, settings)
     if not inner.any():
         return None
     pixels = np.ascontiguousarray(frame.rgb[inner], np.uint8).reshape(-1, 1, 3)
