@@ -108,7 +108,10 @@ class StoreRecognizer:
         # Each sample's appearance from its view metadata, by sample id (None: stored
         # without one, so it takes no part in the back guess), read once per sample.
         self._appearances: dict[int, Appearance | None] = {}
-        self._guesser = BackGuesser()
+        # (id, name) of every sample at the matcher's revision, and the back guesser made
+        # from them when a guess is first asked for at that revision (``_back_guesser``).
+        self._listing: list[tuple[int, str]] = []
+        self._guesser: BackGuesser | None = None
 
     def _fitted(self):
         revision = self._store.revision
@@ -135,14 +138,25 @@ class StoreRecognizer:
                 self._matcher = matcher
             else:
                 self._matcher = None
-        missing = [i for i, _ in listing if i not in self._appearances]
-        if missing:                     # samples the matcher did not read (it skipped them)
-            self._read_samples(missing)
-        present = {i for i, _ in listing}
-        self._appearances = {i: a for i, a in self._appearances.items() if i in present}
-        self._guesser = BackGuesser([(n, self._appearances.get(i)) for i, n in listing])
+        self._listing = list(listing)
+        self._guesser = None
         self._revision = revision
         return self._matcher
+
+    def _back_guesser(self) -> BackGuesser:
+        """The back guesser of the stored samples at the matcher's revision, made on the
+        first guess asked for after a change, not at every lesson: built over every
+        stored view, it took 12 ms at 1,000 objects x 4 views and 71 ms at 5,000, which
+        the first recognition after each lesson would otherwise wait for."""
+        if self._guesser is None:
+            listing = self._listing
+            missing = [i for i, _ in listing if i not in self._appearances]
+            if missing:                 # samples the matcher did not read (it skipped them)
+                self._read_samples(missing)
+            present = {i for i, _ in listing}
+            self._appearances = {i: a for i, a in self._appearances.items() if i in present}
+            self._guesser = BackGuesser([(n, self._appearances.get(i)) for i, n in listing])
+        return self._guesser
 
     def _load(self, ids):
         """(name, Features) for the sample ``ids`` (the new ones, read once)."""
@@ -166,9 +180,12 @@ class StoreRecognizer:
     def _with_back_guess(self, recognition: Recognition, looked_at) -> Recognition:
         """``recognition`` with the back guess for a view no instance matched;
         ``looked_at``: (frame, region, features) of the view, or None (no guess)."""
-        if recognition.name is not None or looked_at is None or not len(self._guesser):
+        if recognition.name is not None or looked_at is None:
             return recognition
-        guess = self._guesser.guess(appearance(*looked_at))
+        guesser = self._back_guesser()
+        if not len(guesser):
+            return recognition
+        guess = guesser.guess(appearance(*looked_at))
         return replace(recognition, back_guess=guess) if guess is not None else recognition
 
     def predict(self, features: Features, looked_at=None) -> Recognition:
