@@ -161,3 +161,36 @@ def test_a_name_whose_last_view_is_unlearned_leaves_every_listing(stage, capsys,
     assert main(["knowledge", "list", "--db", str(db)]) == 0
     listing = capsys.readouterr().out
     assert "book" in listing and "kettle" not in listing
+
+
+def test_a_relation_lesson_against_the_earlier_one_is_asked_about(stage, capsys, monkeypatch,
+                                                                   tmp_path):
+    # "left" said with the bottle on the right, after a lesson that put it on the left: the
+    # question comes first, "no" stores nothing, and the right lesson is stored as said.
+    db = run_lesson(stage, capsys, monkeypatch, tmp_path, "relation_against_earlier.txt")
+    with KnowledgeStore(db) as store:
+        samples = [(s.relation, s.target, s.landmark, s.vector[0])
+                   for s in store.relation_samples()]
+    assert [s[:3] for s in samples] == [("to the left of", "bottle", "book"),
+                                        ("to the right of", "bottle", "book")]
+    assert samples[0][3] < 0 < samples[1][3]      # the bottle's x: left, then right
+
+
+def test_yes_to_a_relation_against_the_earlier_one_stores_it_as_said(tmp_path):
+    from kille_voice.agent import Agent
+    from kille_voice.messages import DialogueAct
+
+    with Agent.open(tmp_path / "k.sqlite3", engine_kind=None) as agent:
+        for name in ("book", "bottle"):
+            agent.show(scene_frame(name))
+            agent.handle_text(f"this is a {name}")
+        agent.show(scene_frame("bottle_book"))
+        agent.handle_text("the bottle is to the left of the book")
+        agent.show(scene_frame("book_bottle"))
+        (asked,) = agent.handle_text("the bottle is to the left of the book")
+        assert asked.act is DialogueAct.CLARIFY
+        assert len(agent.store.relation_samples()) == 1        # nothing stored yet
+        (stored,) = agent.handle_text("yes")
+        assert stored.act is DialogueAct.RELATION_LEARNED
+        relations = [s.relation for s in agent.store.relation_samples()]
+        assert relations == ["to the left of", "to the left of"]

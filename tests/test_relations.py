@@ -299,3 +299,32 @@ def test_model_rebuilt_from_a_real_store_across_sessions(tmp_path):
     # The book relative to the bottle: the counterparts answer for reversed roles.
     assert model.predict([[-240.0, 5.0, -10.0]])[0] == RIGHT
     assert model.predict([[0.0, 20.0, -250.0]])[0] == FRONT
+
+
+def test_a_lesson_against_the_model_names_the_counterpart_it_prefers():
+    from kille_voice.perception.relations import opposite_preferred
+
+    table = load_counterparts()
+    model = model_from_samples(ring_samples(), table)
+    # +x is "to the left of" in these samples: "right" said there is contradicted ...
+    assert opposite_preferred(model, RIGHT, (300, 0, 0), table, 0.9) == LEFT
+    assert opposite_preferred(model, LEFT, (300, 0, 0), table, 0.9) is None
+    # ... but a direction on another axis, and a relation without a counterpart, are not.
+    assert opposite_preferred(model, FRONT, (300, 0, 0), table, 0.9) is None
+    assert opposite_preferred(model, "near", (300, 0, 0), table, 0.9) is None
+    # A relation the model was never taught is never contradicted.
+    left_only = model_from_samples([(LEFT, (300, 0, 0))], table)
+    assert opposite_preferred(left_only, BEHIND, (0, 0, -300), table, 0.9) is None
+    with pytest.raises(ValueError):
+        opposite_preferred(model, RIGHT, (300, 0, 0), table, 0.5)
+
+
+def test_eval_contradictions_catches_swapped_lessons_more_than_honest_ones(capsys):
+    assert main(["eval", "relations", "--data", str(TABLE25), "--contradictions",
+                 "--json"]) == 0
+    result = json.loads(capsys.readouterr().out)
+    assert result["samples"] == 48
+    every = result["by_share"]["0.9"]["all"]
+    assert every["honest"] == every["swapped"] > 0
+    assert every["swapped_caught"] > 10 * every["honest_asked"]
+    assert result["picked_share"] is not None

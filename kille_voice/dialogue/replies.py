@@ -92,6 +92,8 @@ REPLIES: dict[str, str] = {
                 "Please tell me where these things are.",
     "seen_many": "I see {names}. Please tell me where these things are.",
     "relation_learned": "Okay, this relation is called '{relation}'.",
+    "relation_contradicted": "To me the {target} looks {opposite} the {landmark}. Is it "
+                             "really {relation} it?",
     "relation_described": "The {target} is {relation} the {landmark}.",
     "relation_reinforced": "Ok, I learned that the {target} is {relation} the {landmark}.",
     "ask_where": "Sorry. Please tell me where these things are.",

@@ -16,7 +16,8 @@ from kille_voice.messages import Features, Recognition
 from kille_voice.perception.describe import Appearance, BackGuesser, appearance
 from kille_voice.perception.match import ObjectMatcher
 from kille_voice.perception.pipeline import MIN_KEYPOINTS
-from kille_voice.perception.relations import RelationModel, samples_with_counterparts
+from kille_voice.perception.relations import (RelationModel, load_counterparts,
+                                              opposite_preferred, samples_with_counterparts)
 from kille_voice.perception.relations import describe as describe_relation
 from kille_voice.perception.views import similarity
 
@@ -267,6 +268,15 @@ class StoreRelations:
             return None
         proba = self._model.predict_proba(np.asarray(vector, dtype=float).reshape(1, 3))[0]
         return float(proba[classes.index(relation)])
+
+    def opposite(self, relation: str, vector: tuple[float, float, float],
+                 share: float) -> str | None:
+        """The counterpart of ``relation`` when the model of the lessons so far prefers it
+        for ``vector`` by ``share`` of the pair (``opposite_preferred``), else None."""
+        self._refit()
+        if self._model is None:
+            return None
+        return opposite_preferred(self._model, relation, vector, load_counterparts(), share)
 
     def describe(self, objects: Sequence[tuple[str, tuple[float, float, float]]],
                  focus: str | None = None) -> tuple[str, str, str]:

@@ -44,6 +44,17 @@ class DialogueSettings:
         ``relation_yes_above``, no below ``relation_no_below``, and "I'm not sure" between.
         Not measured: 0.6 / 0.3 keep a clear gap around the 0.5 decision point of the
         model's logistic regressions, so a placement near a boundary is "not sure".
+    relation_contradiction_share: a relation lesson ("the box is to the left of the book")
+        whose counterpart the model fitted on the earlier lessons prefers by at least this
+        share of the two relations' probability is asked about first ("To me the box looks
+        to the right of the book. Is it really to the left of it?"): a misheard left/right
+        or a slip would otherwise teach the model the opposite of what it knows
+        (``perception.relations.opposite_preferred``). 0.9 is the share catching the most
+        swapped lessons while asking about at most 1% of the honest ones on rendered
+        placements (``eval relations --synthetic --contradictions``, seed 0: 4 of 473
+        honest asked, 315 of 473 swapped caught); scored on the thesis's Table 25 (human
+        labels, ``--data``): 1 of 746 honest lessons asked, 587 of 746 swapped caught, and
+        on synthetic seed 1: 1 of 469 asked, 317 of 469 caught (20 random orders each).
     """
 
     initiative_every: int = 3
@@ -58,6 +69,7 @@ class DialogueSettings:
     confirm_unsure_questions: bool = False
     relation_yes_above: float = 0.6
     relation_no_below: float = 0.3
+    relation_contradiction_share: float = 0.9
 
     def __post_init__(self) -> None:
         if not isinstance(self.initiative_every, int) or self.initiative_every < 1:
@@ -77,3 +89,6 @@ class DialogueSettings:
         if not 0.0 <= self.relation_no_below <= self.relation_yes_above <= 1.0:
             raise ValueError("relation_no_below and relation_yes_above must lie between 0 "
                              "and 1, the first not above the second")
+        if not 0.5 < self.relation_contradiction_share <= 1.0:
+            raise ValueError("relation_contradiction_share must lie above 0.5 and at most 1 "
+                             "(1: never ask)")

@@ -61,12 +61,23 @@ class SpatialRequests:
         t = seen[names.index(target)]
         lm = seen[names.index(landmark)]
         vector = tuple(a - b for a, b in zip(t.centre, lm.centre))
-        self._add_relation(relation, target, landmark, vector)
-        self._described = None
-        return system_turn(DialogueAct.RELATION_LEARNED,
-                           phrase("relation_learned", relation=relation),
-                           [ObjectScore(target, t.score), ObjectScore(landmark, lm.score)],
-                           relation)
+        scores = [ObjectScore(target, t.score), ObjectScore(landmark, lm.score)]
+
+        def store() -> SystemTurn:
+            self._add_relation(relation, target, landmark, vector)
+            self._described = None
+            return system_turn(DialogueAct.RELATION_LEARNED,
+                               phrase("relation_learned", relation=relation), scores, relation)
+
+        share = self.settings.relation_contradiction_share
+        opposite = self._relations.opposite(relation, vector, share) if share < 1.0 else None
+        if opposite is not None:
+            # Against the tutor's own earlier lessons: a misheard "left" for "right" or a
+            # slip. Asked once; yes stores it as said, no stores nothing (rule 1).
+            return self._ask(store, "change_declined", phrase(
+                "relation_contradicted", target=target, opposite=opposite,
+                landmark=landmark, relation=relation), no_act=DialogueAct.ERROR)
+        return store()
 
     def _on_where_these(self, intent: Intent, utterance: Utterance, view) -> SystemTurn:
         seen = self._see(view)

@@ -25,6 +25,11 @@ def register(groups: Any) -> None:
     relations.add_argument("--rounds", type=int, default=3,
                            help="teaching rounds for --synthetic (default 3)")
     relations.add_argument("--seed", type=int, default=0, help="seed for --synthetic")
+    relations.add_argument("--contradictions", action="store_true",
+                           help="instead of accuracy: teach the samples one by one in random "
+                                "orders and count the lessons the dialogue would ask about "
+                                "as against the earlier ones, honest and with the relation "
+                                "swapped for its counterpart, per share")
     relations.add_argument("--json", action="store_true", help="print JSON")
     relations.set_defaults(func=run_relations)
 
@@ -44,6 +49,8 @@ def register(groups: Any) -> None:
 
 
 def run_relations(args: Any) -> int:
+    if args.contradictions:
+        return _run_contradictions(args)
     if args.synthetic:
         from kille_voice.eval.relations import (  # lazy: heavy (SciPy)
             SyntheticSettings, evaluate_synthetic, format_synthetic)
@@ -59,6 +66,28 @@ def run_relations(args: Any) -> int:
 
     result = evaluate_file(args.data)
     print(json.dumps(result, indent=2) if args.json else format_report(result))
+    return 0
+
+
+def _run_contradictions(args: Any) -> int:
+    from kille_voice.eval.relation_checks import (  # lazy: heavy (SciPy)
+        contradiction_rates, format_contradictions)
+    from kille_voice.eval.relations import (  # lazy: heavy (OpenCV, the renderer)
+        SyntheticSettings, read_relation_samples, synthetic_rounds)
+
+    if args.synthetic:
+        try:
+            settings = SyntheticSettings(rounds=args.rounds, seed=args.seed)
+        except ValueError as exc:
+            raise KilleError(f"{exc}.") from None
+        rows, _ = synthetic_rounds(settings, 0, settings.rounds)
+        samples = [(r.placement.taught_label(r.round_index), r.vector) for r in rows]
+        source = f"rendered placements, seed {args.seed}"
+    else:
+        samples = read_relation_samples(args.data)
+        source = str(args.data)
+    result = contradiction_rates(samples)
+    print(json.dumps(result, indent=2) if args.json else format_contradictions(result, source))
     return 0
 
 

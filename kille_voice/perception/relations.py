@@ -357,6 +357,32 @@ def model_from_samples(samples: Iterable[Any], counterparts: Mapping[str, str] |
     return RelationModel(settings, counterparts=table).fit(X, y)
 
 
+def opposite_preferred(model: Any, relation: str, vector: Sequence[float],
+                       counterparts: Mapping[str, str], share: float) -> str | None:
+    """The counterpart of ``relation`` ("to the right of" for "to the left of") when the
+    fitted ``model`` gives it at least ``share`` of the two relations' probability for
+    ``vector`` (target - landmark, mm), else None.
+
+    A relation lesson against the tutor's own earlier lessons: a left/right or front/behind
+    word misheard, or a slip. Only a relation with a distinct counterpart is checked: a
+    placement "to the left of" may also be "in front of" or "near" (those are no
+    contradiction), but it is never also "to the right of". A relation or counterpart the
+    model was not taught is never contradicted (``eval relations --contradictions`` has the
+    figures behind the dialogue's share).
+    """
+    if not 0.5 < share <= 1.0:
+        raise ValueError("share must lie above 0.5 and at most 1")
+    opposite = counterparts.get(relation)
+    classes = [str(c) for c in getattr(model, "classes_", ())]
+    if not opposite or opposite == relation or relation not in classes \
+            or opposite not in classes:
+        return None
+    proba = model.predict_proba(np.asarray(vector, dtype=float).reshape(1, 3))[0]
+    p_said, p_opposite = proba[classes.index(relation)], proba[classes.index(opposite)]
+    total = p_said + p_opposite
+    return opposite if total > 0 and p_opposite / total >= share else None
+
+
 # --------------------------------------------------------------------------- centres
 
 def region_centre(region: Any) -> np.ndarray:

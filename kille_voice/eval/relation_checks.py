@@ -1,0 +1,107 @@
+"""``eval relations --contradictions``: would the agent ask about a relation lesson that
+contradicts the tutor's earlier ones, and how often would it ask about an honest one?
+
+A tutor teaches the samples one at a time, in a random order (``orders`` seeded orders).
+Before each lesson the relation model is fitted on the lessons so far, with their
+counterparts, as the dialogue fits it (``perception.relations.model_from_samples``); the
+lesson is then checked twice with ``opposite_preferred``: as taught (an honest lesson:
+asking about it costs the tutor a "yes") and with its relation swapped for the counterpart
+("to the right of" for "to the left of": a misheard word or a slip, which the store should
+not take unasked). Only relations with a distinct counterpart can be contradicted ("near"
+never is), so the counts are over those lessons.
+
+Reported per ``share`` (the counterpart's share of the pair's probability from which the
+dialogue asks), over every lesson and by how many lessons came before (1-4, 5-16, 17 or
+more): a model fitted on one or two lessons is easily sure and easily wrong.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Sequence
+
+import numpy as np
+
+from kille_voice.perception.relations import (UntrainedRelationsError, load_counterparts,
+                                              model_from_samples, opposite_preferred)
+
+SHARES = (0.8, 0.9, 0.95, 0.98, 0.99, 0.995, 0.999)
+ORDERS = 20
+# The dialogue's share (DialogueSettings.relation_contradiction_share) is the one catching
+# the most swapped lessons while asking about at most this share of the honest ones.
+MAX_HONEST_ASKED = 0.01
+# Lessons taught before the checked one, as (label, first, last) buckets.
+BUCKETS = (("1-4", 1, 4), ("5-16", 5, 16), ("17+", 17, 10**9))
+
+
+def _empty() -> dict[str, int]:
+    return {"honest": 0, "honest_asked": 0, "swapped": 0, "swapped_caught": 0}
+
+
+def contradiction_rates(samples: Sequence[tuple[str, Sequence[float]]],
+                        shares: Sequence[float] = SHARES, orders: int = ORDERS,
+                        seed: int = 0) -> dict[str, Any]:
+    """Counts and rates per share (see the module docstring); ``samples`` are (relation,
+    target - landmark vector in mm) pairs."""
+    if not 1 <= orders <= 1000:
+        raise ValueError("orders must be between 1 and 1000")
+    table = load_counterparts()
+    counts = {share: {"all": _empty(), **{b: _empty() for b, _, _ in BUCKETS}}
+              for share in shares}
+    for order in range(orders):
+        index = np.random.default_rng([seed, order]).permutation(len(samples))
+        for step in range(1, len(index)):
+            relation, vector = samples[int(index[step])]
+            opposite = table.get(relation)
+            if not opposite or opposite == relation:
+                continue
+            try:
+                model = model_from_samples([samples[int(i)] for i in index[:step]], table)
+            except (UntrainedRelationsError, ValueError):
+                continue
+            bucket = next(b for b, low, high in BUCKETS if low <= step <= high)
+            for share in shares:
+                asked = opposite_preferred(model, relation, vector, table, share) is not None
+                caught = opposite_preferred(model, opposite, vector, table, share) is not None
+                for key in ("all", bucket):
+                    c = counts[share][key]
+                    c["honest"] += 1
+                    c["honest_asked"] += asked
+                    c["swapped"] += 1
+                    c["swapped_caught"] += caught
+    result = {"samples": len(samples), "orders": orders, "seed": seed,
+              "by_share": {str(share): {key: {**c, "honest_asked_rate": _rate(
+                  c["honest_asked"], c["honest"]), "swapped_caught_rate": _rate(
+                  c["swapped_caught"], c["swapped"])} for key, c in by.items()}
+                  for share, by in counts.items()}}
+    result["picked_share"] = pick_share(result, MAX_HONEST_ASKED)
+    return result
+
+
+def _rate(part: int, whole: int) -> float | None:
+    return round(part / whole, 4) if whole else None
+
+
+def pick_share(result: dict[str, Any], max_honest_asked: float) -> float | None:
+    """The share catching the most swapped lessons while asking about at most
+    ``max_honest_asked`` of the honest ones (over all lessons); the larger share of equals."""
+    best: tuple[float, float] | None = None
+    for share, by in result["by_share"].items():
+        c = by["all"]
+        if c["honest"] and c["honest_asked_rate"] <= max_honest_asked:
+            key = (c["swapped_caught_rate"] or 0.0, float(share))
+            if best is None or key > best:
+                best = key
+    return best[1] if best else None
+
+
+def format_contradictions(result: dict[str, Any], source: str) -> str:
+    lines = [f"Relation lessons against the earlier ones ({source}: {result['samples']} "
+             f"samples, {result['orders']} random orders): honest lessons asked about / "
+             "swapped lessons caught"]
+    for share, by in result["by_share"].items():
+        parts = [f"{key} {c['honest_asked']}/{c['honest']} asked, "
+                 f"{c['swapped_caught']}/{c['swapped']} caught" for key, c in by.items()]
+        lines.append(f"  share {share}: " + "; ".join(parts))
+    lines.append(f"  most caught with at most {MAX_HONEST_ASKED:.0%} of the honest lessons "
+                 f"asked about: share {result['picked_share']}")
+    return "\n".join(lines)
