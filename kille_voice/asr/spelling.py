@@ -85,6 +85,14 @@ TRIE_DECODER_OPTIONS = {"bestpath": False, "wip": 0.01, "silprob": 0.5}
 #   ("hummer", "eller", then "hammer"; "par", "bar", "dar" for "pear"), and the denied
 #   word's nearest spelling ("summer") still comes first. A decode took about 1 s more
 #   CPU (2.5 -> 3.7 s, at load 8 against 5: partly the load).
+# - the learn clip ("this is a kettle", the name said) as a second opinion (2026-12-17): its
+#   audio decoded against "[this|that|it] [is] [a|an|the|called] <word>" with the words
+#   the spelling gave (the trie's word and up to 5 of its lattice's next ones, and the 5
+#   nearest words to the loop's letters). The right name is among them in only 5 of the
+#   22 clips whose trie word is wrong, and the spoken pass chose it in 1 (festival's
+#   stapler), while it turned 3 right trie words wrong ("hemmer", "scapegoats",
+#   "assertive"): the spoken name alone is no better than the spelling, as the free
+#   naming of the README's Speech section found.
 # - fillprob 0.1 (fillers between letters) on the 24 noisy clips: 10 right, as without;
 #   remove_noise or cmn "batch" on flite's 8 noisy clips: the same words, 0 of 8 right.
 # The misses are the letters as heard: flite's noisy clips said again clean (with the
