@@ -169,7 +169,10 @@ INTERJECTIONS = frozenset(
     # cup sha", "this is a molcajete jajaja", "forget the esky mate")
     "jaja jajaja jeje hehe xd lmfao sha o yeah yea "
     # Scots "ken" after a sentence is "you know" (writer L: "i meant shoebox ken")
-    "ken".split())
+    "ken "
+    # Japanese sentence-final "desu" (the polite copula) and "ne" (a tag, "isn't it"), and
+    # French "hein" (writer W, tuned on: "this is hanko stamp desu", "close to the box ne")
+    "desu ne hein".split())
 # Words said to the agent or about the sentence itself, after the name: never its name.
 ADDRESS = VOCATIVES | INTERJECTIONS | frozenset("robot kille".split())
 # Words about the speaker's own sureness or manners, after the name: "... you know",
@@ -205,6 +208,8 @@ SENTENCE_ADVERBS = frozenset(
 JUDGEMENTS = frozenset("proper right real total complete absolute utter".split())
 # Words a name may have before it inside its noun phrase.
 INTENSIFIERS = frozenset("very really quite so such pretty little like kind sort of".split())
+# Person nouns that also say whom a thing is made for, before its noun: "baby monitor".
+FOR_CHILDREN = frozenset("baby kid kids child toddler".split())
 PERSON_NOUNS = frozenset(
     "mother mom mum mommy mummy ma dad daddy father pa parent parents son daughter "
     "granddaughter grandson grandchild grandchildren grandma grandmother grandpa "
@@ -463,8 +468,12 @@ def _not_a_thing(words: list[str]) -> str | None:
         # "pure boring": the word lists keep the intensifier in the name (writer L,
         # --nlp rules); no name of a thing starts with one
         return "the name is a describing word"
-    # Any word: "my friend tom" is a person even where the head is a name.
-    if any(w in PERSON_NOUNS for w in words):
+    # Any word: "my friend tom" is a person even where the head is a name; but a word for a
+    # small child before a thing noun names what the thing is for ("baby monitor", "kids
+    # cup": writer X, tuned on).
+    if any(w in PERSON_NOUNS and not (k < len(words) - 1 and w in FOR_CHILDREN
+                                      and words[-1] not in PERSON_NOUNS)
+           for k, w in enumerate(words)):
         return "the name is a person"
     head = words[-1]
     if head in UNSHOWN_NOUNS or head in PLACE_NOUNS or (

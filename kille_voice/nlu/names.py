@@ -23,7 +23,9 @@ DETERMINERS = frozenset(
 # Words that point at the object instead of naming it: "this is it", "forget that".
 PRONOUNS = frozenset(
     "it this that these those they them one thing things object objects something "
-    "anything everything what which here there other another".split())
+    "anything everything what which here there other another "
+    # names no thing: "I said nothing of the kind" (writer Y) is no relabel to "nothing"
+    "nothing".split())
 # Where a noun phrase stops: a relative clause, a prepositional phrase, a comparison.
 PHRASE_ENDS = frozenset(
     "that which who whom whose where when i you we he she they with without from of on in at "

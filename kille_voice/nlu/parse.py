@@ -95,7 +95,8 @@ from kille_voice.messages import Intent
 from kille_voice.nlu import names
 from kille_voice.nlu import suggest as suggestion
 from kille_voice.nlu.doubt import (ADDRESS, INTERJECTIONS, PERSON_NOUNS, TRAILING_ADDRESS,
-                                   VOCATIVES, arguable, doubt, titled_name, unsure_new_name)
+                                   NEW_NAME_SLOT, VOCATIVES, arguable, doubt, titled_name,
+                                   unsure_new_name)
 from kille_voice.nlu.align import POLITE, PREPOSITIONS, RELATION_MARK, Fit, align
 from kille_voice.nlu.clauses import (NAMING, agrees, combine, split_clauses, split_commas,
                                      with_confidence, without_asides)
@@ -127,7 +128,30 @@ LEADING_FILLERS = ("okay", "ok", "well", "so", "um", "uh", "erm", "hmm", "hey", 
                    # ...", "Oya, this one na ...", "Abeg I meant ..."
                    "bueno", "pues", "oye", "also", "righto", "oya", "abeg", "chai",
                    # "Go on and forget the cup honey", "just forget bout the gnome yeah"
-                   "go on and", "just")
+                   "go on and", "just",
+                   # of French and Japanese English and of formal British English (writers
+                   # U, W and Y, tuned on): "Voilà, here is ...", "Alors, how do you call
+                   # this ?", "Bon, au revoir", "Sumimasen, where is my hanko stamp?",
+                   # "Eto, which objects do you know?", "Hai, that is correct desu",
+                   # "Excuse me, forget about scissors please", "Pray forget about the
+                   # quaich", "Forgive me, but I said nothing of the kind"; a capitalised
+                   # one is no person either
+                   "voilà", "voila", "alors", "bon", "ben",
+                   "eto", "etto", "ano", "anou", "sumimasen", "hai",
+                   "pray", "kindly")
+# Openers of several words, dropped before a command like the fillers; their words are no
+# harmless words of a remark (``HARMLESS_WORDS``): "i", "you", "that" are words of anything.
+LEADING_WRAPPERS = ("eh bien", "excuse me", "forgive me but", "i regret to say",
+                    # a request wrapped in a wish (writers I and Y: "I should be obliged if
+                    # you would ...", "I should like you to rename ...")
+                    "i should be obliged if you would", "i would be obliged if you would",
+                    "i should be grateful if you would", "i would be grateful if you would",
+                    "i should like you to",
+                    # a statement handed over to be kept ("Kindly record that this is a
+                    # quill pen", "Pray note that ...", "commit to memory that the object
+                    # before you is a snuff box"): what follows "that" is the command
+                    "record that", "note that", "please note that", "commit to memory that",
+                    "i ought to explain that", "i should explain that")
 TRAILING_FILLERS = ("please", "now", "then", "thanks", "thank you", "okay", "ok",
                     "if you would", "if you please", "if you do not mind")
 # Hedges after a sentence ("call the box a crate i think"), dropped only where what is left
@@ -161,7 +185,47 @@ CHAT_SPELLINGS = {"pls": "please", "plz": "please", "plx": "please", "abt": "abo
                   # other chat spellings (writers A, D, K: "wat", "u")
                   "wat": "what", "u": "you", "remembr": "remember",
                   # (writer N, tuned on: "just forget bout the gnome yeah")
-                  "bout": "about"}
+                  "bout": "about",
+                  # Yorkshire (writer V): "wots this then summat new"
+                  "summat": "something", "nowt": "nothing",
+                  # French and Japanese yes and no (writers U and W: "Non, it is false.",
+                  # "Iie, no.", "Oui, voilà, it is correct.")
+                  "non": "no", "oui": "yes", "iie": "no",
+                  # French words for the agent's answer and for thanks ("Parfait, it is
+                  # right.", "Merci, bye bye")
+                  "parfait": "perfect", "merci": "thanks"}
+# Phonetic spellings of dyslexic typing and one-thumb typos of small words (writers V and X,
+# tuned on: "fergit the gnome", "i ment teh bib", "wen i sed lable i ment ...", "thats not
+# wot i sed", "bib is rigth of the bear", "walky talky is neer the botle"). Where a text has
+# one, its names are likely spelled by ear too ("i ment the box cuter"): a new name read from
+# it is asked about (``SPELT_BY_EAR``).
+PHONETIC_SPELLINGS = {"teh": "the", "hte": "the", "sed": "said", "ment": "meant",
+                      "wot": "what", "wots": "what is", "fergit": "forget",
+                      "fergot": "forgot", "rite": "right", "rigth": "right", "neer": "near",
+                      "frunt": "front", "taht": "that", "tht": "that", "thsi": "this",
+                      "calld": "called", "evrything": "everything", "thees": "these",
+                      "wher": "where", "misherd": "misheard"}
+CHAT_SPELLINGS.update(PHONETIC_SPELLINGS)
+SPELT_BY_EAR = "the text is spelled by ear, so the new name may be too"
+# Homophones of "to" and "from" before a noun phrase (writer V: "close too the nome", "the
+# botle form the canteen"): before a determiner they can only be the preposition.
+PREPOSITION_SLIPS = {"too": "to", "form": "from"}
+# The French and German past "I have said" for one act ("I have said colander, not cup",
+# "that is not what I have said": writer U, tuned on; writer Q's "as I have said"), and
+# French "ce que je voulais dire", "I wanted to say", for "I meant" ("what I wanted to say
+# is the mandoline", "When I said ladder, I wanted to say ladle").
+#   Goodbyes of other languages and dialects said in English (writers U, V and W: "Bon,
+# au revoir, goodbye.", "Ok bye, à demain.", "Sayonara, bye.", "ta ra love") are read as
+# the English words, not as paraphrase lines: a line moves the classifier's random samples
+# of every intent after it, and that moved more of writers A-M than it read (-2 sentences).
+PHRASE_FORMS = ((("i", "have", "said"), ("i", "said")),
+                (("i", "wanted", "to", "say"), ("i", "meant")),
+                (("i", "have", "meant"), ("i", "meant")),
+                (("au", "revoir"), ("goodbye",)), (("à", "demain"), ("see", "you", "tomorrow")),
+                (("a", "demain"), ("see", "you", "tomorrow")), (("sayonara",), ("goodbye",)),
+                (("adieu",), ("goodbye",)), (("ciao",), ("goodbye",)),
+                (("ta", "ra"), ("goodbye",)))
+_PHRASE_FORMED = frozenset(said for said, _ in PHRASE_FORMS)
 # "when I said X ..., I meant Y": the merge's halves with a word, an aside or punctuation
 # between them (``IntentParser._said_then_meant``); each name is a few words of its own.
 _NAME_RUN = r"[^\W\d_](?:[\w'-]*)(?:\s+[^\W\d_][\w'-]*){0,3}?"
@@ -170,7 +234,9 @@ SAID_THEN_MEANT = re.compile(
     r"there)\b)['\"‘“]?(?P<said>" + _NAME_RUN + r")['\"’”]?"
     r"(?:\s+(?:earlier|before|just now|a moment ago|then))?"
     r"\s*(?:[,;:.!?—–-]+\s*(?:(?:hang on|wait|sorry|um|uh|er|oops)\s*[,;:.!?—–-]*\s*)?)?"
-    r"i\s+(?:have\s+)?meant\s+(?P<meant>[^,.;!?—–]+)", re.IGNORECASE)
+    r"i\s+(?:(?:have\s+)?meant|wanted\s+to\s+say)\s+(?P<meant>[^,.;!?—–]+)",
+    re.IGNORECASE)
+_WORD = re.compile(r"[^\W\d_]+")
 # Typed or dictated for "where" at the start of a question: "were is", "wear is".
 WHERE_SLIPS = frozenset({"were", "wear", "wer", "whre", "wehre"})
 # After "i told", words that make it "tell someone": "i told you", "i told him".
@@ -385,8 +451,12 @@ class IntentParser:
         if intent is None or intent.confidence < self.settings.arguable_confidence \
                 or reading.how == "grammar":
             return reading
-        why = unsure_new_name(intent.name, intent.slots, _clean_names(known_objects),
-                              self._tags)
+        objects = _clean_names(known_objects)
+        why = unsure_new_name(intent.name, intent.slots, objects, self._tags)
+        if why is None and NEW_NAME_SLOT.get(intent.name) in intent.slots and \
+                intent.slots[NEW_NAME_SLOT[intent.name]] not in objects and \
+                any(w in PHONETIC_SPELLINGS for w in normalize_words(text)):
+            why = SPELT_BY_EAR
         if why is None:
             return reading
         return replace(reading, intent=with_confidence(intent, self.settings.arguable_confidence),
@@ -436,7 +506,8 @@ class IntentParser:
             # name may be the echo of a fuller change the text makes read whole (a merge).
             whole = self._read_words(words, grammar)
             if whole.intent is not None and whole.intent.name in CHANGING and \
-                    whole.intent.slots != intent.slots and agrees(intent, whole.intent):
+                    whole.intent.slots != intent.slots and agrees(intent, whole.intent) \
+                    and not _said_again(intent, whole.intent):
                 return whole     # (a merge of a name never taught is asked about: < 0.8)
         if intent is None and any(r.refused == ADDRESSED for r in readings):
             # Said to someone else by name: the text read whole is no command either.
@@ -444,6 +515,7 @@ class IntentParser:
         # Read whole, the text is its words less any bracketed aside ("Please give me the
         # arrangement of the objects now in view (left, right, front, behind).").
         main, asides = without_asides(text)
+        bracketed = set(asides)     # an aside in brackets is said of the thing: no remark
         if asides:
             words = _spelled_out(normalize_words(main)) or words
         if intent is None or (intent.name not in CHANGING and
@@ -459,7 +531,11 @@ class IntentParser:
         chosen = next(r for r in readings if r.intent is not None and
                       r.intent.name == intent.name and r.intent.slots == intent.slots)
         if intent.name in CHANGING and intent.confidence >= self.settings.arguable_confidence \
-                and self._remark_beside(clauses[readings.index(chosen)], intent, grammar):
+                and (self._remark_beside(clauses[readings.index(chosen)], intent, grammar) or
+                     any(self._is_remark(_spelled_out(normalize_words(clause)), intent,
+                                         grammar, reading) or _names_otherwise(reading, intent)
+                         for clause, reading in zip(clauses, readings)
+                         if reading is not chosen and clause not in bracketed)):
             # A change read from one clause or comma part beside a remark it does not cover
             # ("it's called a monorepo, look it up"): asked about, not acted on (clauses.py).
             return Reading(with_confidence(intent, self.settings.arguable_confidence),
@@ -476,7 +552,10 @@ class IntentParser:
         fingers ..."), read as the sentence without them; or None. Split at its comma, the
         second half alone is a grammar sentence, "i meant the box", and relabelled the last
         lesson instead of merging the name (writers G, H and Q; Q tuned on)."""
-        found = SAID_THEN_MEANT.search(text)
+        # Chat and phonetic spellings of its small words first ("wen i sed lable i ment
+        # label printer": writer V, tuned on), the punctuation between the halves kept.
+        found = SAID_THEN_MEANT.search(_WORD.sub(
+            lambda m: CHAT_SPELLINGS.get(m.group().casefold(), m.group()), text))
         if found is None:
             return None
         words = _spelled_out(normalize_words(
@@ -495,21 +574,35 @@ class IntentParser:
         intent's said again ("I said radio, a radio"), no description of the thing, and
         read as nothing (not as a command, nor as an aside to someone else by name)."""
         used = set(intent.text.split())
-        named = [value.split() for value in intent.slots.values()]
         started = False
         for part in split_commas(clause):
             words = _spelled_out(normalize_words(part))
-            left = [w for w in words if w not in used and w not in HARMLESS_WORDS]
             if not started:
-                started = len(left) < len(words)  # the reading used words of this part
+                # the reading used words of this part
+                started = any(w in used or w in HARMLESS_WORDS for w in words)
                 continue
-            if len(left) < 1 or len(_strip_fillers(words, hedges=True)) < 2 or \
-                    any(_contains(words, name) for name in named) or self._describes(words):
-                continue    # the command, filler, address, the thing named again, a description
-            reading = self._read_words(words, grammar)
-            if reading.intent is None and reading.refused != ADDRESSED:
+            if self._is_remark(words, intent, grammar):
                 return True
         return False
+
+    def _is_remark(self, words: list[str], intent: Intent, grammar: Grammar,
+                   reading: Reading | None = None) -> bool:
+        """Whether ``words``, a comma part or a clause beside the one ``intent`` was read
+        from, is a remark the intent does not cover: words the reading did not use other
+        than fillers, politeness or address, no name of the intent's said again ("I said
+        radio, a radio"), no description of the thing, and read as nothing (not as a
+        command, nor as an aside to someone else by name). A clause counts as a comma part
+        does (writer U, tuned on: "I said a julienne, not a chiffonade ! Are you deaf ??"
+        shouts at a cook; asked about, it costs a real lesson with a remark a yes)."""
+        used = set(intent.text.split())
+        named = [value.split() for value in intent.slots.values()]
+        left = [w for w in words if w not in used and w not in HARMLESS_WORDS]
+        if len(left) < 1 or len(_strip_fillers(words, hedges=True)) < 2 or \
+                any(_contains(words, name) for name in named) or self._describes(words):
+            return False    # the command, filler, address, the thing named again, a description
+        if reading is None:
+            reading = self._read_words(words, grammar)
+        return reading.intent is None and reading.refused != ADDRESSED
 
     def _read_clause(self, clause: str, grammar: Grammar) -> Reading:
         """One clause's reading; its comma-separated parts are read only where the whole
@@ -645,7 +738,9 @@ class IntentParser:
         if len(words) != 1 or words[0] in objects:
             return False
         word = words[0]
-        if word in ADDRESS or word in LEADING_FILLERS:     # "Kille, ...", "dear", "Okay, ..."
+        if word in ADDRESS or word in LEADING_FILLERS or word in CHAT_SPELLINGS or \
+                (word,) in _PHRASE_FORMED:
+            # "Kille, ...", "dear", "Okay, ...", "Oui, ...", "Parfait, ..."
             return False
         if word in PERSON_NOUNS:
             return True
@@ -917,6 +1012,10 @@ class IntentParser:
         rest = span
         while rest and rest[0] in names.DETERMINERS:
             rest = rest[1:]
+        if "one" in rest[1:-1]:
+            # "the blue one" points at a thing by its look: what follows "one" is no part
+            # of a name ("no i said the blue one mia": writer X, tuned on)
+            return None
         if len(rest) > 2 and rest[0] in ("pair", "pairs") and rest[1] == "of":
             # "a pair of thongs", "a pair of scissors": the thing is what comes in pairs
             return self._name(rest[2:], objects)
@@ -1037,6 +1136,25 @@ class _TemplateGroup:
         return [self.templates[k] for k in order]
 
 
+def _names_otherwise(beside: Reading, change: Intent) -> bool:
+    """Whether a clause ``beside`` the one a ``change`` was read from gives a command of its
+    own that names something else ("teether near the box. no mia thats the robots": writer
+    X, tuned on, a relation and then words to the child read as a relabel): of two commands
+    in one text, the change is not sure to be the one meant."""
+    other = beside.intent
+    return other is not None and bool(other.slots) and other.name != change.name and \
+        not set(other.slots.values()) & set(change.slots.values())
+
+
+def _said_again(clause: Intent, whole: Intent) -> bool:
+    """Whether the text read whole names what its clause names, said twice: a name typed
+    again after a full stop for stress ("Non, I said a ladle. LADLE.", "i meant teh bib.
+    bib": writers U and X, tuned on), which the whole reading runs together."""
+    slot = NEW_NAME_SLOT.get(clause.name)
+    said = clause.slots.get(slot, "").split() if slot else []
+    return bool(said) and whole.slots.get(slot, "").split() == said * 2
+
+
 @lru_cache(maxsize=8)
 def _names_without_spaces(objects: tuple[str, ...]) -> dict[str, str]:
     """Each known name by its letters without spaces ("paintcan" -> "paint can"), worked out
@@ -1152,6 +1270,9 @@ def relation_variants(relations: Sequence[str]) -> dict[str, str]:
                 variants.setdefault(form, relation)
         if relation == "near":
             variants.setdefault("near to", relation)
+            variants.setdefault("near of", relation)    # French "près de" (writer U)
+        if relation == "close to":
+            variants.setdefault("close of", relation)   # French "proche de" (writer U)
     return variants
 
 
@@ -1224,7 +1345,12 @@ def _spelled_out(words: list[str]) -> list[str]:
                 word = "where"   # "were is the magnet", "Wear is the cup?" (writers R, T)
             if word == "no" and out[-2:] == ["do", "you"]:
                 word = "know"    # dictation's "Do you no what this is?" (writer T)
+            if word in PREPOSITION_SLIPS and following in names.DETERMINERS:
+                word = PREPOSITION_SLIPS[word]
             out.extend(CHAT_SPELLINGS.get(word, word).split())
+            for said, meant in PHRASE_FORMS:
+                if tuple(out[-len(said):]) == said:
+                    out[-len(said):] = meant
     return out
 
 
@@ -1259,7 +1385,7 @@ def _fillers_longest_first(fillers: Sequence[str]) -> tuple[list[str], ...]:
 
 
 # The fillers as word lists in the order they are tried (made once, not per sentence).
-_LEADING = _fillers_longest_first(LEADING_FILLERS)
+_LEADING = _fillers_longest_first(LEADING_FILLERS + LEADING_WRAPPERS)
 _TRAILING = _fillers_longest_first(TRAILING_FILLERS)
 _TRAILING_WITH_HEDGES = _fillers_longest_first(TRAILING_FILLERS + TRAILING_HEDGES)
 

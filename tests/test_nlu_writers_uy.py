@@ -1,0 +1,119 @@
+"""Wordings of writers U-Y (issue 13.1, sixth round; tuned on them): openers and tag
+particles of French and Japanese English, the French past "I have said" and "I wanted to
+say", French prepositions of relations, formal requests wrapped in a wish, goodbyes of other
+languages, phonetic spellings of small words, and the changes that must be asked about, not
+acted on: a change beside a remark in another sentence, beside another command, or read
+from a text spelled by ear. Real sklearn training, and real spaCy where installed.
+"""
+
+from __future__ import annotations
+
+import pytest
+
+from kille_voice.dialogue.settings import DialogueSettings
+from kille_voice.language.grammar import Grammar
+from kille_voice.nlu.parse import IntentParser
+
+CONFIRM_BELOW = DialogueSettings().confirm_changes_below
+
+
+@pytest.fixture(scope="module")
+def parser() -> IntentParser:
+    return IntentParser(Grammar.load(), nlp="auto")
+
+
+def reading(intent):
+    return None if intent is None else (intent.name, dict(intent.slots))
+
+
+@pytest.mark.parametrize("text, expected", [
+    # openers of French and Japanese English, and a capitalised one is no person
+    ("Sumimasen, where is my hanko stamp?", ("where_is", {"object": "hanko stamp"})),
+    ("Eto, which objects do you know?", ("knowledge", {})),
+    ("Hai, that is correct desu.", ("correct", {})),
+    ("Oui, voilà, it is correct.", ("correct", {})),
+    # goodbyes of other languages
+    ("Bon, au revoir, goodbye.", ("bye", {})),
+    ("Ok bye, à demain.", ("bye", {})),
+    ("ta ra love", ("bye", {})),
+    # Japanese tag particles after a name are no part of it
+    ("The scissors is behind of the shoebox, desu.",
+     ("relation", {"target": "scissors", "relation": "behind", "landmark": "shoebox"})),
+    ("Please remember, the apple is close to the box ne.",
+     ("relation", {"target": "apple", "relation": "close to", "landmark": "box"})),
+    # French prepositions of relations
+    ("The apple is close of the ladle.",
+     ("relation", {"target": "apple", "relation": "close to", "landmark": "ladle"})),
+    ("the cup is near of the box",
+     ("relation", {"target": "cup", "relation": "near", "landmark": "box"})),
+    # the French past and "I wanted to say" for "I meant"
+    ("No no, what I wanted to say is the mandoline.", ("relabel", {"object": "mandoline"})),
+    ("When I said ladder, I wanted to say ladle.",
+     ("merge", {"source": "ladder", "target": "ladle"})),
+    ("I have said colander, not cup.", ("relabel", {"object": "colander"})),
+    ("Non, that is not what I have said !", ("wrong", {})),
+    # phonetic spellings of small words
+    ("fergit the gnome", ("forget", {"object": "gnome"})),
+    ("bib is rigth of the bear",
+     ("relation", {"target": "bib", "relation": "to the right of", "landmark": "bear"})),
+    ("the marker pen is in frunt of the cup",
+     ("relation", {"target": "marker pen", "relation": "in front of", "landmark": "cup"})),
+    ("the apple is close too the box",
+     ("relation", {"target": "apple", "relation": "close to", "landmark": "box"})),
+    # formal requests wrapped in a wish, and a statement handed over to be kept
+    ("Kindly record that this is a quill pen.", ("learn", {"object": "quill pen"})),
+    ("Pray record that the quill pen is behind the bottle.",
+     ("relation", {"target": "quill pen", "relation": "behind", "landmark": "bottle"})),
+    ("I should be obliged if you would note that the astrolabe is to the left of the box.",
+     ("relation", {"target": "astrolabe", "relation": "to the left of", "landmark": "box"})),
+    # a word for a small child before a thing noun says whom the thing is for
+    ("this is a baby monitor", ("learn", {"object": "baby monitor"})),
+    # a name typed again after a full stop, for stress
+    ("Non, I said a ladle. LADLE.", ("relabel", {"object": "ladle"})),
+])
+def test_writer_u_to_y_wordings_are_read(parser, text, expected):
+    assert reading(parser.parse(text)) == expected
+
+
+@pytest.mark.parametrize("text", ["this is a baby", "this is my baby"])
+def test_a_child_is_still_no_thing_to_be_taught(parser, text):
+    intent = parser.parse(text)
+    assert intent is None or intent.name != "learn"
+
+
+@pytest.mark.parametrize("text", [
+    # a change beside a remark in another sentence (shouted at a cook)
+    "I said a julienne, not a chiffonade ! Are you deaf ??",
+    # a relation, then words to the child read as a relabel: two commands in one text
+    "teether near the box. no mia thats the robots",
+])
+def test_a_change_beside_another_sentence_is_asked_about(parser, text):
+    intent = parser.parse(text)
+    assert intent is None or intent.confidence < CONFIRM_BELOW
+
+
+@pytest.mark.parametrize("text", [
+    "no i said the blue one mia. not the red",      # "the blue one" names no thing
+    "Forgive me, but I said nothing of the kind.",  # "nothing" is no name
+])
+def test_words_that_point_or_name_nothing_are_no_new_name(parser, text):
+    intent = parser.parse(text)
+    assert intent is None or intent.name != "relabel" or intent.confidence < CONFIRM_BELOW
+
+
+@pytest.mark.parametrize("text, expected", [
+    ("i ment the box cuter", ("relabel", {"object": "box cuter"})),
+    ("i meant teh bib. bib", ("relabel", {"object": "bib"})),
+])
+def test_a_new_name_from_a_text_spelled_by_ear_is_asked_about(parser, text, expected):
+    intent = parser.parse(text)
+    assert reading(intent) == expected
+    assert intent.confidence < CONFIRM_BELOW
+    # a name the agent knows needs no question
+    known = parser.parse(text, known_objects=[expected[1]["object"]])
+    assert reading(known) == expected and known.confidence >= CONFIRM_BELOW
+
+
+def test_forms_of_said_and_meant_in_the_merge_with_a_comma(parser):
+    assert reading(parser.parse("wen i sed cap, i ment the cup")) == \
+        ("merge", {"source": "cap", "target": "cup"})
