@@ -70,9 +70,24 @@ def reading(intent):
     ("this is a baby monitor", ("learn", {"object": "baby monitor"})),
     # a name typed again after a full stop, for stress
     ("Non, I said a ladle. LADLE.", ("relabel", {"object": "ladle"})),
+    # a bare noun in "-ier" is no comparative
+    ("no i said pacifier", ("relabel", {"object": "pacifier"})),
+    # how far, said of the command without "-ly"
+    ("forget the gnome altogether", ("forget", {"object": "gnome"})),
+    ("I ought to explain that when I said 'pen' I meant the quill pen throughout.",
+     ("merge", {"source": "pen", "target": "quill pen"})),
+    # a formal hedge between commas
+    ("This, I dare say, is an astrolabe.", ("learn", {"object": "astrolabe"})),
+    ("What I in fact said, if you will permit me, was 'letter opener'.",
+     ("relabel", {"object": "letter opener"})),
 ])
 def test_writer_u_to_y_wordings_are_read(parser, text, expected):
     assert reading(parser.parse(text)) == expected
+
+
+@pytest.mark.parametrize("text", ["no i said happier", "i said bigger"])
+def test_a_bare_comparative_is_still_no_name(parser, text):
+    assert parser.parse(text) is None
 
 
 @pytest.mark.parametrize("text", ["this is a baby", "this is my baby"])

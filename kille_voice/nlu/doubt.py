@@ -186,6 +186,9 @@ TRAILING_PHRASES = tuple(sorted(
      "only", "itself",
      # when a new name holds (writer K: "call the cup a beaker from now onwards")
      "from now on", "from now onwards", "onwards", "henceforth",
+     # how far, said of the command, without "-ly" (writer Y, tuned on: "forget the gnome
+     # altogether", "I meant the quill pen throughout")
+     "altogether", "throughout", "forever", "for good", "for ever", "at once",
      # pointing at the thing again: "is a stapler, this"
      "this", "that", "here", "there", "this one", "that one", "this here", "over here",
      "right here"),
@@ -549,6 +552,13 @@ def _not_one_phrase(span: list[str], name: str, objects: Sequence[str],
         if tags is None:
             tags = tags_of(span, fine_only=True) or [("", "")] * len(span)
         fine = tags[first][1]
+        if fine in GRADED_TAGS and not (before and before[-1] in names.DETERMINERS):
+            # A bare noun in "-ier" or "-er" reads as a comparative after "said" ("no i
+            # said pacifier": writer X, tuned on); after "the" the tagger tells the noun
+            # ("the pacifier", "the carrier") from the comparative ("the happier").
+            as_noun = tags_of(["the", name_words[0]], fine_only=True)
+            if as_noun is not None and as_noun[1][1].startswith(NOUN_TAGS):
+                fine = as_noun[1][1]
         if fine in GRADED_TAGS or (fine in DESCRIBING_TAGS and before
                                    and before[-1] in names.DETERMINERS):
             return "the name is a describing word"

@@ -224,7 +224,9 @@ PHRASE_FORMS = ((("i", "have", "said"), ("i", "said")),
                 (("au", "revoir"), ("goodbye",)), (("à", "demain"), ("see", "you", "tomorrow")),
                 (("a", "demain"), ("see", "you", "tomorrow")), (("sayonara",), ("goodbye",)),
                 (("adieu",), ("goodbye",)), (("ciao",), ("goodbye",)),
-                (("ta", "ra"), ("goodbye",)))
+                (("ta", "ra"), ("goodbye",)),
+                # "what I in fact said was ..." (writer Y): "in fact" says nothing more
+                (("i", "in", "fact"), ("i",)))
 _PHRASE_FORMED = frozenset(said for said, _ in PHRASE_FORMS)
 # "when I said X ..., I meant Y": the merge's halves with a word, an aside or punctuation
 # between them (``IntentParser._said_then_meant``); each name is a few words of its own.
@@ -470,7 +472,7 @@ class IntentParser:
         if not isinstance(text, str) or len(text) > MAX_TEXT_CHARS \
                 or has_bad_characters(text):
             return Reading(None, "none")
-        text = _dictated_punctuation(text)
+        text = _without_hedge_asides(_dictated_punctuation(text))
         words = _spelled_out(normalize_words(text))
         if not words or len(words) > MAX_FREE_WORDS:
             return Reading(None, "none")
@@ -1311,6 +1313,25 @@ def _dictated_punctuation(text: str) -> str:
             out.append(tokens[k])
             k += 1
     return " ".join(out)
+
+
+# A hedge between commas inside a sentence, said of the speaker's sureness or manners
+# ("This, I dare say, is an astrolabe", "The brooch, one observes, lies in front of the ink
+# well", "What I in fact said, if you will permit me, was 'letter opener'": writer Y, tuned
+# on): the sentence is read without it, so its halves are not two comma parts, neither of
+# which is the command.
+HEDGE_ASIDE = re.compile(
+    r",\s*(?:i\s+dare\s*say|one\s+observes|i\s+fear|i\s+assure\s+you|"
+    r"if\s+you\s+will\s+permit\s+me|if\s+i\s+may|i\s+must\s+say|as\s+it\s+were|"
+    r"so\s+to\s+speak|i\s+should\s+say|i\s+would\s+say)\s*,",
+    re.IGNORECASE)
+# (Not "I think", "I believe": "This is, I think, the finest collection of Meissen" is a
+# remark, and "Forget the pill box, I think, yes, forget that one" reads as it is; writers
+# E and I.)
+
+
+def _without_hedge_asides(text: str) -> str:
+    return HEDGE_ASIDE.sub(" ", text)
 
 
 def _its_spelled(words: list[str]) -> list[str]:
