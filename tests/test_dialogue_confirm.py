@@ -303,3 +303,60 @@ def test_an_unsure_yes_answers_the_open_question(agent):
     reply(agent, spoken("this is a book", unsure=True))
     assert reply(agent, spoken("yes", unsure=True)) == (Act.LEARNED, "Ok, I learned book.")
     assert names(agent) == [("book", 1)]
+
+
+# ------------------------------------------------------------------ loose yes, no, "not what I said"
+
+def loosely(name: str, text: str) -> Intent:
+    """A free-text reading below the floor for changes (0.8), as the parser gives them for
+    asides like "brb" (read as yes) or "git push failed again" (read as no)."""
+    return Intent(name, {}, confidence=0.5, text=text)
+
+
+def test_a_loose_yes_to_a_recognition_is_asked_about_before_it_reinforces(agent):
+    agent.show(scene_frame("book"))
+    agent.handle_text("this is a book")
+    agent.show(scene_frame("book2"))
+    # one view of the book so far: recognised, and more views asked for
+    assert reply(agent, "what is this")[0] is Act.ASK_MORE_SAMPLES
+    turn = agent.policy.respond(loosely("correct", "brb"), Utterance("brb"), agent.view)
+    assert (turn.act, turn.text) == (Act.CLARIFY, "Did you mean 'yes'?")
+    assert names(agent) == [("book", 1)]                  # no view stored on a guess
+    assert reply(agent, "yes")[0] is Act.REINFORCED
+    assert names(agent) == [("book", 2)]
+
+
+def test_a_loose_not_what_i_said_is_asked_about_before_it_unlearns(agent):
+    agent.show(scene_frame("book"))
+    agent.handle_text("this is a book")
+    turn = agent.policy.respond(loosely("wrong", "not this i said"),
+                                Utterance("not this i said"), agent.view)
+    assert (turn.act, turn.text) == (Act.CLARIFY, "Did you mean 'that is not what I said'?")
+    assert names(agent) == [("book", 1)]
+    assert reply(agent, "no") == (Act.ERROR, "Ok, I leave everything as it was.")
+    assert names(agent) == [("book", 1)]
+
+
+def test_a_loose_no_after_a_lesson_is_asked_about_but_a_loose_no_to_nothing_is_not(agent):
+    aside = loosely("deny", "git push failed again")
+    agent.show(scene_frame("book"))
+    agent.handle_text("this is a book")
+    turn = agent.policy.respond(aside, Utterance(aside.text), agent.view)
+    assert (turn.act, turn.text) == (Act.CLARIFY, "Did you mean 'no'?")
+    assert names(agent) == [("book", 1)]
+    assert reply(agent, "yes")[0] is Act.UNLEARNED
+    assert names(agent) == []
+    # With nothing a no could take back, it is answered as it is (nothing changes).
+    turn = agent.policy.respond(aside, Utterance(aside.text), agent.view)
+    assert turn.act is not Act.CLARIFY
+
+
+def test_a_loose_yes_to_an_open_question_keeps_the_question_open(agent):
+    agent.show(scene_frame("kettle"))
+    said = spoken("this is a cap", new_names={"object": "kettle"})
+    assert reply(agent, said) == (Act.CLARIFY, "Is it called a kettle?")
+    turn = agent.policy.respond(loosely("correct", "brb"), Utterance("brb"), agent.view)
+    assert (turn.act, turn.text) == (Act.CLARIFY, "Sorry, is that a yes or a no?")
+    assert names(agent) == []
+    assert reply(agent, "yes") == (Act.LEARNED, "Ok, I learned kettle.")
+    assert names(agent) == [("kettle", 1)]

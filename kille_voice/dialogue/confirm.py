@@ -43,6 +43,13 @@ NAMING_SLOTS = {"learn": ("object",), "relabel": ("object",), "merge": ("target"
 # the tutor a yes on 12 of the 59 right free-text lessons of writers A-M and the dev split
 # (the rest read at 0.8 or more; ``kille-voice bench nlu``, parser at 66e3962).
 CHANGING = ("learn", "forget", "merge", "rename", "relabel")
+# Answers that change knowledge in some contexts: yes reinforces a recognition or a
+# described relation (the agent's own guess, stored on the tutor's word), "that is not what
+# I said" and a no after "Ok, I learned ..." take a sample back. Read loosely from free
+# text (below confirm_changes_below) they are asked about first, as CHANGING readings are:
+# on writers A-Y such readings were mostly not what the writer meant (yes 6 of 16 right,
+# "that is not what I said" 9 of 14, no 4 of 24; the rest asides, goodbyes, lessons).
+ANSWERS = ("correct", "deny", "wrong")
 # Requests that only ask: an unsure decode of one of these is answered at once (unless
 # DialogueSettings.confirm_unsure_questions): the answer itself shows what was heard, and
 # nothing is stored, so "Did you say 'what is this'?" would only cost the tutor a turn.
@@ -151,6 +158,8 @@ def reading(intent: Intent) -> str:
     if intent.name == "rename":
         return phrase("reading_rename", source=slots.get("source", ""),
                       a_target=with_article(slots.get("target", "")))
+    if intent.name in ANSWERS:
+        return phrase(f"reading_{intent.name}")
     return intent.text
 
 
@@ -186,7 +195,20 @@ class Confirmations:
             return self._ask(lambda: self._act(intent, utterance, view), "change_declined",
                              phrase("confirm_similar", known=f"'{reading(intent)}'"),
                              no_act=DialogueAct.ERROR)
+        if (intent.name in ANSWERS and self._answer_changes_knowledge(intent.name)
+                and intent.confidence < self.settings.confirm_changes_below):
+            return self._ask(self._answer_later(intent, utterance, view), "change_declined",
+                             phrase("confirm_similar", known=f"'{reading(intent)}'"),
+                             no_act=DialogueAct.ERROR)
         return None
+
+    def loose_yes(self, intent: Intent | None) -> bool:
+        """A yes read loosely from free text (below confirm_changes_below): while a
+        question is open it is asked about ("Sorry, is that a yes or a no?") instead of
+        carrying out what the question proposed, which is mostly a guess of the agent's
+        ("Did you mean box?", "Is it called a kettle?")."""
+        return (intent is not None and intent.name == "correct"
+                and intent.confidence < self.settings.confirm_changes_below)
 
     def _ask(self, on_yes: Callable[[], SystemTurn], no_key: str, text: str,
              restore: object = None, no_act: DialogueAct = DialogueAct.NOT_UNDERSTOOD,

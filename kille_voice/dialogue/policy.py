@@ -250,6 +250,10 @@ class DialoguePolicy(SpatialRequests, Confirmations):
         # An unsure "yes" or "no" still answers the open question: asking "Did you say
         # 'yes'?" about the answer to "Did you say 'this is a book'?" would never end.
         answers = intent is not None and intent.name in ("correct", "deny")
+        pending = self._pending
+        if self.loose_yes(intent) and (isinstance(pending, (Question, _Pending)) or (
+                isinstance(pending, NewName) and pending.guess)):
+            return system_turn(DialogueAct.CLARIFY, phrase("yes_or_no"))    # still open
         if self._pending is not None and (answers or not utterance.unsure):
             pending, self._pending = self._pending, None
             if isinstance(pending, (Question, NewName)):
@@ -580,6 +584,27 @@ class DialoguePolicy(SpatialRequests, Confirmations):
         # the name recognised, or the back guess the tutor has just confirmed
         return self._learn(seen.name or seen.back_guess, (seen.features,), meta,
                            DialogueAct.REINFORCED, "learned")
+
+    def _answer_changes_knowledge(self, intent_name: str) -> bool:
+        """Whether a yes, a no or "that is not what I said" now would change the store (see
+        confirm.ANSWERS): what ``_on_correct``, ``_on_deny`` and ``_on_wrong`` would do."""
+        if intent_name == "correct":
+            return self._described is not None or self._recognized is not None
+        if intent_name == "deny":
+            return self._last_act in _STORING_ACTS and self._learned is not None
+        return self._learned is not None or self._last_stored() is not None
+
+    def _answer_later(self, intent: Intent, utterance: Utterance,
+                      view) -> Callable[[], SystemTurn]:
+        """What a yes to "Did you mean 'no'?" (or 'yes', 'that is not what I said')
+        carries out: the answer as it would have been taken before the question came
+        between (a no after "Ok, I learned book." still takes the book back)."""
+        last_act = self._last_act
+
+        def answer() -> SystemTurn:
+            self._last_act = last_act
+            return self._act(intent, utterance, view)
+        return answer
 
     def _on_deny(self, intent: Intent, utterance: Utterance, view) -> SystemTurn:
         if self._last_act in _STORING_ACTS and self._learned is not None:

@@ -59,6 +59,11 @@ REPLIES: dict[str, str] = {
     "reading_forget": "forget the {object}",
     "reading_merge": "when I said {source} I meant {target}",
     "reading_rename": "call the {source} {a_target}",
+    "reading_correct": "yes",
+    "reading_deny": "no",
+    "reading_wrong": "that is not what I said",
+    # a "yes" read loosely from free text while a question is open: the question stays open
+    "yes_or_no": "Sorry, is that a yes or a no?",
     "change_declined": "Ok, I leave everything as it was.",
     # which object is meant, with several in view (issue 12 B)
     "which_one": "Which one do you mean \u2014 {options}?",
