@@ -184,6 +184,7 @@ def test_bench_nlu_scores_per_author_with_ood(tmp_path, capsys):
     assert ann["wrong_changes_unasked"] == 1
     assert bob["intent_slot_accuracy"] == 1.0 and bob["ood_false_accepts"] == 0
     assert bob["wrong_changes_unasked"] == 0
+    assert ann["ood_answers_unasked"] == 0
     assert report["overall"]["sentences"] == 6
     assert report["overall"]["ms_per_sentence"] > 0
     assert report["tuned_on"].endswith("nlu_dev.tsv")
@@ -195,6 +196,18 @@ def test_bench_nlu_scores_per_author_with_ood(tmp_path, capsys):
     (folder / "bad.tsv").write_text("this is a book\tlearn\tobject\n", encoding="utf-8")
     with pytest.raises(DataFileError, match="bad.tsv:1"):
         read_rows(folder / "bad.tsv")
+
+
+def test_bench_nlu_counts_yes_and_no_read_where_they_were_not_meant(tmp_path):
+    # An aside that is a grammar "yes" is read as one at 1.0: acted on without a question
+    # wherever a yes reinforces something (dialogue.confirm.ANSWERS).
+    folder = tmp_path / "heldout"
+    folder.mkdir()
+    (folder / "cy.tsv").write_text("text\tintent\tslots\nyes\tood\t\nno\tdeny\t\n",
+                                   encoding="utf-8")
+    overall = run_nlu_bench(folder, nlp="rules")["overall"]
+    assert overall["ood_answers_unasked"] == 1
+    assert overall["answers_below_threshold"] == {"count": 0, "right": 0}
 
 
 def test_bench_nlu_session_knows_the_names_a_tutor_refers_to(tmp_path):

@@ -21,6 +21,7 @@ from typing import Sequence
 
 from kille_voice import config
 from kille_voice.bench.common import time_ms
+from kille_voice.dialogue.confirm import ANSWERS
 from kille_voice.dialogue.settings import DialogueSettings
 from kille_voice.errors import DataFileError
 from kille_voice.nlu.doubt import NEW_NAME_SLOT
@@ -107,6 +108,10 @@ def score(parser, rows: Sequence[Row], keep_errors: int = 0,
     in_domain = [r for r in rows if r.intent is not None]
     ood = [r for r in rows if r.intent is None]
     right = intent_right = accepted = harmful = wrong_changes_unasked = 0
+    # yes / no / "that is not what I said" (dialogue.confirm.ANSWERS): they reinforce or
+    # take a sample back in some contexts; asked about first below the floor
+    answers_below = [0, 0]           # [count, meant so]
+    ood_answers_unasked = 0
     harmful_confidences: list[float] = []
     confirm_below = _confirm_threshold()
     bands = {"above": [0, 0], "below": [0, 0]}       # free readings: [count, right]
@@ -119,6 +124,12 @@ def score(parser, rows: Sequence[Row], keep_errors: int = 0,
         ms, intent = time_ms(parser.parse, row.text,
                              [name for name in known if name not in taught] if taught else known)
         millis.append(ms)
+        if intent is not None and intent.name in ANSWERS:
+            if intent.confidence < confirm_below:
+                answers_below[0] += 1
+                answers_below[1] += row.intent == intent.name
+            elif row.intent is None:
+                ood_answers_unasked += 1
         if row.intent is None:
             if intent is not None:
                 accepted += 1
@@ -159,6 +170,8 @@ def score(parser, rows: Sequence[Row], keep_errors: int = 0,
         # In-domain sentences read as a change they did not mean (wrong intent or slots) at a
         # confidence the dialogue acts on without asking: guesses that reach the store.
         "wrong_changes_unasked": wrong_changes_unasked,
+        "answers_below_threshold": {"count": answers_below[0], "right": answers_below[1]},
+        "ood_answers_unasked": ood_answers_unasked,
         # Is the confidence meaningful? Free-text readings of in-domain rows (not grammar
         # sentences or exact paraphrase lines) at or above the threshold, and below it.
         "free_readings_at_or_above_threshold": {"count": bands["above"][0],
@@ -195,6 +208,9 @@ def _summed(reports: list[dict]) -> dict:
         "ood_harmful_unconfirmed": total("ood_harmful_unconfirmed"),
         "ood_harmful_max_confidence": max(harmful, default=None),
         "wrong_changes_unasked": total("wrong_changes_unasked"),
+        "answers_below_threshold": {k: sum(r["answers_below_threshold"][k] for r in reports)
+                                    for k in ("count", "right")},
+        "ood_answers_unasked": total("ood_answers_unasked"),
         "free_readings_at_or_above_threshold": {
             k: sum(r["free_readings_at_or_above_threshold"][k] for r in reports)
             for k in ("count", "right")},
@@ -290,6 +306,11 @@ def format_report(report: dict) -> str:
                     if o["ood_harmful_max_confidence"] is not None else ""))
     lines.append(f"  in-domain sentences read as a change they did not mean, acted on without "
                  f"asking: {o['wrong_changes_unasked']}")
+    a = o["answers_below_threshold"]
+    lines.append(f"  yes / no / 'not what I said' read below {o['confirm_changes_below']} "
+                 f"(asked about first where they would change the store): {a['count']}, "
+                 f"{a['right']} of them meant so; out-of-domain read as one of them at or "
+                 f"above: {o['ood_answers_unasked']}")
     hi, lo = o["free_readings_at_or_above_threshold"], o["free_readings_below_threshold"]
     lines.append(f"  free-text readings at or above {o['confirm_changes_below']}: "
                  f"{hi['right']} of {hi['count']} right; below: {lo['right']} of {lo['count']}")
