@@ -80,6 +80,20 @@ def reading(intent):
     ("This, I dare say, is an astrolabe.", ("learn", {"object": "astrolabe"})),
     ("What I in fact said, if you will permit me, was 'letter opener'.",
      ("relabel", {"object": "letter opener"})),
+    # the thing asked for set apart from its question
+    ("Where it is, the ladle ?", ("where_is", {"object": "ladle"})),
+    ("the cup, where is it?", ("where_is", {"object": "cup"})),
+    # a reason or politeness after a rename's new name
+    ("call the pacifier a binky thats what we say",
+     ("rename", {"source": "pacifier", "target": "binky"})),
+    ("I should like you to rename the cup to inkstand, if you would be so good.",
+     ("rename", {"source": "cup", "target": "inkstand"})),
+    # French "tout sur"
+    ("Forget everything on the sauteuse.", ("forget", {"object": "sauteuse"})),
+    # a typo of a known name, where a known thing is meant
+    ("where is the botle", ("where_is", {"object": "bottle"})),
+    ("the apple is close too the nome",
+     ("relation", {"target": "apple", "relation": "close to", "landmark": "gnome"})),
 ])
 def test_writer_u_to_y_wordings_are_read(parser, text, expected):
     assert reading(parser.parse(text)) == expected
@@ -132,3 +146,17 @@ def test_a_new_name_from_a_text_spelled_by_ear_is_asked_about(parser, text, expe
 def test_forms_of_said_and_meant_in_the_merge_with_a_comma(parser):
     assert reading(parser.parse("wen i sed cap, i ment the cup")) == \
         ("merge", {"source": "cap", "target": "cup"})
+
+
+@pytest.mark.parametrize("text", ["where it is", "everything on the table"])
+def test_a_verb_or_a_bare_phrase_names_nothing(parser, text):
+    intent = parser.parse(text)
+    assert intent is None or (intent.name != "forget" and "is" not in intent.slots.values())
+
+
+def test_a_change_to_a_typo_of_a_known_name_is_asked_about(parser):
+    intent = parser.parse("rename the botle to flask")
+    assert reading(intent) == ("rename", {"source": "bottle", "target": "flask"})
+    assert intent.confidence < CONFIRM_BELOW
+    # a short name is no typo of another: "cap" stays the cap, not the cup
+    assert reading(parser.parse("forget the cap")) == ("forget", {"object": "cap"})

@@ -153,7 +153,14 @@ LEADING_WRAPPERS = ("eh bien", "excuse me", "forgive me but", "i regret to say",
                     "record that", "note that", "please note that", "commit to memory that",
                     "i ought to explain that", "i should explain that")
 TRAILING_FILLERS = ("please", "now", "then", "thanks", "thank you", "okay", "ok",
-                    "if you would", "if you please", "if you do not mind")
+                    "if you would", "if you please", "if you do not mind",
+                    # politeness and a reason for the new name after a rename (writers V, X
+                    # and Y, tuned on: "call the pacifier a binky thats what we say", "...,
+                    # thats wot we say", "rename the ink well to inkstand, if you would be
+                    # so good")
+                    "if you would be so good", "if you would be so kind",
+                    "that is what we say", "that is what we call it",
+                    "that is what we call them")
 # Hedges after a sentence ("call the box a crate i think"), dropped only where what is left
 # is a grammar sentence: "tell me everything you know" must keep its "you know".
 TRAILING_HEDGES = ("i think", "i suppose", "i guess", "i believe", "you know", "you see")
@@ -207,6 +214,15 @@ PHONETIC_SPELLINGS = {"teh": "the", "hte": "the", "sed": "said", "ment": "meant"
                       "wher": "where", "misherd": "misheard"}
 CHAT_SPELLINGS.update(PHONETIC_SPELLINGS)
 SPELT_BY_EAR = "the text is spelled by ear, so the new name may be too"
+# Slots that name a thing already taught, so a typo of a known name is that name (the new
+# name of a lesson or a rename may be any word, and a merge's misheard name is a near miss
+# of the meant one by nature); a change so read is asked about (``RESPELLED``).
+TYPO_SLOTS = {"relation": ("target", "landmark"), "where_is": ("object",),
+              "forget": ("object",), "rename": ("source",)}
+BE_FORMS = frozenset("is are was were be am been".split())
+MIN_TYPO_WORD = 4
+MIN_TYPO_NAME = 5
+RESPELLED = "a name was read as a known name typed otherwise"
 # Homophones of "to" and "from" before a noun phrase (writer V: "close too the nome", "the
 # botle form the canteen"): before a determiner they can only be the preposition.
 PREPOSITION_SLIPS = {"too": "to", "form": "from"}
@@ -226,7 +242,10 @@ PHRASE_FORMS = ((("i", "have", "said"), ("i", "said")),
                 (("adieu",), ("goodbye",)), (("ciao",), ("goodbye",)),
                 (("ta", "ra"), ("goodbye",)),
                 # "what I in fact said was ..." (writer Y): "in fact" says nothing more
-                (("i", "in", "fact"), ("i",)))
+                (("i", "in", "fact"), ("i",)),
+                # French "tout sur", "everything on" for "everything about" (writer U:
+                # "Forget everything on the sauteuse.")
+                (("forget", "everything", "on"), ("forget", "everything", "about")))
 _PHRASE_FORMED = frozenset(said for said, _ in PHRASE_FORMS)
 # "when I said X ..., I meant Y": the merge's halves with a word, an aside or punctuation
 # between them (``IntentParser._said_then_meant``); each name is a few words of its own.
@@ -459,6 +478,9 @@ class IntentParser:
                 intent.slots[NEW_NAME_SLOT[intent.name]] not in objects and \
                 any(w in PHONETIC_SPELLINGS for w in normalize_words(text)):
             why = SPELT_BY_EAR
+        if why is None and intent.name in CHANGING and \
+                self._respelled & set(intent.slots.values()):
+            why = RESPELLED
         if why is None:
             return reading
         return replace(reading, intent=with_confidence(intent, self.settings.arguable_confidence),
@@ -480,6 +502,7 @@ class IntentParser:
         relations = _clean_names(known_relations)
         grammar = self._grammar_with(objects, relations)
         self._readings: dict[tuple[str, ...], Reading] = {}    # of this text's pieces
+        self._respelled: set[str] = set()     # known names read from a typo of them
         # Free readings of this text's word sequences: a clause less its filler is often
         # one of its comma parts too ("Okay, this is a kettle" and "this is a kettle").
         self._free_readings: dict[tuple[str, ...], Reading] = {}
@@ -982,7 +1005,13 @@ class IntentParser:
                 if value is None and intent in REFERRING_INTENTS:
                     # These name something already taught, whatever spaCy makes of a bare
                     # word ("forget unicorn" tags it as an adjective): take the words as said.
-                    value = names.rules_name(span, objects)
+                    value = names.rules_name(span, objects) \
+                        if not all(w in BE_FORMS for w in span) else None
+            if value is not None and slot in TYPO_SLOTS.get(intent, ()) and value not in objects:
+                known = _known_typed_so(value, tuple(objects))
+                if known is not None:
+                    self._respelled.add(known)
+                    value = known
             if value is None:
                 return None
             slots[slot] = value
@@ -1014,6 +1043,8 @@ class IntentParser:
         rest = span
         while rest and rest[0] in names.DETERMINERS:
             rest = rest[1:]
+        if rest and all(w in BE_FORMS for w in rest):
+            return None      # "where it is" (writer U): a verb is no name
         if "one" in rest[1:-1]:
             # "the blue one" points at a thing by its look: what follows "one" is no part
             # of a name ("no i said the blue one mia": writer X, tuned on)
@@ -1136,6 +1167,20 @@ class _TemplateGroup:
         missing_less_shared = self.sizes - 3.0 * shared
         order = self._np.argsort(missing_less_shared, kind="stable")[:count]
         return [self.templates[k] for k in order]
+
+
+@lru_cache(maxsize=1024)
+def _known_typed_so(word: str, objects: tuple[str, ...]) -> str | None:
+    """The one known name of one word ``word`` is a typo of, or None: a letter left out,
+    added, changed or two swapped (``suggest.word_distance`` at most 1), in a word of at
+    least 4 letters and a name of at least 5 ("the botle", "close too the nome": writer V,
+    tuned on), so that "cap" is never "cup"."""
+    if " " in word or len(word) < MIN_TYPO_WORD:
+        return None
+    found = [name for name in objects if " " not in name and len(name) >= MIN_TYPO_NAME
+             and abs(len(name) - len(word)) <= 1
+             and suggestion.word_distance(word, name) <= 1.0]
+    return found[0] if len(found) == 1 else None
 
 
 def _names_otherwise(beside: Reading, change: Intent) -> bool:
@@ -1330,8 +1375,23 @@ HEDGE_ASIDE = re.compile(
 # E and I.)
 
 
+# The thing asked for set apart from its question, before or after it (French "Où elle est,
+# la louche ?", Japanese topic first: writers U and W, tuned on: "Where it is, the ladle ?",
+# "Robot, the mandoline, where is it?"): read as "where is the X".
+DISLOCATED_WHERE = (
+    re.compile(r"^\s*where\s+(?:it\s+is|is\s+it)\s*,\s*(?P<thing>(?:the|my|your|our)\s+"
+               r"[^,.;:!?]+?)\s*[.!?？]*\s*$", re.IGNORECASE),
+    re.compile(r"^\s*(?P<thing>(?:the|my|our)\s+[^,.;:!?]+?)\s*,\s*where\s+(?:is\s+it|"
+               r"it\s+is)\s*[.!?？]*\s*$", re.IGNORECASE))
+
+
 def _without_hedge_asides(text: str) -> str:
-    return HEDGE_ASIDE.sub(" ", text)
+    text = HEDGE_ASIDE.sub(" ", text)
+    for dislocated in DISLOCATED_WHERE:
+        found = dislocated.match(text)
+        if found is not None:
+            return f"where is {found.group('thing')}?"
+    return text
 
 
 def _its_spelled(words: list[str]) -> list[str]:
