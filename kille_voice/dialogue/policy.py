@@ -490,7 +490,7 @@ class DialoguePolicy(SpatialRequests, Confirmations):
         if not regions:
             return error("nothing_in_view")
         if len(regions) >= 2:
-            return self._recognize_scene(self._see(view), view.regions)
+            return self._recognize_scene(self._see(view, back_guess=True), view.regions)
         only = self._see_presented(view)
         if only.recognition is None:
             return error("too_little_detail")

@@ -80,6 +80,7 @@ REPLIES: dict[str, str] = {
     "position_others": "one of the others",
     "scene_known": "{side} is {a_name}",
     "scene_unknown": "I don't know {side}",
+    "scene_back_guess": "{side} may be the {name}, from a side I haven't seen",
     "scene_looks_like": "{side} is new to me but looks like {a_kind}",
     # help (issue 15)
     "help_examples": "You can say for example {examples}.",

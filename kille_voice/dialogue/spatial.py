@@ -173,12 +173,18 @@ class SpatialRequests:
         """
         order = left_to_right(regions)
         by_index = {s.index: s for s in seen}
+        # A back guess names an object not seen elsewhere in view, and only one region.
+        guesses = [s.back_guess for s in seen if not s.name and s.back_guess]
+        named = {s.name for s in seen if s.name}
         parts = []
         for rank, i in enumerate(order):
             s = by_index[i]
             side = position_word(rank, len(order))
+            guess = None if s.name else s.back_guess
             if s.name:
                 parts.append(phrase("scene_known", side=side, a_name=with_article(s.name)))
+            elif guess and guess not in named and guesses.count(guess) == 1:
+                parts.append(phrase("scene_back_guess", side=side, name=guess))
             elif s.recognition is not None and s.recognition.looks_like:
                 parts.append(phrase("scene_looks_like", side=side,
                                     a_kind=with_article(s.recognition.looks_like)))
