@@ -22,7 +22,7 @@ from kille_voice.messages import DialogueAct as Act
 from kille_voice.messages import Recognition
 from kille_voice.perception.describe import (HUE_BINS, SATURATION_BINS, Appearance,
                                              BackGuesser, BackGuessSettings, Description,
-                                             appearance)
+                                             appearance, dominant_hue_shares)
 from kille_voice.perception.pipeline import Perceiver
 from kille_voice.sources import studio
 
@@ -135,7 +135,8 @@ def test_a_never_taught_box_of_another_colour_gets_no_guess(agent, frames):
     seen = appearance(view.frame, view.regions[index], view.features[index])
     stored = [(s.name, Appearance.from_dict(s.view["appearance"])) for s in samples]
     assert BackGuesser(stored).guess(seen) is None
-    assert BackGuesser(stored, BackGuessSettings(min_colour_overlap=0.0)).guess(seen) == NAME
+    by_size_and_shape = BackGuessSettings(min_colour_overlap=0.0, min_dominant_share=0.0)
+    assert BackGuesser(stored, by_size_and_shape).guess(seen) == NAME
 
 
 def test_views_stored_without_an_appearance_take_no_part(frames, tmp_path):
@@ -172,9 +173,54 @@ def test_the_rule_nearest_stored_view_of_the_same_shape_and_colours():
     assert guesser.guess(_appearance(150, 220, hue_bin=40)) is None     # no colour shared
     assert guesser.guess(_appearance(250, 220)) is None                 # too wide
     assert guesser.guess(None) is None and BackGuesser().guess(_appearance(150, 220)) is None
-    for bad in ({"max_distance": 0}, {"width_weight": -1}, {"min_colour_overlap": 1.5}):
+    for bad in ({"max_distance": 0}, {"width_weight": -1}, {"min_colour_overlap": 1.5},
+                {"min_dominant_share": -0.1}, {"min_dominant_share": 1.5}):
         with pytest.raises(ValueError):
             BackGuessSettings(**bad)
+
+
+def _painted(shares: dict[tuple[int, int], int], width=150, height=220) -> Appearance:
+    """A box of the given size whose pixels fall in (hue bin, saturation bin): count."""
+    counts = np.zeros(HUE_BINS * SATURATION_BINS, np.int64)
+    for (hue, saturation), n in shares.items():
+        counts[hue * SATURATION_BINS + saturation] = n
+    return Appearance(Description(width, height, 30.0, "box"), counts)
+
+
+ORANGE, PURPLE, GREEN = 1, 13, 6            # hue bins (OpenCV hue // 10)
+
+
+def test_dominant_hue_shares_both_ways_give_or_take_one_bin():
+    def shares(a: Appearance) -> np.ndarray:
+        return a.shares()
+
+    cereal = _painted({(ORANGE, 3): 60, (PURPLE, 3): 40})
+    # the view's main hue (purple) is 40% of the stored view, the stored view's (orange) 0%
+    # of the view: the smaller counts
+    book = _painted({(PURPLE, 2): 60, (GREEN, 3): 40})
+    assert dominant_hue_shares(shares(book), shares(cereal)[None, :]) == pytest.approx([0.0])
+    # one bin either side counts as the same hue, and saturation does not matter
+    shaded = _painted({(ORANGE + 1, 0): 50, (PURPLE - 1, 1): 50})
+    assert dominant_hue_shares(shares(shaded), shares(cereal)[None, :]) == pytest.approx([0.5])
+    # red wraps round: bin 17 is next to bin 0
+    assert dominant_hue_shares(shares(_painted({(17, 3): 1})),
+                               np.stack([shares(_painted({(0, 3): 1})),
+                                         shares(_painted({(2, 3): 1}))])) == pytest.approx([1, 0])
+
+
+def test_a_stranger_sharing_only_a_second_colour_gets_no_guess_and_a_back_does():
+    """What the dominant test was added for (the tuning sets' never-taught guesses): a purple
+    book of a cereal box's size overlaps the box's purple panel (0.4, over the overlap
+    threshold) but not its main colour; the box's own back, orange with a white patch, does."""
+    stored = [("cereal box", _painted({(ORANGE, 3): 60, (PURPLE, 3): 40}))]
+    book = _painted({(PURPLE, 3): 60, (GREEN, 3): 40}, width=152)
+    back = _painted({(ORANGE, 3): 70, (GREEN, 0): 30}, width=148)
+    guesser = BackGuesser(stored)
+    assert guesser.guess(book) is None
+    assert guesser.guess(back) == "cereal box"
+    # by size, shape and the overlap alone (the colour form before) the book was guessed
+    by_overlap = BackGuesser(stored, BackGuessSettings(min_dominant_share=0.0))
+    assert by_overlap.guess(book) == "cereal box" and by_overlap.guess(back) == "cereal box"
 
 
 def test_appearance_json_round_trip_and_damaged_entries():

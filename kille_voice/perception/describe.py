@@ -55,6 +55,16 @@ unknown gets ``Recognition.back_guess`` from ``BackGuesser`` ("I'm not sure; per
 the book, from a side I haven't seen"); a sample stored before has no appearance and takes
 no part. ``tests/measure_back_guess.py`` reproduces these figures (both rules, ``--tune``
 picks them again); ``eval objects --protocol rotation`` counts the guesses too.
+
+The guess still named never-taught objects: on the tuning sets 12 views, each a stranger
+whose histogram met a taught object's in a second colour only (a purple book and a cereal
+box with a purple panel). A third test now asks the main colours to agree: each view's
+commonest hue, give or take one bin, covers at least 0.35 of the other's pixels
+(``dominant_hue_shares``; picked with no never-taught guess on the tuning sets). Held out,
+scored once: backs 23, 22 and 23 of 30 (studio seeds 0 and 4, synthetic seed 2) and 24 and
+23 on seeds never looked at before (studio 5, synthetic 3); never-taught views guessed 2,
+1, 0, 0 and 0 of 80 left out, and as many of 720 as the only object taught
+(``BackGuessSettings`` has the rest).
 """
 
 from __future__ import annotations
@@ -361,23 +371,73 @@ def appearance(frame, region, features,
     return Appearance(described, counts)
 
 
+def dominant_hue_shares(view_shares: np.ndarray, stored_shares: np.ndarray) -> np.ndarray:
+    """How well each stored view's main colour and the view's agree, both ways: the share of
+    the stored view's pixels within one hue bin (20 degrees) of the view's commonest hue,
+    and the share of the view's pixels within one bin of the stored view's commonest hue;
+    the smaller of the two, per stored view (``stored_shares``: one row of
+    ``Appearance.shares`` per stored view). Saturation is summed over, so a shaded face of
+    one paint counts as the same hue. 1: both are painted mostly in the other's main hue."""
+    view_hue = np.asarray(view_shares, np.float64).reshape(HUE_BINS, SATURATION_BINS).sum(1)
+    stored_hue = np.asarray(stored_shares, np.float64).reshape(
+        -1, HUE_BINS, SATURATION_BINS).sum(2)
+
+    def around(hue: np.ndarray) -> np.ndarray:        # hue wraps round: bin 17 is next to 0
+        return hue + np.roll(hue, 1, axis=-1) + np.roll(hue, -1, axis=-1)
+    stored_near_view = around(stored_hue)[:, int(np.argmax(view_hue))]
+    view_near_stored = around(view_hue)[np.argmax(stored_hue, axis=1)]
+    return np.minimum(stored_near_view, view_near_stored)
+
+
 @dataclass(frozen=True)
 class BackGuessSettings:
-    """The rule of ``tests/measure_back_guess.py`` (its ``PICKED`` colour form): a stored
-    view counts when its colours share at least ``min_colour_overlap`` (histogram
-    intersection of shares) with the view's, its shape is the same, and
+    """The rule of ``tests/measure_back_guess.py`` (its ``PICKED`` dominant-colour form): a
+    stored view counts when its shape is the same as the view's, its colours share at
+    least ``min_colour_overlap`` with the view's (histogram intersection of shares), each
+    one's commonest hue covers at least ``min_dominant_share`` of the other's pixels
+    (``dominant_hue_shares``), and
 
         width_weight |log width ratio| + |log height ratio|
             + depth_weight |log ratio of (depth + 30 mm)|  <=  max_distance;
 
-    the nearest such view's name is the guess. Chosen on synthetic seeds 0-1 and studio
-    seeds 1-3 (the matcher's tuning sets); scored on studio seeds 0 and 4 and synthetic
-    seed 2 (module docstring)."""
+    the nearest such view's name is the guess.
 
+    Chosen on synthetic seeds 0-1 and studio seeds 1-3 (the matcher's tuning sets), scored
+    on studio seeds 0, 4 and 5 and synthetic seeds 2 and 3 (module docstring). The sizes'
+    settings and the overlap were set by the colour form (never-taught views guessed at
+    most 3 per set); they guessed a name for 12 never-taught views on the tuning sets (6 of 400 left out, 6 of
+    3,600 as the only one taught), each a view whose histogram met another object's in a
+    second colour only: a purple book and a cereal box with a purple panel (overlap 0.36 to
+    0.39), a shoe and a shoebox, a soup can and a jar. ``min_dominant_share`` asks the main
+    colours to agree. On a grid of max_distance (0.1-0.3), width_weight (0.5, 1),
+    min_colour_overlap (0-0.4) and min_dominant_share (0-0.5), the pick is the most backs
+    with no never-taught view guessed on the tuning sets, at the rule and at its neighbours
+    along max_distance and min_dominant_share (not a lone zero): it kept the colour form's
+    settings and added 0.35. The backs there 46 of 60 (synthetic) and 67 of 90 (studio),
+    from 51 and 67 with the 12 guesses; 45/90/270/315 unchanged. Scored once, held out:
+    backs 23, 22 and 23 of 30 on studio seeds 0 and 4 and synthetic seed 2 (23, 24 and 25
+    before), 24 and 23 on the fresh studio seed 5 and synthetic seed 3 (24 and 26 by the
+    colour form); never-taught views guessed, left out 2, 1, 0, 0, 0 of 80 (3, 1, 2, 0, 2
+    before), the only object taught 2, 1, 0, 0, 0 of 720 (3, 1, 2, 0, 2).
+
+    Tried and dropped on the same sets: the colour overlap raised instead (0.35: 3 + 3
+    guesses remain; 0.4: none, but backs 46 and 54, as the back of a two-coloured object
+    overlaps its front by 0.3-0.4 too); the dominant test without
+    the overlap (no guess at max_distance 0.15, backs 45 and 74, but 3 + 3 at 0.2 and
+    10 + 10 at 0.25: zero only at an edge); a limit on the depth extent's |log ratio|
+    (0.25-1.0: 4-5 of the 6 left-out guesses remain); a margin over the second-nearest
+    name's distance (0.02-0.1: 4-5 left out and all 6 one-taught guesses remain, since a
+    lone taught object has no second name, and backs fall)."""
+
+    # the colour form's (set with at most 3 never-taught guesses per tuning set)
     max_distance: float = 0.25
     width_weight: float = 1.0
     depth_weight: float = 0.0
     min_colour_overlap: float = 0.3
+    # added: no never-taught guess on the tuning sets from 0.3 to 0.5 (2 at 0.25, 12 at 0);
+    # 0.35 keeps the most backs (113 of 150, as 0.3) with both neighbours at zero too
+    # (0.4-0.5: 112 and 103)
+    min_dominant_share: float = 0.35
 
     def __post_init__(self) -> None:
         if not self.max_distance > 0:
@@ -386,6 +446,8 @@ class BackGuessSettings:
             raise ValueError("width_weight and depth_weight must not be negative")
         if not 0 <= self.min_colour_overlap <= 1:
             raise ValueError("min_colour_overlap must lie between 0 and 1")
+        if not 0 <= self.min_dominant_share <= 1:
+            raise ValueError("min_dominant_share must lie between 0 and 1")
 
 
 class BackGuesser:
@@ -424,7 +486,9 @@ class BackGuesser:
         distance = (s.width_weight * ratio(d.width_mm, self._sizes[:, 0])
                     + ratio(d.height_mm, self._sizes[:, 1])
                     + s.depth_weight * ratio(d.depth_mm + 30.0, self._sizes[:, 2] + 30.0))
+        main_colours = dominant_hue_shares(view.shares(), self._shares)
         near = np.nonzero(same_shape & (overlap >= s.min_colour_overlap)
+                          & (main_colours >= s.min_dominant_share)
                           & (distance <= s.max_distance))[0]
         if not len(near):
             return None
