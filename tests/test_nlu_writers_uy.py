@@ -90,6 +90,12 @@ def reading(intent):
      ("rename", {"source": "cup", "target": "inkstand"})),
     # French "tout sur"
     ("Forget everything on the sauteuse.", ("forget", {"object": "sauteuse"})),
+    # a time hedge after the name is said of the command
+    ("forget about the quaich for the present", ("forget", {"object": "quaich"})),
+    # goodbyes, thanks and no of German and Spanish
+    ("Tschüss!", ("bye", {})),
+    ("adiós robotito!! good bye", ("bye", {})),
+    ("Nein, that is wrong.", ("deny", {})),
     # a typo of a known name, where a known thing is meant
     ("where is the botle", ("where_is", {"object": "bottle"})),
     ("the apple is close too the nome",

@@ -189,6 +189,7 @@ TRAILING_PHRASES = tuple(sorted(
      # how far, said of the command, without "-ly" (writer Y, tuned on: "forget the gnome
      # altogether", "I meant the quill pen throughout")
      "altogether", "throughout", "forever", "for good", "for ever", "at once",
+     "for the present", "for the moment", "for the time being",
      # pointing at the thing again: "is a stapler, this"
      "this", "that", "here", "there", "this one", "that one", "this here", "over here",
      "right here"),

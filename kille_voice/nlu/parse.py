@@ -241,6 +241,16 @@ PHRASE_FORMS = ((("i", "have", "said"), ("i", "said")),
                 (("a", "demain"), ("see", "you", "tomorrow")), (("sayonara",), ("goodbye",)),
                 (("adieu",), ("goodbye",)), (("ciao",), ("goodbye",)),
                 (("ta", "ra"), ("goodbye",)),
+                # and of German, Spanish and Italian (writers P and Q, tuned on:
+                # "Tschüss!", "adiós robotito!! good bye", "bye bye, gracias!")
+                (("tschüss",), ("goodbye",)), (("tschuss",), ("goodbye",)),
+                (("auf", "wiedersehen"), ("goodbye",)), (("adiós",), ("goodbye",)),
+                (("adios",), ("goodbye",)), (("hasta", "luego"), ("see", "you", "later")),
+                (("arrivederci",), ("goodbye",)),
+                (("gracias",), ("thanks",)), (("danke",), ("thanks",)),
+                (("grazie",), ("thanks",)), (("arigato",), ("thanks",)),
+                (("arigatou",), ("thanks",)),
+                (("nein",), ("no",)), (("sí",), ("yes",)),
                 # "what I in fact said was ..." (writer Y): "in fact" says nothing more
                 (("i", "in", "fact"), ("i",)),
                 # French "tout sur", "everything on" for "everything about" (writer U:
