@@ -166,3 +166,17 @@ def test_a_change_to_a_typo_of_a_known_name_is_asked_about(parser):
     assert intent.confidence < CONFIRM_BELOW
     # a short name is no typo of another: "cap" stays the cap, not the cup
     assert reading(parser.parse("forget the cap")) == ("forget", {"object": "cap"})
+
+
+@pytest.mark.parametrize("text", ["bueno, forget the quiz, I study mañana", "i study mañana"])
+def test_a_relabel_needs_a_word_of_saying_or_being(parser, text):
+    intent = parser.parse(text)
+    assert intent is None or intent.name != "relabel"
+
+
+def test_a_x_of_a_y_is_asked_about(parser):
+    intent = parser.parse("this is a cracker of an arvo")
+    assert intent is None or intent.confidence < CONFIRM_BELOW
+    # a container and what is in it is no judgement: "a cup of tea" is the cup
+    tea = parser.parse("this is a cup of tea")
+    assert reading(tea) == ("learn", {"object": "cup"}) and tea.confidence >= CONFIRM_BELOW

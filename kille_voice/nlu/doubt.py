@@ -393,7 +393,12 @@ def arguable(intent: str, marked: Sequence[str], fit: Fit, slots: dict,
     """
     if intent != "learn" or "object" not in slots or "object" not in fit.spans:
         return None
-    start = fit.spans["object"][0]
+    start, end = fit.spans["object"]
+    after = list(marked[start:end + 2])
+    if any(a == "of" and b in ("a", "an") for a, b in zip(after, after[1:])):
+        # "a cracker of an arvo", "a nightmare of a week" (writer N, tuned on): "a X of a
+        # Y" judges the Y as often as it names an X ("a picture of a cat" does).
+        return "'a X of a Y' may judge the Y, not name an X"
     if start > 0 and marked[start - 1] in names.DETERMINERS:
         start -= 1
     if start >= 2 and marked[start] == "the" and marked[start - 1] in BE and \

@@ -220,6 +220,8 @@ SPELT_BY_EAR = "the text is spelled by ear, so the new name may be too"
 TYPO_SLOTS = {"relation": ("target", "landmark"), "where_is": ("object",),
               "forget": ("object",), "rename": ("source",)}
 BE_FORMS = frozenset("is are was were be am been".split())
+RELABEL_WORDS = BE_FORMS | frozenset("said say says saying meant mean means talking".split())
+NO_RELABEL_WORD = "no word of saying, meaning or being corrects the name"
 MIN_TYPO_WORD = 4
 MIN_TYPO_NAME = 5
 RESPELLED = "a name was read as a known name typed otherwise"
@@ -909,6 +911,13 @@ class IntentParser:
             confidence *= UNKNOWN_NAME_FACTOR
         if best_name in CHANGING and confidence < self.settings.changing_floor:
             return Reading(None, "none", probabilities, template.words, fit.looseness)
+        if best_name == "relabel" and not RELABEL_WORDS & set(words):
+            # Every way of correcting the last name says so with a word of saying, meaning
+            # or being ("i said", "i meant", "it is", "it should be"); a fit that stood in
+            # another verb for it is a sentence about something else ("bueno, forget the
+            # quiz, I study mañana": writer P, tuned on).
+            return Reading(None, "none", probabilities, template.words, fit.looseness,
+                           NO_RELABEL_WORD)
         if best_name in CHANGING:
             why = doubt(best_name, marked, template.words, fit, slots, objects,
                         self._intent_words[best_name], self._tags)
