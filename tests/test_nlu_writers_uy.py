@@ -180,3 +180,16 @@ def test_a_x_of_a_y_is_asked_about(parser):
     # a container and what is in it is no judgement: "a cup of tea" is the cup
     tea = parser.parse("this is a cup of tea")
     assert reading(tea) == ("learn", {"object": "cup"}) and tea.confidence >= CONFIRM_BELOW
+
+
+def test_a_new_name_without_the_describing_word_said_before_it_is_asked_about(parser):
+    intent = parser.parse("ok this one is a hard hat")
+    assert intent is not None and intent.name == "learn"
+    assert intent.confidence < CONFIRM_BELOW
+    # a colour or a size before the name is no part of it, and needs no question
+    ball = parser.parse("this is a big ball")
+    assert reading(ball) == ("learn", {"object": "ball"}) and ball.confidence >= CONFIRM_BELOW
+
+
+def test_a_known_name_said_again_is_the_name(parser):
+    assert reading(parser.parse("i said cap um cap")) == ("relabel", {"object": "cap"})

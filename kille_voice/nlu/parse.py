@@ -220,6 +220,11 @@ SPELT_BY_EAR = "the text is spelled by ear, so the new name may be too"
 TYPO_SLOTS = {"relation": ("target", "landmark"), "where_is": ("object",),
               "forget": ("object",), "rename": ("source",)}
 BE_FORMS = frozenset("is are was were be am been".split())
+# Describing words that also start the names of things ("hard hat", "hot water bottle",
+# "soft toy", "dry bag": writers N and V, tuned on, "ok this one is a hard hat" stored as
+# "hat"): a new name read without one said right before it is asked about.
+COMPOUNDING_ADJECTIVES = frozenset("hard soft hot cold dry wet flat sharp high".split())
+LEFT_OUT_ADJECTIVE = "a describing word before the new name may be part of it"
 RELABEL_WORDS = BE_FORMS | frozenset("said say says saying meant mean means talking".split())
 NO_RELABEL_WORD = "no word of saying, meaning or being corrects the name"
 MIN_TYPO_WORD = 4
@@ -493,6 +498,14 @@ class IntentParser:
         if why is None and intent.name in CHANGING and \
                 self._respelled & set(intent.slots.values()):
             why = RESPELLED
+        if why is None and NEW_NAME_SLOT.get(intent.name) in intent.slots:
+            new_name = intent.slots[NEW_NAME_SLOT[intent.name]]
+            said = normalize_words(text)
+            first = new_name.split()[0]
+            if new_name not in objects and any(
+                    a in COMPOUNDING_ADJECTIVES and b == first
+                    for a, b in zip(said, said[1:])):
+                why = LEFT_OUT_ADJECTIVE
         if why is None:
             return reading
         return replace(reading, intent=with_confidence(intent, self.settings.arguable_confidence),
@@ -1031,6 +1044,10 @@ class IntentParser:
                 if known is not None:
                     self._respelled.add(known)
                     value = known
+            if value is not None and len(value.split()) == 2 and \
+                    value.split()[0] == value.split()[1] and value.split()[0] in objects:
+                # "i said cap um cap" (writer F, tuned on): a known name said again
+                value = value.split()[0]
             if value is None:
                 return None
             slots[slot] = value
