@@ -193,3 +193,10 @@ def test_a_new_name_without_the_describing_word_said_before_it_is_asked_about(pa
 
 def test_a_known_name_said_again_is_the_name(parser):
     assert reading(parser.parse("i said cap um cap")) == ("relabel", {"object": "cap"})
+
+
+def test_a_thing_set_apart_before_call_it_is_renamed_not_taught(parser):
+    intent = parser.parse("the car, call it a box")
+    assert reading(intent) == ("rename", {"source": "car", "target": "box"})
+    # typed so, it is no grammar sentence: never as sure as one
+    assert intent.confidence < 1.0

@@ -519,7 +519,8 @@ class IntentParser:
         if not isinstance(text, str) or len(text) > MAX_TEXT_CHARS \
                 or has_bad_characters(text):
             return Reading(None, "none")
-        text = _without_hedge_asides(_dictated_punctuation(text))
+        typed = _dictated_punctuation(text)
+        text = _without_hedge_asides(typed)
         words = _spelled_out(normalize_words(text))
         if not words or len(words) > MAX_FREE_WORDS:
             return Reading(None, "none")
@@ -534,6 +535,11 @@ class IntentParser:
         self._probability_cache: dict[str, dict[str, float]] = {}
         self._grammar_readings: dict[tuple[str, ...], Reading | None] = {}
         exact = self._grammar_reading(words, grammar)
+        if exact is not None and text != typed:
+            # Rewritten ("the car, call it a box"), the text as typed is no grammar sentence:
+            # it is as sure as a free reading at most.
+            return replace(exact, intent=with_confidence(exact.intent, MAX_FREE_CONFIDENCE),
+                           how="model")
         if exact is not None:
             return exact
         merge = self._said_then_meant(text, grammar)
@@ -1421,12 +1427,22 @@ DISLOCATED_WHERE = (
                r"it\s+is)\s*[.!?？]*\s*$", re.IGNORECASE))
 
 
+# The same for a rename (writer C, tuned on: "the car, call it a box" was a lesson "box"
+# for the thing in view, read from the grammar sentence "call it a box").
+DISLOCATED_CALL = re.compile(
+    r"^\s*(?P<thing>(?:the|my|our)\s+[^,.;:!?]+?)\s*,\s*(?P<verb>call|name)\s+(?:it|that)\s+"
+    r"(?P<name>[^,.;:!?]+?)\s*[.!?]*\s*$", re.IGNORECASE)
+
+
 def _without_hedge_asides(text: str) -> str:
     text = HEDGE_ASIDE.sub(" ", text)
     for dislocated in DISLOCATED_WHERE:
         found = dislocated.match(text)
         if found is not None:
             return f"where is {found.group('thing')}?"
+    found = DISLOCATED_CALL.match(text)
+    if found is not None:
+        return f"{found.group('verb')} {found.group('thing')} {found.group('name')}"
     return text
 
 
