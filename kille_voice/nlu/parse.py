@@ -491,6 +491,8 @@ class IntentParser:
             return reading
         objects = _clean_names(known_objects)
         why = unsure_new_name(intent.name, intent.slots, objects, self._tags)
+        # the names known to the agent and to its grammar
+        objects = tuple(dict.fromkeys(tuple(self.grammar.objects) + objects))
         if why is None and NEW_NAME_SLOT.get(intent.name) in intent.slots and \
                 intent.slots[NEW_NAME_SLOT[intent.name]] not in objects and \
                 any(w in PHONETIC_SPELLINGS for w in normalize_words(text)):
@@ -1219,10 +1221,16 @@ def _known_typed_so(word: str, objects: tuple[str, ...]) -> str | None:
     tuned on), so that "cap" is never "cup"."""
     if " " in word or len(word) < MIN_TYPO_WORD:
         return None
-    found = [name for name in objects if " " not in name and len(name) >= MIN_TYPO_NAME
-             and abs(len(name) - len(word)) <= 1
-             and suggestion.word_distance(word, name) <= 1.0]
+    found = [name for name in objects if abs(len(name) - len(word)) <= 1
+             and len(name) >= MIN_TYPO_NAME and " " not in name
+             and _may_be_one_edit(word, name) and suggestion.word_distance(word, name) <= 1.0]
     return found[0] if len(found) == 1 else None
+
+
+def _may_be_one_edit(word: str, name: str) -> bool:
+    """A cheap test before the edit distance: one edit leaves the first or the last letter
+    (or, for a swap of the first two, the third) as it was."""
+    return word[0] == name[0] or word[-1] == name[-1] or word[2:3] == name[2:3]
 
 
 def _names_otherwise(beside: Reading, change: Intent) -> bool:
