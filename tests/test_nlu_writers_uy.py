@@ -96,6 +96,7 @@ def reading(intent):
     ("Tschüss!", ("bye", {})),
     ("adiós robotito!! good bye", ("bye", {})),
     ("Nein, that is wrong.", ("deny", {})),
+    ("Non, it is false.", ("deny", {})),
     # a typo of a known name, where a known thing is meant
     ("where is the botle", ("where_is", {"object": "bottle"})),
     ("the apple is close too the nome",
@@ -200,3 +201,4 @@ def test_a_thing_set_apart_before_call_it_is_renamed_not_taught(parser):
     assert reading(intent) == ("rename", {"source": "car", "target": "box"})
     # typed so, it is no grammar sentence: never as sure as one
     assert intent.confidence < 1.0
+

@@ -69,6 +69,22 @@ English "i told X" as "i said X", emphasis "only" after a name, a name beside a 
 echoes a fuller change read whole, a bare "-ible" noun tagged by spaCy. K-M 58.0 -> 78.3%,
 A-J 89.9 -> 90.3%, dev 97.7%; the clean check is writers N-P.
 
+Writers U-Y (issue 13.1, sixth round; tuned on after their blind scores, 59.6% and 64.2%):
+openers and tag particles of French and Japanese English ("voilà", "sumimasen", "eto",
+"hai", "desu", "ne"), formal requests wrapped in a wish and statements handed over ("I should
+be obliged if you would ...", "Kindly record that ..."), a formal hedge between commas, the
+French past "I have said" and "I wanted to say", French prepositions of relations ("close
+of"), the thing set apart from its question ("Where it is, the ladle ?", "the car, call it a
+box"), goodbyes, thanks, yes and no of other languages, phonetic spellings of small words
+(``PHONETIC_SPELLINGS``), a typo of a known name where a taught thing is meant. Asked about
+rather than acted on: a new name from a text spelled by ear, a change beside a remark or
+another command in another sentence, a change to a typo of a known name, a new name read
+without a describing word that also starts names ("hard hat"), "a X of a Y". Not added as
+paraphrase lines: each line moves the classifier's random samples of every intent after it
+(3 lines: A-M -2 sentences, and "this is my new paint can" fell from 0.70 to no reading).
+U-Y 64.2 -> 83.8%, N-T 82.3 -> 82.9%, A-M+dev 90.5 -> 91.1%; harmful readings acted on
+unasked 2/2/0 -> 0/0/0, wrong changes acted on unasked 6/3/2 -> 1/2/0.
+
 Tried and dropped: the hand-written regular-expression table this replaced (56% on other
 people's paraphrases, issue 13), and parsing the whole sentence with spaCy before slot
 filling (2-6 ms a sentence; only the slot's words are parsed now, and only when they are
@@ -258,6 +274,10 @@ PHRASE_FORMS = ((("i", "have", "said"), ("i", "said")),
                 (("grazie",), ("thanks",)), (("arigato",), ("thanks",)),
                 (("arigatou",), ("thanks",)),
                 (("nein",), ("no",)), (("sí",), ("yes",)),
+                # "false" for "wrong" as an answer, the French "c'est faux", Spanish "es
+                # falso", German "das ist falsch" (writer U: "Non, it is false.")
+                (("it", "is", "false"), ("it", "is", "wrong")),
+                (("that", "is", "false"), ("that", "is", "wrong")),
                 # "what I in fact said was ..." (writer Y): "in fact" says nothing more
                 (("i", "in", "fact"), ("i",)),
                 # French "tout sur", "everything on" for "everything about" (writer U:
