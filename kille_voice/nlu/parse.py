@@ -236,6 +236,8 @@ SPELT_BY_EAR = "the text is spelled by ear, so the new name may be too"
 TYPO_SLOTS = {"relation": ("target", "landmark"), "where_is": ("object",),
               "forget": ("object",), "rename": ("source",)}
 BE_FORMS = frozenset("is are was were be am been".split())
+# Intents that ask the agent something and change nothing.
+QUESTIONS = frozenset({"recognize", "where_is", "where_these", "knowledge"})
 # Describing words that also start the names of things ("hard hat", "hot water bottle",
 # "soft toy", "dry bag": writers N and V, tuned on, "ok this one is a hard hat" stored as
 # "hat"): a new name read without one said right before it is asked about.
@@ -689,7 +691,17 @@ class IntentParser:
         parts = split_commas(clause)
         if len(parts) < 2 or len(parts) > MAX_PARTS or reading.how == "grammar":
             return reading
-        if any(self._addresses_someone(p, grammar.objects, k == 0) for k, p in enumerate(parts)):
+        if self._addresses_someone(parts[0], grammar.objects, True) and \
+                reading.intent is not None and reading.intent.name in QUESTIONS and \
+                not any(self._addresses_someone(p, grammar.objects, False) for p in parts[1:]):
+            # A capitalised word opening a question is as often an opener of another
+            # language as a person's name ("Sumimasen, where is my hanko stamp?", "Eto,
+            # which objects do you know?": writer W, before their openers were listed);
+            # answered, it changes nothing. Not an answer ("Oga, that is not what I said"
+            # would undo the last lesson: writers O, S and W) nor a change.
+            pass
+        elif any(self._addresses_someone(p, grammar.objects, k == 0)
+                 for k, p in enumerate(parts)):
             return Reading(None, "none", reading.probabilities, refused=ADDRESSED)
         if reading.intent is None:
             # Where the command ends is a guess: every run of neighbouring parts is read
