@@ -210,3 +210,16 @@ def test_an_unknown_capitalised_opener_of_a_question_is_no_person(parser):
     assert parser.parse("Mia, this is a cup.") is None
     oga = parser.parse("Oga, that is not what I said on the phone.")
     assert oga is None or oga.name != "wrong"
+
+
+@pytest.mark.parametrize("text", [
+    "That is not what I said to the supplier, I said twelve kilos !",
+    "thats not wot i sed to the driver, hes making it up",
+])
+def test_what_was_said_to_someone_else_undoes_nothing(parser, text):
+    intent = parser.parse(text)
+    assert intent is None or intent.name != "wrong"
+
+
+def test_what_was_said_to_the_agent_is_still_wrong(parser):
+    assert reading(parser.parse("that is not what i said to you")) == ("wrong", {})

@@ -236,6 +236,8 @@ SPELT_BY_EAR = "the text is spelled by ear, so the new name may be too"
 TYPO_SLOTS = {"relation": ("target", "landmark"), "where_is": ("object",),
               "forget": ("object",), "rename": ("source",)}
 BE_FORMS = frozenset("is are was were be am been".split())
+# Who "said to" is said to when it is the agent: "that is not what i said to you".
+TO_THE_LISTENER = frozenset({"you", "u", "ya", "ye", "yourself", "the robot", "robot", ""})
 # Intents that ask the agent something and change nothing.
 QUESTIONS = frozenset({"recognize", "where_is", "where_these", "knowledge"})
 # Describing words that also start the names of things ("hard hat", "hot water bottle",
@@ -964,6 +966,13 @@ class IntentParser:
             confidence *= UNKNOWN_NAME_FACTOR
         if best_name in CHANGING and confidence < self.settings.changing_floor:
             return Reading(None, "none", probabilities, template.words, fit.looseness)
+        if best_name == "wrong" and _said_to_someone_else(words):
+            # "that is not what I said to the supplier, I said twelve kilos", "...to the
+            # driver, hes making it up", "...to the Scotsman's correspondent" (writers U, V
+            # and Y, tuned on): what was said to another person, not to the agent; read as
+            # "wrong", it would undo the last lesson.
+            return Reading(None, "none", probabilities, template.words, fit.looseness,
+                           ADDRESSED)
         if best_name == "relabel" and not RELABEL_WORDS & set(words):
             # Every way of correcting the last name says so with a word of saying, meaning
             # or being ("i said", "i meant", "it is", "it should be"); a fit that stood in
@@ -1263,6 +1272,12 @@ def _may_be_one_edit(word: str, name: str) -> bool:
     """A cheap test before the edit distance: one edit leaves the first or the last letter
     (or, for a swap of the first two, the third) as it was."""
     return word[0] == name[0] or word[-1] == name[-1] or word[2:3] == name[2:3]
+
+
+def _said_to_someone_else(words: Sequence[str]) -> bool:
+    """Whether "said to" in ``words`` is followed by someone other than the listener."""
+    return any(a == "said" and b == "to" and c not in TO_THE_LISTENER
+               for a, b, c in zip(words, words[1:], list(words[2:]) + [""]))
 
 
 def _names_otherwise(beside: Reading, change: Intent) -> bool:
