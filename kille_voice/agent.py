@@ -32,7 +32,9 @@ own thread and hand the result to ``set_view`` so listening never waits for it.
 
 from __future__ import annotations
 
+import collections
 import threading
+import time
 from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass, replace
 from functools import partial
@@ -137,6 +139,10 @@ class Agent:
         self.history: list[UserTurn | SystemTurn] = []
         self.view = None
         self.presentation = Presentation()
+        # (time.monotonic(), view, the presentation's views then) of the last
+        # SCENE_LOG_SECONDS: a spoken turn is about the scene as it was when the tutor spoke
+        # (``_scene_at``), not as it is once the utterance has been endpointed and decoded.
+        self._scene_log: collections.deque = collections.deque()
         self._frames_since_notice = 0
         self._engine = engine
         self._engine_kind = engine_kind
@@ -200,6 +206,31 @@ class Agent:
 
     # ------------------------------------------------------------------ seeing
 
+    def _log_scene(self, at: float) -> None:
+        log = self._scene_log
+        log.append((at, self.view, tuple(self.presentation.views)))
+        while log and log[0][0] < at - self.SCENE_LOG_SECONDS:
+            log.popleft()
+
+    def _scene_at(self, spoken_at: float | None) -> tuple[Any, Sequence]:
+        """The view and presentation a turn spoken at ``spoken_at`` is about: the last ones
+        seen by then. A tutor who says "this is a book" and puts the book down as the
+        endpointer waits out its closing silence (0.6 s) means the book, not what the
+        camera sees a second later (the lesson stored the next object as the book). The
+        current ones when the presentation then goes on now (more frames of the same
+        object), when nothing was in view then (the object was still being brought in), for
+        typed text (``spoken_at`` None) and when nothing was logged by then."""
+        now = self.view, tuple(self.presentation.views)
+        if spoken_at is None:
+            return now
+        for at, view, presentation in reversed(self._scene_log):
+            if at <= spoken_at:
+                if view is None or not view.regions or view is self.view or (
+                        presentation and presentation[-1] in now[1]):
+                    return now
+                return view, presentation
+        return now
+
     def show(self, frames) -> list[SystemTurn]:
         """Present a scene (one Frame or a sequence; the last one is the current view).
 
@@ -224,23 +255,27 @@ class Agent:
             turns = self._set_view(view, notice="always" if last else "never")
         return turns
 
-    def set_view(self, view) -> list[SystemTurn]:
+    def set_view(self, view, at: float | None = None) -> list[SystemTurn]:
         """Make an already perceived SceneView the current view (None: nothing in view).
 
         Meant for a camera loop calling it every frame: whether the scene prompts a
         question is checked when the number of objects changes, and then every
         ``NOTICE_EVERY_FRAMES`` frames, because it means recognising every region.
+        ``at``: when the view was seen (time.monotonic(); default now).
         """
-        return self._set_view(view, notice="cadence")
+        return self._set_view(view, notice="cadence", at=at)
 
     NOTICE_EVERY_FRAMES = 15
+    # How far back the scenes a spoken turn may be about are kept.
+    SCENE_LOG_SECONDS = 5.0
 
-    def _set_view(self, view, notice: str) -> list[SystemTurn]:
+    def _set_view(self, view, notice: str, at: float | None = None) -> list[SystemTurn]:
         with self._lock:
             regions = len(view.regions) if view is not None else 0
             changed = regions != (len(self.view.regions) if self.view is not None else 0)
             self.view = view
             self.presentation.add(view)
+            self._log_scene(time.monotonic() if at is None else at)
             self._frames_since_notice += 1
             if regions < 2:
                 self.policy.notice(view)         # cheap: lets the next pair be asked about
@@ -315,33 +350,37 @@ class Agent:
             end["seconds"] = round(len(pcm) / 16000.0, 3)
         return self.handle_audio(pcm)
 
-    def handle_audio(self, pcm16k: np.ndarray) -> TurnResult:
-        """One spoken tutor turn: 16 kHz mono int16 samples through the speech engine."""
+    def handle_audio(self, pcm16k: np.ndarray, spoken_at: float | None = None) -> TurnResult:
+        """One spoken tutor turn: 16 kHz mono int16 samples through the speech engine;
+        ``spoken_at`` as for ``handle_heard``."""
         with self._turn():
-            return self._handle_audio(pcm16k)
+            return self._handle_audio(pcm16k, spoken_at)
 
-    def _handle_audio(self, pcm16k: np.ndarray) -> TurnResult:
+    def _handle_audio(self, pcm16k: np.ndarray, spoken_at: float | None = None) -> TurnResult:
         engine = self.open_engine()
         pcm = np.asarray(pcm16k, dtype=np.int16)
         with stage_events(self.events, Stage.ASR, engine=engine.name) as end:
             utterance = engine.transcribe(pcm)
             rejection = getattr(engine, "last_rejection", None) if not utterance.text else None
             end.update(text=utterance.text, confidence=utterance.confidence, rejection=rejection)
-        return self.handle_heard(pcm, utterance, rejection)
+        return self.handle_heard(pcm, utterance, rejection, spoken_at)
 
     def handle_heard(self, pcm16k: np.ndarray, utterance: Utterance,
-                     rejection: str | None = None) -> TurnResult:
+                     rejection: str | None = None,
+                     spoken_at: float | None = None) -> TurnResult:
         """A spoken turn whose grammar decode (``utterance``, ``rejection``) is made: the one
         way from a decode to the dialogue, for ``handle_audio`` and the live session alike.
         While the dialogue asks for a name, the audio is also decoded as spelled letters
-        and the turn is the name they spell when the letters win (``spelling_wins``)."""
+        and the turn is the name they spell when the letters win (``spelling_wins``).
+        ``spoken_at``: when the tutor's voice ended (time.monotonic()); the turn is about
+        the scene in view then (``_scene_at``)."""
         with self._turn():
             utterance, rejection = self.policy.take_refusal(
                 utterance, rejection, self._refused_candidate(rejection))
             if self.policy.awaits_name() and rejection not in NOT_SPEECH:
                 utterance, rejection = self._spelled_or_said(
                     np.asarray(pcm16k, dtype=np.int16), utterance, rejection)
-            return self.handle_utterance(utterance, rejection=rejection)
+            return self.handle_utterance(utterance, rejection=rejection, spoken_at=spoken_at)
 
     def _refused_candidate(self, rejection: str | None) -> tuple[str, Intent] | None:
         """The sentence the engine refused as too unsure, and its grammar reading: what
@@ -376,16 +415,18 @@ class Agent:
                 settings if isinstance(settings, SphinxSettings) else SphinxSettings())
         return self._speller
 
-    def handle_utterance(self, utterance: Utterance,
-                         rejection: str | None = None) -> TurnResult:
+    def handle_utterance(self, utterance: Utterance, rejection: str | None = None,
+                         spoken_at: float | None = None) -> TurnResult:
         """The tutor's turn as heard: parse and respond (the caller speaks the replies).
 
-        ``rejection``: why the engine gave no text ("silence", "not_in_grammar", ...).
+        ``rejection``: why the engine gave no text ("silence", "not_in_grammar", ...);
+        ``spoken_at``: as for ``handle_heard``.
         """
         with self._lock, self._turn():
-            return self._handle_utterance(utterance, rejection)
+            return self._handle_utterance(utterance, rejection, spoken_at)
 
-    def _handle_utterance(self, utterance: Utterance, rejection: str | None) -> TurnResult:
+    def _handle_utterance(self, utterance: Utterance, rejection: str | None,
+                          spoken_at: float | None = None) -> TurnResult:
         intent = None
         if utterance.text.strip() and utterance.engine != SPELLED:
             with stage_events(self.events, Stage.NLU, text=utterance.text) as end:
@@ -397,8 +438,8 @@ class Agent:
         self.history.append(UserTurn(utterance, intent))
         suggestion = self._suggestion(utterance) if self._may_be_typo(utterance, intent) else None
         heard_before = None if self._told_names_left_out else self._listening().heard
-        turn = self.policy.respond(intent, utterance, self.view,
-                                   presentation=self.presentation.views,
+        view, presentation = self._scene_at(spoken_at)
+        turn = self.policy.respond(intent, utterance, view, presentation=presentation,
                                    rejection=rejection, suggestion=suggestion)
         replies = self._reply([self._with_names_left_out(turn, heard_before)])
         return TurnResult(utterance, intent, tuple(replies))

@@ -36,6 +36,9 @@ class Heard:
     source: str = "typed"            # "typed", "web", "microphone", "demo"
     end_of_speech: float = 0.0       # time.monotonic() when the tutor stopped talking
     ended_early: bool = False        # the endpointer did not wait out its closing silence
+    # time.monotonic() of the voice's end, the closing silence the endpointer waited for
+    # taken off: the scene the turn is about (Agent.handle_heard's spoken_at); 0: unknown
+    spoken_at: float = 0.0
 
 
 
@@ -52,6 +55,16 @@ def read_lines(stream: TextIO, inputs: queue.Queue, stop: threading.Event) -> No
         text = line.strip()
         if text:
             inputs.put(Heard("text", text=text, source="typed"))
+
+
+def waited_after_voice(mode: str, endpointer: EndpointerSettings, segment) -> float:
+    """Seconds between the voice's end and the utterance's hand-over: with voice activity
+    the closing silence waited out (the settling silence when it ended early); with
+    push-to-talk none is counted (the key goes up when the tutor is done)."""
+    if mode == "ptt":
+        return 0.0
+    waited = endpointer.settle_silence_ms if segment.ended_early else endpointer.end_silence_ms
+    return waited / 1000.0
 
 
 def listen(audio_input, inputs: queue.Queue, stop: threading.Event, mode: str = "vad",
@@ -82,9 +95,10 @@ def listen(audio_input, inputs: queue.Queue, stop: threading.Event, mode: str = 
             pcm16k = segment.pcm16k()
             if dump is not None:
                 dump = dump.write(pcm16k)
+            now = time.monotonic()
             inputs.put(Heard("audio", pcm16k=pcm16k, source="microphone",
-                             end_of_speech=time.monotonic(),
-                             ended_early=segment.ended_early))
+                             end_of_speech=now, ended_early=segment.ended_early,
+                             spoken_at=now - waited_after_voice(mode, endpointer, segment)))
     except Exception as exc:          # PortAudio's own errors, an unplugged headset
         notice(f"The microphone stopped working ({str(exc).rstrip('.') or type(exc).__name__}); "
                "type your sentences instead.")

@@ -579,9 +579,10 @@ class LiveSession:
                 # Then the agent's one way from a decode to the dialogue (handle_heard,
                 # as handle_audio): a spelled name is decoded there too.
                 utterance, rejection = self._prehearing.hear(item.pcm16k)
-                result = self.agent.handle_heard(item.pcm16k, utterance, rejection)
+                result = self.agent.handle_heard(item.pcm16k, utterance, rejection,
+                                                 spoken_at=item.spoken_at or None)
             elif item.kind == "audio":
-                result = self.agent.handle_audio(item.pcm16k)
+                result = self.agent.handle_audio(item.pcm16k, spoken_at=item.spoken_at or None)
             else:
                 result = self.agent.handle_text(item.text)
         except KilleError as exc:
