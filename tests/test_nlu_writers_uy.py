@@ -223,3 +223,9 @@ def test_what_was_said_to_someone_else_undoes_nothing(parser, text):
 
 def test_what_was_said_to_the_agent_is_still_wrong(parser):
     assert reading(parser.parse("that is not what i said to you")) == ("wrong", {})
+
+
+def test_a_place_adverb_ends_the_name_for_the_word_lists():
+    rules = IntentParser(Grammar.load(), nlp="rules")
+    intent = rules.parse("this is a disaster cheerios everywhere")
+    assert intent is None or intent.name != "learn" or intent.confidence < CONFIRM_BELOW

@@ -30,7 +30,10 @@ PRONOUNS = frozenset(
 PHRASE_ENDS = frozenset(
     "that which who whom whose where when i you we he she they with without from of on in at "
     "for by near behind under over above below beside next like than to and or but not "
-    "please now again too here there".split())
+    "please now again too here there "
+    # place adverbs end a phrase as "here" does ("this is a disaster cheerios everywhere":
+    # writer X, tuned on, read by the word lists as one name)
+    "everywhere anywhere somewhere nowhere".split())
 ADJECTIVES = frozenset(
     "red green blue yellow black white orange purple pink brown grey gray golden silver "
     "dark light bright big small little large tiny huge giant old new young nice pretty "
