@@ -228,6 +228,23 @@ def test_a_spoken_new_name_for_an_object_recognised_surely_is_asked_about(store,
     assert (turn.act, turn.text) == (Act.LEARNED, "Ok, I learned cup.")
 
 
+def test_a_spoken_known_name_against_a_sure_recognition_is_asked_about(store, views):
+    """Rule 1: "this is a box" heard (sure) as "this is a book" for the box the recogniser
+    is sure of would store the box's view as the book."""
+    policy = DialoguePolicy(store, DialogueSettings(min_samples=1, small_margin=0.0))
+    say(policy, views, "book", "learn", object="book")
+    say(policy, views, "box", "learn", object="box")
+    policy = DialoguePolicy(store, DialogueSettings(min_samples=1, small_margin=0.0))
+    turn = say(policy, views, "box", "learn", utterance=heard("this is a book"), object="book")
+    assert (turn.act, turn.text) == (Act.CLARIFY, "I know this as the box. Is it really a book?")
+    assert say(policy, views, "box", "deny").act is Act.ERROR
+    assert [(o.name, o.samples) for o in store.objects()] == [("book", 1), ("box", 1)]
+    # the same name as recognised is no disagreement: stored at once
+    turn = say(policy, views, "box", "learn", utterance=heard("this is a box"), object="box")
+    assert turn.act is Act.LEARNED
+    assert [(o.name, o.samples) for o in store.objects()] == [("book", 1), ("box", 2)]
+
+
 def test_rename_and_merge_into_a_known_name(store, views):
     policy = DialoguePolicy(store)
     say(policy, views, "box", "learn", object="boss")

@@ -361,12 +361,14 @@ class DialoguePolicy(SpatialRequests, Confirmations):
     def _recognised_otherwise(self, name: str, intent: Intent, utterance: Utterance,
                               view) -> SystemTurn | None:
         """With one object in view that the recogniser is sure of as another known object
-        (enough views, a clear margin: no "Could you show me more?"), a spoken new name is
-        asked about before the view is stored under it: a name heard wrong and a sure
-        recognition disagree, and one of the two names would be wrong knowledge (rule 1).
-        Yes learns it; no changes nothing. A typed name is the tutor's own word and is
-        stored as the thesis's dialogues do (section 3.3 names a book "gnome" on purpose)."""
-        if utterance.engine == "typed" or name in self._known():
+        (enough views, a clear margin: no "Could you show me more?"), a spoken name of
+        another object is asked about before the view is stored under it: a name heard
+        wrong and a sure recognition disagree, and one of the two names would be wrong
+        knowledge (rule 1). Known names too: "this is a box" heard as "this is a book" is
+        the grammar's likeliest confusion, and it stored the box's view as the book. Yes
+        learns it; no changes nothing. A typed name is the tutor's own word and is stored
+        as the thesis's dialogues do (section 3.3 names a book "gnome" on purpose)."""
+        if utterance.engine == "typed":
             return None
         seen = next((s for s in self._see(view) if s.index == central_index(view)), None)
         if seen is None or seen.name is None or seen.name == name or self._unsure(seen):
