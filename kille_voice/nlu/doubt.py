@@ -172,7 +172,10 @@ INTERJECTIONS = frozenset(
     "ken "
     # Japanese sentence-final "desu" (the polite copula) and "ne" (a tag, "isn't it"), and
     # French "hein" (writer W, tuned on: "this is hanko stamp desu", "close to the box ne")
-    "desu ne hein".split())
+    "desu ne hein "
+    # gamer chat after a sentence (writer AA, tuned on: "... shoebox mb" is "my bad",
+    # "... the controller bruh", "... dw" is "don't worry", "... lmaooo")
+    "mb bruh dw".split())
 # Words said to the agent or about the sentence itself, after the name: never its name.
 ADDRESS = VOCATIVES | INTERJECTIONS | frozenset("robot kille".split())
 # Words about the speaker's own sureness or manners, after the name: "... you know",

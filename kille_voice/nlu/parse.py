@@ -110,7 +110,8 @@ from kille_voice.language.names import grammar_name, has_bad_characters, normali
 from kille_voice.messages import Intent
 from kille_voice.nlu import names
 from kille_voice.nlu import suggest as suggestion
-from kille_voice.nlu.doubt import (ADDRESS, INTERJECTIONS, PERSON_NOUNS, TRAILING_ADDRESS,
+from kille_voice.nlu.doubt import (ADDRESS, INTERJECTIONS, PERSON_NOUNS, SUBJECTS,
+                                   TRAILING_ADDRESS,
                                    NEW_NAME_SLOT, VOCATIVES, arguable, doubt, titled_name,
                                    unsure_new_name)
 from kille_voice.nlu.align import POLITE, PREPOSITIONS, RELATION_MARK, Fit, align
@@ -216,7 +217,14 @@ CHAT_SPELLINGS = {"pls": "please", "plz": "please", "plx": "please", "abt": "abo
                   "non": "no", "oui": "yes", "iie": "no",
                   # French words for the agent's answer and for thanks ("Parfait, it is
                   # right.", "Merci, bye bye")
-                  "parfait": "perfect", "merci": "thanks"}
+                  "parfait": "perfect", "merci": "thanks",
+                  # gamer and streamer chat (writer AA, tuned on: "ok ok ts is a headset
+                  # lol", "nah i said headset"): "ts" is "this", "nah" is "no"
+                  "ts": "this", "nah": "no",
+                  # more Scots as typed (writer Z, tuned on: "ma bunnet is ahint the box",
+                  # "whaurs ma bunnet", "the wan wi the thistle on it")
+                  "ahint": "behind", "whaur": "where", "whaurs": "where is", "wi": "with",
+                  "wan": "one"}
 # Phonetic spellings of dyslexic typing and one-thumb typos of small words (writers V and X,
 # tuned on: "fergit the gnome", "i ment teh bib", "wen i sed lable i ment ...", "thats not
 # wot i sed", "bib is rigth of the bear", "walky talky is neer the botle"). Where a text has
@@ -247,6 +255,7 @@ COMPOUNDING_ADJECTIVES = frozenset("hard soft hot cold dry wet flat sharp high".
 LEFT_OUT_ADJECTIVE = "a describing word before the new name may be part of it"
 RELABEL_WORDS = BE_FORMS | frozenset("said say says saying meant mean means talking".split())
 NO_RELABEL_WORD = "no word of saying, meaning or being corrects the name"
+ONE_LETTER = "a new name of one letter is more often a verdict than a thing's name"
 MIN_TYPO_WORD = 4
 MIN_TYPO_NAME = 5
 RESPELLED = "a name was read as a known name typed otherwise"
@@ -278,6 +287,16 @@ PHRASE_FORMS = ((("i", "have", "said"), ("i", "said")),
                 (("grazie",), ("thanks",)), (("arigato",), ("thanks",)),
                 (("arigatou",), ("thanks",)),
                 (("nein",), ("no",)), (("sí",), ("yes",)),
+                # German "ja" and "Ich habe das nicht gesagt" (writer AB, tuned on: "Ja,
+                # correct, very good!", "I have not said that, ...")
+                (("ja",), ("yes",)),
+                (("i", "have", "not", "said"), ("i", "did", "not", "say")),
+                # words split or swapped for their homophones in dictation (writer AC, tuned
+                # on: "for get the gnome please", "the cub is to the write of the book",
+                # "good by now"); "write" is "right" only between "the" and "of"
+                (("for", "get"), ("forget",)), (("for", "got"), ("forgot",)),
+                (("the", "write", "of"), ("the", "right", "of")),
+                (("good", "by"), ("goodbye",)),
                 # "false" for "wrong" as an answer, the French "c'est faux", Spanish "es
                 # falso", German "das ist falsch" (writer U: "Non, it is false.")
                 (("it", "is", "false"), ("it", "is", "wrong")),
@@ -301,6 +320,12 @@ SAID_THEN_MEANT = re.compile(
 _WORD = re.compile(r"[^\W\d_]+")
 # Typed or dictated for "where" at the start of a question: "were is", "wear is".
 WHERE_SLIPS = frozenset({"were", "wear", "wer", "whre", "wehre"})
+# The verbs of "not what I ...", "not what we ..." that say the name was misheard or
+# mis-taught ("not what i said", "what i meant", "what i was saying", "what i told you").
+SAYING_AFTER_WHAT = frozenset("said say says meant mean told tell taught was were did do "
+                              "am have had".split())
+# Chat "ur" before these is "you are" ("yep ur right"), before a noun "your".
+ANSWER_WORDS = frozenset("right wrong correct mistaken".split())
 # After "i told", words that make it "tell someone": "i told you", "i told him".
 TOLD_TO = frozenset("you u ya him her them us me everyone everybody somebody someone "
                     "nobody".split())
@@ -532,6 +557,11 @@ class IntentParser:
                     a in COMPOUNDING_ADJECTIVES and b == first
                     for a, b in zip(said, said[1:])):
                 why = LEFT_OUT_ADJECTIVE
+        if why is None and NEW_NAME_SLOT.get(intent.name) in intent.slots and \
+                len(intent.slots[NEW_NAME_SLOT[intent.name]]) == 1:
+            # A new name of one letter is chat's verdict more often than a thing's name
+            # ("thats a W ngl", a win; "that's an L", a loss: writer AA, tuned on): asked.
+            why = ONE_LETTER
         if why is None:
             return reading
         return replace(reading, intent=with_confidence(intent, self.settings.arguable_confidence),
@@ -973,6 +1003,16 @@ class IntentParser:
             # "wrong", it would undo the last lesson.
             return Reading(None, "none", probabilities, template.words, fit.looseness,
                            ADDRESSED)
+        if best_name == "wrong" and _not_what_else(words):
+            # "nah thats not what i ordered mate", "that is not what i wanted" (writers N and
+            # AA, tuned on): what was not ordered, wanted or asked for is no name the agent
+            # misheard; read as "wrong" at once it would undo the last lesson: asked.
+            confidence = min(confidence, self.settings.arguable_confidence)
+        if best_name == "deny" and _denies_and_names(words):
+            # "That is not a bug, that is a Feature" (writer AB, tuned on), "that is not a
+            # cup, it is a mug": a "no" that names something else in the same breath is a
+            # correction or a joke, not the bare answer: asked, not acted on.
+            confidence = min(confidence, self.settings.arguable_confidence)
         if best_name == "relabel" and not RELABEL_WORDS & set(words):
             # Every way of correcting the last name says so with a word of saying, meaning
             # or being ("i said", "i meant", "it is", "it should be"); a fit that stood in
@@ -1280,6 +1320,24 @@ def _said_to_someone_else(words: Sequence[str]) -> bool:
                for a, b, c in zip(words, words[1:], list(words[2:]) + [""]))
 
 
+def _not_what_else(words: Sequence[str]) -> bool:
+    """Whether ``words`` say "not what I <did>" of another act than saying or meaning."""
+    return any(a == "not" and b == "what" and c in SUBJECTS and d not in SAYING_AFTER_WHAT
+               for a, b, c, d in zip(words, words[1:], words[2:], list(words[3:]) + [""]))
+
+
+def _denies_and_names(words: Sequence[str]) -> bool:
+    """Whether ``words`` say "is not a X" and then "is a Y" ("that is not a bug, that is a
+    feature")."""
+    negated = False
+    for a, b, c in zip(words, words[1:], words[2:]):
+        if a in BE_FORMS and b == "not" and c in ("a", "an", "the"):
+            negated = True
+        elif negated and a in BE_FORMS and b in ("a", "an", "the"):
+            return True
+    return False
+
+
 def _names_otherwise(beside: Reading, change: Intent) -> bool:
     """Whether a clause ``beside`` the one a ``change`` was read from gives a command of its
     own that names something else ("teether near the box. no mia thats the robots": writer
@@ -1489,7 +1547,17 @@ DISLOCATED_CALL = re.compile(
     r"(?P<name>[^,.;:!?]+?)\s*[.!?]*\s*$", re.IGNORECASE)
 
 
+# Emoticons typed in chat (writer AA, tuned on: "yep ur right :D", "... xD"): no words, and
+# the capital of ":D" is no person spoken to.
+EMOTICON = re.compile(r"(?<!\S)(?:[:;=]['-]?[DPpOo3)(\]\[/\\|*]+|<3+)(?!\S)")
+# A label of a test case or item before a colon (writer AD, tuned on, a tester: "TC_01: This
+# is a pen drive."): letters and a number, no person spoken to.
+ITEM_LABEL = re.compile(r"^\s*[A-Za-z]{1,6}[_-]?\d{1,4}\s*:\s*")
+
+
 def _without_hedge_asides(text: str) -> str:
+    if EMOTICON.search(text) or ITEM_LABEL.match(text):
+        text = ITEM_LABEL.sub("", EMOTICON.sub(" ", text)).strip() or text
     text = HEDGE_ASIDE.sub(" ", text)
     for dislocated in DISLOCATED_WHERE:
         found = dislocated.match(text)
@@ -1531,8 +1599,13 @@ def _spelled_out(words: list[str]) -> list[str]:
                 word = "not"     # Scots "that's no right", "that's no whit i said" (L)
             if word in WHERE_SLIPS and not out and following in ("is", "are", "r"):
                 word = "where"   # "were is the magnet", "Wear is the cup?" (writers R, T)
-            if word == "no" and out[-2:] == ["do", "you"]:
-                word = "know"    # dictation's "Do you no what this is?" (writer T)
+            if word == "no" and (out[-2:] == ["do", "you"] or
+                                 (out[-1:] == ["you"] and following is None)):
+                # dictation's "Do you no what this is?" (writer T), "tell me all the
+                # things you no" (writer AC, tuned on): "no" ends no sentence after "you"
+                word = "know"
+            if word == "ur" and following in ANSWER_WORDS:
+                word = "you are"   # chat "yep ur right" (writer AA); "ur cup" is "your"
             if word in PREPOSITION_SLIPS and following in names.DETERMINERS:
                 word = PREPOSITION_SLIPS[word]
             out.extend(CHAT_SPELLINGS.get(word, word).split())

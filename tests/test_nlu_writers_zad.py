@@ -1,0 +1,99 @@
+"""Wordings of writers Z-AD (issue 13.1, seventh round; tuned on them): gamer and streamer
+chat (emoticons, "ts", "nah", "ur right", "mb", "bruh"), Scots spellings, German English
+("ja", "I have not said that"), words split or swapped for homophones in dictation ("for
+get", "the write of", "good by", "things you no"), a tester's item label before a colon,
+and what must be asked about, not acted on: a new name of one letter, a "no" that names
+something else, "not what I ordered". Real sklearn training, and real spaCy where installed.
+"""
+
+from __future__ import annotations
+
+import pytest
+
+from kille_voice.dialogue.settings import DialogueSettings
+from kille_voice.language.grammar import Grammar
+from kille_voice.nlu.parse import IntentParser
+
+CONFIRM_BELOW = DialogueSettings().confirm_changes_below
+
+
+@pytest.fixture(scope="module")
+def parser() -> IntentParser:
+    return IntentParser(Grammar.load(), nlp="auto")
+
+
+def reading(intent):
+    return None if intent is None else (intent.name, dict(intent.slots))
+
+
+@pytest.mark.parametrize("text, expected", [
+    # gamer chat: "ts" is "this", "nah" is "no", "ur" before an answer word is "you are",
+    # emoticons are no words and their capital no person
+    ("ts is a mousepad lol", ("learn", {"object": "mousepad"})),
+    ("nah i said mousepad", ("relabel", {"object": "mousepad"})),
+    ("ur right :D", ("correct", {})),
+    # chat shorthand after the sentence ("my bad", "bruh", "don't worry")
+    ("when i said cup i meant mug mb", ("merge", {"source": "cup", "target": "mug"})),
+    ("no i meant the keyboard bruh", ("relabel", {"object": "keyboard"})),
+    # Scots spellings
+    ("the bunnet is ahint the box",
+     ("relation", {"target": "bunnet", "relation": "behind", "landmark": "box"})),
+    ("whaurs ma cup", ("where_is", {"object": "cup"})),
+    # German "ja" and "I have not said that"
+    ("Ja, that is correct.", ("correct", {})),
+    # dictation's split words and homophones
+    ("for get the cup please", ("forget", {"object": "cup"})),
+    ("the box is to the write of the book",
+     ("relation", {"target": "box", "relation": "to the right of", "landmark": "book"})),
+    ("good by then", ("bye", {})),
+    # a tester's item label before a colon is no person spoken to
+    ("TC_01: This is a stapler.", ("learn", {"object": "stapler"})),
+])
+def test_writer_z_to_ad_wordings_are_read(parser, text, expected):
+    assert reading(parser.parse(text)) == expected
+
+
+@pytest.mark.parametrize("text, expected", [
+    ("I have not said that.", ("wrong", {})),
+    ("tell me everything you no", ("knowledge", {})),
+])
+def test_german_past_and_dictated_know_are_read_surely(parser, text, expected):
+    intent = parser.parse(text)
+    assert reading(intent) == expected and intent.confidence >= CONFIRM_BELOW
+
+
+@pytest.mark.parametrize("text", ["do you no what this is", "i said no"])
+def test_no_after_you_is_know_only_at_the_end(parser, text):
+    # "do you no" was read before this round; "i said no" keeps its "no"
+    intent = parser.parse(text)
+    assert intent is None or intent.name != "knowledge"
+
+
+def test_ur_before_a_noun_is_still_your(parser):
+    intent = parser.parse("forget ur cup")
+    assert intent is None or intent.confidence < CONFIRM_BELOW or intent.name != "forget"
+
+
+@pytest.mark.parametrize("text", ["thats a W ngl", "that's an L"])
+def test_a_new_name_of_one_letter_is_asked_about(parser, text):
+    intent = parser.parse(text)
+    assert intent is None or intent.confidence < CONFIRM_BELOW
+
+
+@pytest.mark.parametrize("text", ["That is not a bug, that is a feature, haha.",
+                                  "that is not a hat, that is a bowl"])
+def test_a_no_that_names_something_else_is_asked_about(parser, text):
+    intent = parser.parse(text)
+    assert intent is None or intent.name != "deny" or intent.confidence < CONFIRM_BELOW
+    # the bare answer is still acted on
+    assert reading(parser.parse("no, that is wrong")) == ("deny", {})
+
+
+@pytest.mark.parametrize("text", ["nah thats not what i ordered mate",
+                                  "thats not what i asked for"])
+def test_not_what_i_did_other_than_say_is_asked_about(parser, text):
+    intent = parser.parse(text)
+    assert intent is None or intent.name != "wrong" or intent.confidence < CONFIRM_BELOW
+    # what was said or meant is still "wrong" at once
+    said = parser.parse("thats not what we said")
+    assert reading(said) == ("wrong", {}) and said.confidence >= CONFIRM_BELOW
