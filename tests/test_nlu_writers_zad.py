@@ -97,3 +97,41 @@ def test_not_what_i_did_other_than_say_is_asked_about(parser, text):
     # what was said or meant is still "wrong" at once
     said = parser.parse("thats not what we said")
     assert reading(said) == ("wrong", {}) and said.confidence >= CONFIRM_BELOW
+
+
+@pytest.mark.parametrize("text, expected", [
+    ("where is the cub", ("where_is", {"object": "cup"})),
+    ("the bare is behind the box",
+     ("relation", {"target": "bear", "relation": "behind", "landmark": "box"})),
+])
+def test_a_dictated_sound_alike_of_a_known_name_is_that_name(parser, text, expected):
+    assert reading(parser.parse(text)) == expected
+
+
+def test_a_change_to_a_sound_alike_of_a_known_name_is_asked_about(parser):
+    intent = parser.parse("forget the cub")
+    assert reading(intent) == ("forget", {"object": "cup"})
+    assert intent.confidence < CONFIRM_BELOW
+    # a word the agent knows is that word, and a new name is never respelled
+    assert reading(parser.parse("where is the cub", known_objects=["cub"])) == \
+        ("where_is", {"object": "cub"})
+    assert reading(parser.parse("this is a cub")) == ("learn", {"object": "cub"})
+
+
+@pytest.mark.parametrize("text, expected", [
+    ("tiffin box is behind the bottle",
+     ("relation", {"target": "tiffin box", "relation": "behind", "landmark": "bottle"})),
+    ("steel tumbler is in front of the bottle",
+     ("relation", {"target": "steel tumbler", "relation": "in front of", "landmark": "bottle"})),
+    ("energy drink's close to the cup",
+     ("relation", {"target": "energy drink", "relation": "close to", "landmark": "cup"})),
+    ("Kindly note, tiffin box is behind the bottle.",
+     ("relation", {"target": "tiffin box", "relation": "behind", "landmark": "bottle"})),
+])
+def test_a_relation_whose_name_opens_without_its_article(parser, text, expected):
+    assert reading(parser.parse(text)) == expected
+
+
+def test_a_form_of_address_before_a_bare_name_is_no_part_of_it(parser):
+    intent = parser.parse("Sir, burette is behind the box.")
+    assert intent is None or "sir" not in intent.slots.get("target", "")

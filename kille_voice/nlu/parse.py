@@ -168,6 +168,9 @@ LEADING_WRAPPERS = ("eh bien", "excuse me", "forgive me but", "i regret to say",
                     # quill pen", "Pray note that ...", "commit to memory that the object
                     # before you is a snuff box"): what follows "that" is the command
                     "record that", "note that", "please note that", "commit to memory that",
+                    # Indian English "Kindly note, tiffin box is behind the bottle" (writer
+                    # AD, tuned on): the same without "that"
+                    "note", "please note",
                     "i ought to explain that", "i should explain that")
 TRAILING_FILLERS = ("please", "now", "then", "thanks", "thank you", "okay", "ok",
                     "if you would", "if you please", "if you do not mind",
@@ -256,6 +259,10 @@ LEFT_OUT_ADJECTIVE = "a describing word before the new name may be part of it"
 RELABEL_WORDS = BE_FORMS | frozenset("said say says saying meant mean means talking".split())
 NO_RELABEL_WORD = "no word of saying, meaning or being corrects the name"
 ONE_LETTER = "a new name of one letter is more often a verdict than a thing's name"
+# Sound-alikes of dictation (``_known_heard_so``): a final consonant voiced or unvoiced,
+# and homophones of the names of toys and household things.
+VOICING = {"b": "p", "p": "b", "d": "t", "t": "d", "g": "k", "k": "g"}
+HOMOPHONES = {"bare": "bear", "bair": "bear", "shoo": "shoe", "buk": "book"}
 MIN_TYPO_WORD = 4
 MIN_TYPO_NAME = 5
 RESPELLED = "a name was read as a known name typed otherwise"
@@ -1300,11 +1307,28 @@ def _known_typed_so(word: str, objects: tuple[str, ...]) -> str | None:
     added, changed or two swapped (``suggest.word_distance`` at most 1), in a word of at
     least 4 letters and a name of at least 5 ("the botle", "close too the nome": writer V,
     tuned on), so that "cap" is never "cup"."""
-    if " " in word or len(word) < MIN_TYPO_WORD:
+    if " " in word:
         return None
+    heard = _known_heard_so(word, objects)
+    if heard is not None or len(word) < MIN_TYPO_WORD:
+        return heard
     found = [name for name in objects if abs(len(name) - len(word)) <= 1
              and len(name) >= MIN_TYPO_NAME and " " not in name
              and _may_be_one_edit(word, name) and suggestion.word_distance(word, name) <= 1.0]
+    return found[0] if len(found) == 1 else None
+
+
+def _known_heard_so(word: str, objects: tuple[str, ...]) -> str | None:
+    """The known name a dictated ``word`` is its sound-alike of, or None: the last consonant
+    voiced or unvoiced ("the cub" for the cup, "a cab" for the cap) or a homophone ("the
+    bare" for the bear): writer AC, tuned on, dictating "Wear is the cub", "the bare is
+    behind the shoe box" (and T's "Wear is the cup?"). A short word, too short for a typo."""
+    if len(word) < 3:
+        return None
+    heard = {HOMOPHONES.get(word)}
+    if word[-1] in VOICING:
+        heard.add(word[:-1] + VOICING[word[-1]])
+    found = [name for name in objects if name in heard]
     return found[0] if len(found) == 1 else None
 
 
@@ -1584,7 +1608,10 @@ def _spelled_out(words: list[str]) -> list[str]:
         following = words[k + 1] if k + 1 < len(words) else None
         if word.endswith("'s") and len(word) > 2 and following is not None and (
                 following in NAMED_AFTER or (following in PREPOSITIONS and (
-                    k == 0 or words[k - 1] in names.DETERMINERS))):
+                    k == 0 or words[k - 1] in names.DETERMINERS or
+                    # a bare name of two words opening the sentence ("energy drink's
+                    # close to the cup": writer AA, tuned on)
+                    (k == 1 and _may_open_a_bare_name(words[0]))))):
             out.extend((word[:-2], "is"))
         else:
             word = STRESS_RUN.sub(r"\1", word) if not word.isdigit() else word
@@ -1637,8 +1664,36 @@ def _variants_of(words: tuple[str, ...]) -> tuple[tuple[str, ...], ...]:
     """``words`` without restarts and fillers, with and without a trailing hedge (each
     piece of a text is asked for them several times)."""
     fluent = _without_restarts(list(words))    # "this is uh this is a sieve"
-    return tuple(dict.fromkeys(
-        tuple(_strip_fillers(fluent, hedges)) for hedges in (True, False)))
+    variants = [tuple(_strip_fillers(fluent, hedges)) for hedges in (True, False)]
+    # A relation whose target opens the sentence without its article ("tiffin box is behind
+    # the bottle", "Steel tumbler is in front of ...": writers AD and AA, tuned on; Indian
+    # English and chat leave it out): the templates all have one, and a fit that stands the
+    # first word in for it keeps only the last word of the name; read with "the" too.
+    variants += [("the",) + v for v in variants if _bare_name_opens_relation(v)]
+    return tuple(dict.fromkeys(variants))
+
+
+# Words that cannot open a name without its article: pronouns, question and command words.
+NOT_BARE_NAME = frozenset("this that these those it there here where what which who how why "
+                          "when is are was were i you we he she they no yes not so".split())
+
+
+def _may_open_a_bare_name(word: str) -> bool:
+    return word not in names.DETERMINERS and word not in names.PRONOUNS and \
+        word not in NOT_BARE_NAME and word not in names.PHRASE_ENDS and \
+        word not in PREPOSITIONS and word not in BE_FORMS and word not in ADDRESS
+
+
+def _bare_name_opens_relation(words: tuple[str, ...]) -> bool:
+    """Whether ``words`` open with a name of one to three words without an article, then a
+    form of "be" and a preposition."""
+    if not words or not _may_open_a_bare_name(words[0]):
+        return False
+    for k in range(1, min(4, len(words) - 1)):
+        if words[k] in BE_FORMS:
+            return words[k + 1] in PREPOSITIONS and all(
+                _may_open_a_bare_name(w) for w in words[:k])
+    return False
 
 
 def _fillers_longest_first(fillers: Sequence[str]) -> tuple[list[str], ...]:
