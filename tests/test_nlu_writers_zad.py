@@ -135,3 +135,27 @@ def test_a_relation_whose_name_opens_without_its_article(parser, text, expected)
 def test_a_form_of_address_before_a_bare_name_is_no_part_of_it(parser):
     intent = parser.parse("Sir, burette is behind the box.")
     assert intent is None or "sir" not in intent.slots.get("target", "")
+
+
+@pytest.mark.parametrize("text, expected", [
+    # German "das Ding mit dem Namen X"
+    ("This is the thing with the name oscilloscope.", ("learn", {"object": "oscilloscope"})),
+    ("Where is the object with the name oscilloscope?",
+     ("where_is", {"object": "oscilloscope"})),
+    # the thing set apart before "forget it" / German "make it away" (wegmachen)
+    ("The power supply, please make it away from your memory.",
+     ("forget", {"object": "power supply"})),
+    ("the cup, forget it", ("forget", {"object": "cup"})),
+    # how a thing is put where it is
+    ("Where is the steel tumbler kept?", ("where_is", {"object": "steel tumbler"})),
+    ("where is the cup located", ("where_is", {"object": "cup"})),
+    # the command to learn before the lesson
+    ("Kindly learn this object, it is a tiffin box.", ("learn", {"object": "tiffin box"})),
+])
+def test_german_and_indian_english_constructions(parser, text, expected):
+    assert reading(parser.parse(text)) == expected
+
+
+def test_a_thing_set_apart_before_forget_it_is_no_grammar_sentence(parser):
+    # rewritten, the text is as sure as a free reading at most
+    assert parser.parse("the cup, forget it").confidence < 1.0

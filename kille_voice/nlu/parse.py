@@ -171,6 +171,10 @@ LEADING_WRAPPERS = ("eh bien", "excuse me", "forgive me but", "i regret to say",
                     # Indian English "Kindly note, tiffin box is behind the bottle" (writer
                     # AD, tuned on): the same without "that"
                     "note", "please note",
+                    # the command to learn before the lesson itself ("Kindly learn this
+                    # object, it is a tiffin box": writer AD, tuned on)
+                    "learn this object", "learn this thing", "learn this",
+                    "remember this object", "remember this thing",
                     "i ought to explain that", "i should explain that")
 TRAILING_FILLERS = ("please", "now", "then", "thanks", "thank you", "okay", "ok",
                     "if you would", "if you please", "if you do not mind",
@@ -302,6 +306,12 @@ PHRASE_FORMS = ((("i", "have", "said"), ("i", "said")),
                 # on: "for get the gnome please", "the cub is to the write of the book",
                 # "good by now"); "write" is "right" only between "the" and "of"
                 (("for", "get"), ("forget",)), (("for", "got"), ("forgot",)),
+                # German "das Ding mit dem Namen X" (writer AB, tuned on: "This is the thing
+                # with the name Photodiode.", "Where is the thing with the name ...?"): the
+                # thing is named by it
+                (("the", "thing", "with", "the", "name"), ("the",)),
+                (("the", "object", "with", "the", "name"), ("the",)),
+                (("the", "thing", "by", "the", "name", "of"), ("the",)),
                 (("the", "write", "of"), ("the", "right", "of")),
                 (("good", "by"), ("goodbye",)),
                 # "false" for "wrong" as an answer, the French "c'est faux", Spanish "es
@@ -331,6 +341,8 @@ WHERE_SLIPS = frozenset({"were", "wear", "wer", "whre", "wehre"})
 # mis-taught ("not what i said", "what i meant", "what i was saying", "what i told you").
 SAYING_AFTER_WHAT = frozenset("said say says meant mean told tell taught was were did do "
                               "am have had".split())
+# Participles after "where is X": "where is the cup kept".
+WHERE_PARTICIPLES = frozenset("kept placed located stored put lying sitting".split())
 # Chat "ur" before these is "you are" ("yep ur right"), before a noun "your".
 ANSWER_WORDS = frozenset("right wrong correct mistaken".split())
 # After "i told", words that make it "tell someone": "i told you", "i told him".
@@ -1579,6 +1591,16 @@ EMOTICON = re.compile(r"(?<!\S)(?:[:;=]['-]?[DPpOo3)(\]\[/\\|*]+|<3+)(?!\S)")
 ITEM_LABEL = re.compile(r"^\s*[A-Za-z]{1,6}[_-]?\d{1,4}\s*:\s*")
 
 
+# And for a forgetting (writer AB, tuned on, German "Das Netzteil, bitte mach es weg aus
+# deinem Speicher": "The power supply, please make it away from your memory."; "make away"
+# is German "wegmachen", remove).
+DISLOCATED_FORGET = re.compile(
+    r"^\s*(?P<thing>(?:the|my|our)\s+[^,.;:!?]+?)\s*,\s*(?:please\s+|kindly\s+|just\s+)?"
+    r"(?:forget|delete|erase|remove|make)\s+(?:it|that)(?:\s+away)?"
+    r"(?:\s+(?:from|out\s+of)\s+(?:your|the)\s+(?:memory|head|mind))?"
+    r"(?:\s*,?\s*please)?\s*[.!?]*\s*$", re.IGNORECASE)
+
+
 def _without_hedge_asides(text: str) -> str:
     if EMOTICON.search(text) or ITEM_LABEL.match(text):
         text = ITEM_LABEL.sub("", EMOTICON.sub(" ", text)).strip() or text
@@ -1587,6 +1609,9 @@ def _without_hedge_asides(text: str) -> str:
         found = dislocated.match(text)
         if found is not None:
             return f"where is {found.group('thing')}?"
+    found = DISLOCATED_FORGET.match(text)
+    if found is not None:
+        return f"forget {found.group('thing')}"
     found = DISLOCATED_CALL.match(text)
     if found is not None:
         return f"{found.group('verb')} {found.group('thing')} {found.group('name')}"
@@ -1720,6 +1745,11 @@ def _strip_fillers(words: list[str], hedges: bool = False) -> list[str]:
     changed = True
     while changed and len(words) > 1:
         changed = False
+        if len(words) > 3 and words[0] == "where" and words[-1] in WHERE_PARTICIPLES:
+            # "Where is the steel tumbler kept?" (writer AD, tuned on): how a thing is put
+            # where it is is no part of its name
+            words, changed = words[:-1], True
+            continue
         if len(words) > 2 and (words[-1] in ADDRESS or words[-1] in TRAILING_ADDRESS) and \
                 words[-2] not in names.DETERMINERS and words[-2] not in TAKES_A_NAME:
             words, changed = words[:-1], True
