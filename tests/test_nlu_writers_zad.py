@@ -159,3 +159,13 @@ def test_german_and_indian_english_constructions(parser, text, expected):
 def test_a_thing_set_apart_before_forget_it_is_no_grammar_sentence(parser):
     # rewritten, the text is as sure as a free reading at most
     assert parser.parse("the cup, forget it").confidence < 1.0
+
+
+def test_a_no_naming_a_thing_never_taught_is_asked_about(parser):
+    intent = parser.parse("thats not a toy mia. thats daddys phone")
+    assert intent is None or intent.name != "deny" or intent.confidence < CONFIRM_BELOW
+    # of a name the agent knows (it asks "is this a X?" of such names) it is the answer
+    known = parser.parse("no it is not a sieve", known_objects=["sieve"])
+    assert reading(known) == ("deny", {}) and known.confidence >= CONFIRM_BELOW
+    unknown = parser.parse("no it is not a sieve")
+    assert reading(unknown) == ("deny", {}) and unknown.confidence < CONFIRM_BELOW

@@ -1027,6 +1027,12 @@ class IntentParser:
             # AA, tuned on): what was not ordered, wanted or asked for is no name the agent
             # misheard; read as "wrong" at once it would undo the last lesson: asked.
             confidence = min(confidence, self.settings.arguable_confidence)
+        if best_name == "deny" and _denies_an_unknown_name(words, objects):
+            # "thats not a toy mia. thats daddys phone", "That's not a forgery, whatever the
+            # newspapers claim", "thats not my pt, ask Jo" (writers I, J and X): the agent asks
+            # "is this a X?" of a name it knows, so a "no" naming a thing it never learned is
+            # likelier said to someone else: asked, not acted on.
+            confidence = min(confidence, self.settings.arguable_confidence)
         if best_name == "deny" and _denies_and_names(words):
             # "That is not a bug, that is a Feature" (writer AB, tuned on), "that is not a
             # cup, it is a mug": a "no" that names something else in the same breath is a
@@ -1360,6 +1366,17 @@ def _not_what_else(words: Sequence[str]) -> bool:
     """Whether ``words`` say "not what I <did>" of another act than saying or meaning."""
     return any(a == "not" and b == "what" and c in SUBJECTS and d not in SAYING_AFTER_WHAT
                for a, b, c, d in zip(words, words[1:], words[2:], list(words[3:]) + [""]))
+
+
+def _denies_an_unknown_name(words: Sequence[str], objects: Sequence[str]) -> bool:
+    """Whether ``words`` say "is not a X" (or "my X", "the X") of a name not in ``objects``."""
+    for k in range(len(words) - 3):
+        if words[k] in BE_FORMS and words[k + 1] == "not" and \
+                words[k + 2] in names.DETERMINERS:
+            name = names.rules_name(list(words[k + 2:]), objects)
+            if name is not None and name not in objects:
+                return True
+    return False
 
 
 def _denies_and_names(words: Sequence[str]) -> bool:
