@@ -169,3 +169,16 @@ def test_a_no_naming_a_thing_never_taught_is_asked_about(parser):
     assert reading(known) == ("deny", {}) and known.confidence >= CONFIRM_BELOW
     unknown = parser.parse("no it is not a sieve")
     assert reading(unknown) == ("deny", {}) and unknown.confidence < CONFIRM_BELOW
+
+
+def test_a_form_of_address_before_a_new_clause_ends_the_command(parser):
+    intent = parser.parse("That is a hearing aid dear it goes in my ear when I remember")
+    assert reading(intent) == ("learn", {"object": "hearing aid"})
+    # the rest is a remark beside the lesson: asked about, not acted on
+    assert intent.confidence < CONFIRM_BELOW
+
+
+@pytest.mark.parametrize("text", ["Can you tell where is the ID card?",
+                                  "can you tell me where is the id card"])
+def test_a_question_kept_in_its_order_after_can_you_tell(parser, text):
+    assert reading(parser.parse(text)) == ("where_is", {"object": "id card"})

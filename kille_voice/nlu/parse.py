@@ -306,6 +306,12 @@ PHRASE_FORMS = ((("i", "have", "said"), ("i", "said")),
                 # on: "for get the gnome please", "the cub is to the write of the book",
                 # "good by now"); "write" is "right" only between "the" and "of"
                 (("for", "get"), ("forget",)), (("for", "got"), ("forgot",)),
+                # Indian English keeps the question's order inside "can you tell (me)"
+                # (writer AD, tuned on: "Can you tell where is the ID card?"): the question
+                # itself, as "where is the ID card", is what is asked
+                (("can", "you", "tell", "where", "is"), ("where", "is")),
+                (("can", "you", "tell", "me", "where", "is"), ("where", "is")),
+                (("could", "you", "tell", "me", "where", "is"), ("where", "is")),
                 # German "das Ding mit dem Namen X" (writer AB, tuned on: "This is the thing
                 # with the name Photodiode.", "Where is the thing with the name ...?"): the
                 # thing is named by it
@@ -1618,7 +1624,31 @@ DISLOCATED_FORGET = re.compile(
     r"(?:\s*,?\s*please)?\s*[.!?]*\s*$", re.IGNORECASE)
 
 
+# A form of address inside an unpunctuated sentence ends the command when a new clause
+# starts after it (writer AC, tuned on, dictating: "That is a hearing aid dear it goes in my
+# ear when I remember"; "forget the cup honey it is broken"): a comma is put after it, so
+# the rest is read as a remark beside the command (clauses.py).
+CLAUSE_SUBJECTS = frozenset("it i you he she we they".split())
+# Words after which a form of address is a noun or a verb ("my dear", "i love"), not address.
+BEFORE_NO_ADDRESS = names.DETERMINERS | names.PRONOUNS | SUBJECTS | frozenset(
+    "to so very too is are was were be".split())
+
+
+def _address_ends_clause(text: str) -> str:
+    tokens = text.split()
+    if not any(t.casefold() in VOCATIVES for t in tokens[1:-1]):
+        return text
+    for k in range(1, len(tokens) - 1):
+        word = tokens[k].casefold()
+        if word in VOCATIVES and tokens[k - 1][-1:].isalnum() and \
+                tokens[k - 1].casefold() not in BEFORE_NO_ADDRESS and \
+                tokens[k + 1].casefold() in CLAUSE_SUBJECTS:
+            tokens[k] += ","
+    return " ".join(tokens)
+
+
 def _without_hedge_asides(text: str) -> str:
+    text = _address_ends_clause(text)
     if EMOTICON.search(text) or ITEM_LABEL.match(text):
         text = ITEM_LABEL.sub("", EMOTICON.sub(" ", text)).strip() or text
     text = HEDGE_ASIDE.sub(" ", text)
