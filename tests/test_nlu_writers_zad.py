@@ -182,3 +182,15 @@ def test_a_form_of_address_before_a_new_clause_ends_the_command(parser):
                                   "can you tell me where is the id card"])
 def test_a_question_kept_in_its_order_after_can_you_tell(parser, text):
     assert reading(parser.parse(text)) == ("where_is", {"object": "id card"})
+
+
+@pytest.mark.parametrize("text, expected", [
+    ("It is a cup itself, not a mug.", ("learn", {"object": "cup"})),
+    ("this is a strainer, not a sieve", ("learn", {"object": "strainer"})),
+])
+def test_a_name_set_against_another_after_it_is_the_lesson(parser, text, expected):
+    assert reading(parser.parse(text)) == expected
+
+
+def test_a_no_set_against_another_name_is_still_a_no(parser):
+    assert reading(parser.parse("that is not a cup, not a mug")) == ("deny", {})

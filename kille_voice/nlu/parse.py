@@ -1647,8 +1647,19 @@ def _address_ends_clause(text: str) -> str:
     return " ".join(tokens)
 
 
+# A name set against another after it ("It is a cup itself, not a mug.": writer AD, tuned
+# on; "this is a shoebox, not a shoe"): the contrast says what the thing is not, so the
+# sentence is read without it; read with it, "not a mug" made the whole a "no" (0.50).
+CONTRAST_AFTER_NAME = re.compile(
+    r"^(?P<naming>.*\b(?:is|it's|that's|this's|thats|its)\s+(?:a|an|the|my)\s+[^,;.!?]+?)"
+    r"\s*,\s*(?:and\s+)?not\s+(?:a|an|the|my)\s+[^,;.!?]+?\s*[.!]*\s*$", re.IGNORECASE)
+
+
 def _without_hedge_asides(text: str) -> str:
     text = _address_ends_clause(text)
+    contrasted = CONTRAST_AFTER_NAME.match(text)
+    if contrasted is not None and " not " not in f" {contrasted.group('naming').casefold()} ":
+        text = contrasted.group("naming")
     if EMOTICON.search(text) or ITEM_LABEL.match(text):
         text = ITEM_LABEL.sub("", EMOTICON.sub(" ", text)).strip() or text
     text = HEDGE_ASIDE.sub(" ", text)
