@@ -194,3 +194,14 @@ def test_a_name_set_against_another_after_it_is_the_lesson(parser, text, expecte
 
 def test_a_no_set_against_another_name_is_still_a_no(parser):
     assert reading(parser.parse("that is not a cup, not a mug")) == ("deny", {})
+
+
+@pytest.mark.parametrize("text", ["they call the box a crate",
+                                  "people usually call the cup a mug"])
+def test_what_others_call_a_thing_is_asked_about(parser, text):
+    intent = parser.parse(text)
+    assert intent is None or intent.confidence < CONFIRM_BELOW
+    # the tutor's own "call" is a rename acted on
+    own = parser.parse("please call the cup a mug")
+    assert reading(own) == ("rename", {"source": "cup", "target": "mug"})
+    assert own.confidence >= CONFIRM_BELOW

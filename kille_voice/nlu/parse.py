@@ -347,6 +347,10 @@ WHERE_SLIPS = frozenset({"were", "wear", "wer", "whre", "wehre"})
 # mis-taught ("not what i said", "what i meant", "what i was saying", "what i told you").
 SAYING_AFTER_WHAT = frozenset("said say says meant mean told tell taught was were did do "
                               "am have had".split())
+# Who calls a thing so when it is not the tutor, and the adverbs between them and "call".
+NAMING_BY_CALL = frozenset({"rename", "learn"})
+OTHERS = frozenset("they people folks everyone everybody he she some others".split())
+CALL_ADVERBS = frozenset("really all always still also just even usually often".split())
 # Participles after "where is X": "where is the cup kept".
 WHERE_PARTICIPLES = frozenset("kept placed located stored put lying sitting".split())
 # Chat "ur" before these is "you are" ("yep ur right"), before a noun "your".
@@ -1033,6 +1037,11 @@ class IntentParser:
             # AA, tuned on): what was not ordered, wanted or asked for is no name the agent
             # misheard; read as "wrong" at once it would undo the last lesson: asked.
             confidence = min(confidence, self.settings.arguable_confidence)
+        if best_name in NAMING_BY_CALL and _others_call(words):
+            # "bro they really call the final boss a mini boss lmaooo" (writer AA, tuned
+            # on), "people call the cup a mug": what others call a thing is reported, not a
+            # new name the tutor gives it: asked, not acted on.
+            confidence = min(confidence, self.settings.arguable_confidence)
         if best_name == "deny" and _denies_an_unknown_name(words, objects):
             # "thats not a toy mia. thats daddys phone", "That's not a forgery, whatever the
             # newspapers claim", "thats not my pt, ask Jo" (writers I, J and X): the agent asks
@@ -1372,6 +1381,20 @@ def _not_what_else(words: Sequence[str]) -> bool:
     """Whether ``words`` say "not what I <did>" of another act than saying or meaning."""
     return any(a == "not" and b == "what" and c in SUBJECTS and d not in SAYING_AFTER_WHAT
                for a, b, c, d in zip(words, words[1:], words[2:], list(words[3:]) + [""]))
+
+
+def _others_call(words: Sequence[str]) -> bool:
+    """Whether "call" or "name" in ``words`` has a subject other than the tutor before it,
+    with adverbs between ("they really call", "people usually call")."""
+    for k, word in enumerate(words):
+        if word in ("call", "calls", "name", "names"):
+            before = k - 1
+            while before >= 0 and (words[before] in CALL_ADVERBS or
+                                   words[before].endswith("ly")):
+                before -= 1
+            if before >= 0 and words[before] in OTHERS:
+                return True
+    return False
 
 
 def _denies_an_unknown_name(words: Sequence[str], objects: Sequence[str]) -> bool:
