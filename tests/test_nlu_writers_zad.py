@@ -205,3 +205,16 @@ def test_what_others_call_a_thing_is_asked_about(parser, text):
     own = parser.parse("please call the cup a mug")
     assert reading(own) == ("rename", {"source": "cup", "target": "mug"})
     assert own.confidence >= CONFIRM_BELOW
+
+
+@pytest.mark.parametrize("text, expected", [
+    ("wheres the hard hat gone", ("where_is", {"object": "hard hat"})),
+    ("the soft toy is close to the box",
+     ("relation", {"target": "soft toy", "relation": "close to", "landmark": "box"})),
+])
+def test_a_taught_thing_keeps_the_describing_word_that_starts_its_name(parser, text,
+                                                                         expected):
+    assert reading(parser.parse(text)) == expected
+    # a name the agent knows without it still wins
+    known = parser.parse("wheres the hard hat gone", known_objects=["hat"])
+    assert reading(known) == ("where_is", {"object": "hat"})

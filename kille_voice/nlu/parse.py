@@ -1168,6 +1168,16 @@ class IntentParser:
                     # word ("forget unicorn" tags it as an adjective): take the words as said.
                     value = names.rules_name(span, objects) \
                         if not all(w in BE_FORMS for w in span) else None
+            if value is not None and slot in TYPO_SLOTS.get(intent, ()) and \
+                    value not in objects and " " not in value:
+                said = marked[start:end]
+                at = said.index(value) if value in said else -1
+                if at > 0 and said[at - 1] in COMPOUNDING_ADJECTIVES:
+                    # A thing already taught is named as it was taught: "wheres the hard hat
+                    # gone", "forget everything about me hard hat", "the hard hat is close
+                    # too the nome" (writers N and V) name the hard hat, whose "hard" spaCy
+                    # reads as describing it; a name the agent knows still wins ("hat").
+                    value = f"{said[at - 1]} {value}"
             if value is not None and slot in TYPO_SLOTS.get(intent, ()) and value not in objects:
                 known = _known_typed_so(value, tuple(objects))
                 if known is not None:
