@@ -218,3 +218,8 @@ def test_a_taught_thing_keeps_the_describing_word_that_starts_its_name(parser, t
     # a name the agent knows without it still wins
     known = parser.parse("wheres the hard hat gone", known_objects=["hat"])
     assert reading(known) == ("where_is", {"object": "hat"})
+
+
+def test_gone_to_after_a_where_question_is_no_part_of_the_name(parser):
+    assert reading(parser.parse("Where's the paint can gone to, sorry?")) == \
+        ("where_is", {"object": "paint can"})

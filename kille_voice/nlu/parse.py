@@ -352,7 +352,7 @@ NAMING_BY_CALL = frozenset({"rename", "learn"})
 OTHERS = frozenset("they people folks everyone everybody he she some others".split())
 CALL_ADVERBS = frozenset("really all always still also just even usually often".split())
 # Participles after "where is X": "where is the cup kept".
-WHERE_PARTICIPLES = frozenset("kept placed located stored put lying sitting".split())
+WHERE_PARTICIPLES = frozenset("kept placed located stored put lying sitting gone".split())
 # Chat "ur" before these is "you are" ("yep ur right"), before a noun "your".
 ANSWER_WORDS = frozenset("right wrong correct mistaken".split())
 # After "i told", words that make it "tell someone": "i told you", "i told him".
@@ -1839,6 +1839,12 @@ def _strip_fillers(words: list[str], hedges: bool = False) -> list[str]:
         if len(words) > 3 and words[0] == "where" and words[-1] in WHERE_PARTICIPLES:
             # "Where is the steel tumbler kept?" (writer AD, tuned on): how a thing is put
             # where it is is no part of its name
+            words, changed = words[:-1], True
+            continue
+        if len(words) > 4 and words[0] == "where" and words[-2:] in (["gone", "to"],
+                                                                     ["got", "to"]):
+            # "Where's the paint can gone to, sorry?" (writer T): "can gone to" read the
+            # known name's "can" as a verb
             words, changed = words[:-1], True
             continue
         if len(words) > 2 and (words[-1] in ADDRESS or words[-1] in TRAILING_ADDRESS) and \
