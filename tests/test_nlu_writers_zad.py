@@ -223,3 +223,11 @@ def test_a_taught_thing_keeps_the_describing_word_that_starts_its_name(parser, t
 def test_gone_to_after_a_where_question_is_no_part_of_the_name(parser):
     assert reading(parser.parse("Where's the paint can gone to, sorry?")) == \
         ("where_is", {"object": "paint can"})
+
+
+@pytest.mark.parametrize("text, expected", [
+    ("Genau, that is right.", ("correct", {})),
+    ("Doch, I said shoebox, not shoe!", ("relabel", {"object": "shoebox"})),
+])
+def test_german_openers_of_an_answer_or_a_correction(parser, text, expected):
+    assert reading(parser.parse(text)) == expected

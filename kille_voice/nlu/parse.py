@@ -155,7 +155,10 @@ LEADING_FILLERS = ("okay", "ok", "well", "so", "um", "uh", "erm", "hmm", "hey", 
                    # one is no person either
                    "voilà", "voila", "alors", "bon", "ben",
                    "eto", "etto", "ano", "anou", "sumimasen", "hai",
-                   "pray", "kindly")
+                   "pray", "kindly",
+                   # German "doch" (the "yes" that contradicts) and "also" open a correction
+                   # (writers Q and AB: "Doch, I have said torque wrench, not wrench!")
+                   "doch")
 # Openers of several words, dropped before a command like the fillers; their words are no
 # harmless words of a remark (``HARMLESS_WORDS``): "i", "you", "that" are words of anything.
 LEADING_WRAPPERS = ("eh bien", "excuse me", "forgive me but", "i regret to say",
@@ -300,7 +303,7 @@ PHRASE_FORMS = ((("i", "have", "said"), ("i", "said")),
                 (("nein",), ("no",)), (("sí",), ("yes",)),
                 # German "ja" and "Ich habe das nicht gesagt" (writer AB, tuned on: "Ja,
                 # correct, very good!", "I have not said that, ...")
-                (("ja",), ("yes",)),
+                (("ja",), ("yes",)), (("genau",), ("exactly",)),
                 (("i", "have", "not", "said"), ("i", "did", "not", "say")),
                 # words split or swapped for their homophones in dictation (writer AC, tuned
                 # on: "for get the gnome please", "the cub is to the write of the book",
