@@ -85,6 +85,22 @@ paraphrase lines: each line moves the classifier's random samples of every inten
 U-Y 64.2 -> 83.8%, N-T 82.3 -> 82.9%, A-M+dev 90.5 -> 91.1%; harmful readings acted on
 unasked 2/2/0 -> 0/0/0, wrong changes acted on unasked 6/3/2 -> 1/2/0.
 
+Writers Z-AD (issue 13.1, seventh round; tuned on after their blind score, 82.9%): gamer
+chat (emoticons, "ts", "nah", "ur right", "mb", "bruh"), more Scots spellings, German English
+("ja", "genau", "doch", "I have not said", "the thing with the name X", "make it away"),
+dictation's split words and sound-alikes ("for get", "the write of", "good by", "things you
+no"; "the cub" for a known cup where a taught thing is meant), a tester's item label before a
+colon, Indian English ("kindly note,", "learn this object,", "can you tell where is X", "X
+kept?"), a relation's name without its article at the start, a form of address ending an
+unpunctuated command, a contrast after a name ("a cup itself, not a mug"), a taught thing's
+"hard" / "soft" kept. Asked about rather than acted on: a new name of one letter ("thats a W
+ngl"), a "no" that names something else or a thing never taught ("not a bug, that is a
+feature", "thats not a toy mia"), "not what I ordered", what others call a thing ("they call
+the X a Y"). Z-AD 82.9 -> 95.0%, U-Y 83.8 -> 84.6%, N-T 82.9 -> 85.0%, A-M+dev 91.1 -> 91.4%;
+harmful readings acted on unasked 1/0/0/0 -> 0/0/0/0, out-of-domain answers acted on unasked
+1/5/2/5 -> 0/4/2/3, wrong changes acted on unasked 3/1/2/0 -> 2/1/2/0. The clean check is
+writers AE-AI.
+
 Tried and dropped: the hand-written regular-expression table this replaced (56% on other
 people's paraphrases, issue 13), and parsing the whole sentence with spaCy before slot
 filling (2-6 ms a sentence; only the slot's words are parsed now, and only when they are
