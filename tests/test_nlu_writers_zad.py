@@ -10,20 +10,7 @@ from __future__ import annotations
 
 import pytest
 
-from kille_voice.dialogue.settings import DialogueSettings
-from kille_voice.language.grammar import Grammar
-from kille_voice.nlu.parse import IntentParser
-
-CONFIRM_BELOW = DialogueSettings().confirm_changes_below
-
-
-@pytest.fixture(scope="module")
-def parser() -> IntentParser:
-    return IntentParser(Grammar.load(), nlp="auto")
-
-
-def reading(intent):
-    return None if intent is None else (intent.name, dict(intent.slots))
+from test_nlu_writers_uy import CONFIRM_BELOW, parser, reading  # noqa: F401  (a fixture)
 
 
 @pytest.mark.parametrize("text, expected", [
