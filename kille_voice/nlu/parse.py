@@ -1772,7 +1772,9 @@ def _spelled_out(words: list[str]) -> list[str]:
                 word = PREPOSITION_SLIPS[word]
             out.extend(CHAT_SPELLINGS.get(word, word).split())
             for said, meant in PHRASE_FORMS:
-                if tuple(out[-len(said):]) == said:
+                # the last word first: most words end no phrase (a fifth of a long
+                # sentence's parse went to slicing here)
+                if out and said[-1] == out[-1] and tuple(out[-len(said):]) == said:
                     out[-len(said):] = meant
     return out
 
