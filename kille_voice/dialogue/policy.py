@@ -250,9 +250,9 @@ class DialoguePolicy(SpatialRequests, Confirmations):
         # An unsure "yes" or "no" still answers the open question: asking "Did you say
         # 'yes'?" about the answer to "Did you say 'this is a book'?" would never end.
         answers = intent is not None and intent.name in ("correct", "deny")
-        pending = self._pending
-        if self.loose_yes(intent) and (isinstance(pending, (Question, _Pending)) or (
-                isinstance(pending, NewName) and pending.guess)):
+        open_question = self._pending
+        if self.loose_yes(intent) and (isinstance(open_question, (Question, _Pending)) or (
+                isinstance(open_question, NewName) and open_question.guess)):
             return system_turn(DialogueAct.CLARIFY, phrase("yes_or_no"))    # still open
         if self._pending is not None and (answers or not utterance.unsure):
             pending, self._pending = self._pending, None
@@ -593,8 +593,12 @@ class DialoguePolicy(SpatialRequests, Confirmations):
         if intent_name == "correct":
             return self._described is not None or self._recognized is not None
         if intent_name == "deny":
-            return self._last_act in _STORING_ACTS and self._learned is not None
+            return self._no_takes_back_lesson()
         return self._learned is not None or self._last_stored() is not None
+
+    def _no_takes_back_lesson(self) -> bool:
+        """"Ok, I learned boss." - "No.": a no right after a lesson takes it back."""
+        return self._last_act in _STORING_ACTS and self._learned is not None
 
     def _answer_later(self, intent: Intent, utterance: Utterance,
                       view) -> Callable[[], SystemTurn]:
@@ -609,8 +613,8 @@ class DialoguePolicy(SpatialRequests, Confirmations):
         return answer
 
     def _on_deny(self, intent: Intent, utterance: Utterance, view) -> SystemTurn:
-        if self._last_act in _STORING_ACTS and self._learned is not None:
-            # "Ok, I learned boss." - "No.": take it back, as "that is not what I said".
+        if self._no_takes_back_lesson():
+            # take it back, as "that is not what I said"
             turn = self._on_wrong(intent, utterance, view)
             if turn.act is DialogueAct.UNLEARNED:
                 # The answer ("a gnome", typed or said) relabels the view just taken back.

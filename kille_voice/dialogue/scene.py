@@ -233,6 +233,7 @@ class StoreRelations:
         self._factory = model_factory
         self._model = None
         self._landmarks: dict[str, int] = {}
+        self._counterparts: dict[str, str] = {}     # relations.tsv, read at each refit
         self._revision: int | None = None
 
     def _refit(self) -> None:
@@ -245,7 +246,8 @@ class StoreRelations:
         for s in samples:
             self._landmarks[s.landmark] = self._landmarks.get(s.landmark, 0) + 1
         if samples:
-            X, y = samples_with_counterparts(samples)
+            self._counterparts = load_counterparts()
+            X, y = samples_with_counterparts(samples, self._counterparts)
             factory = RelationModel if self._factory is None else self._factory
             self._model = factory().fit(X, y)
         self._revision = revision
@@ -276,7 +278,7 @@ class StoreRelations:
         self._refit()
         if self._model is None:
             return None
-        return opposite_preferred(self._model, relation, vector, load_counterparts(), share)
+        return opposite_preferred(self._model, relation, vector, self._counterparts, share)
 
     def describe(self, objects: Sequence[tuple[str, tuple[float, float, float]]],
                  focus: str | None = None) -> tuple[str, str, str]:

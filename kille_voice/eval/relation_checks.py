@@ -4,8 +4,9 @@ contradicts the tutor's earlier ones, and how often would it ask about an honest
 A tutor teaches the samples one at a time, in a random order (``orders`` seeded orders).
 Before each lesson the relation model is fitted on the lessons so far, with their
 counterparts, as the dialogue fits it (``perception.relations.model_from_samples``); the
-lesson is then checked twice with ``opposite_preferred``: as taught (an honest lesson:
-asking about it costs the tutor a "yes") and with its relation swapped for the counterpart
+lesson is then checked twice, as ``opposite_preferred`` checks it (one ``pair_shares``
+prediction for both): as taught (an honest lesson: asking about it costs the tutor a "yes")
+and with its relation swapped for the counterpart
 ("to the right of" for "to the left of": a misheard word or a slip, which the store should
 not take unasked). Only relations with a distinct counterpart can be contradicted ("near"
 never is), so the counts are over those lessons.
@@ -22,7 +23,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from kille_voice.perception.relations import (UntrainedRelationsError, load_counterparts,
-                                              model_from_samples, opposite_preferred)
+                                              model_from_samples, pair_shares)
 
 SHARES = (0.8, 0.9, 0.95, 0.98, 0.99, 0.995, 0.999)
 ORDERS = 20
@@ -44,6 +45,8 @@ def contradiction_rates(samples: Sequence[tuple[str, Sequence[float]]],
     target - landmark vector in mm) pairs."""
     if not 1 <= orders <= 1000:
         raise ValueError("orders must be between 1 and 1000")
+    if not all(0.5 < share <= 1.0 for share in shares):
+        raise ValueError("every share must lie above 0.5 and at most 1")
     table = load_counterparts()
     counts = {share: {"all": _empty(), **{b: _empty() for b, _, _ in BUCKETS}}
               for share in shares}
@@ -59,9 +62,12 @@ def contradiction_rates(samples: Sequence[tuple[str, Sequence[float]]],
             except (UntrainedRelationsError, ValueError):
                 continue
             bucket = next(b for b, low, high in BUCKETS if low <= step <= high)
+            # the lesson as taught and swapped weigh the same pair: one prediction for both
+            pair = pair_shares(model, relation, vector, table)
+            said_share, opposite_share = pair[1:] if pair is not None else (0.0, 0.0)
             for share in shares:
-                asked = opposite_preferred(model, relation, vector, table, share) is not None
-                caught = opposite_preferred(model, opposite, vector, table, share) is not None
+                asked = opposite_share >= share          # the honest lesson asked about
+                caught = said_share >= share             # the swapped one caught
                 for key in ("all", bucket):
                     c = counts[share][key]
                     c["honest"] += 1

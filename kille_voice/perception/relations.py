@@ -357,6 +357,24 @@ def model_from_samples(samples: Iterable[Any], counterparts: Mapping[str, str] |
     return RelationModel(settings, counterparts=table).fit(X, y)
 
 
+def pair_shares(model: Any, relation: str, vector: Sequence[float],
+                counterparts: Mapping[str, str]) -> tuple[str, float, float] | None:
+    """(counterpart, relation's share, counterpart's share) of the two relations'
+    probability that the fitted ``model`` gives ``vector`` (target - landmark, mm); None
+    for a relation without a distinct counterpart, or one of the two the model was not
+    taught (``opposite_preferred``). One prediction serves a lesson and its swap."""
+    opposite = counterparts.get(relation)
+    classes = [str(c) for c in getattr(model, "classes_", ())]
+    if not opposite or opposite == relation or relation not in classes \
+            or opposite not in classes:
+        return None
+    proba = model.predict_proba(np.asarray(vector, dtype=float).reshape(1, 3))[0]
+    p_said = float(proba[classes.index(relation)])
+    p_opposite = float(proba[classes.index(opposite)])
+    total = p_said + p_opposite
+    return (opposite, p_said / total, p_opposite / total) if total > 0 else None
+
+
 def opposite_preferred(model: Any, relation: str, vector: Sequence[float],
                        counterparts: Mapping[str, str], share: float) -> str | None:
     """The counterpart of ``relation`` ("to the right of" for "to the left of") when the
@@ -372,15 +390,8 @@ def opposite_preferred(model: Any, relation: str, vector: Sequence[float],
     """
     if not 0.5 < share <= 1.0:
         raise ValueError("share must lie above 0.5 and at most 1")
-    opposite = counterparts.get(relation)
-    classes = [str(c) for c in getattr(model, "classes_", ())]
-    if not opposite or opposite == relation or relation not in classes \
-            or opposite not in classes:
-        return None
-    proba = model.predict_proba(np.asarray(vector, dtype=float).reshape(1, 3))[0]
-    p_said, p_opposite = proba[classes.index(relation)], proba[classes.index(opposite)]
-    total = p_said + p_opposite
-    return opposite if total > 0 and p_opposite / total >= share else None
+    shares = pair_shares(model, relation, vector, counterparts)
+    return shares[0] if shares is not None and shares[2] >= share else None
 
 
 # --------------------------------------------------------------------------- centres
