@@ -145,7 +145,9 @@ AUXILIARIES = frozenset(
 NEGATIONS = frozenset({"never", "cannot", "won't", "wont", "dont", "didnt", "doesnt",
                        "shouldnt", "mustnt", "cant"})
 # Quantifiers before a noun that name nothing to be taught: "no more cookies".
-NOT_NAMING = frozenset("no none more less fewer enough much".split())
+# ("a whole" is emphasis, not a name's first word: "this is a whole wahala o", a mess;
+# writer AG, tuned on)
+NOT_NAMING = frozenset("no none more less fewer enough much whole".split())
 # The listener's own thing: not a name the tutor taught.
 SECOND_PERSON = frozenset({"your", "yours", "ur", "yer"})
 # Forms of address a tutor (or a parent) adds without changing the command.
@@ -252,6 +254,7 @@ UNSHOWN_NOUNS = frozenset(
 # or a superlative counts.
 DESCRIBING_TAGS = frozenset({"JJ", "JJR", "JJS", "RB", "RBR", "RBS"})
 GRADED_TAGS = frozenset({"JJR", "JJS", "RBR", "RBS"})
+INDEFINITE_ARTICLES = frozenset({"a", "an"})
 # Tags of a word that can name a thing: nouns, a foreign word, and what spaCy cannot tell.
 NOUN_TAGS = ("NN", "FW", "XX", "ADD")
 # Endings of nouns for a quality or a state, never a thing on the table: "happiness",
@@ -446,6 +449,10 @@ def unsure_new_name(intent: str, slots: dict, objects: Sequence[str],
     name = slots.get(new_slot) if new_slot is not None else None
     if name is not None and name not in objects and names.kept_unsure_word(name, tags_of):
         return "the first word of the new name may describe the thing, not name it"
+    if name is not None and name not in objects and " " not in name:
+        tags = tags_of(["a", name], fine_only=True)
+        if tags is not None and _noun_taken_for_adjective(name, tags[1][1], ["a"]):
+            return "the new name may be a describing word"
     return None
 
 
@@ -569,7 +576,8 @@ def _not_one_phrase(span: list[str], name: str, objects: Sequence[str],
             if as_noun is not None and as_noun[1][1].startswith(NOUN_TAGS):
                 fine = as_noun[1][1]
         if fine in GRADED_TAGS or (fine in DESCRIBING_TAGS and before
-                                   and before[-1] in names.DETERMINERS):
+                                   and before[-1] in names.DETERMINERS
+                                   and not _noun_taken_for_adjective(name, fine, before)):
             return "the name is a describing word"
         # Where a noun must stand ("it is the ..."), spaCy still reads it as no noun:
         # "awesome", "maybe", "wow", "ten", "later" (a bare word after "it is" is read as
@@ -578,7 +586,8 @@ def _not_one_phrase(span: list[str], name: str, objects: Sequence[str],
         # nor a word the phrase around it shows to be a noun ("the remote for the tv").
         # (Asked only where the phrase does not show it to be one: a parse saved.)
         as_noun = tags_of(["the", name_words[0]], fine_only=True) if checks_noun and \
-            not fine.startswith(NOUN_TAGS) else None
+            not fine.startswith(NOUN_TAGS) and not _noun_taken_for_adjective(
+                name, fine, before) else None
         if as_noun is not None and not as_noun[1][1].startswith(NOUN_TAGS):
             return "the name is not a noun"
     rest = _without_trailing(after)
@@ -607,6 +616,15 @@ def _not_one_phrase(span: list[str], name: str, objects: Sequence[str],
     if lesson and _short_relative_clause(rest):
         return None              # "this is a water bottle that i found"
     return "the name does not take the rest of the phrase"
+
+
+def _noun_taken_for_adjective(word: str, fine: str, before: Sequence[str]) -> bool:
+    """A lone new name after "a" that the small model tags as an adjective though nothing
+    in its shape describes: "a thimble" is JJ, like "humble" (writer AI, tuned on). No
+    adjective stands alone after "a", so it is read as the noun, and asked about
+    (``unsure_new_name``); "a stapled", "a lovely" keep their refusal."""
+    return (fine == "JJ" and bool(before) and before[-1] in INDEFINITE_ARTICLES
+            and not names.describes(word) and not word.endswith(("ed", "ing", "est")))
 
 
 def _manner_adverb(word: str, span: list[str],

@@ -203,7 +203,10 @@ TRAILING_FILLERS = ("please", "now", "then", "thanks", "thank you", "okay", "ok"
                     # so good")
                     "if you would be so good", "if you would be so kind",
                     "that is what we say", "that is what we call it",
-                    "that is what we call them")
+                    "that is what we call them",
+                    # the emphasis particles of West African English closing a sentence
+                    # ("I said jotter o", "forget about the shoe jare": writer AG, tuned on)
+                    "o", "oo", "sha", "jare", "abeg")
 # Hedges after a sentence ("call the box a crate i think"), dropped only where what is left
 # is a grammar sentence: "tell me everything you know" must keep its "you know".
 TRAILING_HEDGES = ("i think", "i suppose", "i guess", "i believe", "you know", "you see")
@@ -359,6 +362,11 @@ SAID_THEN_MEANT = re.compile(
     r"\s*(?:[,;:.!?—–-]+\s*(?:(?:hang on|wait|sorry|um|uh|er|oops)\s*[,;:.!?—–-]*\s*)?)?"
     r"i\s+(?:(?:have\s+)?meant|wanted\s+to\s+say)\s+(?P<meant>[^,.;!?—–]+)",
     re.IGNORECASE)
+# "when I said I'd ..., I meant ...": the first half is a sentence, not a name.
+SAID_A_CLAUSE = re.compile(
+    r"\b(?:when|as)\s+i\s+(?:have\s+)?said\s+(?:i|i'd|i'll|i'm|you|we|we'd|he|she|they|"
+    r"it|it's|that|there)\b.*\bi\s+meant\b", re.IGNORECASE)
+MEANT_A_SENTENCE = "what was meant by a sentence, not by a name"
 _WORD = re.compile(r"[^\W\d_]+")
 # Typed or dictated for "where" at the start of a question: "were is", "wear is".
 WHERE_SLIPS = frozenset({"were", "wear", "wer", "whre", "wehre"})
@@ -391,6 +399,7 @@ ADDRESS_CARRIER = ", come here"
 ADDRESSED = "said to someone else"
 # Why a change is asked about: another part of the text is a remark it does not cover.
 REMARK_BESIDE = "another part of the text is a remark the change does not cover"
+NAME_OVER_A_COMMA = "a name would run over a comma"
 # Words of a comma part that is no remark: politeness, hesitation, address, hedges.
 HARMLESS_WORDS = POLITE | ADDRESS | HESITATIONS | frozenset(
     w for f in LEADING_FILLERS + TRAILING_FILLERS + TRAILING_HEDGES for w in f.split())
@@ -583,6 +592,11 @@ class IntentParser:
         template it fitted and how loosely."""
         reading = self._explain(text, known_objects, known_relations)
         intent = reading.intent
+        if intent is not None and intent.name == "relabel" and SAID_A_CLAUSE.search(text):
+            # "when i said i'd reboot it, i meant the router, not the whole floor": what
+            # the tutor meant by a sentence of their own, no name the agent misheard
+            # (writer AF, tuned on: relabelled the last lesson at 0.91).
+            return Reading(None, "none", reading.probabilities, refused=MEANT_A_SENTENCE)
         if intent is None or intent.confidence < self.settings.arguable_confidence \
                 or reading.how == "grammar":
             return reading
@@ -683,6 +697,9 @@ class IntentParser:
             # (The text is no grammar sentence, so read whole it is a paraphrase line at
             # 0.95 or a model reading at 0.94 at most: a clause as sure is not re-read.)
             whole = self._read_words(words, grammar)
+            if whole.intent is not None and _name_over_a_comma(
+                    whole.intent, [p for clause in clauses for p in split_commas(clause)]):
+                whole = Reading(None, "none", whole.probabilities, refused=NAME_OVER_A_COMMA)
             if intent is None or (whole.intent is not None
                                   and whole.intent.confidence > intent.confidence):
                 # No clause read, or none is a command that changes knowledge and the text
@@ -783,6 +800,17 @@ class IntentParser:
         elif any(self._addresses_someone(p, grammar.objects, k == 0)
                  for k, p in enumerate(parts)):
             return Reading(None, "none", reading.probabilities, refused=ADDRESSED)
+        if reading.intent is not None and _name_over_a_comma(reading.intent, parts):
+            # A name has no comma in it: "Where is the backpack, querido?" is not about a
+            # "backpack querido" (writer AE, tuned on). A part that reads the same intent
+            # is taken ("where is the backpack"); else every run of parts is read below.
+            same = [r for r in (self._read_part(p, grammar) for p in parts
+                                if self._could_read_as(p, {reading.intent.name}, grammar))
+                    if r.intent is not None and r.intent.slots
+                    and r.intent.name == reading.intent.name]
+            if same:
+                return max(same, key=lambda r: r.intent.confidence)
+            reading = Reading(None, "none", reading.probabilities, refused=NAME_OVER_A_COMMA)
         if reading.intent is None:
             # Where the command ends is a guess: every run of neighbouring parts is read
             # ("when I said level, I meant spirit level, to be precise": the merge, and
@@ -794,13 +822,13 @@ class IntentParser:
             # Only a run that can name something is read (see below).
             self.templates                              # builds the look-up tables
             sizes = [len(normalize_words(part)) for part in parts]
-            runs = [self._read_part(run, grammar,
-                                    alone=sum(n > 1 for n in sizes[k:k + length]) <= 1)
+            runs = [self._read_run(parts[k:k + length], grammar,
+                                   alone=sum(n > 1 for n in sizes[k:k + length]) <= 1)
                     for length in range(min(len(parts) - 1, MAX_COMMA_RUN), 0, -1)
                     for k in range(len(parts) - length + 1)
                     if length > 1 or sizes[k] > 1
-                    for run in (" ".join(parts[k:k + length]),)
-                    if self._could_read_as(run, self._naming_intents, grammar)]
+                    if self._could_read_as(" ".join(parts[k:k + length]),
+                                           self._naming_intents, grammar)]
             # A part with no name ("right", "you know", "forget it") is too short to be
             # told from an interjection; a part that names something is a command.
             intent, refused = combine([r.intent if r.intent is not None and r.intent.slots
@@ -889,6 +917,15 @@ class IntentParser:
                            reading.looseness, "a part of the sentence is not sure enough")
         return reading
 
+    def _read_run(self, parts: list[str], grammar: Grammar, alone: bool) -> Reading:
+        """The reading of neighbouring comma ``parts`` read together (``_read_part``);
+        none where a name it took runs over one of their commas."""
+        reading = self._read_part(" ".join(parts), grammar, alone)
+        if len(parts) > 1 and reading.intent is not None and \
+                _name_over_a_comma(reading.intent, parts):
+            return Reading(None, "none", reading.probabilities, refused=NAME_OVER_A_COMMA)
+        return reading
+
     def _describes(self, words: list[str]) -> bool:
         """Whether a comma part describes the thing just named: a relative clause ("...,
         which is the term our catalogue uses") or a past participle's phrase ("..., mounted
@@ -914,6 +951,8 @@ class IntentParser:
             return False
         if word in PERSON_NOUNS:
             return True
+        if STRESS_RUN.search(word):
+            return False    # drawn out, "Nooo", "Sooo": an interjection (writer AE, tuned on)
         raw = part.strip()
         self.templates                                  # builds the look-up tables
         if not raw[:1].isupper() or word in self._all_template_words:
@@ -1361,6 +1400,25 @@ class _TemplateGroup:
         missing_less_shared = self.sizes - 3.0 * shared
         order = self._np.argsort(missing_less_shared, kind="stable")[:count]
         return [self.templates[k] for k in order]
+
+
+def _name_over_a_comma(intent: Intent, parts: Sequence[str]) -> bool:
+    """Whether a name the reading took runs from one of the clause's comma ``parts`` into
+    the next (at each place the name's words stand in the clause)."""
+    words: list[str] = []
+    ends = set()
+    for part in parts:
+        words += _spelled_out(normalize_words(part))
+        ends.add(len(words))
+    for slot, value in intent.slots.items():
+        name = value.split()
+        if slot == "relation" or len(name) < 2:
+            continue
+        starts = [k for k in range(len(words) - len(name) + 1)
+                  if words[k:k + len(name)] == name]
+        if starts and all(any(k < end < k + len(name) for end in ends) for k in starts):
+            return True
+    return False
 
 
 @lru_cache(maxsize=1024)
