@@ -109,12 +109,15 @@ def _template_shape(template: tuple[str, ...]) -> tuple[tuple[bool, ...], int]:
 
 def align(words: list[str], template: tuple[str, ...],
           command_words: frozenset[str] = frozenset(),
-          slot_cache: dict | None = None) -> Fit | None:
+          slot_cache: dict | None = None, above: float | None = None) -> Fit | None:
     """The cheapest fit of ``words`` to ``template``; None when there is none.
 
     ``command_words``: words that cost something inside a slot (see COMMAND_WORD_IN_SLOT).
     ``slot_cache``: a dict kept across the templates tried on one sentence (with the same
     command words), so each slot cost is worked out once.
+    ``above``: None as well once the fit is sure to cost more than this (every step adds a
+    cost of 0 or more, so no cell of a column is cheaper than the cheapest of the one before,
+    and the fit costs at least the cheapest cell of any column).
     """
     n, m = len(words), len(template)
     # Per word, what skipping or replacing it costs (looked up, not recomputed per cell).
@@ -179,6 +182,8 @@ def align(words: list[str], template: tuple[str, ...],
                 if c < best:
                     best, step = c, _EXTRA
                 column[i], step_of[i] = best, step
+        if above is not None and min(column) > above:
+            return None
         columns.append(column)
         steps.append(step_of)
     if columns[m][n] == _INF:

@@ -29,6 +29,14 @@ N-T, which none of them came from: 81.4% -> 82.0% either way (out-of-domain acce
 26), while A-M, now read from their own lines, rose to 95.0% and read 6 changes they did
 not mean at 0.95 instead of 2. What a writer says does not carry over to the next writer
 as lines, any more than as rules.
+Tried and dropped on writers A-AN (2026-12-17, all of them tuned on or read): a second
+probability per candidate reading, of the sentence with that reading's names replaced by a
+training name ("rename the cat to maneki neko" is 0.53 rename, "rename the lamp to teapot"
+0.90), the larger of the two weighed by the fit. With the new names replaced 1742 -> 1746
+of 1979 right and 18 -> 20 out-of-domain lines read as a change; with every name replaced
+1748 and 20. The names are evidence too ("forget about the meeting" is out of domain by
+its name), and the readings it would save are mostly changes of names never taught, which
+the unknown-name factor keeps under the floor anyway.
 """
 
 from __future__ import annotations

@@ -352,6 +352,7 @@ PHRASE_FORMS = ((("i", "have", "said"), ("i", "said")),
                 # "Forget everything on the sauteuse.")
                 (("forget", "everything", "on"), ("forget", "everything", "about")))
 _PHRASE_FORMED = frozenset(said for said, _ in PHRASE_FORMS)
+_PHRASE_LAST_WORDS = frozenset(said[-1] for said, _ in PHRASE_FORMS)
 # "when I said X ..., I meant Y": the merge's halves with a word, an aside or punctuation
 # between them (``IntentParser._said_then_meant``); each name is a few words of its own.
 _NAME_RUN = r"[^\W\d_](?:[\w'-]*)(?:\s+[^\W\d_][\w'-]*){0,3}?"
@@ -449,7 +450,10 @@ class ParserSettings:
         unknown), "As I said to the chap ..., it's the alternator, ..." (0.78) and "This is
         a proper cup of tea, cheers, love." (0.76) fall under it; so do the right forgets
         of an unknown name ("Forget the torch, would you?", 0.72), which a known name
-        (x 1/0.75) lifts over it.
+        (x 1/0.75) lifts over it. Tried and dropped on writers A-AI (tuned on), with this
+        release's rules: 0.55, so that such a change is asked about instead of refused,
+        read 19 more of 1,739 sentences right and 16 more out-of-domain lines as a change
+        (asked about, none acted on); for lessons only, 5 more right and 4 more asked.
 
     arguable_confidence: a free reading that changes knowledge which ``doubt.arguable``
         finds arguable ("it's called a monorepo, look it up": writer M) is given at most
@@ -1142,7 +1146,11 @@ class IntentParser:
             if best is not None and sum(1 for w in template.fixed if w not in present) / (
                     len(template.fixed) + 1) >= best.looseness:
                 continue
-            fit = align(marked, template.words, slot_cache=cache)
+            # (a fit is kept only where it is looser than none so far: costing more than the
+            # best looseness times this template's fixed words and one, it is not finished)
+            fit = align(marked, template.words, slot_cache=cache,
+                        above=None if best is None else
+                        best.looseness * (len(template.fixed) + 1) + 1e-9)
             if fit is not None and (best is None or fit.looseness < best.looseness):
                 best = fit
         return best
@@ -1557,12 +1565,12 @@ def _fit_factor(fit: Fit) -> float:
 
 def _mark_relations(words: list[str], relations: Sequence[str]) -> tuple[list[str], dict]:
     """Each known relation (in any of its variants) becomes one token, longest first."""
-    by_length = _relation_variants_longest_first(tuple(relations))
+    by_first_word = _relation_variants_by_first_word(tuple(relations))
     out: list[str] = []
     relation_of: dict[str, str] = {}
     i = 0
     while i < len(words):
-        for parts, relation in by_length:
+        for parts, relation in by_first_word.get(words[i], ()):
             if words[i:i + len(parts)] == parts:
                 token = RELATION_MARK + relation
                 relation_of[token] = relation
@@ -1573,6 +1581,16 @@ def _mark_relations(words: list[str], relations: Sequence[str]) -> tuple[list[st
             out.append(words[i])
             i += 1
     return out, relation_of
+
+
+@lru_cache(maxsize=64)
+def _relation_variants_by_first_word(relations: tuple[str, ...]) -> dict[str, tuple]:
+    """The variants of ``_relation_variants_longest_first`` by their first word (in the
+    same order), so a word no variant starts with is passed at once."""
+    by_first: dict[str, list] = {}
+    for parts, relation in _relation_variants_longest_first(relations):
+        by_first.setdefault(parts[0], []).append((parts, relation))
+    return {word: tuple(found) for word, found in by_first.items()}
 
 
 @lru_cache(maxsize=64)
@@ -1829,11 +1847,11 @@ def _spelled_out(words: list[str]) -> list[str]:
             if word in PREPOSITION_SLIPS and following in names.DETERMINERS:
                 word = PREPOSITION_SLIPS[word]
             out.extend(CHAT_SPELLINGS.get(word, word).split())
-            for said, meant in PHRASE_FORMS:
-                # the last word first: most words end no phrase (a fifth of a long
-                # sentence's parse went to slicing here)
-                if out and said[-1] == out[-1] and tuple(out[-len(said):]) == said:
-                    out[-len(said):] = meant
+            if out and out[-1] in _PHRASE_LAST_WORDS:
+                # (most words end no phrase: the forms are tried only after one that does)
+                for said, meant in PHRASE_FORMS:
+                    if said[-1] == out[-1] and tuple(out[-len(said):]) == said:
+                        out[-len(said):] = meant
     return out
 
 
