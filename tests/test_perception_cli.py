@@ -161,3 +161,26 @@ def test_the_learn_commands_refusals_carry_their_codes():
     assert error.fields == {"near_cm": 70, "far_cm": 100}
     assert str(error) == "I don't see anything between 70 and 100 cm in frames/far."
     assert error_reply(error) == REPLIES["nothing_in_view"]
+
+
+def test_recognize_gives_a_turned_objects_back_guess_as_a_guess(tmp_path, capsys):
+    # The book taught from the front and shown from the back: no stored view matches it,
+    # so the command says what the dialogue says, a guess said as one; a never-taught
+    # teapot gets none, and the store is unchanged by recognising.
+    for name, spec, seed in (("front", "book@0,0,850", 1), ("back", "book@0,0,850,180", 2),
+                             ("teapot", "teapot@0,0,850", 3)):
+        assert main(["scene", "render", "--out", str(tmp_path / name), "--object", spec,
+                     "--seed", str(seed)]) == 0
+    db = tmp_path / "k.db"
+    assert run(capsys, "learn", "book", tmp_path / "front", "--db", db)[0] == 0
+    code, out, _ = run(capsys, "recognize", tmp_path / "back", tmp_path / "teapot", "--db", db,
+                       "--json")
+    assert code == 0
+    back, teapot = json.loads(out)["results"]
+    assert back["recognition"]["verdict"] == "unknown"
+    assert back["recognition"]["back_guess"] == "book"
+    assert teapot["recognition"]["back_guess"] is None
+    code, out, _ = run(capsys, "recognize", tmp_path / "back", "--db", db)
+    assert code == 0 and REPLIES["back_guess"].format(name="book") in out
+    with KnowledgeStore(db, create=False) as store:
+        assert [s.name for s in store.samples()] == ["book"]

@@ -16,10 +16,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from kille_voice.config import default_db_path
+from kille_voice.dialogue.replies import phrase
 from kille_voice.errors import ErrorCode, KilleError, PerceptionError
 from kille_voice.frames import MAX_FRAMES, iter_frames, shown_path, write_frame
 from kille_voice.knowledge.store import KnowledgeStore, normalize_name
-from kille_voice.perception.describe import appearance
+from kille_voice.perception.describe import Appearance, BackGuesser, appearance
 from kille_voice.perception.match import ObjectMatcher, ThesisMatcher
 from kille_voice.sources import studio
 from kille_voice.sources.synthetic import CATALOG, SceneObject, render_scene
@@ -123,19 +124,27 @@ class _Seen:
     # the focus region's appearance (describe.Appearance.to_dict: sizes, shape, colours),
     # taken before the pixels go; a learned view keeps it for the back guess
     focus_appearance: dict | None = None
+    # every region's, in the order of ``regions`` (``recognize`` of one frame asks each one
+    # the back guess); None where only the focus region's was taken
+    appearances: tuple[Appearance | None, ...] | None = None
 
 
-def _views_of(arg: str, perceiver) -> list[_Seen]:
+def _views_of(arg: str, perceiver, every_appearance: bool = False) -> list[_Seen]:
     """What every frame of one FRAME argument shows, read and perceived one frame at a time
-    (at most frames.MAX_FRAMES of them); FrameError on bad files."""
+    (at most frames.MAX_FRAMES of them); FrameError on bad files. ``every_appearance``: each
+    region's appearance is kept, not only the focus region's (6-12 ms a region)."""
     seen = []
     for prefix, frame in iter_frames(arg):
         view = perceiver.perceive(frame)
         index = view.focus()
-        described = (appearance(frame, view.regions[index], view.features[index])
-                     if index is not None else None)
+        every = tuple(appearance(frame, r, f) for r, f in zip(view.regions, view.features)) \
+            if every_appearance else None
+        described = (every[index] if every is not None else
+                     appearance(frame, view.regions[index], view.features[index])) \
+            if index is not None else None
         seen.append(_Seen(prefix, [r.to_dict() for r in view.regions], list(view.features),
-                          index, described.to_dict() if described is not None else None))
+                          index, described.to_dict() if described is not None else None,
+                          every))
         del frame, view
     return seen
 
@@ -230,7 +239,7 @@ def _recognize(args) -> int:
 
     scenes = []
     for arg in args.frames:
-        views = _views_of(arg, perceiver)
+        views = _views_of(arg, perceiver, every_appearance=True)
         if not any(v.regions for v in views):
             raise _nothing_seen(shown_path(arg), perceiver)
         scenes.append((arg, views))
@@ -239,19 +248,27 @@ def _recognize(args) -> int:
         raise KilleError(f"there is no knowledge database at {path} yet; "
                          "teach objects first with kille-voice learn.")
     with KnowledgeStore(path, create=False) as store:
-        samples = [(s.name, s.features) for s in store.samples()]
+        stored = store.samples()
+    samples = [(s.name, s.features) for s in stored]
     if not samples:
         raise KilleError(f"the knowledge database {path} holds no objects yet; "
                          "teach some with kille-voice learn.")
     matcher = _matcher(args.matcher, samples)
+    # As in the dialogue, an object no stored view matches is given the taught name whose
+    # stored views look like it (size, shape, colours) as a guess, said as one: the thesis's
+    # matcher gives none.
+    guesser = BackGuesser([(s.name, Appearance.from_dict(s.view.get("appearance")))
+                           for s in stored]) if args.matcher != "thesis" else None
+    del stored
     results = []
     for arg, views in scenes:
         if len(views) == 1:
             view = views[0]
-            for region, features in zip(view.regions, view.features):
+            for region, features, looks in zip(view.regions, view.features, view.appearances):
                 results.append({"frame": str(view.prefix), "frames": 1, "region": region,
                                 "keypoints": len(features),
-                                "recognition": _predict(matcher, [features], perceiver)})
+                                "recognition": _with_back_guess(
+                                    _predict(matcher, [features], perceiver), guesser, looks)})
         else:
             # Several frames of one scene: the object of interest in each, scores averaged.
             focus = [(v, v.focus) for v in views if v.regions]
@@ -260,7 +277,9 @@ def _recognize(args) -> int:
             results.append({"frame": str(arg), "frames": len(features),
                             "region": last_view.regions[last_index],
                             "keypoints": int(sum(len(f) for f in features) / len(features)),
-                            "recognition": _predict(matcher, features, perceiver)})
+                            "recognition": _with_back_guess(
+                                _predict(matcher, features, perceiver), guesser,
+                                last_view.appearances[last_index])})
     if args.json:
         print(json.dumps({"matcher": args.matcher, "objects": len({n for n, _ in samples}),
                           "samples": len(samples), "results": results}, indent=2))
@@ -279,6 +298,15 @@ def _predict(matcher, features_list, perceiver) -> dict:
     return matcher.predict_frames(usable).to_dict()
 
 
+def _with_back_guess(recognition: dict, guesser: BackGuesser | None,
+                     looks: Appearance | None) -> dict:
+    """``recognition`` (``Recognition.to_dict``) with ``back_guess``: the taught name an
+    unknown object may be, seen from a side never shown, or None."""
+    guess = guesser.guess(looks) if (guesser is not None and len(guesser)
+                                     and recognition["verdict"] == "unknown") else None
+    return {**recognition, "back_guess": guess}
+
+
 def _describe(result: dict) -> str:
     x, y, z = (round(c) for c in result["region"]["centroid_mm"])
     where = shown_path(result["frame"]) + (f" ({result['frames']} frames)"
@@ -292,6 +320,8 @@ def _describe(result: dict) -> str:
         best = ranked[0]
         return (f"{head}: {best['name']} (score {best['score']:.3f}, margin {rec['margin']:.3f}, "
                 f"{rec['matches']} matches)")
+    if rec.get("back_guess"):
+        return f"{head}: {phrase('back_guess', name=rec['back_guess'])}"
     guess = f"; best guess {ranked[0]['name']} ({ranked[0]['score']:.3f})" \
         if ranked and ranked[0]["score"] > 0 else ""
     return f"{head}: I don't know this object{guess}."
