@@ -194,3 +194,51 @@ def test_yes_to_a_relation_against_the_earlier_one_stores_it_as_said(tmp_path):
         assert stored.act is DialogueAct.RELATION_LEARNED
         relations = [s.relation for s in agent.store.relation_samples()]
         assert relations == ["to the left of", "to the left of"]
+
+
+def test_the_side_of_three_earlier_lessons_asks_about_a_swapped_word(tmp_path):
+    # The model's own check off (share 1): three lessons put the bottle on the left of the
+    # book; "left" said with it on the right is asked about, and "no" stores nothing.
+    from kille_voice.agent import Agent
+    from kille_voice.dialogue.settings import DialogueSettings
+    from kille_voice.messages import DialogueAct
+
+    settings = DialogueSettings(relation_contradiction_share=1.0)
+    with Agent.open(tmp_path / "k.sqlite3", engine_kind=None, settings=settings) as agent:
+        for name in ("book", "bottle"):
+            agent.show(scene_frame(name))
+            agent.handle_text(f"this is a {name}")
+        agent.show(scene_frame("bottle_book"))
+        for _ in range(3):
+            (turn,) = agent.handle_text("the bottle is to the left of the book")
+            assert turn.act is DialogueAct.RELATION_LEARNED
+        agent.show(scene_frame("book_bottle"))
+        (asked,) = agent.handle_text("the bottle is to the left of the book")
+        assert asked.act is DialogueAct.CLARIFY
+        (declined,) = agent.handle_text("no")
+        assert declined.act is DialogueAct.ERROR
+        assert [s.relation for s in agent.store.relation_samples()] == ["to the left of"] * 3
+        # said as it is, the lesson is stored at once
+        (stored,) = agent.handle_text("the bottle is to the right of the book")
+        assert stored.act is DialogueAct.RELATION_LEARNED
+        assert len(agent.store.relation_samples()) == 4
+
+
+def test_without_the_side_check_the_same_swap_is_stored_unasked(tmp_path):
+    # The control: both checks off, the swapped word goes into the store as said.
+    from kille_voice.agent import Agent
+    from kille_voice.dialogue.settings import DialogueSettings
+    from kille_voice.messages import DialogueAct
+
+    settings = DialogueSettings(relation_contradiction_share=1.0, relation_side_lessons=0)
+    with Agent.open(tmp_path / "k.sqlite3", engine_kind=None, settings=settings) as agent:
+        for name in ("book", "bottle"):
+            agent.show(scene_frame(name))
+            agent.handle_text(f"this is a {name}")
+        agent.show(scene_frame("bottle_book"))
+        for _ in range(3):
+            agent.handle_text("the bottle is to the left of the book")
+        agent.show(scene_frame("book_bottle"))
+        (turn,) = agent.handle_text("the bottle is to the left of the book")
+        assert turn.act is DialogueAct.RELATION_LEARNED
+        assert len(agent.store.relation_samples()) == 4

@@ -328,3 +328,33 @@ def test_eval_contradictions_catches_swapped_lessons_more_than_honest_ones(capsy
     assert every["honest"] == every["swapped"] > 0
     assert every["swapped_caught"] > 10 * every["honest_asked"]
     assert result["picked_share"] is not None
+    # the side check as the dialogue runs it, beside the model, catches at least as many
+    dialogue = result["by_side"][result["dialogue_side"]]["with_model"]["all"]
+    assert dialogue["swapped_caught"] >= every["swapped_caught"]
+    assert dialogue["honest"] == every["honest"]
+
+
+def test_the_side_of_the_earlier_lessons_tells_a_swapped_word():
+    from kille_voice.perception.relations import load_counterparts, side_against_lessons
+
+    table = load_counterparts()
+    # this tutor's "left of" lies along +x (their own left, facing the camera), a little
+    # in front or behind; "right of" lessons count for the same side, reversed
+    lessons = [("to the left of", (120.0, 5.0, 30.0)), ("to the left of", (90.0, -4.0, -20.0)),
+               ("to the right of", (-150.0, 2.0, 10.0))]
+    assert side_against_lessons(lessons, "to the left of", (-100.0, 0.0, 0.0), table, 30.0,
+                                3) == "to the right of"
+    assert side_against_lessons(lessons, "to the left of", (100.0, 0.0, 0.0), table, 30.0,
+                                3) is None
+    # within the margin of the middle: no verdict
+    assert side_against_lessons(lessons, "to the left of", (-20.0, 0.0, 0.0), table, 30.0,
+                                3) is None
+    # too few lessons, lessons that disagree, or a relation without a counterpart: none
+    assert side_against_lessons(lessons[:2], "to the left of", (-100.0, 0.0, 0.0), table,
+                                30.0, 3) is None
+    mixed = lessons + [("to the left of", (-110.0, 0.0, 0.0))]
+    assert side_against_lessons(mixed, "to the left of", (-100.0, 0.0, 0.0), table, 30.0,
+                                3) is None
+    assert side_against_lessons(lessons, "near", (-100.0, 0.0, 0.0), table, 30.0, 1) is None
+    with pytest.raises(ValueError):
+        side_against_lessons(lessons, "to the left of", (0.0, 0.0, 0.0), table, 0.0, 3)

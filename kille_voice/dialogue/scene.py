@@ -17,7 +17,8 @@ from kille_voice.perception.describe import Appearance, BackGuesser, appearance
 from kille_voice.perception.match import ObjectMatcher
 from kille_voice.perception.pipeline import MIN_KEYPOINTS
 from kille_voice.perception.relations import (RelationModel, load_counterparts,
-                                              opposite_preferred, samples_with_counterparts)
+                                              opposite_preferred, samples_with_counterparts,
+                                              side_against_lessons)
 from kille_voice.perception.relations import describe as describe_relation
 from kille_voice.perception.views import similarity
 
@@ -234,6 +235,7 @@ class StoreRelations:
         self._model = None
         self._landmarks: dict[str, int] = {}
         self._counterparts: dict[str, str] = {}     # relations.tsv, read at each refit
+        self._lessons: list[tuple[str, tuple]] = []  # (relation, vector) of every sample
         self._revision: int | None = None
 
     def _refit(self) -> None:
@@ -242,6 +244,7 @@ class StoreRelations:
             return
         self._model = None
         samples = self._store.relation_samples()
+        self._lessons = [(s.relation, tuple(s.vector)) for s in samples]
         self._landmarks = {}
         for s in samples:
             self._landmarks[s.landmark] = self._landmarks.get(s.landmark, 0) + 1
@@ -279,6 +282,16 @@ class StoreRelations:
         if self._model is None:
             return None
         return opposite_preferred(self._model, relation, vector, self._counterparts, share)
+
+    def other_side(self, relation: str, vector: tuple[float, float, float],
+                   margin_mm: float, lessons: int) -> str | None:
+        """The counterpart of ``relation`` when the earlier lessons of the pair put it on
+        the other side of ``vector`` (``side_against_lessons``), else None."""
+        self._refit()
+        if self._model is None:
+            return None
+        return side_against_lessons(self._lessons, relation, vector, self._counterparts,
+                                    margin_mm, lessons)
 
     def describe(self, objects: Sequence[tuple[str, tuple[float, float, float]]],
                  focus: str | None = None) -> tuple[str, str, str]:

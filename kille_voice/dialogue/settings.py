@@ -55,6 +55,19 @@ class DialogueSettings:
         honest asked, 315 of 473 swapped caught); scored on the thesis's Table 25 (human
         labels, ``--data``): 1 of 746 honest lessons asked, 587 of 746 swapped caught, and
         on synthetic seed 1: 1 of 469 asked, 317 of 469 caught (20 random orders each).
+    relation_side_margin_mm, relation_side_lessons: a relation lesson is also asked about
+        when at least ``relation_side_lessons`` earlier lessons of the pair ("left of" and
+        "right of") lie ``relation_side_margin_mm`` or more along their axis, all on one side,
+        and this one lies that far on the other (``perception.relations.
+        side_against_lessons``): one lesson of the pair can tell a swapped word where the
+        model of a few lessons is seldom sure. 0 lessons: off. Chosen with the model's
+        share as above (``eval relations --contradictions``, ``by_side``): of the margins
+        10-80 mm and 1-3 lessons, those asking about at most 1% of the honest lessons both
+        on rendered placements seed 0 and on the thesis's Table 25 were 20-80 mm with 3
+        lessons; 20 and 30 mm caught the most (seed 0: 383 of 473 swapped caught, 4
+        honest asked, against 315 and 4 by the model alone; Table 25: 641 of 746 and 1,
+        against 587 and 1), and of equals the larger margin is kept. Scored on four
+        simulated tutors written blind (tests/data/relation_placements/).
     """
 
     initiative_every: int = 3
@@ -70,6 +83,8 @@ class DialogueSettings:
     relation_yes_above: float = 0.6
     relation_no_below: float = 0.3
     relation_contradiction_share: float = 0.9
+    relation_side_margin_mm: float = 30.0
+    relation_side_lessons: int = 3
 
     def __post_init__(self) -> None:
         if not isinstance(self.initiative_every, int) or self.initiative_every < 1:
@@ -89,6 +104,10 @@ class DialogueSettings:
         if not 0.0 <= self.relation_no_below <= self.relation_yes_above <= 1.0:
             raise ValueError("relation_no_below and relation_yes_above must lie between 0 "
                              "and 1, the first not above the second")
+        if not self.relation_side_margin_mm > 0.0:
+            raise ValueError("relation_side_margin_mm must be above 0")
+        if not isinstance(self.relation_side_lessons, int) or self.relation_side_lessons < 0:
+            raise ValueError("relation_side_lessons must be a whole number, 0 (off) or more")
         if not 0.5 < self.relation_contradiction_share <= 1.0:
             raise ValueError("relation_contradiction_share must lie above 0.5 and at most 1 "
                              "(1: never ask)")

@@ -71,6 +71,10 @@ class SpatialRequests:
 
         share = self.settings.relation_contradiction_share
         opposite = self._relations.opposite(relation, vector, share) if share < 1.0 else None
+        if opposite is None and self.settings.relation_side_lessons:
+            opposite = self._relations.other_side(relation, vector,
+                                                  self.settings.relation_side_margin_mm,
+                                                  self.settings.relation_side_lessons)
         if opposite is not None:
             # Against the tutor's own earlier lessons: a misheard "left" for "right" or a
             # slip. Asked once; yes stores it as said, no stores nothing (rule 1).

@@ -14,6 +14,10 @@ never is), so the counts are over those lessons.
 Reported per ``share`` (the counterpart's share of the pair's probability from which the
 dialogue asks), over every lesson and by how many lessons came before (1-4, 5-16, 17 or
 more): a model fitted on one or two lessons is easily sure and easily wrong.
+
+Also per margin and number of lessons of ``perception.relations.side_against_lessons``
+(``by_side``: the side the earlier lessons of the pair give, alone and together with the
+model at the dialogue's share), and the pair picked the same way (``picked_side``).
 """
 
 from __future__ import annotations
@@ -22,8 +26,10 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from kille_voice.dialogue.settings import DialogueSettings
 from kille_voice.perception.relations import (UntrainedRelationsError, load_counterparts,
-                                              model_from_samples, pair_shares)
+                                              model_from_samples, pair_shares,
+                                              side_against_lessons)
 
 SHARES = (0.8, 0.9, 0.95, 0.98, 0.99, 0.995, 0.999)
 ORDERS = 20
@@ -32,6 +38,9 @@ ORDERS = 20
 MAX_HONEST_ASKED = 0.01
 # Lessons taught before the checked one, as (label, first, last) buckets.
 BUCKETS = (("1-4", 1, 4), ("5-16", 5, 16), ("17+", 17, 10**9))
+# The side check's margins (mm) and numbers of lessons tried (``by_side``).
+SIDE_MARGINS = (10.0, 20.0, 30.0, 50.0, 80.0)
+SIDE_LESSONS = (1, 2, 3)
 
 
 def _empty() -> dict[str, int]:
@@ -50,6 +59,10 @@ def contradiction_rates(samples: Sequence[tuple[str, Sequence[float]]],
     table = load_counterparts()
     counts = {share: {"all": _empty(), **{b: _empty() for b, _, _ in BUCKETS}}
               for share in shares}
+    model_share = dialogue_share()
+    sides = {(margin, lessons): {kind: {"all": _empty(), **{b: _empty() for b, _, _ in BUCKETS}}
+                                 for kind in ("alone", "with_model")}
+             for margin in SIDE_MARGINS for lessons in SIDE_LESSONS}
     for order in range(orders):
         index = np.random.default_rng([seed, order]).permutation(len(samples))
         for step in range(1, len(index)):
@@ -68,19 +81,62 @@ def contradiction_rates(samples: Sequence[tuple[str, Sequence[float]]],
             for share in shares:
                 asked = opposite_share >= share          # the honest lesson asked about
                 caught = said_share >= share             # the swapped one caught
-                for key in ("all", bucket):
-                    c = counts[share][key]
-                    c["honest"] += 1
-                    c["honest_asked"] += asked
-                    c["swapped"] += 1
-                    c["swapped_caught"] += caught
+                _count(counts[share], bucket, asked, caught)
+            earlier = [samples[int(i)] for i in index[:step]]
+            for (margin, lessons), by_kind in sides.items():
+                # the lesson as taught, and with its relation swapped for the counterpart
+                asked = side_against_lessons(earlier, relation, vector, table, margin,
+                                             lessons) is not None
+                caught = side_against_lessons(earlier, opposite, vector, table, margin,
+                                              lessons) is not None
+                _count(by_kind["alone"], bucket, asked, caught)
+                _count(by_kind["with_model"], bucket, asked or opposite_share >= model_share,
+                       caught or said_share >= model_share)
     result = {"samples": len(samples), "orders": orders, "seed": seed,
-              "by_share": {str(share): {key: {**c, "honest_asked_rate": _rate(
-                  c["honest_asked"], c["honest"]), "swapped_caught_rate": _rate(
-                  c["swapped_caught"], c["swapped"])} for key, c in by.items()}
-                  for share, by in counts.items()}}
+              "by_share": {str(share): {key: _with_rates(c) for key, c in by.items()}
+                           for share, by in counts.items()}}
     result["picked_share"] = pick_share(result, MAX_HONEST_ASKED)
+    result["by_side"] = {f"{margin:g}mm/{lessons}": {
+        "margin_mm": margin, "lessons": lessons,
+        **{kind: {key: _with_rates(c) for key, c in by.items()} for kind, by in by_kind.items()}}
+        for (margin, lessons), by_kind in sides.items()}
+    result["picked_side"] = _pick_side(result["by_side"], MAX_HONEST_ASKED)
+    settings = DialogueSettings()
+    result["dialogue_side"] = f"{settings.relation_side_margin_mm:g}mm/" \
+                              f"{settings.relation_side_lessons}"
     return result
+
+
+def dialogue_share() -> float:
+    return DialogueSettings().relation_contradiction_share
+
+
+def _count(by_bucket: dict, bucket: str, asked: bool, caught: bool) -> None:
+    for key in ("all", bucket):
+        c = by_bucket[key]
+        c["honest"] += 1
+        c["honest_asked"] += asked
+        c["swapped"] += 1
+        c["swapped_caught"] += caught
+
+
+def _with_rates(c: dict[str, int]) -> dict:
+    return {**c, "honest_asked_rate": _rate(c["honest_asked"], c["honest"]),
+            "swapped_caught_rate": _rate(c["swapped_caught"], c["swapped"])}
+
+
+def _pick_side(by_side: dict, max_honest_asked: float) -> str | None:
+    """The margin and number of lessons whose side check, with the model, catches the most
+    swapped lessons while asking about at most ``max_honest_asked`` of the honest ones; of
+    equals the larger margin, then the more lessons (the more careful check)."""
+    best = None
+    for key, side in by_side.items():
+        c = side["with_model"]["all"]
+        if c["honest"] and c["honest_asked_rate"] <= max_honest_asked:
+            rank = (c["swapped_caught_rate"] or 0.0, side["margin_mm"], side["lessons"])
+            if best is None or rank > best[0]:
+                best = (rank, key)
+    return best[1] if best else None
 
 
 def _rate(part: int, whole: int) -> float | None:
@@ -108,6 +164,13 @@ def format_contradictions(result: dict[str, Any], source: str) -> str:
         parts = [f"{key} {c['honest_asked']}/{c['honest']} asked, "
                  f"{c['swapped_caught']}/{c['swapped']} caught" for key, c in by.items()]
         lines.append(f"  share {share}: " + "; ".join(parts))
+    for key, side in result["by_side"].items():
+        alone, both = side["alone"]["all"], side["with_model"]["all"]
+        lines.append(f"  side {key}: alone {alone['honest_asked']}/{alone['honest']} asked, "
+                     f"{alone['swapped_caught']}/{alone['swapped']} caught; with the model "
+                     f"{both['honest_asked']}/{both['honest']} asked, "
+                     f"{both['swapped_caught']}/{both['swapped']} caught")
     lines.append(f"  most caught with at most {MAX_HONEST_ASKED:.0%} of the honest lessons "
-                 f"asked about: share {result['picked_share']}")
+                 f"asked about: share {result['picked_share']}, side {result['picked_side']} "
+                 f"(the dialogue's: share {dialogue_share()}, side {result['dialogue_side']})")
     return "\n".join(lines)

@@ -394,6 +394,46 @@ def opposite_preferred(model: Any, relation: str, vector: Sequence[float],
     return shares[0] if shares is not None and shares[2] >= share else None
 
 
+def side_against_lessons(samples: Iterable[Any], relation: str, vector: Sequence[float],
+                         counterparts: Mapping[str, str], margin_mm: float,
+                         min_lessons: int) -> str | None:
+    """The counterpart of ``relation`` when the tutor's earlier lessons of the pair say
+    which side it is and ``vector`` (target - landmark, mm) lies on the other; else None.
+
+    The earlier lessons of ``relation`` and of its counterpart (whose vectors are reversed:
+    "A left of B" is "B right of A") are the pair's lessons. Their axis is the camera axis
+    along which their mean points furthest (x for left and right, z for front and behind,
+    in the usual case; nothing here names an axis), and their side the sign of that mean.
+    The side is known when at least ``min_lessons`` of them lie ``margin_mm`` or more along
+    that axis, all on that side. A lesson ``margin_mm`` or more on the other side is then
+    against them: which way a tutor's "left" points (the camera's or their own, facing it)
+    comes from their lessons, so one lesson of the pair can tell a swapped word, where the
+    relation model of a few lessons is seldom sure (``opposite_preferred``).
+    """
+    if margin_mm <= 0 or min_lessons < 1:
+        raise ValueError("margin_mm must be above 0 and min_lessons at least 1")
+    opposite = counterparts.get(relation)
+    if not opposite or opposite == relation:
+        return None
+    along = []
+    for sample in samples:
+        said, v = _sample_fields(sample)
+        said = normalise_relation(said)
+        if said == relation or said == opposite:
+            v = np.asarray(v, dtype=float).reshape(3)
+            along.append(v if said == relation else -v)
+    if len(along) < min_lessons:
+        return None
+    lessons = np.array(along)
+    mean = lessons.mean(axis=0)
+    axis = int(np.argmax(np.abs(mean)))
+    side = float(np.sign(mean[axis]))
+    clear = lessons[np.abs(lessons[:, axis]) >= margin_mm, axis]
+    if side == 0 or len(clear) < min_lessons or np.any(np.sign(clear) != side):
+        return None                 # too few lessons clear of the middle, or they disagree
+    return opposite if side * float(vector[axis]) <= -margin_mm else None
+
+
 # --------------------------------------------------------------------------- centres
 
 def region_centre(region: Any) -> np.ndarray:
