@@ -128,6 +128,31 @@ came before it, the fault ``_fresh_utterance`` removes. So the take is decoded o
 a whole, and the remaining saving would be in the lattice's construction (PocketSphinx's C
 code), which no setting of PocketSphinx 5 bounds (its configuration has no maxedge-like
 option).
+Tried and dropped: the grammar search's limits (issue 18). The FSG search reads beam,
+pbeam, wbeam and maxhmmpf (fsg_search.c; maxwpf is the n-gram search's only): over maxhmmpf
+active HMMs a frame, it narrows that frame's beams by 10%, down to a tenth. At 100 taught
+names 130-310 HMMs a frame are active on average (24,592 in the lextree), so the default
+30,000 never binds. CPU a decode, ms at 0 / 100 names (``bench vocabulary --names 0,100
+--repeats 3 --clips 3``, run with the option set; load 4-9): set A (``--skip 0``) default
+260-334 / 327-361, maxhmmpf 500 283 / 352, 300 275-313 / 335-349, 200 229-258 / 304-313,
+150 267-286 / 299-308, 100 206-234 / 294-359, 50 162 / 263, 20 168 / 265; set B
+(``--skip 3``) default 354-395 / 678-768, 300 314 / 498, 200 281 / 400, 150 259 / 433, 100
+249 / 437, 75 280 / 466, 50 248-254 / 295-306. At 200 and under B's "call this the cup"
+came out "call this the benelux" at 100 names, and at 75 one off-grammar clip, at 50 two,
+came out as sentences. 300, chosen so, scored on set C (``--skip 6``): 289/262 -> 240/241
+at 0 and 429/486 -> 344/328 at 100 names (-26%), the same texts; but held out (``bench asr
+--json``, bands refitted with each family held out, load 7-9) espeak-ng 96 -> 91 of 152
+right and wrong acted on unasked 18 -> 20 (flite 47 -> 48 and 1, festival 57 and 1 both),
+off-grammar 2/24, 2/12, 1/12 -> 2/24, 1/12, 1/12, non-speech 0 both; with the shipped bands
+off-grammar accepted 4 -> 6 of 48; at 100 taught names, over the 140 clean known,
+off-grammar and non-speech clips of voices/, 82 right both and wrong 17 -> 19. The grammar
+search alone (its process_raw and ``hyp()``, set A, min of 5, load 6): default 202 ms, beam
+1e-40 202, 1e-32 228, pbeam 1e-36 235, 1e-28 207 (the phone loop kept at its own beams);
+fsgusefiller off 117, but two of the three "call it an apple" were lost and all three
+off-grammar clips came out as sentences ("that is correct"). ds 2 (the acoustic scores of
+every other frame, both passes): 293 -> 214 ms on set A, but held out right 96/57/47 ->
+30/41/28 (espeak-ng/festival/flite; load 4-5), and with the shipped bands a non-speech clip
+and 7 of 48 off-grammar sentences through. None is in.
 
 New names (issue 12) are not detected here; besides the four ways in the README, measured
 on audio_fixtures/voices/ (new_names and known sets, nothing fitted but a grid searched):
