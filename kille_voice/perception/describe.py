@@ -473,9 +473,9 @@ class BackGuesser:
     def __len__(self) -> int:
         return len(self.names)
 
-    def guess(self, view: Appearance | None) -> str | None:
-        if view is None or not self.names:
-            return None
+    def _near(self, view: Appearance) -> tuple[np.ndarray, np.ndarray]:
+        """Indices of the stored views ``view`` agrees with (shape, colours, main colour,
+        size; see BackGuessSettings) and every stored view's size distance."""
         s = self.settings
         d = view.description
         same_shape = self._shapes == d.shape
@@ -490,7 +490,21 @@ class BackGuesser:
         near = np.nonzero(same_shape & (overlap >= s.min_colour_overlap)
                           & (main_colours >= s.min_dominant_share)
                           & (distance <= s.max_distance))[0]
+        return near, distance
+
+    def guess(self, view: Appearance | None) -> str | None:
+        if view is None or not self.names:
+            return None
+        near, distance = self._near(view)
         if not len(near):
             return None
         # the nearest; on a tie the first name in order, as min over (distance, name)
         return min((float(distance[i]), self.names[i]) for i in near)[1]
+
+    def agreeing(self, view: Appearance | None) -> tuple[str, ...]:
+        """Every taught name with a stored view ``view`` agrees with by the guess's tests,
+        in name order (the matcher's weak-geometry acceptance asks for exactly one)."""
+        if view is None or not self.names:
+            return ()
+        near, _ = self._near(view)
+        return tuple(sorted({self.names[i] for i in near}))

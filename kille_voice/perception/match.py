@@ -167,6 +167,11 @@ class MatcherSettings:
     # taught it: 0 of its 8 views answered with a name, for every object of all five sets.
     min_inliers: int = 7
     min_inlier_share: float = 0.25
+    # Weak geometry plus appearance (issue 14.1, the sides): a view short of acceptance
+    # whose best name still has this many verified inliers (the same share) is named as it
+    # when its size, shape and colours agree with that name's stored views and no other's
+    # (``predict``'s ``agreeing``). 0: never.
+    weak_min_inliers: int = 4
     # With one object known there are no impostors to calibrate on. Taught one object,
     # shown each of the 9 others at 8 angles (studio seed 1, synthetic seed 0), the matcher
     # named 34 and 39 of 720 views at 0.06 before the 3-D check, 1 and 2 at 0.04 with it;
@@ -216,6 +221,8 @@ class MatcherSettings:
             raise ValueError("min_inliers must be at least 4 (an affine fit alone needs 3 points)")
         if not 0 <= self.min_inlier_share <= 1:
             raise ValueError("min_inlier_share must be in [0, 1]")
+        if self.weak_min_inliers and not 4 <= self.weak_min_inliers <= self.min_inliers:
+            raise ValueError("weak_min_inliers must be 0 (off) or between 4 and min_inliers")
         if not 0 <= self.unknown_below <= self.unknown_ceiling < 1:
             raise ValueError("need 0 <= unknown_below <= unknown_ceiling < 1")
         if self.calibration_samples < 0 or self.calibration_margin < 1:
@@ -475,6 +482,47 @@ class ObjectMatcher(_FrameAveraging):
     2 cores): faiss-cpu 1.16's IndexHNSWFlat took 544 s to build and 1.4 s to add one
     view; IndexIVFFlat (nlist 1024-4096) added a view in 30-50 ms but answered a 209-
     keypoint view in 70-300 ms against FLANN kd-trees' 35 ms at the same top-1 recall.
+
+    Weak geometry plus appearance (issue 14.1, the sides: 45/90/270/315 degrees after one
+    presentation, goal >= 85%). Most side misses were "unknown" at 90 and 270 degrees, 30
+    degrees past the last view shown, with a few verified matches too few to accept. Given
+    ``predict(..., agreeing=...)`` (the taught names whose stored views the view's size,
+    shape and colours agree with: ``describe.BackGuesser.agreeing``, the back guess's
+    tests), a view the matcher would refuse is named when that is exactly one name and that
+    name has the best verified support short of acceptance: a score under the unknown
+    threshold, or a sample's matches checked again with ``weak_min_inliers`` (4) as the
+    minimum (affine RANSAC and the 3-D check, the same share of its candidates). Neither
+    alone: the appearance names strangers (the back guess's trouble), and a weakly
+    supported name is common for a stranger too (78 of the 400 left-out views of the tuning
+    sets had one, diagnosed there with the same minimum). Not tuned: 4 is the least the 3-D
+    check can test (three points always fit), the appearance tests are BackGuessSettings'.
+    With the rule frozen, ``tests/measure_weak_geometry.py`` (the rotation protocol's
+    ``run_protocol``, the project's recogniser alone, as it is and with the rule; the
+    held-out "before" figures are the README's): sides, by score (``goal.accuracy``), of
+    40 --
+      tuning sets (the matcher's): synthetic 0 38 -> 38, synthetic 1 36 -> 36, studio 1
+      36 -> 37, studio 2 35 -> 36, studio 3 35 -> 36; never-taught views named the same
+      before and after (left out 0 of 80 on each; as the only object taught 2, 1, 1, 0, 0
+      of 720, named by the instance match, the same views); baseline 40/40 on all five;
+      held out, scored once before: studio 0 35 -> 38, studio 4 36 -> 38, studio 5 33 ->
+      38 (82.5 -> 95%), synthetic 2 37 -> 38, synthetic 3 35 -> 36;
+      fresh, never used for this matcher, scored once: studio 6 36 -> 39, studio 7 35 ->
+      37, synthetic 4 37 -> 39.
+    The backs (135-225 degrees) and every never-taught figure (named, and named or
+    back-guessed) were unchanged on all 13 sets. What the never-taught check cannot see:
+    another object of a taught kind (the category protocol, checked on tuning seeds studio
+    1 and synthetic 0 only) got the taught one's name in 12 instead of 10 of 30 views on
+    studio 1 ("the mug" for another mug; the category figure counts that right, hedged 20
+    -> 21), 9 of 30 on synthetic 0 before and after. Cost: nothing for a view the matcher
+    accepts or when ``agreeing`` is not given (``bench recognition --objects 100 --frames
+    20``, project CPU 10.9 / 11.1 / 11.3 ms a frame before, 9.9 / 11.9 / 11.8 after,
+    alternated, load 1.0-1.2); for a refused view the appearance test (0.1 ms) and, when it
+    agrees with exactly one name, that name's weakly matched samples and only the rivals'
+    that could outscore them are checked (checking every sample with 4-6 matches cost 1.4
+    ms, the same answers): 0.0-0.45 ms of CPU more a refused view (min of 7 passes over the
+    25-30 refused views of each tuning set, 10 objects taught, load 0.9-1.0). The
+    recognisers that pass ``agreeing`` are the callers' (eval.objects.ProjectRecogniser,
+    dialogue.scene): until they do, the agent and ``eval objects`` answer as before.
 
     Speed of one recognition (issue 14: < 30 ms a 640x480 frame at 1,000 objects on 2
     cores), profiled on the bench's own frames (1,000 objects x 4 views, 883,017 rows; 20
@@ -865,12 +913,20 @@ class ObjectMatcher(_FrameAveraging):
                 state: _IndexState | None = None):
         """(score by name, inliers by name) for the names that scored above 0; every other
         name of ``state`` (but ``exclude``) scores 0."""
+        scores, inliers, _ = self._match(features, exclude, state)
+        return scores, inliers
+
+    def _match(self, features: Features, exclude: str | None = None,
+               state: _IndexState | None = None):
+        """``_scores`` and what a second, weaker check of the same matches needs: the
+        correspondences (perceived keypoint, sample row, sample slot, and the perceived
+        positions) and the slots accepted (None when nothing matched)."""
         s = self.settings
         state = state or self._state
         scores: dict[str, float] = {}
         inliers_by_name: dict[str, int] = {}
         if not state.names or len(features) < 2 or sample_problem(features) is not None:
-            return scores, inliers_by_name
+            return scores, inliers_by_name, None
         query = np.ascontiguousarray(features.descriptors, np.float32)
         k = int(min(s.neighbours, state.live_rows))
         slots, local, dist = self._neighbours(state, query, k)
@@ -897,7 +953,7 @@ class ObjectMatcher(_FrameAveraging):
         candidate = accepted[:, None] & (names == first[:, None]) & (dist < s.ratio * second[:, None])
         q_idx, col = np.nonzero(candidate)
         if not len(q_idx):
-            return scores, inliers_by_name
+            return scores, inliers_by_name, None
         sample = slots[q_idx, col]
         row = local[q_idx, col]
         # One correspondence per (perceived keypoint, sample): the nearest (columns are sorted).
@@ -905,11 +961,32 @@ class ObjectMatcher(_FrameAveraging):
         q_idx, row, sample = q_idx[first_hit], row[first_hit], sample[first_hit]
         seen = np.asarray(features.points, np.float32)
         seen_mm = _camera_points(features.points_mm, len(features))
-        checked, matched = [], []
+        matches = (q_idx, row, sample, seen, seen_mm)
+        kept = set()
         # Most of the ~100 samples hit have a match or two; only those with enough are
         # looked at (counted at once, not one pass over the matches per sample).
         hit, hits = np.unique(sample, return_counts=True)
-        for slot in hit[hits >= s.min_inliers]:
+        for slot, inliers, candidates in self._verified(matches, hit[hits >= s.min_inliers],
+                                                        s.min_inliers):
+            # Three points always fit an affine map, so a few "inliers" among many
+            # candidates are chance; a real view explains a good share of its matches.
+            if inliers < s.min_inliers or inliers < s.min_inlier_share * candidates:
+                continue
+            kept.add(slot)
+            name = state.names[state.name_of_slot[slot]]
+            score = harmonic_score(inliers, int(self._sizes[slot]), len(features))
+            if score > scores.get(name, 0.0):
+                scores[name] = score
+                inliers_by_name[name] = inliers
+        return scores, inliers_by_name, (matches, kept)
+
+    def _verified(self, matches, slots, verify_from: int) -> list[tuple[int, int, int]]:
+        """(slot, verified inliers, candidate matches) of each sample of ``slots`` with its
+        share of ``matches`` (``_match``'s correspondences); the 3-D check runs on affine
+        fits of at least ``verify_from`` inliers."""
+        q_idx, row, sample, seen, seen_mm = matches
+        checked, matched = [], []
+        for slot in slots:
             pick = sample == slot
             model_pts, model_mm = self._points[slot], self._points_mm[slot]
             if model_pts is None or model_mm is None:      # removed while this query ran
@@ -917,20 +994,61 @@ class ObjectMatcher(_FrameAveraging):
             checked.append((slot, int(pick.sum())))
             matched.append((model_pts[row[pick]], seen[q_idx[pick]],
                             model_mm[row[pick]], seen_mm[q_idx[pick]]))
-        for (slot, candidates), inliers in zip(checked, self._inliers(matched)):
-            # Three points always fit an affine map, so a few "inliers" among many
-            # candidates are chance; a real view explains a good share of its matches.
-            if inliers < s.min_inliers or inliers < s.min_inlier_share * candidates:
-                continue
-            name = state.names[state.name_of_slot[slot]]
-            score = harmonic_score(inliers, int(self._sizes[slot]), len(features))
-            if score > scores.get(name, 0.0):
-                scores[name] = score
-                inliers_by_name[name] = inliers
-        return scores, inliers_by_name
+        return [(slot, inliers, candidates) for (slot, candidates), inliers
+                in zip(checked, self._inliers(matched, verify_from))]
 
-    def _inliers(self, matched: Sequence[tuple[np.ndarray, ...]]) -> list[int]:
-        """Verified matches of each (model_pts, seen_pts, model_mm, seen_mm) candidate set."""
+    def _weak_support(self, name: str, features: Features, scores: dict[str, float],
+                      inliers_by_name: dict[str, int], found, state: _IndexState):
+        """(score, inliers) of ``name`` when it is the name with the best verified support
+        that fell short of acceptance, else None. Support: a name's score under the unknown
+        threshold, or a sample's matches checked again with ``weak_min_inliers`` as the
+        minimum (the same share of its candidates); ties go to the first name in order.
+        ``name``'s samples are checked first, then only the other samples whose matches,
+        all verified, could score as high (the result is the same as checking every
+        sample, for a fraction of the RANSAC fits)."""
+        s = self.settings
+        if found is None and name not in scores:
+            return None
+        best = (scores[name], inliers_by_name[name]) if name in scores else (0.0, 0)
+
+        def beats(score: float, other: str) -> bool:
+            return score > best[0] or (score == best[0] and other < name)
+        if found is not None:
+            matches, kept = found
+            hit, hits = np.unique(matches[2], return_counts=True)
+            weak = [(slot, h) for slot, h in zip(hit, hits)
+                    if h >= s.weak_min_inliers and slot not in kept]
+            own = state.name_index.get(name, -1)
+            mine = [slot for slot, _ in weak if state.name_of_slot[slot] == own]
+            for slot, inliers, candidates in self._verified(matches, mine, s.weak_min_inliers):
+                if inliers < s.weak_min_inliers or inliers < s.min_inlier_share * candidates:
+                    continue
+                score = harmonic_score(inliers, int(self._sizes[slot]), len(features))
+                if score > best[0]:
+                    best = (score, inliers)
+        if best[0] <= 0:
+            return None
+        if any(beats(v, n) for n, v in scores.items() if n != name):
+            return None
+        if found is not None:
+            # a sample can score at most what all its matches verified would give
+            rivals = [slot for slot, h in weak if state.name_of_slot[slot] != own
+                      and beats(harmonic_score(int(h), int(self._sizes[slot]), len(features)),
+                                state.names[state.name_of_slot[slot]])]
+            for slot, inliers, candidates in self._verified(matches, rivals, s.weak_min_inliers):
+                if inliers < s.weak_min_inliers or inliers < s.min_inlier_share * candidates:
+                    continue
+                score = harmonic_score(inliers, int(self._sizes[slot]), len(features))
+                if beats(score, state.names[state.name_of_slot[slot]]):
+                    return None
+        return best
+
+    def _inliers(self, matched: Sequence[tuple[np.ndarray, ...]],
+                 verify_from: int | None = None) -> list[int]:
+        """Verified matches of each (model_pts, seen_pts, model_mm, seen_mm) candidate set;
+        the 3-D check runs on affine fits of ``verify_from`` (default ``min_inliers``)
+        inliers or more."""
+        verify_from = self.settings.min_inliers if verify_from is None else verify_from
         counts, rigid, rigid_at = [], [], []
         for model_pts, seen_pts, model_mm, seen_mm in matched:
             # A full affine map absorbs the foreshortening of a turned face, which a
@@ -943,8 +1061,8 @@ class ObjectMatcher(_FrameAveraging):
                 continue
             mask = mask.ravel().astype(bool)
             counts.append(int(mask.sum()))
-            # Fewer than min_inliers are too few to count whatever the 3-D check says.
-            if self.settings.rigid_mm > 0 and mask.sum() >= self.settings.min_inliers:
+            # Fewer than that are too few to count whatever the 3-D check says.
+            if self.settings.rigid_mm > 0 and mask.sum() >= verify_from:
                 rigid_at.append(len(counts) - 1)
                 rigid.append((model_mm[mask], seen_mm[mask]))
         if rigid:
@@ -972,14 +1090,32 @@ class ObjectMatcher(_FrameAveraging):
         return closest(describe_points(features.points_mm, self.settings.describe),
                        self.kinds(), self.settings.describe)
 
-    def predict(self, features: Features) -> Recognition:
+    def predict(self, features: Features, agreeing=None) -> Recognition:
+        """The recognition of one view. ``agreeing``, when given, is called (only for a
+        view the matcher would call unknown) and returns the
+        taught names whose stored views the view's appearance agrees with
+        (``describe.BackGuesser.agreeing``): when that is exactly the best weakly supported
+        name, the view is named as it (``weak_min_inliers``)."""
         state = self._state
-        scores, inliers = self._scores(features, state=state)
+        scores, inliers, found = self._match(features, state=state)
         # What _ranked gives for every name with the zeros filled in: the scored names
         # first, then the rest (all at 0) in name order, as state.names already is.
         ranked = _ranked(scores) + state.zero_scores_without(scores)
         result = _recognition(scores, inliers, self.threshold_, self.settings.min_inliers,
                               ranked=ranked)
+        if result.verdict == "unknown" and agreeing is not None and self.settings.weak_min_inliers:
+            # Asked first: the appearance test is cheap (0.1 ms), the weak check is not,
+            # and only a view that agrees with exactly one taught name can be named.
+            agreed = tuple(agreeing())
+            weak = (self._weak_support(agreed[0], features, scores, inliers, found, state)
+                    if len(agreed) == 1 else None)
+            if weak is not None:
+                name, (score, used) = agreed[0], weak
+                scores = {**scores, name: max(score, scores.get(name, 0.0))}
+                ranked = _ranked(scores) + state.zero_scores_without(scores)
+                second = ranked[1].score if len(ranked) > 1 else 0.0
+                return Recognition(ranked=ranked, verdict="known",
+                                   margin=float(ranked[0].score - second), matches=used)
         if result.verdict == "unknown":
             # An instance match always wins; only a view no instance explains is hedged.
             return replace(result, looks_like=self.looks_like(features))
