@@ -179,24 +179,33 @@ class StoreRecognizer:
                                     if sample is not None else None)
         return got
 
-    def _with_back_guess(self, recognition: Recognition, looked_at) -> Recognition:
+    def _with_back_guess(self, recognition: Recognition, looked_at,
+                         seen: Appearance | None = None) -> Recognition:
         """``recognition`` with the back guess for a view no instance matched;
-        ``looked_at``: (frame, region, features) of the view, or None (no guess)."""
+        ``looked_at``: (frame, region, features) of the view, or None (no guess); ``seen``
+        its appearance, where already taken."""
         if recognition.name is not None or looked_at is None:
             return recognition
         guesser = self._back_guesser()
         if not len(guesser):
             return recognition
-        guess = guesser.guess(appearance(*looked_at))
+        guess = guesser.guess(seen if seen is not None else appearance(*looked_at))
         return replace(recognition, back_guess=guess) if guess is not None else recognition
 
     def predict(self, features: Features, looked_at=None) -> Recognition:
         """The recognition of one region's features; with ``looked_at`` (frame, region,
-        features) an unknown verdict also gets the back guess."""
+        features) a view the matcher would refuse is named where its weak matches and its
+        appearance agree on one taught name (``ObjectMatcher.predict``'s ``agreeing``), and
+        an unknown verdict also gets the back guess."""
         matcher = self._fitted()
         if matcher is None:
             return Recognition(ranked=(), verdict="unknown")
-        return self._with_back_guess(matcher.predict(features), looked_at)
+        if looked_at is None or not isinstance(matcher, ObjectMatcher):
+            return self._with_back_guess(matcher.predict(features), looked_at)
+        seen = appearance(*looked_at)
+        recognition = matcher.predict(
+            features, agreeing=lambda: self._back_guesser().agreeing(seen))
+        return self._with_back_guess(recognition, looked_at, seen)
 
     def predict_frames(self, frames: Sequence[Features], looked_at=None) -> Recognition:
         """One recognition from several frames of the same object (mean score per name);

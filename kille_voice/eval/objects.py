@@ -645,10 +645,18 @@ class ProjectRecogniser(_TaughtRecogniser):
         self._guesser = None
 
     def recognise(self, observation: Observation):
-        recognition = super().recognise(observation)
-        if recognition.name is not None or observation.appearance is None:
-            return recognition
+        if not self._samples:
+            return Recognition(ranked=(), verdict="unknown")
+        if self._matcher is None:
+            self._matcher = self._new_matcher().fit(self._samples)
         if self._guesser is None:
             self._guesser = BackGuesser(self._appearances)
-        guess = self._guesser.guess(observation.appearance)
+        guesser, seen = self._guesser, observation.appearance
+        # a view short of acceptance is named where its appearance agrees with the one
+        # name its weak matches support (ObjectMatcher's weak geometry plus appearance)
+        recognition = self._matcher.predict(observation.features,
+                                            agreeing=lambda: guesser.agreeing(seen))
+        if recognition.name is not None or seen is None:
+            return recognition
+        guess = guesser.guess(seen)
         return replace(recognition, back_guess=guess) if guess is not None else recognition
