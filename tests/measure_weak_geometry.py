@@ -12,8 +12,8 @@ taught name's. Weak geometry plus matching appearance, instead of either alone.
     python tests/measure_weak_geometry.py [--sets tuning|held-out|fresh] [--keep DIR]
 
 runs ``eval objects --protocol rotation`` (the same ``run_protocol``; the thesis's recognisers
-only with ``--with-thesis``) on each set's datasets twice, with the agent's recogniser as it
-is and with the rule, and
+only with ``--with-thesis``) on each set's datasets twice, with the agent's recogniser
+without the rule (``weak_min_inliers=0``) and as it is (with it), and
 prints, per dataset, the 45/90/270/315 figure (``goal.accuracy``), the backs, and the
 never-taught views named (``unknown.left_out`` / ``unknown.one_taught``: named by the
 verdict, and named or back-guessed). ``--sets baseline`` runs the baseline protocol
@@ -31,7 +31,6 @@ import argparse
 import json
 import sys
 import tempfile
-from dataclasses import replace
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
@@ -40,8 +39,7 @@ from kille_voice.eval.dataset import (ObjectDataset, SyntheticSettings,  # noqa:
                                       write_synthetic_dataset)
 from kille_voice.eval.objects import (ProjectRecogniser, ThesisRecogniser,  # noqa: E402
                                       run_protocol)
-from kille_voice.messages import Recognition  # noqa: E402
-from kille_voice.perception.describe import BackGuesser  # noqa: E402
+from kille_voice.perception.match import MatcherSettings  # noqa: E402
 from kille_voice.sources.studio import write_dataset  # noqa: E402
 
 SETS = {
@@ -49,30 +47,6 @@ SETS = {
     "held-out": (("studio", 0), ("studio", 4), ("studio", 5), ("synthetic", 2), ("synthetic", 3)),
     "fresh": (("studio", 6), ("studio", 7), ("synthetic", 4)),
 }
-
-
-class WeakGeometryRecogniser(ProjectRecogniser):
-    """The agent's recogniser (``eval.objects.ProjectRecogniser``) with the stored views'
-    appearances handed to the matcher, so that a weakly matched view whose appearance agrees
-    with that name alone is named (``ObjectMatcher.predict``'s ``agreeing``)."""
-
-    def fresh(self) -> "WeakGeometryRecogniser":
-        return WeakGeometryRecogniser(self.matcher_settings, self._select)
-
-    def recognise(self, observation):
-        if not self._samples:
-            return Recognition(ranked=(), verdict="unknown")
-        if self._matcher is None:
-            self._matcher = self._new_matcher().fit(self._samples)
-        if self._guesser is None:
-            self._guesser = BackGuesser(self._appearances)
-        guesser, seen = self._guesser, observation.appearance
-        recognition = self._matcher.predict(observation.features,
-                                            agreeing=lambda: guesser.agreeing(seen))
-        if recognition.name is not None or seen is None:
-            return recognition
-        guess = guesser.guess(seen)
-        return replace(recognition, back_guess=guess) if guess is not None else recognition
 
 
 def dataset_for(root: Path, generator: str, seed: int, protocol: str) -> ObjectDataset:
@@ -104,7 +78,10 @@ def figures(data: dict) -> dict:
 
 
 def run(dataset: ObjectDataset, protocol: str, weak: bool, with_thesis: bool) -> dict:
-    recognisers = [WeakGeometryRecogniser() if weak else ProjectRecogniser()]
+    # the agent's recogniser passes the view's appearance (the rule); without the rule its
+    # matcher never names a view short of acceptance
+    recognisers = [ProjectRecogniser() if weak else
+                   ProjectRecogniser(MatcherSettings(weak_min_inliers=0))]
     if with_thesis:
         recognisers.append(ThesisRecogniser("one"))
         if protocol == "rotation":

@@ -196,6 +196,17 @@ def test_yes_to_a_relation_against_the_earlier_one_stores_it_as_said(tmp_path):
         assert relations == ["to the left of", "to the left of"]
 
 
+def _bottle_left_of_book_three_times(agent) -> list:
+    """The book and the bottle taught, then "the bottle is to the left of the book" three
+    times with it on the left; the three lessons' acts."""
+    for name in ("book", "bottle"):
+        agent.show(scene_frame(name))
+        agent.handle_text(f"this is a {name}")
+    agent.show(scene_frame("bottle_book"))
+    return [agent.handle_text("the bottle is to the left of the book")[0].act
+            for _ in range(3)]
+
+
 def test_the_side_of_three_earlier_lessons_asks_about_a_swapped_word(tmp_path):
     # The model's own check off (share 1): three lessons put the bottle on the left of the
     # book; "left" said with it on the right is asked about, and "no" stores nothing.
@@ -205,13 +216,7 @@ def test_the_side_of_three_earlier_lessons_asks_about_a_swapped_word(tmp_path):
 
     settings = DialogueSettings(relation_contradiction_share=1.0)
     with Agent.open(tmp_path / "k.sqlite3", engine_kind=None, settings=settings) as agent:
-        for name in ("book", "bottle"):
-            agent.show(scene_frame(name))
-            agent.handle_text(f"this is a {name}")
-        agent.show(scene_frame("bottle_book"))
-        for _ in range(3):
-            (turn,) = agent.handle_text("the bottle is to the left of the book")
-            assert turn.act is DialogueAct.RELATION_LEARNED
+        assert _bottle_left_of_book_three_times(agent) == [DialogueAct.RELATION_LEARNED] * 3
         agent.show(scene_frame("book_bottle"))
         (asked,) = agent.handle_text("the bottle is to the left of the book")
         assert asked.act is DialogueAct.CLARIFY
@@ -232,12 +237,7 @@ def test_without_the_side_check_the_same_swap_is_stored_unasked(tmp_path):
 
     settings = DialogueSettings(relation_contradiction_share=1.0, relation_side_lessons=0)
     with Agent.open(tmp_path / "k.sqlite3", engine_kind=None, settings=settings) as agent:
-        for name in ("book", "bottle"):
-            agent.show(scene_frame(name))
-            agent.handle_text(f"this is a {name}")
-        agent.show(scene_frame("bottle_book"))
-        for _ in range(3):
-            agent.handle_text("the bottle is to the left of the book")
+        _bottle_left_of_book_three_times(agent)
         agent.show(scene_frame("book_bottle"))
         (turn,) = agent.handle_text("the bottle is to the left of the book")
         assert turn.act is DialogueAct.RELATION_LEARNED
