@@ -920,7 +920,8 @@ class ObjectMatcher(_FrameAveraging):
                state: _IndexState | None = None):
         """``_scores`` and what a second, weaker check of the same matches needs: the
         correspondences (perceived keypoint, sample row, sample slot, and the perceived
-        positions) and the slots accepted (None when nothing matched)."""
+        positions), the slots accepted, and the samples hit with their match counts (None
+        when nothing matched)."""
         s = self.settings
         state = state or self._state
         scores: dict[str, float] = {}
@@ -966,24 +967,21 @@ class ObjectMatcher(_FrameAveraging):
         # Most of the ~100 samples hit have a match or two; only those with enough are
         # looked at (counted at once, not one pass over the matches per sample).
         hit, hits = np.unique(sample, return_counts=True)
-        for slot, inliers, candidates in self._verified(matches, hit[hits >= s.min_inliers],
-                                                        s.min_inliers):
-            # Three points always fit an affine map, so a few "inliers" among many
-            # candidates are chance; a real view explains a good share of its matches.
-            if inliers < s.min_inliers or inliers < s.min_inlier_share * candidates:
-                continue
+        for slot, inliers, score in self._supported(matches, hit[hits >= s.min_inliers],
+                                                    s.min_inliers, len(features)):
             kept.add(slot)
             name = state.names[state.name_of_slot[slot]]
-            score = harmonic_score(inliers, int(self._sizes[slot]), len(features))
             if score > scores.get(name, 0.0):
                 scores[name] = score
                 inliers_by_name[name] = inliers
-        return scores, inliers_by_name, (matches, kept)
+        return scores, inliers_by_name, (matches, kept, hit, hits)
 
-    def _verified(self, matches, slots, verify_from: int) -> list[tuple[int, int, int]]:
-        """(slot, verified inliers, candidate matches) of each sample of ``slots`` with its
-        share of ``matches`` (``_match``'s correspondences); the 3-D check runs on affine
-        fits of at least ``verify_from`` inliers."""
+    def _supported(self, matches, slots, minimum: int,
+                   perceived: int) -> list[tuple[int, int, float]]:
+        """(slot, verified inliers, score) of each sample of ``slots`` whose share of
+        ``matches`` (``_match``'s correspondences) holds at least ``minimum`` verified
+        inliers, and a good share of its candidates (the 3-D check runs on affine fits of
+        ``minimum`` inliers or more); ``perceived``: the view's keypoints."""
         q_idx, row, sample, seen, seen_mm = matches
         checked, matched = [], []
         for slot in slots:
@@ -994,8 +992,12 @@ class ObjectMatcher(_FrameAveraging):
             checked.append((slot, int(pick.sum())))
             matched.append((model_pts[row[pick]], seen[q_idx[pick]],
                             model_mm[row[pick]], seen_mm[q_idx[pick]]))
-        return [(slot, inliers, candidates) for (slot, candidates), inliers
-                in zip(checked, self._inliers(matched, verify_from))]
+        # Three points always fit an affine map, so a few "inliers" among many candidates
+        # are chance; a real view explains a good share of its matches.
+        share = self.settings.min_inlier_share
+        return [(slot, inliers, harmonic_score(inliers, int(self._sizes[slot]), perceived))
+                for (slot, candidates), inliers in zip(checked, self._inliers(matched, minimum))
+                if inliers >= minimum and inliers >= share * candidates]
 
     def _weak_support(self, name: str, features: Features, scores: dict[str, float],
                       inliers_by_name: dict[str, int], found, state: _IndexState):
@@ -1014,16 +1016,13 @@ class ObjectMatcher(_FrameAveraging):
         def beats(score: float, other: str) -> bool:
             return score > best[0] or (score == best[0] and other < name)
         if found is not None:
-            matches, kept = found
-            hit, hits = np.unique(matches[2], return_counts=True)
+            matches, kept, hit, hits = found
             weak = [(slot, h) for slot, h in zip(hit, hits)
                     if h >= s.weak_min_inliers and slot not in kept]
             own = state.name_index.get(name, -1)
             mine = [slot for slot, _ in weak if state.name_of_slot[slot] == own]
-            for slot, inliers, candidates in self._verified(matches, mine, s.weak_min_inliers):
-                if inliers < s.weak_min_inliers or inliers < s.min_inlier_share * candidates:
-                    continue
-                score = harmonic_score(inliers, int(self._sizes[slot]), len(features))
+            for _, inliers, score in self._supported(matches, mine, s.weak_min_inliers,
+                                                     len(features)):
                 if score > best[0]:
                     best = (score, inliers)
         if best[0] <= 0:
@@ -1035,10 +1034,8 @@ class ObjectMatcher(_FrameAveraging):
             rivals = [slot for slot, h in weak if state.name_of_slot[slot] != own
                       and beats(harmonic_score(int(h), int(self._sizes[slot]), len(features)),
                                 state.names[state.name_of_slot[slot]])]
-            for slot, inliers, candidates in self._verified(matches, rivals, s.weak_min_inliers):
-                if inliers < s.weak_min_inliers or inliers < s.min_inlier_share * candidates:
-                    continue
-                score = harmonic_score(inliers, int(self._sizes[slot]), len(features))
+            for slot, _, score in self._supported(matches, rivals, s.weak_min_inliers,
+                                                  len(features)):
                 if beats(score, state.names[state.name_of_slot[slot]]):
                     return None
         return best
