@@ -179,7 +179,13 @@ def test_a_comma_part_that_changes_knowledge_must_be_sure(parser):
 
 
 def test_a_person_addressed_by_name_makes_the_clause_a_remark(parser):
-    assert parser.explain("Leo, this is a spoon").refused == "said to someone else"
+    # a capitalised word before the command may be a person's name or an opener of another
+    # language ("Aniyo, ..."): the command is asked about, never acted on
+    leo = parser.explain("Leo, this is a spoon")
+    assert leo.asked == "it opens with a word that may name someone else"
+    assert leo.intent.confidence < 0.8
+    # a family word is a person spoken to: refused
+    assert parser.explain("Mummy, this is a spoon").refused == "said to someone else"
     # a name the agent knows is a thing, not a person
     assert reading(parser.parse("Bob, this is a spoon", known_objects=["bob"])) == (
         "learn", {"object": "spoon"})

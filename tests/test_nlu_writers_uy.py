@@ -206,10 +206,11 @@ def test_a_thing_set_apart_before_call_it_is_renamed_not_taught(parser):
 
 def test_an_unknown_capitalised_opener_of_a_question_is_no_person(parser):
     assert reading(parser.parse("Konnichiwa, what is this?")) == ("recognize", {})
-    # before a change or an answer it is still read as said to someone else
-    assert parser.parse("Mia, this is a cup.") is None
-    oga = parser.parse("Oga, that is not what I said on the phone.")
-    assert oga is None or oga.name != "wrong"
+    # before a change or an answer it may still be said to someone else: asked about
+    # (tests/test_nlu_writers_aos.py has the store's side)
+    for text in ("Mia, this is a cup.", "Oga, that is not what I said on the phone."):
+        intent = parser.parse(text)
+        assert intent is None or intent.confidence < CONFIRM_BELOW
 
 
 @pytest.mark.parametrize("text", [

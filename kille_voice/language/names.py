@@ -110,9 +110,13 @@ CONTRACTIONS = {
     "aren't": "are not", "wasn't": "was not", "can't": "cannot", "i've": "i have",
     "you've": "you have", "what're": "what are", "where're": "where are", "who's": "who is",
     "let's": "let us", "good-bye": "good bye",
+    # Dialect and the rest of the negatives ("that ain't right": writer AP, tuned on).
+    "ain't": "is not", "weren't": "were not", "won't": "will not", "haven't": "have not",
+    "hasn't": "has not", "wouldn't": "would not", "couldn't": "could not",
+    "shouldn't": "should not", "where'd": "where did",
     # The same typed without the apostrophe; none of these is a word of its own.
     "whats": "what is", "thats": "that is", "wheres": "where is", "heres": "here is",
-    "didnt": "did not", "dont": "do not", "isnt": "is not",
+    "didnt": "did not", "dont": "do not", "isnt": "is not", "aint": "is not",
 }
 _APOSTROPHES = str.maketrans({"\u2019": "'", "\u2018": "'", "\u02bc": "'", "`": "'"})
 _NOT_WORD = re.compile(r"[^\w'\-]+")

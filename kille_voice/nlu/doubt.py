@@ -134,6 +134,7 @@ lists here, but none is installed.
 
 from __future__ import annotations
 
+import functools
 from typing import Callable, Sequence
 
 from kille_voice.nlu import names
@@ -575,6 +576,8 @@ def _not_one_phrase(span: list[str], name: str, objects: Sequence[str],
             as_noun = tags_of(["the", name_words[0]], fine_only=True)
             if as_noun is not None and as_noun[1][1].startswith(NOUN_TAGS):
                 fine = as_noun[1][1]
+        if fine in GRADED_TAGS and not graded_form_of_a_word(name):
+            fine = "NN"          # "a caliper", "no i said caliper": no "calip" to grade
         if fine in GRADED_TAGS or (fine in DESCRIBING_TAGS and before
                                    and before[-1] in names.DETERMINERS
                                    and not _noun_taken_for_adjective(name, fine, before)):
@@ -623,8 +626,39 @@ def _noun_taken_for_adjective(word: str, fine: str, before: Sequence[str]) -> bo
     in its shape describes: "a thimble" is JJ, like "humble" (writer AI, tuned on). No
     adjective stands alone after "a", so it is read as the noun, and asked about
     (``unsure_new_name``); "a stapled", "a lovely" keep their refusal."""
+    if fine in GRADED_TAGS and not graded_form_of_a_word(word):
+        return True              # "a caliper" is JJR, but there is no "calip" to grade
     return (fine == "JJ" and bool(before) and before[-1] in INDEFINITE_ARTICLES
             and not names.describes(word) and not word.endswith(("ed", "ing", "est")))
+
+
+def graded_form_of_a_word(word: str) -> bool:
+    """Whether ``word``, which spaCy's small model tags as a comparative or superlative
+    (JJR, JJS, RBR, RBS), is one of a word: its stem less "-er" or "-est" (also with a
+    doubled consonant undone, "-i" as "-y" and a silent "e" kept: "bigger", "happier",
+    "nicer") is a word of the pronunciation dictionary. The tagger grades nouns by their
+    ending ("caliper" JJR, lemma "calip"; writer AQ, tuned on): a noun with no stem to grade
+    is a noun. Irregular forms ("better", "worst") are words of the describing lists. True
+    where there is no dictionary, so that the tag decides as before."""
+    dictionary = _dictionary_words()
+    if not dictionary or word in names.ADJECTIVES or word in NOT_NOUNS:
+        return True
+    for ending in ("est", "er"):
+        if word.endswith(ending) and len(word) > len(ending) + 1:
+            stem = word[:-len(ending)]
+            stems = {stem, stem + "e"}
+            if len(stem) > 2 and stem[-1] == stem[-2]:
+                stems.add(stem[:-1])
+            if stem.endswith("i"):
+                stems.add(stem[:-1] + "y")
+            return any(s in dictionary for s in stems)
+    return True                  # not a regular graded form: the tag decides
+
+
+@functools.lru_cache(maxsize=1)
+def _dictionary_words() -> frozenset[str]:
+    from kille_voice.language.spelled_names import dictionary_words   # lazy: 0.2 s once
+    return frozenset(dictionary_words())
 
 
 def _manner_adverb(word: str, span: list[str],

@@ -398,6 +398,7 @@ NAMED_AFTER = frozenset({"called", "named"})
 # A part said to a person by name is read in this carrier: ``_addresses_someone``.
 ADDRESS_CARRIER = ", come here"
 ADDRESSED = "said to someone else"
+OPENED_BY_A_NAME = "it opens with a word that may name someone else"
 # Why a change is asked about: another part of the text is a remark it does not cover.
 REMARK_BESIDE = "another part of the text is a remark the change does not cover"
 NAME_OVER_A_COMMA = "a name would run over a comma"
@@ -708,6 +709,12 @@ class IntentParser:
                                   and whole.intent.confidence > intent.confidence):
                 # No clause read, or none is a command that changes knowledge and the text
                 # read whole is surer ("Right, I'll leave you to it. Cheerio." is a goodbye).
+                if whole.intent is not None and any(r.asked == OPENED_BY_A_NAME
+                                                    for r in readings):
+                    # read whole, the word that may name someone is still there
+                    return replace(whole, intent=with_confidence(whole.intent, min(
+                        whole.intent.confidence, self.settings.arguable_confidence)),
+                        asked=OPENED_BY_A_NAME)
                 return whole
         chosen = next(r for r in readings if r.intent is not None and
                       r.intent.name == intent.name and r.intent.slots == intent.slots)
@@ -723,7 +730,7 @@ class IntentParser:
                            chosen.how, chosen.probabilities, chosen.template,
                            chosen.looseness, asked=REMARK_BESIDE)
         return Reading(intent, chosen.how, chosen.probabilities, chosen.template,
-                       chosen.looseness)
+                       chosen.looseness, asked=chosen.asked)
 
     def _said_then_meant(self, text: str, grammar: Grammar) -> Reading | None:
         """The merge "when I said X ... I meant Y" read alone, where a word, an aside or
@@ -792,15 +799,27 @@ class IntentParser:
         parts = split_commas(clause)
         if len(parts) < 2 or len(parts) > MAX_PARTS or reading.how == "grammar":
             return reading
-        if self._addresses_someone(parts[0], grammar.objects, True) and \
-                reading.intent is not None and reading.intent.name in QUESTIONS and \
-                not any(self._addresses_someone(p, grammar.objects, False) for p in parts[1:]):
+        opener = self._addresses_someone(parts[0], grammar.objects, True) and \
+            not any(self._addresses_someone(p, grammar.objects, False) for p in parts[1:])
+        if opener and reading.intent is not None and reading.intent.name in QUESTIONS:
             # A capitalised word opening a question is as often an opener of another
             # language as a person's name ("Sumimasen, where is my hanko stamp?", "Eto,
             # which objects do you know?": writer W, before their openers were listed);
-            # answered, it changes nothing. Not an answer ("Oga, that is not what I said"
-            # would undo the last lesson: writers O, S and W) nor a change.
+            # answered, it changes nothing.
             pass
+        elif opener and normalize_words(parts[0])[0] not in PERSON_NOUNS:
+            # Nor is it at the head of an answer or a change ("Aniyo, it is not", "Haibo,
+            # that's not what I said!", "Sho, the bottle is close to the apple": writers
+            # AO-AS, tuned on), where it used to refuse the rest: a list of openers per
+            # language never caught the next writer's. Read without it and asked about,
+            # since "Oga, that is not what I said" may be said to Oga (writers O, S, W),
+            # and asked about, a remark to someone changes nothing.
+            rest = self._read_clause(", ".join(parts[1:]), grammar)
+            if rest.intent is None:
+                return Reading(None, "none", reading.probabilities, refused=ADDRESSED)
+            return replace(rest, intent=with_confidence(
+                rest.intent, min(rest.intent.confidence, self.settings.arguable_confidence)),
+                asked=rest.asked or OPENED_BY_A_NAME)
         elif any(self._addresses_someone(p, grammar.objects, k == 0)
                  for k, p in enumerate(parts)):
             return Reading(None, "none", reading.probabilities, refused=ADDRESSED)
