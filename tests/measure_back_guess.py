@@ -30,7 +30,8 @@ its hedged answers; a guess for a never-taught object counts as naming it (the p
     python tests/measure_back_guess.py [--tune] [--keep DIR]
 
 renders the held-out rotation datasets (studio seeds 0, 4 and 5, synthetic seeds 2 and 3;
-with ``--tune`` the tuning ones too; 1-2 minutes each on 2 cores; ``--keep DIR`` keeps them
+with ``--tune`` the tuning ones too, with ``--second`` the second tuning sets, studio seeds
+8-10 and synthetic 5-6; 1-2 minutes each on 2 cores; ``--keep DIR`` keeps them
 and reuses what is there), then prints, per dataset and rule, the backs, 45/90/270/315 and
 never-taught figures without and with the guess (``left_out`` and ``one_taught``: named by
 the matcher or guessed; ``*_guessed``: by the guess alone). ``--tune`` picks each form's
@@ -72,6 +73,9 @@ TUNING = (("synthetic", 0), ("synthetic", 1), ("studio", 1), ("studio", 2), ("st
 # studio 0 and 4, synthetic 2: scored once for the colour form and once for the dominant
 # form; studio 5 and synthetic 3 were first rendered to score the dominant form, once
 HELD_OUT = (("studio", 0), ("studio", 4), ("synthetic", 2), ("studio", 5), ("synthetic", 3))
+# rendered for the never-taught refusal (issue 14): the first tuning sets guess no
+# never-taught view, so the main colours' share (0.35 -> 0.4) was chosen on these
+TUNING2 = (("studio", 8), ("studio", 9), ("studio", 10), ("synthetic", 5), ("synthetic", 6))
 BACKS, GOAL = (135, 180, 225), (45, 90, 270, 315)
 
 
@@ -261,8 +265,10 @@ DOMINANT_AXES = {"max_distance": (0.1, 0.15, 0.2, 0.25, 0.3), "width_weight": (0
                  "min_dominant_share": (0.0, 0.2, 0.25, 0.3, 0.35, 0.4, 0.45, 0.5)}
 DOMINANT_NEIGHBOURS = ("max_distance", "min_dominant_share")
 # What --tune picks from each grid (the defaults, so that a run without it scores them);
-# the last is the agent's describe.BackGuessSettings.
-PICKED = (Rule(0.05, 0.5, 0.25), Rule(0.25, 1.0, 0.0, 0.3), Rule(0.25, 1.0, 0.0, 0.3, 0.35))
+# the last is the agent's describe.BackGuessSettings: the third with the main colours'
+# share raised on the second tuning sets (--second; describe.BackGuessSettings says why).
+PICKED = (Rule(0.05, 0.5, 0.25), Rule(0.25, 1.0, 0.0, 0.3), Rule(0.25, 1.0, 0.0, 0.3, 0.35),
+          Rule(0.25, 1.0, 0.0, 0.3, 0.4))
 
 
 def _by_generator(recorded: dict, rule: Rule) -> dict[str, list[dict]]:
@@ -344,10 +350,13 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--tune", action="store_true")
     parser.add_argument("--keep", type=Path)
+    parser.add_argument("--second", action="store_true",
+                        help="also the second tuning sets (studio 8-10, synthetic 5-6)")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory(prefix="kille-back-guess-") as tmp:
         keep = args.keep or Path(tmp)
         sets = (TUNING + HELD_OUT) if args.tune else HELD_OUT
+        sets = sets + (TUNING2 if args.second else ())
         recorded = {}
         for generator, seed in sets:
             recorded[(generator, seed)] = record(load(generator, seed, keep))
@@ -360,7 +369,8 @@ def main() -> int:
     for rule in rules:
         print(f"rule: {rule}")
         for (generator, seed), answers in recorded.items():
-            role = "tuning" if (generator, seed) in TUNING else "held out"
+            role = ("tuning" if (generator, seed) in TUNING else
+                    "second tuning" if (generator, seed) in TUNING2 else "held out")
             print(f"  {generator} seed {seed} ({role}): today {_line(score(answers, None))}; "
                   f"with the guess {_line(score(answers, rule))}")
     return 0

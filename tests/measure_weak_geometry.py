@@ -22,7 +22,12 @@ verdict, and named or back-guessed). ``--sets baseline`` runs the baseline proto
 
 Tuning sets: synthetic seeds 0-1 and studio seeds 1-3 (the matcher's own). Held out: studio
 0, 4 and 5, synthetic 2 and 3 (each scored once for the matcher before). Fresh, never used
-for this matcher: studio 6 and 7, synthetic 4.
+for this matcher: studio 6 and 7, synthetic 4. Second tuning sets (``--sets tuning2``):
+studio seeds 8-10 and synthetic 5-6, rendered for the never-taught refusal (issue 14), since
+the first show no never-taught view named and so no refusal rule can be chosen on them:
+``MatcherSettings.colour_check_below`` and ``BackGuessSettings.agreeing_max_distance`` and
+``min_dominant_share`` were chosen there (the category protocol's studio seeds 8-9 too), then
+scored once on the held-out and fresh sets.
 """
 
 from __future__ import annotations
@@ -46,6 +51,10 @@ SETS = {
     "tuning": (("synthetic", 0), ("synthetic", 1), ("studio", 1), ("studio", 2), ("studio", 3)),
     "held-out": (("studio", 0), ("studio", 4), ("studio", 5), ("synthetic", 2), ("synthetic", 3)),
     "fresh": (("studio", 6), ("studio", 7), ("synthetic", 4)),
+    # rendered for the never-taught refusal (issue 14, h14): the old tuning sets show no
+    # never-taught view named, so no refusal rule can be chosen on them
+    "tuning2": (("studio", 8), ("studio", 9), ("studio", 10), ("synthetic", 5),
+                ("synthetic", 6)),
 }
 
 

@@ -106,8 +106,9 @@ def test_weak_geometry_names_no_object_it_was_never_taught(seen):
             cv2.setRNGSeed(0)
             plain = matcher.predict(observation.features)
             weak = recognise(matcher, guesser, observation)
-            # whatever the instance matcher said stays; the rule adds no name
-            assert weak.name == plain.name, (left, angle, plain.name, weak.name)
+            # the rule adds no name (the colour check may take one away: a marginal match
+            # whose colours are unlike its name's, tests/test_never_taught_refusal.py)
+            assert weak.name in (None, plain.name), (left, angle, plain.name, weak.name)
 
 
 def test_appearance_is_asked_only_for_a_view_the_matcher_would_refuse(seen):

@@ -434,14 +434,39 @@ class BackGuessSettings:
     width_weight: float = 1.0
     depth_weight: float = 0.0
     min_colour_overlap: float = 0.3
-    # added: no never-taught guess on the tuning sets from 0.3 to 0.5 (2 at 0.25, 12 at 0);
-    # 0.35 keeps the most backs (113 of 150, as 0.3) with both neighbours at zero too
-    # (0.4-0.5: 112 and 103)
-    min_dominant_share: float = 0.35
+    # added: no never-taught guess on the first tuning sets from 0.3 to 0.5 (2 at 0.25, 12
+    # at 0); 0.35 kept the most backs there (113 of 150, as 0.3; 0.4-0.5: 112 and 103).
+    # Raised to 0.4 on the second tuning sets (studio seeds 8-10, synthetic 5-6; see
+    # agreeing_max_distance): never-taught views guessed 5 -> 2 of 400 left out (a ball as
+    # the mug, a book and a juice carton as each other), backs 119 of 150 and on the first
+    # tuning sets 113 of 150 at every share from 0.36 to 0.43 (0.44: 117 of 150). Scored
+    # once on the held-out and fresh sets (studio 0, 4-7, synthetic 2-4): left out, guessed
+    # or named 2 -> 1 of 80 on studio 0 (its ball at 225 degrees as the mug), the rest the
+    # same (studio 4's book at 45 degrees still guessed the juice carton); its cost there,
+    # a back of studio 0 (23 -> 22 of 30), the others' backs the same
+    min_dominant_share: float = 0.4
+    # What the matcher's weak geometry asks of the appearance (``agreeing``: exactly one
+    # name agrees, issue 14.1) may differ from the guess's: a few verified inliers of
+    # another member of a taught kind (another mug) agree with the taught one's colours
+    # and roughly its size. On the second tuning sets (category protocol, studio seeds 8
+    # and 9) such views named as the taught one: 20 of 60 at the guess's 0.25, 14 at 0.1
+    # (one of them hedged right before), while every weakly named side view (45-315
+    # degrees) there and on the first tuning sets lay within 0.06 of its name's stored
+    # views; sides 188 of 200 and 182 of 200 and backs unchanged from 0.06 to 0.2 (0.05:
+    # 2 sides fewer on the first sets). 0.1 leaves room above 0.06; 0.08 gave 13. The
+    # main-colour share stays the guess's former 0.35: at 0.4 a weakly named back of the
+    # first sets (studio seed 3) was lost. Scored once, category protocol studio seed 0:
+    # another member named as the taught one 12 -> 6 of 30 (with the matcher's colour
+    # check 5), hedged right 25 -> 23 of 30 (two had counted right as the taught name);
+    # rotation sides and backs on the held-out and fresh sets unchanged.
+    agreeing_max_distance: float = 0.1
+    agreeing_min_dominant_share: float = 0.35
 
     def __post_init__(self) -> None:
-        if not self.max_distance > 0:
-            raise ValueError("max_distance must be positive")
+        if not self.max_distance > 0 or not self.agreeing_max_distance > 0:
+            raise ValueError("max_distance and agreeing_max_distance must be positive")
+        if not 0 <= self.agreeing_min_dominant_share <= 1:
+            raise ValueError("agreeing_min_dominant_share must lie between 0 and 1")
         if self.width_weight < 0 or self.depth_weight < 0:
             raise ValueError("width_weight and depth_weight must not be negative")
         if not 0 <= self.min_colour_overlap <= 1:
@@ -473,10 +498,15 @@ class BackGuesser:
     def __len__(self) -> int:
         return len(self.names)
 
-    def _near(self, view: Appearance) -> tuple[np.ndarray, np.ndarray]:
+    def _near(self, view: Appearance, max_distance: float | None = None,
+              min_dominant_share: float | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Indices of the stored views ``view`` agrees with (shape, colours, main colour,
-        size; see BackGuessSettings) and every stored view's size distance."""
+        size; see BackGuessSettings; the guess's limits unless others are given) and every
+        stored view's size distance."""
         s = self.settings
+        max_distance = s.max_distance if max_distance is None else max_distance
+        if min_dominant_share is None:
+            min_dominant_share = s.min_dominant_share
         d = view.description
         same_shape = self._shapes == d.shape
         overlap = np.minimum(self._shares, view.shares()[None, :]).sum(axis=1)
@@ -488,8 +518,8 @@ class BackGuesser:
                     + s.depth_weight * ratio(d.depth_mm + 30.0, self._sizes[:, 2] + 30.0))
         main_colours = dominant_hue_shares(view.shares(), self._shares)
         near = np.nonzero(same_shape & (overlap >= s.min_colour_overlap)
-                          & (main_colours >= s.min_dominant_share)
-                          & (distance <= s.max_distance))[0]
+                          & (main_colours >= min_dominant_share)
+                          & (distance <= max_distance))[0]
         return near, distance
 
     def guess(self, view: Appearance | None) -> str | None:
@@ -501,10 +531,34 @@ class BackGuesser:
         # the nearest; on a tie the first name in order, as min over (distance, name)
         return min((float(distance[i]), self.names[i]) for i in near)[1]
 
-    def agreeing(self, view: Appearance | None) -> tuple[str, ...]:
+    def agreeing(self, view: Appearance | None) -> "Agreement":
         """Every taught name with a stored view ``view`` agrees with by the guess's tests,
-        in name order (the matcher's weak-geometry acceptance asks for exactly one)."""
+        sizes within ``agreeing_max_distance`` and main colours sharing
+        ``agreeing_min_dominant_share``, in name order (the matcher's weak-geometry
+        acceptance asks for exactly one), and, as ``Agreement.unlike``, every taught name
+        whose stored views' colours all share less than ``min_colour_overlap`` with the
+        view's (the matcher's colour check of a marginal instance match). A name with no
+        stored appearance, or a view without one, is in neither."""
         if view is None or not self.names:
-            return ()
-        near, _ = self._near(view)
-        return tuple(sorted({self.names[i] for i in near}))
+            return Agreement(())
+        s = self.settings
+        near, _ = self._near(view, s.agreeing_max_distance, s.agreeing_min_dominant_share)
+        overlap = np.minimum(self._shares, view.shares()[None, :]).sum(axis=1)
+        names = np.array(self.names, dtype=object)
+        alike = set(names[overlap >= s.min_colour_overlap])
+        return Agreement(sorted({self.names[i] for i in near}),
+                         unlike=sorted(set(self.names) - alike))
+
+
+class Agreement(tuple):
+    """The names a view's appearance agrees with (``BackGuesser.agreeing``): a tuple of
+    names, in name order, so that it compares with one; ``unlike``: the names whose every
+    stored view's colours differ from the view's (nothing is said of a name without a
+    stored appearance)."""
+
+    unlike: tuple[str, ...]
+
+    def __new__(cls, names=(), unlike=()) -> "Agreement":
+        made = super().__new__(cls, tuple(names))
+        made.unlike = tuple(unlike)
+        return made

@@ -172,6 +172,22 @@ class MatcherSettings:
     # when its size, shape and colours agree with that name's stored views and no other's
     # (``predict``'s ``agreeing``). 0: never.
     weak_min_inliers: int = 4
+    # Never-taught views still named (issue 14): an instance match on fewer verified inliers
+    # than this is refused when the view's colours share less than the back guess's overlap
+    # (0.3) with every stored view of that name (``predict``'s ``agreeing``,
+    # ``Agreement.unlike``). Each such name on the second tuning sets (studio seeds 8-10,
+    # synthetic 5-6; rotation, each object left out in turn or taught alone) had 7-9 inliers
+    # and colours overlapping 0.11-0.24 (a jar as the tea tin, a mug as the tissue box, a cup
+    # as the apple); every instance match of the object shown there overlapped its name's
+    # views by 0.25 or more. Chosen there: never-taught views named 1 -> 0 of 400 left out and
+    # 6 -> 0 of 3,600 taught alone; on the first tuning sets (synthetic 0-1, studio 1-3) 0 ->
+    # 0 and 4 -> 0; sides (45-315 degrees) and backs unchanged on both, at every bound from 10
+    # to 15 (20: one side fewer). Tried and dropped: the main-colour share too (0.35: a side
+    # fewer from a bound of 9 or 11), an overlap of 0.25 (2 of the first sets' 4 left), no
+    # bound on the inliers (a side fewer). Scored once, held out (studio 0, 4, 5, synthetic 2,
+    # 3) and fresh (studio 6, 7, synthetic 4): taught alone, named 2, 3, 0, 1, 2, 1, 0, 0 ->
+    # 1, 0, 0, 0, 0, 0, 0, 0 of 720; sides and backs unchanged. 0: never.
+    colour_check_below: int = 12
     # With one object known there are no impostors to calibrate on. Taught one object,
     # shown each of the 9 others at 8 angles (studio seed 1, synthetic seed 0), the matcher
     # named 34 and 39 of 720 views at 0.06 before the 3-D check, 1 and 2 at 0.04 with it;
@@ -223,6 +239,9 @@ class MatcherSettings:
             raise ValueError("min_inlier_share must be in [0, 1]")
         if self.weak_min_inliers and not 4 <= self.weak_min_inliers <= self.min_inliers:
             raise ValueError("weak_min_inliers must be 0 (off) or between 4 and min_inliers")
+        if self.colour_check_below and self.colour_check_below <= self.min_inliers:
+            raise ValueError("colour_check_below must be 0 (off) or above min_inliers "
+                             "(a match below min_inliers is no instance match to check)")
         if not 0 <= self.unknown_below <= self.unknown_ceiling < 1:
             raise ValueError("need 0 <= unknown_below <= unknown_ceiling < 1")
         if self.calibration_samples < 0 or self.calibration_margin < 1:
@@ -1088,11 +1107,13 @@ class ObjectMatcher(_FrameAveraging):
                        self.kinds(), self.settings.describe)
 
     def predict(self, features: Features, agreeing=None) -> Recognition:
-        """The recognition of one view. ``agreeing``, when given, is called (only for a
-        view the matcher would call unknown) and returns the
-        taught names whose stored views the view's appearance agrees with
-        (``describe.BackGuesser.agreeing``): when that is exactly the best weakly supported
-        name, the view is named as it (``weak_min_inliers``)."""
+        """The recognition of one view. ``agreeing``, when given, is called (at most once,
+        only for a view the matcher would call unknown or names on fewer than
+        ``colour_check_below`` inliers) and returns the taught names whose stored views the
+        view's appearance agrees with (``describe.BackGuesser.agreeing``, an
+        ``Agreement``): when that is exactly the best weakly supported name, the view is
+        named as it (``weak_min_inliers``); a marginal match to a name in its ``unlike``
+        (colours unlike all its stored views) is refused."""
         state = self._state
         scores, inliers, found = self._match(features, state=state)
         # What _ranked gives for every name with the zeros filled in: the scored names
@@ -1100,10 +1121,24 @@ class ObjectMatcher(_FrameAveraging):
         ranked = _ranked(scores) + state.zero_scores_without(scores)
         result = _recognition(scores, inliers, self.threshold_, self.settings.min_inliers,
                               ranked=ranked)
-        if result.verdict == "unknown" and agreeing is not None and self.settings.weak_min_inliers:
+        s = self.settings
+        asked = []
+
+        def agreement():            # asked once, and only when one of the checks needs it
+            if not asked:
+                asked.append(agreeing())
+            return asked[0]
+        if (result.verdict == "known" and agreeing is not None
+                and result.matches < s.colour_check_below):
+            # A marginal instance match whose colours agree with none of its name's stored
+            # views is refused (colour_check_below); without an appearance of the view or
+            # of the name's stored views nothing is said against it.
+            if result.name in getattr(agreement(), "unlike", ()):
+                result = replace(result, verdict="unknown")
+        if result.verdict == "unknown" and agreeing is not None and s.weak_min_inliers:
             # Asked first: the appearance test is cheap (0.1 ms), the weak check is not,
             # and only a view that agrees with exactly one taught name can be named.
-            agreed = tuple(agreeing())
+            agreed = tuple(agreement())
             weak = (self._weak_support(agreed[0], features, scores, inliers, found, state)
                     if len(agreed) == 1 else None)
             if weak is not None:
