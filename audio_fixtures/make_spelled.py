@@ -17,6 +17,13 @@ commas as letter names (checked with ``flite -ps``, festival's Segment relation 
 Each row of the manifest names its ``learn_clip``: the new_names clip of the same name and
 family ("this is a kettle"), of the same noise when there is one, for ``bench spelling``'s
 whole lesson. Kept small: 48 clips of 16 kHz mono 16-bit.
+
+``--set heldout`` writes audio_fixtures/voices/spelled_heldout/ instead: 48 other names
+(spelled_heldout_names.txt, written blind by a helper session that read nothing of the
+repository), each in one family (in turn), with its own learn clip ("here is a whisk") in
+the same voice and noise. The way of spelling and the noise are rotated apart, so that a
+carrier is said in clean and in noisy clips alike. For scoring what was chosen on the 16
+names above (``bench spelling --set heldout``), never for choosing.
 """
 
 from __future__ import annotations
@@ -36,6 +43,8 @@ import make_voice_families as voices  # noqa: E402
 from kille_voice.audio.wavio import write_wav  # noqa: E402
 
 OUT = voices.VOICES_DIR / "spelled"
+OUT_HELDOUT = voices.VOICES_DIR / "spelled_heldout"
+HELDOUT_NAMES = HERE / "spelled_heldout_names.txt"
 FAMILY_ORDER = ("flite", "festival", "espeak")
 # One-word names of make_voice_families.NEW_NAMES (a spelled name is one word here).
 NAMES = ("kettle", "stapler", "lamp", "spoon", "pencil", "wallet", "toaster", "candle",
@@ -90,6 +99,39 @@ def plan() -> list[dict]:
     return rows
 
 
+def heldout_names() -> tuple[str, ...]:
+    """The blind names of spelled_heldout_names.txt, in order (# lines are notes)."""
+    names = [line.strip() for line in HELDOUT_NAMES.read_text(encoding="utf-8").splitlines()
+             if line.strip() and not line.lstrip().startswith("#")]
+    bad = [n for n in names if not re.fullmatch(r"[a-z]+", n)]
+    if bad:
+        raise SystemExit(f"{HELDOUT_NAMES}: not one plain lower-case word: {bad[0]!r}")
+    return tuple(names)
+
+
+def plan_heldout() -> list[dict]:
+    """One clip per blind name, the families in turn; each with a learn clip of its own."""
+    rows = []
+    for i, name in enumerate(heldout_names()):
+        family = FAMILY_ORDER[i % len(FAMILY_ORDER)]
+        k = i // len(FAMILY_ORDER)              # the family's own counter
+        voice, speaker, stretch = voices._voice_cycle(family, k)
+        carrier, double = FORMS[(k // 2) % len(FORMS)]
+        noise = voices.CLEAN if k % 2 == 0 else NOISY[(k // 2) % 2]
+        text = spelled_text(name, carrier, double)
+        stem = f"{i:03d}-{family}-{voices.slug(voice)}-{noise[0]}"
+        learn = voices.LEARN_FRAMES[i % len(voices.LEARN_FRAMES)].format(
+            a=voices.article(name), n=name)
+        rows.append({"file": f"spelled_heldout/{stem}-{name}.wav", "set": "spelled_heldout",
+                     "family": family, "voice": voice, "speaker": speaker, "stretch": stretch,
+                     "text": text, "name": name, "letters": name, "carrier": carrier or None,
+                     "double_said": double and re.search(r"(.)\1", name) is not None,
+                     "noise": noise[0], "snr_db": noise[1],
+                     "learn_clip": f"spelled_heldout/learn-{stem}-{voices.slug(learn)}.wav",
+                     "learn_text": learn})
+    return rows
+
+
 def learn_clip(name: str, family: str, noise: str, manifest: list[dict]) -> str:
     """The new_names clip teaching ``name`` in ``family``: same noise when there is one."""
     ours = [r for r in manifest if r["set"] == "new_names" and r.get("name") == name
@@ -109,26 +151,40 @@ def synthesize(rows: list[dict]) -> dict[str, "object"]:
 
 
 def render(rows: list[dict]) -> dict[str, "object"]:
+    """file -> samples of every spelled clip, and of each row's own learn clip if it has
+    one (the held-out set: ``learn_text``)."""
     speech = synthesize(rows)
+    learn_rows = [r for r in rows if "learn_text" in r]
+    requests = {r["learn_clip"]: (r["family"], r["voice"], r["stretch"], r["learn_text"])
+                for r in learn_rows}
+    learned = voices.synthesize(list(requests.values())) if requests else {}
     out = {}
     for row in rows:
         clip = voices.Clip(row["file"], "spelled", row["family"], row["voice"], row["speaker"],
                            row["stretch"], row["text"], row["noise"], row["snr_db"])
         out[row["file"]] = voices.mix(speech[row["file"]], clip)
+    for row in learn_rows:
+        clip = voices.Clip(row["learn_clip"], "spelled", row["family"], row["voice"],
+                           row["speaker"], row["stretch"], row["learn_text"], row["noise"],
+                           row["snr_db"])
+        out[row["learn_clip"]] = voices.mix(learned[requests[row["learn_clip"]]], clip)
     return out
 
 
-def generate(out: Path) -> int:
+def generate(out: Path, rows: list[dict]) -> int:
     manifest = json.loads((voices.VOICES_DIR / "manifest.json").read_text())
-    rows = plan()
     audio = render(rows)
     out.mkdir(parents=True, exist_ok=True)
     for old in out.glob("*.wav"):
         old.unlink()
     for row in rows:
+        if "learn_text" in row:
+            write_wav(out / Path(row["learn_clip"]).name, audio[row["learn_clip"]],
+                      voices.RATE, bits=16)
         samples = audio[row["file"]]
         write_wav(out / Path(row["file"]).name, samples, voices.RATE, bits=16)
-        row["learn_clip"] = learn_clip(row["name"], row["family"], row["noise"], manifest)
+        if "learn_text" not in row:
+            row["learn_clip"] = learn_clip(row["name"], row["family"], row["noise"], manifest)
         row.update(rate=voices.RATE, bits=16, channels=1,
                    duration_s=round(len(samples) / voices.RATE, 3))
     (out / "manifest.json").write_text(json.dumps(rows, indent=1) + "\n")
@@ -137,35 +193,37 @@ def generate(out: Path) -> int:
     return 0
 
 
-def check(out: Path) -> int:
-    rows = plan()
+def check(out: Path, rows: list[dict]) -> int:
     audio = render(rows)
     differ = []
     with tempfile.TemporaryDirectory() as tmp:
-        for row in rows:
-            fresh = write_wav(Path(tmp) / "x.wav", audio[row["file"]], voices.RATE,
-                              bits=16).read_bytes()
-            committed = out / Path(row["file"]).name
+        for file, samples in audio.items():
+            fresh = write_wav(Path(tmp) / "x.wav", samples, voices.RATE, bits=16).read_bytes()
+            committed = out / Path(file).name
             if not committed.exists() or committed.read_bytes() != fresh:
-                differ.append(row["file"])
+                differ.append(file)
     for f in differ:
         print(f"differs: {f}", file=sys.stderr)
-    print(f"checked {len(rows)} clips: {len(rows) - len(differ)} identical")
+    print(f"checked {len(audio)} clips: {len(audio) - len(differ)} identical")
     return 1 if differ else 0
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", type=Path, default=OUT)
+    parser.add_argument("--set", choices=("spelled", "heldout"), default="spelled",
+                        help="the 16 names (default) or the 48 held-out names")
+    parser.add_argument("--out", type=Path, default=None)
     parser.add_argument("--check", action="store_true",
                         help="render every clip again and compare it with the tree's")
     args = parser.parse_args(argv)
+    rows = plan_heldout() if args.set == "heldout" else plan()
+    out = args.out or (OUT_HELDOUT if args.set == "heldout" else OUT)
     missing = voices.missing_programs()
     if missing:
         print(f"{', '.join(missing)} not installed: apt-get install "
               f"{' '.join(voices.DEBIAN_PACKAGES)}", file=sys.stderr)
         return 2
-    return check(args.out) if args.check else generate(args.out)
+    return check(out, rows) if args.check else generate(out, rows)
 
 
 if __name__ == "__main__":

@@ -47,7 +47,7 @@ from kille_voice.asr.sphinx_engine import SphinxSettings
 from kille_voice.asr.spelling import SPELLING_MARGIN, SpellingDecoder, spelling_wins
 from kille_voice.audio.wavio import read_wav
 from kille_voice.config import default_db_path
-from kille_voice.dialogue.confirm import SPELLED, spelled_utterance
+from kille_voice.dialogue.confirm import CHANGING, SPELLED, spelled_utterance
 from kille_voice.dialogue.policy import DialoguePolicy
 from kille_voice.dialogue.replies import phrase
 from kille_voice.dialogue.scene import Presentation
@@ -405,6 +405,15 @@ class Agent:
                        if spelled.letters else None, chosen=bool(guess),
                        name=guess.name if guess else None)
         if guess is None:
+            intent = self.grammar().match(utterance.text) if utterance.text else None
+            if intent is not None and intent.name in CHANGING and not utterance.unsure:
+                # The tutor was asked to spell or type, and a sentence that changes the
+                # store was heard sure instead: as likely spelled letters the grammar forced
+                # onto a sentence as said. Held-out names (voices/spelled_heldout/, espeak-ng
+                # in babble and clean) had "R, A, K, E" heard as "this is a shoebox" and a
+                # spelled "dinosaur" as "this is a bottle", each stored at once; so it is
+                # asked about ("Did you say ...?"), never acted on unasked.
+                utterance = replace(utterance, unsure=True)
             return utterance, rejection
         return spelled_utterance(guess.name, guess.letters, utterance.seconds), None
 

@@ -411,3 +411,35 @@ def test_no_to_did_you_mean_asks_for_the_name_spelled_too(agent):
     act, text = reply(agent, "yes")
     assert act is Act.LEARNED and text.startswith("Ok, I learned lamp."), text
     assert sorted(names(agent)) == [("box", 1), ("lamp", 1)]
+
+
+def test_the_heldout_manifest_spells_each_blind_name_once_with_its_own_learn_clip():
+    rows = json.loads((VOICES / "spelled_heldout" / "manifest.json").read_text())
+    names = [line.strip() for line in (VOICES.parent / "spelled_heldout_names.txt")
+             .read_text().splitlines() if line.strip() and not line.startswith("#")]
+    assert [r["name"] for r in rows] == names and len(names) == 48
+    assert not set(names) & {r["name"] for r in manifest().values()}   # none tuned on
+    for family in ("flite", "festival", "espeak"):
+        ours = [r for r in rows if r["family"] == family]
+        assert len(ours) == 16 and {r["noise"] for r in ours} >= {"none", "white", "babble"}
+        # a carrier is said in clean and in noisy clips alike
+        assert {r["noise"] == "none" for r in ours if r["carrier"]} == {True, False}
+    for r in rows:
+        assert (VOICES / r["file"]).is_file() and (VOICES / r["learn_clip"]).is_file()
+        assert r["learn_text"].endswith(" " + r["name"])
+
+
+def test_a_changing_sentence_heard_sure_while_a_name_is_asked_for_is_asked_about(agent):
+    """Spelled letters the grammar forces onto a sentence ("R, A, K, E" heard as "this is a
+    shoebox": bench spelling --set heldout) must not store a name unasked."""
+    asked_for_a_name(agent, "kettle")
+    silence = np.zeros(16000, dtype=np.int16)            # no letters: the sentence stands
+    (turn,) = agent.handle_heard(silence, spoken("this is a shoebox"))
+    assert turn.act is Act.CLARIFY and "shoebox" in turn.text, turn.text
+    assert names(agent) == []
+    assert reply(agent, "no")[0] is not Act.LEARNED
+    assert names(agent) == []
+    # a question heard so is still answered at once
+    assert agent.policy.awaits_name()
+    (turn,) = agent.handle_heard(silence, spoken("what is this"))
+    assert turn.act is not Act.CLARIFY and names(agent) == []

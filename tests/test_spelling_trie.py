@@ -91,7 +91,7 @@ def test_bad_vocabulary_sizes_are_refused():
 
 def test_a_name_outside_the_vocabulary_is_still_heard_by_the_free_loop():
     speller = SpellingDecoder(vocabulary_size=300)       # "lamp" is not among them
-    vocabulary = {w for w, _ in spelling_vocabulary(300)}
+    vocabulary = {w for w, _ in speller.vocabulary()}
     assert "lamp" not in vocabulary
     assert speller.trie_build_seconds is None            # nothing built before a decode
     heard = speller.decode(read_wav(LAMP))
@@ -117,3 +117,58 @@ def test_without_the_trie_the_choice_weighs_the_loops_score():
     assert heard.lexicon_word == "" and heard.lexicon_normalised == -math.inf
     assert heard.letters == "lamp"
     assert np.isfinite(heard.normalised) and heard.choice_normalised == heard.normalised
+
+
+# --- the words of things (WordNet's lexicographer files) ----------------------------------
+
+WORDNET_LINES = """\
+  1 This software and database is being provided to you, the LICENSEE, by Princeton
+  2 University under the following license.
+03623556 06 n 02 kettle 0 boiler 0 001 @ 03241335 n 0000 | a metal pot for stewing
+15237044 28 n 01 summer 0 000 | the warmest season of the year
+07739125 13 n 01 apple 0 000 | fruit with red or yellow or green skin
+10001217 18 n 01 tutor 0 000 | a person who gives private instruction
+04043411 06 n 01 radio_receiver 0 000 | an electronic receiver
+"""
+
+
+def test_thing_nouns_are_the_one_word_nouns_of_the_files_of_things(tmp_path):
+    from kille_voice.language.spelled_names import is_thing_word, thing_nouns
+
+    path = tmp_path / "data.noun"
+    path.write_text(WORDNET_LINES, encoding="latin-1")
+    nouns = thing_nouns(path)
+    # artifacts and food, not times or people; a collocation is no word to spell
+    assert nouns == frozenset({"kettle", "boiler", "apple"})
+    assert is_thing_word("kettles", nouns) and is_thing_word("apples", nouns)
+    assert not is_thing_word("summers", nouns)
+    assert thing_nouns(tmp_path / "missing") == frozenset()
+
+
+def test_the_things_vocabulary_keeps_names_of_things_and_drops_other_words():
+    from kille_voice.language.spelled_names import thing_nouns
+
+    if not thing_nouns():
+        pytest.fail("WordNet's data.noun is missing: apt-get install wordnet-base "
+                    "(the README's set-up command installs it)")
+    things = spelling_vocabulary(20_000, "things")
+    words = {w for w, _ in things}
+    # the misses bench spelling read: words heard instead of the names, none a thing
+    assert not words & {"summer", "insomnia", "eviction", "bother", "lived"}
+    assert {"kettle", "stapler", "lamp", "headphones"} <= words
+    frequent = [w for w, _ in spelling_vocabulary(200_000)]
+    order = [w for w in frequent if w in words]
+    assert [w for w, _ in things] == order[:len(things)]      # the LM's order kept
+    with pytest.raises(ValueError):
+        spelling_vocabulary(100, "nouns")
+
+
+def test_the_speller_falls_back_to_the_frequent_words_without_wordnet(monkeypatch):
+    import kille_voice.asr.spelling as spelling
+
+    monkeypatch.setattr(spelling, "thing_nouns", lambda: frozenset())
+    speller = SpellingDecoder(vocabulary_size=300)
+    assert speller.vocabulary_kind == "frequent"
+    assert speller.vocabulary() == spelling_vocabulary(300)
+    with pytest.raises(ValueError, match="vocabulary_kind"):
+        SpellingDecoder(vocabulary_kind="nouns")

@@ -62,7 +62,11 @@ def test_the_manifest_lists_exactly_the_files_there_are():
 
 def test_a_folder_with_its_own_manifest_lists_exactly_its_files():
     for folder in own_manifest_folders():
-        listed = [r["file"] for r in json.loads((folder / "manifest.json").read_text())]
+        rows = json.loads((folder / "manifest.json").read_text())
+        # a row's own learn clip in the same folder (spelled_heldout/) is listed with it
+        listed = [r["file"] for r in rows] + [
+            r["learn_clip"] for r in rows
+            if r.get("learn_clip", "").startswith(folder.relative_to(VOICES).as_posix() + "/")]
         assert len(listed) == len(set(listed))
         assert set(listed) == {p.relative_to(VOICES).as_posix() for p in folder.glob("*.wav")}
 
@@ -170,8 +174,9 @@ def test_off_grammar_and_non_speech_are_refused_by_the_grammar(grammar):
 
 
 def test_the_set_stays_small():
+    # 35 MB before the held-out spelling set (spelled_heldout/: 96 clips, 7.9 MB)
     size = sum(p.stat().st_size for p in VOICES.rglob("*.wav"))
-    assert size < 40e6
+    assert size < 45e6
 
 
 def test_the_generator_reproduces_its_files_byte_for_byte():

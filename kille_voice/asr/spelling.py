@@ -40,8 +40,8 @@ from kille_voice.asr.confidence import normalised_score
 from kille_voice.asr.sphinx_engine import SphinxSettings, _log_score, _model_options
 from kille_voice.audio.wavio import TARGET_RATE
 from kille_voice.errors import ModelError
-from kille_voice.language.spelled_names import (LETTERS, letter_pronunciations, letter_token,
-                                                spelling_vocabulary)
+from kille_voice.language.spelled_names import (LETTERS, VOCABULARIES, letter_pronunciations,
+                                                letter_token, spelling_vocabulary, thing_nouns)
 
 SPELLING_SEARCH = "kille_spelling"
 PHONE_SEARCH = "kille_spelling_phones"
@@ -73,8 +73,18 @@ _FRAMES_PER_SECOND = 100
 # (9 before), 0 wrong stored; 24 of 48 since the choice weighs the trie's own score
 # (SPELLING_MARGIN); a spelling decode takes 2.7-2.9 s of CPU on average (0.26 s for the
 # loop alone), which is the price: see the bench's docstring.
+# Since 2026-12-17 the trie's words are those of the LM that WordNet files as things
+# (``spelled_names.thing_nouns``: animals, artifacts, food, natural objects, plants; all
+# 10,039 of them, TRIE_VOCABULARY caps nothing), chosen on the 48 clips of voices/spelled/
+# against the 20k likeliest words: the trie's word was the name in 30 of 48 clips (flite 8,
+# festival 12, espeak-ng 10) against 26 (8, 11, 7) (load 2.8-3.3; CPU per decode about the
+# same under that load). Through bench spelling's lessons 24 -> 28 of 48 right, and on
+# voices/spelled_heldout/ (48 other names written blind, scored once the choice was made:
+# bench spelling --set heldout) 18 -> 25 of 48; a decode 2.8 s of CPU instead of 5.0 at
+# the same load. Without WordNet installed it falls back to "frequent".
 TRIE_SEARCH = "kille_spelling_trie"
 TRIE_VOCABULARY = 20_000
+TRIE_VOCABULARY_KIND = "things"
 TRIE_WEIGHT = 0.5
 TRIE_DECODER_OPTIONS = {"bestpath": False, "wip": 0.01, "silprob": 0.5}
 # Tried on the trie and dropped (2026-12-16, load 5-8 on the shared 2 cores):
@@ -157,14 +167,20 @@ class SpellingDecoder:
     """
 
     def __init__(self, settings: SphinxSettings = SphinxSettings(), nbest: int = NBEST,
-                 vocabulary_size: int = TRIE_VOCABULARY):
+                 vocabulary_size: int = TRIE_VOCABULARY,
+                 vocabulary_kind: str = TRIE_VOCABULARY_KIND):
         if not 1 <= nbest <= 50:
             raise ValueError("nbest must be between 1 and 50")
         if not (isinstance(vocabulary_size, int) and 0 <= vocabulary_size <= 200_000):
             raise ValueError("vocabulary_size must be a whole number from 0 (no letter trie) "
                              "to 200000")
+        if vocabulary_kind not in VOCABULARIES:
+            raise ValueError(f"vocabulary_kind must be one of {', '.join(VOCABULARIES)}")
         self.nbest = nbest
         self.vocabulary_size = vocabulary_size
+        # "things" needs WordNet (wordnet-base); without it, the LM's likeliest words
+        self.vocabulary_kind = vocabulary_kind if vocabulary_kind == "frequent" or \
+            thing_nouns() else "frequent"
         self._settings = settings
         self._decoder = _letter_decoder(settings, DECODER_OPTIONS)
         try:
@@ -188,7 +204,7 @@ class SpellingDecoder:
             started = time.process_time()
             decoder = _letter_decoder(self._settings, TRIE_DECODER_OPTIONS)
             fsg = letter_trie_fsg(decoder.get_logmath(), self._settings.language_weight,
-                                  spelling_vocabulary(self.vocabulary_size), TRIE_WEIGHT)
+                                  self.vocabulary(), TRIE_WEIGHT)
             try:
                 decoder.add_fsg(TRIE_SEARCH, fsg)
             except RuntimeError as exc:
@@ -197,6 +213,11 @@ class SpellingDecoder:
             self._trie = decoder
             self.trie_build_seconds = time.process_time() - started
         return self._trie
+
+    def vocabulary(self) -> tuple[tuple[str, float], ...]:
+        """The words the letter trie can spell, with their LM log probabilities."""
+        return spelling_vocabulary(self.vocabulary_size, self.vocabulary_kind) \
+            if self.vocabulary_size else ()
 
     def _run(self, search: str, pcm: np.ndarray, decoder=None):
         decoder = decoder or self._decoder

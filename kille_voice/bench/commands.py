@@ -100,6 +100,10 @@ def register(groups) -> None:
         "spelling", help="new names taught by spelling them: whole lessons per voice family, "
                          "the choice and letter costs fitted on two families, scored on the "
                          "third")
+    p.add_argument("--set", choices=("spelled", "heldout"), default="spelled",
+                   help="the lessons: the 16 names the choices were made on (default), or "
+                        "48 names written blind (audio_fixtures/voices/spelled_heldout/), "
+                        "scored with each fold fitted on the other families' 16-name clips")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=_spelling)
 
@@ -156,7 +160,8 @@ def _spelling(args) -> int:
     from kille_voice.bench.spelling import (  # lazy: heavy (PocketSphinx, the dictionary)
         format_report, run_spelling_bench)
 
-    report = run_spelling_bench(progress=lambda text: print(f"  {text}", file=sys.stderr))
+    report = run_spelling_bench(progress=lambda text: print(f"  {text}", file=sys.stderr),
+                                clip_set=args.set)
     print_report(report, args.json, format_report)
     return 0
 

@@ -98,6 +98,23 @@ each right after one confirmation; 0 wrong stored, none ever in the store; misse
 the vocabulary 1/1/1, no trie word 1/0/1, another trie word 6/4/7, the choice 0/1/1, later
 0/0/0; margins -0.36 / -0.36 / -7.688; accepted answers taken as spelled 0/25, 0/29, 10/63.
 CPU per spelling decode: mean 2.99 s, max 5.74 s; the trie's build 0.94 s.
+
+The trie's words of things (2026-12-17; asr.spelling TRIE_VOCABULARY_KIND "things": the
+10,039 words of the LM that WordNet files as artifacts, food, plants, animals or natural
+objects, chosen on the trie's words for the 16 names' clips, 30 of 48 against 26), load 2-4
+with another bench beside it: right 8/16 flite, 11/16 festival, 9/16 espeak-ng (28/48), each
+after one confirmation, 0 wrong stored, none ever in the store; misses: no trie word 2/0/0,
+another trie word 6/4/6, the choice 0/1/1, none outside the vocabulary; margins as before;
+CPU per decode mean 2.78 s, max 5.34 (1229 s). ``--set heldout``: 48 names written blind
+(make_spelled.py --set heldout), each fold fitted on the other families' clips of the 16:
+with the last release's 20,000 words 6/10/2 right (18/48; 16 after one confirmation),
+mean 4.97 s a decode, and 2 espeak-ng lessons had a wrong name in the store before the
+tutor's no ("rake" heard as "this is a shoebox", "dinosaur" as "this is a bottle": spelled
+letters the grammar took sure as a learn sentence); with the words of things 9/13/3
+(25/48), the same 2 stored. Since a changing sentence heard while a name is asked for is
+asked about (Agent._spelled_or_said): 9/13/3 (25/48), 0 wrong stored, none ever in the
+store, mean 2.76 s a decode (1486 s); misses outside the vocabulary 1/1/1 (colander ...),
+no trie word 1/0/1, another trie word 5/2/6, the choice 0/0/4, later 0/0/1.
 """
 
 from __future__ import annotations
@@ -123,7 +140,7 @@ from kille_voice.knowledge.store import KnowledgeStore
 from kille_voice.language.grammar import Grammar
 from kille_voice.language.names import plain_name
 from kille_voice.language.spelled_names import (LetterCosts, letter_distance, lm_floor,
-                                                nearest_words, spelling_vocabulary,
+                                                nearest_words,
                                                 unigram_log_probs)
 from kille_voice.messages import DialogueAct
 from kille_voice.sources.synthetic import SceneObject, render_scene
@@ -329,9 +346,23 @@ def _miss(row: dict, lesson: dict, margin: float, vocabulary: frozenset[str]) ->
     return {**out, "miss": cause}
 
 
-def run_spelling_bench(progress: Callable[[str], None] = lambda text: None) -> dict:
+# The clip sets: the 16 names every choice was made on, and 48 names written blind
+# (make_spelled.py --set heldout) to score those choices on.
+SETS = ("spelled", "heldout")
+
+
+def run_spelling_bench(progress: Callable[[str], None] = lambda text: None,
+                       clip_set: str = "spelled") -> dict:
+    """``clip_set`` "heldout": the lessons are those of voices/spelled_heldout/ (names
+    never used for any choice), and each fold's margin and letter costs are fitted on the
+    other two families' clips of voices/spelled/, so that both the names and the voice
+    family are held out."""
+    if clip_set not in SETS:
+        raise ValueError(f"the clip set is one of {', '.join(SETS)}")
     voices = voices_dir()
-    spelled_rows = _manifest(voices / "spelled" / "manifest.json")
+    fit_rows = _manifest(voices / "spelled" / "manifest.json")
+    spelled_rows = fit_rows if clip_set == "spelled" else \
+        _manifest(voices / "spelled_heldout" / "manifest.json")
     voice_rows = _manifest(voices / "manifest.json")
     answers = [r for r in voice_rows if r["set"] == "known" and r["family"] in FAMILIES
                and r["intent"] in ANSWER_INTENTS and r["format"] == "16k_mono_s16"]
@@ -345,16 +376,19 @@ def run_spelling_bench(progress: Callable[[str], None] = lambda text: None) -> d
     engine = SphinxEngine(grammar)
     speller = SpellingDecoder(engine.settings)
     decoded: dict[str, dict] = {}
-    for i, row in enumerate(spelled_rows + answers):
-        progress(f"decoding {i + 1}/{len(spelled_rows) + len(answers)}: {row['file']}")
+    to_decode = list({r["file"]: r for r in spelled_rows + fit_rows + answers}.values())
+    for i, row in enumerate(to_decode):
+        progress(f"decoding {i + 1}/{len(to_decode)}: {row['file']}")
         decoded[row["file"]] = {**row, **decode_both(engine, speller, voices / row["file"])}
-    for row in spelled_rows:
+    for row in {r["file"]: r for r in spelled_rows + fit_rows}.values():
         decoded[row["file"]]["shortlist"] = shortlist(decoded[row["file"]]["alternatives"])
-    report: dict = {"clips": len(spelled_rows), "answers": len(answers), "folds": {}}
-    vocabulary = frozenset(w for w, _ in spelling_vocabulary(speller.vocabulary_size)) \
-        if speller.vocabulary_size else frozenset()
+    report: dict = {"set": clip_set, "clips": len(spelled_rows), "answers": len(answers),
+                    "vocabulary": {"kind": speller.vocabulary_kind,
+                                   "words": len(speller.vocabulary())},
+                    "folds": {}}
+    vocabulary = frozenset(w for w, _ in speller.vocabulary())
     for held in FAMILIES:
-        train_s = [decoded[r["file"]] for r in spelled_rows if r["family"] != held]
+        train_s = [decoded[r["file"]] for r in fit_rows if r["family"] != held]
         train_a = [decoded[r["file"]] for r in answers if r["family"] != held]
         test_s = [decoded[r["file"]] for r in spelled_rows if r["family"] == held]
         test_a = [decoded[r["file"]] for r in answers if r["family"] == held]
@@ -362,6 +396,7 @@ def run_spelling_bench(progress: Callable[[str], None] = lambda text: None) -> d
         costs, train_right = fit_costs(train_s)
         fold = {
             "tuned_on": [f for f in FAMILIES if f != held], "scored_on": held,
+            "tuned_on_names": "spelled", "scored_on_names": clip_set,
             "margin": round(margin, 3),
             "costs": {k: getattr(costs, k) for k in GRID},
             "choice": {"spelled": _choice_counts(test_s, margin, True),
@@ -410,7 +445,7 @@ def run_spelling_bench(progress: Callable[[str], None] = lambda text: None) -> d
                         "asked_for_name", "right_when_asked", "right_after_one_confirmation")}
     # What ships (asr.spelling.SPELLING_MARGIN, spelled_names.LetterCosts): fitted on all
     # three families; the figures above are the held-out ones.
-    every_s = [decoded[r["file"]] for r in spelled_rows]
+    every_s = [decoded[r["file"]] for r in fit_rows]
     costs, right = fit_costs(every_s)
     report["fitted_on_all"] = {
         "margin": round(fit_margin(every_s, [decoded[r["file"]] for r in answers]), 3),
@@ -428,7 +463,9 @@ def run_spelling_bench(progress: Callable[[str], None] = lambda text: None) -> d
 
 
 def format_report(report: dict) -> str:
-    lines = [f"bench spelling: {report['clips']} spelled clips, {report['answers']} answer "
+    lines = [f"bench spelling ({report['set']}; letter trie: {report['vocabulary']['words']} "
+             f"{report['vocabulary']['kind']} words): {report['clips']} spelled clips, "
+             f"{report['answers']} answer "
              f"sentences; every figure scored on the family held out (tuned on the others)"]
     for held, f in report["folds"].items():
         L, c = f["lessons"], f["choice"]

@@ -165,16 +165,69 @@ def unigram_log_probs() -> dict[str, float]:
 VOCABULARY_LETTERS = (3, 12)
 
 
+# What a tutor spells is the name of a thing in view. WordNet (Debian's wordnet-base, the
+# Princeton WordNet 3.0 database) files every noun sense under a lexicographer file; these
+# are the files of things one can hold up to a camera. The others (acts, times, feelings,
+# people, places, ...) hold most of the words the letters were heard as instead ("summer",
+# "insomnia", "eviction", "nazi", "quebec": bench spelling's misses).
+WORDNET_NOUNS = Path("/usr/share/wordnet/data.noun")
+THING_FILES = {5: "noun.animal", 6: "noun.artifact", 13: "noun.food", 17: "noun.object",
+               20: "noun.plant"}
+VOCABULARIES = ("things", "frequent")
+
+
+@functools.lru_cache(maxsize=2)
+def thing_nouns(path: Path = WORDNET_NOUNS) -> frozenset[str]:
+    """The one-word nouns WordNet files under THING_FILES in at least one sense; empty when
+    WordNet's data.noun is not installed (``apt-get install wordnet-base``)."""
+    words = set()
+    try:
+        with open(path, encoding="latin-1") as handle:
+            for line in handle:
+                fields = line.split()
+                # "offset lex_filenum ss_type w_cnt word lex_id [word lex_id ...] ...";
+                # the licence at the top is indented by two spaces
+                if line.startswith("  ") or len(fields) < 5 or not fields[1].isdigit():
+                    continue
+                if int(fields[1]) not in THING_FILES:
+                    continue
+                for k in range(int(fields[3], 16)):
+                    word = fields[4 + 2 * k].lower()
+                    if word.isalpha() and word.isascii():
+                        words.add(word)
+    except (OSError, ValueError, IndexError):
+        return frozenset()
+    return frozenset(words)
+
+
+def is_thing_word(word: str, nouns: frozenset[str]) -> bool:
+    """``word`` is one of ``nouns`` or a regular plural of one ("headphones", "berries")."""
+    if word in nouns:
+        return True
+    for ending, stem_end in (("ies", "y"), ("es", ""), ("s", "")):
+        if word.endswith(ending) and word[:-len(ending)] + stem_end in nouns:
+            return True
+    return False
+
+
 @functools.lru_cache(maxsize=4)
-def spelling_vocabulary(size: int) -> tuple[tuple[str, float], ...]:
+def spelling_vocabulary(size: int, kind: str = "frequent") -> tuple[tuple[str, float], ...]:
     """The ``size`` likeliest words of the LM's unigrams (word, natural-log probability),
-    likeliest first, among the dictionary's plain words of VOCABULARY_LETTERS letters.
-    Ranked by the LM alone: nothing of the spelled test names picks or filters them."""
+    likeliest first, among the dictionary's plain words of VOCABULARY_LETTERS letters;
+    ``kind`` "things": only those that name a thing (``thing_nouns``: 10,039 words of the
+    LM), empty when WordNet is not installed. Ranked by the LM alone and filtered by
+    WordNet's files alone: nothing of the spelled test names picks or filters them."""
     if not (isinstance(size, int) and not isinstance(size, bool) and size >= 1):
         raise ValueError("the spelling vocabulary size must be a whole number of at least 1")
+    if kind not in VOCABULARIES:
+        raise ValueError(f"the spelling vocabulary is one of {', '.join(VOCABULARIES)}")
     low, high = VOCABULARY_LETTERS
+    nouns = thing_nouns() if kind == "things" else frozenset()
+    if kind == "things" and not nouns:
+        return ()
     ranked = sorted(((p, w) for w, p in unigram_log_probs().items()
-                     if low <= len(w) <= high), key=lambda pw: (-pw[0], pw[1]))
+                     if low <= len(w) <= high and (kind == "frequent" or is_thing_word(w, nouns))),
+                    key=lambda pw: (-pw[0], pw[1]))
     return tuple((w, p) for p, w in ranked[:size])
 
 
