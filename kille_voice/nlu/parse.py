@@ -819,7 +819,7 @@ class IntentParser:
                 return Reading(None, "none", reading.probabilities, refused=ADDRESSED)
             return replace(rest, intent=with_confidence(
                 rest.intent, min(rest.intent.confidence, self.settings.arguable_confidence)),
-                asked=rest.asked or OPENED_BY_A_NAME)
+                asked=OPENED_BY_A_NAME)
         elif any(self._addresses_someone(p, grammar.objects, k == 0)
                  for k, p in enumerate(parts)):
             return Reading(None, "none", reading.probabilities, refused=ADDRESSED)
