@@ -310,7 +310,11 @@ def test_ctrl_c_shuts_down_cleanly_with_the_store_consistent(tmp_path):
                 break
         assert any("learned book" in line for line in lines), lines
         proc.send_signal(signal.SIGINT)
-        out, err = proc.communicate(timeout=60)
+        # stdin stays open until it has exited: communicate() closes it at once, and an end
+        # of typed input also ends the session (with 0), which raced the interrupt (once in
+        # a fresh-clone CI run)
+        proc.wait(timeout=60)
+        out, err = proc.communicate(timeout=10)
     finally:
         if proc.poll() is None:
             proc.kill()
