@@ -294,10 +294,14 @@ def test_ctrl_c_shuts_down_cleanly_with_the_store_consistent(tmp_path):
     import signal
 
     db = tmp_path / "k.sqlite3"
+    # As from a terminal: a run started in the background of a shell without job control
+    # (``cmd &`` in a script, as CI may be) inherits SIGINT ignored, and Python then leaves
+    # it ignored, so Ctrl-C could not reach the run at all.
     proc = subprocess.Popen([sys.executable, "-m", "kille_voice", "run", "--db", str(db),
                              "--port", "0", "--camera", "synthetic", "--demo", "never"],
                             stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True)
+                            text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         proc.stdin.write("this is a book\n")
         proc.stdin.flush()
@@ -311,8 +315,7 @@ def test_ctrl_c_shuts_down_cleanly_with_the_store_consistent(tmp_path):
         assert any("learned book" in line for line in lines), lines
         proc.send_signal(signal.SIGINT)
         # stdin stays open until it has exited: communicate() closes it at once, and an end
-        # of typed input also ends the session (with 0), which raced the interrupt (once in
-        # a fresh-clone CI run)
+        # of typed input also ends the session (with 0), which would hide a lost interrupt
         proc.wait(timeout=60)
         out, err = proc.communicate(timeout=10)
     finally:
