@@ -81,21 +81,29 @@ def _checked(text: str) -> str:
     return text
 
 
+def spelled_row(file: str, set_name: str, family: str, k: int, name: str,
+                form: tuple[str, bool], noise: tuple) -> dict:
+    """One manifest row: ``name`` spelled in ``family``'s ``k``-th voice, said in ``form``
+    (carrier, doubled letter said as "double"), in ``noise``."""
+    voice, speaker, stretch = voices._voice_cycle(family, k)
+    carrier, double = form
+    return {"file": file, "set": set_name, "family": family, "voice": voice,
+            "speaker": speaker, "stretch": stretch, "text": spelled_text(name, carrier, double),
+            "name": name, "letters": name, "carrier": carrier or None,
+            "double_said": double and re.search(r"(.)\1", name) is not None,
+            "noise": noise[0], "snr_db": noise[1]}
+
+
 def plan() -> list[dict]:
     rows = []
     for i, name in enumerate(NAMES):
         for j, family in enumerate(FAMILY_ORDER):
-            voice, speaker, stretch = voices._voice_cycle(family, i)
-            carrier, double = FORMS[(i + j) % len(FORMS)]
+            voice, _, _ = voices._voice_cycle(family, i)
             noise = voices.CLEAN if (i + j) % 2 == 0 else NOISY[(i // 2 + j) % 2]
-            text = spelled_text(name, carrier, double)
             file = (f"spelled/{len(rows):03d}-{family}-{voices.slug(voice)}-{noise[0]}-"
                     f"{name}.wav")
-            rows.append({"file": file, "set": "spelled", "family": family, "voice": voice,
-                         "speaker": speaker, "stretch": stretch, "text": text, "name": name,
-                         "letters": name, "carrier": carrier or None,
-                         "double_said": double and re.search(r"(.)\1", name) is not None,
-                         "noise": noise[0], "snr_db": noise[1]})
+            rows.append(spelled_row(file, "spelled", family, i, name,
+                                    FORMS[(i + j) % len(FORMS)], noise))
     return rows
 
 
@@ -115,20 +123,16 @@ def plan_heldout() -> list[dict]:
     for i, name in enumerate(heldout_names()):
         family = FAMILY_ORDER[i % len(FAMILY_ORDER)]
         k = i // len(FAMILY_ORDER)              # the family's own counter
-        voice, speaker, stretch = voices._voice_cycle(family, k)
-        carrier, double = FORMS[(k // 2) % len(FORMS)]
+        voice, _, _ = voices._voice_cycle(family, k)
         noise = voices.CLEAN if k % 2 == 0 else NOISY[(k // 2) % 2]
-        text = spelled_text(name, carrier, double)
         stem = f"{i:03d}-{family}-{voices.slug(voice)}-{noise[0]}"
         learn = voices.LEARN_FRAMES[i % len(voices.LEARN_FRAMES)].format(
             a=voices.article(name), n=name)
-        rows.append({"file": f"spelled_heldout/{stem}-{name}.wav", "set": "spelled_heldout",
-                     "family": family, "voice": voice, "speaker": speaker, "stretch": stretch,
-                     "text": text, "name": name, "letters": name, "carrier": carrier or None,
-                     "double_said": double and re.search(r"(.)\1", name) is not None,
-                     "noise": noise[0], "snr_db": noise[1],
-                     "learn_clip": f"spelled_heldout/learn-{stem}-{voices.slug(learn)}.wav",
-                     "learn_text": learn})
+        row = spelled_row(f"spelled_heldout/{stem}-{name}.wav", "spelled_heldout", family, k,
+                          name, FORMS[(k // 2) % len(FORMS)], noise)
+        row.update(learn_clip=f"spelled_heldout/learn-{stem}-{voices.slug(learn)}.wav",
+                   learn_text=learn)
+        rows.append(row)
     return rows
 
 
