@@ -631,8 +631,7 @@ class IntentParser:
             why = ONE_LETTER
         if why is None:
             return reading
-        return replace(reading, intent=with_confidence(intent, self.settings.arguable_confidence),
-                       asked=why)
+        return self._asked_about(reading, why)      # (at least arguable here: capped to it)
 
     def _explain(self, text: str, known_objects: Iterable[str],
                  known_relations: Iterable[str]) -> Reading:
@@ -712,9 +711,7 @@ class IntentParser:
                 if whole.intent is not None and any(r.asked == OPENED_BY_A_NAME
                                                     for r in readings):
                     # read whole, the word that may name someone is still there
-                    return replace(whole, intent=with_confidence(whole.intent, min(
-                        whole.intent.confidence, self.settings.arguable_confidence)),
-                        asked=OPENED_BY_A_NAME)
+                    return self._asked_about(whole, OPENED_BY_A_NAME)
                 return whole
         chosen = next(r for r in readings if r.intent is not None and
                       r.intent.name == intent.name and r.intent.slots == intent.slots)
@@ -731,6 +728,12 @@ class IntentParser:
                            chosen.looseness, asked=REMARK_BESIDE)
         return Reading(intent, chosen.how, chosen.probabilities, chosen.template,
                        chosen.looseness, asked=chosen.asked)
+
+    def _asked_about(self, reading: Reading, why: str) -> Reading:
+        """``reading`` (with an intent) no surer than an arguable one, so the dialogue asks
+        about it first, and why."""
+        capped = min(reading.intent.confidence, self.settings.arguable_confidence)
+        return replace(reading, intent=with_confidence(reading.intent, capped), asked=why)
 
     def _said_then_meant(self, text: str, grammar: Grammar) -> Reading | None:
         """The merge "when I said X ... I meant Y" read alone, where a word, an aside or
@@ -817,9 +820,7 @@ class IntentParser:
             rest = self._read_clause(", ".join(parts[1:]), grammar)
             if rest.intent is None:
                 return Reading(None, "none", reading.probabilities, refused=ADDRESSED)
-            return replace(rest, intent=with_confidence(
-                rest.intent, min(rest.intent.confidence, self.settings.arguable_confidence)),
-                asked=OPENED_BY_A_NAME)
+            return self._asked_about(rest, OPENED_BY_A_NAME)
         elif any(self._addresses_someone(p, grammar.objects, k == 0)
                  for k, p in enumerate(parts)):
             return Reading(None, "none", reading.probabilities, refused=ADDRESSED)
