@@ -1122,12 +1122,8 @@ class ObjectMatcher(_FrameAveraging):
         result = _recognition(scores, inliers, self.threshold_, self.settings.min_inliers,
                               ranked=ranked)
         s = self.settings
-        asked = []
-
-        def agreement():            # asked once, and only when one of the checks needs it
-            if not asked:
-                asked.append(agreeing())
-            return asked[0]
+        # asked once, and only when one of the checks needs it
+        agreement = functools.cache(agreeing) if agreeing is not None else None
         if (result.verdict == "known" and agreeing is not None
                 and result.matches < s.colour_check_below):
             # A marginal instance match whose colours agree with none of its name's stored
