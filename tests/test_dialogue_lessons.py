@@ -242,3 +242,31 @@ def test_without_the_side_check_the_same_swap_is_stored_unasked(tmp_path):
         (turn,) = agent.handle_text("the bottle is to the left of the book")
         assert turn.act is DialogueAct.RELATION_LEARNED
         assert len(agent.store.relation_samples()) == 4
+
+
+def test_a_relation_read_loosely_is_asked_about_before_it_is_stored(tmp_path):
+    # A relation lesson stores a sample of the two objects in view: read from free text
+    # below confirm_changes_below, it is asked about first, as a name is (rule 1).
+    from kille_voice.agent import Agent
+    from kille_voice.messages import DialogueAct
+
+    text = "bottle on the left of the book"
+    with Agent.open(tmp_path / "k.sqlite3", engine_kind=None) as agent:
+        loose = agent._get_parser().parse(text, ["book", "bottle"])
+        assert loose.name == "relation" and \
+            loose.confidence < agent.policy.settings.confirm_changes_below
+        for name in ("book", "bottle"):
+            agent.show(scene_frame(name))
+            agent.handle_text(f"this is a {name}")
+        agent.show(scene_frame("bottle_book"))
+        (asked,) = agent.handle_text(text)
+        assert asked.act is DialogueAct.CLARIFY
+        assert "the bottle is to the left of the book" in asked.text
+        assert agent.store.relation_samples() == []
+        agent.handle_text("no")
+        assert agent.store.relation_samples() == []           # "no": nothing stored
+        agent.handle_text(text)
+        (stored,) = agent.handle_text("yes")
+        assert stored.act is DialogueAct.RELATION_LEARNED
+        assert [(s.relation, s.target, s.landmark) for s in agent.store.relation_samples()] \
+            == [("to the left of", "bottle", "book")]

@@ -171,21 +171,26 @@ def test_bench_nlu_scores_per_author_with_ood(tmp_path, capsys):
         "this is a book\tlearn\tobject=book\n"
         "where is the cup\twhere_is\tobject=cup\n"
         "forget the gnome\tforget\tobject=box\n"          # a wrong expectation: counted wrong
-        "switch off the radio\tood\t\n", encoding="utf-8")
+        "the cup is near the box\trelation\ttarget=box;relation=near;landmark=cup\n"
+        "switch off the radio\tood\t\n"
+        "the cup is behind the box\tood\t\n", encoding="utf-8")
     (folder / "bob.tsv").write_text("what is this\trecognize\t\nturn on the lights\tnone\t-\n",
                                     encoding="utf-8")
     report = run_nlu_bench(folder, nlp="rules")
     ann, bob = report["authors"]["ann"], report["authors"]["bob"]
-    assert (ann["in_domain"], ann["out_of_domain"]) == (3, 1)
-    assert ann["intent_slot_accuracy"] == pytest.approx(2 / 3, abs=1e-4)
+    assert (ann["in_domain"], ann["out_of_domain"]) == (4, 2)
+    assert ann["intent_slot_accuracy"] == pytest.approx(2 / 4, abs=1e-4)
     assert ann["intent_accuracy"] == 1.0
+    # grammar sentences, so sure: a relation with its roles swapped, and one said of nothing
+    assert ann["relations_unasked"] == {"wrong": 1, "ood": 1}
     # "forget the gnome" is a grammar sentence (acted on at once) and not what ann meant:
     # a change she did not mean, made without asking
     assert ann["wrong_changes_unasked"] == 1
     assert bob["intent_slot_accuracy"] == 1.0 and bob["ood_false_accepts"] == 0
     assert bob["wrong_changes_unasked"] == 0
     assert ann["ood_answers_unasked"] == 0
-    assert report["overall"]["sentences"] == 6
+    assert report["overall"]["sentences"] == 8
+    assert report["overall"]["relations_unasked"] == {"wrong": 1, "ood": 1}
     assert report["overall"]["ms_per_sentence"] > 0
     assert report["tuned_on"].endswith("nlu_dev.tsv")
     assert main(["bench", "nlu", "--heldout", str(folder), "--nlp", "rules", "--json"]) == 0

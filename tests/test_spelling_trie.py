@@ -135,9 +135,8 @@ WORDNET_LINES = """\
 def test_thing_nouns_are_the_one_word_nouns_of_the_files_of_things(tmp_path):
     from kille_voice.language.spelled_names import is_thing_word, thing_nouns
 
-    path = tmp_path / "data.noun"
-    path.write_text(WORDNET_LINES, encoding="latin-1")
-    nouns = thing_nouns(path)
+    (tmp_path / "data.noun").write_text(WORDNET_LINES, encoding="latin-1")
+    nouns = thing_nouns(tmp_path)
     # artifacts and food, not times or people; a collocation is no word to spell
     assert nouns == frozenset({"kettle", "boiler", "apple"})
     assert is_thing_word("kettles", nouns) and is_thing_word("apples", nouns)

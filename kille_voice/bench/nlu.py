@@ -108,6 +108,9 @@ def score(parser, rows: Sequence[Row], keep_errors: int = 0,
     in_domain = [r for r in rows if r.intent is not None]
     ood = [r for r in rows if r.intent is None]
     right = intent_right = accepted = harmful = wrong_changes_unasked = 0
+    # relation lessons read wrong (in-domain) or from a remark (out-of-domain) at a
+    # confidence the dialogue acts on: it confirms a relation below it since 2026-12-17
+    relations_unasked = {"wrong": 0, "ood": 0}
     # yes / no / "that is not what I said" (dialogue.confirm.ANSWERS): they reinforce or
     # take a sample back in some contexts; asked about first below the floor
     answers_below = [0, 0]           # [count, meant so]
@@ -136,6 +139,8 @@ def score(parser, rows: Sequence[Row], keep_errors: int = 0,
                 if intent.name in HARMFUL:
                     harmful += 1
                     harmful_confidences.append(intent.confidence)
+                if intent.name == "relation" and intent.confidence >= confirm_below:
+                    relations_unasked["ood"] += 1
                 if len(errors) < keep_errors:
                     errors.append({"row": row.source, "text": row.text, "expected": "ood",
                                    "got": intent.to_dict()})
@@ -153,6 +158,9 @@ def score(parser, rows: Sequence[Row], keep_errors: int = 0,
         # dialogue would carry out without asking writes a guess into the store.
         if intent is not None and intent.name in HARMFUL and intent.confidence >= confirm_below:
             wrong_changes_unasked += 1
+        if intent is not None and intent.name == "relation" and \
+                intent.confidence >= confirm_below:
+            relations_unasked["wrong"] += 1
         if len(errors) < keep_errors:
             errors.append({"row": row.source, "text": row.text,
                            "expected": {"name": row.intent, "slots": row.slots},
@@ -170,6 +178,7 @@ def score(parser, rows: Sequence[Row], keep_errors: int = 0,
         # In-domain sentences read as a change they did not mean (wrong intent or slots) at a
         # confidence the dialogue acts on without asking: guesses that reach the store.
         "wrong_changes_unasked": wrong_changes_unasked,
+        "relations_unasked": relations_unasked,
         "answers_below_threshold": {"count": answers_below[0], "right": answers_below[1]},
         "ood_answers_unasked": ood_answers_unasked,
         # Is the confidence meaningful? Free-text readings of in-domain rows (not grammar
@@ -208,6 +217,8 @@ def _summed(reports: list[dict]) -> dict:
         "ood_harmful_unconfirmed": total("ood_harmful_unconfirmed"),
         "ood_harmful_max_confidence": max(harmful, default=None),
         "wrong_changes_unasked": total("wrong_changes_unasked"),
+        "relations_unasked": {k: sum(r["relations_unasked"][k] for r in reports)
+                              for k in ("wrong", "ood")},
         "answers_below_threshold": {k: sum(r["answers_below_threshold"][k] for r in reports)
                                     for k in ("count", "right")},
         "ood_answers_unasked": total("ood_answers_unasked"),
@@ -306,6 +317,9 @@ def format_report(report: dict) -> str:
                     if o["ood_harmful_max_confidence"] is not None else ""))
     lines.append(f"  in-domain sentences read as a change they did not mean, acted on without "
                  f"asking: {o['wrong_changes_unasked']}")
+    r = o["relations_unasked"]
+    lines.append(f"  relation lessons acted on without asking that the writer did not mean: "
+                 f"{r['wrong']} in-domain, {r['ood']} out-of-domain")
     a = o["answers_below_threshold"]
     lines.append(f"  yes / no / 'not what I said' read below {o['confirm_changes_below']} "
                  f"(asked about first where they would change the store): {a['count']}, "

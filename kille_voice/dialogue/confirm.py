@@ -42,7 +42,11 @@ NAMING_SLOTS = {"learn": ("object",), "relabel": ("object",), "merge": ("target"
 # was stored unasked while the parser's own figures counted it as confirmed. Asking costs
 # the tutor a yes on 12 of the 59 right free-text lessons of writers A-M and the dev split
 # (the rest read at 0.8 or more; ``kille-voice bench nlu``, parser at 66e3962).
-CHANGING = ("learn", "forget", "merge", "rename", "relabel")
+# A relation lesson stores a sample of the two objects in view under the relation read:
+# "the haddock are ahint the rocks this time o year" (writer AT) was a relation at 0.92,
+# and free readings under 0.8 of relations the tutor did not teach were stored unasked
+# until 2026-12-17.
+CHANGING = ("learn", "forget", "merge", "rename", "relabel", "relation")
 # Answers that change knowledge in some contexts: yes reinforces a recognition or a
 # described relation (the agent's own guess, stored on the tutor's word), "that is not what
 # I said" and a no after "Ok, I learned ..." take a sample back. Read loosely from free
@@ -158,6 +162,9 @@ def reading(intent: Intent) -> str:
     if intent.name == "rename":
         return phrase("reading_rename", source=slots.get("source", ""),
                       a_target=with_article(slots.get("target", "")))
+    if intent.name == "relation":
+        return phrase("reading_relation", target=slots.get("target", ""),
+                      relation=slots.get("relation", ""), landmark=slots.get("landmark", ""))
     if intent.name in ANSWERS:
         return phrase(f"reading_{intent.name}")
     return intent.text

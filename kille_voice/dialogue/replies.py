@@ -59,6 +59,7 @@ REPLIES: dict[str, str] = {
     "reading_forget": "forget the {object}",
     "reading_merge": "when I said {source} I meant {target}",
     "reading_rename": "call the {source} {a_target}",
+    "reading_relation": "the {target} is {relation} the {landmark}",
     "reading_correct": "yes",
     "reading_deny": "no",
     "reading_wrong": "that is not what I said",

@@ -34,6 +34,7 @@ from typing import Iterable
 from kille_voice.errors import ModelError
 from kille_voice.language.phonetics import phonetic_distance
 from kille_voice.language.pronunciation import default_dictionary_path
+from kille_voice.language import wordnet
 
 LETTERS = "abcdefghijklmnopqrstuvwxyz"
 # Said letter names outside the dictionary's single-letter entries: (letter, word whose
@@ -170,41 +171,24 @@ VOCABULARY_LETTERS = (3, 12)
 # are the files of things one can hold up to a camera. The others (acts, times, feelings,
 # people, places, ...) hold most of the words the letters were heard as instead ("summer",
 # "insomnia", "eviction", "nazi", "quebec": bench spelling's misses).
-WORDNET_NOUNS = Path("/usr/share/wordnet/data.noun")
 THING_FILES = {5: "noun.animal", 6: "noun.artifact", 13: "noun.food", 17: "noun.object",
                20: "noun.plant"}
 VOCABULARIES = ("things", "frequent")
 
 
 @functools.lru_cache(maxsize=2)
-def thing_nouns(path: Path = WORDNET_NOUNS) -> frozenset[str]:
+def thing_nouns(directory: Path = wordnet.WORDNET_DIR) -> frozenset[str]:
     """The one-word nouns WordNet files under THING_FILES in at least one sense; empty when
-    WordNet's data.noun is not installed (``apt-get install wordnet-base``)."""
-    words = set()
-    try:
-        with open(path, encoding="latin-1") as handle:
-            for line in handle:
-                fields = line.split()
-                # "offset lex_filenum ss_type w_cnt word lex_id [word lex_id ...] ...";
-                # the licence at the top is indented by two spaces
-                if line.startswith("  ") or len(fields) < 5 or not fields[1].isdigit():
-                    continue
-                if int(fields[1]) not in THING_FILES:
-                    continue
-                for k in range(int(fields[3], 16)):
-                    word = fields[4 + 2 * k].lower()
-                    if word.isalpha() and word.isascii():
-                        words.add(word)
-    except (OSError, ValueError, IndexError):
-        return frozenset()
-    return frozenset(words)
+    WordNet is not installed (``apt-get install wordnet-base``)."""
+    return frozenset(word for word, files in wordnet.noun_files(directory).items()
+                     if files & THING_FILES.keys() and word.isalpha() and word.isascii())
 
 
 def is_thing_word(word: str, nouns: frozenset[str]) -> bool:
     """``word`` is one of ``nouns`` or a regular plural of one ("headphones", "berries")."""
     if word in nouns:
         return True
-    for ending, stem_end in (("ies", "y"), ("es", ""), ("s", "")):
+    for ending, stem_end in wordnet.PLURAL_ENDINGS:
         if word.endswith(ending) and word[:-len(ending)] + stem_end in nouns:
             return True
     return False

@@ -128,8 +128,30 @@ intent, model.py); the four slot-free ones alone 76.2% vs 73.4% and A-J 90.1%. C
 replaced template word more than a missing one (align.SUBSTITUTE 1.005: "where is my test
 tube" read "test", the replaced word being "tube") refused C's "when i have said cop i was
 meaning cup" and read two more ood sentences as relations.
-Not done: a lexicon of physical things (WordNet) would judge head nouns better than the
-lists here, but none is installed.
+WordNet (installed with the README's set-up since the spelling decoder needed it) judges a
+new name's head noun where the lists above cannot (``unshown_head``; tuned on writers A-AX
+and dev, where it asks about 4 readings that were acted on at >= 0.8 and were wrong, and 2
+that were right): a new name whose head WordNet files under no kind of thing a tutor can
+show ("this is a vibe ngl", a feeling; "thats a lie tyler", a person) is asked about; so is a
+name of several words whose last word WordNet knows as no noun ("here's my controller cara",
+"I meant a mousepad né": a form of address or a tag particle after the name). Asked, not
+refused: WordNet files "gary" as a person, and a gnome may be called Gary. Also tried: a
+one-word new name WordNet does not know at all, asked about, would have caught the typos
+"clipbord" and "cuo" of the tuned writers but asked about 30 right names ("scrunchie",
+"esky", "molcajete") for 3 wrong ones: not in. ("vibe" is noun.attribute; SHOWN_FILES was
+first with noun.Tops, which holds "time" and let "the haddock are ahint the rocks this time o
+year" through.) The same test asks about a relation between names of no shown kind
+(parse.IntentParser.explain), and the dialogue now asks about a relation read below
+confirm_changes_below as it does a lesson (dialogue.confirm CHANGING).
+
+Round ten (2026-12-17; tuned on writers A-AX and dev, with AT-AX opened for the first time;
+scored on AY-BC, five new writers): WordNet's test above; a forget or a rename with a clause
+about its thing after the name is read and asked about (REASONED); a relation's two-word name
+cut to one is put back (parse._compound_in_view); "no lol" is "no"; someone else's "that's
+not what I said" reported is asked about (parse._reported). Tuned writers and dev 1,954 ->
+1,967 of 2,219; AT-AX 180 -> 182 of 240; readings acted on unasked that change knowledge
+wrongly (lessons, changes, relations, "that is not what I said"): writers A-AS and dev
+41 -> 27, AT-AX 13 -> 8.
 """
 
 from __future__ import annotations
@@ -137,9 +159,25 @@ from __future__ import annotations
 import functools
 from typing import Callable, Sequence
 
+from kille_voice.language import wordnet
 from kille_voice.nlu import names
 from kille_voice.nlu.align import POLITE, PREPOSITIONS, RELATION_MARK, Fit
 
+# WordNet's files of nouns a tutor can hold up or point at (wordnet.NOUN_FILES): the Tops
+# ("object", "thing"), animals, artifacts, body parts, communication (a "postcard", a
+# "textbook", a "buoy" are filed there only), food, natural objects, plants, possessions
+# ("coin"), shapes and substances. Not acts, attributes, cognition, events, feelings, groups,
+# places, motives, people, phenomena, processes, quantities, relations, states or times.
+SHOWN_FILES = frozenset({5, 6, 8, 10, 13, 17, 20, 21, 25, 27})
+UNSHOWN_KIND = "WordNet files the new name's head under no kind of thing that can be shown"
+NO_NOUN_AT_THE_END = "the new name ends in a word WordNet knows as no noun"
+# A forget or a rename may give its reason after the name, in a clause about the thing:
+# "forget the flange, it is scrap", "forget the stubby holder, its stuffed", "call the bear
+# a teddy lol its cuter" (writers A-AX, tuned on: 6 such forgets and renames had been
+# refused, and no remark of theirs has this shape). Read, and asked about (``arguable``):
+# "forget the quiz, I study mañana" (writer P) starts its clause with someone, not "it".
+REASONED = {"forget": "object", "rename": "target"}
+BACK_REFERENCES = frozenset("it its it's they theyre they're which".split())
 # Auxiliaries a "not" negates as a command ("do not forget" is what "don't forget" becomes).
 AUXILIARIES = frozenset(
     "do does did will would should must could can shall may might need".split())
@@ -369,7 +407,8 @@ def doubt(intent: str, marked: Sequence[str], template: Sequence[str], fit: Fit,
             return "the sentence judges the thing, it does not name it"
         reason = _not_one_phrase(span, name, objects, command_words, tags_of,
                                  lesson=intent == "learn",
-                                 checks_noun=not (intent == "merge" and slot == "source"))
+                                 checks_noun=not (intent == "merge" and slot == "source"),
+                                 reasoned=intent in REASONED)
         if reason is not None:
             return reason
         if name not in objects and not titled_name(intent, slot, name):
@@ -398,6 +437,9 @@ def arguable(intent: str, marked: Sequence[str], fit: Fit, slots: dict,
     A new name whose first word may describe the thing is asked about as well, wherever in
     the text it was read: ``unsure_new_name``.
     """
+    reason = _reason_after(intent, marked, fit, slots)
+    if reason is not None:
+        return reason
     if intent != "learn" or "object" not in slots or "object" not in fit.spans:
         return None
     start, end = fit.spans["object"]
@@ -421,6 +463,23 @@ def arguable(intent: str, marked: Sequence[str], fit: Fit, slots: dict,
         return "'it is called' names a word as often as the thing in view"
     if marked[start] not in names.DETERMINERS and not marked[start].endswith("'s"):
         return "a bare noun after 'called'"
+    return None
+
+
+def _reason_after(intent: str, marked: Sequence[str], fit: Fit, slots: dict) -> str | None:
+    """Why a forget or a rename with a clause about its thing after the name ("forget the
+    heparin vial, its expired") is asked about, or None."""
+    slot = REASONED.get(intent)
+    if slot is None or slot not in fit.spans or slot not in slots:
+        return None
+    start, end = fit.spans[slot]
+    where = _locate(list(marked[start:end]), slots[slot].split())
+    k = start + where[1] if where is not None else end
+    while k < len(marked) and (k in fit.skipped or k < end or marked[k] in ADDRESS) and \
+            marked[k] not in BACK_REFERENCES:
+        k += 1           # ("call the bear a teddy lol its cuter": writer L)
+    if k < len(marked) and marked[k] in BACK_REFERENCES:
+        return "a clause after the name may be a remark, not the command's reason"
     return None
 
 
@@ -454,6 +513,26 @@ def unsure_new_name(intent: str, slots: dict, objects: Sequence[str],
         tags = tags_of(["a", name], fine_only=True)
         if tags is not None and _noun_taken_for_adjective(name, tags[1][1], ["a"]):
             return "the new name may be a describing word"
+    if name is not None and name not in objects:
+        return unshown_head(name)
+    return None
+
+
+def unshown_head(name: str) -> str | None:
+    """Why WordNet says the new name ``name`` may name nothing in view, or None (also when
+    WordNet is not installed): its head (the whole name when WordNet has it as a compound,
+    else its last word) is filed under none of SHOWN_FILES, or a name of several words ends
+    in a word WordNet knows as no noun (the module docstring)."""
+    if not wordnet.installed():
+        return None
+    words = name.split()
+    files = wordnet.files_of(name) if len(words) > 1 else None
+    if files is None:
+        files = wordnet.files_of(words[-1])
+    if files is None:
+        return NO_NOUN_AT_THE_END if len(words) > 1 else None
+    if not files & SHOWN_FILES:
+        return UNSHOWN_KIND
     return None
 
 
@@ -524,10 +603,12 @@ def _negated(words: Sequence[str], template: Sequence[str]) -> bool:
 def _not_one_phrase(span: list[str], name: str, objects: Sequence[str],
                     command_words: frozenset[str],
                     tags_of: Callable[..., list[tuple[str, str]] | None],
-                    lesson: bool = False, checks_noun: bool = True) -> str | None:
+                    lesson: bool = False, checks_noun: bool = True,
+                    reasoned: bool = False) -> str | None:
     """Why the slot's words ``span`` are not one noun phrase around ``name``, or None.
     ``lesson``: the thing is being shown, so a short relative clause may describe it.
-    ``checks_noun``: a one-word name must be a noun."""
+    ``checks_noun``: a one-word name must be a noun. ``reasoned``: a clause about the
+    thing named may follow it (REASONED)."""
     name_words = name.split()
     where = _locate(span, name_words)
     if where is None:
@@ -618,6 +699,8 @@ def _not_one_phrase(span: list[str], name: str, objects: Sequence[str],
         return None
     if lesson and _short_relative_clause(rest):
         return None              # "this is a water bottle that i found"
+    if reasoned and rest[0] in BACK_REFERENCES:
+        return None              # "forget the flange, it is scrap": asked (``arguable``)
     return "the name does not take the rest of the phrase"
 
 

@@ -121,12 +121,13 @@ from typing import Any, Collection, Iterable, Sequence
 import numpy as np
 
 from kille_voice.errors import ModelError
+from kille_voice.language import wordnet
 from kille_voice.language.grammar import Grammar
 from kille_voice.language.names import grammar_name, has_bad_characters, normalize_words
 from kille_voice.messages import Intent
 from kille_voice.nlu import names
 from kille_voice.nlu import suggest as suggestion
-from kille_voice.nlu.doubt import (ADDRESS, INTERJECTIONS, PERSON_NOUNS, SUBJECTS,
+from kille_voice.nlu.doubt import (ADDRESS, SHOWN_FILES, unshown_head, INTERJECTIONS, PERSON_NOUNS, SUBJECTS,
                                    TRAILING_ADDRESS,
                                    NEW_NAME_SLOT, VOCATIVES, arguable, doubt, titled_name,
                                    unsure_new_name)
@@ -148,6 +149,14 @@ MAX_TEXT_CHARS = 40 * 32     # MAX_FREE_WORDS words of a generous 32 characters 
 # Intents whose reading changes what the agent knows: they need a close fit.
 CHANGING = frozenset({"learn", "relabel", "forget", "merge", "rename"})
 
+# One-word answers a laugh or a chat remark may follow ("no lol": ``_strip_fillers``).
+BARE_ANSWERS = frozenset("yes yeah yep yup no nope nah correct right wrong bye goodbye".split())
+# Verbs that report someone's words ("my girlfriend says that's not what i said": _reported)
+# and the subjects for whom they are the tutor's or the agent's own.
+REPORTING_VERBS = frozenset("says said thinks reckons claims insists swears".split())
+SPEAKER_AND_LISTENER = frozenset("i you u ya ye".split())
+BEFORE_A_VERB = frozenset("never ever have has had just really also always already "
+                          "not no wait".split())
 LEADING_FILLERS = ("okay", "ok", "well", "so", "um", "uh", "erm", "hmm", "hey", "oh", "please",
                    "hang on", "now then", "ah",
                    "now", "and", "alright", "kille", "hey kille",
@@ -603,8 +612,8 @@ class IntentParser:
             # (writer AF, tuned on: relabelled the last lesson at 0.91).
             return Reading(None, "none", reading.probabilities, refused=MEANT_A_SENTENCE)
         if intent is None or intent.confidence < self.settings.arguable_confidence \
-                or reading.how == "grammar":
-            return reading
+                or reading.how == "grammar" or reading.asked is not None:
+            return reading      # (asked about already: capped, with its first reason)
         objects = _clean_names(known_objects)
         why = unsure_new_name(intent.name, intent.slots, objects, self._tags)
         # the names known to the agent and to its grammar
@@ -624,6 +633,13 @@ class IntentParser:
                     a in COMPOUNDING_ADJECTIVES and b == first
                     for a, b in zip(said, said[1:])):
                 why = LEFT_OUT_ADJECTIVE
+        if why is None and intent.name == "relation":
+            # "the haddock are ahint the rocks this time o year", "the sun is behind the
+            # clouds" (writers AT and AV, tuned on): a relation between things WordNet files
+            # under no kind that can be shown is said of the world, not of two things in view
+            why = next((unshown_head(intent.slots[slot]) for slot in ("target", "landmark")
+                        if intent.slots.get(slot) not in objects
+                        and unshown_head(intent.slots[slot]) is not None), None)
         if why is None and NEW_NAME_SLOT.get(intent.name) in intent.slots and \
                 len(intent.slots[NEW_NAME_SLOT[intent.name]]) == 1:
             # A new name of one letter is chat's verdict more often than a thing's name
@@ -1119,6 +1135,11 @@ class IntentParser:
             # AA, tuned on): what was not ordered, wanted or asked for is no name the agent
             # misheard; read as "wrong" at once it would undo the last lesson: asked.
             confidence = min(confidence, self.settings.arguable_confidence)
+        if best_name == "wrong" and _reported(words):
+            # "lol my girlfriend says that's not what i said yesterday" (writer AU, tuned
+            # on): someone else's words reported, not the tutor's about the agent's hearing;
+            # read as "wrong" at once it would undo the last lesson: asked.
+            confidence = min(confidence, self.settings.arguable_confidence)
         if best_name in NAMING_BY_CALL and _others_call(words):
             # "bro they really call the final boss a mini boss lmaooo" (writer AA, tuned
             # on), "people call the cup a mug": what others call a thing is reported, not a
@@ -1254,6 +1275,8 @@ class IntentParser:
                     # word ("forget unicorn" tags it as an adjective): take the words as said.
                     value = names.rules_name(span, objects) \
                         if not all(w in BE_FORMS for w in span) else None
+            if value is not None and intent == "relation" and slot != "relation":
+                value = _compound_in_view(value, marked, start, end, fit, objects)
             if value is not None and slot in TYPO_SLOTS.get(intent, ()) and \
                     value not in objects and " " not in value:
                 said = marked[start:end]
@@ -1490,6 +1513,52 @@ def _said_to_someone_else(words: Sequence[str]) -> bool:
     """Whether "said to" in ``words`` is followed by someone other than the listener."""
     return any(a == "said" and b == "to" and c not in TO_THE_LISTENER
                for a, b, c in zip(words, words[1:], list(words[2:]) + [""]))
+
+
+def _compound_in_view(value: str, marked: Sequence[str], start: int, end: int, fit: Fit,
+                      objects: Sequence[str]) -> str:
+    """A relation's new one-word name ``value`` read from ``marked[start:end]``, with the
+    noun it shares a compound with put back: "the network switch is behind the monitor"
+    (the fit skipped "switch", a word of the templates), "The back scratcher is close to
+    the box" (the parse left "back" out of the phrase). Writers A-AX (tuned on) had 18 of
+    their 37 relations with a wrong name so, every one a name of two words cut to one. Put
+    back: a noun WordNet files as a shown kind of thing right after the name (skipped by the
+    fit), or a noun before it in the slot's words where the two are one WordNet compound
+    ("bunsen burner", "watch glass") or the first is a shown thing too ("pill crusher"). A
+    name the agent knows is left as it is ("the fish box": the box in view is the taught
+    one, the relation is asked about when it is not)."""
+    if value in objects or " " in value or value.endswith("'s"):
+        return value     # ("the apple's real close": a possessive ends its phrase)
+    said = [w for w in marked[start:end] if w not in names.DETERMINERS]
+    if said == [value] and end < len(marked) and end in fit.skipped and \
+            len(marked[end]) > 2 and _shown_noun(marked[end]) and \
+            (end + 1 == len(marked) or end + 1 not in fit.skipped):
+        # (a word of two letters is chat's "r" or "u" more often than WordNet's letter R)
+        return f"{value} {marked[end]}"
+    if len(said) == 2 and said[1] == value and said[0] not in objects and (
+            wordnet.files_of(f"{said[0]} {value}") is not None or _shown_noun(said[0])):
+        return f"{said[0]} {value}"
+    return value
+
+
+def _shown_noun(word: str) -> bool:
+    """``word`` is a noun WordNet files as a kind of thing that can be shown."""
+    files = wordnet.files_of(word)
+    return files is not None and bool(files & SHOWN_FILES)
+
+
+def _reported(words: Sequence[str]) -> bool:
+    """Whether ``words`` report what someone other than the tutor or the listener says
+    before their "not what": "my girlfriend says that's not what i said"."""
+    end = words.index("not") if "not" in words else len(words)
+    for k in range(1, end):
+        if words[k] in REPORTING_VERBS:
+            subject = k - 1
+            while subject > 0 and words[subject] in BEFORE_A_VERB:
+                subject -= 1     # "i never said that", "i have really said"
+            if words[subject] not in SPEAKER_AND_LISTENER | BEFORE_A_VERB:
+                return True
+    return False
 
 
 def _not_what_else(words: Sequence[str]) -> bool:
@@ -1966,6 +2035,11 @@ def _strip_fillers(words: list[str], hedges: bool = False) -> list[str]:
             continue
         if len(words) > 2 and (words[-1] in ADDRESS or words[-1] in TRAILING_ADDRESS) and \
                 words[-2] not in names.DETERMINERS and words[-2] not in TAKES_A_NAME:
+            words, changed = words[:-1], True
+            continue
+        if len(words) == 2 and words[-1] in INTERJECTIONS and words[0] in BARE_ANSWERS:
+            # "no lol", "yes haha" (writer AW, tuned on): the answer and a laugh; read whole,
+            # "no lol" was a relabel at 0.67
             words, changed = words[:-1], True
             continue
         for f in _LEADING:
