@@ -31,7 +31,7 @@ its hedged answers; a guess for a never-taught object counts as naming it (the p
 
 renders the held-out rotation datasets (studio seeds 0, 4 and 5, synthetic seeds 2 and 3;
 with ``--tune`` the tuning ones too, with ``--second`` the second tuning sets, studio seeds
-8-10 and synthetic 5-6; 1-2 minutes each on 2 cores; ``--keep DIR`` keeps them
+8-10 and synthetic 5-6, with ``--third`` the third, studio seeds 11-14 and synthetic 7-8; 1-2 minutes each on 2 cores; ``--keep DIR`` keeps them
 and reuses what is there), then prints, per dataset and rule, the backs, 45/90/270/315 and
 never-taught figures without and with the guess (``left_out`` and ``one_taught``: named by
 the matcher or guessed; ``*_guessed``: by the guess alone). ``--tune`` picks each form's
@@ -76,6 +76,12 @@ HELD_OUT = (("studio", 0), ("studio", 4), ("synthetic", 2), ("studio", 5), ("syn
 # rendered for the never-taught refusal (issue 14): the first tuning sets guess no
 # never-taught view, so the main colours' share (0.35 -> 0.4) was chosen on these
 TUNING2 = (("studio", 8), ("studio", 9), ("studio", 10), ("synthetic", 5), ("synthetic", 6))
+# rendered for the never-taught refusal's next round (h14b, --third): on them every rule
+# that refuses the second sets' 2 never-taught guesses loses 14 or more of the 360 backs of
+# all three tuning sets (BackGuessSettings unchanged; MatcherSettings.very_unlike_check_below
+# says what was tried)
+TUNING3 = (("studio", 11), ("studio", 12), ("studio", 13), ("studio", 14), ("synthetic", 7),
+           ("synthetic", 8))
 BACKS, GOAL = (135, 180, 225), (45, 90, 270, 315)
 
 
@@ -352,11 +358,13 @@ def main() -> int:
     parser.add_argument("--keep", type=Path)
     parser.add_argument("--second", action="store_true",
                         help="also the second tuning sets (studio 8-10, synthetic 5-6)")
+    parser.add_argument("--third", action="store_true",
+                        help="also the third tuning sets (studio 11-14, synthetic 7-8)")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory(prefix="kille-back-guess-") as tmp:
         keep = args.keep or Path(tmp)
         sets = (TUNING + HELD_OUT) if args.tune else HELD_OUT
-        sets = sets + (TUNING2 if args.second else ())
+        sets = sets + (TUNING2 if args.second else ()) + (TUNING3 if args.third else ())
         recorded = {}
         for generator, seed in sets:
             recorded[(generator, seed)] = record(load(generator, seed, keep))
@@ -370,7 +378,8 @@ def main() -> int:
         print(f"rule: {rule}")
         for (generator, seed), answers in recorded.items():
             role = ("tuning" if (generator, seed) in TUNING else
-                    "second tuning" if (generator, seed) in TUNING2 else "held out")
+                    "second tuning" if (generator, seed) in TUNING2 else
+                    "third tuning" if (generator, seed) in TUNING3 else "held out")
             print(f"  {generator} seed {seed} ({role}): today {_line(score(answers, None))}; "
                   f"with the guess {_line(score(answers, rule))}")
     return 0

@@ -27,7 +27,11 @@ studio seeds 8-10 and synthetic 5-6, rendered for the never-taught refusal (issu
 the first show no never-taught view named and so no refusal rule can be chosen on them:
 ``MatcherSettings.colour_check_below`` and ``BackGuessSettings.agreeing_max_distance`` and
 ``min_dominant_share`` were chosen there (the category protocol's studio seeds 8-9 too), then
-scored once on the held-out and fresh sets.
+scored once on the held-out and fresh sets. Third tuning sets (``--sets tuning3``): studio
+seeds 11-14 and synthetic 7-8, rendered when the second showed no never-taught view named
+(h14b): ``MatcherSettings.very_unlike_check_below`` and
+``BackGuessSettings.very_unlike_overlap`` were chosen on all three, then scored once on the
+held-out and fresh sets.
 """
 
 from __future__ import annotations
@@ -55,6 +59,10 @@ SETS = {
     # never-taught view named, so no refusal rule can be chosen on them
     "tuning2": (("studio", 8), ("studio", 9), ("studio", 10), ("synthetic", 5),
                 ("synthetic", 6)),
+    # rendered for the never-taught refusal's next round (issue 14, h14b): tuning2 shows no
+    # never-taught view named any more, so nothing more can be chosen on it
+    "tuning3": (("studio", 11), ("studio", 12), ("studio", 13), ("studio", 14),
+                ("synthetic", 7), ("synthetic", 8)),
 }
 
 

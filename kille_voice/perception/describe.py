@@ -461,6 +461,10 @@ class BackGuessSettings:
     # rotation sides and backs on the held-out and fresh sets unchanged.
     agreeing_max_distance: float = 0.1
     agreeing_min_dominant_share: float = 0.35
+    # Colours this far from every stored view of a name (overlap below it) put the name in
+    # ``Agreement.very_unlike``: the matcher refuses an instance match to it on fewer than
+    # ``MatcherSettings.very_unlike_check_below`` inliers (where it was chosen, with figures).
+    very_unlike_overlap: float = 0.2
 
     def __post_init__(self) -> None:
         if not self.max_distance > 0 or not self.agreeing_max_distance > 0:
@@ -471,6 +475,8 @@ class BackGuessSettings:
             raise ValueError("width_weight and depth_weight must not be negative")
         if not 0 <= self.min_colour_overlap <= 1:
             raise ValueError("min_colour_overlap must lie between 0 and 1")
+        if not 0 <= self.very_unlike_overlap <= 1:
+            raise ValueError("very_unlike_overlap must lie between 0 and 1")
         if not 0 <= self.min_dominant_share <= 1:
             raise ValueError("min_dominant_share must lie between 0 and 1")
 
@@ -537,8 +543,9 @@ class BackGuesser:
         ``agreeing_min_dominant_share``, in name order (the matcher's weak-geometry
         acceptance asks for exactly one), and, as ``Agreement.unlike``, every taught name
         whose stored views' colours all share less than ``min_colour_overlap`` with the
-        view's (the matcher's colour check of a marginal instance match). A name with no
-        stored appearance, or a view without one, is in neither."""
+        view's (the matcher's colour check of a marginal instance match), and as
+        ``Agreement.very_unlike`` those whose all share less than ``very_unlike_overlap``.
+        A name with no stored appearance, or a view without one, is in none."""
         if view is None or not self.names:
             return Agreement(())
         s = self.settings
@@ -546,19 +553,25 @@ class BackGuesser:
         overlap = np.minimum(self._shares, view.shares()[None, :]).sum(axis=1)
         names = np.array(self.names, dtype=object)
         alike = set(names[overlap >= s.min_colour_overlap])
+        not_far = set(names[overlap >= s.very_unlike_overlap])
         return Agreement(sorted({self.names[i] for i in near}),
-                         unlike=sorted(set(self.names) - alike))
+                         unlike=sorted(set(self.names) - alike),
+                         very_unlike=sorted(set(self.names) - not_far))
 
 
 class Agreement(tuple):
     """The names a view's appearance agrees with (``BackGuesser.agreeing``): a tuple of
     names, in name order, so that it compares with one; ``unlike``: the names whose every
     stored view's colours differ from the view's (nothing is said of a name without a
-    stored appearance)."""
+    stored appearance); ``very_unlike``: those whose every stored view's colours are far
+    from the view's (``BackGuessSettings.very_unlike_overlap``; at the defaults, a subset of
+    ``unlike``)."""
 
     unlike: tuple[str, ...]
+    very_unlike: tuple[str, ...]
 
-    def __new__(cls, names=(), unlike=()) -> "Agreement":
+    def __new__(cls, names=(), unlike=(), very_unlike=()) -> "Agreement":
         made = super().__new__(cls, tuple(names))
         made.unlike = tuple(unlike)
+        made.very_unlike = tuple(very_unlike)
         return made

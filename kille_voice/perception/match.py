@@ -188,6 +188,32 @@ class MatcherSettings:
     # 3) and fresh (studio 6, 7, synthetic 4): taught alone, named 2, 3, 0, 1, 2, 1, 0, 0 ->
     # 1, 0, 0, 0, 0, 0, 0, 0 of 720; sides and backs unchanged. 0: never.
     colour_check_below: int = 12
+    # ... and a match on fewer than this many inliers is refused when the view's colours
+    # share less than BackGuessSettings.very_unlike_overlap (0.2) with every stored view of
+    # its name (``Agreement.very_unlike``): colours that far apart are another object, not
+    # the same one under other light. On the third tuning sets (studio seeds 11-14,
+    # synthetic 7-8; h14b) a soup can at 135 degrees, shown to a matcher taught the mug
+    # alone, was named the mug on 17 inliers, colours overlapping 0.11 (the two share a
+    # printed label); every instance match of the object shown, on all 16 tuning sets
+    # (first, second and third), overlapped its name's views by 0.25 or more (0.26 and
+    # 0.28 at 19 and 14 inliers, 0.37 from 30 up). Sides, backs and the category
+    # protocol's figures (studio 1, 8, 9) unchanged at every bound from 18 up (none too)
+    # and every overlap from 0.12 to 0.25 (0.28: two sides fewer); never-taught named, taught
+    # alone, 2 -> 1 of 11,520 there. The bound keeps a match on many inliers whatever its
+    # colours. Tried and dropped there: the main colours' share asked of a marginal match
+    # too (0.2-0.4 below 9-12 inliers: 1-4 sides fewer; the other never-taught view left,
+    # a mug as the soup can on 8 inliers, agrees in colour, 0.44 and 0.36), a limit on its
+    # height ratio (sides of the tissue box differ by up to 0.21, that mug by 0.12), and,
+    # for the back guess, every tighter size, colour, height or depth limit that refused
+    # its 2 never-taught guesses of the second tuning sets (a ball as the mug, a juice
+    # carton as the book; sizes within 0.2 and 0.22, colours 0.39 and 0.32): 14 or more
+    # of the 360 backs lost. Scored once, held out (studio 0, 4, 5, synthetic 2, 3) and fresh
+    # (studio 6, 7, synthetic 4): taught alone, named 1, 0, 0, 0, 0, 0, 0, 0 -> 0 of 720
+    # each (studio 0's mug at 225 degrees as the bottle), named or guessed 2 -> 1 there;
+    # left out unchanged (studio 0's ball and studio 4's book still guessed); sides, backs
+    # and the category protocol (studio 0: 5 of 30 named as the taught one, 23 hedged
+    # right) unchanged. 0: never.
+    very_unlike_check_below: int = 30
     # With one object known there are no impostors to calibrate on. Taught one object,
     # shown each of the 9 others at 8 angles (studio seed 1, synthetic seed 0), the matcher
     # named 34 and 39 of 720 views at 0.06 before the 3-D check, 1 and 2 at 0.04 with it;
@@ -241,6 +267,9 @@ class MatcherSettings:
             raise ValueError("weak_min_inliers must be 0 (off) or between 4 and min_inliers")
         if self.colour_check_below and self.colour_check_below <= self.min_inliers:
             raise ValueError("colour_check_below must be 0 (off) or above min_inliers "
+                             "(a match below min_inliers is no instance match to check)")
+        if self.very_unlike_check_below and self.very_unlike_check_below <= self.min_inliers:
+            raise ValueError("very_unlike_check_below must be 0 (off) or above min_inliers "
                              "(a match below min_inliers is no instance match to check)")
         if not 0 <= self.unknown_below <= self.unknown_ceiling < 1:
             raise ValueError("need 0 <= unknown_below <= unknown_ceiling < 1")
@@ -1109,11 +1138,13 @@ class ObjectMatcher(_FrameAveraging):
     def predict(self, features: Features, agreeing=None) -> Recognition:
         """The recognition of one view. ``agreeing``, when given, is called (at most once,
         only for a view the matcher would call unknown or names on fewer than
-        ``colour_check_below`` inliers) and returns the taught names whose stored views the
-        view's appearance agrees with (``describe.BackGuesser.agreeing``, an
-        ``Agreement``): when that is exactly the best weakly supported name, the view is
-        named as it (``weak_min_inliers``); a marginal match to a name in its ``unlike``
-        (colours unlike all its stored views) is refused."""
+        ``colour_check_below`` or ``very_unlike_check_below`` inliers) and returns the
+        taught names whose stored views the view's appearance agrees with
+        (``describe.BackGuesser.agreeing``, an ``Agreement``): when that is exactly the best
+        weakly supported name, the view is named as it (``weak_min_inliers``); a marginal
+        match to a name in its ``unlike`` (colours unlike all its stored views) is refused,
+        and so is a match on fewer than ``very_unlike_check_below`` inliers to a name in its
+        ``very_unlike``."""
         state = self._state
         scores, inliers, found = self._match(features, state=state)
         # What _ranked gives for every name with the zeros filled in: the scored names
@@ -1125,11 +1156,17 @@ class ObjectMatcher(_FrameAveraging):
         # asked once, and only when one of the checks needs it
         agreement = functools.cache(agreeing) if agreeing is not None else None
         if (result.verdict == "known" and agreeing is not None
-                and result.matches < s.colour_check_below):
+                and result.matches < max(s.colour_check_below, s.very_unlike_check_below)):
             # A marginal instance match whose colours agree with none of its name's stored
-            # views is refused (colour_check_below); without an appearance of the view or
-            # of the name's stored views nothing is said against it.
-            if result.name in getattr(agreement(), "unlike", ()):
+            # views is refused (colour_check_below), and so is one on fewer inliers than
+            # very_unlike_check_below whose colours are far from all of them; without an
+            # appearance of the view or of the name's stored views nothing is said
+            # against it.
+            agreed = agreement()
+            if ((result.matches < s.colour_check_below
+                 and result.name in getattr(agreed, "unlike", ()))
+                    or (result.matches < s.very_unlike_check_below
+                        and result.name in getattr(agreed, "very_unlike", ()))):
                 result = replace(result, verdict="unknown")
         if result.verdict == "unknown" and agreeing is not None and s.weak_min_inliers:
             # Asked first: the appearance test is cheap (0.1 ms), the weak check is not,
