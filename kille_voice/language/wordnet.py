@@ -37,11 +37,15 @@ NOUN_FILES = {
 PLURAL_ENDINGS = (("ies", "y"), ("es", ""), ("s", ""))
 
 
-@functools.lru_cache(maxsize=2)
 def noun_files(directory: Path = WORDNET_DIR) -> dict[str, frozenset[int]]:
     """Every noun lemma of WordNet (lower case, words of a compound joined by "_") and the
     lexicographer files of its senses; empty when WordNet is not installed. Read once:
     about 0.5 s of CPU for its 82,000 synsets."""
+    return _noun_files(Path(directory))     # (one cache key however it is called)
+
+
+@functools.lru_cache(maxsize=2)
+def _noun_files(directory: Path) -> dict[str, frozenset[int]]:
     files: dict[str, set[int]] = {}
     try:
         with open(Path(directory) / NOUN_DATA, encoding="latin-1") as handle:
@@ -59,9 +63,13 @@ def noun_files(directory: Path = WORDNET_DIR) -> dict[str, frozenset[int]]:
     return {word: frozenset(numbers) for word, numbers in files.items()}
 
 
-@functools.lru_cache(maxsize=2)
 def noun_exceptions(directory: Path = WORDNET_DIR) -> dict[str, str]:
     """WordNet's irregular plurals ("mice" -> "mouse"); empty when not installed."""
+    return _noun_exceptions(Path(directory))
+
+
+@functools.lru_cache(maxsize=2)
+def _noun_exceptions(directory: Path) -> dict[str, str]:
     out: dict[str, str] = {}
     try:
         with open(Path(directory) / NOUN_EXCEPTIONS, encoding="latin-1") as handle:

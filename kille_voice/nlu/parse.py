@@ -585,6 +585,9 @@ class IntentParser:
             command = set().union(*intent_words.values())
             self._command_words = frozenset(command - names.DETERMINERS)
             self._all_template_words = frozenset(w for t in templates for w in t.fixed)
+            # WordNet's nouns (doubt.unshown_head), read with the templates on the first
+            # free reading rather than inside a later turn: 0.5 s of CPU, once
+            wordnet.noun_files()
         return self._templates
 
     @property
