@@ -132,7 +132,7 @@ WordNet (installed with the README's set-up since the spelling decoder needed it
 new name's head noun where the lists above cannot (``unshown_head``; tuned on writers A-AX
 and dev, where it asks about 4 readings that were acted on at >= 0.8 and were wrong, and 2
 that were right): a new name whose head WordNet files under no kind of thing a tutor can
-show ("this is a vibe ngl", a feeling; "thats a lie tyler", a person) is asked about; so is a
+show ("this is a vibe ngl", an attribute; "thats a lie tyler", a person) is asked about; so is a
 name of several words whose last word WordNet knows as no noun ("here's my controller cara",
 "I meant a mousepad né": a form of address or a tag particle after the name). Asked, not
 refused: WordNet files "gary" as a person, and a gnome may be called Gary. Also tried: a
@@ -163,11 +163,12 @@ from kille_voice.language import wordnet
 from kille_voice.nlu import names
 from kille_voice.nlu.align import POLITE, PREPOSITIONS, RELATION_MARK, Fit
 
-# WordNet's files of nouns a tutor can hold up or point at (wordnet.NOUN_FILES): the Tops
-# ("object", "thing"), animals, artifacts, body parts, communication (a "postcard", a
-# "textbook", a "buoy" are filed there only), food, natural objects, plants, possessions
-# ("coin"), shapes and substances. Not acts, attributes, cognition, events, feelings, groups,
-# places, motives, people, phenomena, processes, quantities, relations, states or times.
+# WordNet's files of nouns a tutor can hold up or point at (wordnet.NOUN_FILES): animals,
+# artifacts, body parts, communication (a "postcard", a "textbook", a "buoy" are filed there
+# only), food, natural objects, plants, possessions ("coin"), shapes and substances. Not the
+# Tops (it holds "time" beside "object"), acts, attributes, cognition, events, feelings,
+# groups, places, motives, people, phenomena, processes, quantities, relations, states or
+# times.
 SHOWN_FILES = frozenset({5, 6, 8, 10, 13, 17, 20, 21, 25, 27})
 UNSHOWN_KIND = "WordNet files the new name's head under no kind of thing that can be shown"
 NO_NOUN_AT_THE_END = "the new name ends in a word WordNet knows as no noun"

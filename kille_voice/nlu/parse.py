@@ -127,10 +127,10 @@ from kille_voice.language.names import grammar_name, has_bad_characters, normali
 from kille_voice.messages import Intent
 from kille_voice.nlu import names
 from kille_voice.nlu import suggest as suggestion
-from kille_voice.nlu.doubt import (ADDRESS, SHOWN_FILES, unshown_head, INTERJECTIONS, PERSON_NOUNS, SUBJECTS,
-                                   TRAILING_ADDRESS,
+from kille_voice.nlu.doubt import (ADDRESS, INTERJECTIONS, PERSON_NOUNS, SHOWN_FILES,
+                                   SUBJECTS, TRAILING_ADDRESS,
                                    NEW_NAME_SLOT, VOCATIVES, arguable, doubt, titled_name,
-                                   unsure_new_name)
+                                   unsure_new_name, unshown_head)
 from kille_voice.nlu.align import POLITE, PREPOSITIONS, RELATION_MARK, Fit, align
 from kille_voice.nlu.clauses import (NAMING, agrees, combine, split_clauses, split_commas,
                                      with_confidence, without_asides)
@@ -640,9 +640,9 @@ class IntentParser:
             # "the haddock are ahint the rocks this time o year", "the sun is behind the
             # clouds" (writers AT and AV, tuned on): a relation between things WordNet files
             # under no kind that can be shown is said of the world, not of two things in view
-            why = next((unshown_head(intent.slots[slot]) for slot in ("target", "landmark")
-                        if intent.slots.get(slot) not in objects
-                        and unshown_head(intent.slots[slot]) is not None), None)
+            for slot in ("target", "landmark"):
+                if why is None and intent.slots.get(slot) not in objects:
+                    why = unshown_head(intent.slots[slot])
         if why is None and NEW_NAME_SLOT.get(intent.name) in intent.slots and \
                 len(intent.slots[NEW_NAME_SLOT[intent.name]]) == 1:
             # A new name of one letter is chat's verdict more often than a thing's name
@@ -1523,13 +1523,13 @@ def _compound_in_view(value: str, marked: Sequence[str], start: int, end: int, f
     """A relation's new one-word name ``value`` read from ``marked[start:end]``, with the
     noun it shares a compound with put back: "the network switch is behind the monitor"
     (the fit skipped "switch", a word of the templates), "The back scratcher is close to
-    the box" (the parse left "back" out of the phrase). Writers A-AX (tuned on) had 18 of
-    their 37 relations with a wrong name so, every one a name of two words cut to one. Put
-    back: a noun WordNet files as a shown kind of thing right after the name (skipped by the
-    fit), or a noun before it in the slot's words where the two are one WordNet compound
-    ("bunsen burner", "watch glass") or the first is a shown thing too ("pill crusher"). A
-    name the agent knows is left as it is ("the fish box": the box in view is the taught
-    one, the relation is asked about when it is not)."""
+    the box" (the parse left "back" out of the phrase). Of the 37 relations writers A-AX
+    (tuned on) had read with wrong slots, 18 had a name of two words cut to one. Put back:
+    a noun WordNet files as a shown kind of thing right after the name (skipped by the fit),
+    or a noun before it in the slot's words where the two are one WordNet compound ("bunsen
+    burner", "watch glass") or the first is a shown thing too ("pill crusher"); 8 of the 18
+    came back so, and no right name was lengthened. A name the agent knows is left as it is
+    ("the fish box" stays "box": which boxes are in view is the dialogue's to tell)."""
     if value in objects or " " in value or value.endswith("'s"):
         return value     # ("the apple's real close": a possessive ends its phrase)
     said = [w for w in marked[start:end] if w not in names.DETERMINERS]
