@@ -104,6 +104,13 @@ def register(groups) -> None:
                    help="the lessons: the 16 names the choices were made on (default), or "
                         "48 names written blind (audio_fixtures/voices/spelled_heldout/), "
                         "scored with each fold fitted on the other families' 16-name clips")
+    p.add_argument("--adapted", action="store_true",
+                   help="first enrol every voice as a tutor would (its reading of "
+                        "grammars/enrollment.txt, rendered now, about a minute of adaptation "
+                        "a voice) and decode its clips with its adapted model")
+    p.add_argument("--keep-models", metavar="DIR", default=None,
+                   help="with --adapted: keep the adapted models in DIR and reuse those "
+                        "already there")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=_spelling)
 
@@ -160,8 +167,12 @@ def _spelling(args) -> int:
     from kille_voice.bench.spelling import (  # lazy: heavy (PocketSphinx, the dictionary)
         format_report, run_spelling_bench)
 
+    if args.keep_models is not None and not args.adapted:
+        raise KilleError("--keep-models keeps adapted models: it needs --adapted.")
     report = run_spelling_bench(progress=lambda text: print(f"  {text}", file=sys.stderr),
-                                clip_set=args.set)
+                                clip_set=args.set, adapted=args.adapted,
+                                keep_models=Path(args.keep_models) if args.keep_models
+                                else None)
     print_report(report, args.json, format_report)
     return 0
 

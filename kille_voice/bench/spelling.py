@@ -115,14 +115,48 @@ letters the grammar took sure as a learn sentence); with the words of things 9/1
 asked about (Agent._spelled_or_said): 9/13/3 (25/48), 0 wrong stored, none ever in the
 store, mean 2.76 s a decode (1486 s); misses outside the vocabulary 1/1/1 (colander ...),
 no trie word 1/0/1, another trie word 5/2/6, the choice 0/0/4, later 0/0/1.
+
+After the tutor has enrolled (``--adapted``, 2026-12-17): each of the 11 voices of the
+clips reads grammars/enrollment.txt's 30 sentences, rendered at bench time with
+make_voice_families' synthesize() and mix() (its programs, voice, level; the rate rotating
+over that voice's stretches), clean, and is adapted on them as ``kille-voice models adapt``
+does (SpeakerAdapter: MAP, with brown-noise copies); its clips (spelled, answers) are
+decoded and its lessons run with that model. Tuned on what: the enrollment sentences ->
+the voice's spelled clips (none of which are enrollment sentences); the margin and letter
+costs, as without the flag, on two families' (adapted) decodes -> the third. espeak-ng's
+en-029+m2 cannot be enrolled: SpeakerAdapter refuses its reading (10 of 30 takes not heard
+as their own sentence by the bundled model, as `models adapt` would refuse that tutor), so
+its 4 lessons and make_fixtures.py's 52 answers (voices no fixture table renders) go
+through the bundled model: 64 of 195 decodes bundled, 131 adapted. Adapting took 8-14 s a
+voice (116 s for 10). The 16 names' learn clips are of another voice of the family in 31 of
+48 lessons; a lesson decodes them with its spelled clip's voice's model (one tutor).
+The 16 names (load 0.2-5.3 with other helpers' jobs, 1238 s wall, 1069 s CPU, 3.2 GB
+peak): right 11/16 flite, 12/16 festival, 5/16 espeak-ng (28/48, as without adaptation:
+8/11/9), each after one confirmation, 0 wrong stored at the end, but a wrong name was in
+the store in 16 of 48 lessons (4/8/4; 0 without adaptation): the adapted model hears the
+learn clip "this is a kettle" sure as a known name ("Ok, I learned apple.") and stores it
+before the tutor's no, in 6 of the 17 lessons whose learn clip is the tutor's own voice
+and 10 of the 31 of another voice, so the new-name detection calibrated on the bundled
+model does not hold after adaptation. The trie's word is the name in 12/13/9 clips (34 of
+48, against 30 bundled); misses: no trie word 1/1/0, another trie word 3/2/7, the choice
+1/1/4 (espeak-ng's held-out margin, -0.36, set by flite's and festival's adapted answers),
+later 0; accepted answers taken as spelled 0/24, 0/28, 0/65; margins -4.77 / -4.77 / -0.36.
+espeak-ng per voice: en-gb-x-rp 2/4, en-us+f4 1/4, gbclan+klatt 1/4, en-029+m2 (bundled)
+1/4. CPU per spelled decode mean 3.37 s, max 6.08 (3.22 s without the 10 tries' first
+builds, 7.0 s in all). The simulated tutor now also spells after "Ok, sorry. I forgot
+about it. What is it called?" (a no to a stored wrong name); before that the first run
+stopped there, 17/48. Without the flag the bench never stores a wrong name, so that turn
+never comes and its lessons are unchanged.
 """
 
 from __future__ import annotations
 
+import importlib.util
 import itertools
 import json
 import math
 import re
+import sys
 import tempfile
 import time
 from dataclasses import replace
@@ -130,12 +164,14 @@ from pathlib import Path
 from typing import Callable
 
 from kille_voice.agent import Agent
-from kille_voice.asr.sphinx_engine import SphinxEngine
+from kille_voice.asr.adapt import (SpeakerAdapter, load_prompts, prompt_listing,
+                                   read_adaptation, read_enrollment, take_file_name)
+from kille_voice.asr.sphinx_engine import SphinxEngine, SphinxSettings
 from kille_voice.asr.spelling import SPELLING_MARGIN, SpellingDecoder, spelling_wins
-from kille_voice.audio.wavio import read_wav
+from kille_voice.audio.wavio import read_wav, write_wav
 from kille_voice.bench.common import ratio
 from kille_voice.config import PROJECT_DIR
-from kille_voice.errors import DataFileError
+from kille_voice.errors import AudioError, DataFileError, ModelError
 from kille_voice.knowledge.store import KnowledgeStore
 from kille_voice.language.grammar import Grammar
 from kille_voice.language.names import plain_name
@@ -264,6 +300,111 @@ def fit_costs(rows: list[dict]) -> tuple[LetterCosts, int]:
     return best, best_right
 
 
+
+# --- the adapted bench: each voice enrolled as a tutor would ----------------------------
+
+def voice_families_module():
+    """audio_fixtures/make_voice_families.py, imported (its synthesize(), voices, mix())."""
+    path = PROJECT_DIR / "audio_fixtures" / "make_voice_families.py"
+    spec = importlib.util.spec_from_file_location("make_voice_families", path)
+    if spec is None or not path.is_file():
+        raise DataFileError(f"{path} does not exist; the adapted bench renders enrollment "
+                            "with it.")
+    if "make_voice_families" in sys.modules:      # imported already (make_spelled.py)
+        return sys.modules["make_voice_families"]
+    module = importlib.util.module_from_spec(spec)
+    # registered before it runs: its dataclasses look their module up there
+    sys.modules["make_voice_families"] = module
+    try:
+        spec.loader.exec_module(module)
+    except BaseException:
+        del sys.modules["make_voice_families"]
+        raise
+    return module
+
+
+def voice_key(row: dict) -> str:
+    """A voice as "family voice" ("flite kal16", "espeak en-us+f4")."""
+    return f"{row['family']} {row['voice']}"
+
+
+def enrollment_plan(rows: list[dict], prompts: list[str], families_table: dict) -> dict:
+    """voice -> (family, voice, stretch, text) requests reading ``prompts`` once, for every
+    voice of ``rows`` that make_voice_families.FAMILIES holds (the others, such as
+    make_fixtures.py's espeak-ng voices, cannot be rendered the same way: their clips go
+    through the bundled model). The rate rotates over the stretches the fixtures give that
+    voice, so the reading covers each rate the clips use."""
+    plan: dict[str, list[tuple]] = {}
+    for row in rows:
+        entry = next((v for v in families_table.get(row.get("family"), ())
+                      if v[0] == row.get("voice")), None)
+        key = voice_key(row) if entry else None
+        if entry is None or key in plan:
+            continue
+        stretches = entry[2]
+        plan[key] = [(row["family"], entry[0], stretches[i % len(stretches)], text)
+                     for i, text in enumerate(prompts)]
+    return dict(sorted(plan.items()))
+
+
+def render_enrollment(requests: list[tuple], directory: Path, families) -> Path:
+    """The takes of ``requests`` as WAVs plus prompts.tsv in ``directory`` (the layout
+    ``read_enrollment`` reads), each clean at the fixtures' level (make_voice_families'
+    synthesize() and mix(): the same pad, floor and peak)."""
+    directory.mkdir(parents=True, exist_ok=True)
+    speech = families.synthesize(requests, checked_text=_enrollment_text)
+    for i, request in enumerate(requests):
+        family, voice, stretch, text = request
+        clip = families.Clip(f"enrollment/{family}-{families.slug(voice)}/{take_file_name(i)}",
+                             "enrollment", family, voice, None, stretch, text,
+                             families.CLEAN[0], families.CLEAN[1])
+        write_wav(directory / take_file_name(i), families.mix(speech[request], clip),
+                  families.RATE, bits=16)
+    (directory / "prompts.tsv").write_text(prompt_listing([r[3] for r in requests]),
+                                           encoding="utf-8")
+    return directory
+
+
+def _enrollment_text(text: str) -> str:
+    # load_prompts keeps apostrophes ("it's"); make_voice_families' own check does not
+    if not re.fullmatch(r"[a-z']+( [a-z']+)*", text):
+        raise ValueError(f"an enrollment sentence is lower-case words only: {text!r}")
+    return text
+
+
+def adapted_models(plan: dict, work: Path, keep: Path | None,
+                   progress: Callable[[str], None]) -> dict[str, dict]:
+    """voice -> {"model": directory, "adapt_seconds", "reused"}: each voice's enrollment
+    rendered under ``work`` and adapted (SpeakerAdapter().fit). A model in ``keep`` of the
+    same voice and number of takes is reused (the fit is deterministic: the same
+    enrollment gives the same model), and new ones are kept there."""
+    families = voice_families_module()
+    out = {}
+    for n, (key, requests) in enumerate(plan.items(), 1):
+        slug = re.sub(r"[^a-z0-9]+", "_", key.lower()).strip("_")
+        target = (keep or work / "models") / slug
+        done = read_adaptation(target)
+        if done and done.get("speaker") == key and done.get("takes") == len(requests):
+            out[key] = {"model": target, "adapt_seconds": done.get("seconds"), "reused": True}
+            continue
+        progress(f"enrolling {n}/{len(plan)}: {key}")
+        takes = read_enrollment(render_enrollment(requests, work / "enrollment" / slug,
+                                                  families))
+        started = time.perf_counter()
+        try:
+            SpeakerAdapter().fit(takes, target, speaker=key)
+        except (ModelError, AudioError) as exc:
+            # `kille-voice models adapt` would refuse this tutor's reading the same way
+            # (e.g. too many takes not heard as their sentence): the voice stays on the
+            # bundled model, and the report says why
+            out[key] = {"model": None, "reused": False, "refused": str(exc),
+                        "adapt_seconds": round(time.perf_counter() - started, 1)}
+            continue
+        out[key] = {"model": target, "reused": False,
+                    "adapt_seconds": round(time.perf_counter() - started, 1)}
+    return out
+
+
 # --- 3. lessons -----------------------------------------------------------------------------
 
 _QUOTED = re.compile(r"'([^']*)'")
@@ -296,7 +437,10 @@ def run_lesson(agent: Agent, name: str, learn_wav: Path, spelled_wav: Path,
         if name in stored:
             break
         answers_spelling, after_spelling = after_spelling, False
-        if turn.act is DialogueAct.ASK_NAME and turn.reply != "type_name_only":
+        # "Ok, sorry. I forgot about it. What is it called?" (a no after a wrong name was
+        # stored) asks for the name too; the bundled model's bench never stored one
+        if (turn.act is DialogueAct.ASK_NAME and turn.reply != "type_name_only") or \
+                turn.reply == "unlearned_ask":
             (turn,) = agent.handle_wav(spelled_wav)
             spelled_turns += 1
             after_spelling = True
@@ -352,13 +496,22 @@ SETS = ("spelled", "heldout")
 
 
 def run_spelling_bench(progress: Callable[[str], None] = lambda text: None,
-                       clip_set: str = "spelled") -> dict:
+                       clip_set: str = "spelled", adapted: bool = False,
+                       keep_models: Path | None = None) -> dict:
     """``clip_set`` "heldout": the lessons are those of voices/spelled_heldout/ (names
     never used for any choice), and each fold's margin and letter costs are fitted on the
     other two families' clips of voices/spelled/, so that both the names and the voice
-    family are held out."""
+    family are held out.
+
+    ``adapted``: every voice of the clips is first enrolled as a tutor would be (its
+    reading of grammars/enrollment.txt rendered now, ``adapted_models``), and each clip is
+    decoded by the engine and speller of its voice's model; a lesson runs on its spelled
+    clip's voice's model (its learn clip too). ``keep_models``: where adapted models are
+    kept and reused between runs."""
     if clip_set not in SETS:
         raise ValueError(f"the clip set is one of {', '.join(SETS)}")
+    if keep_models is not None and not adapted:
+        raise ValueError("keep_models only applies to the adapted bench")
     voices = voices_dir()
     fit_rows = _manifest(voices / "spelled" / "manifest.json")
     spelled_rows = fit_rows if clip_set == "spelled" else \
@@ -377,9 +530,35 @@ def run_spelling_bench(progress: Callable[[str], None] = lambda text: None,
     speller = SpellingDecoder(engine.settings)
     decoded: dict[str, dict] = {}
     to_decode = list({r["file"]: r for r in spelled_rows + fit_rows + answers}.values())
+    # voice -> (engine, speller) of its adapted model (adapted bench only)
+    tutors: dict[str, tuple[SphinxEngine, SpellingDecoder]] = {}
+    adapted_report: dict = {}
+    work = tempfile.TemporaryDirectory(prefix="kille-bench-spelling-") if adapted else None
+    if adapted:
+        prompts = load_prompts()
+        plan = enrollment_plan(to_decode, prompts, voice_families_module().FAMILIES)
+        t0 = time.perf_counter()
+        models = adapted_models(plan, Path(work.name), keep_models, progress)
+        for key, m in models.items():
+            if m["model"] is None:
+                continue
+            e = SphinxEngine(grammar, SphinxSettings(acoustic_model=str(m["model"])))
+            tutors[key] = (e, SpellingDecoder(e.settings))
+        adapted_report = {
+            "voices": {k: {"adapt_seconds": m["adapt_seconds"], "reused": m["reused"],
+                           **({"refused": m["refused"]} if "refused" in m else {})}
+                       for k, m in models.items()},
+            "voices_enrolled": len(tutors),
+            "adapt_seconds": round(sum(m["adapt_seconds"] or 0.0 for m in models.values()), 1),
+            "enrollment_seconds": round(time.perf_counter() - t0, 1),
+            "enrollment_sentences": len(prompts)}
+
+    def tutor(row: dict) -> tuple[SphinxEngine, SpellingDecoder]:
+        return tutors.get(voice_key(row), (engine, speller))
+
     for i, row in enumerate(to_decode):
         progress(f"decoding {i + 1}/{len(to_decode)}: {row['file']}")
-        decoded[row["file"]] = {**row, **decode_both(engine, speller, voices / row["file"])}
+        decoded[row["file"]] = {**row, **decode_both(*tutor(row), voices / row["file"])}
     for row in {r["file"]: r for r in spelled_rows + fit_rows}.values():
         decoded[row["file"]]["shortlist"] = shortlist(decoded[row["file"]]["alternatives"])
     report: dict = {"set": clip_set, "clips": len(spelled_rows), "answers": len(answers),
@@ -410,8 +589,9 @@ def run_spelling_bench(progress: Callable[[str], None] = lambda text: None,
         with tempfile.TemporaryDirectory() as tmp:
             for r in test_s:
                 progress(f"lesson {held}: {r['file']}")
+                lesson_engine, lesson_speller = tutor(r)
                 with KnowledgeStore(Path(tmp) / f"{Path(r['file']).stem}.sqlite3") as store, \
-                        Agent(store, engine=engine, speller=speller) as agent:
+                        Agent(store, engine=lesson_engine, speller=lesson_speller) as agent:
                     agent.spelling_margin, agent.letter_costs = margin, costs
                     lesson = run_lesson(agent, r["name"], voices / r["learn_clip"],
                                         voices / r["file"], grammar)
@@ -459,6 +639,27 @@ def run_spelling_bench(progress: Callable[[str], None] = lambda text: None,
         "trie_build_seconds": round(speller.trie_build_seconds or 0.0, 2),
         "mean_seconds": round(sum(spelled_cpu) / max(1, len(spelled_cpu)), 2),
         "max_seconds": round(max(spelled_cpu, default=0.0), 2)}
+    if adapted:
+        learn_voice = {r["file"]: r for r in voice_rows}
+        report["adapted"] = {
+            **adapted_report,
+            # decoded with the bundled model: their voice is not one make_voice_families
+            # renders (make_fixtures.py's espeak-ng answers)
+            "clips_bundled_model": sum(voice_key(r) not in tutors for r in to_decode),
+            "clips_adapted_model": sum(voice_key(r) in tutors for r in to_decode),
+            # a lesson's learn clip of another voice than its spelled clip (the 16 names'
+            # learn clips are voices/new_names/ ones of the same family) is decoded with the
+            # spelled clip's voice's model, as one tutor's lesson would be
+            "learn_clips_of_another_voice": sum(
+                voice_key(learn_voice.get(r["learn_clip"], r)) != voice_key(r)
+                for r in spelled_rows),
+            # each voice's speller builds its letter trie on its first decode, one of the
+            # spelled clips' (the plain bench builds one, reported in spelling_cpu)
+            "trie_build_seconds": round(sum(sp.trie_build_seconds or 0.0
+                                            for _, sp in tutors.values()), 2)}
+        for e, sp in tutors.values():
+            e.close()
+        work.cleanup()
     return report
 
 
@@ -488,5 +689,14 @@ def format_report(report: dict) -> str:
                  f"not stored {t['not_stored']}; asked for the name in {t['asked_for_name']}, "
                  f"right {t['right_when_asked']} of those ({report['seconds']} s)")
     lines.append(f"  spelling decode CPU: {report['spelling_cpu']}")
+    if "adapted" in report:
+        a = report["adapted"]
+        refused = {k: v["refused"] for k, v in a["voices"].items() if "refused" in v}
+        lines.append(f"  adapted to {a['voices_enrolled']} of {len(a['voices'])} voices "
+                     f"(refused: {refused or 'none'}; {a['enrollment_sentences']} "
+                     f"enrollment sentences each, {a['adapt_seconds']} s adapting); "
+                     f"{a['clips_adapted_model']} clips decoded with their voice's model, "
+                     f"{a['clips_bundled_model']} with the bundled one; "
+                     f"{a['learn_clips_of_another_voice']} learn clips of another voice")
     lines.append(f"  fitted on all families (shipped): {report['fitted_on_all']}")
     return "\n".join(lines)
