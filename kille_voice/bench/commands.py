@@ -106,8 +106,8 @@ def register(groups) -> None:
                         "scored with each fold fitted on the other families' 16-name clips")
     p.add_argument("--adapted", action="store_true",
                    help="first enrol every voice as a tutor would (its reading of "
-                        "grammars/enrollment.txt, rendered now, about a minute of adaptation "
-                        "a voice) and decode its clips with its adapted model")
+                        "grammars/enrollment.txt, rendered now; 8-14 s of adaptation a voice "
+                        "here) and decode its clips with its adapted model")
     p.add_argument("--keep-models", metavar="DIR", default=None,
                    help="with --adapted: keep the adapted models in DIR and reuse those "
                         "already there")

@@ -147,6 +147,18 @@ builds, 7.0 s in all). The simulated tutor now also spells after "Ok, sorry. I f
 about it. What is it called?" (a no to a stored wrong name); before that the first run
 stopped there, 17/48. Without the flag the bench never stores a wrong name, so that turn
 never comes and its lessons are unchanged.
+``--adapted --set heldout`` (the 48 blind names, learn clips all of the spelled clip's
+voice; folds fitted on the other families' adapted decodes of the 16; load 0.2-1.6, 1510 s
+wall, 1506 s CPU, models reused from the run above): right 9/16 flite, 10/16 festival,
+5/16 espeak-ng (24/48, 23 after one confirmation; 25/48 without adaptation: 9/13/3), 0
+wrong stored at the end, a wrong name in the store in 17 of 48 lessons (7/5/5; 0
+without adaptation); misses: outside the vocabulary 1/1/1, no trie word 0/0/1, another
+trie word 5/2/7, the choice 1/3/2, later 0; the trie's word the name in 10/12/7; accepted
+answers taken as spelled 0/24, 0/28, 0/65. CPU per spelled decode mean 4.72 s, max 7.54
+(4.51 s without the 10 first trie builds; 2.76 s without adaptation). Adaptation is not
+adopted for spelling: it does not raise the right lessons toward 36 of 48 (28 -> 28,
+25 -> 24), it slows a spelled decode, and it breaks "no wrong name in the store" through
+the learn sentence, which needs the storing band re-fitted for adapted models first.
 """
 
 from __future__ import annotations
