@@ -367,3 +367,20 @@ def test_bench_asr_adapted_row(tmp_path):
     assert tuned["non_speech_accepted"] == 0 and tuned["non_speech_files"] == 2
     assert tuned["adaptation"]["takes_per_voice"] == {VOICE: 30}
     assert tuned["reject_threshold"]["confidence_centre"] == adapt.ADAPTED_CONFIDENCE_CENTRE
+
+
+def test_with_an_adapted_model_a_sentence_that_stores_a_name_is_asked_about(adapted, grammar):
+    # The adapted model's absolute gate has no band for sentences that store a name, and
+    # it heard new names surely as known ones (bench spelling --adapted): such a sentence
+    # is unsure, so the dialogue asks "Did you say ...?" before storing; a question is not.
+    lesson = read_wav(FIXTURES / "in-10a-this_is_a_cup.wav")
+    question = read_wav(FIXTURES / "in-01a-do_you_know_what_this_is.wav")
+    with SphinxEngine(grammar, SphinxSettings(acoustic_model=str(adapted))) as tuned:
+        heard = tuned.transcribe(lesson)
+        assert heard.text == "this is a cup" and heard.unsure
+        asked = tuned.transcribe(question)
+        assert asked.text.startswith("do you know what") and not asked.unsure
+    off = SphinxSettings(acoustic_model=str(adapted), adapted_storing_asked=False)
+    with SphinxEngine(grammar, off) as tuned:
+        heard = tuned.transcribe(lesson)
+        assert heard.text == "this is a cup" and not heard.unsure

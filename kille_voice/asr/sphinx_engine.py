@@ -280,6 +280,14 @@ class SphinxSettings:
     refuse_below: float = NORMALISED_REFUSE_BELOW   # under it: refused (calibrated, see there)
     sure_above: float = NORMALISED_SURE_ABOVE       # under it (and not refused): unsure
     sure_above_storing: float = NORMALISED_SURE_ABOVE_STORING   # the same, for learn & co.
+    # A model adapted to the tutor keeps the absolute gate, which has no band for sentences
+    # that store a name: such a sentence it accepts is asked about first ("Did you say
+    # 'this is a kettle'?"). Measured 2026-12-17 with ``bench spelling --adapted`` (each
+    # voice of the spelled lessons enrolled on grammars/enrollment.txt): without it the
+    # adapted models heard new names' learn clips surely as known names, and 16 of the 16
+    # tuning names' 48 lessons (17 of the 48 blind names') had a wrong name in the store
+    # before the tutor's no, where the bundled model's storing band had none.
+    adapted_storing_asked: bool = True
     normalised_scale: float = 2.0                   # of the 0..1 confidence shown for it
     # The phone loop on its own decoder in a thread, beside the grammar pass: the same
     # scores, less wall time when a second core is free (issue 18; see the module's notes).
@@ -661,8 +669,12 @@ class SphinxEngine(EngineBase):
             # bundled model only.
             confidence = 1.0 / (1.0 + math.exp(-(per_frame - self.confidence_centre)
                                                / s.confidence_scale))
-            return (confidence, (HIGH if confidence >= s.min_confidence else LOW),
-                    self._phone_loop(audio)[1] if not s.lattice else ())
+            which = HIGH if confidence >= s.min_confidence else LOW
+            if which == HIGH and self.adaptation is not None and s.adapted_storing_asked:
+                intent = self.match(text)
+                if intent is not None and intent.name in STORING_INTENTS:
+                    which = MIDDLE      # asked about first ("Did you say ...?"): see there
+            return confidence, which, self._phone_loop(audio)[1] if not s.lattice else ()
         loop, segments = self._phone_loop(audio)
         loop_per_frame = _log_score(loop.best_score) / frames if loop is not None else 0.0
         score = normalised_score(per_frame, loop_per_frame)
