@@ -58,13 +58,20 @@ def test_a_rendered_enrollment_is_what_read_enrollment_reads(tmp_path, families)
         assert len(pcm) > 16000 * 0.5
 
 
-def test_a_kept_model_of_the_same_voice_is_reused_and_a_refused_one_stays_bundled(
-        tmp_path, monkeypatch):
+def _kept_kal16(tmp_path, speaker: str):
+    """flite kal16's enrollment requests, and a keep folder whose flite_kal16 model was
+    adapted to ``speaker``."""
     requests = [("flite", "kal16", 1.0, p) for p in load_prompts()]
     keep = tmp_path / "keep"
     (keep / "flite_kal16").mkdir(parents=True)
     (keep / "flite_kal16" / MANIFEST).write_text(json.dumps(
-        {"speaker": "flite kal16", "takes": len(requests), "seconds": 61.0}))
+        {"speaker": speaker, "takes": len(requests), "seconds": 61.0}))
+    return requests, keep
+
+
+def test_a_kept_model_of_the_same_voice_is_reused_and_a_refused_one_stays_bundled(
+        tmp_path, monkeypatch):
+    requests, keep = _kept_kal16(tmp_path, "flite kal16")
     calls = []
 
     def refuse(self, takes, out_dir, speaker=""):
@@ -86,11 +93,7 @@ def test_a_kept_model_of_the_same_voice_is_reused_and_a_refused_one_stays_bundle
 
 
 def test_a_kept_model_of_another_voice_is_not_reused(tmp_path, monkeypatch):
-    requests = [("flite", "kal16", 1.0, p) for p in load_prompts()]
-    keep = tmp_path / "keep"
-    (keep / "flite_kal16").mkdir(parents=True)
-    (keep / "flite_kal16" / MANIFEST).write_text(json.dumps(
-        {"speaker": "flite awb", "takes": len(requests), "seconds": 61.0}))
+    requests, keep = _kept_kal16(tmp_path, "flite awb")
     fitted = []
     monkeypatch.setattr(spelling.SpeakerAdapter, "fit",
                         lambda self, takes, out_dir, speaker="": fitted.append(out_dir))
