@@ -159,6 +159,11 @@ answers taken as spelled 0/24, 0/28, 0/65. CPU per spelled decode mean 4.72 s, m
 adopted for spelling: it does not raise the right lessons toward 36 of 48 (28 -> 28,
 25 -> 24), it slows a spelled decode, and it breaks "no wrong name in the store" through
 the learn sentence, which needs the storing band re-fitted for adapted models first.
+Since an adapted model's sentences that store a name are asked about first
+(asr.sphinx_engine SphinxSettings.adapted_storing_asked, 2026-12-17; load 0.6-2.5 with a CI
+run beside it, 820 s wall, models reused): the 16 names right 11/12/5 (28/48, each after one
+confirmation), a wrong name in the store in 0 of 48 lessons (16 before), misses as above;
+CPU per spelled decode mean 3.04 s, max 5.34.
 """
 
 from __future__ import annotations
