@@ -42,7 +42,8 @@ NOT_COMMANDS = [
     ("do not forget your keys honey", (), "negated"),
     # the name does not take the rest of its phrase: a clause or a phrase after it
     ("this is the best tea i have had in years", (), ""),
-    ("this is a mug i bought in paris", (), "rest of the phrase"),
+    # (since round eleven read as "this is a mug" run on into a remark, and asked about)
+    ("this is a mug i bought in paris", (), "runs on into a remark"),
     ("i said a prayer for the garden", (), "rest of the phrase"),
     ("forget the mug that i bought", (), "rest of the phrase"),
     ("this is a cup that you broke", (), "rest of the phrase"),

@@ -338,6 +338,11 @@ PLACE_NOUNS = frozenset(
     "world place church hospital".split())
 
 
+# Two of ``doubt``'s reasons: the name's phrase has more words than the name takes.
+NOT_THE_HEAD = "the name is not the head of its phrase"
+NOT_THE_WHOLE_PHRASE = "the name does not take the rest of the phrase"
+
+
 def doubt(intent: str, marked: Sequence[str], template: Sequence[str], fit: Fit,
           slots: dict, objects: Sequence[str], command_words: frozenset[str],
           tags_of: Callable[..., list[tuple[str, str]] | None]) -> str | None:
@@ -646,7 +651,7 @@ def _not_one_phrase(span: list[str], name: str, objects: Sequence[str],
         tag = tags[offset + k][0]
         if tag in ("ADJ", "NUM", "DET") or (not tag and names.describes(word)):
             continue
-        return "the name is not the head of its phrase"
+        return NOT_THE_HEAD
     if len(name_words) == 1 and name not in objects:
         if tags is None:
             tags = tags_of(span, fine_only=True) or [("", "")] * len(span)
@@ -702,7 +707,7 @@ def _not_one_phrase(span: list[str], name: str, objects: Sequence[str],
         return None              # "this is a water bottle that i found"
     if reasoned and rest[0] in BACK_REFERENCES:
         return None              # "forget the flange, it is scrap": asked (``arguable``)
-    return "the name does not take the rest of the phrase"
+    return NOT_THE_WHOLE_PHRASE
 
 
 def _noun_taken_for_adjective(word: str, fine: str, before: Sequence[str]) -> bool:

@@ -127,8 +127,8 @@ from kille_voice.language.names import grammar_name, has_bad_characters, normali
 from kille_voice.messages import Intent
 from kille_voice.nlu import names
 from kille_voice.nlu import suggest as suggestion
-from kille_voice.nlu.doubt import (ADDRESS, INTERJECTIONS, PERSON_NOUNS, SHOWN_FILES,
-                                   SUBJECTS, TRAILING_ADDRESS,
+from kille_voice.nlu.doubt import (ADDRESS, INTERJECTIONS, NOT_THE_HEAD, NOT_THE_WHOLE_PHRASE,
+                                   PERSON_NOUNS, SHOWN_FILES, SUBJECTS, TRAILING_ADDRESS,
                                    NEW_NAME_SLOT, VOCATIVES, arguable, doubt, titled_name,
                                    unsure_new_name, unshown_head)
 from kille_voice.nlu.align import POLITE, PREPOSITIONS, RELATION_MARK, Fit, align
@@ -171,6 +171,9 @@ LEADING_FILLERS = ("okay", "ok", "well", "so", "um", "uh", "erm", "hmm", "hey", 
                    "bueno", "pues", "oye", "also", "righto", "oya", "abeg", "chai",
                    # "Go on and forget the cup honey", "just forget bout the gnome yeah"
                    "go on and", "just",
+                   # "Go ahead and drop the pager from your knowledge base" (writer BC, round
+                   # eleven, tuned on)
+                   "go ahead and",
                    # of French and Japanese English and of formal British English (writers
                    # U, W and Y, tuned on): "Voilà, here is ...", "Alors, how do you call
                    # this ?", "Bon, au revoir", "Sumimasen, where is my hanko stamp?",
@@ -203,7 +206,13 @@ LEADING_WRAPPERS = ("eh bien", "excuse me", "forgive me but", "i regret to say",
                     # object, it is a tiffin box": writer AD, tuned on)
                     "learn this object", "learn this thing", "learn this",
                     "remember this object", "remember this thing",
-                    "i ought to explain that", "i should explain that")
+                    "i ought to explain that", "i should explain that",
+                    # said for the record or to be clear ("Noting for the record that the
+                    # mouse pad is ...", "Just to clarify, every time I said ...": writer BC,
+                    # round eleven, tuned on)
+                    "for the record", "for the record that", "noting for the record that",
+                    "just for the record", "to be clear", "just to be clear",
+                    "just to clarify", "to clarify")
 TRAILING_FILLERS = ("please", "now", "then", "thanks", "thank you", "okay", "ok",
                     "if you would", "if you please", "if you do not mind",
                     # politeness and a reason for the new name after a rename (writers V, X
@@ -213,6 +222,10 @@ TRAILING_FILLERS = ("please", "now", "then", "thanks", "thank you", "okay", "ok"
                     "if you would be so good", "if you would be so kind",
                     "that is what we say", "that is what we call it",
                     "that is what we call them",
+                    # (writer BA, round eleven, tuned on: "call the bear a teddy XD thats wat
+                    # i call him")
+                    "that is what i call it", "that is what i call him",
+                    "that is what i call her", "that is what i call them",
                     # the emphasis particles of West African English closing a sentence
                     # ("I said jotter o", "forget about the shoe jare": writer AG, tuned on)
                     "o", "oo", "sha", "jare", "abeg")
@@ -282,6 +295,9 @@ SPELT_BY_EAR = "the text is spelled by ear, so the new name may be too"
 TYPO_SLOTS = {"relation": ("target", "landmark"), "where_is": ("object",),
               "forget": ("object",), "rename": ("source",)}
 BE_FORMS = frozenset("is are was were be am been".split())
+# Words after a taught name in a question or a relation that are no part of any name:
+# Pidgin "dey" (is, is at), time words, West African particles (``_known_before_no_name``).
+NO_NAME_PARTICLES = frozenset("dey now again today there here o sha jare".split())
 # Who "said to" is said to when it is the agent: "that is not what i said to you".
 TO_THE_LISTENER = frozenset({"you", "u", "ya", "ye", "yourself", "the robot", "robot", ""})
 # Intents that ask the agent something and change nothing.
@@ -366,11 +382,16 @@ _PHRASE_LAST_WORDS = frozenset(said[-1] for said, _ in PHRASE_FORMS)
 # between them (``IntentParser._said_then_meant``); each name is a few words of its own.
 _NAME_RUN = r"[^\W\d_](?:[\w'-]*)(?:\s+[^\W\d_][\w'-]*){0,3}?"
 SAID_THEN_MEANT = re.compile(
-    r"\b(?:when|as)\s+i\s+(?:have\s+)?said\s+(?!(?:it|that|this|i|you|we|he|she|they|"
-    r"there)\b)['\"‘“]?(?P<said>" + _NAME_RUN + r")['\"’”]?"
-    r"(?:\s+(?:earlier|before|just now|a moment ago|then))?"
+    # "every time I said", "whenever you heard", "when I talk" (Pidgin), "I mean" (writers
+    # AY, BB and BC, round eleven, tuned on), the time said after the name ("there a while
+    # ago") skipped
+    r"\b(?:when|as|whenever|every\s?time|each\s+time)\s+(?:i|you)\s+(?:have\s+)?"
+    r"(?:said|say|talk|talked|heard|typed|wrote)\s+(?!(?:it|that|this|i|you|we|he|she|"
+    r"they|there)\b)['\"‘“]?(?P<said>" + _NAME_RUN + r")['\"’”]?"
+    r"(?:\s+(?:earlier|before|just now|a (?:moment|minute|second|while) ago|then|there|"
+    r"yesterday|last time|the other day))*"
     r"\s*(?:[,;:.!?—–-]+\s*(?:(?:hang on|wait|sorry|um|uh|er|oops)\s*[,;:.!?—–-]*\s*)?)?"
-    r"i\s+(?:(?:have\s+)?meant|wanted\s+to\s+say)\s+(?P<meant>[^,.;!?—–]+)",
+    r"i\s+(?:(?:have\s+)?meant|mean|wanted\s+to\s+say)\s+(?P<meant>[^,.;!?—–]+)",
     re.IGNORECASE)
 # "when I said I'd ..., I meant ...": the first half is a sentence, not a name.
 SAID_A_CLAUSE = re.compile(
@@ -388,6 +409,8 @@ SAYING_AFTER_WHAT = frozenset("said say says meant mean told tell taught was wer
 NAMING_BY_CALL = frozenset({"rename", "learn"})
 OTHERS = frozenset("they people folks everyone everybody he she some others".split())
 CALL_ADVERBS = frozenset("really all always still also just even usually often".split())
+# The words before a subject of other people's ("my customers call", "the boys call").
+OWNERS_OF_OTHERS = frozenset("my our his her their the some most many all".split())
 # Participles after "where is X": "where is the cup kept".
 WHERE_PARTICIPLES = frozenset("kept placed located stored put lying sitting gone".split())
 # Chat "ur" before these is "you are" ("yep ur right"), before a noun "your".
@@ -410,6 +433,22 @@ ADDRESSED = "said to someone else"
 OPENED_BY_A_NAME = "it opens with a word that may name someone else"
 # Why a change is asked about: another part of the text is a remark it does not cover.
 REMARK_BESIDE = "another part of the text is a remark the change does not cover"
+# Readings asked about beside such a remark: the changes, and since round eleven a relation,
+# which the dialogue stores too ("My lab is to the left of the elevator, please come visit."
+# and "the danfo dey in front of my shop again, wahala" are said of the world: writers AZ
+# and AY, tuned on).
+REMARKED = CHANGING | {"relation"}
+# A command run on into a remark with no comma between them (``IntentParser._run_on``): the
+# words that open the remark, the commands so read, what a reading read whole was refused
+# for where a run-on is tried, and the fewest words a command so cut off has.
+RUN_ON_SUBJECTS = frozenset("i its it's he she we they dont don't theres there's thats "
+                            "becos because cos coz".split())
+RUN_ON_COMMANDS = CHANGING | {"relation", "where_is"}
+RUN_ON_REFUSALS = frozenset({None, NOT_THE_HEAD, NOT_THE_WHOLE_PHRASE})
+MIN_RUN_ON_COMMAND = 3
+CLAUSE_LINKS = frozenset("that which who whom whose where when if as than and or but so "
+                         "because since while".split())
+RUN_ON = "the command runs on into a remark"
 NAME_OVER_A_COMMA = "a name would run over a comma"
 # Words of a comma part that is no remark: politeness, hesitation, address, hedges.
 HARMLESS_WORDS = POLITE | ADDRESS | HESITATIONS | frozenset(
@@ -608,6 +647,8 @@ class IntentParser:
         """``parse`` with its reasons: how it was read, the intent probabilities, the
         template it fitted and how loosely."""
         reading = self._explain(text, known_objects, known_relations)
+        if reading.intent is None and reading.refused in RUN_ON_REFUSALS:
+            reading = self._run_on(text, known_objects, known_relations) or reading
         intent = reading.intent
         if intent is not None and intent.name == "relabel" and SAID_A_CLAUSE.search(text):
             # "when i said i'd reboot it, i meant the router, not the whole floor": what
@@ -651,6 +692,32 @@ class IntentParser:
         if why is None:
             return reading
         return self._asked_about(reading, why)      # (at least arguable here: capped to it)
+
+    def _run_on(self, text: str, known_objects: Iterable[str],
+                known_relations: Iterable[str]) -> Reading | None:
+        """A command that runs on into a remark with no comma or stop between them, read as
+        the words before the remark's subject and asked about; None where no such words
+        read as a command with a name. "forget the slime plz its gone in the bin", "this 1
+        is a unicorn plushie i got it for my birthday", "u can forget about my recorder i
+        hate recorder lessons lol" (writer BA, a nine-year-old; round eleven, tuned on):
+        read whole, the name took the remark or no template fitted. The earliest cut is
+        tried first: the command comes first, the remark after it."""
+        words = normalize_words(text)
+        if len(split_clauses(text)) != 1 or len(split_commas(text)) != 1 or \
+                len(words) > MAX_FREE_WORDS:
+            return None
+        for cut in range(MIN_RUN_ON_COMMAND, len(words) - 1):
+            if words[cut] not in RUN_ON_SUBJECTS or words[cut - 1] in CLAUSE_LINKS or (
+                    words[cut] == "i" and (words[cut + 1] in SAYING_AFTER_WHAT or
+                                           words[cut + 1] in ("talk", "talked", "no"))):
+                # "the mug that i bought": a clause of the name's; "i said ...", "i mean
+                # ...", Pidgin "i talk", "i no ...": the command said again or denied
+                continue
+            reading = self._explain(" ".join(words[:cut]), known_objects, known_relations)
+            if reading.intent is not None and reading.intent.slots and \
+                    reading.intent.name in RUN_ON_COMMANDS:
+                return self._asked_about(reading, RUN_ON)
+        return None
 
     def _explain(self, text: str, known_objects: Iterable[str],
                  known_relations: Iterable[str]) -> Reading:
@@ -734,7 +801,7 @@ class IntentParser:
                 return whole
         chosen = next(r for r in readings if r.intent is not None and
                       r.intent.name == intent.name and r.intent.slots == intent.slots)
-        if intent.name in CHANGING and intent.confidence >= self.settings.arguable_confidence \
+        if intent.name in REMARKED and intent.confidence >= self.settings.arguable_confidence \
                 and (self._remark_beside(clauses[readings.index(chosen)], intent, grammar) or
                      any(self._is_remark(_spelled_out(normalize_words(clause)), intent,
                                          grammar, reading) or _names_otherwise(reading, intent)
@@ -1278,6 +1345,10 @@ class IntentParser:
                     # word ("forget unicorn" tags it as an adjective): take the words as said.
                     value = names.rules_name(span, objects) \
                         if not all(w in BE_FORMS for w in span) else None
+            if value is not None and slot != "relation" and \
+                    (intent == "relation" or slot == NEW_NAME_SLOT.get(intent)):
+                value = _article_taken(value, slot, marked, start, end, fit, objects,
+                                       template)
             if value is not None and intent == "relation" and slot != "relation":
                 value = _compound_in_view(value, marked, start, end, fit, objects)
             if value is not None and slot in TYPO_SLOTS.get(intent, ()) and \
@@ -1290,6 +1361,9 @@ class IntentParser:
                     # too the nome" (writers N and V) name the hard hat, whose "hard" spaCy
                     # reads as describing it; a name the agent knows still wins ("hat").
                     value = f"{said[at - 1]} {value}"
+            if value is not None and intent in ("where_is", "relation") and \
+                    slot in TYPO_SLOTS[intent] and value not in objects:
+                value = _known_before_no_name(value, objects)
             if value is not None and slot in TYPO_SLOTS.get(intent, ()) and value not in objects:
                 known = _known_typed_so(value, tuple(objects))
                 if known is not None:
@@ -1360,8 +1434,23 @@ class IntentParser:
                     value = grammar_name(rest[0])
             return value
         doc = self._slot_doc(text)
-        return names.spacy_name(doc, len(CARRIER), len(CARRIER) + len(text), objects,
-                                lemmatized=self._lemmatized)
+        value = names.spacy_name(doc, len(CARRIER), len(CARRIER) + len(text), objects,
+                                 lemmatized=self._lemmatized)
+        if rest is span and len(span) in (2, 3) and value != text and \
+                span[0] not in names.PRONOUNS and len(doc) == len(CARRIER.split()) + \
+                len(span) and all(t.tag_.startswith("NN") for t in doc[-len(span):-1]):
+            # A bare compound after "i meant" or "i said" ("I meant hole punch": writer BC,
+            # tuned on) parses as a noun and a verb in "it is hole punch"; with the article
+            # it wants, "it is a hole punch", as the compound. Taken only where the words
+            # before the last were nouns already and so it is the whole span ("I said wear
+            # goggles" is an order: writer AX).
+            article = f"a {text}"
+            doc = self._slot_doc(article)
+            whole = names.spacy_name(doc, len(CARRIER) + 2, len(CARRIER) + len(article),
+                                     objects, lemmatized=self._lemmatized)
+            if whole == text:
+                return whole
+        return value
 
     def _slot_doc(self, text: str) -> Any:
         # The slot's words are parsed in a carrier sentence: alone, the small model reads
@@ -1476,6 +1565,23 @@ def _name_over_a_comma(intent: Intent, parts: Sequence[str]) -> bool:
 
 
 @lru_cache(maxsize=1024)
+def _known_before_no_name(value: str, objects: Sequence[str]) -> str:
+    """A name already taught at the start of ``value`` when the words after it are the
+    person spoken to or a particle that is no part of a name: "where the power bank dey"
+    (Pidgin "is"), "the glitter pen is near the cup dad dont move it", "abeg where my
+    screwdriver dey now" (writers AY and BA, tuned on); else ``value`` as it was. Only for
+    questions and relations (asked about when not sure), never for a change: "the box
+    cuter" is a box cutter mistyped, and any word WordNet does not know as a noun let
+    "forget the box cuter" forget the box (tried in round eleven)."""
+    words = value.split()
+    for cut in range(len(words) - 1, 0, -1):
+        head = " ".join(words[:cut])
+        if head in objects and all(w in PERSON_NOUNS or w in ADDRESS or w in NO_NAME_PARTICLES
+                                   for w in words[cut:]):
+            return head
+    return value
+
+
 def _known_typed_so(word: str, objects: tuple[str, ...]) -> str | None:
     """The one known name of one word ``word`` is a typo of, or None: a letter left out,
     added, changed or two swapped (``suggest.word_distance`` at most 1), in a word of at
@@ -1544,6 +1650,31 @@ def _compound_in_view(value: str, marked: Sequence[str], start: int, end: int, f
     return value
 
 
+def _article_taken(value: str, slot: str, marked: Sequence[str], start: int, end: int,
+                   fit: Fit, objects: Sequence[str], template: Template) -> str:
+    """A one-word name with the noun before it put back where the fit stood that noun in
+    for the template's article: "beer mat is in front of the cup" fitted "the {target} is
+    ...", "eraser is in front of pencil case" and "when i said drip i meant drip stand"
+    fitted "... i meant a {target}" (writers AL, AZ and J; round eleven, tuned on). The
+    word is a taught name's first word, or a noun WordNet files as a shown kind of thing
+    or has in a compound with the name."""
+    at = template.words.index("{" + slot + "}") if "{" + slot + "}" in template.words \
+        else -1
+    before = start - 1
+    if at < 1 or template.words[at - 1] not in names.DETERMINERS or before < 0 or \
+            before not in fit.skipped or " " in value or end - start != 1:
+        return value
+    word = marked[before]
+    if word in names.DETERMINERS or word in PREPOSITIONS or word in BE_FORMS or \
+            word in names.PRONOUNS or word.startswith(RELATION_MARK):
+        return value     # ("to be found": WordNet's Be is beryllium)
+    joined = f"{word} {value}"
+    if joined in objects or (value not in objects and (
+            wordnet.files_of(joined) is not None or _shown_noun(word))):
+        return joined
+    return value
+
+
 def _shown_noun(word: str) -> bool:
     """``word`` is a noun WordNet files as a kind of thing that can be shown."""
     files = wordnet.files_of(word)
@@ -1580,6 +1711,12 @@ def _others_call(words: Sequence[str]) -> bool:
                                    words[before].endswith("ly")):
                 before -= 1
             if before >= 0 and words[before] in OTHERS:
+                return True
+            if before >= 1 and words[before - 1] in OWNERS_OF_OTHERS and \
+                    words[before] not in names.PRONOUNS:
+                # "My customers call the crown a winder, but this is wrong" (writer AV),
+                # "the boys call the foreman a dinosaur lol" (writer AN; round eleven, tuned
+                # on): a subject of someone's or some people's
                 return True
     return False
 
@@ -1975,7 +2112,19 @@ def _variants_of(words: tuple[str, ...]) -> tuple[tuple[str, ...], ...]:
     # English and chat leave it out): the templates all have one, and a fit that stands the
     # first word in for it keeps only the last word of the name; read with "the" too.
     variants += [("the",) + v for v in variants if _bare_name_opens_relation(v)]
+    # A change asked for or proposed ("can u rename the slime to mr gloopy plz", "Let's
+    # rename the notepad to legal pad": writers BA and BC, round eleven, tuned on) is read
+    # without the asking too. Dropped as an opener before any sentence, "can you" / "let us"
+    # cost questions their reading ("can you name this thing for me" read as nothing).
+    variants += [v[len(ask):] for v in variants for ask in ASKING_FOR_A_CHANGE
+                 if v[:len(ask)] == ask and len(v) > len(ask) and v[len(ask)] in CHANGE_VERBS]
     return tuple(dict.fromkeys(variants))
+
+
+# Words that ask for a change, and the verbs of the changes they may ask for.
+ASKING_FOR_A_CHANGE = (("can", "you", "please"), ("could", "you", "please"), ("can", "you"),
+                       ("could", "you"), ("can", "u"), ("let", "us"), ("lets",))
+CHANGE_VERBS = frozenset({"rename", "forget", "relabel", "rebrand"})
 
 
 # Words that cannot open a name without its article: pronouns, question and command words.
