@@ -454,6 +454,13 @@ def arguable(intent: str, marked: Sequence[str], fit: Fit, slots: dict,
         # "a cracker of an arvo", "a nightmare of a week" (writer N, tuned on): "a X of a
         # Y" judges the Y as often as it names an X ("a picture of a cat" does).
         return "'a X of a Y' may judge the Y, not name an X"
+    if any(k < start and _made_thing(marked[k]) and
+           (k == 0 or marked[k - 1] not in POINTING) for k in fit.skipped):
+        # "this is called pincushion, the little tomato for the needles" read "tomato"
+        # (writer BH, round eleven, tuned on): a thing's noun before the name that the fit
+        # left out may be the name itself; not one that points ("Now this yoke here is
+        # called a bottle opener": writer BB).
+        return LEFT_OUT_NOUN
     if start > 0 and marked[start - 1] in names.DETERMINERS:
         start -= 1
     if start >= 2 and marked[start] == "the" and marked[start - 1] in BE and \
@@ -470,6 +477,18 @@ def arguable(intent: str, marked: Sequence[str], fit: Fit, slots: dict,
     if marked[start] not in names.DETERMINERS and not marked[start].endswith("'s"):
         return "a bare noun after 'called'"
     return None
+
+
+LEFT_OUT_NOUN = "a noun the reading left out before the name may be the name"
+# WordNet's files of made and growing things (artifact, food, animal, plant): a noun of one
+# of them is a thing's name; the other shown kinds hold "okay", "thanks", "call".
+MADE_THING_FILES = frozenset({5, 6, 13, 20})
+POINTING = frozenset("this that these those the my your our".split())
+
+
+def _made_thing(word: str) -> bool:
+    files = wordnet.files_of(word) if word.isalpha() else None
+    return files is not None and bool(files & MADE_THING_FILES)
 
 
 def _reason_after(intent: str, marked: Sequence[str], fit: Fit, slots: dict) -> str | None:

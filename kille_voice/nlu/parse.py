@@ -228,7 +228,13 @@ TRAILING_FILLERS = ("please", "now", "then", "thanks", "thank you", "okay", "ok"
                     "that is what i call her", "that is what i call them",
                     # the emphasis particles of West African English closing a sentence
                     # ("I said jotter o", "forget about the shoe jare": writer AG, tuned on)
-                    "o", "oo", "sha", "jare", "abeg")
+                    "o", "oo", "sha", "jare", "abeg",
+                    # of Singapore and Malaysia, of Tagalog, and radio procedure (writers
+                    # BD, BE and BG, round eleven, tuned on: "this one is my wok lah", "this
+                    # is my stethoscope po", "forget the thermometer na lang", "..., over")
+                    "lah", "leh", "lor", "meh", "sia", "liao",
+                    "po", "naman", "lang", "na lang", "talaga", "diba",
+                    "over", "over and out")
 # Hedges after a sentence ("call the box a crate i think"), dropped only where what is left
 # is a grammar sentence: "tell me everything you know" must keep its "you know".
 TRAILING_HEDGES = ("i think", "i suppose", "i guess", "i believe", "you know", "you see")
@@ -298,6 +304,12 @@ BE_FORMS = frozenset("is are was were be am been".split())
 # Words after a taught name in a question or a relation that are no part of any name:
 # Pidgin "dey" (is, is at), time words, West African particles (``_known_before_no_name``).
 NO_NAME_PARTICLES = frozenset("dey now again today there here o sha jare".split())
+# Particles that close a sentence in Singapore English, Tagalog and West African English
+# (the TRAILING_FILLERS of one word): before a comma they end no name either.
+NAME_END_PARTICLES = frozenset("lah leh lor meh sia liao po naman lang talaga diba o oo "
+                               "sha jare".split())
+# Articles of other languages before an English name.
+OTHER_ARTICLES = frozenset({"ang", "yung", "ung"})
 # Who "said to" is said to when it is the agent: "that is not what i said to you".
 TO_THE_LISTENER = frozenset({"you", "u", "ya", "ye", "yourself", "the robot", "robot", ""})
 # Intents that ask the agent something and change nothing.
@@ -437,7 +449,20 @@ REMARK_BESIDE = "another part of the text is a remark the change does not cover"
 # which the dialogue stores too ("My lab is to the left of the elevator, please come visit."
 # and "the danfo dey in front of my shop again, wahala" are said of the world: writers AZ
 # and AY, tuned on).
-REMARKED = CHANGING | {"relation"}
+REMARKED = CHANGING | {"relation", "wrong"}
+# (and "that is not what I said", which takes the last lesson back, since the same round:
+# "hello? no no that is not what i said, i order 10 kilo chicken wing", "forget it, not
+# important": writers BD and BF, tuned on)
+# A greeting asked as a question opens a telephone call ("hello? no no ...", "Pronto? No
+# Carla, that is not what I said": writers BD, BE and BH, round eleven, tuned on): what
+# follows is said to the caller, so a reading of it that changes knowledge is asked about.
+ON_THE_PHONE = re.compile(r"^\W*(?:hello|hallo|hullo|helo|pronto|allo|allô|halo|moshi moshi|"
+                          r"yes hello|hi)\s*\?", re.IGNORECASE)
+PHONE_CALL = "said to someone on the telephone"
+# "forget it" with more after it ("forget it, not important", "forget it lah, dont care",
+# "forget it, is not important": writers BD, BF, BH, C and Z; round eleven, tuned on) is
+# "never mind" more often than "you misheard me", which takes the last lesson back: asked.
+NEVER_MIND = "forget it, said as never mind"
 # A command run on into a remark with no comma between them (``IntentParser._run_on``): the
 # words that open the remark, the commands so read, what a reading read whole was refused
 # for where a run-on is tried, and the fewest words a command so cut off has.
@@ -655,6 +680,12 @@ class IntentParser:
             # the tutor meant by a sentence of their own, no name the agent misheard
             # (writer AF, tuned on: relabelled the last lesson at 0.91).
             return Reading(None, "none", reading.probabilities, refused=MEANT_A_SENTENCE)
+        if intent is not None and intent.name in REMARKED and reading.asked is None and \
+                ON_THE_PHONE.search(text):
+            return self._asked_about(reading, PHONE_CALL)
+        if intent is not None and intent.name == "wrong" and reading.asked is None and \
+                _never_mind(normalize_words(text)):
+            return self._asked_about(reading, NEVER_MIND)
         if intent is None or intent.confidence < self.settings.arguable_confidence \
                 or reading.how == "grammar" or reading.asked is not None:
             return reading      # (asked about already: capped, with its first reason)
@@ -1398,6 +1429,15 @@ class IntentParser:
         if any(w.startswith(RELATION_MARK) for w in span):
             return None
         span = _before_address(span)     # "a shoebox, dear, not a shoe"
+        lead = next((k for k, w in enumerate(span) if w not in names.DETERMINERS), 0)
+        if len(span) > lead + 1 and span[lead] in OTHER_ARTICLES:
+            # Tagalog "ang pen torch" (writer BE, round eleven, tuned on), "the" before it
+            # where a relation opens with it
+            span = span[:lead] + span[lead + 1:]
+        if len(span) > 1 and span[-1] in NAME_END_PARTICLES:
+            # "i said wok lah, not walk", "I meant CUFF po" (writers BD and BE, round
+            # eleven, tuned on): a closing particle before a comma ends no name
+            span = span[:-1]
         text = " ".join(span)
         if text in objects:
             return text
@@ -1450,6 +1490,17 @@ class IntentParser:
                                      objects, lemmatized=self._lemmatized)
             if whole == text:
                 return whole
+        if value is not None and len(rest) >= 2 and value == rest[-1] and \
+                "-" in rest[-2] and rest[-2].replace("-", "").isalpha():
+            # "the hi-vis vest" (writer BF, round eleven, tuned on): the parse leaves a
+            # hyphened word out of the phrase, which a compound keeps ("t-shirt", "x-ray")
+            return f"{rest[-2]} {value}"
+        if value is not None and len(rest) >= 2 and value.split() == rest[:-1] and \
+                len(doc) and doc[-1].tag_ in ("JJR", "RBR") and _shown_noun(rest[-1]):
+            # A noun in "-er" at the end read as a comparative: "the brass lighter" is no
+            # brass that is lighter (writer BG, round eleven, tuned on); WordNet has it as a
+            # thing that can be shown ("lighter", "cutter"), the comparatives it has not.
+            return " ".join(rest)
         return value
 
     def _slot_doc(self, text: str) -> Any:
@@ -1564,7 +1615,16 @@ def _name_over_a_comma(intent: Intent, parts: Sequence[str]) -> bool:
     return False
 
 
-@lru_cache(maxsize=1024)
+def _never_mind(words: Sequence[str]) -> bool:
+    """Whether ``words`` open with "forget it" (after a word or two of an opener: "ach",
+    "ok so") and go on after it."""
+    for at in range(min(3, len(words) - 2)):
+        if words[at:at + 2] == ["forget", "it"] and all(
+                w in LEADING_FILLERS or w in INTERJECTIONS for w in words[:at]):
+            return True
+    return False
+
+
 def _known_before_no_name(value: str, objects: Sequence[str]) -> str:
     """A name already taught at the start of ``value`` when the words after it are the
     person spoken to or a particle that is no part of a name: "where the power bank dey"
@@ -1582,6 +1642,7 @@ def _known_before_no_name(value: str, objects: Sequence[str]) -> str:
     return value
 
 
+@lru_cache(maxsize=1024)
 def _known_typed_so(word: str, objects: tuple[str, ...]) -> str | None:
     """The one known name of one word ``word`` is a typo of, or None: a letter left out,
     added, changed or two swapped (``suggest.word_distance`` at most 1), in a word of at
@@ -1651,7 +1712,7 @@ def _compound_in_view(value: str, marked: Sequence[str], start: int, end: int, f
 
 
 def _article_taken(value: str, slot: str, marked: Sequence[str], start: int, end: int,
-                   fit: Fit, objects: Sequence[str], template: Template) -> str:
+                   fit: Fit, objects: Sequence[str], template: Template) -> str | None:
     """A one-word name with the noun before it put back where the fit stood that noun in
     for the template's article: "beer mat is in front of the cup" fitted "the {target} is
     ...", "eraser is in front of pencil case" and "when i said drip i meant drip stand"
@@ -1662,16 +1723,25 @@ def _article_taken(value: str, slot: str, marked: Sequence[str], start: int, end
         else -1
     before = start - 1
     if at < 1 or template.words[at - 1] not in names.DETERMINERS or before < 0 or \
-            before not in fit.skipped or " " in value or end - start != 1:
+            before not in fit.skipped:
         return value
     word = marked[before]
     if word in names.DETERMINERS or word in PREPOSITIONS or word in BE_FORMS or \
             word in names.PRONOUNS or word.startswith(RELATION_MARK):
         return value     # ("to be found": WordNet's Be is beryllium)
     joined = f"{word} {value}"
-    if joined in objects or (value not in objects and (
-            wordnet.files_of(joined) is not None or _shown_noun(word))):
+    if " " not in value and end - start == 1 and (joined in objects or (
+            value not in objects and (wordnet.files_of(joined) is not None or
+                                      _shown_noun(word)))):
         return joined
+    if before > 0 and marked[before - 1] in names.DETERMINERS:
+        return value     # after an article of its own the word is an extra one, no stand-in
+        #                  ("a memory leak issue" fitted "this is a {object}")
+    if word in objects or (end - start > 1 and _shown_noun(word)):
+        # The noun the fit stood in for the article is likelier the name than the words
+        # after it: "this is called pincushion, the little tomato for the needles" read
+        # "tomato" (writer BH, round eleven, tuned on). This fit names nothing.
+        return None
     return value
 
 
@@ -2042,7 +2112,8 @@ def _spelled_out(words: list[str]) -> list[str]:
     """"the apple's in front of the box": a noun's "'s" before a preposition is "is" (a
     possessive is followed by what is owned: "the cup's handle"), and so is one before
     "called" or "named" ("this one's called a drip stand"); a chat spelling of a small word
-    is the word ("pls" is "please")."""
+    is the word ("pls" is "please"); a word said again by its syllables is said once
+    (writer BE, round eleven, tuned on)."""
     out: list[str] = []
     for k, word in enumerate(words):
         following = words[k + 1] if k + 1 < len(words) else None
@@ -2054,6 +2125,8 @@ def _spelled_out(words: list[str]) -> list[str]:
                     (k == 1 and _may_open_a_bare_name(words[0]))))):
             out.extend((word[:-2], "is"))
         else:
+            if "-" in word and out and word.replace("-", "") == out[-1]:
+                continue     # "i said TOURNIQUET, tour-ni-quet": said again by syllables
             word = STRESS_RUN.sub(r"\1", word) if not word.isdigit() else word
             if word == "told" and out[-1:] == ["i"] and following is not None and \
                     following not in names.DETERMINERS and following not in names.PRONOUNS \
