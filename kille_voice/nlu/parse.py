@@ -101,6 +101,23 @@ harmful readings acted on unasked 1/0/0/0 -> 0/0/0/0, out-of-domain answers acte
 1/5/2/5 -> 0/4/2/3, wrong changes acted on unasked 3/1/2/0 -> 2/1/2/0. The clean check is
 writers AE-AI.
 
+Writers AY-BC and BD-BH (issue 13.1, eleventh round; tuned on after blind scores of 70.0% and
+75.8%; tests/test_nlu_writers_ayc.py and test_nlu_writers_bdh.py): a taught name before the
+person spoken to or Pidgin "dey" in a question or a relation (never in a change), more
+wordings of the merge ("every time I said", "when I talk", "I mean", a time after the name),
+a bare compound after "i meant" parsed with its article, a noun the fit stood in for the
+template's article put back (or, before a longer span, the fit refused), openers said for
+the record or to be clear, "can u" / "let's" before a change, closing particles of
+Singapore English, Tagalog and radio ("lah", "po", "over") and a Tagalog article, a word
+said again by its syllables, an "-er" noun that ends a name, a hyphened word before the
+head. Asked about rather than acted on: a relation or a "that is not what I said" beside a
+remark, anything on a telephone call ("hello? ..."), "forget it" with more after it, what
+someone's people call a thing ("my customers call ..."), a noun of a made thing the reading
+left out before the name, and a command run on into a remark with no comma ("forget the
+slime plz its gone in the bin": read as the words before the remark's subject). AY-BC 70.0
+-> 75.4%, BD-BH 75.8 -> 86.3% (wrong changes acted on unasked 7 -> 0), A-AX+dev 2,149 ->
+2,162 of 2,459; the clean check, writers BI-BM, 85.0 -> 85.8%.
+
 Tried and dropped: the hand-written regular-expression table this replaced (56% on other
 people's paraphrases, issue 13), and parsing the whole sentence with spaCy before slot
 filling (2-6 ms a sentence; only the slot's words are parsed now, and only when they are
