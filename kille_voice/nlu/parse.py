@@ -465,11 +465,9 @@ REMARK_BESIDE = "another part of the text is a remark the change does not cover"
 # Readings asked about beside such a remark: the changes, and since round eleven a relation,
 # which the dialogue stores too ("My lab is to the left of the elevator, please come visit."
 # and "the danfo dey in front of my shop again, wahala" are said of the world: writers AZ
-# and AY, tuned on).
+# and AY, tuned on), and "that is not what I said", which takes the last lesson back ("no no
+# that is not what i said, i order 10 kilo chicken wing": writer BD, tuned on).
 REMARKED = CHANGING | {"relation", "wrong"}
-# (and "that is not what I said", which takes the last lesson back, since the same round:
-# "hello? no no that is not what i said, i order 10 kilo chicken wing", "forget it, not
-# important": writers BD and BF, tuned on)
 # A greeting asked as a question opens a telephone call ("hello? no no ...", "Pronto? No
 # Carla, that is not what I said": writers BD, BE and BH, round eleven, tuned on): what
 # follows is said to the caller, so a reading of it that changes knowledge is asked about.
