@@ -4,7 +4,8 @@ their two blind scores): closing particles of Singapore English and Tagalog and 
 end of a name is no comparative, a "that is not what I said" beside a remark or on the
 telephone and a "forget it" with more after it are asked about (they take the last lesson
 back), a noun the reading left out before the name is asked about, a Tagalog article and a
-hyphened word before a name. Real sklearn training, real spaCy where installed, real
+hyphened word before a name, "hard hat" and the other compounds WordNet has of a describing
+word and a thing. Real sklearn training, real spaCy where installed, real
 WordNet (wordnet-base).
 """
 
@@ -37,6 +38,8 @@ def test_a_closing_particle_is_no_part_of_the_name(parser, text, known, expected
     ("the hi-vis vest is behind of the box",
      ("relation", {"target": "hi-vis vest", "relation": "behind", "landmark": "box"})),
     ("this is a t-shirt", ("learn", {"object": "t-shirt"})),
+    # a describing word and a noun that WordNet has as one thing (writer N)
+    ("ok this one is a hard hat", ("learn", {"object": "hard hat"})),
 ])
 def test_the_name_is_read_whole(parser, text, expected):
     assert reading(parser.parse(text)) == expected

@@ -184,7 +184,9 @@ def test_a_x_of_a_y_is_asked_about(parser):
 
 
 def test_a_new_name_without_the_describing_word_said_before_it_is_asked_about(parser):
-    intent = parser.parse("ok this one is a hard hat")
+    # (writer N's "hard hat" is read whole since WordNet has it as a thing of its own:
+    # tests/test_nlu_writers_bdh.py; a pair it has not is asked about)
+    intent = parser.parse("ok this one is a hard cover")
     assert intent is not None and intent.name == "learn"
     assert intent.confidence < CONFIRM_BELOW
     # a colour or a size before the name is no part of it, and needs no question

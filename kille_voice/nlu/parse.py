@@ -144,8 +144,8 @@ from kille_voice.language.names import grammar_name, has_bad_characters, normali
 from kille_voice.messages import Intent
 from kille_voice.nlu import names
 from kille_voice.nlu import suggest as suggestion
-from kille_voice.nlu.doubt import (ADDRESS, INTERJECTIONS, NOT_THE_HEAD, NOT_THE_WHOLE_PHRASE,
-                                   PERSON_NOUNS, SHOWN_FILES, SUBJECTS, TRAILING_ADDRESS,
+from kille_voice.nlu.doubt import (ADDRESS, INTERJECTIONS, MADE_THING_FILES, NOT_THE_HEAD,
+                                   NOT_THE_WHOLE_PHRASE, PERSON_NOUNS, SHOWN_FILES, SUBJECTS, TRAILING_ADDRESS,
                                    NEW_NAME_SLOT, VOCATIVES, arguable, doubt, titled_name,
                                    unsure_new_name, unshown_head)
 from kille_voice.nlu.align import POLITE, PREPOSITIONS, RELATION_MARK, Fit, align
@@ -1407,6 +1407,16 @@ class IntentParser:
                     # too the nome" (writers N and V) name the hard hat, whose "hard" spaCy
                     # reads as describing it; a name the agent knows still wins ("hat").
                     value = f"{said[at - 1]} {value}"
+            if value is not None and slot == NEW_NAME_SLOT.get(intent) and \
+                    value not in objects and " " not in value:
+                said = marked[start:end]
+                at = said.index(value) if value in said else -1
+                if at > 0 and said[at - 1] in COMPOUNDING_ADJECTIVES and \
+                        _made_thing_compound(f"{said[at - 1]} {value}"):
+                    # "ok this one is a hard hat" (writer N, round eleven, tuned on): WordNet
+                    # has the hard hat as a thing of its own, so it is no hat that is hard
+                    # (without WordNet's word, as before: asked about, LEFT_OUT_ADJECTIVE)
+                    value = f"{said[at - 1]} {value}"
             if value is not None and intent in ("where_is", "relation") and \
                     slot in TYPO_SLOTS[intent] and value not in objects:
                 value = _known_before_no_name(value, objects)
@@ -1758,6 +1768,13 @@ def _article_taken(value: str, slot: str, marked: Sequence[str], start: int, end
         # "tomato" (writer BH, round eleven, tuned on). This fit names nothing.
         return None
     return value
+
+
+def _made_thing_compound(name: str) -> bool:
+    """``name`` (words joined by spaces) is a compound WordNet files as a made or growing
+    thing ("hard hat", "hot dog"; not "hard cover" nor "hot water", which it does not have)."""
+    files = wordnet.files_of(name)
+    return files is not None and bool(files & MADE_THING_FILES)
 
 
 def _shown_noun(word: str) -> bool:
