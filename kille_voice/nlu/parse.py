@@ -116,7 +116,8 @@ someone's people call a thing ("my customers call ..."), a noun of a made thing 
 left out before the name, and a command run on into a remark with no comma ("forget the
 slime plz its gone in the bin": read as the words before the remark's subject). AY-BC 70.0
 -> 75.4%, BD-BH 75.8 -> 86.3% (wrong changes acted on unasked 7 -> 0), A-AX+dev 2,149 ->
-2,162 of 2,459; the clean check, writers BI-BM, 85.0 -> 85.8%.
+2,165 of 2,459; the clean check, writers BI-BM, 85.0 -> 85.8%. A describing word and a noun
+that WordNet has as one made thing ("hard hat") is the name, no longer asked about.
 
 Tried and dropped: the hand-written regular-expression table this replaced (56% on other
 people's paraphrases, issue 13), and parsing the whole sentence with spaCy before slot
