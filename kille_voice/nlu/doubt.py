@@ -454,7 +454,7 @@ def arguable(intent: str, marked: Sequence[str], fit: Fit, slots: dict,
         # "a cracker of an arvo", "a nightmare of a week" (writer N, tuned on): "a X of a
         # Y" judges the Y as often as it names an X ("a picture of a cat" does).
         return "'a X of a Y' may judge the Y, not name an X"
-    if any(k < start and _made_thing(marked[k]) and
+    if any(k < start and made_thing(marked[k]) and
            (k == 0 or marked[k - 1] not in POINTING) for k in fit.skipped):
         # "this is called pincushion, the little tomato for the needles" read "tomato"
         # (writer BH, round eleven, tuned on): a thing's noun before the name that the fit
@@ -486,8 +486,12 @@ MADE_THING_FILES = frozenset({5, 6, 13, 20})
 POINTING = frozenset("this that these those the my your our".split())
 
 
-def _made_thing(word: str) -> bool:
-    files = wordnet.files_of(word) if word.isalpha() else None
+def made_thing(name: str) -> bool:
+    """``name`` (a word, or words joined by spaces) is a noun or a compound WordNet files as
+    a made or growing thing ("pincushion", "hard hat", "hot dog"; not "hard cover" nor "hot
+    water", which it does not have as one)."""
+    # (a single word with other characters is a chat spelling or a number, no noun)
+    files = wordnet.files_of(name) if " " in name or name.isalpha() else None
     return files is not None and bool(files & MADE_THING_FILES)
 
 

@@ -145,10 +145,10 @@ from kille_voice.language.names import grammar_name, has_bad_characters, normali
 from kille_voice.messages import Intent
 from kille_voice.nlu import names
 from kille_voice.nlu import suggest as suggestion
-from kille_voice.nlu.doubt import (ADDRESS, INTERJECTIONS, MADE_THING_FILES, NOT_THE_HEAD,
-                                   NOT_THE_WHOLE_PHRASE, PERSON_NOUNS, SHOWN_FILES, SUBJECTS, TRAILING_ADDRESS,
-                                   NEW_NAME_SLOT, VOCATIVES, arguable, doubt, titled_name,
-                                   unsure_new_name, unshown_head)
+from kille_voice.nlu.doubt import (ADDRESS, INTERJECTIONS, NOT_THE_HEAD, NOT_THE_WHOLE_PHRASE,
+                                   PERSON_NOUNS, SHOWN_FILES, SUBJECTS, TRAILING_ADDRESS,
+                                   NEW_NAME_SLOT, VOCATIVES, arguable, doubt, made_thing,
+                                   titled_name, unsure_new_name, unshown_head)
 from kille_voice.nlu.align import POLITE, PREPOSITIONS, RELATION_MARK, Fit, align
 from kille_voice.nlu.clauses import (NAMING, agrees, combine, split_clauses, split_commas,
                                      with_confidence, without_asides)
@@ -323,7 +323,7 @@ BE_FORMS = frozenset("is are was were be am been".split())
 # Pidgin "dey" (is, is at), time words, West African particles (``_known_before_no_name``).
 NO_NAME_PARTICLES = frozenset("dey now again today there here o sha jare".split())
 # Particles that close a sentence in Singapore English, Tagalog and West African English
-# (the TRAILING_FILLERS of one word): before a comma they end no name either.
+# (the one-word particles among TRAILING_FILLERS): before a comma they end no name either.
 NAME_END_PARTICLES = frozenset("lah leh lor meh sia liao po naman lang talaga diba o oo "
                                "sha jare".split())
 # Articles of other languages before an English name.
@@ -1413,7 +1413,7 @@ class IntentParser:
                 said = marked[start:end]
                 at = said.index(value) if value in said else -1
                 if at > 0 and said[at - 1] in COMPOUNDING_ADJECTIVES and \
-                        _made_thing_compound(f"{said[at - 1]} {value}"):
+                        made_thing(f"{said[at - 1]} {value}"):
                     # "ok this one is a hard hat" (writer N, round eleven, tuned on): WordNet
                     # has the hard hat as a thing of its own, so it is no hat that is hard
                     # (without WordNet's word, as before: asked about, LEFT_OUT_ADJECTIVE)
@@ -1769,13 +1769,6 @@ def _article_taken(value: str, slot: str, marked: Sequence[str], start: int, end
         # "tomato" (writer BH, round eleven, tuned on). This fit names nothing.
         return None
     return value
-
-
-def _made_thing_compound(name: str) -> bool:
-    """``name`` (words joined by spaces) is a compound WordNet files as a made or growing
-    thing ("hard hat", "hot dog"; not "hard cover" nor "hot water", which it does not have)."""
-    files = wordnet.files_of(name)
-    return files is not None and bool(files & MADE_THING_FILES)
 
 
 def _shown_noun(word: str) -> bool:
